@@ -1,0 +1,1 @@
+"""Model files of the paper's arm (``package://wristdrake/arm.sdf``)."""

@@ -1,0 +1,207 @@
+"""WristRateController: the paper's resolved-rate control as a Drake LeafSystem."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from wristdrake import resolved_rate as rr
+
+METHODS = ("resolved_rate", "coordinated")
+INTEGRATORS = ("ab2", "euler")
+
+DEG = math.pi / 180.0
+DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
+DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Parameters of :class:`WristRateController` (defaults are the paper's).
+
+    Attributes:
+        method: "resolved_rate" (eqs. 3-6 and rate scaling) or "coordinated"
+            (the same plus the coordinated wrist movement of eq. 14).
+        dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
+        coordination_band: delta5 of eq. 14 (in radians; 0.01 deg by default).
+        rate_limits: M_i for joints 1-6 (in rad/s, positive).
+        position_lower: joint lower limits (in radians), used to choose the
+            coordinated movement's target.
+        position_upper: joint upper limits (in radians).
+        period: control period (in seconds, positive).
+        integrator: "ab2" or "euler": the scheme that integrates the rates
+            downstream, so the coordinated movement lands on its target without
+            overshoot ("euler" also fits any integrator that holds the rate).
+        arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
+        arm_max_damping: the filter's damping at a zero singular value (in m/rad).
+    """
+
+    method: str = "coordinated"
+    dead_band: float = 1e-5
+    coordination_band: float = 0.01 * DEG
+    rate_limits: tuple = (0.5,) * 6
+    position_lower: tuple = DEFAULT_LOWER
+    position_upper: tuple = DEFAULT_UPPER
+    period: float = 1.0 / 32.0
+    integrator: str = "euler"
+    arm_singular_threshold: float = 0.02
+    arm_max_damping: float = 0.02
+
+    def __post_init__(self):
+        _check_choice("method", self.method, METHODS)
+        _check_choice("integrator", self.integrator, INTEGRATORS)
+        _check_open_interval("dead_band", self.dead_band, 0.0, 1.0)
+        _check_positive("coordination_band", self.coordination_band)
+        if self.coordination_band >= math.pi / 2:
+            raise ValueError(
+                f"coordination_band must be below pi/2 rad, got {self.coordination_band!r}")
+        _check_positive("period", self.period)
+        _check_positive("arm_singular_threshold", self.arm_singular_threshold)
+        _check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True)
+        rates = _check_six("rate_limits", self.rate_limits)
+        for i, m in enumerate(rates):
+            if not m > 0.0:
+                raise ValueError(f"rate_limits[{i}] must be positive, got {m!r}")
+        lower = _check_six("position_lower", self.position_lower)
+        upper = _check_six("position_upper", self.position_upper)
+        for i in range(6):
+            if not lower[i] < upper[i]:
+                raise ValueError(
+                    f"position limits of joint {i + 1}: lower {lower[i]!r} must be "
+                    f"below upper {upper[i]!r}")
+        object.__setattr__(self, "rate_limits", rates)
+        object.__setattr__(self, "position_lower", lower)
+        object.__setattr__(self, "position_upper", upper)
+
+    def step_parameters(self):
+        """The :class:`~wristdrake.resolved_rate.StepParameters` for one update."""
+        return rr.StepParameters(
+            method=self.method, dead_band=self.dead_band,
+            coordination_band=self.coordination_band, rate_limits=self.rate_limits,
+            lower=self.position_lower, upper=self.position_upper, period=self.period,
+            integrator=self.integrator,
+            arm_singular_threshold=self.arm_singular_threshold,
+            arm_max_damping=self.arm_max_damping)
+
+
+def _is_number(x):
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+def _check_choice(name, value, choices):
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+
+
+def _check_positive(name, value, allow_zero=False):
+    if not _is_number(value) or not math.isfinite(value) or value < 0 or (
+            value == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"{name} must be a {kind} finite number, got {value!r}")
+
+
+def _check_open_interval(name, value, lo, hi):
+    if not _is_number(value) or not lo < value < hi:
+        raise ValueError(f"{name} must be in ({lo:g}, {hi:g}), got {value!r}")
+
+
+def _check_six(name, values):
+    try:
+        values = tuple(values)
+    except TypeError:
+        raise ValueError(f"{name} must be a list of 6 numbers, got {values!r}") from None
+    if len(values) != 6:
+        raise ValueError(f"{name} must have 6 entries, got {len(values)}")
+    for i, v in enumerate(values):
+        if not _is_number(v) or math.isnan(v):
+            raise ValueError(f"{name}[{i}] must be a number, got {v!r}")
+    return tuple(float(v) for v in values)
+
+
+class WristRateController(LeafSystem):
+    """Joint rates for a commanded hand twist, through the wrist singularity.
+
+    .. pydrake_system::
+
+        name: WristRateController
+        input_ports:
+        - commanded_twist
+        - joint_positions
+        output_ports:
+        - joint_rates
+        - mode
+        - scale
+        - status
+        - fault
+
+    ``commanded_twist`` is [wx, wy, wz, vx, vy, vz] in hand axes (rad/s, m/s;
+    angular first, as Drake orders a SpatialVelocity); ``joint_positions`` the six
+    joint angles (rad). Every ``period`` seconds (offset 0) the controller samples
+    both and computes the rates with :func:`wristdrake.resolved_rate.solve_step`;
+    the outputs are discrete state, held until the next update:
+
+    - ``joint_rates`` (6, rad/s), never above ``rate_limits``;
+    - ``mode``: 0 resolved rate, 1 coordinated wrist movement (hand held still);
+    - ``scale``: the factor G applied to the command (1 unscaled; 0 while the
+      coordinated movement holds the hand, or on a fault);
+    - ``status``: bit flags of :mod:`wristdrake.resolved_rate` (dead band,
+      arm damping, AB2 settling, blocked, hold);
+    - ``fault``: 0, or a code when an input had a NaN or infinity (the rates are
+      then zero for that step; the next good input recovers).
+
+    Build it from a :class:`ControllerConfig` or keyword arguments of one.
+    """
+
+    def __init__(self, config=None, **kwargs):
+        super().__init__()
+        if config is None:
+            config = ControllerConfig(**kwargs)
+        elif kwargs:
+            config = dataclasses.replace(config, **kwargs)
+        if not isinstance(config, ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        self._config = config
+        self._params = config.step_parameters()
+
+        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
+        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
+
+        self._rates_state = self.DeclareDiscreteState(6)
+        self._mode_state = self.DeclareDiscreteState(1)
+        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
+        self._status_state = self.DeclareDiscreteState(1)
+        self._fault_state = self.DeclareDiscreteState(1)
+        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
+        self._memory_state = self.DeclareDiscreteState(13)
+
+        self.DeclareStateOutputPort("joint_rates", self._rates_state)
+        self.DeclareStateOutputPort("mode", self._mode_state)
+        self.DeclareStateOutputPort("scale", self._scale_state)
+        self.DeclareStateOutputPort("status", self._status_state)
+        self.DeclareStateOutputPort("fault", self._fault_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=config.period, offset_sec=0.0, update=self._update)
+
+    @property
+    def config(self):
+        """The :class:`ControllerConfig` in force."""
+        return self._config
+
+    def _update(self, context, discrete_state):
+        twist = self._twist_input.Eval(context)
+        q = self._positions_input.Eval(context)
+        m = context.get_discrete_state(self._memory_state).value()
+        memory = rr.StepMemory(clean_rates=np.array(m[0:6]), pending=np.array(m[6:12]),
+                               started=bool(m[12]))
+        out = rr.solve_step(q, twist, self._params, memory)
+        discrete_state.set_value(self._rates_state, out.rates)
+        discrete_state.set_value(self._mode_state, [float(out.mode)])
+        discrete_state.set_value(self._scale_state, [out.scale])
+        discrete_state.set_value(self._status_state, [float(out.status)])
+        discrete_state.set_value(self._fault_state, [float(out.fault)])
+        mem = out.memory
+        discrete_state.set_value(
+            self._memory_state,
+            np.concatenate([mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]]))

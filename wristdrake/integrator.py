@@ -1,0 +1,138 @@
+"""JointRateIntegrator: the paper's second-order Adams-Bashforth predictor (or Euler)."""
+
+import math
+
+import numpy as np
+
+from pydrake.systems.framework import LeafSystem
+
+SCHEMES = ("ab2", "euler")
+
+
+def integrate_step(q, rates, history, started, period, scheme, lower, upper):
+    """One integration step with the hard stop at the position limits.
+
+    Args:
+        q: joint positions (rad).
+        rates: joint rates held over the step (rad/s).
+        history: the rates of the previous step as the predictor remembers them.
+        started: False for the first step, which is Euler under either scheme.
+        period: step h (s).
+        scheme: "ab2": q += h (1.5 v_k - 0.5 v_{k-1}); "euler": q += h v_k.
+        lower, upper: position limits (rad).
+
+    Returns:
+        (new positions, new history).
+
+    A joint whose rate is exactly zero is held and its history cleared, so a
+    released command never makes the predictor drift the joint back. A joint that
+    would pass a limit is clamped at it and its history cleared: its motion stops.
+    Non-finite rates hold every joint.
+    """
+    q = np.asarray(q, dtype=float)
+    rates = np.asarray(rates, dtype=float)
+    if not np.all(np.isfinite(rates)):
+        return q.copy(), np.zeros_like(q)
+    if scheme == "ab2" and started:
+        step = period * (1.5 * rates - 0.5 * np.asarray(history, dtype=float))
+    else:
+        step = period * rates
+    held = rates == 0.0
+    step[held] = 0.0
+    q_new = q + step
+    new_history = rates.copy()
+    new_history[held] = 0.0
+    over = q_new > upper
+    under = q_new < lower
+    q_new[over] = np.asarray(upper)[over]
+    q_new[under] = np.asarray(lower)[under]
+    new_history[over | under] = 0.0
+    return q_new, new_history
+
+
+class JointRateIntegrator(LeafSystem):
+    """Integrates held joint rates into joint positions, stopping at the limits.
+
+    .. pydrake_system::
+
+        name: JointRateIntegrator
+        input_ports:
+        - joint_rates
+        output_ports:
+        - joint_positions
+
+    A discrete system with the controller's period. Its update fires half a
+    period after the controller's (offset = period / 2), so it integrates the
+    rates the controller computed at t_k from q_k, and ``joint_positions`` shows
+    q_{k+1} when the controller next samples it at t_{k+1}: exactly the paper's
+    loop, q_{k+1} = q_k + h (1.5 v_k - 0.5 v_{k-1}), with no extra step of delay.
+
+    Args:
+        period: step h (in seconds), the controller's period.
+        scheme: "ab2" (the paper's predictor; first step Euler) or "euler".
+        lower: position lower limits (in radians, six).
+        upper: position upper limits (in radians, six).
+        initial_positions: q_0 (in radians, six); must lie within the limits.
+    """
+
+    def __init__(self, *, period, scheme, lower, upper, initial_positions):
+        super().__init__()
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a positive number of seconds, got {period!r}")
+        if scheme not in SCHEMES:
+            raise ValueError(f"integrator must be one of {', '.join(SCHEMES)}; got {scheme!r}")
+        self._lower = _six("lower", lower)
+        self._upper = _six("upper", upper)
+        q0 = _six("initial_positions", initial_positions)
+        for i in range(6):
+            if not self._lower[i] < self._upper[i]:
+                raise ValueError(f"joint {i + 1}: lower limit {self._lower[i]!r} must be "
+                                 f"below upper limit {self._upper[i]!r}")
+            if not self._lower[i] <= q0[i] <= self._upper[i]:
+                raise ValueError(
+                    f"initial_positions[{i}] = {q0[i]!r} rad is outside the limits "
+                    f"[{self._lower[i]!r}, {self._upper[i]!r}] of joint {i + 1}")
+        self._period = float(period)
+        self._scheme = scheme
+        self._rates_input = self.DeclareVectorInputPort("joint_rates", 6)
+        self._q_state = self.DeclareDiscreteState(q0)
+        # The predictor's history (6) and the started flag (1).
+        self._history_state = self.DeclareDiscreteState(7)
+        self.DeclareStateOutputPort("joint_positions", self._q_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=self._period / 2.0, update=self._update)
+
+    @property
+    def lower(self):
+        """Position lower limits (rad)."""
+        return self._lower.copy()
+
+    @property
+    def upper(self):
+        """Position upper limits (rad)."""
+        return self._upper.copy()
+
+    def set_positions(self, context, q):
+        """Set q in this system's ``context`` and restart the predictor (Euler next)."""
+        q = np.clip(_six("q", q), self._lower, self._upper)
+        context.SetDiscreteState(self._q_state, q)
+        context.SetDiscreteState(self._history_state, np.zeros(7))
+
+    def _update(self, context, discrete_state):
+        q = context.get_discrete_state(self._q_state).value()
+        memory = context.get_discrete_state(self._history_state).value()
+        rates = self._rates_input.Eval(context)
+        q_new, history = integrate_step(
+            q, rates, memory[:6], bool(memory[6]), self._period, self._scheme,
+            self._lower, self._upper)
+        discrete_state.set_value(self._q_state, q_new)
+        discrete_state.set_value(self._history_state, np.concatenate([history, [1.0]]))
+
+
+def _six(name, values):
+    a = np.asarray(values, dtype=float).reshape(-1)
+    if a.shape != (6,):
+        raise ValueError(f"{name} must have 6 entries, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {a.tolist()!r}")
+    return a

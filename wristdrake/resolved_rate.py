@@ -1,0 +1,377 @@
+"""The paper's rate equations as plain functions of numbers (no Drake Context).
+
+Units: radians, rad/s, metres, m/s. Twists are [wx, wy, wz, vx, vy, vz] in hand
+axes (angular first, as Drake orders a SpatialVelocity).
+
+- :func:`wrist_rates`: eqs. 3-5 with the dead band of eq. 6.
+- :func:`arm_rates`: joints 1-3 from the commanded linear velocity, with a
+  singular-value filter at the elbow singularity (documented there).
+- :func:`scale_to_limits`: steps 1-3 of the paper (eq. 13), uniform scaling.
+- :func:`coordination_target`: the least rotation of joints 4 and 6 (equal and
+  opposite) that lays joint 5's axis along the commanded rotation, within limits.
+- :func:`solve_step`: one control update combining them (what the LeafSystem calls).
+
+Worked example (paper, basic maneuver, first step): at the singular zero pose a
+command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
+
+>>> import numpy as np
+>>> p = StepParameters.paper()
+>>> out = solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0]), p, StepMemory())
+>>> np.round(out.rates, 6).tolist()
+[0.0, 0.0, 0.0, -0.5, 0.0, 0.5]
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from wristdrake import kinematics
+
+MODE_RESOLVED_RATE = 0
+MODE_COORDINATED = 1
+MODE_NAMES = {MODE_RESOLVED_RATE: "resolved_rate", MODE_COORDINATED: "coordinated"}
+
+# Status bits: conditions in force during a step (several may be set).
+STATUS_DEAD_BAND = 1  # eq. 6 replaced sin(theta5) and changed theta4_dot
+STATUS_ARM_DAMPED = 2  # elbow-singularity filter changed joints 1-3
+STATUS_SETTLING = 4  # AB2 history cancellation after/before a coordinated move
+STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
+STATUS_HOLD = 16  # zero command: every joint held
+STATUS_NAMES = {
+    STATUS_DEAD_BAND: "dead_band",
+    STATUS_ARM_DAMPED: "arm_damped",
+    STATUS_SETTLING: "settling",
+    STATUS_BLOCKED: "blocked",
+    STATUS_HOLD: "hold",
+}
+
+# Fault codes (0 = none): the step outputs zero rates and holds the arm.
+FAULT_NONE = 0
+FAULT_TWIST_NOT_FINITE = 1
+FAULT_POSITIONS_NOT_FINITE = 2
+FAULT_NAMES = {
+    FAULT_NONE: "none",
+    FAULT_TWIST_NOT_FINITE: "commanded_twist has a NaN or infinite component",
+    FAULT_POSITIONS_NOT_FINITE: "joint_positions has a NaN or infinite component",
+}
+
+# Below this |(w456_x, w456_y)| (rad/s) a command has no tilt part to align with.
+TILT_TOLERANCE = 1e-9
+# Joint 6 within this of its coordination target counts as aligned (rad).
+ALIGN_TOLERANCE = 1e-9
+# AB2 cancellation terms below this (rad/s) are dropped.
+TAIL_CUTOFF = 1e-12
+
+
+def wrist_rates(w456, theta5, theta6, dead_band):
+    """Eqs. 3-5 with the dead band of eq. 6.
+
+    Args:
+        w456: the wrist's share of the hand angular velocity, hand axes (rad/s).
+        theta5, theta6: wrist angles (rad).
+        dead_band: eta of eq. 6, in (0, 1).
+
+    Returns:
+        (rates of joints 4, 5, 6 in rad/s, True when eq. 6 changed theta4_dot).
+    """
+    wx, wy, wz = w456
+    s6, c6 = math.sin(theta6), math.cos(theta6)
+    s5, c5 = math.sin(theta5), math.cos(theta5)
+    theta5_dot = wx * s6 + wy * c6  # eq. 3
+    numerator = -wx * c6 + wy * s6
+    banded = abs(s5) < dead_band
+    if banded:
+        s5 = dead_band * (1.0 if s5 >= 0.0 else -1.0)  # eq. 6, sgn(0) = +1
+    theta4_dot = numerator / s5  # eq. 4
+    theta6_dot = wz - theta4_dot * c5  # eq. 5
+    return np.array([theta4_dot, theta5_dot, theta6_dot]), bool(banded and numerator != 0.0)
+
+
+def arm_rates(v_B, q, threshold, max_damping):
+    """Joints 1-3 rates that move the wrist centre at ``v_B`` (base axes, m/s).
+
+    Elbow-singularity treatment: the wrist-centre Jacobian J = U S V^T is inverted
+    with a singular-value filter: each 1/s_i becomes s_i / (s_i^2 + l_i^2) with
+    l_i^2 = (1 - (s_i / threshold)^2) max_damping^2 when s_i < threshold, else 0.
+    Well-conditioned directions are exact; a lost direction (s_i = 0, e.g. along
+    the straight arm at theta3 = 0) gets no motion at all instead of a blow-up,
+    and a nearly lost one is attenuated smoothly.
+
+    Returns:
+        (rates of joints 1-3 in rad/s, True when the filter changed anything).
+    """
+    if not np.any(v_B):
+        return np.zeros(3), False
+    J = kinematics.wrist_centre_jacobian(q)
+    U, S, Vt = np.linalg.svd(J)
+    coeff = U.T @ v_B
+    gains = np.empty(3)
+    damped = False
+    for i, s in enumerate(S):
+        if s < threshold:
+            lam2 = (1.0 - (s / threshold) ** 2) * max_damping ** 2
+            gains[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
+            damped = damped or abs(coeff[i]) > 1e-15
+        else:
+            gains[i] = 1.0 / s
+    return Vt.T @ (gains * coeff), damped
+
+
+def scale_to_limits(rates, limits):
+    """Steps 1-3 (eq. 13): the scale G <= 1 that brings every |rate_i| within limits_i.
+
+    G = limit_k / |rate_k| for the joint k that most exceeds its limit, so every
+    rate is scaled by the same factor and the hand keeps the commanded direction.
+    A limit of zero (no head room) stops the motion (G = 0).
+
+    Returns:
+        (scaled rates, G).
+    """
+    rates = np.asarray(rates, dtype=float)
+    G = 1.0
+    for r, m in zip(rates, limits):
+        if abs(r) > m:
+            G = min(G, m / abs(r))
+    return rates * G, G
+
+
+def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper):
+    """The coordinated wrist movement's target for joint 6, or None if none fits.
+
+    Joint 5's axis in hand axes is (sin theta6, cos theta6, 0); it lies along the
+    commanded tilt (wx, wy) at theta6* = atan2(wx, wy) + k pi (k even: joint 5 then
+    moves positive, k odd: negative). Joints 4 and 6 turn by -d and +d, d = theta6* -
+    theta6, which keeps theta4 + theta6 and so the hand still at theta5 = 0. Among
+    the candidates whose theta4 and theta6 stay inside the limits, and whose joint-5
+    direction is open, the least |d| wins; a tie goes to joint 5 moving positive.
+
+    Args:
+        theta4, theta5, theta6: wrist angles (rad).
+        w_tilt: (wx, wy) of the wrist's share of the command, hand axes (rad/s).
+        lower, upper: joint position limits, six each (rad).
+
+    Returns:
+        (theta6 target in rad, +1 or -1 for joint 5's direction) or None.
+    """
+    phi = math.atan2(w_tilt[0], w_tilt[1])
+    k_lo = math.ceil((lower[5] - phi) / math.pi - 1e-12)
+    k_hi = math.floor((upper[5] - phi) / math.pi + 1e-12)
+    best = None
+    for k in range(k_lo, k_hi + 1):
+        target = phi + k * math.pi
+        d = target - theta6
+        theta4_new = theta4 - d
+        if theta4_new < lower[3] - 1e-12 or theta4_new > upper[3] + 1e-12:
+            continue
+        direction = 1 if k % 2 == 0 else -1
+        if direction > 0 and theta5 >= upper[4]:
+            continue
+        if direction < 0 and theta5 <= lower[4]:
+            continue
+        key = (round(abs(d), 9), -direction)
+        if best is None or key < best[0]:
+            best = (key, target, direction)
+    if best is None:
+        return None
+    return best[1], best[2]
+
+
+@dataclasses.dataclass(frozen=True)
+class StepParameters:
+    """Numbers one control step needs (validated by the controller's constructor).
+
+    Attributes:
+        method: "resolved_rate" or "coordinated".
+        dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
+        coordination_band: delta5 of eq. 14 (rad).
+        rate_limits: M_i, six (rad/s).
+        lower, upper: joint position limits, six each (rad).
+        period: control period h (s).
+        integrator: "ab2" or "euler": the scheme that will integrate the rates,
+            so the coordinated move lands on its target without overshoot.
+            "euler" is exact for any integrator that holds the rate over the period.
+        arm_singular_threshold: elbow-singularity filter threshold (m/rad).
+        arm_max_damping: the filter's damping at a zero singular value (m/rad).
+    """
+
+    method: str
+    dead_band: float
+    coordination_band: float
+    rate_limits: tuple
+    lower: tuple
+    upper: tuple
+    period: float
+    integrator: str = "euler"
+    arm_singular_threshold: float = 0.02
+    arm_max_damping: float = 0.02
+
+    @staticmethod
+    def paper(method="coordinated", integrator="ab2"):
+        """The paper's set-up: eta = 1e-5, delta5 = 0.01 deg, M = 0.5 rad/s, h = 1/32 s."""
+        deg = math.pi / 180.0
+        return StepParameters(
+            method=method, dead_band=1e-5, coordination_band=0.01 * deg,
+            rate_limits=(0.5,) * 6,
+            lower=tuple(x * deg for x in (-160, -135, -150, -270, -95, -270)),
+            upper=tuple(x * deg for x in (160, 135, 150, 270, 95, 270)),
+            period=1.0 / 32.0, integrator=integrator)
+
+
+@dataclasses.dataclass
+class StepMemory:
+    """What a step remembers of earlier steps (the controller's discrete state).
+
+    Attributes:
+        clean_rates: the rates the integrator's history holds once the
+            cancellation terms are taken out (rad/s, six).
+        pending: AB2 history to cancel at the next step (rad/s, six).
+        started: False before the first step (the integrator's first step is Euler).
+    """
+
+    clean_rates: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    started: bool = False
+
+
+@dataclasses.dataclass
+class StepResult:
+    """One step's outputs and the memory for the next one."""
+
+    rates: np.ndarray
+    mode: int
+    scale: float
+    status: int
+    fault: int
+    memory: StepMemory
+
+
+def _predicted_step(rate, clean_prev, h, ab2, started):
+    """Displacement (rad) the integrator will make with ``rate`` this step."""
+    if ab2 and started:
+        return h * (1.5 * rate - 0.5 * clean_prev)
+    return h * rate
+
+
+def _rate_for_step(displacement, clean_prev, h, ab2, started):
+    """The rate that makes the integrator move exactly ``displacement`` this step."""
+    if ab2 and started:
+        return (displacement / h + 0.5 * clean_prev) / 1.5
+    return displacement / h
+
+
+def solve_step(q, twist, p, memory):
+    """One control update: joint rates for the commanded hand twist at ``q``.
+
+    Args:
+        q: joint positions (rad, six).
+        twist: commanded hand twist [wx, wy, wz, vx, vy, vz] in hand axes.
+        p: :class:`StepParameters`.
+        memory: :class:`StepMemory` from the previous step.
+
+    Returns:
+        :class:`StepResult`.
+
+    Behaviour, in order:
+    1. A NaN or infinite input: zero rates, a fault code, the memory cleared (a
+       joint commanded exactly zero is held by the integrator).
+    2. A zero twist: zero rates (status hold).
+    3. Joints 1-3 from the linear command (:func:`arm_rates`), w456 = w_c - w123
+       (eq. 2), joints 4-6 from eqs. 3-6.
+    4. Method "coordinated" and |theta5| < delta5 with a tilt command not yet
+       aligned: joints 4 and 6 at their maximum common rate, equal and opposite,
+       every other joint still, the last step sized to land on the target.
+    5. Otherwise all six rates scaled together to the limits (eq. 13).
+    With integrator "ab2", a decaying term (1/3 of the previous one each step)
+    cancels the predictor's memory of the rates on entering and leaving the
+    coordinated move, so the joints move exactly as the step intends.
+    """
+    q = np.asarray(q, dtype=float)
+    twist = np.asarray(twist, dtype=float)
+    limits = np.asarray(p.rate_limits, dtype=float)
+    h = p.period
+    ab2 = p.integrator == "ab2"
+    if not np.all(np.isfinite(twist)):
+        return _held(FAULT_TWIST_NOT_FINITE, memory, 0)
+    if not np.all(np.isfinite(q)):
+        return _held(FAULT_POSITIONS_NOT_FINITE, memory, 0)
+    if not np.any(twist):
+        return _held(FAULT_NONE, memory, STATUS_HOLD)
+
+    status = 0
+    w_c, v_H = twist[:3], twist[3:]
+    R_BH = kinematics.hand_rotation(q)
+    u = np.zeros(6)
+    u[:3], damped = arm_rates(R_BH @ v_H, q, p.arm_singular_threshold,
+                              p.arm_max_damping)
+    if damped:
+        status |= STATUS_ARM_DAMPED
+    w123 = kinematics.arm_angular_jacobian_hand(q) @ u[:3]
+    w456 = w_c - w123  # eq. 2
+
+    tail = memory.pending / 3.0 if ab2 else np.zeros(6)
+    tail[np.abs(tail) < TAIL_CUTOFF] = 0.0
+
+    theta4, theta5, theta6 = q[3], q[4], q[5]
+    tilt = math.hypot(w456[0], w456[1])
+    if (p.method == "coordinated" and abs(theta5) < p.coordination_band
+            and tilt > TILT_TOLERANCE):
+        found = coordination_target(theta4, theta5, theta6, w456[:2], p.lower, p.upper)
+        if found is None:
+            return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
+        target, _ = found
+        d = target - theta6
+        if abs(d) > ALIGN_TOLERANCE:
+            return _coordinated(d, memory, tail, limits, h, ab2, status)
+
+    u[3:], banded = wrist_rates(w456, theta5, theta6, p.dead_band)
+    if banded:
+        status |= STATUS_DEAD_BAND
+    headroom = np.maximum(limits - np.abs(tail), 0.0)
+    u, G = scale_to_limits(u, headroom)
+    rates = u + tail
+    if np.any(tail):
+        status |= STATUS_SETTLING
+    new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
+    return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
+
+
+def _held(fault, memory, status, mode=MODE_RESOLVED_RATE):
+    """Zero rates: every joint held (the integrator clears a held joint's history)."""
+    new_memory = StepMemory(started=memory.started)
+    return StepResult(np.zeros(6), mode, 0.0 if status != STATUS_HOLD else 1.0,
+                      status, fault, new_memory)
+
+
+def _coordinated(d, memory, tail, limits, h, ab2, status):
+    """Joints 4 and 6 equal and opposite toward joint 6's target, others held."""
+    started = memory.started
+    entering = ab2 and started and (np.any(memory.clean_rates[[0, 1, 2, 4]])
+                                    or memory.clean_rates[3] != -memory.clean_rates[5])
+    clean_prev6 = memory.clean_rates[5]
+    if entering:
+        # Start the counter-rotation from a clean history: cancel what came before.
+        tail = memory.pending / 3.0 + memory.clean_rates / 3.0
+        clean_prev6 = 0.0
+    tail[[0, 1, 2, 4]] = 0.0  # those joints output exactly zero: held
+    r_max = max(0.0, min(limits[3] - abs(tail[3]), limits[5] - abs(tail[5])))
+    direction = 1.0 if d > 0 else -1.0
+    full = _predicted_step(direction * r_max, clean_prev6, h, ab2, started)
+    landing = abs(full) >= abs(d)
+    if landing:
+        u6 = _rate_for_step(d, clean_prev6, h, ab2, started)
+        u6 = float(np.clip(u6, -r_max, r_max))
+    else:
+        u6 = direction * r_max
+    u = np.zeros(6)
+    u[3], u[5] = -u6, u6
+    rates = u + tail
+    if np.any(tail):
+        status |= STATUS_SETTLING
+    if landing and ab2:
+        # Next step starts from a clean history: cancel this one's rates.
+        new_memory = StepMemory(clean_rates=np.zeros(6), pending=rates.copy(),
+                                started=True)
+    else:
+        new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
+    return StepResult(rates, MODE_COORDINATED, 0.0, status, FAULT_NONE, new_memory)

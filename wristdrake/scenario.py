@@ -1,0 +1,227 @@
+"""Scenario files: one maneuver of the arm, loaded from YAML into dataclasses.
+
+Every field is optional; the defaults are the paper's basic maneuver with the
+coordinated wrist movement. A malformed or out-of-range file raises
+:class:`ScenarioError` (a ``ValueError``) whose message names the field.
+"""
+
+import dataclasses
+import math
+import typing
+from pathlib import Path
+
+import yaml  # noqa: F401  (pydrake.common.yaml uses PyYAML; imported for its errors)
+
+from pydrake.common.yaml import yaml_load_typed
+
+from wristdrake import controller as ctl
+from wristdrake.integrator import SCHEMES
+
+DEG = math.pi / 180.0
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names the field and the value."""
+
+
+@dataclasses.dataclass
+class CommandSegment:
+    """A constant hand twist from ``start`` until the next segment starts."""
+
+    start: float = 0.0  # s
+    twist: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0] * 6)  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
+
+
+@dataclasses.dataclass
+class ControllerScenario:
+    """The controller block of a scenario (see :class:`wristdrake.controller.ControllerConfig`)."""
+
+    method: str = "coordinated"  # resolved_rate | coordinated
+    dead_band: float = 1e-5  # eta of eq. 6, in (0, 1)
+    coordination_band_deg: float = 0.01  # delta5 of eq. 14 (deg)
+    rate_limits: typing.Optional[list[float]] = None  # rad/s, six; None: the model's
+    period: float = 1.0 / 32.0  # s
+    arm_singular_threshold: float = 0.02  # m/rad, elbow-singularity filter
+    arm_max_damping: float = 0.02  # m/rad
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One maneuver: initial pose, operator command, controller and integrator."""
+
+    name: str = ""  # free text, shown in reports
+    duration: float = 8.0  # s
+    initial_positions_deg: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0] * 6)  # deg, joints 1-6
+    command: list[CommandSegment] = dataclasses.field(
+        default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])])
+    controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
+    integrator: str = "ab2"  # ab2 | euler
+    position_limits_deg: dict[int, list[float]] = dataclasses.field(
+        default_factory=dict)  # joint number (1-6) -> [lower, upper] deg; overrides the model
+    model: str = "package://wristdrake/arm.sdf"  # URL or file path of the arm model
+
+    @property
+    def initial_positions(self):
+        """q_0 in radians."""
+        return [x * DEG for x in self.initial_positions_deg]
+
+    def command_segments(self):
+        """[(start s, twist)] for :class:`wristdrake.systems.TwistSchedule`."""
+        return [(seg.start, list(seg.twist)) for seg in self.command]
+
+
+def load_scenario(path=None, *, text=None):
+    """Load and check a scenario from a YAML file (or from ``text``).
+
+    Raises:
+        ScenarioError: naming the field that is missing, unknown, malformed or
+            out of range.
+    """
+    if text is None:
+        p = Path(path)
+        if not p.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        text = p.read_text()
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(f"scenario is not valid YAML{where}: "
+                            f"{getattr(e, 'problem', None) or e}") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
+    _check_shapes(raw)
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as e:  # Drake's loader raises RuntimeError/ValueError/TypeError
+        raise ScenarioError(f"scenario: {_first_line(e)}") from None
+    check_scenario(scenario)
+    return scenario
+
+
+def _first_line(e):
+    s = str(e).strip()
+    return s.splitlines()[0] if s else type(e).__name__
+
+
+def _check_shapes(raw):
+    """Structural checks before the typed load, so errors name the field."""
+    known = {f.name for f in dataclasses.fields(Scenario)}
+    for key in raw:
+        if key not in known:
+            raise ScenarioError(f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}")
+    cmd = raw.get("command")
+    if cmd is not None:
+        if not isinstance(cmd, list):
+            raise ScenarioError("command must be a list of {start, twist} segments")
+        for i, seg in enumerate(cmd):
+            if not isinstance(seg, dict):
+                raise ScenarioError(f"command[{i}] must be a mapping with start and twist")
+            for key in seg:
+                if key not in ("start", "twist"):
+                    raise ScenarioError(f"command[{i}] has unknown field {key!r}")
+            if "twist" in seg:
+                _check_number_list(f"command[{i}].twist", seg["twist"], 6)
+            if "start" in seg and not _is_number(seg["start"]):
+                raise ScenarioError(f"command[{i}].start must be a number, got {seg['start']!r}")
+    c = raw.get("controller")
+    if c is not None:
+        if not isinstance(c, dict):
+            raise ScenarioError("controller must be a mapping of fields")
+        cknown = {f.name for f in dataclasses.fields(ControllerScenario)}
+        for key, value in c.items():
+            if key not in cknown:
+                raise ScenarioError(
+                    f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}")
+            if key == "rate_limits" and value is not None:
+                _check_number_list("controller.rate_limits", value, 6)
+            elif key not in ("method", "rate_limits") and not _is_number(value):
+                raise ScenarioError(f"controller.{key} must be a number, got {value!r}")
+    if "initial_positions_deg" in raw:
+        _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
+    for key in ("duration",):
+        if key in raw and not _is_number(raw[key]):
+            raise ScenarioError(f"{key} must be a number, got {raw[key]!r}")
+    for key in ("integrator", "model", "name"):
+        if key in raw and not isinstance(raw[key], str):
+            raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
+    limits = raw.get("position_limits_deg")
+    if limits is not None:
+        if not isinstance(limits, dict):
+            raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        for key, value in limits.items():
+            if not (isinstance(key, int) and 1 <= key <= 6):
+                raise ScenarioError(
+                    f"position_limits_deg: joint {key!r} is not a joint number 1-6")
+            _check_number_list(f"position_limits_deg.{key}", value, 2)
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_number_list(name, value, n):
+    if not isinstance(value, list):
+        raise ScenarioError(f"{name} must be a list of {n} numbers, got {value!r}")
+    if len(value) != n:
+        raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
+    for i, x in enumerate(value):
+        if not _is_number(x) or not math.isfinite(x):
+            raise ScenarioError(f"{name}[{i}] must be a finite number, got {x!r}")
+
+
+def check_scenario(s):
+    """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
+    if not (math.isfinite(s.duration) and s.duration > 0):
+        raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
+    if s.integrator not in SCHEMES:
+        raise ScenarioError(f"integrator must be one of {', '.join(SCHEMES)}; got {s.integrator!r}")
+    if not s.command:
+        raise ScenarioError("command must have at least one segment")
+    starts = [seg.start for seg in s.command]
+    for i, t in enumerate(starts):
+        if not (math.isfinite(t) and t >= 0):
+            raise ScenarioError(f"command[{i}].start must be >= 0 s, got {t!r}")
+        if i and t < starts[i - 1]:
+            raise ScenarioError(f"command[{i}].start {t!r} is before command[{i - 1}].start")
+    for i, seg in enumerate(s.command):
+        if len(seg.twist) != 6 or not all(math.isfinite(x) for x in seg.twist):
+            raise ScenarioError(f"command[{i}].twist must be 6 finite numbers, got {seg.twist!r}")
+    for key, (lo, hi) in s.position_limits_deg.items():
+        if not lo < hi:
+            raise ScenarioError(
+                f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}")
+    try:
+        controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
+    except ValueError as e:
+        raise ScenarioError(f"controller: {e}") from None
+
+
+def controller_config(s, *, lower, upper, rate_limits):
+    """The :class:`~wristdrake.controller.ControllerConfig` of scenario ``s``.
+
+    ``lower``, ``upper`` (rad) and ``rate_limits`` (rad/s) are the model's; the
+    scenario's overrides win.
+    """
+    c = s.controller
+    return ctl.ControllerConfig(
+        method=c.method, dead_band=c.dead_band,
+        coordination_band=c.coordination_band_deg * DEG,
+        rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
+        position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
+        integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
+        arm_max_damping=c.arm_max_damping)
+
+
+def apply_limit_overrides(s, lower, upper):
+    """The model's limits (rad) with the scenario's ``position_limits_deg`` applied."""
+    lower, upper = list(lower), list(upper)
+    for key, (lo, hi) in s.position_limits_deg.items():
+        lower[int(key) - 1] = lo * DEG
+        upper[int(key) - 1] = hi * DEG
+    return lower, upper

@@ -1,0 +1,305 @@
+"""Diagram factories and the scenario runner.
+
+- :func:`add_wrist_controller`: the controller alone, wired to a user's plant.
+- :func:`make_simulation`: command schedule + controller + integrator + plant +
+  SceneGraph + probe tip + loggers (and Meshcat when one is passed), from a scenario.
+- :func:`simulate`: runs a scenario and returns a :class:`RunLog`.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from wristdrake import arm
+from wristdrake import scenario as scen
+from wristdrake.controller import WristRateController
+from wristdrake.integrator import JointRateIntegrator
+from wristdrake.resolved_rate import MODE_NAMES
+from wristdrake.systems import ProbeTipPosition, TwistSchedule
+
+LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
+               "v6", "tip_x", "tip_y", "tip_z", "mode", "scale")
+
+
+@dataclasses.dataclass
+class Simulation:
+    """A built simulation diagram and handles to its parts (named as in the diagram)."""
+
+    diagram: object
+    plant: object
+    arm: arm.ArmHandles
+    scene_graph: object
+    command: TwistSchedule
+    controller: WristRateController
+    integrator: JointRateIntegrator
+    loggers: dict
+    scenario: scen.Scenario
+    lower: np.ndarray
+    upper: np.ndarray
+    meshcat: object = None
+    visualizer: object = None
+
+
+@dataclasses.dataclass
+class RunLog:
+    """One row per control step, t = 0, h, 2h, ... duration (SI units).
+
+    Attributes:
+        t: times (s), shape (N,).
+        q: joint positions (rad), (N, 6), at t.
+        v: joint rates the controller computed at t from q (rad/s), (N, 6).
+        tip: probe tip in base coordinates (m), (N, 3), at q.
+        mode: 0 resolved rate, 1 coordinated, (N,).
+        scale: the factor G, (N,).
+        status: status bits, (N,).
+        fault: fault codes, (N,).
+        scenario: the scenario that ran.
+        lower, upper: the joint position limits in force (rad).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tip: np.ndarray
+    mode: np.ndarray
+    scale: np.ndarray
+    status: np.ndarray
+    fault: np.ndarray
+    scenario: scen.Scenario
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def rate_limits(self):
+        """The controller's rate limits (rad/s)."""
+        return np.asarray(self.scenario.controller.rate_limits, dtype=float)
+
+    def table(self):
+        """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
+        return np.column_stack([self.t, self.q, self.v, self.tip, self.mode, self.scale])
+
+    def write_csv(self, path):
+        """Write ``log.csv``: header :data:`LOG_COLUMNS`, one row per step."""
+        rows = self.table()
+        with open(path, "w") as f:
+            f.write(",".join(LOG_COLUMNS) + "\n")
+            for row in rows:
+                f.write(",".join(_fmt(x) for x in row[:16]))
+                f.write(f",{int(row[16])},{_fmt(row[17])}\n")
+
+    def mode_names(self):
+        """The mode of each row as text."""
+        return [MODE_NAMES[int(m)] for m in self.mode]
+
+
+def _fmt(x):
+    return repr(float(x))
+
+
+def read_csv(path):
+    """Read a ``log.csv`` written by :meth:`RunLog.write_csv` into a dict of arrays."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
+                         positions_source=None, name="controller"):
+    """Add a :class:`WristRateController` for the arm ``handles`` in a user's diagram.
+
+    The controller reads the arm's six joint angles; by default they are taken
+    from ``plant``'s state output through a selector of the arm's joints, so it
+    works with a plant that holds more than the arm. Its ``joint_rates`` output
+    is the user's to connect (to an integrator, a velocity servo, ...).
+
+    Args:
+        builder: a DiagramBuilder that holds ``plant``.
+        plant: a finalized MultibodyPlant that holds the arm.
+        handles: the :class:`wristdrake.arm.ArmHandles` from :func:`wristdrake.arm.add_arm`.
+        config: a :class:`wristdrake.controller.ControllerConfig`.
+        twist_source: an output port of size 6 to connect to ``commanded_twist``.
+        positions_source: an output port of size 6 to connect to
+            ``joint_positions`` instead of the plant's state.
+        name: the controller's name in the diagram.
+
+    Returns:
+        The controller system.
+
+    Raises:
+        ValueError: a source port of the wrong size.
+    """
+    controller = builder.AddNamedSystem(name, WristRateController(config))
+    if twist_source is not None:
+        _check_port_size("twist_source", twist_source, 6)
+        builder.Connect(twist_source, controller.get_input_port(0))
+    if positions_source is None:
+        from pydrake.systems.primitives import MatrixGain
+        nx = plant.num_multibody_states()
+        selector = np.zeros((6, nx))
+        for i, joint in enumerate(handles.joints):
+            selector[i, joint.position_start()] = 1.0
+        gain = builder.AddNamedSystem(f"{name}_joint_selector", MatrixGain(selector))
+        builder.Connect(plant.get_state_output_port(), gain.get_input_port())
+        positions_source = gain.get_output_port()
+    _check_port_size("positions_source", positions_source, 6)
+    builder.Connect(positions_source, controller.GetInputPort("joint_positions"))
+    return controller
+
+
+def _check_port_size(name, port, size):
+    if port.size() != size:
+        raise ValueError(f"{name} must be a port of size {size}, got size {port.size()} "
+                         f"({port.get_name()!r})")
+
+
+def make_simulation(scenario, meshcat=None, *, log=True):
+    """Build the simulation diagram of ``scenario``.
+
+    Systems (by name): ``command`` (:class:`TwistSchedule`), ``controller``
+    (:class:`WristRateController`), ``integrator`` (:class:`JointRateIntegrator`),
+    ``plant`` (MultibodyPlant of the arm, discrete at the control period, gravity
+    off: it supplies the kinematics and geometry, its own state is not used),
+    ``scene_graph``, ``to_pose`` (joint positions to geometry poses),
+    ``probe_tip`` (:class:`ProbeTipPosition`) and, with ``log``, VectorLogSinks
+    ``log_q``, ``log_rates``, ``log_tip``, ``log_mode``, ``log_scale``,
+    ``log_status`` and ``log_fault`` sampling at the control period.
+
+    Args:
+        scenario: a :class:`wristdrake.scenario.Scenario`.
+        meshcat: a pydrake Meshcat; when given, a MeshcatVisualizer is added.
+        log: add the loggers.
+
+    Returns:
+        :class:`Simulation`.
+
+    Raises:
+        ValueError (:class:`wristdrake.scenario.ScenarioError`): the scenario or
+            model does not fit (named in the message).
+    """
+    scen.check_scenario(scenario)
+    period = scenario.controller.period
+    builder = DiagramBuilder()
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    plant = builder.AddNamedSystem("plant", MultibodyPlant(period))
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    try:
+        handles = arm.add_arm(plant, url=scenario.model)
+    except ValueError as e:
+        raise scen.ScenarioError(f"model: {e}") from None
+    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    plant.Finalize()
+    builder.Connect(scene_graph.get_query_output_port(),
+                    plant.get_geometry_query_input_port())
+
+    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
+    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
+    lower, upper = np.array(lower), np.array(upper)
+    try:
+        config = scen.controller_config(scenario, lower=lower, upper=upper,
+                                        rate_limits=model_rates)
+    except ValueError as e:
+        raise scen.ScenarioError(f"controller: {e}") from None
+    scenario.controller.rate_limits = list(config.rate_limits)
+    q0 = np.array(scenario.initial_positions)
+    for i in range(6):
+        if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
+            raise scen.ScenarioError(
+                f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
+                f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "
+                f"deg of joint {i + 1}")
+    q0 = np.clip(q0, lower, upper)
+
+    command = builder.AddNamedSystem("command", TwistSchedule(scenario.command_segments()))
+    controller = builder.AddNamedSystem("controller", WristRateController(config))
+    integrator = builder.AddNamedSystem("integrator", JointRateIntegrator(
+        period=period, scheme=scenario.integrator, lower=lower, upper=upper,
+        initial_positions=q0))
+    builder.Connect(command.get_output_port(), controller.GetInputPort("commanded_twist"))
+    builder.Connect(integrator.get_output_port(), controller.GetInputPort("joint_positions"))
+    builder.Connect(controller.GetOutputPort("joint_rates"), integrator.get_input_port())
+
+    to_pose = builder.AddNamedSystem("to_pose", MultibodyPositionToGeometryPose(plant))
+    builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(),
+                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    tip = builder.AddNamedSystem("probe_tip", ProbeTipPosition(plant, handles))
+    builder.Connect(integrator.get_output_port(), tip.get_input_port())
+
+    loggers = {}
+    if log:
+        for key, port in (("q", integrator.get_output_port()),
+                          ("rates", controller.GetOutputPort("joint_rates")),
+                          ("tip", tip.get_output_port()),
+                          ("mode", controller.GetOutputPort("mode")),
+                          ("scale", controller.GetOutputPort("scale")),
+                          ("status", controller.GetOutputPort("status")),
+                          ("fault", controller.GetOutputPort("fault"))):
+            sink = LogVectorOutput(port, builder, period)
+            sink.set_name(f"log_{key}")
+            loggers[key] = sink
+
+    visualizer = None
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+
+    diagram = builder.Build()
+    diagram.set_name("wristdrake_simulation")
+    return Simulation(diagram=diagram, plant=plant, arm=handles, scene_graph=scene_graph,
+                      command=command, controller=controller, integrator=integrator,
+                      loggers=loggers, scenario=scenario, lower=lower, upper=upper,
+                      meshcat=meshcat, visualizer=visualizer)
+
+
+def num_steps(scenario):
+    """Control steps in the run: rows are t = 0 ... N h with N h <= duration."""
+    return int(math.floor(scenario.duration / scenario.controller.period + 1e-9))
+
+
+def simulate(scenario, meshcat=None, *, sim=None):
+    """Run ``scenario`` and return its :class:`RunLog`.
+
+    The controller's outputs are discrete state updated at t_k; a log sink
+    sampling at t_k sees them as they were before that update, so the runner
+    simulates one period past the end and pairs q_k with the sample taken at
+    t_{k+1} (the rates computed from q_k). The probe tip is the plant's.
+    """
+    if sim is None:
+        sim = make_simulation(scenario, meshcat)
+    h = scenario.controller.period
+    n = num_steps(scenario)
+    simulator = Simulator(sim.diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo((n + 1) * h)
+    return read_logs(sim, simulator.get_context(), n)
+
+
+def read_logs(sim, root_context, n):
+    """Assemble the :class:`RunLog` of the first ``n + 1`` steps from the loggers."""
+    data = {k: sink.FindLog(root_context).data() for k, sink in sim.loggers.items()}
+    times = sim.loggers["q"].FindLog(root_context).sample_times()
+    if len(times) < n + 2:
+        raise RuntimeError(f"expected {n + 2} log samples, got {len(times)}")
+
+    def ctrl(key):
+        return data[key][:, 1:n + 2].T
+
+    return RunLog(
+        t=times[:n + 1].copy(),
+        q=data["q"][:, :n + 1].T.copy(),
+        v=ctrl("rates").copy(),
+        tip=data["tip"][:, :n + 1].T.copy(),
+        mode=ctrl("mode")[:, 0].copy(),
+        scale=ctrl("scale")[:, 0].copy(),
+        status=ctrl("status")[:, 0].copy(),
+        fault=ctrl("fault")[:, 0].copy(),
+        scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy())
