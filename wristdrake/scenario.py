@@ -58,7 +58,7 @@ class Scenario:
         default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])])
     controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
     integrator: str = "ab2"  # ab2 | euler
-    position_limits_deg: dict[int, list[float]] = dataclasses.field(
+    position_limits_deg: dict[str, list[float]] = dataclasses.field(
         default_factory=dict)  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path of the arm model
 
