@@ -37,8 +37,8 @@ class Simulation:
     plant: object
     arm: arm.ArmHandles
     scene_graph: object
-    command: TwistSchedule
-    controller: WristRateController
+    command: object
+    controller: object
     integrator: JointRateIntegrator
     loggers: dict
     scenario: scen.Scenario
@@ -161,7 +161,7 @@ def _check_port_size(name, port, size):
                          f"({port.get_name()!r})")
 
 
-def make_simulation(scenario, meshcat=None, *, log=True):
+def make_simulation(scenario, meshcat=None, *, log=True, controller=None, command=None):
     """Build the simulation diagram of ``scenario``.
 
     Systems (by name): ``command`` (:class:`TwistSchedule`), ``controller``
@@ -177,6 +177,12 @@ def make_simulation(scenario, meshcat=None, *, log=True):
         scenario: a :class:`wristdrake.scenario.Scenario`.
         meshcat: a pydrake Meshcat; when given, a MeshcatVisualizer is added.
         log: add the loggers.
+        controller: a LeafSystem with the controller's ports (``commanded_twist``
+            and ``joint_positions`` in; ``joint_rates``, ``mode``, ``scale``,
+            ``status`` and ``fault`` out) to use instead of a
+            :class:`WristRateController` built from the scenario (baselines).
+        command: a LeafSystem with a ``commanded_twist`` output (6) to use instead
+            of the scenario's :class:`TwistSchedule` (an operator, say).
 
     Returns:
         :class:`Simulation`.
@@ -218,12 +224,17 @@ def make_simulation(scenario, meshcat=None, *, log=True):
                 f"deg of joint {i + 1}")
     q0 = np.clip(q0, lower, upper)
 
-    command = builder.AddNamedSystem("command", TwistSchedule(scenario.command_segments()))
-    controller = builder.AddNamedSystem("controller", WristRateController(config))
+    if command is None:
+        command = TwistSchedule(scenario.command_segments())
+    command = builder.AddNamedSystem("command", command)
+    if controller is None:
+        controller = WristRateController(config)
+    controller = builder.AddNamedSystem("controller", controller)
     integrator = builder.AddNamedSystem("integrator", JointRateIntegrator(
         period=period, scheme=scenario.integrator, lower=lower, upper=upper,
         initial_positions=q0))
-    builder.Connect(command.get_output_port(), controller.GetInputPort("commanded_twist"))
+    builder.Connect(command.GetOutputPort("commanded_twist"),
+                    controller.GetInputPort("commanded_twist"))
     builder.Connect(integrator.get_output_port(), controller.GetInputPort("joint_positions"))
     builder.Connect(controller.GetOutputPort("joint_rates"), integrator.get_input_port())
 
