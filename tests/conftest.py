@@ -1,0 +1,23 @@
+"""Shared fixtures: the paper's scenarios run once per test session."""
+
+from pathlib import Path
+
+import pytest
+
+from wristdrake import scenario as scen
+from wristdrake import simulation
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture(scope="session")
+def run_example():
+    """run_example("basic_coordinated") -> RunLog of examples/basic_coordinated.yaml (cached)."""
+    cache = {}
+
+    def run(name):
+        if name not in cache:
+            cache[name] = simulation.simulate(scen.load_scenario(EXAMPLES / f"{name}.yaml"))
+        return cache[name]
+
+    return run

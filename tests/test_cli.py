@@ -1,0 +1,58 @@
+"""The wristdrake command line: simulate's outputs and its error reporting."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from wristdrake import cli, simulation
+
+from conftest import EXAMPLES
+
+
+def test_simulate_writes_log_and_metrics(tmp_path, capsys):
+    rc = cli.main(["simulate", str(EXAMPLES / "basic_coordinated.yaml"), "--out",
+                   str(tmp_path / "run")])
+    assert rc == 0
+    header = (tmp_path / "run" / "log.csv").read_text().splitlines()[0]
+    assert header == ("t,q1,q2,q3,q4,q5,q6,v1,v2,v3,v4,v5,v6,tip_x,tip_y,tip_z,mode,scale")
+    log = simulation.read_csv(tmp_path / "run" / "log.csv")
+    # One row per control step including t = 0: 8 s at 1/32 s is 257 rows.
+    assert len(log["t"]) == 257
+    np.testing.assert_allclose(log["t"], np.arange(257) / 32)
+    # Row 0: the zero pose and the first rates (eq. 14: coordinated, 4 and 6 at -/+ M).
+    np.testing.assert_allclose([log["tip_x"][0], log["tip_y"][0], log["tip_z"][0]],
+                               [0, 0.152, 1.712])
+    assert log["mode"][0] == 1 and log["v4"][0] == -0.5 and log["v6"][0] == 0.5
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    for key in ("path_deviation_m", "lag_s", "max_error_m", "orientation_error_deg",
+                "rate_reversals", "completed"):
+        assert key in metrics
+    assert metrics["path_deviation_m"] < 1e-6 and metrics["completed"] is True
+
+
+@pytest.mark.parametrize("text, field", [
+    ("duration: -1\n", "duration"),
+    ("controller: {dead_band: 2}\n", "dead_band"),
+    ("controller: {method: fast}\n", "method"),
+    ("command: [{start: 0, twist: [1, 2]}]\n", r"command\[0\]\.twist"),
+    ("durration: 8\n", "durration"),
+    ("duration: [8\n", "YAML"),
+    ("initial_positions_deg: [0, 0, 0, 0, 120, 0]\n", r"initial_positions_deg\[4\]"),
+    ("position_limits_deg: {7: [-1, 1]}\n", "position_limits_deg"),
+    ("position_limits_deg: {4: [10, -10]}\n", "position_limits_deg.4"),
+    ("model: /nonexistent/arm.sdf\n", "model"),
+])
+def test_bad_scenario_exits_2_with_one_line(tmp_path, text, field):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "wristdrake.cli", "simulate", str(path),
+                           "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    import re
+    assert re.search(field, lines[0]), lines[0]

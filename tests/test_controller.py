@@ -1,0 +1,85 @@
+"""WristRateController as a Drake system: ports, update, validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+import wristdrake.controller as mut
+from wristdrake import resolved_rate
+
+
+def update(system, twist, q, context=None):
+    context = context or system.CreateDefaultContext()
+    system.GetInputPort("commanded_twist").FixValue(context, twist)
+    system.GetInputPort("joint_positions").FixValue(context, q)
+    state = system.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    return context
+
+
+def test_ports_and_first_update_of_the_basic_maneuver():
+    system = mut.WristRateController(method="resolved_rate")
+    assert [system.get_input_port(i).get_name() for i in range(2)] == [
+        "commanded_twist", "joint_positions"]
+    assert [system.get_output_port(i).get_name() for i in range(5)] == [
+        "joint_rates", "mode", "scale", "status", "fault"]
+    context = update(system, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    # Eqs. 4-6 with eta = 1e-5: theta4_dot = -0.5 / 1e-5, scaled (eq. 13) to the 0.5 rad/s
+    # limit: G = 1e-5; theta6_dot = -theta4_dot.
+    np.testing.assert_allclose(system.GetOutputPort("joint_rates").Eval(context),
+                               [0, 0, 0, -0.5, 0, 0.5])
+    np.testing.assert_allclose(system.GetOutputPort("scale").Eval(context), [1e-5])
+    assert system.GetOutputPort("mode").Eval(context)[0] == resolved_rate.MODE_RESOLVED_RATE
+    assert int(system.GetOutputPort("status").Eval(context)[0]) & resolved_rate.STATUS_DEAD_BAND
+
+
+def test_coordinated_mode_is_reported():
+    system = mut.WristRateController(method="coordinated")
+    context = update(system, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    assert system.GetOutputPort("mode").Eval(context)[0] == resolved_rate.MODE_COORDINATED
+    np.testing.assert_allclose(system.GetOutputPort("joint_rates").Eval(context),
+                               [0, 0, 0, -0.5, 0, 0.5])
+
+
+def test_outputs_hold_between_updates():
+    # The rates are discrete state: changing the inputs without an update changes nothing.
+    system = mut.WristRateController(method="resolved_rate")
+    context = update(system, [0.0, 0.2, 0, 0, 0, 0], np.radians([0, 20, 40, 0, 30, 0]))
+    before = system.GetOutputPort("joint_rates").Eval(context).copy()
+    system.GetInputPort("commanded_twist").FixValue(context, [0.0, -0.4, 0, 0, 0, 0])
+    np.testing.assert_array_equal(system.GetOutputPort("joint_rates").Eval(context), before)
+
+
+def test_period_sets_the_update_event():
+    system = mut.WristRateController(period=0.001)
+    attr = system.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert attr.period_sec() == 0.001 and attr.offset_sec() == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(method="pinv"), "method"),
+    (dict(dead_band=0.0), "dead_band"),
+    (dict(dead_band=1.0), "dead_band"),
+    (dict(dead_band=float("nan")), "dead_band"),
+    (dict(coordination_band=-1e-4), "coordination_band"),
+    (dict(rate_limits=(0.5,) * 5), "rate_limits"),
+    (dict(rate_limits=(0.5, 0.5, 0.0, 0.5, 0.5, 0.5)), r"rate_limits\[2\]"),
+    (dict(rate_limits=(0.5, 0.5, -1, 0.5, 0.5, 0.5)), r"rate_limits\[2\]"),
+    (dict(period=0.0), "period"),
+    (dict(period=-0.1), "period"),
+    (dict(integrator="rk4"), "integrator"),
+    (dict(position_lower=(0,) * 6, position_upper=(0,) * 6), "joint 1"),
+    (dict(arm_singular_threshold=0), "arm_singular_threshold"),
+])
+def test_bad_parameters_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        mut.WristRateController(**kwargs)
+
+
+def test_config_defaults_are_the_papers():
+    c = mut.ControllerConfig()
+    assert c.dead_band == 1e-5
+    assert c.coordination_band == pytest.approx(math.radians(0.01))
+    assert c.rate_limits == (0.5,) * 6
+    assert c.period == 1 / 32

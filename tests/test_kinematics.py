@@ -1,0 +1,74 @@
+"""The closed-form kinematics against the MultibodyPlant of models/arm.sdf."""
+
+import numpy as np
+import pytest
+
+import wristdrake.kinematics as mut
+from wristdrake import arm
+
+
+@pytest.fixture(scope="module")
+def plant_kinematics():
+    plant, handles = arm.make_arm_plant()
+    return arm.PlantKinematics(plant, handles)
+
+
+def random_configurations(n, seed=0):
+    lower, upper = np.radians([-160, -135, -150, -270, -95, -270]), np.radians(
+        [160, 135, 150, 270, 95, 270])
+    rng = np.random.default_rng(seed)
+    return lower + (upper - lower) * rng.random((n, 6))
+
+
+def test_zero_pose_matches_paper():
+    # PAPER.md conventions: wrist centre (0, 0.152, 1.524) m, probe tip (0, 0.152, 1.712) m,
+    # hand frame aligned with the base frame.
+    q = np.zeros(6)
+    np.testing.assert_allclose(mut.wrist_centre_position(q), [0, 0.152, 1.524], atol=1e-12)
+    np.testing.assert_allclose(mut.probe_tip_position(q), [0, 0.152, 1.712], atol=1e-12)
+    np.testing.assert_allclose(mut.hand_rotation(q), np.eye(3), atol=1e-12)
+
+
+def test_probe_tip_closed_form_matches_plant(plant_kinematics):
+    # Appendix eq. A1, q0 = P06 + L q6, against Drake's CalcPointsPositions at 200 poses.
+    for q in random_configurations(200):
+        np.testing.assert_allclose(plant_kinematics.probe_tip_position(q),
+                                   mut.probe_tip_position(q), atol=1e-12)
+
+
+def test_hand_pose_matches_plant(plant_kinematics):
+    for q in random_configurations(100, seed=1):
+        X = plant_kinematics.hand_pose(q)
+        np.testing.assert_allclose(X.rotation().matrix(), mut.hand_rotation(q), atol=1e-12)
+        np.testing.assert_allclose(X.translation(), mut.wrist_centre_position(q), atol=1e-12)
+
+
+def test_hand_jacobian_matches_plant(plant_kinematics):
+    # The closed-form 6x6 hand Jacobian (hand axes) against CalcJacobianSpatialVelocity.
+    for q in random_configurations(100, seed=2):
+        np.testing.assert_allclose(plant_kinematics.hand_jacobian(q), mut.hand_jacobian(q),
+                                   atol=1e-12)
+
+
+def test_wrist_jacobian_by_finite_differences():
+    # Independent check of J_BW: central differences of the wrist-centre position.
+    q = np.radians([20, 35, -50, 10, 40, -30])
+    J = mut.wrist_centre_jacobian(q)
+    eps = 1e-6
+    for i in range(3):
+        dq = np.zeros(6)
+        dq[i] = eps
+        column = (mut.wrist_centre_position(q + dq) - mut.wrist_centre_position(q - dq)) / (2 * eps)
+        np.testing.assert_allclose(J[:, i], column, atol=1e-8)
+
+
+def test_elbow_singularity_loses_the_radial_direction():
+    # theta3 = 0: the arm is straight, the wrist cannot move along it (ref. 3 of the paper).
+    q = np.radians([0, 30, 0, 0, 20, 0])
+    J = mut.wrist_centre_jacobian(q)
+    along_arm = mut.wrist_centre_position(q) - np.array([0, 0.152, 0.66])
+    along_arm /= np.linalg.norm(along_arm)
+    # Shoulder and elbow both move the wrist across the arm, never along it ...
+    np.testing.assert_allclose(along_arm @ J[:, 1:3], np.zeros(2), atol=1e-12)
+    # ... so the 3x3 wrist-centre Jacobian is rank 2 there.
+    assert np.linalg.svd(J, compute_uv=False)[-1] < 1e-12
