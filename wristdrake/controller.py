@@ -36,6 +36,12 @@ class ControllerConfig:
             overshoot ("euler" also fits any integrator that holds the rate).
         arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
         arm_max_damping: the filter's damping at a zero singular value (in m/rad).
+        limit_aware: besides the hard stop at the joint-angle limits, never
+            command a joint outward at its limit and slow the whole resolved-rate
+            command uniformly as a joint approaches its limit, so the hand keeps
+            the commanded direction and stops rather than moving wrongly
+            (:func:`wristdrake.resolved_rate.limit_scale`). Off by default (the
+            paper's behaviour).
     """
 
     method: str = "coordinated"
@@ -48,6 +54,7 @@ class ControllerConfig:
     integrator: str = "euler"
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
+    limit_aware: bool = False
 
     def __post_init__(self):
         _check_choice("method", self.method, METHODS)
@@ -60,6 +67,8 @@ class ControllerConfig:
         _check_positive("period", self.period)
         _check_positive("arm_singular_threshold", self.arm_singular_threshold)
         _check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True)
+        if not isinstance(self.limit_aware, (bool, np.bool_)):
+            raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
         rates = _check_six("rate_limits", self.rate_limits)
         for i, m in enumerate(rates):
             if not m > 0.0:
@@ -83,7 +92,8 @@ class ControllerConfig:
             lower=self.position_lower, upper=self.position_upper, period=self.period,
             integrator=self.integrator,
             arm_singular_threshold=self.arm_singular_threshold,
-            arm_max_damping=self.arm_max_damping)
+            arm_max_damping=self.arm_max_damping,
+            limit_aware=bool(self.limit_aware))
 
 
 def _is_number(x):

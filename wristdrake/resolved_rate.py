@@ -38,22 +38,26 @@ STATUS_ARM_DAMPED = 2  # elbow-singularity filter changed joints 1-3
 STATUS_SETTLING = 4  # AB2 history cancellation after/before a coordinated move
 STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
 STATUS_HOLD = 16  # zero command: every joint held
+STATUS_LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
 STATUS_NAMES = {
     STATUS_DEAD_BAND: "dead_band",
     STATUS_ARM_DAMPED: "arm_damped",
     STATUS_SETTLING: "settling",
     STATUS_BLOCKED: "blocked",
     STATUS_HOLD: "hold",
+    STATUS_LIMIT_SLOWED: "limit_slowed",
 }
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
 FAULT_NONE = 0
 FAULT_TWIST_NOT_FINITE = 1
 FAULT_POSITIONS_NOT_FINITE = 2
+FAULT_RATES_NOT_FINITE = 3
 FAULT_NAMES = {
     FAULT_NONE: "none",
     FAULT_TWIST_NOT_FINITE: "commanded_twist has a NaN or infinite component",
     FAULT_POSITIONS_NOT_FINITE: "joint_positions has a NaN or infinite component",
+    FAULT_RATES_NOT_FINITE: "the rates could not be computed as finite numbers",
 }
 
 # Below this |(w456_x, w456_y)| (rad/s) a command has no tilt part to align with.
@@ -62,6 +66,9 @@ TILT_TOLERANCE = 1e-9
 ALIGN_TOLERANCE = 1e-9
 # AB2 cancellation terms below this (rad/s) are dropped.
 TAIL_CUTOFF = 1e-12
+# limit_aware: a joint moving toward a limit covers at most this fraction of its
+# remaining distance in one step, so it slows geometrically and never reaches it.
+LIMIT_STEP_FRACTION = 0.25
 
 
 def wrist_rates(w456, theta5, theta6, dead_band):
@@ -193,6 +200,9 @@ class StepParameters:
             "euler" is exact for any integrator that holds the rate over the period.
         arm_singular_threshold: elbow-singularity filter threshold (m/rad).
         arm_max_damping: the filter's damping at a zero singular value (m/rad).
+        limit_aware: slow the whole resolved-rate command uniformly near a
+            joint-angle limit (see :func:`limit_scale`); False is the paper's
+            hard stop only.
     """
 
     method: str
@@ -205,6 +215,7 @@ class StepParameters:
     integrator: str = "euler"
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
+    limit_aware: bool = False
 
     @staticmethod
     def paper(method="coordinated", integrator="ab2"):
@@ -285,9 +296,28 @@ def solve_step(q, twist, p, memory):
     With integrator "ab2", a decaying term (1/3 of the previous one each step)
     cancels the predictor's memory of the rates on entering and leaving the
     coordinated move, so the joints move exactly as the step intends.
+    With ``p.limit_aware``, step 5 is followed by :func:`limit_scale`.
+
+    A finite command so large that the rates overflow (say 1e308) is solved
+    again divided by its largest component (every equation is linear in the
+    twist), and ``scale`` reports G relative to the command as sent: a command
+    far beyond the limits is scaled, never passed through.
     """
     q = np.asarray(q, dtype=float)
     twist = np.asarray(twist, dtype=float)
+    out = _solve_step(q, twist, p, memory)
+    if out.fault != FAULT_NONE or np.all(np.isfinite(out.rates)):
+        return out
+    peak = float(np.max(np.abs(twist)))
+    out = _solve_step(q, twist / peak, p, memory)
+    if not np.all(np.isfinite(out.rates)):
+        return _held(FAULT_RATES_NOT_FINITE, memory, 0)
+    out.scale = out.scale / peak
+    return out
+
+
+def _solve_step(q, twist, p, memory):
+    """:func:`solve_step` for one twist, without the overflow rescue."""
     limits = np.asarray(p.rate_limits, dtype=float)
     h = p.period
     ab2 = p.integrator == "ab2"
@@ -329,11 +359,63 @@ def solve_step(q, twist, p, memory):
         status |= STATUS_DEAD_BAND
     headroom = np.maximum(limits - np.abs(tail), 0.0)
     u, G = scale_to_limits(u, headroom)
+    if p.limit_aware:
+        G_limit = limit_scale(q, u, tail, memory, p)
+        if G_limit < 1.0:
+            u = u * G_limit
+            G *= G_limit
+            status |= STATUS_LIMIT_SLOWED
     rates = u + tail
     if np.any(tail):
         status |= STATUS_SETTLING
     new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
+
+
+def limit_scale(q, u, tail, memory, p):
+    """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
+
+    Every joint's next displacement, as the integrator will make it with rates
+    ``G_L u + tail`` (AB2 with the previous rates from ``memory``, and also
+    without them, since the integrator drops the history of a joint it clamped),
+    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
+    limit it moves toward. The largest G_L that satisfies every joint scales all
+    six rates together, so the hand keeps the commanded direction and slows down;
+    a joint at its limit with an outward rate gives G_L = 0: the hand stops.
+
+    Args:
+        q: joint positions (rad).
+        u: the scaled rates of step 5 (rad/s).
+        tail: the AB2 cancellation term added to them (rad/s).
+        memory: :class:`StepMemory` of the previous step.
+        p: :class:`StepParameters`.
+
+    Returns:
+        G_L (1.0 when no joint is near a limit in the direction it moves).
+    """
+    h = p.period
+    lower = np.asarray(p.lower, dtype=float)
+    upper = np.asarray(p.upper, dtype=float)
+    room_up = LIMIT_STEP_FRACTION * np.maximum(upper - q, 0.0)
+    room_down = LIMIT_STEP_FRACTION * np.maximum(q - lower, 0.0)
+    G = 1.0
+    for i in range(6):
+        if u[i] == 0.0:
+            continue
+        if (u[i] > 0.0 and q[i] >= upper[i]) or (u[i] < 0.0 and q[i] <= lower[i]):
+            return 0.0
+        previous = [memory.clean_rates[i] + memory.pending[i], 0.0]
+        for prev in previous:
+            if p.integrator == "ab2" and memory.started:
+                a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * prev)
+            else:
+                a, b = h * u[i], h * tail[i]
+            # displacement a G + b within [-room_down, room_up]
+            if a > 0.0:
+                G = min(G, (room_up[i] - b) / a)
+            else:
+                G = min(G, (room_down[i] + b) / -a)
+    return float(min(max(G, 0.0), 1.0))
 
 
 def _held(fault, memory, status, mode=MODE_RESOLVED_RATE):

@@ -44,6 +44,7 @@ class ControllerScenario:
     period: float = 1.0 / 32.0  # s
     arm_singular_threshold: float = 0.02  # m/rad, elbow-singularity filter
     arm_max_damping: float = 0.02  # m/rad
+    limit_aware: bool = False  # slow the whole command near a joint-angle limit
 
 
 @dataclasses.dataclass
@@ -140,6 +141,10 @@ def _check_shapes(raw):
                     f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}")
             if key == "rate_limits" and value is not None:
                 _check_number_list("controller.rate_limits", value, 6)
+            elif key == "limit_aware":
+                if not isinstance(value, bool):
+                    raise ScenarioError(
+                        f"controller.limit_aware must be true or false, got {value!r}")
             elif key not in ("method", "rate_limits") and not _is_number(value):
                 raise ScenarioError(f"controller.{key} must be a number, got {value!r}")
     if "initial_positions_deg" in raw:
@@ -215,7 +220,7 @@ def controller_config(s, *, lower, upper, rate_limits):
         rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
         position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
         integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
-        arm_max_damping=c.arm_max_damping)
+        arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware)
 
 
 def apply_limit_overrides(s, lower, upper):
