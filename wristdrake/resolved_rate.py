@@ -305,7 +305,8 @@ def solve_step(q, twist, p, memory):
     """
     q = np.asarray(q, dtype=float)
     twist = np.asarray(twist, dtype=float)
-    out = _solve_step(q, twist, p, memory)
+    with np.errstate(over="ignore", invalid="ignore"):  # rescued below
+        out = _solve_step(q, twist, p, memory)
     if out.fault != FAULT_NONE or np.all(np.isfinite(out.rates)):
         return out
     peak = float(np.max(np.abs(twist)))

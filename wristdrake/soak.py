@@ -1,0 +1,377 @@
+"""Soak test: a long random teleoperation, checked step by step against the invariants.
+
+Run ``python -m wristdrake.soak --hours 1``: a random operator changes the hand
+twist every 0.1 to 2 s (zero, pure wz, pure linear, one axis, everything at once,
+far beyond the limits, and now and then a NaN or an infinity) for the given
+simulated time at the control period, with both methods and both integrators.
+Each run goes through the full diagram (:func:`wristdrake.simulation.make_simulation`
+fed by a :class:`wristdrake.systems.TwistSchedule`) or, with ``--engine loop``,
+through :func:`wristdrake.resolved_rate.solve_step` and
+:func:`wristdrake.integrator.integrate_step` called directly (the same numbers,
+without the framework). The report gives, per run, the invariants of
+:func:`check_invariants` and the largest rate ratio and smallest limit margin seen.
+Exit status 0 when every invariant held, 1 otherwise.
+
+Invariants (``check_invariants``):
+
+- no joint rate exceeds its limit: max |v_i| / M_i <= 1 + :data:`RATE_TOLERANCE`;
+- no joint angle leaves its limits;
+- direction: on every step in resolved-rate mode with no fault and none of the
+  status bits dead_band, arm_damped, settling, the achieved hand twist
+  J(q_k) v_k is parallel to the commanded twist at t_k: the angle between
+  the two 6-vectors, angular parts multiplied by the probe length (0.188 m) so
+  both halves are in m/s, is at most :data:`DIRECTION_TOLERANCE_RAD` (a zero
+  achieved twist, the hand stopped, counts as parallel);
+- coordinated movement: on every step in coordinated mode joints 1, 2, 3 and 5
+  do not move and the probe tip moves at most L |sin theta5| |d theta4| + 1e-12 m
+  (L the probe length: what a counter-rotation of joints 4 and 6 can do to the
+  tip with joint 5 held), which within the band |theta5| < delta5 is at most
+  L sin(delta5) 2 M4 h per step (1.0e-6 m with the paper's numbers);
+- faults: a step whose command has a NaN or infinity reports fault 1, zero
+  rates, and the arm does not move; the next finite command clears the fault;
+- nothing is NaN or infinite (positions, rates, scale, probe tip).
+"""
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+
+import numpy as np
+
+from wristdrake import kinematics
+from wristdrake import resolved_rate as rr
+
+# Relative tolerance of the rate-limit invariant.
+RATE_TOLERANCE = 1e-12
+# Largest angle between the achieved and the commanded hand twist (rad).
+DIRECTION_TOLERANCE_RAD = 1e-7
+# Absolute slack of the coordinated-movement tip bound (m): rounding.
+TIP_SLACK_M = 1e-12
+# Status bits under which the paper's method deliberately changes the direction.
+DIRECTION_EXEMPT = rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING
+# Angular parts of twists are multiplied by this length (m) to compare them with
+# linear parts.
+DIRECTION_METRIC_LENGTH = kinematics.PROBE_LENGTH
+
+
+def random_twist(rng, limits):
+    """One operator command [wx, wy, wz, vx, vy, vz] (hand axes), drawn at random.
+
+    Kinds: zero, pure wz, pure linear, a single axis, all six at once, far beyond
+    the limits (1e3 to 1e300 times), and, rarely, a NaN or an infinity.
+    """
+    m = float(np.min(limits))
+    kind = rng.choice(["zero", "wz", "linear", "axis", "all", "huge", "not_finite"],
+                      p=[0.08, 0.12, 0.15, 0.2, 0.33, 0.1, 0.02])
+    mag = m * 10.0 ** rng.uniform(-2.0, 1.0)  # 1 % to 10 times the smallest limit
+    t = np.zeros(6)
+    if kind == "wz":
+        t[2] = mag * rng.choice([-1.0, 1.0])
+    elif kind == "linear":
+        t[3:] = rng.normal(size=3)
+        t[3:] *= 0.5 * mag / np.linalg.norm(t[3:])
+    elif kind == "axis":
+        i = rng.integers(6)
+        t[i] = mag * rng.choice([-1.0, 1.0]) * (0.5 if i >= 3 else 1.0)
+    elif kind == "all":
+        t = rng.normal(size=6) * mag
+        t[3:] *= 0.5
+    elif kind == "huge":
+        t = rng.normal(size=6) * m * 10.0 ** rng.uniform(3.0, 300.0)
+    elif kind == "not_finite":
+        t = rng.normal(size=6) * mag
+        t[rng.integers(6)] = rng.choice([np.nan, np.inf, -np.inf])
+    return t
+
+
+def random_schedule(rng, duration, limits, *, shortest=0.1, longest=2.0):
+    """[(start s, twist)]: a new :func:`random_twist` every ``shortest``-``longest`` s."""
+    segments, t = [], 0.0
+    while t < duration:
+        segments.append((t, random_twist(rng, limits)))
+        t += rng.uniform(shortest, longest)
+    return segments
+
+
+def twist_at(segments, t):
+    """The schedule's twist at ``t`` (as :class:`wristdrake.systems.TwistSchedule`)."""
+    starts = np.array([s for s, _ in segments])
+    i = np.searchsorted(starts, t, side="right") - 1
+    return np.zeros(6) if i < 0 else np.asarray(segments[i][1], dtype=float)
+
+
+@dataclasses.dataclass
+class Trace:
+    """One run, one row per control step k (t_k, q_k, and what the controller did at t_k)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    twist: np.ndarray
+    tip: np.ndarray
+    mode: np.ndarray
+    scale: np.ndarray
+    status: np.ndarray
+    fault: np.ndarray
+
+
+def run_loop(q0, segments, params, n):
+    """Run ``n + 1`` control steps with solve_step and integrate_step (no Drake).
+
+    The same numbers as the diagram of :func:`wristdrake.simulation.make_simulation`:
+    at t_k the controller computes v_k from q_k and the twist at t_k, then the
+    integrator makes q_{k+1}.
+    """
+    from wristdrake.integrator import integrate_step
+
+    h = params.period
+    lower, upper = np.asarray(params.lower), np.asarray(params.upper)
+    q = np.array(q0, dtype=float)
+    memory = rr.StepMemory()
+    history, started = np.zeros(6), False
+    starts = np.array([s for s, _ in segments])
+    twists = np.array([np.asarray(w, dtype=float) for _, w in segments]).reshape(-1, 6)
+    rows = {k: [] for k in ("t", "q", "v", "twist", "mode", "scale", "status", "fault")}
+    for k in range(n + 1):
+        t = k * h
+        i = np.searchsorted(starts, t, side="right") - 1
+        twist = np.zeros(6) if i < 0 else twists[i]
+        out = rr.solve_step(q, twist, params, memory)
+        memory = out.memory
+        for key, value in (("t", t), ("q", q), ("v", out.rates), ("twist", twist),
+                           ("mode", out.mode), ("scale", out.scale),
+                           ("status", out.status), ("fault", out.fault)):
+            rows[key].append(value)
+        q, history = integrate_step(q, out.rates, history, started, h,
+                                    params.integrator, lower, upper)
+        started = True
+    a = {k: np.array(v, dtype=float) for k, v in rows.items()}
+    tip = np.array([kinematics.probe_tip_position(x) for x in a["q"]])
+    return Trace(t=a["t"], q=a["q"], v=a["v"], twist=a["twist"], tip=tip, mode=a["mode"],
+                 scale=a["scale"], status=a["status"], fault=a["fault"])
+
+
+def run_diagram(scenario, segments):
+    """Run ``scenario`` through the diagram with ``segments`` as the operator."""
+    from wristdrake import simulation
+    from wristdrake.systems import TwistSchedule
+
+    sim = simulation.make_simulation(scenario, command=TwistSchedule(segments))
+    log = simulation.simulate(scenario, sim=sim)
+    twist = np.array([twist_at(segments, t) for t in log.t])
+    return Trace(t=log.t, q=log.q, v=log.v, twist=twist, tip=log.tip, mode=log.mode,
+                 scale=log.scale, status=log.status, fault=log.fault), sim
+
+
+def direction_angle(J, v, twist):
+    """Angle (rad) between J v and ``twist`` in the metric of the module docstring.
+
+    Returns 0 when J v is zero (the hand stopped); pi when the command is zero
+    and the hand moves.
+    """
+    w = np.array([DIRECTION_METRIC_LENGTH] * 3 + [1.0] * 3)
+    a = w * (J @ v)
+    peak = np.max(np.abs(twist))
+    if peak == 0.0:
+        return 0.0 if not np.any(a) else math.pi
+    b = w * (twist / peak)  # normalized first: a command of 1e300 has a norm too
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na == 0.0:
+        return 0.0
+    a, b = a / na, b / nb
+    return 2.0 * math.atan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
+
+
+def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_band):
+    """Check every invariant of the module docstring over ``trace``.
+
+    Returns:
+        dict: ``violations`` (a list of one-line descriptions, empty when all
+        held, at most 20 kept), ``steps``, ``max_rate_ratio``,
+        ``min_limit_margin_rad``, ``steps_at_limit``, ``direction_steps`` (steps
+        the direction invariant applied to), ``max_direction_error_rad``,
+        ``coordinated_steps``, ``max_coordinated_tip_step_m``,
+        ``tip_step_bound_m``, ``fault_steps``, ``limit_slowed_steps``.
+    """
+    M = np.asarray(rate_limits, dtype=float)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    violations = []
+    n_viol = 0
+
+    def fail(msg):
+        nonlocal n_viol
+        n_viol += 1
+        if len(violations) < 20:
+            violations.append(msg)
+
+    q, v = trace.q, trace.v
+    for name in ("q", "v", "tip", "scale", "mode", "status", "fault"):
+        a = getattr(trace, name)
+        if not np.all(np.isfinite(a)):
+            k = int(np.argmax(~np.isfinite(np.reshape(a, (len(a), -1))).any(axis=1)))
+            fail(f"{name} is not finite at step {k}")
+    ratio = np.abs(v) / M
+    max_ratio = float(np.max(ratio)) if ratio.size else 0.0
+    for k in np.flatnonzero(np.any(ratio > 1.0 + RATE_TOLERANCE, axis=1)):
+        fail(f"step {k}: rate ratio {np.max(ratio[k])!r} exceeds 1")
+    margin = np.minimum(q - lower, upper - q)
+    for k in np.flatnonzero(np.any(margin < 0.0, axis=1)):
+        fail(f"step {k}: q = {q[k].tolist()!r} outside the limits")
+
+    max_dir, n_dir = 0.0, 0
+    max_tip, n_coord = 0.0, 0
+    tip_bound = (kinematics.PROBE_LENGTH * math.sin(coordination_band)
+                 * 2.0 * M[3] * period + TIP_SLACK_M)
+    fault_steps = 0
+    last = len(trace.t) - 1
+    for k in range(len(trace.t)):
+        twist = trace.twist[k]
+        fault, mode, status = int(trace.fault[k]), int(trace.mode[k]), int(trace.status[k])
+        if not np.all(np.isfinite(twist)):
+            fault_steps += 1
+            if fault != rr.FAULT_TWIST_NOT_FINITE or np.any(v[k] != 0.0):
+                fail(f"step {k}: non-finite command gave fault {fault}, rates {v[k].tolist()}")
+            if k < last and np.any(q[k + 1] != q[k]):
+                fail(f"step {k}: the arm moved on a faulted step")
+            continue
+        if fault != rr.FAULT_NONE:
+            fail(f"step {k}: fault {fault} with a finite command (no recovery)")
+            continue
+        if mode == rr.MODE_RESOLVED_RATE and not status & DIRECTION_EXEMPT:
+            n_dir += 1
+            angle = direction_angle(kinematics.hand_jacobian(q[k]), v[k], twist)
+            max_dir = max(max_dir, angle)
+            if angle > DIRECTION_TOLERANCE_RAD:
+                fail(f"step {k}: achieved twist {angle!r} rad off the command "
+                     f"(status {status}, scale {trace.scale[k]!r})")
+        if mode == rr.MODE_COORDINATED and k < last:
+            n_coord += 1
+            dq = q[k + 1] - q[k]
+            if np.any(dq[[0, 1, 2, 4]] != 0.0):
+                fail(f"step {k}: joints 1-3 or 5 moved in the coordinated movement")
+            step = float(np.linalg.norm(trace.tip[k + 1] - trace.tip[k]))
+            max_tip = max(max_tip, step)
+            bound = (kinematics.PROBE_LENGTH * abs(math.sin(q[k, 4])) * abs(dq[3])
+                     + TIP_SLACK_M)
+            if step > min(bound, tip_bound) + 1e-15:
+                fail(f"step {k}: probe tip moved {step!r} m in the coordinated movement "
+                     f"(bound {min(bound, tip_bound)!r})")
+    return {
+        "steps": int(len(trace.t)),
+        "violations": violations,
+        "violation_count": n_viol,
+        "max_rate_ratio": max_ratio,
+        "min_limit_margin_rad": float(np.min(margin)),
+        "steps_at_limit": int(np.sum(np.any(margin == 0.0, axis=1))),
+        "direction_steps": n_dir,
+        "max_direction_error_rad": max_dir,
+        "coordinated_steps": n_coord,
+        "max_coordinated_tip_step_m": max_tip,
+        "tip_step_bound_m": tip_bound,
+        "fault_steps": fault_steps,
+        "limit_slowed_steps": int(np.sum(trace.status.astype(int) & rr.STATUS_LIMIT_SLOWED != 0)),
+    }
+
+
+def soak(*, hours, seed, method, integrator, engine, limit_aware=False):
+    """One soak run; returns (report dict, wall time in seconds)."""
+    from wristdrake import scenario as scen
+
+    rng = np.random.default_rng(seed)
+    duration = hours * 3600.0
+    s = scen.Scenario(name=f"soak {method} {integrator}", duration=duration,
+                      integrator=integrator)
+    s.controller.method = method
+    s.controller.limit_aware = limit_aware
+    s.controller.rate_limits = [0.5] * 6
+    lower = np.radians([-160, -135, -150, -270, -95, -270])
+    upper = -lower
+    q0 = rng.uniform(lower, upper)
+    q0[4] = 0.0  # start at the wrist singularity
+    s.initial_positions_deg = list(np.degrees(q0))
+    segments = random_schedule(rng, duration, s.controller.rate_limits)
+    s.command = [scen.CommandSegment(0.0, [0.0] * 6)]
+    n = int(math.floor(duration / s.controller.period + 1e-9))
+    start = time.perf_counter()
+    if engine == "diagram":
+        trace, sim = run_diagram(s, segments)
+        lower, upper = sim.lower, sim.upper
+        config = sim.controller.config
+    else:
+        from wristdrake import arm
+        plant, handles = arm.make_arm_plant()
+        lower, upper, rates = arm.joint_limits(plant, handles)
+        config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
+        q0 = np.radians(s.initial_positions_deg)
+        trace = run_loop(np.clip(q0, lower, upper), segments, config.step_parameters(), n)
+    wall = time.perf_counter() - start
+    report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
+                              upper=upper, period=config.period,
+                              coordination_band=config.coordination_band)
+    report["segments"] = len(segments)
+    return report, wall
+
+
+def add_arguments(parser):
+    """Arguments of the soak test."""
+    parser.add_argument("--hours", type=float, default=1.0,
+                        help="simulated time of each run (h, default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--engine", choices=("diagram", "loop"), default="diagram",
+                        help="the Drake diagram (default) or the plain functions")
+    parser.add_argument("--method", choices=("both", "resolved_rate", "coordinated"),
+                        default="both")
+    parser.add_argument("--integrator", choices=("both", "ab2", "euler"), default="both")
+    parser.add_argument("--limit-aware", action="store_true",
+                        help="turn on the controller's limit_aware option")
+
+
+def run(args):
+    """Run the soak and print the report; 0 when every invariant held."""
+    if not args.hours > 0:
+        raise ValueError(f"--hours must be positive, got {args.hours!r}")
+    methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
+    schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
+    ok = True
+    print(f"soak: {args.hours:g} h simulated per run at 1/32 s, engine {args.engine}, "
+          f"seed {args.seed}, limit_aware {args.limit_aware}")
+    for i, method in enumerate(methods):
+        for j, scheme in enumerate(schemes):
+            r, wall = soak(hours=args.hours, seed=args.seed + 2 * i + j, method=method,
+                           integrator=scheme, engine=args.engine,
+                           limit_aware=args.limit_aware)
+            ok = ok and not r["violations"]
+            print(f"{method:13s} {scheme:5s}: {r['steps']} steps, {r['segments']} commands, "
+                  f"{wall:.1f} s wall; violations {r['violation_count']}; "
+                  f"max rate/limit {r['max_rate_ratio']:.15f}; "
+                  f"min limit margin {r['min_limit_margin_rad']:.3g} rad "
+                  f"({r['steps_at_limit']} steps at a limit); "
+                  f"direction checked on {r['direction_steps']} steps, max error "
+                  f"{r['max_direction_error_rad']:.2e} rad; coordinated "
+                  f"{r['coordinated_steps']} steps, max tip step "
+                  f"{r['max_coordinated_tip_step_m']:.2e} m (bound "
+                  f"{r['tip_step_bound_m']:.2e}); faulted commands {r['fault_steps']} steps; "
+                  f"limit-slowed {r['limit_slowed_steps']} steps")
+            for line in r["violations"]:
+                print(f"  VIOLATION {line}")
+    print("all invariants held" if ok else "INVARIANTS VIOLATED")
+    return 0 if ok else 1
+
+
+def main(argv=None):
+    """``python -m wristdrake.soak``."""
+    parser = argparse.ArgumentParser(prog="python -m wristdrake.soak",
+                                     description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except ValueError as e:
+        print(f"soak: error: {str(e).splitlines()[0]}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
