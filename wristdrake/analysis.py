@@ -5,10 +5,14 @@ exactly (the SE(3) exponential of each constant hand-axes twist) from the initia
 pose: no rate limits, no singularity, no joint limits. All lengths in metres,
 times in seconds, angles in radians unless a name ends in ``_deg``.
 
-Metrics (:func:`analyze`):
+:func:`analyze` takes a :class:`wristdrake.simulation.RunLog`; :func:`analyze_run`
+takes plain arrays (a log of one's own: times, joint angles, joint rates and the
+commanded twist schedule). Both return the same JSON-ready dict:
 
 - ``path_deviation_m``: the largest distance from the actual probe tip to the
   ideal tip path (a polyline sampled at period / 8), independent of timing.
+- ``final_deviation_m``: the same distance at the last sample (what is left of
+  the uncommanded motion at the end).
 - ``lag_s``: the time shift tau that best aligns the actual hand with the ideal
   one delayed by tau (least squares over the samples where the actual hand
   moves; the hand is represented by the probe tip and two points 188 mm along
@@ -18,14 +22,33 @@ Metrics (:func:`analyze`):
 - ``orientation_error_deg``: the largest angle between the actual hand
   orientation and the ideal one at the point of the ideal motion the hand is
   nearest to (timing-independent, like the path deviation).
-- ``rate_reversals``: per joint, how often the commanded rate changes sign.
+- ``rate_reversals``: per joint, how often the commanded rate changes sign
+  (rates below :data:`REVERSAL_TOLERANCE` of the joint's limit have no sign and
+  are skipped, so numerical noise around zero does not count).
 - ``rate_roughness``: per joint, the RMS second difference of the rate divided by
   its limit (0 for a smooth profile, up to 4 for a full +-limit flip every step).
+- ``rate_high_frequency``: per joint, the largest step-to-step change of the rate
+  that the next step reverses, over twice the limit: 1 for a full +-limit flip
+  every step (an oscillation at the Nyquist frequency 1 / (2 period)), 0 for a
+  smooth, ramped or stepwise profile, about A / (2 M) for a sine of amplitude A
+  at a quarter of the sampling frequency.
+- ``oscillation``: the main oscillation episode, or ``None``: the joint whose rate
+  reverses at least :data:`OSCILLATION_MIN_REVERSALS` times with no more than
+  :data:`OSCILLATION_MAX_GAP_S` between reversals, with the most reversals
+  (ties: the earliest, then the lowest joint). A dict with ``joint`` (1-6),
+  ``start_s`` and ``end_s`` (first and last reversal), ``reversals``,
+  ``frequency_hz`` ((reversals - 1) half-cycles over end - start) and
+  ``peak_to_peak_rad_s`` (of that joint's rate over the episode).
+- ``oscillation_time_s``: the episode's ``start_s`` (``None`` without one): "the
+  oscillation slightly beyond 3 s" of the paper's fig. 4, as a number.
 - ``completed``: the hand ends on the ideal path (tip within 5 mm, orientation
   within 2 deg) having reached the ideal motion's end, or having gone as far
   along it as the joint limits allow (a joint at its limit would have to move
-  outward to continue).
+  outward to continue). ``False`` when it stalls or ends off the path.
+- ``stopped_by_joint_limit``: on the path, short of the end, blocked by a limit.
 - ``progress``: the ideal time reached by the end, over the ideal motion's end time.
+- ``max_rate_ratio``: the largest |rate| / limit (at most 1 with rate scaling).
+- ``final_positions_deg``: the joint angles at the end.
 """
 
 import math
@@ -38,6 +61,11 @@ from wristdrake import resolved_rate as rr
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
 DENSE_FACTOR = 8  # ideal samples per control period
+# A rate below this fraction of its joint's limit has no sign (reversal counting).
+REVERSAL_TOLERANCE = 1e-3
+# An oscillation: at least this many reversals, each within the gap of the previous one.
+OSCILLATION_MIN_REVERSALS = 3
+OSCILLATION_MAX_GAP_S = 0.25
 
 
 def _skew(w):
@@ -120,6 +148,11 @@ class IdealMotion:
             end = min(duration, self._starts[i + 1] if i + 1 < len(self._starts) else duration)
         return end
 
+    def twist_at(self, t):
+        """The commanded twist in force at time ``t`` (s); zero before the first segment."""
+        i = int(np.searchsorted(self._starts, max(float(t), 0.0), side="right")) - 1
+        return self._twists[i].copy()
+
     def pose(self, t):
         """(R_BH, p_BW) at time ``t`` (s); before 0 the initial pose."""
         Rs, ps = self.poses([t])
@@ -188,6 +221,39 @@ def nearest_samples(points, reference, chunk=64):
     return out
 
 
+def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
+    """Golden-section refinement, for each of ``points`` (N, K, 3), of the ideal time
+    nearest to it within [lo_i, hi_i] (the bracket around its nearest sample).
+
+    Returns:
+        (N,) times.
+    """
+    a = np.asarray(points, dtype=float).reshape(len(points), -1)
+    lo = np.asarray(lo, dtype=float).copy()
+    hi = np.asarray(hi, dtype=float).copy()
+
+    def cost(tt):
+        return np.sum((ideal_points_at(tt).reshape(len(tt), -1) - a) ** 2, axis=1)
+
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    fc, fd = cost(c), cost(d)
+    for _ in range(iterations):
+        left = fc < fd
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+        c_new = hi - g * (hi - lo)
+        d_new = lo + g * (hi - lo)
+        c, d = np.where(left, c_new, d), np.where(left, c, d_new)
+        fc, fd = np.where(left, 0.0, fd), np.where(left, fc, 0.0)
+        fc = np.where(left, cost(c), fc)
+        fd = np.where(left, fd, cost(d))
+    best = 0.5 * (lo + hi)
+    # Never worse than the sample it started from.
+    start = np.asarray(times, dtype=float)
+    return np.where(cost(best) <= cost(start), best, start)
+
+
 def rotation_angle(Ra, Rb):
     """Angle (rad) of the rotation Ra^T Rb, for stacks of rotations."""
     M = np.einsum("nji,njk->nik", Ra, Rb)
@@ -248,15 +314,23 @@ def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fracti
     return 0.5 * (a + b)
 
 
-def rate_reversals(v, limits, rel_tolerance=1e-9):
-    """Per joint, the number of sign changes of the rate (rates below tolerance skipped)."""
+def reversal_indices(x, limit, tolerance=REVERSAL_TOLERANCE):
+    """Indices of the samples of the rate ``x`` where its sign differs from the last
+    significant sample's (|x| above ``tolerance * limit``)."""
+    x = np.asarray(x, dtype=float)
+    idx = np.nonzero(np.abs(x) > tolerance * limit)[0]
+    if len(idx) < 2:
+        return np.zeros(0, dtype=int)
+    s = np.sign(x[idx])
+    return idx[1:][s[1:] != s[:-1]]
+
+
+def rate_reversals(v, limits, tolerance=REVERSAL_TOLERANCE):
+    """Per joint, the number of sign changes of the rate (rates below
+    ``tolerance`` times the joint's limit skipped)."""
     v = np.asarray(v, dtype=float)
-    out = []
-    for j in range(v.shape[1]):
-        x = v[:, j]
-        x = x[np.abs(x) > rel_tolerance * limits[j]]
-        out.append(int(np.sum(np.sign(x[1:]) != np.sign(x[:-1]))) if len(x) > 1 else 0)
-    return out
+    return [int(len(reversal_indices(v[:, j], limits[j], tolerance)))
+            for j in range(v.shape[1])]
 
 
 def rate_roughness(v, limits):
@@ -266,6 +340,80 @@ def rate_roughness(v, limits):
         return [0.0] * v.shape[1]
     d2 = v[2:] - 2.0 * v[1:-1] + v[:-2]
     return [float(np.sqrt(np.mean(d2[:, j] ** 2)) / limits[j]) for j in range(v.shape[1])]
+
+
+def undone_swings(v, limits):
+    """(N, 6): at sample k, min(|v_k - v_{k-1}|, |v_{k+1} - v_k|) / (2 M_j) when the
+    two changes have opposite signs (the step's change is undone by the next), else 0.
+
+    1 is a full +-limit flip every step; a step, a ramp or a smooth profile gives 0.
+    """
+    v = np.asarray(v, dtype=float)
+    out = np.zeros_like(v)
+    if len(v) < 3:
+        return out
+    a = v[1:-1] - v[:-2]
+    b = v[2:] - v[1:-1]
+    undone = np.where(a * b < 0.0, np.minimum(np.abs(a), np.abs(b)), 0.0)
+    out[1:-1] = undone / (2.0 * np.asarray(limits, dtype=float))
+    return out
+
+
+def rate_high_frequency(v, limits):
+    """Per joint, the peak of :func:`undone_swings` (0 to 1, see the module docstring)."""
+    swings = undone_swings(v, limits)
+    return [float(x) for x in np.max(swings, axis=0)] if len(swings) else [0.0] * 6
+
+
+def oscillation_episodes(t, v, limits, *, min_reversals=OSCILLATION_MIN_REVERSALS,
+                         max_gap=OSCILLATION_MAX_GAP_S, tolerance=REVERSAL_TOLERANCE):
+    """The oscillation episodes of every joint's rate, in time order.
+
+    An episode is a run of at least ``min_reversals`` sign reversals of one joint's
+    rate, each within ``max_gap`` seconds of the previous one.
+
+    Returns:
+        A list of dicts with ``joint`` (1-6), ``start_s``, ``end_s``, ``reversals``,
+        ``frequency_hz`` and ``peak_to_peak_rad_s``.
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    episodes = []
+    for j in range(v.shape[1]):
+        rev = reversal_indices(v[:, j], limits[j], tolerance)
+        significant = np.nonzero(np.abs(v[:, j]) > tolerance * limits[j])[0]
+        groups = []
+        for k in rev:
+            if groups and t[k] - t[groups[-1][-1]] <= max_gap + 1e-12:
+                groups[-1].append(k)
+            else:
+                groups.append([k])
+        for g in groups:
+            if len(g) < min_reversals:
+                continue
+            # The episode's samples: from the significant sample before the first
+            # reversal to the last reversal.
+            before = significant[significant < g[0]]
+            first = int(before[-1]) if len(before) else g[0]
+            window = v[first:g[-1] + 1, j]
+            start, end = float(t[g[0]]), float(t[g[-1]])
+            episodes.append({
+                "joint": j + 1,
+                "start_s": start,
+                "end_s": end,
+                "reversals": len(g),
+                "frequency_hz": float((len(g) - 1) / (2.0 * (end - start))),
+                "peak_to_peak_rad_s": float(np.ptp(window)),
+            })
+    episodes.sort(key=lambda e: (e["start_s"], e["joint"]))
+    return episodes
+
+
+def main_oscillation(episodes):
+    """The episode with the most reversals (ties: the earliest, then the lowest joint)."""
+    if not episodes:
+        return None
+    return min(episodes, key=lambda e: (-e["reversals"], e["start_s"], e["joint"]))
 
 
 def blocked_by_limits(q, twist, lower, upper, tolerance=1e-9):
@@ -289,56 +437,123 @@ def blocked_by_limits(q, twist, lower, upper, tolerance=1e-9):
 def analyze(log):
     """The metrics of a :class:`wristdrake.simulation.RunLog` (a dict, JSON-ready)."""
     scenario = log.scenario
-    h = scenario.controller.period
-    limits = np.asarray(scenario.controller.rate_limits, dtype=float)
-    ideal = IdealMotion(scenario.command_segments(), log.q[0])
-    L = ideal.probe_length
+    return analyze_run(
+        t=log.t, q=log.q, v=log.v, tip=log.tip, segments=scenario.command_segments(),
+        rate_limits=scenario.controller.rate_limits, lower=log.lower, upper=log.upper,
+        period=scenario.controller.period, duration=scenario.duration)
 
-    t_end = float(log.t[-1])
-    dense_t = np.linspace(0.0, t_end, int(round(t_end / h)) * DENSE_FACTOR + 1)
+
+def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, period=None,
+                duration=None, probe_length=kinematics.PROBE_LENGTH):
+    """The metrics of a run given as arrays (see the module docstring).
+
+    Args:
+        t: sample times (s), (N,), from the start of the command (t[0] = 0).
+        q: joint angles (rad), (N, 6), at ``t``.
+        v: joint rates the controller commanded at ``t`` (rad/s), (N, 6).
+        segments: the commanded twist schedule [(start s, [wx, wy, wz, vx, vy, vz])],
+            hand axes (rad/s, m/s), as :meth:`wristdrake.scenario.Scenario.command_segments`.
+        rate_limits: M_i, six (rad/s).
+        lower, upper: joint position limits, six each (rad).
+        tip: the probe tip (m), (N, 3); by default computed from ``q``.
+        period: the control period (s); by default t[1] - t[0].
+        duration: the scenario's duration (s); by default t[-1].
+        probe_length: the probe along Z6 (m).
+
+    Returns:
+        The metrics dict.
+
+    Raises:
+        ValueError: arrays of the wrong shape or not finite, times not increasing.
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    n = len(t)
+    q = _check_array("q", q, (n, 6))
+    v = _check_array("v", v, (n, 6))
+    limits = _check_array("rate_limits", rate_limits, (6,))
+    if np.any(limits <= 0):
+        raise ValueError(f"rate_limits must be positive, got {limits.tolist()!r}")
+    lower = _check_array("lower", lower, (6,))
+    upper = _check_array("upper", upper, (6,))
+    if n < 2:
+        raise ValueError(f"a run needs at least 2 samples, got {n}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be finite and strictly increasing")
+    h = float(t[1] - t[0]) if period is None else float(period)
+    if not h > 0:
+        raise ValueError(f"period must be positive, got {period!r}")
+    t_end = float(t[-1])
+    duration = t_end if duration is None else float(duration)
+    if tip is None:
+        tip = np.array([kinematics.probe_tip_position(x, probe_length) for x in q])
+    tip_a = _check_array("tip", tip, (n, 3))
+
+    ideal = IdealMotion(segments, q[0], probe_length)
+    L = probe_length
+    dense_t = np.linspace(0.0, t_end, max(int(round(t_end / h)), 1) * DENSE_FACTOR + 1)
     R_i, p_i = ideal.poses(dense_t)
     tip_i = p_i + R_i[:, :, 2] * L
     pts_i = hand_points(R_i, p_i, L)
 
-    R_a, p_a = actual_poses(log.q)
+    R_a, p_a = actual_poses(q)
     pts_a = hand_points(R_a, p_a, L)
-    tip_a = log.tip
 
     deviation = distance_to_polyline(tip_a, tip_i)
-    # Nearest point of the ideal motion for each sample (hand points).
-    match = nearest_samples(pts_a, pts_i)
-    orientation = rotation_angle(R_a, R_i[match])
-
-    ideal_same_time = ideal.tip(log.t)
-    error = np.linalg.norm(tip_a - ideal_same_time, axis=1)
 
     def ideal_points_at(times):
         Rs, ps = ideal.poses(times)
         return hand_points(Rs, ps, L)
 
-    lag = estimate_lag(log.t, pts_a, ideal_points_at, h)
+    # Nearest point of the ideal motion for each sample (hand points): the nearest
+    # dense sample, then refined between its neighbours.
+    match = nearest_samples(pts_a, pts_i)
+    lo = dense_t[np.maximum(match - 1, 0)]
+    hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
+    s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
+    R_near, _ = ideal.poses(s_near)
+    orientation = rotation_angle(R_a, R_near)
+
+    ideal_same_time = ideal.tip(t)
+    error = np.linalg.norm(tip_a - ideal_same_time, axis=1)
+
+    lag = estimate_lag(t, pts_a, ideal_points_at, h)
 
     # Completion: where the run ends along the ideal motion.
-    ideal_end = ideal.end_time(scenario.duration)
-    s_end = float(dense_t[match[-1]])
+    ideal_end = ideal.end_time(duration)
+    s_end = float(s_near[-1])
     on_path = (deviation[-1] <= COMPLETION_TOLERANCE_M
                and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG)
     reached = s_end >= ideal_end - 2 * h
-    final_twist = np.asarray(scenario.command_segments()[-1][1], dtype=float)
+    # The twist that would carry the hand on from the point of the path it reached.
+    final_twist = ideal.twist_at(s_end)
     blocked = bool(on_path and not reached and blocked_by_limits(
-        log.q[-1], final_twist, log.lower, log.upper))
+        q[-1], final_twist, lower, upper))
     completed = bool(on_path and (reached or blocked))
 
+    oscillation = main_oscillation(oscillation_episodes(t, v, limits))
     return {
         "path_deviation_m": float(np.max(deviation)),
+        "final_deviation_m": float(deviation[-1]),
         "lag_s": None if lag is None else float(lag),
         "max_error_m": float(np.max(error)),
         "orientation_error_deg": float(np.degrees(np.max(orientation))),
-        "rate_reversals": rate_reversals(log.v, limits),
-        "rate_roughness": rate_roughness(log.v, limits),
+        "rate_reversals": rate_reversals(v, limits),
+        "rate_roughness": rate_roughness(v, limits),
+        "rate_high_frequency": rate_high_frequency(v, limits),
+        "oscillation": oscillation,
+        "oscillation_time_s": None if oscillation is None else oscillation["start_s"],
         "completed": completed,
         "stopped_by_joint_limit": blocked,
         "progress": float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
-        "max_rate_ratio": float(np.max(np.abs(log.v) / limits)),
-        "final_positions_deg": [float(x) for x in np.degrees(log.q[-1])],
+        "max_rate_ratio": float(np.max(np.abs(v) / limits)),
+        "final_positions_deg": [float(x) for x in np.degrees(q[-1])],
     }
+
+
+def _check_array(name, value, shape):
+    a = np.asarray(value, dtype=float)
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} has a NaN or infinite entry")
+    return a
