@@ -1,0 +1,598 @@
+"""``wristdrake teleop``: drive the arm's hand by hand in Meshcat, in real time.
+
+The operator commands the hand twist [wx, wy, wz, vx, vy, vz] in hand axes
+(rad/s, m/s) with six Meshcat sliders, the keyboard (each key moves a slider by
+one step) or a gamepad; buttons switch the method (resolved rate / coordinated),
+reset the pose and stop. The controls panel also shows, live, the controller's
+mode, the scale factor G and theta5.
+
+Key bindings (also written in the controls' names in the Meshcat panel):
+
+==========  ============================  ==========
+key         effect                        step
+==========  ============================  ==========
+Q / A       wx + / -                      0.05 rad/s
+W / S       wy + / -                      0.05 rad/s
+E / D       wz + / -                      0.05 rad/s
+U / J       vx + / -                      0.02 m/s
+I / K       vy + / -                      0.02 m/s
+O / L       vz + / -                      0.02 m/s
+Space       zero twist
+R           method: resolved rate
+C           method: coordinated
+H           reset the pose
+Esc         stop
+==========  ============================  ==========
+
+Gamepad (standard mapping, added to the sliders, full deflection = slider
+limit): left stick vx (right +) and vy (up +), right stick wx (right +) and wy
+(up +), triggers wz (right +, left -), bumpers vz (right +, left -).
+
+Parts: :class:`OperatorInput` (the operator as a LeafSystem with a
+``commanded_twist`` output, in place of the scenario's TwistSchedule),
+:class:`MethodSwitchController` (the controller with a method that can be
+switched in its Context) and :class:`TeleopSession` (diagram, simulator and the
+real-time loop).
+"""
+
+import dataclasses
+import math
+import threading
+import time
+
+import numpy as np
+
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from wristdrake import controller as ctl
+from wristdrake import resolved_rate as rr
+from wristdrake import scenario as scen
+from wristdrake import simulation
+
+MAX_ANGULAR = 0.5  # rad/s, slider limit of wx, wy, wz (the wrist rate limits)
+MAX_LINEAR = 0.2  # m/s, slider limit of vx, vy, vz
+ANGULAR_STEP = 0.05  # rad/s per key press
+LINEAR_STEP = 0.02  # m/s per key press
+GAMEPAD_DEAD_ZONE = 0.1  # stick deflection below this is ignored
+
+# (slider name, decrement key, increment key); the keys are javascript key codes.
+TWIST_SLIDERS = (
+    ("wx rad/s [A- Q+]", "KeyA", "KeyQ"),
+    ("wy rad/s [S- W+]", "KeyS", "KeyW"),
+    ("wz rad/s [D- E+]", "KeyD", "KeyE"),
+    ("vx m/s [J- U+]", "KeyJ", "KeyU"),
+    ("vy m/s [K- I+]", "KeyK", "KeyI"),
+    ("vz m/s [L- O+]", "KeyL", "KeyO"),
+)
+ZERO_BUTTON = ("Zero twist [Space]", "Space")
+STOP_BUTTON = ("Stop [Esc]", "Escape")
+RESET_BUTTON = ("Reset pose [H]", "KeyH")
+METHOD_BUTTONS = {
+    "resolved_rate": ("Resolved rate [R]", "KeyR"),
+    "coordinated": ("Coordinated [C]", "KeyC"),
+}
+# Read-only displays (sliders the session overwrites).
+MODE_DISPLAY = "mode: 1 = coordinated"
+METHOD_DISPLAY = "method: 1 = coordinated"
+SCALE_DISPLAY = "G (rate scale)"
+THETA5_DISPLAY = "theta5 (deg)"
+
+DISPLAY_PERIOD = 0.125  # s of simulated time between updates of the displays
+TRAIL_PERIOD = 1.0 / 16.0  # s between trail dots
+TRAIL_DOTS = 480  # the trail keeps this many latest dots (30 s)
+
+DEG = math.pi / 180.0
+# Default start: elbow bent, forearm horizontal, wrist singular (theta5 = 0).
+DEFAULT_POSITIONS_DEG = (0.0, 30.0, 60.0, 0.0, 0.0, 0.0)
+CAMERA_IN_WORLD = (1.7, 2.0, 1.7)
+CAMERA_TARGET = (0.5, 0.15, 0.95)
+
+
+def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MAX_LINEAR,
+                  dead_zone=GAMEPAD_DEAD_ZONE):
+    """The hand twist a gamepad (standard mapping) commands.
+
+    Args:
+        axes: stick axes [left x, left y, right x, right y], each in [-1, 1]
+            (y is positive down, as browsers report it).
+        button_values: button values in [0, 1]; 4/5 are the left/right bumpers,
+            6/7 the left/right triggers.
+        max_angular: rad/s at full deflection.
+        max_linear: m/s at full deflection.
+        dead_zone: deflections below this count as zero.
+
+    Returns:
+        [wx, wy, wz, vx, vy, vz] (rad/s, m/s).
+    """
+    def axis(i):
+        x = float(axes[i]) if i < len(axes) else 0.0
+        return 0.0 if abs(x) < dead_zone or not math.isfinite(x) else max(-1.0, min(1.0, x))
+
+    def button(i):
+        x = float(button_values[i]) if i < len(button_values) else 0.0
+        return 0.0 if x < dead_zone or not math.isfinite(x) else min(1.0, x)
+
+    return np.array([
+        max_angular * axis(2),
+        -max_angular * axis(3),
+        max_angular * (button(7) - button(6)),
+        max_linear * axis(0),
+        -max_linear * axis(1),
+        max_linear * (button(5) - button(4)),
+    ])
+
+
+class OperatorInput(LeafSystem):
+    """The operator's hand twist from Meshcat sliders, keys and a gamepad.
+
+    .. pydrake_system::
+
+        name: OperatorInput
+        output_ports:
+        - commanded_twist
+
+    ``commanded_twist`` is [wx, wy, wz, vx, vy, vz] in hand axes (rad/s, m/s):
+    the six sliders (keys move them by a step, in the browser) plus the gamepad
+    (:func:`gamepad_twist`) when one is connected, clamped to the sliders'
+    limits. It is read from Meshcat whenever it is evaluated, so it takes no
+    state. A periodic publish event handles the "Zero twist" button (it sets the
+    sliders to zero).
+
+    Args:
+        meshcat: a pydrake Meshcat; the controls are added to it.
+        period: how often the zero button is checked (in seconds).
+        max_angular: slider limit of wx, wy, wz (in rad/s).
+        max_linear: slider limit of vx, vy, vz (in m/s).
+        angular_step: one key press on an angular slider (in rad/s).
+        linear_step: one key press on a linear slider (in m/s).
+    """
+
+    def __init__(self, meshcat, *, period=1.0 / 32.0, max_angular=MAX_ANGULAR,
+                 max_linear=MAX_LINEAR, angular_step=ANGULAR_STEP, linear_step=LINEAR_STEP):
+        super().__init__()
+        for name, value in (("period", period), ("max_angular", max_angular),
+                            ("max_linear", max_linear), ("angular_step", angular_step),
+                            ("linear_step", linear_step)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if angular_step > max_angular:
+            raise ValueError(f"angular_step {angular_step!r} must not exceed "
+                             f"max_angular {max_angular!r}")
+        if linear_step > max_linear:
+            raise ValueError(f"linear_step {linear_step!r} must not exceed "
+                             f"max_linear {max_linear!r}")
+        self._meshcat = meshcat
+        self._limits = np.array([max_angular] * 3 + [max_linear] * 3, dtype=float)
+        steps = [angular_step] * 3 + [linear_step] * 3
+        for (name, dec, inc), limit, step in zip(TWIST_SLIDERS, self._limits, steps):
+            meshcat.AddSlider(name, -limit, limit, step, 0.0, decrement_keycode=dec,
+                              increment_keycode=inc)
+        meshcat.AddButton(*ZERO_BUTTON)
+        self._zero_clicks = meshcat.GetButtonClicks(ZERO_BUTTON[0])
+        self.DeclareVectorOutputPort("commanded_twist", 6, self._calc_twist)
+        self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0,
+                                         publish=self._poll)
+
+    @property
+    def limits(self):
+        """The sliders' limits [3 x rad/s, 3 x m/s]."""
+        return self._limits.copy()
+
+    def slider_twist(self):
+        """The six sliders' values (rad/s, m/s)."""
+        return np.array([self._meshcat.GetSliderValue(name) for name, _, _ in TWIST_SLIDERS])
+
+    def set_twist(self, twist):
+        """Move the sliders to ``twist`` (clamped and rounded to their limits and steps)."""
+        twist = np.asarray(twist, dtype=float).reshape(-1)
+        if twist.shape != (6,) or not np.all(np.isfinite(twist)):
+            raise ValueError(f"twist must be 6 finite numbers, got {twist.tolist()!r}")
+        for (name, _, _), value in zip(TWIST_SLIDERS, twist):
+            self._meshcat.SetSliderValue(name, float(value))
+
+    def gamepad_twist(self):
+        """The connected gamepad's twist, or zeros without one."""
+        pad = self._meshcat.GetGamepad()
+        if pad.index is None:
+            return np.zeros(6)
+        return gamepad_twist(pad.axes, pad.button_values, max_angular=self._limits[0],
+                             max_linear=self._limits[3])
+
+    def twist(self):
+        """Sliders plus gamepad, clamped to the limits (rad/s, m/s)."""
+        return np.clip(self.slider_twist() + self.gamepad_twist(), -self._limits,
+                       self._limits)
+
+    def poll(self):
+        """Handle the zero button: returns True when it was pressed since the last poll."""
+        clicks = self._meshcat.GetButtonClicks(ZERO_BUTTON[0])
+        if clicks != self._zero_clicks:
+            self._zero_clicks = clicks
+            self.set_twist(np.zeros(6))
+            return True
+        return False
+
+    def delete_controls(self):
+        """Remove this system's sliders and button from Meshcat."""
+        for name, _, _ in TWIST_SLIDERS:
+            self._meshcat.DeleteSlider(name, strict=False)
+        self._meshcat.DeleteButton(ZERO_BUTTON[0], strict=False)
+
+    def _poll(self, context):
+        self.poll()
+
+    def _calc_twist(self, context, output):
+        output.SetFromVector(self.twist())
+
+
+class MethodSwitchController(LeafSystem):
+    """The wrist-rate controller with a method that can be switched while it runs.
+
+    .. pydrake_system::
+
+        name: MethodSwitchController
+        input_ports:
+        - commanded_twist
+        - joint_positions
+        output_ports:
+        - joint_rates
+        - mode
+        - scale
+        - status
+        - fault
+
+    Ports, state and update are those of
+    :class:`wristdrake.controller.WristRateController` (the same
+    :func:`wristdrake.resolved_rate.solve_step` every ``period``, offset 0); the
+    method ("resolved_rate" or "coordinated") is a numeric parameter of the
+    Context, set with :meth:`set_method`, so switching it takes effect at the
+    next update without rebuilding the diagram.
+
+    Args:
+        config: a :class:`wristdrake.controller.ControllerConfig`; its method is
+            the default.
+    """
+
+    def __init__(self, config):
+        super().__init__()
+        if not isinstance(config, ctl.ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        self._config = config
+        self._params = [dataclasses.replace(config, method=m).step_parameters()
+                        for m in ctl.METHODS]
+        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
+        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
+        self._method_param = self.DeclareNumericParameter(
+            BasicVector([float(ctl.METHODS.index(config.method))]))
+        self._rates_state = self.DeclareDiscreteState(6)
+        self._mode_state = self.DeclareDiscreteState(1)
+        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
+        self._status_state = self.DeclareDiscreteState(1)
+        self._fault_state = self.DeclareDiscreteState(1)
+        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
+        self._memory_state = self.DeclareDiscreteState(13)
+        self.DeclareStateOutputPort("joint_rates", self._rates_state)
+        self.DeclareStateOutputPort("mode", self._mode_state)
+        self.DeclareStateOutputPort("scale", self._scale_state)
+        self.DeclareStateOutputPort("status", self._status_state)
+        self.DeclareStateOutputPort("fault", self._fault_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=config.period, offset_sec=0.0, update=self._update)
+
+    @property
+    def config(self):
+        """The :class:`~wristdrake.controller.ControllerConfig` it was built with."""
+        return self._config
+
+    def get_method(self, context):
+        """The method in force in this system's ``context``."""
+        return ctl.METHODS[int(round(context.get_numeric_parameter(
+            self._method_param).GetAtIndex(0)))]
+
+    def set_method(self, context, method):
+        """Switch to ``method`` ("resolved_rate" or "coordinated") from the next update."""
+        if method not in ctl.METHODS:
+            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
+            0, float(ctl.METHODS.index(method)))
+
+    def reset(self, context):
+        """Zero the rates and the memory (as at the start), keeping the method."""
+        context.SetDiscreteState(self._rates_state, np.zeros(6))
+        context.SetDiscreteState(self._mode_state, [0.0])
+        context.SetDiscreteState(self._scale_state, [1.0])
+        context.SetDiscreteState(self._status_state, [0.0])
+        context.SetDiscreteState(self._fault_state, [0.0])
+        context.SetDiscreteState(self._memory_state, np.zeros(13))
+
+    def _update(self, context, discrete_state):
+        params = self._params[ctl.METHODS.index(self.get_method(context))]
+        twist = self._twist_input.Eval(context)
+        q = self._positions_input.Eval(context)
+        m = context.get_discrete_state(self._memory_state).value()
+        memory = rr.StepMemory(clean_rates=np.array(m[0:6]), pending=np.array(m[6:12]),
+                               started=bool(m[12]))
+        out = rr.solve_step(q, twist, params, memory)
+        discrete_state.set_value(self._rates_state, out.rates)
+        discrete_state.set_value(self._mode_state, [float(out.mode)])
+        discrete_state.set_value(self._scale_state, [out.scale])
+        discrete_state.set_value(self._status_state, [float(out.status)])
+        discrete_state.set_value(self._fault_state, [float(out.fault)])
+        mem = out.memory
+        discrete_state.set_value(
+            self._memory_state,
+            np.concatenate([mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]]))
+
+
+def default_scenario():
+    """The teleop start: elbow bent, forearm horizontal, wrist singular; coordinated."""
+    return scen.Scenario(name="teleop", duration=1.0,
+                         initial_positions_deg=list(DEFAULT_POSITIONS_DEG),
+                         command=[scen.CommandSegment(0.0, [0.0] * 6)])
+
+
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """The session's state after a control step (SI units).
+
+    Attributes:
+        t: simulated time (s).
+        q: joint positions (rad).
+        rates: the joint rates in force (rad/s).
+        twist: the operator's command (rad/s, m/s).
+        mode: 0 resolved rate, 1 coordinated.
+        scale: the factor G.
+        method: "resolved_rate" or "coordinated".
+        resets: how many times the pose was reset.
+    """
+
+    t: float
+    q: np.ndarray
+    rates: np.ndarray
+    twist: np.ndarray
+    mode: int
+    scale: float
+    method: str
+    resets: int
+
+
+class TeleopSession:
+    """The arm in Meshcat driven by an :class:`OperatorInput`, stepped in real time.
+
+    Builds :func:`wristdrake.simulation.make_simulation` with the operator as
+    ``command`` and a :class:`MethodSwitchController`, adds the method, reset
+    and stop buttons and the live displays, and steps the simulator one control
+    period at a time (:meth:`step`, :meth:`run`), handling the buttons between
+    steps. :meth:`snapshot` may be called from another thread.
+
+    Args:
+        meshcat: a pydrake Meshcat.
+        scenario: its initial pose, limits and controller are used (not its
+            command or duration); :func:`default_scenario` by default.
+        realtime: target real-time rate (1.0 = wall clock); 0 runs as fast as
+            possible.
+        method: the method at the start; the scenario's by default.
+    """
+
+    def __init__(self, meshcat, scenario=None, *, realtime=1.0, method=None):
+        from wristdrake import visualization
+
+        if scenario is None:
+            scenario = default_scenario()
+        if not (isinstance(realtime, (int, float)) and math.isfinite(realtime)
+                and realtime >= 0):
+            raise ValueError(f"realtime must be a non-negative rate, got {realtime!r}")
+        if method is not None and method not in ctl.METHODS:
+            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        scenario = dataclasses.replace(
+            scenario, command=[scen.CommandSegment(0.0, [0.0] * 6)],
+            controller=dataclasses.replace(scenario.controller))
+        scen.check_scenario(scenario)
+        self._meshcat = meshcat
+        self._scenario = scenario
+        self._period = scenario.controller.period
+        config = simulation.make_simulation(scenario, log=False).controller.config
+        meshcat.Delete(visualization.ROOT)
+        self.operator = OperatorInput(meshcat, period=self._period)
+        self.controller = MethodSwitchController(config)
+        self.sim = simulation.make_simulation(scenario, meshcat, log=False,
+                                              command=self.operator,
+                                              controller=self.controller)
+        visualization.add_hand_axes(self.sim)
+        self._q0 = np.clip(np.array(scenario.initial_positions), self.sim.lower,
+                           self.sim.upper)
+
+        for name, key in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+            meshcat.AddButton(name, key)
+        self._clicks = {name: meshcat.GetButtonClicks(name)
+                        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values())}
+        lo5, hi5 = self.sim.lower[4] / DEG, self.sim.upper[4] / DEG
+        meshcat.AddSlider(MODE_DISPLAY, 0.0, 1.0, 1.0, 0.0)
+        meshcat.AddSlider(METHOD_DISPLAY, 0.0, 1.0, 1.0, 0.0)
+        meshcat.AddSlider(SCALE_DISPLAY, 0.0, 1.0, 0.001, 1.0)
+        meshcat.AddSlider(THETA5_DISPLAY, lo5, hi5, 0.01, 0.0)
+        meshcat.SetCameraPose(camera_in_world=np.array(CAMERA_IN_WORLD),
+                              target_in_world=np.array(CAMERA_TARGET))
+
+        self.simulator = Simulator(self.sim.diagram)
+        self.simulator.set_target_realtime_rate(float(realtime))
+        root = self.simulator.get_mutable_context()
+        self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
+        self._integrator_context = self.sim.integrator.GetMyMutableContextFromRoot(root)
+        if method is not None:
+            self.controller.set_method(self._controller_context, method)
+        self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
+                                                 max_points=TRAIL_DOTS)
+        self._tip_port = self.sim.diagram.GetSubsystemByName("probe_tip").get_output_port()
+        self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
+        self._lock = threading.Lock()
+        self._stopped = False
+        self._resets = 0
+        self._last_display = -math.inf
+        self._snapshot = None
+        self.simulator.Initialize()
+        self._after_step()
+
+    @property
+    def stopped(self):
+        """True once the Stop button was pressed or :meth:`stop` called."""
+        return self._stopped
+
+    @property
+    def scenario(self):
+        """The scenario in force (its command is zero: the operator commands)."""
+        return self._scenario
+
+    def stop(self):
+        """Stop :meth:`run` before its next step (thread-safe)."""
+        self._stopped = True
+
+    def set_method(self, method):
+        """Switch the controller's method ("resolved_rate" or "coordinated")."""
+        self.controller.set_method(self._controller_context, method)
+        self._update_displays(force=True)
+
+    def reset(self):
+        """Back to the initial pose with a zero command and a fresh controller."""
+        self.operator.set_twist(np.zeros(6))
+        self.sim.integrator.set_positions(self._integrator_context, self._q0)
+        self.controller.reset(self._controller_context)
+        self._overlay.clear()
+        self._resets += 1
+        self._after_step(force=True)
+
+    def poll_buttons(self):
+        """Handle the Stop, Reset and method buttons pressed since the last poll."""
+        def pressed(name):
+            clicks = self._meshcat.GetButtonClicks(name)
+            new = clicks != self._clicks[name]
+            self._clicks[name] = clicks
+            return new
+
+        for method, (name, _) in METHOD_BUTTONS.items():
+            if pressed(name):
+                self.set_method(method)
+        if pressed(RESET_BUTTON[0]):
+            self.reset()
+        if pressed(STOP_BUTTON[0]):
+            self.stop()
+
+    def step(self):
+        """Handle the buttons, then advance one control period (paced in real time)."""
+        self.poll_buttons()
+        if self._stopped:
+            return
+        t = self.simulator.get_context().get_time()
+        k = int(math.floor(t / self._period + 1e-9))
+        self.simulator.AdvanceTo((k + 1) * self._period)
+        self._after_step()
+
+    def run(self, *, duration=None, stop_event=None):
+        """Step until Stop, :meth:`stop`, ``stop_event`` or ``duration`` s of simulated time.
+
+        Returns:
+            The last :class:`Snapshot`.
+        """
+        if duration is not None and not (math.isfinite(duration) and duration >= 0):
+            raise ValueError(f"duration must be a non-negative number of seconds, "
+                             f"got {duration!r}")
+        while not self._stopped:
+            if stop_event is not None and stop_event.is_set():
+                break
+            if duration is not None and (self.simulator.get_context().get_time()
+                                         >= duration - 1e-9):
+                break
+            self.step()
+        return self.snapshot()
+
+    def snapshot(self):
+        """The latest :class:`Snapshot` (thread-safe)."""
+        with self._lock:
+            return self._snapshot
+
+    def close(self):
+        """Remove the controls and the overlay from Meshcat."""
+        from wristdrake import visualization
+
+        self.operator.delete_controls()
+        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+            self._meshcat.DeleteButton(name, strict=False)
+        for name in (MODE_DISPLAY, METHOD_DISPLAY, SCALE_DISPLAY, THETA5_DISPLAY):
+            self._meshcat.DeleteSlider(name, strict=False)
+        self._meshcat.Delete(visualization.ROOT)
+
+    def _after_step(self, force=False):
+        ctx = self._controller_context
+        t = self.simulator.get_context().get_time()
+        q = self.sim.integrator.get_output_port().Eval(self._integrator_context).copy()
+        snap = Snapshot(
+            t=t, q=q,
+            rates=self.controller.GetOutputPort("joint_rates").Eval(ctx).copy(),
+            twist=self.operator.twist(),
+            mode=int(self.controller.GetOutputPort("mode").Eval(ctx)[0]),
+            scale=float(self.controller.GetOutputPort("scale").Eval(ctx)[0]),
+            method=self.controller.get_method(ctx), resets=self._resets)
+        with self._lock:
+            self._snapshot = snap
+        self._overlay.update(t, self._tip_port.Eval(self._tip_context), snap.mode,
+                             force=force)
+        self._update_displays(force=force)
+
+    def _update_displays(self, force=False):
+        snap = self._snapshot
+        if snap is None or (not force and snap.t < self._last_display + DISPLAY_PERIOD):
+            return
+        self._last_display = snap.t
+        method = self.controller.get_method(self._controller_context)
+        self._meshcat.SetSliderValue(MODE_DISPLAY, float(snap.mode))
+        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(ctl.METHODS.index(method)))
+        self._meshcat.SetSliderValue(SCALE_DISPLAY, snap.scale)
+        self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
+
+
+def add_arguments(parser):
+    """Arguments of ``wristdrake teleop``."""
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML: initial pose, limits and controller "
+                             "(its command is ignored); default: elbow bent, wrist singular")
+    parser.add_argument("--method", choices=ctl.METHODS, default=None,
+                        help="method at the start (default: the scenario's, coordinated)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many seconds of simulated time "
+                             "(default: run until Stop or Ctrl-C)")
+    parser.add_argument("--realtime", type=float, default=1.0,
+                        help="real-time rate (default 1; 0: as fast as possible)")
+    parser.add_argument("--port", type=int, default=None,
+                        help="Meshcat port (default: the first free one from 7000)")
+
+
+def run(args):
+    """``wristdrake teleop``: start Meshcat and drive the arm until Stop or Ctrl-C."""
+    from wristdrake import visualization
+
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
+        raise ValueError(f"--duration must be a non-negative number of seconds, "
+                         f"got {args.duration!r}")
+    if not (math.isfinite(args.realtime) and args.realtime >= 0):
+        raise ValueError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
+    scenario = scen.load_scenario(args.scenario) if args.scenario else default_scenario()
+    meshcat = visualization.start_meshcat(port=args.port)
+    session = TeleopSession(meshcat, scenario, realtime=args.realtime, method=args.method)
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    print("Keys: Q/A W/S E/D = wx wy wz +/-, U/J I/K O/L = vx vy vz +/-, Space = zero, "
+          "R = resolved rate, C = coordinated, H = reset, Esc = stop (or Ctrl-C)",
+          flush=True)
+    started = time.monotonic()
+    try:
+        snap = session.run(duration=args.duration)
+        how = "stopped" if session.stopped else "duration reached"
+    except KeyboardInterrupt:
+        snap = session.snapshot()
+        how = "interrupted"
+    finally:
+        session.close()
+    q_deg = ", ".join(f"{x / DEG:.1f}" for x in snap.q)
+    print(f"teleop {how} at t = {snap.t:.2f} s ({time.monotonic() - started:.1f} s wall); "
+          f"method {snap.method}; q = [{q_deg}] deg", flush=True)
+    return 0
