@@ -1,0 +1,256 @@
+"""``wristdrake bench`` / ``python -m wristdrake.bench``: controller and simulation speed.
+
+Measured in one run, on one machine, without visualization:
+
+- ``floor_step_us``: wall time per control step of a diagram of two empty
+  Python LeafSystems (one periodic discrete update each, at the control
+  period, offsets 0 and period / 2 like the controller and the integrator),
+  simulated for the basic maneuver's duration: what any Python discrete
+  system pays in Drake's event dispatch.
+- ``step_us``: the same for the whole simulation diagram of the basic maneuver
+  (:func:`wristdrake.simulation.make_simulation`: command, coordinated
+  controller, integrator, plant, SceneGraph, probe tip, loggers).
+- ``update_us``: median wall time of the coordinated controller's update
+  callback in that diagram (timed by :func:`wristdrake.compare.timed_controller`);
+  ``diffik_update_us`` the same for Drake's differential IK baseline; the
+  median and p99 of every controller are printed.
+- ``rtf_32hz``, ``rtf_1khz``: real-time factor (simulated s per wall s) of the
+  basic maneuver at the paper's 1/32 s and at a 1 ms control period.
+- ``solve_step_us``, ``diffik_call_us``: our
+  :func:`~wristdrake.resolved_rate.solve_step` and Drake's
+  ``DoDifferentialInverseKinematics`` called directly, outside any diagram.
+
+Each figure is the median over ``--repeats`` runs (the diagram is built
+outside the timed part; each timed part is ``Simulator.AdvanceTo``).
+"""
+
+import argparse
+import copy
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from wristdrake import compare, simulation
+
+
+class EmptyDiscreteSystem(LeafSystem):
+    """A discrete system that does nothing: the floor of a Python discrete update.
+
+    .. pydrake_system::
+
+        name: EmptyDiscreteSystem
+        input_ports:
+        - u
+        output_ports:
+        - y
+
+    Args:
+        period: update period (s).
+        offset: update offset (s).
+    """
+
+    def __init__(self, *, period, offset):
+        super().__init__()
+        self._input = self.DeclareVectorInputPort("u", 6)
+        state = self.DeclareDiscreteState(6)
+        self.DeclareStateOutputPort("y", state)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=period, offset_sec=offset, update=self._update)
+
+    def _update(self, context, discrete_state):
+        pass
+
+
+def floor_diagram(period):
+    """Two :class:`EmptyDiscreteSystem` in a loop, at offsets 0 and period / 2."""
+    builder = DiagramBuilder()
+    a = builder.AddNamedSystem("a", EmptyDiscreteSystem(period=period, offset=0.0))
+    b = builder.AddNamedSystem("b", EmptyDiscreteSystem(period=period, offset=period / 2))
+    builder.Connect(a.get_output_port(), b.get_input_port())
+    builder.Connect(b.get_output_port(), a.get_input_port())
+    return builder.Build()
+
+
+def _advance(diagram, t_end):
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(t_end)
+    return time.perf_counter() - start
+
+
+def time_floor(scenario, repeats):
+    """Wall time per step (s) of :func:`floor_diagram` over the scenario's steps."""
+    h = scenario.controller.period
+    n = simulation.num_steps(scenario) + 1
+    return statistics.median(_advance(floor_diagram(h), n * h) / n for _ in range(repeats))
+
+
+def time_simulation(scenario, repeats, controller="coordinated"):
+    """(wall time per step in s, update times in s) of the full diagram of ``scenario``."""
+    h = scenario.controller.period
+    n = simulation.num_steps(scenario) + 1
+    walls, updates = [], []
+    for _ in range(repeats):
+        s = copy.deepcopy(scenario)
+        times = []
+        system = compare.make_controller(controller, s, update_times=times)
+        sim = simulation.make_simulation(s, controller=system)
+        walls.append(_advance(sim.diagram, n * h) / n)
+        updates.extend(times)
+    return statistics.median(walls), updates
+
+
+def time_call(fn, repeats=2000):
+    """Median wall time (s) of ``fn()`` over batches of ``repeats // 20`` calls."""
+    batch = max(1, repeats // 20)
+    samples = []
+    for _ in range(20):
+        start = time.perf_counter()
+        for _ in range(batch):
+            fn()
+        samples.append((time.perf_counter() - start) / batch)
+    return statistics.median(samples)
+
+
+def time_bare_calls(scenario):
+    """(our solve_step, Drake's DoDifferentialInverseKinematics) alone, in s per call.
+
+    Both at the same non-singular configuration (theta5 = 30 deg, arm bent) with
+    the same rotation command, outside any diagram: the arithmetic without
+    Drake's ports and state.
+    """
+    from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
+
+    from wristdrake import baselines
+    from wristdrake import resolved_rate as rr
+
+    s = copy.deepcopy(scenario)
+    lower, upper, rates = compare.scenario_limits(s)
+    config = compare.scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
+    params = config.step_parameters()
+    q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
+    twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
+    memory = rr.StepMemory()
+    ours = time_call(lambda: rr.solve_step(q, twist, params, memory))
+    ik = baselines.DrakeDiffIkController(rate_limits=rates, lower=lower, upper=upper,
+                                         period=s.controller.period)
+    plant, context = ik._plant, ik._plant_context
+    plant.SetPositions(context, q)
+    V_WE = np.concatenate([twist[:3], twist[3:]])
+    frame, params_ik = ik._hand, ik.parameters
+    theirs = time_call(lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame,
+                                                               params_ik))
+    return ours, theirs
+
+
+def measure(*, repeats=5, examples_dir=None, progress=None):
+    """Every figure of the benchmark (a dict; times in us)."""
+    say = progress or (lambda s: None)
+    basic = compare.load_maneuver("basic", examples_dir)
+    out = {"duration_s": basic.duration, "period_s": basic.controller.period,
+           "repeats": repeats}
+    say("floor: two empty Python LeafSystems ...")
+    out["floor_step_us"] = time_floor(basic, repeats) * 1e6
+    per_controller = {}
+    step = None
+    for name in compare.CONTROLLERS:
+        say(f"basic maneuver with {name} ...")
+        wall, times = time_simulation(basic, repeats, name)
+        per_controller[name] = {
+            "median_us": float(np.median(times)) * 1e6,
+            "p99_us": float(np.percentile(times, 99)) * 1e6,
+            "mean_us": float(np.mean(times)) * 1e6,
+            "step_us": wall * 1e6,
+        }
+        if name == "coordinated":
+            step = wall
+    out["controllers"] = per_controller
+    out["step_us"] = step * 1e6
+    out["update_us"] = per_controller["coordinated"]["median_us"]
+    out["diffik_update_us"] = per_controller["drake_diffik"]["median_us"]
+    out["update_ratio_to_diffik"] = out["update_us"] / out["diffik_update_us"]
+    out["step_ratio_to_floor"] = out["step_us"] / out["floor_step_us"]
+    out["rtf_32hz"] = basic.controller.period / step
+    say("basic maneuver at a 1 kHz control rate ...")
+    fast = copy.deepcopy(basic)
+    fast.controller.period = 0.001
+    fast_step, _ = time_simulation(fast, max(1, repeats // 2))
+    out["step_1khz_us"] = fast_step * 1e6
+    out["rtf_1khz"] = fast.controller.period / fast_step
+    out["floor_1khz_step_us"] = time_floor(fast, max(1, repeats // 2)) * 1e6
+    say("bare calls: solve_step and DoDifferentialInverseKinematics ...")
+    ours, theirs = time_bare_calls(basic)
+    out["solve_step_us"] = ours * 1e6
+    out["diffik_call_us"] = theirs * 1e6
+    return out
+
+
+def report(m):
+    """The benchmark as text."""
+    lines = [
+        f"basic maneuver, {m['duration_s']:g} s simulated, period {m['period_s']:g} s, "
+        f"median of {m['repeats']} runs, no visualization",
+        "",
+        "controller update cost in the diagram (us):",
+        f"  {'controller':<14} {'median':>8} {'p99':>8}   step (us)",
+    ]
+    for name, c in m["controllers"].items():
+        lines.append(f"  {name:<14} {c['median_us']:8.1f} {c['p99_us']:8.1f}   "
+                     f"{c['step_us']:8.1f}")
+    lines += [
+        "",
+        f"floor (two empty Python LeafSystems):  {m['floor_step_us']:8.1f} us per step",
+        f"our simulation step (coordinated):      {m['step_us']:8.1f} us per step "
+        f"({m['step_ratio_to_floor']:.2f} x floor; target <= 2 x)",
+        f"real-time factor at 32 Hz:              {m['rtf_32hz']:8.1f}",
+        f"real-time factor at 1 kHz:              {m['rtf_1khz']:8.2f} "
+        f"({m['step_1khz_us']:.1f} us per step; floor {m['floor_1khz_step_us']:.1f} us)",
+        f"our update / Drake diff IK update:      {m['update_ratio_to_diffik']:8.2f} "
+        f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us; target <= 0.1)",
+        f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
+        f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
+    ]
+    return "\n".join(lines)
+
+
+def add_arguments(parser):
+    """Arguments of ``wristdrake bench``."""
+    parser.add_argument("--json", default=None, help="also write the figures to FILE")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="runs per figure; the median is reported (default 5)")
+    parser.add_argument("--examples", default=None,
+                        help="folder holding the scenario files (default: the repository's "
+                             "examples/)")
+
+
+def run(args):
+    """``wristdrake bench``: print the figures (and write them with --json)."""
+    if args.repeats < 1:
+        raise ValueError(f"--repeats must be at least 1, got {args.repeats!r}")
+    m = measure(repeats=args.repeats, examples_dir=args.examples,
+                progress=lambda s: print(s, file=sys.stderr, flush=True))
+    print(report(m))
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(m, indent=2) + "\n")
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv=None):
+    """``python -m wristdrake.bench``."""
+    from wristdrake import cli
+    return cli.main(["bench"] + list(sys.argv[1:] if argv is None else argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

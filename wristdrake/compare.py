@@ -1,0 +1,362 @@
+"""``wristdrake compare``: our controllers against the baselines on singular maneuvers.
+
+Every controller (:data:`CONTROLLERS`) runs every maneuver (:data:`MANEUVERS`)
+in the same simulation diagram (:func:`wristdrake.simulation.make_simulation`
+with ``controller=``): same command, integrator, limits and period. Each pair
+is scored by :func:`wristdrake.analysis.analyze`; the controller's update
+callback is timed in the run (:func:`timed_controller`).
+
+Writes ``DIR/compare.md`` (tables, the best value of each column marked),
+``DIR/compare.json`` (``{"rows": [...]}``) and ``DIR/compare_paths.png`` (the
+probe-tip paths of the basic maneuver, every controller on one plot).
+"""
+
+import copy
+import json
+import math
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wristdrake import analysis, arm, baselines
+from wristdrake import scenario as scen
+from wristdrake import simulation
+from wristdrake.controller import WristRateController
+
+CONTROLLERS = ("coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo")
+CONTROLLER_TITLES = {
+    "coordinated": "ours, coordinated wrist movement",
+    "resolved_rate": "ours, resolved rate (eta = 1e-5)",
+    "drake_diffik": "Drake DoDifferentialInverseKinematics",
+    "dls": "damped least squares (wdls)",
+    "pinv": "truncated pseudo-inverse",
+    "servo": "servo condition-number ramp (17 / 30)",
+}
+
+# name -> scenario file, relative to the examples folder.
+MANEUVERS = {
+    "basic": "basic_coordinated.yaml",
+    "theta4_limit": "theta4_limit_coordinated.yaml",
+    "oblique_theta6_0": "compare/oblique_theta6_0.yaml",
+    "oblique_theta6_45": "compare/oblique_theta6_45.yaml",
+    "oblique_theta6_135": "compare/oblique_theta6_135.yaml",
+    "pass_through": "compare/pass_through.yaml",
+    "combined_twist": "compare/combined_twist.yaml",
+    "lost_axis": "compare/lost_axis.yaml",
+}
+
+ROW_KEYS = ("controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
+            "orientation_error_deg", "oscillations", "update_us")
+
+
+def default_examples_dir():
+    """The repository's ``examples`` folder (next to the package)."""
+    return Path(__file__).resolve().parent.parent / "examples"
+
+
+def load_maneuver(name, examples_dir=None):
+    """The :class:`~wristdrake.scenario.Scenario` of maneuver ``name``."""
+    if name not in MANEUVERS:
+        raise ValueError(f"unknown maneuver {name!r}; known: {', '.join(MANEUVERS)}")
+    folder = Path(examples_dir) if examples_dir is not None else default_examples_dir()
+    path = folder / MANEUVERS[name]
+    if not path.is_file():
+        raise ValueError(f"maneuver {name!r}: scenario file {str(path)!r} does not exist "
+                         f"(pass --examples DIR)")
+    return scen.load_scenario(path)
+
+
+def scenario_limits(scenario):
+    """(lower, upper, rate_limits) the simulation of ``scenario`` will use (rad, rad/s)."""
+    plant, handles = arm.make_arm_plant(url=scenario.model)
+    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
+    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
+    rates = scenario.controller.rate_limits
+    rates = model_rates if rates is None else rates
+    return np.array(lower), np.array(upper), np.array(rates, dtype=float)
+
+
+_TIMED_CLASSES = {}
+
+
+def _timed_class(cls):
+    if cls not in _TIMED_CLASSES:
+        def __init__(self, *args, update_times, **kwargs):
+            self._update_times = update_times
+            cls.__init__(self, *args, **kwargs)
+
+        def _update(self, context, discrete_state):
+            start = time.perf_counter()
+            result = cls._update(self, context, discrete_state)
+            self._update_times.append(time.perf_counter() - start)
+            return result
+
+        _TIMED_CLASSES[cls] = type(f"Timed{cls.__name__}", (cls,),
+                                   {"__init__": __init__, "_update": _update})
+    return _TIMED_CLASSES[cls]
+
+
+def timed_controller(cls, *args, update_times, **kwargs):
+    """An instance of controller class ``cls`` whose update callback is timed.
+
+    Each periodic update appends its wall time (s, ``time.perf_counter``) to
+    the list ``update_times``: the Python callback that reads the input ports,
+    computes the rates and writes the discrete state, as it runs inside the
+    simulation (Drake's event dispatch around it is not included).
+    """
+    return _timed_class(cls)(*args, update_times=update_times, **kwargs)
+
+
+def make_controller(name, scenario, *, update_times=None):
+    """Controller ``name`` for ``scenario`` (its limits and period).
+
+    With a list ``update_times`` the update callback is timed into it.
+    ``scenario.controller.method`` is set for our two controllers.
+    """
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+    lower, upper, rates = scenario_limits(scenario)
+    period = scenario.controller.period
+    if name in ("coordinated", "resolved_rate"):
+        scenario.controller.method = name
+        cls = WristRateController
+        args = (scen.controller_config(scenario, lower=lower, upper=upper, rate_limits=rates),)
+        kwargs = {}
+    else:
+        cls = {"drake_diffik": baselines.DrakeDiffIkController, "dls": baselines.DlsController,
+               "pinv": baselines.PinvController, "servo": baselines.ServoController}[name]
+        args = ()
+        kwargs = dict(rate_limits=rates, period=period)
+        if name == "drake_diffik":
+            kwargs.update(lower=lower, upper=upper)
+    if update_times is None:
+        return cls(*args, **kwargs)
+    return timed_controller(cls, *args, update_times=update_times, **kwargs)
+
+
+def run_pair(controller, scenario):
+    """Run ``scenario`` with controller ``controller``.
+
+    Returns:
+        (the :class:`~wristdrake.simulation.RunLog`, the metrics of
+        :func:`wristdrake.analysis.analyze`, the update times in s).
+    """
+    scenario = copy.deepcopy(scenario)
+    times = []
+    system = make_controller(controller, scenario, update_times=times)
+    sim = simulation.make_simulation(scenario, controller=system)
+    log = simulation.simulate(scenario, sim=sim)
+    return log, analysis.analyze(log), times
+
+
+def row_of(controller, maneuver, metrics, times):
+    """One ``compare.json`` row (SI units except the named mm, deg and us)."""
+    return {
+        "controller": controller,
+        "maneuver": maneuver,
+        "completed": bool(metrics["completed"]),
+        "lag_s": None if metrics["lag_s"] is None else round(metrics["lag_s"], 4),
+        "path_deviation_mm": round(metrics["path_deviation_m"] * 1000.0, 3),
+        "orientation_error_deg": round(metrics["orientation_error_deg"], 3),
+        "oscillations": int(sum(metrics["rate_reversals"])),
+        "update_us": round(statistics.fmean(times) * 1e6, 1) if times else None,
+    }
+
+
+def compare(*, controllers=CONTROLLERS, maneuvers=tuple(MANEUVERS), examples_dir=None,
+            progress=None):
+    """Run every pair; returns (rows, extras, basic logs by controller).
+
+    ``extras`` maps (controller, maneuver) to the progress along the ideal
+    motion and whether a joint limit stopped it; ``progress`` is called with a
+    line of text per pair.
+    """
+    rows, extras, basic_logs = [], {}, {}
+    for m in maneuvers:
+        scenario = load_maneuver(m, examples_dir)
+        for c in controllers:
+            log, metrics, times = run_pair(c, scenario)
+            row = row_of(c, m, metrics, times)
+            rows.append(row)
+            extras[(c, m)] = {"progress": metrics["progress"],
+                              "stopped_by_joint_limit": metrics["stopped_by_joint_limit"]}
+            if m == "basic":
+                basic_logs[c] = log
+            if progress is not None:
+                progress(f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
+                         f"progress {metrics['progress']:.2f} "
+                         f"deviation {row['path_deviation_mm']:.2f} mm")
+    return rows, extras, basic_logs
+
+
+def _best(rows, key, among_completed=True):
+    values = [r[key] for r in rows
+              if r[key] is not None and (r["completed"] or not among_completed)]
+    return min(values) if values else None
+
+
+def _cell(value, best, fmt):
+    if value is None:
+        return "-"
+    text = fmt.format(value)
+    return f"**{text}**" if best is not None and value == best else text
+
+
+def markdown(rows, extras):
+    """``compare.md``: a summary and one table per maneuver, the best values in bold."""
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    maneuvers = list(dict.fromkeys(r["maneuver"] for r in rows))
+    by = {(r["controller"], r["maneuver"]): r for r in rows}
+    lines = ["# How the controllers compare", ""]
+    lines += [
+        "Every controller runs every maneuver in the same diagram (command, AB2 "
+        "integrator, 0.5 rad/s rate limits, joint limits, 1/32 s period). Columns:",
+        "",
+        "- **completed**: the hand ends on the ideal path having reached its end, or "
+        "as far along it as the joint limits allow (tip within 5 mm, orientation "
+        "within 2 deg); **progress**: the fraction of the ideal motion reached.",
+        "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
+        "(none when the hand never moves).",
+        "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
+        "tip path; **orientation (deg)**: the largest hand orientation error at the "
+        "nearest point of the ideal motion (both timing-independent).",
+        "- **oscillations**: rate reversals (sign changes of a joint rate) summed "
+        "over the six joints.",
+        "- **update (us)**: mean wall time of the controller's update callback in the "
+        "run (reading the ports, computing the rates, writing the state).",
+        "",
+        "Best values in **bold**: for completed runs only (a controller that never "
+        "moves has zero deviation), the update time over all runs.",
+        "",
+        "## Completed (progress)",
+        "",
+        "| maneuver | " + " | ".join(controllers) + " |",
+        "|---|" + "---|" * len(controllers),
+    ]
+    for m in maneuvers:
+        cells = []
+        for c in controllers:
+            r = by.get((c, m))
+            if r is None:
+                cells.append("-")
+                continue
+            p = extras.get((c, m), {}).get("progress")
+            mark = "yes" if r["completed"] else "no"
+            cells.append(f"{mark} ({p:.2f})" if p is not None else mark)
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    columns = (("lag_s", "lag (s)", "{:.2f}"), ("path_deviation_mm", "deviation (mm)", "{:.2f}"),
+               ("orientation_error_deg", "orientation (deg)", "{:.2f}"),
+               ("oscillations", "oscillations", "{:d}"), ("update_us", "update (us)", "{:.0f}"))
+    for m in maneuvers:
+        mrows = [by[(c, m)] for c in controllers if (c, m) in by]
+        best = {k: _best(mrows, k, among_completed=(k != "update_us")) for k, _, _ in columns}
+        lines += ["", f"## {m}", "",
+                  "| controller | completed | " + " | ".join(t for _, t, _ in columns) + " |",
+                  "|---|---|" + "---|" * len(columns)]
+        for r in mrows:
+            done = "**yes**" if r["completed"] else "no"
+            cells = [_cell(r[k], best[k] if (r["completed"] or k == "update_us") else None, f)
+                     for k, _, f in columns]
+            lines.append(f"| {r['controller']} | {done} | "
+                         + " | ".join(cells) + " |")
+    lines += ["", "Controllers: " + "; ".join(
+        f"`{c}` {CONTROLLER_TITLES[c]}" for c in controllers) + ".", ""]
+    return "\n".join(lines)
+
+
+def plot_paths(logs, path):
+    """The probe-tip paths of the basic maneuver (Y-Z plane and x), every controller."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    any_log = next(iter(logs.values()))
+    ideal = analysis.IdealMotion(any_log.scenario.command_segments(), any_log.q[0])
+    t = np.linspace(0.0, float(any_log.t[-1]), 1024)
+    tip_i = ideal.tip(t)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.1, 1]})
+    ax.plot(tip_i[:, 1] * 1000, tip_i[:, 2] * 1000, color="0.6", lw=6, alpha=0.5,
+            label="ideal path")
+    styles = {"coordinated": ("C0", "-"), "resolved_rate": ("C1", "-"),
+              "drake_diffik": ("C2", "none"), "dls": ("C3", "--"), "pinv": ("C4", ":"),
+              "servo": ("C5", "-.")}
+    for name, log in logs.items():
+        color, ls = styles.get(name, ("k", "-"))
+        tip = log.tip * 1000
+        moved = np.max(np.linalg.norm(tip - tip[0], axis=1)) > 0.5
+        label = name if moved else f"{name} (never moves)"
+        if moved:
+            ax.plot(tip[:, 1], tip[:, 2], color=color, ls=ls, lw=1.6, label=label)
+        else:
+            ax.plot(tip[-1, 1], tip[-1, 2], marker="o", ms=9, mfc="none", color=color,
+                    ls="none", label=label)
+        bx.plot(log.t, tip[:, 0], color=color, ls=ls if moved else "-", lw=1.4, label=name)
+    ax.set_xlabel("probe tip y (mm)")
+    ax.set_ylabel("probe tip z (mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("basic maneuver: probe-tip path (Y-Z plane)")
+    ax.legend(fontsize=8, loc="lower left")
+    bx.set_xlabel("t (s)")
+    bx.set_ylabel("probe tip x (mm), ideal 0")
+    bx.set_title("uncommanded motion along x")
+    bx.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    _compress_png(path)
+    return path
+
+
+def _compress_png(path):
+    try:
+        from PIL import Image
+    except ImportError:
+        return
+    with Image.open(path) as im:
+        small = im.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    small.save(path, optimize=True)
+
+
+def add_arguments(parser):
+    """Arguments of ``wristdrake compare``."""
+    parser.add_argument("--out", required=True, help="output folder (created)")
+    parser.add_argument("--controllers", default=",".join(CONTROLLERS),
+                        help=f"comma-separated subset of {','.join(CONTROLLERS)}")
+    parser.add_argument("--maneuvers", default=",".join(MANEUVERS),
+                        help=f"comma-separated subset of {','.join(MANEUVERS)}")
+    parser.add_argument("--examples", default=None,
+                        help="folder holding the scenario files (default: the repository's "
+                             "examples/)")
+    parser.add_argument("--quiet", action="store_true", help="no line per run")
+
+
+def _names(text, known, what):
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise ValueError(f"--{what} must name at least one of {', '.join(known)}")
+    for n in names:
+        if n not in known:
+            raise ValueError(f"unknown {what[:-1]} {n!r} in --{what}; known: {', '.join(known)}")
+    return names
+
+
+def run(args):
+    """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
+    controllers = _names(args.controllers, CONTROLLERS, "controllers")
+    maneuvers = _names(args.maneuvers, tuple(MANEUVERS), "maneuvers")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, extras, basic_logs = compare(
+        controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
+        progress=None if args.quiet else (lambda s: print(s, flush=True)))
+    (out / "compare.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n")
+    (out / "compare.md").write_text(markdown(rows, extras))
+    written = [out / "compare.md", out / "compare.json"]
+    if basic_logs:
+        written.append(plot_paths(basic_logs, out / "compare_paths.png"))
+    done = sum(r["completed"] for r in rows)
+    print(f"{len(rows)} runs, {done} completed; wrote " + ", ".join(str(p) for p in written))
+    return 0
