@@ -295,7 +295,14 @@ def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fracti
 
     span = times[-1] - times[0]
     grid = np.arange(-0.25 * span, span + period / 4, period / 4)
-    costs = [cost(tau) for tau in grid]
+    # The grid's costs in vectorized chunks of shifts.
+    costs = np.empty(len(grid))
+    chunk = max(1, 20000 // len(t_m))
+    for i in range(0, len(grid), chunk):
+        taus = grid[i:i + chunk]
+        shifted = (t_m[None, :] - taus[:, None]).reshape(-1)
+        ideal = ideal_points_at(shifted).reshape(len(taus), len(t_m), -1)
+        costs[i:i + chunk] = np.mean(np.sum((a_m[None] - ideal) ** 2, axis=2), axis=1)
     i = int(np.argmin(costs))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
     g = (math.sqrt(5.0) - 1.0) / 2.0

@@ -1,0 +1,133 @@
+"""`wristdrake reproduce`: every maneuver of the paper, its figures and its report."""
+
+import io
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+import wristdrake.reproduce as mut
+from wristdrake import cli, plots
+from wristdrake import scenario as scen
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Every maneuver, simulated and analysed once for this module."""
+    return mut.run_maneuvers()
+
+
+@pytest.fixture(scope="module")
+def reproduced(runs, tmp_path_factory):
+    """One full `wristdrake reproduce` (low dpi) on those runs, recording every
+    figure's axis labels."""
+    out = tmp_path_factory.mktemp("reproduce")
+    labels = {}
+    original = plots.save
+
+    def recording_save(fig, path, *, dpi=90):
+        # Axes with neither label are the zoom insets of figs. 4 and 8.
+        labels[Path(path).name] = [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes
+                                   if ax.get_xlabel() or ax.get_ylabel()]
+        original(fig, path, dpi=dpi)
+
+    def precomputed(progress=None, names=None):
+        for name in runs:
+            if progress is not None:
+                progress.step(f"run {name}")
+        return runs
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plots, "save", recording_save)
+        mp.setattr(mut, "run_maneuvers", precomputed)
+        status = cli.main(["reproduce", "--out", str(out), "--dpi", "30", "--quiet"])
+    return out, status, labels
+
+
+def test_every_paper_result_holds(reproduced):
+    # PAPER.md "Results" 1-6: each row measured from our runs, each holds.
+    out, status, _ = reproduced
+    summary = json.loads((out / "summary.json").read_text())
+    rows = summary["results"]
+    assert [r["id"] for r in rows] == [1, 2, 3, 4, 5, 6]
+    for r in rows:
+        assert set(r) >= {"id", "paper", "measured", "holds"}
+        assert r["holds"] is True, (r["id"], r["measured"])
+    assert status == 0
+
+
+def test_measured_numbers_are_the_papers(reproduced):
+    out, _, _ = reproduced
+    rows = {r["id"]: r["values"] for r in json.loads((out / "summary.json").read_text())[
+        "results"]}
+    # Fig. 3a: sin 10 deg = 17.36 %; fig. 3d: 0.5 tan 12 deg = 0.1063 rad/s (eqs. 9, 12).
+    assert rows[1]["fig3a_percent"] == pytest.approx(100 * math.sin(math.radians(10)),
+                                                     abs=1e-6)
+    assert rows[1]["fig3d_rad_s"] == pytest.approx(0.5 * math.tan(math.radians(12)), abs=1e-6)
+    # Fig. 4: the oscillation starts slightly beyond 3 s (pi/2 / 0.5 = 3.14 s of
+    # counter-rotation, then the next control step) and flips every step (16 Hz).
+    osc = rows[2]["oscillation"]
+    assert 3.1 < osc["start_s"] < 3.3 and osc["frequency_hz"] == pytest.approx(16.0)
+    # Fig. 7 / result 4: the lag is the counter-rotation's pi/2 / 0.5 s.
+    assert rows[4]["lag_s"] == pytest.approx(math.pi, abs=1 / 32)
+
+
+def test_report_has_the_table_and_the_figures(reproduced):
+    out, _, labels = reproduced
+    report = (out / "report.md").read_text()
+    assert "| # | Paper | Measured | Holds |" in report
+    for i in range(1, 7):
+        assert f"\n| {i} | " in report
+    for name in mut.FIGURES.values():
+        path = out / name
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert f"]({name})" in report  # embedded
+        # Every plotted axes has a y label with its unit in parentheses, and an x
+        # label with its unit unless it shares the x axis of the panel below.
+        for xlabel, ylabel in labels[name]:
+            assert "(" in xlabel or xlabel == "", (name, xlabel)
+            assert "(" in ylabel and ")" in ylabel, (name, ylabel)
+        assert any(x for x, _ in labels[name]), name
+
+
+def test_rows_are_measured_not_copied(runs):
+    # Swap the coordinated run for the resolved-rate one: result 4 must fail (it is
+    # decided on the run, not written in), and with it the conclusions (6).
+    swapped = dict(runs, basic_coordinated=runs["basic_resolved_rate"])
+    rows = {r["id"]: r for r in mut.evaluate(swapped)}
+    assert rows[4]["holds"] is False and rows[6]["holds"] is False
+    assert rows[1]["holds"] is True and rows[5]["holds"] is True
+
+
+def test_scenarios_are_the_example_files():
+    # The maneuvers reproduce runs are the ones shipped as examples/*.yaml.
+    scenarios = mut.paper_scenarios()
+    files = sorted(EXAMPLES.glob("*.yaml"))
+    if not files:
+        pytest.skip("examples/ not present")
+    for path in files:
+        if path.stem in scenarios:
+            ours = scenarios[path.stem]
+            theirs = scen.load_scenario(path)
+            ours.name = theirs.name
+            assert ours == theirs, path.name
+    assert {p.stem for p in files} >= set(scenarios) - {"theta4_extended_range_resolved_rate"}
+
+
+def test_progress_bar_counts_to_the_total():
+    stream = io.StringIO()
+    bar = mut.Progress(3, stream=stream)
+    for label in ("a", "b", "c"):
+        bar.step(label)
+    bar.finish()
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("reproduce [") and lines[0].endswith("0/3 a")
+    assert "3/3 done" in lines[-1]
+
+
+def test_bad_dpi_is_one_line_and_status_2(tmp_path, capsys):
+    assert cli.main(["reproduce", "--out", str(tmp_path), "--dpi", "0"]) == 2
+    assert "--dpi must be positive" in capsys.readouterr().err
