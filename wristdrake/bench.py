@@ -38,6 +38,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from wristdrake import compare, simulation
+from wristdrake import scenario as scen
 
 
 class EmptyDiscreteSystem(LeafSystem):
@@ -134,7 +135,7 @@ def time_bare_calls(scenario):
 
     s = copy.deepcopy(scenario)
     lower, upper, rates = compare.scenario_limits(s)
-    config = compare.scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
+    config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
     params = config.step_parameters()
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
@@ -144,8 +145,9 @@ def time_bare_calls(scenario):
                                          period=s.controller.period)
     plant, context = ik._plant, ik._plant_context
     plant.SetPositions(context, q)
-    V_WE = np.concatenate([twist[:3], twist[3:]])
     frame, params_ik = ik._hand, ik.parameters
+    R_WH = plant.CalcRelativeTransform(context, plant.world_frame(), frame).rotation().matrix()
+    V_WE = np.concatenate([R_WH @ twist[:3], R_WH @ twist[3:]])
     theirs = time_call(lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame,
                                                                params_ik))
     return ours, theirs

@@ -262,7 +262,7 @@ def markdown(rows, extras):
             lines.append(f"| {r['controller']} | {done} | "
                          + " | ".join(cells) + " |")
     lines += ["", "Controllers: " + "; ".join(
-        f"`{c}` {CONTROLLER_TITLES[c]}" for c in controllers) + ".", ""]
+        f"`{c}` {CONTROLLER_TITLES.get(c, c)}" for c in controllers) + ".", ""]
     return "\n".join(lines)
 
 
@@ -279,20 +279,26 @@ def plot_paths(logs, path):
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.1, 1]})
     ax.plot(tip_i[:, 1] * 1000, tip_i[:, 2] * 1000, color="0.6", lw=6, alpha=0.5,
             label="ideal path")
-    styles = {"coordinated": ("C0", "-"), "resolved_rate": ("C1", "-"),
-              "drake_diffik": ("C2", "none"), "dls": ("C3", "--"), "pinv": ("C4", ":"),
-              "servo": ("C5", "-.")}
+    # (colour, line style, width): ours drawn wide underneath, so both stay visible.
+    styles = {"coordinated": ("#1f77b4", "-", 3.5), "resolved_rate": ("#ff7f0e", "-", 1.3),
+              "drake_diffik": ("#2ca02c", "-", 1.6), "dls": ("#d62728", "--", 1.6),
+              "pinv": ("#9467bd", ":", 1.6), "servo": ("#8c564b", "-.", 1.6)}
     for name, log in logs.items():
-        color, ls = styles.get(name, ("k", "-"))
+        color, ls, lw = styles.get(name, ("k", "-", 1.6))
         tip = log.tip * 1000
         moved = np.max(np.linalg.norm(tip - tip[0], axis=1)) > 0.5
         label = name if moved else f"{name} (never moves)"
         if moved:
-            ax.plot(tip[:, 1], tip[:, 2], color=color, ls=ls, lw=1.6, label=label)
+            ax.plot(tip[:, 1], tip[:, 2], color=color, ls=ls, lw=lw, label=label)
         else:
             ax.plot(tip[-1, 1], tip[-1, 2], marker="o", ms=9, mfc="none", color=color,
                     ls="none", label=label)
-        bx.plot(log.t, tip[:, 0], color=color, ls=ls if moved else "-", lw=1.4, label=name)
+        bx.plot(log.t, tip[:, 0], color=color, ls=ls, lw=lw, label=name)
+    if "coordinated" in logs:
+        end = logs["coordinated"].tip[-1] * 1000
+        ax.annotate("ours stop at joint 5's limit", xy=(end[1], end[2]),
+                    xytext=(end[1] + 40, end[2] - 40), fontsize=8,
+                    arrowprops={"arrowstyle": "->", "color": "0.3"})
     ax.set_xlabel("probe tip y (mm)")
     ax.set_ylabel("probe tip z (mm)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -316,7 +322,7 @@ def _compress_png(path):
     except ImportError:
         return
     with Image.open(path) as im:
-        small = im.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        small = im.convert("RGB").quantize(colors=96, method=Image.Quantize.FASTOCTREE)
     small.save(path, optimize=True)
 
 

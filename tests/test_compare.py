@@ -1,0 +1,98 @@
+"""The comparison command on a small subset: schema, the paper's result 4, the Drake stall."""
+
+import json
+import math
+
+import pytest
+
+import wristdrake.compare as mut
+from wristdrake import cli
+
+ROW_KEYS = {"controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
+            "orientation_error_deg", "oscillations", "update_us"}
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    rc = cli.main(["compare", "--out", str(out), "--quiet",
+                   "--controllers", "coordinated,drake_diffik,pinv",
+                   "--maneuvers", "basic,pass_through"])
+    assert rc == 0
+    rows = json.loads((out / "compare.json").read_text())["rows"]
+    return out, {(r["controller"], r["maneuver"]): r for r in rows}
+
+
+def test_writes_every_pair_with_the_documented_keys(small_run):
+    out, rows = small_run
+    assert set(rows) == {(c, m) for c in ("coordinated", "drake_diffik", "pinv")
+                         for m in ("basic", "pass_through")}
+    for row in rows.values():
+        assert set(row) == ROW_KEYS
+        assert row["update_us"] > 0
+    assert (out / "compare_paths.png").stat().st_size > 1000
+    md = (out / "compare.md").read_text()
+    assert "## basic" in md and "## pass_through" in md
+
+
+def test_coordinated_completes_the_basic_maneuver_about_pi_over_one_late(small_run):
+    _, rows = small_run
+    r = rows[("coordinated", "basic")]
+    # Paper result 4 (figs. 5 and 7): the tip follows the ideal path exactly, delayed by the
+    # 90 deg counter-rotation at 0.5 rad/s, pi / 2 / 0.5 = 3.14 s; no oscillation.
+    assert r["completed"]
+    assert r["lag_s"] == pytest.approx(math.pi, abs=0.05)
+    assert r["path_deviation_mm"] < 0.1
+    assert r["oscillations"] == 0
+
+
+def test_drake_diffik_stalls_at_the_exact_singularity(small_run):
+    _, rows = small_run
+    # At theta = 0 no joint rotates the hand about X6: the QP's only feasible scale is 0,
+    # so the hand never moves (no lag can be fitted) and the maneuver is not completed.
+    r = rows[("drake_diffik", "basic")]
+    assert not r["completed"]
+    assert r["lag_s"] is None
+    assert r["path_deviation_mm"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_passing_through_the_singularity_along_joint_5_is_exact_for_every_controller(small_run):
+    _, rows = small_run
+    # pass_through: the command is joint 5 alone (eq. 3 at theta6 = 0), feasible at every
+    # step; the pseudo-inverse, the QP and eqs. 3-5 all reproduce it with no lag.
+    for c in ("coordinated", "drake_diffik", "pinv"):
+        r = rows[(c, "pass_through")]
+        assert r["completed"], c
+        assert r["lag_s"] == pytest.approx(0.0, abs=0.02), c
+        assert r["path_deviation_mm"] < 0.05, c
+
+
+def test_drake_diffik_progress_is_zero_on_the_basic_maneuver():
+    scenario = mut.load_maneuver("basic")
+    scenario.duration = 1.0
+    log, metrics, times = mut.run_pair("drake_diffik", scenario)
+    assert metrics["progress"] == pytest.approx(0.0, abs=1e-9)
+    assert len(times) == len(log.t)  # one timed update per control step
+
+
+def test_markdown_marks_the_best_completed_value_only():
+    rows = [
+        {"controller": "a", "maneuver": "m", "completed": True, "lag_s": 1.0,
+         "path_deviation_mm": 2.0, "orientation_error_deg": 0.5, "oscillations": 3,
+         "update_us": 50.0},
+        {"controller": "b", "maneuver": "m", "completed": False, "lag_s": None,
+         "path_deviation_mm": 0.0, "orientation_error_deg": 0.0, "oscillations": 0,
+         "update_us": 20.0},
+    ]
+    md = mut.markdown(rows, {("a", "m"): {"progress": 1.0}, ("b", "m"): {"progress": 0.0}})
+    lines = [l for l in md.splitlines() if l.startswith("| a |") or l.startswith("| b |")]
+    # The stalled controller's zero deviation is not "best"; its update time is.
+    assert "**2.00**" in lines[0] and "**20**" in lines[1]
+    assert "**0.00**" not in lines[1]
+
+
+def test_bad_names_exit_2(tmp_path, capsys):
+    assert cli.main(["compare", "--out", str(tmp_path), "--controllers", "magic"]) == 2
+    assert "unknown controller 'magic'" in capsys.readouterr().err
+    assert cli.main(["compare", "--out", str(tmp_path), "--maneuvers", "nowhere"]) == 2
+    assert "unknown maneuver 'nowhere'" in capsys.readouterr().err
