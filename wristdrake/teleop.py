@@ -73,14 +73,15 @@ METHOD_BUTTONS = {
     "coordinated": ("Coordinated [C]", "KeyC"),
 }
 # Read-only displays (sliders the session overwrites).
-MODE_DISPLAY = "mode: 1 = coordinated"
-METHOD_DISPLAY = "method: 1 = coordinated"
+MODE_DISPLAY = "mode: coord=1"
+METHOD_DISPLAY = "method: coord=1"
 SCALE_DISPLAY = "G (rate scale)"
 THETA5_DISPLAY = "theta5 (deg)"
 
 DISPLAY_PERIOD = 0.125  # s of simulated time between updates of the displays
 TRAIL_PERIOD = 1.0 / 16.0  # s between trail dots
 TRAIL_DOTS = 480  # the trail keeps this many latest dots (30 s)
+TRAIL_RADIUS = 0.007  # m, the dots seen from the wider teleop view
 
 DEG = math.pi / 180.0
 # Default start: elbow bent, forearm horizontal, wrist singular (theta5 = 0).
@@ -423,7 +424,7 @@ class TeleopSession:
         if method is not None:
             self.controller.set_method(self._controller_context, method)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
-                                                 max_points=TRAIL_DOTS)
+                                                 max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
         self._tip_port = self.sim.diagram.GetSubsystemByName("probe_tip").get_output_port()
         self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
         self._lock = threading.Lock()

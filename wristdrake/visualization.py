@@ -148,9 +148,11 @@ class TipOverlay:
         ideal: a :class:`wristdrake.analysis.IdealMotion` for the ideal marker, or None.
         period: draw at most once per this much simulated time (in seconds).
         max_points: the trail keeps this many latest dots.
+        radius: of the dots (in metres).
     """
 
-    def __init__(self, meshcat, *, ideal=None, period=1.0 / 32.0, max_points=4096):
+    def __init__(self, meshcat, *, ideal=None, period=1.0 / 32.0, max_points=4096,
+                 radius=TRAIL_RADIUS):
         if not period > 0:
             raise ValueError(f"period must be positive (s), got {period!r}")
         if not (isinstance(max_points, int) and max_points >= 1):
@@ -159,6 +161,7 @@ class TipOverlay:
         self._ideal = ideal
         self._period = float(period)
         self._max_points = max_points
+        self._radius = float(radius)
         self._points = []
         self._count = 0
         self._last_t = -math.inf
@@ -188,7 +191,7 @@ class TipOverlay:
             for old, _ in self._points[:len(self._points) - self._max_points]:
                 self._meshcat.Delete(old)
             del self._points[:len(self._points) - self._max_points]
-        self._meshcat.SetObject(path, Sphere(TRAIL_RADIUS), _mode_color(mode))
+        self._meshcat.SetObject(path, Sphere(self._radius), _mode_color(mode))
         self._meshcat.SetTransform(path, _translation(p))
         self._meshcat.SetTransform(TIP, _translation(p), t)
         if self._ideal is not None:

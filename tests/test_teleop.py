@@ -1,0 +1,225 @@
+"""Teleoperation without a browser: the operator system, the method switch, the session.
+
+Browser messages (button clicks, gamepad) are injected into Meshcat as the page
+would send them (msgpack maps, encoded here).
+"""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from pydrake.systems.analysis import Simulator
+
+import wristdrake.teleop as mut
+from wristdrake import cli, controller as ctl, resolved_rate as rr
+from wristdrake import scenario as scen, simulation, visualization
+
+DEG = math.pi / 180.0
+
+
+def _packb(obj):
+    """A minimal msgpack encoder (maps, strings, floats, ints, bools, lists, None)."""
+    if obj is None:
+        return b"\xc0"
+    if obj is True:
+        return b"\xc3"
+    if obj is False:
+        return b"\xc2"
+    if isinstance(obj, int):
+        return b"\xd3" + struct.pack(">q", obj)
+    if isinstance(obj, float):
+        return b"\xcb" + struct.pack(">d", obj)
+    if isinstance(obj, str):
+        data = obj.encode()
+        return b"\xdb" + struct.pack(">I", len(data)) + data
+    if isinstance(obj, (list, tuple)):
+        return b"\xdd" + struct.pack(">I", len(obj)) + b"".join(_packb(x) for x in obj)
+    if isinstance(obj, dict):
+        return b"\xdf" + struct.pack(">I", len(obj)) + b"".join(
+            _packb(k) + _packb(v) for k, v in obj.items())
+    raise TypeError(obj)
+
+
+def click(meshcat, name):
+    meshcat._InjectWebsocketMessage(message=_packb({"type": "button", "name": name}))
+
+
+def send_gamepad(meshcat, axes, buttons):
+    meshcat._InjectWebsocketMessage(message=_packb({
+        "type": "gamepad", "name": "",
+        "gamepad": {"index": 0, "button_values": [float(b) for b in buttons],
+                    "axes": [float(a) for a in axes]}}))
+
+
+SLIDER = {axis: name for axis, (name, _, _) in enumerate(mut.TWIST_SLIDERS)}
+
+
+@pytest.fixture
+def meshcat():
+    m = visualization.start_meshcat()
+    yield m
+    m.DeleteAddedControls()
+
+
+def test_gamepad_mapping_and_dead_zone():
+    # Full right stick right = +wx at its limit, left stick up = +vy, right
+    # trigger half pressed = +wz / 2; a 0.05 deflection is inside the dead zone.
+    twist = mut.gamepad_twist([0.05, -1.0, 1.0, 0.0], [0, 0, 0, 0, 0, 1.0, 0, 0.5],
+                              max_angular=0.5, max_linear=0.2)
+    np.testing.assert_allclose(twist, [0.5, 0.0, 0.25, 0.0, 0.2, 0.2])
+    np.testing.assert_allclose(mut.gamepad_twist([], []), np.zeros(6))
+
+
+def test_operator_output_is_the_sliders_plus_the_gamepad(meshcat):
+    op = mut.OperatorInput(meshcat)
+    context = op.CreateDefaultContext()
+    np.testing.assert_array_equal(op.get_output_port().Eval(context), np.zeros(6))
+    op.set_twist([0.1, -0.2, 0.3, 0.04, -0.06, 0.1])
+    context.SetTime(1.0)  # a new time invalidates the cached output, as in a run
+    np.testing.assert_allclose(op.get_output_port().Eval(context),
+                               [0.1, -0.2, 0.3, 0.04, -0.06, 0.1], atol=1e-12)
+    # Gamepad: left stick right (vx + 0.2 * 0.5) adds to the slider's 0.04.
+    send_gamepad(meshcat, [0.5, 0.0, 0.0, 0.0], [0.0] * 8)
+    context.SetTime(2.0)
+    np.testing.assert_allclose(op.get_output_port().Eval(context),
+                               [0.1, -0.2, 0.3, 0.14, -0.06, 0.1], atol=1e-12)
+    # Slider values are clamped to the limits (0.5 rad/s, 0.2 m/s).
+    op.set_twist([9.0, 0, 0, 0, 0, -9.0])
+    np.testing.assert_allclose(op.slider_twist()[[0, 5]], [0.5, -0.2])
+
+
+def test_zero_button_zeroes_the_sliders_at_the_next_poll(meshcat):
+    op = mut.OperatorInput(meshcat, period=0.1)
+    simulator = Simulator(op)
+    op.set_twist([0.1, 0, 0, 0, 0, 0.02])
+    simulator.AdvanceTo(0.15)
+    np.testing.assert_allclose(op.slider_twist(), [0.1, 0, 0, 0, 0, 0.02])
+    click(meshcat, mut.ZERO_BUTTON[0])
+    simulator.AdvanceTo(0.25)  # the periodic publish at 0.2 s polls the button
+    np.testing.assert_array_equal(op.slider_twist(), np.zeros(6))
+
+
+def test_operator_rejects_bad_parameters(meshcat):
+    with pytest.raises(ValueError, match="period"):
+        mut.OperatorInput(meshcat, period=0.0)
+    with pytest.raises(ValueError, match="angular_step"):
+        mut.OperatorInput(meshcat, angular_step=1.0, max_angular=0.5)
+
+
+@pytest.mark.parametrize("method", ctl.METHODS)
+def test_method_switch_controller_matches_wrist_rate_controller(method):
+    # Same equations, same state layout: a whole paper maneuver (basic maneuver,
+    # figs. 4-5 and 7) must give identical logs.
+    scenario = scen.load_scenario(text=f"controller: {{method: {method}}}\n")
+    ref = simulation.simulate(scenario)
+    config = simulation.make_simulation(scenario).controller.config
+    sim = simulation.make_simulation(scenario, controller=mut.MethodSwitchController(config))
+    log = simulation.simulate(scenario, sim=sim)
+    for name in ("q", "v", "mode", "scale", "status", "fault"):
+        np.testing.assert_array_equal(getattr(log, name), getattr(ref, name), err_msg=name)
+
+
+def test_method_switch_takes_effect_at_the_next_update():
+    config = ctl.ControllerConfig(method="coordinated")
+    c = mut.MethodSwitchController(config)
+    context = c.CreateDefaultContext()
+    c.GetInputPort("commanded_twist").FixValue(context, [0.5, 0, 0, 0, 0, 0])
+    c.GetInputPort("joint_positions").FixValue(context, np.zeros(6))
+    # Paper, basic maneuver first step (resolved_rate.py worked example): at the
+    # singular zero pose the coordinated movement counter-rotates 4 and 6.
+    state = c.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    np.testing.assert_allclose(c.GetOutputPort("joint_rates").Eval(context),
+                               [0, 0, 0, -0.5, 0, 0.5], atol=1e-12)
+    assert c.GetOutputPort("mode").Eval(context)[0] == rr.MODE_COORDINATED
+    c.set_method(context, "resolved_rate")
+    c.reset(context)
+    state = c.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    assert c.get_method(context) == "resolved_rate"
+    assert c.GetOutputPort("mode").Eval(context)[0] == rr.MODE_RESOLVED_RATE
+    # Eqs. 4 with the dead band (eta = 1e-5) and eq. 13: theta4_dot = -0.5 / 1e-5
+    # is scaled to the 0.5 rad/s limit, so G = 1e-5 and theta6_dot = +0.5.
+    np.testing.assert_allclose(c.GetOutputPort("joint_rates").Eval(context),
+                               [0, 0, 0, -0.5, 0, 0.5], atol=1e-9)
+    assert c.GetOutputPort("scale").Eval(context)[0] == pytest.approx(1e-5, rel=1e-9)
+    with pytest.raises(ValueError, match="method"):
+        c.set_method(context, "damped")
+
+
+def test_session_moves_the_hand_as_commanded_then_resets(meshcat):
+    # Start with theta5 = 30 deg, theta6 = 0 (no singularity): a command wx = 0.2
+    # rad/s gives, by eqs. 3-5, theta5_dot = 0, theta4_dot = -wx / sin(30 deg)
+    # = -0.4 rad/s and theta6_dot = -theta4_dot cos(30 deg) = 0.3464 rad/s.
+    scenario = scen.load_scenario(text="initial_positions_deg: [0, 30, 60, 0, 30, 0]\n")
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
+    q0 = session.snapshot().q.copy()
+    session.operator.set_twist([0.2, 0, 0, 0, 0, 0])
+    session.step()  # the update at t = 0 sees q0 and the command
+    snap = session.snapshot()
+    np.testing.assert_allclose(snap.rates, [0, 0, 0, -0.4, 0, 0.4 * math.cos(30 * DEG)],
+                               atol=1e-12)
+    assert snap.mode == rr.MODE_RESOLVED_RATE and snap.scale == 1.0
+    snap = session.run(duration=1.0)
+    assert snap.t == pytest.approx(1.0)
+    np.testing.assert_array_equal(snap.q[:3], q0[:3])
+    assert snap.q[3] < q0[3] - 0.3 and snap.q[5] > q0[5] + 0.25
+    # The method buttons and the reset button (injected clicks, as from the page).
+    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, mut.RESET_BUTTON[0])
+    session.step()
+    snap = session.snapshot()
+    assert snap.method == "resolved_rate" and snap.resets == 1
+    np.testing.assert_allclose(snap.q, q0, atol=1e-12)  # one zero-command step after reset
+    np.testing.assert_array_equal(snap.twist, np.zeros(6))
+    click(meshcat, mut.STOP_BUTTON[0])
+    snap = session.run(duration=100.0)
+    assert session.stopped and snap.t < 2.0
+    session.close()
+    assert not meshcat.HasPath(visualization.ROOT)
+    assert mut.SCALE_DISPLAY not in meshcat.GetSliderNames()
+
+
+def test_session_shows_mode_scale_and_theta5(meshcat):
+    # Paper's basic pose (singular) with wx = 0.5: the coordinated movement holds
+    # the hand (mode 1, G = 0) while joints 4 and 6 counter-rotate.
+    scenario = scen.load_scenario(text="initial_positions_deg: [0, 0, 0, 0, 0, 0]\n")
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
+    session.operator.set_twist([0.5, 0, 0, 0, 0, 0])
+    snap = session.run(duration=1.0)
+    assert snap.mode == rr.MODE_COORDINATED and snap.scale == 0.0
+    assert meshcat.GetSliderValue(mut.MODE_DISPLAY) == 1.0
+    assert meshcat.GetSliderValue(mut.SCALE_DISPLAY) == 0.0
+    assert meshcat.GetSliderValue(mut.METHOD_DISPLAY) == 1.0  # coordinated
+    # After the 90 deg counter-rotation (pi/2 / 0.5 = 3.14 s) joint 5 tilts the hand.
+    snap = session.run(duration=4.0)
+    assert snap.mode == rr.MODE_RESOLVED_RATE
+    assert meshcat.GetSliderValue(mut.THETA5_DISPLAY) == pytest.approx(
+        snap.q[4] / DEG, abs=0.01)
+    assert abs(snap.q[4]) > 10 * DEG
+    session.close()
+
+
+def test_session_rejects_bad_arguments(meshcat):
+    with pytest.raises(ValueError, match="realtime"):
+        mut.TeleopSession(meshcat, realtime=-1.0)
+    with pytest.raises(ValueError, match="method"):
+        mut.TeleopSession(meshcat, method="damped")
+
+
+def test_cli_teleop_runs_for_a_bounded_time(capsys):
+    rc = cli.main(["teleop", "--duration", "0.5", "--realtime", "0", "--method",
+                   "resolved_rate"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "Meshcat: http://" in out
+    assert "duration reached at t = 0.50 s" in out and "method resolved_rate" in out
+
+
+def test_cli_teleop_bad_values_exit_2(capsys):
+    assert cli.main(["teleop", "--realtime", "-1"]) == 2
+    assert "--realtime" in capsys.readouterr().err
+    assert cli.main(["teleop", "--duration", "nan"]) == 2
+    assert "--duration" in capsys.readouterr().err

@@ -1,0 +1,139 @@
+"""Meshcat views of a run: same log as the plain simulation, trail, ideal path, hand axes, replay page."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pydrake.geometry import Role
+
+import wristdrake.visualization as mut
+from wristdrake import analysis, cli, kinematics, scenario as scen, simulation
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return mut.start_meshcat()
+
+
+def _basic():
+    return scen.load_scenario(EXAMPLES / "basic_coordinated.yaml")
+
+
+def test_simulate_with_meshcat_returns_the_plain_simulation_log(meshcat, tmp_path):
+    # The viewer only watches: the RunLog must be the one simulation.simulate
+    # computes without Meshcat, sample for sample (basic maneuver, paper fig. 7).
+    html = tmp_path / "run.html"
+    log = mut.simulate_with_meshcat(_basic(), meshcat, html=html)
+    ref = simulation.simulate(_basic())
+    for name in ("t", "q", "v", "tip", "mode", "scale", "status", "fault"):
+        np.testing.assert_array_equal(getattr(log, name), getattr(ref, name), err_msg=name)
+    # The replay page: standalone (the meshcat viewer inlined), with the run in it.
+    text = html.read_text()
+    assert text.lstrip().lower().startswith("<!doctype html") or "<html" in text[:200].lower()
+    assert "src=\"http" not in text and "src='http" not in text
+    assert len(text) > 500_000  # meshcat.js and the recorded frames are inlined
+
+
+def test_trail_has_a_dot_per_sample_and_the_ideal_path_its_dots(meshcat):
+    scenario = _basic()
+    log = mut.simulate_with_meshcat(scenario, meshcat)
+    n = len(log.t)  # 257 rows: t = 0 ... 8 s at 1/32 s
+    assert n == 257
+    assert meshcat.HasPath(f"{mut.TIP_TRAIL}/{n - 1:06d}")
+    assert not meshcat.HasPath(f"{mut.TIP_TRAIL}/{n:06d}")
+    dots = int(math.floor(scenario.duration / mut.IDEAL_DOT_SPACING + 1e-9)) + 1  # 33
+    assert meshcat.HasPath(f"{mut.IDEAL_PATH}/dots/{dots - 1:04d}")
+    assert not meshcat.HasPath(f"{mut.IDEAL_PATH}/dots/{dots:04d}")
+    for path in (mut.IDEAL_TIP, mut.TIP, f"{mut.IDEAL_PATH}/line"):
+        assert meshcat.HasPath(path), path
+
+
+def test_draw_ideal_path_starts_at_the_probe_tip_and_sweeps_the_yz_circle(meshcat):
+    # Paper, basic maneuver: ideally the probe tip's x stays 0 and the tip sweeps a
+    # circle of radius 188 mm (the probe) about the wrist centre in the Y-Z plane.
+    scenario = _basic()
+    ideal = mut.draw_ideal_path(meshcat, scenario)
+    q0 = np.array(scenario.initial_positions)
+    np.testing.assert_allclose(ideal.tip([0.0])[0], kinematics.probe_tip_position(q0),
+                               atol=1e-12)
+    tips = ideal.tip(np.linspace(0, 8, 65))
+    np.testing.assert_allclose(tips[:, 0], 0.0, atol=1e-12)
+    radius = np.linalg.norm(tips - kinematics.wrist_centre_position(q0), axis=1)
+    np.testing.assert_allclose(radius, kinematics.PROBE_LENGTH, atol=1e-12)
+
+
+def test_tip_overlay_throttles_to_its_period_and_keeps_the_latest_points(meshcat):
+    overlay = mut.TipOverlay(meshcat, period=0.1, max_points=3)
+    for k in range(20):  # every 0.05 s: only every other one is drawn
+        overlay.update(0.05 * k, [0.01 * k, 0.0, 1.0])
+    pts = overlay.points
+    assert pts.shape == (3, 3)
+    np.testing.assert_allclose(pts[:, 0], [0.14, 0.16, 0.18])  # k = 14, 16, 18
+    overlay.clear()
+    assert overlay.points.shape == (0, 3)
+    with pytest.raises(ValueError, match="max_points"):
+        mut.TipOverlay(meshcat, max_points=0)
+    with pytest.raises(ValueError, match="period"):
+        mut.TipOverlay(meshcat, period=0.0)
+
+
+def test_hand_axes_are_illustration_geometry_of_the_hand_body():
+    sim = simulation.make_simulation(_basic())
+    ids = mut.add_hand_axes(sim)
+    inspector = sim.scene_graph.model_inspector()
+    hand_frame = sim.plant.GetBodyFrameIdOrThrow(sim.arm.hand_frame.body().index())
+    assert len(ids) == 3
+    for gid in ids:
+        assert inspector.GetFrameId(gid) == hand_frame
+        assert inspector.GetProperties(gid, Role.kIllustration) is not None
+    # X6 red, Y6 green, Z6 blue, each HAND_AXES_LENGTH long along its axis.
+    for axis, gid in enumerate(ids):
+        p = inspector.GetPoseInFrame(gid).translation()
+        expected = np.zeros(3)
+        expected[axis] = mut.HAND_AXES_LENGTH / 2
+        np.testing.assert_allclose(p, expected, atol=1e-12)
+
+
+def test_record_trail_rejects_mismatched_samples(meshcat):
+    with pytest.raises(ValueError, match="tips has 2"):
+        mut.record_trail(meshcat, [0.0, 0.1, 0.2], np.zeros((2, 3)))
+
+
+def test_bad_port_and_realtime_are_named(meshcat):
+    with pytest.raises(ValueError, match="port"):
+        mut.start_meshcat(port=0)
+    with pytest.raises(ValueError, match="realtime"):
+        mut.simulate_with_meshcat(_basic(), meshcat, realtime=-1.0)
+
+
+def test_cli_simulate_html_writes_the_page_and_the_usual_outputs(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = cli.main(["simulate", str(EXAMPLES / "basic_resolved_rate.yaml"), "--out", str(out),
+                   "--html", str(out / "run.html")])
+    assert rc == 0
+    assert "Meshcat: http://" in capsys.readouterr().out
+    assert (out / "run.html").stat().st_size > 500_000
+    metrics = json.loads((out / "metrics.json").read_text())
+    # The same metrics as the run without Meshcat (independent computation).
+    ref = analysis.analyze(simulation.simulate(
+        scen.load_scenario(EXAMPLES / "basic_resolved_rate.yaml")))
+    assert metrics["path_deviation_m"] == pytest.approx(ref["path_deviation_m"], abs=0)
+    assert metrics["lag_s"] == pytest.approx(ref["lag_s"], abs=0)
+
+
+def test_core_simulation_does_not_load_meshcat_views():
+    # Visualization is optional: simulating must not import this module.
+    code = ("import sys; from pathlib import Path; "
+            "from wristdrake import scenario, simulation; "
+            f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "
+            "print('wristdrake.visualization' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
