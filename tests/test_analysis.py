@@ -181,3 +181,26 @@ controller: {method: coordinated}
     assert math.pi - H / 4 <= m["lag_s"] <= math.pi + 2 * H
     assert m["rate_reversals"] == [0] * 6 and m["oscillation"] is None
     assert m["completed"] is True and m["stopped_by_joint_limit"] is True
+
+
+def test_example_analysis_of_a_log_csv_matches_the_run(tmp_path):
+    # examples/analyze_my_run.py reads a log.csv back; the CSV holds floats exactly
+    # (repr), so the metrics are those of the run itself.
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "examples" / "analyze_my_run.py"
+    spec = importlib.util.spec_from_file_location("analyze_my_run", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    s = scen.load_scenario(text="""
+duration: 5.0
+controller: {method: resolved_rate, dead_band: 1.0e-2}
+""")
+    log = simulation.simulate(s)
+    log.write_csv(tmp_path / "log.csv")
+    from_csv = example.analyze_csv(s, tmp_path / "log.csv")
+    direct = mut.analyze(log)
+    for key in ("path_deviation_m", "lag_s", "orientation_error_deg", "max_error_m"):
+        np.testing.assert_allclose(from_csv[key], direct[key], rtol=1e-12, err_msg=key)
+    for key in ("rate_reversals", "completed", "oscillation"):
+        assert from_csv[key] == direct[key], key

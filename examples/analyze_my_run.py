@@ -1,0 +1,92 @@
+"""Probe-tip error analysis of a run of your own, from Python.
+
+Two ways in:
+
+    # a scenario of yours: simulate it and analyse the run
+    python examples/analyze_my_run.py my_scenario.yaml
+
+    # a log.csv written by `wristdrake simulate my_scenario.yaml --out out/`
+    python examples/analyze_my_run.py my_scenario.yaml --log out/log.csv --plot out/tip.png
+
+It prints the path deviation, lag, orientation error, oscillation and completion
+(the same dict as metrics.json) and, with --plot, draws the probe tip against the
+ideal motion.
+"""
+
+import argparse
+import json
+
+import numpy as np
+
+from wristdrake import analysis, scenario as scen, simulation
+
+
+def analyze_csv(scenario, log_path):
+    """Analyse a log.csv of ``scenario`` (columns as wristdrake.simulation.LOG_COLUMNS)."""
+    columns = simulation.read_csv(log_path)
+    sim = simulation.make_simulation(scenario, log=False)  # the limits actually in force
+    return analysis.analyze_run(
+        t=columns["t"],
+        q=np.column_stack([columns[f"q{i}"] for i in range(1, 7)]),
+        v=np.column_stack([columns[f"v{i}"] for i in range(1, 7)]),
+        tip=np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]]),
+        segments=scenario.command_segments(),
+        rate_limits=scenario.controller.rate_limits,
+        lower=sim.lower, upper=sim.upper,
+        period=scenario.controller.period, duration=scenario.duration)
+
+
+def plot_tip(log_t, tip, scenario, q0, path):
+    """Probe tip x, y, z (mm) against time, actual and ideal, into ``path``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ideal = analysis.IdealMotion(scenario.command_segments(), q0).tip(log_t)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for k, ax in enumerate(axes):
+        ax.plot(log_t, 1000 * ideal[:, k], "k--", label="ideal")
+        ax.plot(log_t, 1000 * tip[:, k], label="actual")
+        ax.set_ylabel(f"tip {'xyz'[k]} (mm)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    print(f"wrote {path}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="scenario YAML (its command is the ideal motion)")
+    parser.add_argument("--log", help="a log.csv of that scenario (default: simulate it)")
+    parser.add_argument("--plot", help="write the probe tip against the ideal to this PNG")
+    args = parser.parse_args()
+
+    scenario = scen.load_scenario(args.scenario)
+    if args.log:
+        metrics = analyze_csv(scenario, args.log)
+        columns = simulation.read_csv(args.log)
+        t = columns["t"]
+        tip = np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]])
+        q0 = np.array([columns[f"q{i}"][0] for i in range(1, 7)])
+    else:
+        log = simulation.simulate(scenario)
+        metrics = analysis.analyze(log)
+        t, tip, q0 = log.t, log.tip, log.q[0]
+
+    print(json.dumps(metrics, indent=2))
+    osc = metrics["oscillation"]
+    print(f"path deviation {metrics['path_deviation_m'] * 1000:.3f} mm, "
+          f"lag {metrics['lag_s'] if metrics['lag_s'] is None else round(metrics['lag_s'], 3)} s, "
+          f"orientation error {metrics['orientation_error_deg']:.3f} deg, "
+          + (f"oscillation of joint {osc['joint']} from {osc['start_s']:.2f} s to "
+             f"{osc['end_s']:.2f} s at {osc['frequency_hz']:.0f} Hz, " if osc else
+             "no oscillation, ")
+          + ("completed" if metrics["completed"] else "did NOT complete"))
+    if args.plot:
+        plot_tip(t, tip, scenario, q0, args.plot)
+
+
+if __name__ == "__main__":
+    main()
