@@ -55,6 +55,8 @@ def test_pure_time_shift_gives_that_lag_and_no_deviation():
     assert m["completed"] is False and m["stopped_by_joint_limit"] is False
     np.testing.assert_allclose(m["progress"], 3.0 / 4.0, atol=H / 8)
     assert m["rate_reversals"] == [0] * 6 and m["oscillation"] is None
+    # Joint 5 moves 0.5 rad/s x h per step: exactly its limit.
+    np.testing.assert_allclose(m["max_motion_ratio"], 1.0, rtol=1e-9)
 
 
 def test_another_shift():

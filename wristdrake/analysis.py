@@ -47,7 +47,11 @@ commanded twist schedule). Both return the same JSON-ready dict:
   outward to continue). ``False`` when it stalls or ends off the path.
 - ``stopped_by_joint_limit``: on the path, short of the end, blocked by a limit.
 - ``progress``: the ideal time reached by the end, over the ideal motion's end time.
-- ``max_rate_ratio``: the largest |rate| / limit (at most 1 with rate scaling).
+- ``max_rate_ratio``: the largest commanded |rate| / limit (at most 1 with rate scaling).
+- ``max_motion_ratio``: the largest |q_{k+1} - q_k| / (period * limit): how fast the
+  joints actually moved. It can exceed 1 for one step although every commanded
+  rate is within its limit: the Adams-Bashforth predictor moves
+  h (1.5 v_k - 0.5 v_{k-1}), 1.5 h M when a rate jumps from 0 to M.
 - ``final_positions_deg``: the joint angles at the end.
 """
 
@@ -553,6 +557,8 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
         "stopped_by_joint_limit": blocked,
         "progress": float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
         "max_rate_ratio": float(np.max(np.abs(v) / limits)),
+        "max_motion_ratio": float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+                                         / limits)),
         "final_positions_deg": [float(x) for x in np.degrees(q[-1])],
     }
 

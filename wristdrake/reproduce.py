@@ -295,7 +295,9 @@ def evaluate(runs):
         measured=(f"rate reversals {mc['rate_reversals']}; path deviation "
                   f"{_mm(mc['path_deviation_m']):.6f} mm, orientation error "
                   f"{mc['orientation_error_deg']:.5f} deg; lag {mc['lag_s']:.3f} s "
-                  f"(minimum {minimum:.3f} s); completed {mc['completed']}"),
+                  f"(counter-rotation pi/2 / M = {minimum:.3f} s; the AB2 predictor's first "
+                  f"step of joint 5, 1.5 h M, wins back half a step); completed "
+                  f"{mc['completed']}"),
         criterion=("no rate reversal on any joint; path deviation < 0.01 mm and orientation "
                    "error < 0.01 deg; lag within one period (1/32 s) of pi/2 / M; completed"),
         holds=holds, figures=["fig5", "fig7"],
@@ -337,20 +339,26 @@ def evaluate(runs):
     # 6. Conclusions.
     _, mx = runs["theta4_extended_range_resolved_rate"]
     ratio = max(mm["max_rate_ratio"] for _, mm in runs.values())
+    motion = max(mm["max_motion_ratio"] for _, mm in runs.values())
     holds = bool(all(r["holds"] for r in rows) and ratio <= 1.0 + 1e-9 and mx["completed"])
     rows.append(dict(
         id=6,
         paper=("Conclusions: rates must be scaled; a small dead band oscillates and a large "
                "one moves the hand wrongly; coordinated movement removes the oscillation; "
                "joints 4 and 6 should have extended rotation range."),
-        measured=(f"rows 1-5 hold: {all(r['holds'] for r in rows)}; largest |rate| / limit "
-                  f"over every run {ratio:.6f}; theta4-limit maneuver, resolved rate, with "
+        measured=(f"rows 1-5 hold: {all(r['holds'] for r in rows)}; largest commanded "
+                  f"|rate| / limit over every run {ratio:.6f} (the AB2-integrated motion "
+                  f"reaches {motion:.2f} x the limit for single steps where a rate jumps or "
+                  f"flips); "
+                  f"theta4-limit maneuver, resolved rate, with "
                   f"joint 4 allowed +-270 deg: theta4 -> "
                   f"{mx['final_positions_deg'][3]:.2f} deg, completed {mx['completed']}"),
-        criterion=("rows 1-5 hold; no run exceeds a rate limit (scaling); with joint 4's "
-                   "range extended the resolved-rate theta4-limit maneuver completes"),
+        criterion=("rows 1-5 hold; no run commands a rate above its limit (scaling); with "
+                   "joint 4's range extended the resolved-rate theta4-limit maneuver "
+                   "completes"),
         holds=holds, figures=[],
-        values=dict(max_rate_ratio=ratio, extended_range_completed=mx["completed"],
+        values=dict(max_rate_ratio=ratio, max_motion_ratio=motion,
+                    extended_range_completed=mx["completed"],
                     extended_range_final_positions_deg=mx["final_positions_deg"])))
     return rows
 
