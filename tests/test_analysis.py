@@ -156,17 +156,15 @@ def test_bad_arrays_name_the_argument():
 
 def test_ideal_motion_is_the_se3_exponential():
     # A constant twist about X6 plus a velocity along Y6, from the zero pose, for 1 s:
-    # the hand turns 0.5 rad about X and the wrist centre moves on a helix-free arc.
+    # the hand turns 0.5 rad about X and the wrist centre moves on a circle arc.
     ideal = mut.IdealMotion([(0.0, [0.5, 0, 0, 0, 0.1, 0])], np.zeros(6))
     Rt, pt = ideal.pose(1.0)
-    np.testing.assert_allclose(Rt, kinematics.rot_x(0.5) if hasattr(kinematics, "rot_x")
-                               else np.array([[1, 0, 0], [0, math.cos(0.5), -math.sin(0.5)],
-                                              [0, math.sin(0.5), math.cos(0.5)]]),
-                               atol=1e-12)
-    # v = 0.1 m/s along the turning Y6 axis: p = (0.1 / 0.5) (sin 0.5, 1 - cos 0.5) in Y-Z.
+    c, s = math.cos(0.5), math.sin(0.5)
+    np.testing.assert_allclose(Rt, [[1, 0, 0], [0, c, -s], [0, s, c]], atol=1e-12)
+    # v = 0.1 m/s along the turning Y6 axis: radius 0.1 / 0.5 = 0.2 m, so
+    # p - p0 = 0.2 (0, sin 0.5, 1 - cos 0.5).
     p0 = kinematics.wrist_centre_position(np.zeros(6))
-    np.testing.assert_allclose(pt - p0, [0.0, 0.2 * math.sin(0.5), 0.2 * (1 - math.cos(0.5))],
-                               atol=1e-12)
+    np.testing.assert_allclose(pt - p0, [0.0, 0.2 * s, 0.2 * (1 - c)], atol=1e-12)
     np.testing.assert_allclose(ideal.twist_at(0.5), [0.5, 0, 0, 0, 0.1, 0])
 
 
