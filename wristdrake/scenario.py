@@ -141,6 +141,9 @@ def _check_shapes(raw):
                     f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}")
             if key == "rate_limits" and value is not None:
                 _check_number_list("controller.rate_limits", value, 6)
+            elif key == "method":
+                if not isinstance(value, str):
+                    raise ScenarioError(f"controller.method must be a string, got {value!r}")
             elif key == "limit_aware":
                 if not isinstance(value, bool):
                     raise ScenarioError(
@@ -201,6 +204,10 @@ def check_scenario(s):
         if not lo < hi:
             raise ScenarioError(
                 f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}")
+    band = s.controller.coordination_band_deg
+    if not (math.isfinite(band) and band > 0):
+        raise ScenarioError(
+            f"controller.coordination_band_deg must be positive (deg), got {band!r}")
     try:
         controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
     except ValueError as e:

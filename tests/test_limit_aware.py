@@ -1,0 +1,182 @@
+"""The limit_aware option: slow the whole command near a joint-angle limit.
+
+Source of the maneuver: the paper's figs. 8-9 (|theta4| <= 135 deg, start theta4 =
+-130 deg, theta5 = theta6 = 0, command wx = 0.5 rad/s). With resolved rate the
+equations drive theta4 to -135 deg, where the hard stop holds it while theta6 keeps
+turning: the hand rotates about Z6, which nobody commanded. With limit_aware the
+whole command slows as theta4 nears its limit, so the hand keeps the commanded
+direction and stops.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from wristdrake import analysis, kinematics, simulation
+from wristdrake import resolved_rate as mut
+from wristdrake import scenario as scen
+from wristdrake.soak import direction_angle
+
+DEG = math.pi / 180.0
+EXAMPLE = "examples/theta4_limit_resolved_rate.yaml"
+
+
+def _rotation_vector(R):
+    """The rotation vector (rad) of a rotation matrix (angles below pi)."""
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+    if angle < 1e-15:
+        return np.zeros(3)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return angle * axis / (2.0 * math.sin(angle))
+
+
+def _uncommanded_rotation_deg(log):
+    """Largest rotation of the hand, from its start, about any axis but X_H (deg).
+
+    The command is a constant wx in hand axes, so the ideal hand turns about its
+    initial X axis only: R_0^T R(t) = Rx(angle). Components 2 and 3 of the
+    rotation vector of R_0^T R(t) are rotation nobody commanded.
+    """
+    R0 = kinematics.hand_rotation(log.q[0])
+    off_axis = [np.linalg.norm(_rotation_vector(R0.T @ kinematics.hand_rotation(q))[1:])
+                for q in log.q]
+    return math.degrees(max(off_axis))
+
+
+@pytest.fixture(scope="module")
+def theta4_runs():
+    logs = {}
+    for aware in (False, True):
+        s = scen.load_scenario(EXAMPLE)
+        s.controller.limit_aware = aware
+        logs[aware] = simulation.simulate(s)
+    return logs
+
+
+def test_paper_resolved_rate_rotates_the_hand_about_an_uncommanded_axis(theta4_runs):
+    """Without the option (the paper, fig. 9): theta4 stops at -135 deg and the hand
+    turns about Z6 as theta6 goes on: tens of degrees of uncommanded rotation."""
+    log = theta4_runs[False]
+    assert np.min(log.q[:, 3]) == pytest.approx(-135 * DEG, abs=1e-12)  # the hard stop
+    assert _uncommanded_rotation_deg(log) > 45.0
+    assert analysis.analyze(log)["orientation_error_deg"] > 45.0
+
+
+def test_limit_aware_hand_keeps_the_commanded_axis_and_stops(theta4_runs):
+    """With the option: theta4 approaches -135 deg without reaching it, the hand
+    turns about no uncommanded axis (below 1e-3 deg, against > 45 deg without), and
+    it stops: the last second moves the probe tip by less than a micrometre."""
+    log = theta4_runs[True]
+    q4 = log.q[:, 3]
+    assert np.all(q4 > -135 * DEG)
+    assert np.min(q4) < -134.9 * DEG  # it did go to the limit, slowing down
+    assert _uncommanded_rotation_deg(log) < 1e-3
+    assert analysis.analyze(log)["orientation_error_deg"] < 1e-3
+    last_second = int(round(1.0 / log.scenario.controller.period))
+    assert np.linalg.norm(log.tip[-1] - log.tip[-last_second]) < 1e-6
+    slowed = (log.status.astype(int) & mut.STATUS_LIMIT_SLOWED) != 0
+    assert slowed[-1] and log.scale[-1] < 1e-6
+
+
+def test_limit_aware_slowed_steps_keep_the_commanded_direction(theta4_runs):
+    """Every slowed step moves the hand along the command (J v parallel to the twist):
+    the option scales all six rates by one factor."""
+    log = theta4_runs[True]
+    twist = np.array(log.scenario.command[0].twist)
+    slowed = np.flatnonzero((log.status.astype(int) & mut.STATUS_LIMIT_SLOWED) != 0)
+    assert len(slowed) > 100
+    for k in slowed:
+        if int(log.status[k]) & mut.STATUS_DEAD_BAND:
+            # eq. 6 changes the direction itself; the option only scales what it gets.
+            continue
+        assert direction_angle(kinematics.hand_jacobian(log.q[k]), log.v[k], twist) < 1e-9
+
+
+def test_limit_aware_keeps_the_coordinated_result():
+    """The coordinated method with the option makes the paper's theta4-limit maneuver
+    (result 5: theta4 turns positive, theta6 negative, then joint 5 tilts the hand
+    along the ideal path to its -95 deg limit). The one difference: joint 5 now slows
+    into its limit instead of hitting it, so it ends a few millidegrees short, with
+    the same progress along the ideal path."""
+    logs, metrics = {}, {}
+    for aware in (False, True):
+        s = scen.load_scenario("examples/theta4_limit_coordinated.yaml")
+        s.controller.limit_aware = aware
+        logs[aware] = simulation.simulate(s)
+        metrics[aware] = analysis.analyze(logs[aware])
+    log, m = logs[True], metrics[True]
+    assert log.q[-1, 3] > -130 * DEG and log.q[-1, 5] < 0.0
+    assert m["path_deviation_m"] < 1e-6  # on the ideal path
+    assert m["orientation_error_deg"] < 1e-4
+    assert -95 * DEG < log.q[-1, 4] < -94.99 * DEG
+    assert logs[False].q[-1, 4] == pytest.approx(-95 * DEG, abs=1e-12)
+    assert m["progress"] == pytest.approx(metrics[False]["progress"], abs=1e-4)
+
+
+def test_scenario_field_turns_the_option_on():
+    """``controller.limit_aware: true`` in a scenario reaches the controller."""
+    s = scen.load_scenario(text="controller: {method: resolved_rate, limit_aware: true}\n")
+    sim = simulation.make_simulation(s, log=False)
+    assert sim.controller.config.limit_aware is True
+    assert sim.controller.config.step_parameters().limit_aware is True
+    assert scen.load_scenario(text="name: x\n").controller.limit_aware is False
+
+
+def _params(integrator="euler"):
+    return mut.StepParameters(
+        method="resolved_rate", dead_band=1e-5, coordination_band=1e-4,
+        rate_limits=(1.0,) * 6, lower=(-1.0,) * 6, upper=(1.0,) * 6, period=0.1,
+        integrator=integrator, limit_aware=True)
+
+
+def test_limit_scale_at_far_from_and_near_a_limit():
+    """G_L by hand (Euler, h = 0.1 s, limits +-1 rad, fraction 1/4 of the distance)."""
+    p = _params()
+    memory = mut.StepMemory()
+    zero = np.zeros(6)
+    u = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
+    # Far: 1/4 of 1 rad is 0.25 rad; the step is 0.05 rad: no slowing.
+    assert mut.limit_scale(np.zeros(6), u, zero, memory, p) == 1.0
+    # 0.1 rad from the upper limit: at most 0.025 rad this step, 0.05 wanted: G = 0.5.
+    q = np.array([0, 0, 0, 0.9, 0, 0])
+    assert mut.limit_scale(q, u, zero, memory, p) == pytest.approx(0.5, rel=1e-12)
+    # At the limit, moving outward: stop; moving inward: free.
+    q = np.array([0, 0, 0, 1.0, 0, 0])
+    assert mut.limit_scale(q, u, zero, memory, p) == 0.0
+    assert mut.limit_scale(q, -u, zero, memory, p) == 1.0
+
+
+def test_limit_scale_with_ab2_history():
+    """AB2: the step is h (1.5 G u - 0.5 v_prev); both with and without the history
+    (the integrator drops it at a clamp) must fit. 0.1 rad from the limit, u = 0.5,
+    v_prev = -0.5 (moving away last step): 0.1 (0.75 G + 0.25) <= 0.025 => G = 0;
+    without history 0.075 G <= 0.025 => G = 1/3; the smaller wins."""
+    p = _params("ab2")
+    q = np.array([0, 0, 0, 0.9, 0, 0])
+    u = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
+    prev = np.array([0.0, 0.0, 0.0, -0.5, 0.0, 0.0])
+    away = mut.StepMemory(clean_rates=prev, pending=np.zeros(6), started=True)
+    assert mut.limit_scale(q, u, np.zeros(6), away, p) == 0.0
+    toward = mut.StepMemory(clean_rates=-prev, pending=np.zeros(6), started=True)
+    # With v_prev = +0.5: 0.1 (0.75 G - 0.25) <= 0.025 => G <= 2/3; without: 1/3.
+    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(1 / 3, rel=1e-12)
+
+
+def test_solve_step_applies_the_factor_to_all_six_rates():
+    """solve_step with the option: the same rates as without, times one factor G_L,
+    the scale output multiplied by it and STATUS_LIMIT_SLOWED set."""
+    p = _params()
+    off = mut.StepParameters(**{**p.__dict__, "limit_aware": False})
+    q = np.array([0.2, 0.3, 0.5, -0.995, 0.4, -0.1])  # joint 4 moves toward -1 rad
+    twist = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.03])
+    a = mut.solve_step(q, twist, off, mut.StepMemory())
+    b = mut.solve_step(q, twist, p, mut.StepMemory())
+    G_L = b.scale / a.scale
+    assert 0.0 < G_L < 1.0
+    np.testing.assert_allclose(b.rates, G_L * a.rates, rtol=1e-12, atol=1e-15)
+    assert b.status & mut.STATUS_LIMIT_SLOWED and not a.status & mut.STATUS_LIMIT_SLOWED
+    # The binding joint covers exactly 1/4 of its remaining distance (Euler).
+    steps = p.period * b.rates
+    room = np.where(steps > 0, np.array(p.upper) - q, q - np.array(p.lower))
+    assert np.max(np.abs(steps) / room) == pytest.approx(mut.LIMIT_STEP_FRACTION, rel=1e-12)
