@@ -86,8 +86,8 @@ TRAIL_RADIUS = 0.007  # m, the dots seen from the wider teleop view
 DEG = math.pi / 180.0
 # Default start: elbow bent, forearm horizontal, wrist singular (theta5 = 0).
 DEFAULT_POSITIONS_DEG = (0.0, 30.0, 60.0, 0.0, 0.0, 0.0)
-CAMERA_IN_WORLD = (1.7, 2.0, 1.7)
-CAMERA_TARGET = (0.5, 0.15, 0.95)
+CAMERA_IN_WORLD = (1.5, 0.95, 1.35)
+CAMERA_TARGET = (0.68, 0.15, 0.97)
 
 
 def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MAX_LINEAR,
