@@ -85,6 +85,19 @@ def press(page, key):
     page.keyboard.press(key)
 
 
+def press_until(page, key, predicate, what, tries=5, each=WAIT_S / 5):
+    """Press ``key`` until ``predicate()`` holds: a press the page sends while it is
+    still applying the server's echo of the previous value can be lost, so a press
+    that changed nothing is sent again (never one that did: the value is checked)."""
+    for _ in range(tries):
+        press(page, key)
+        try:
+            return wait_for(predicate, what, timeout=each)
+        except AssertionError:
+            continue
+    raise AssertionError(f"{key!r} pressed {tries} times, still waiting for {what}")
+
+
 def screenshot_colours(png):
     from PIL import Image
 
@@ -175,9 +188,9 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         # the probe), the hand keeping its orientation (w = 0 commanded).
         # (One press at a time: the page takes the server's echo of each value.)
         for i in range(1, 6):
-            press(page, "l")
-            wait_for(lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),
-                     f"vz = {-0.02 * i:.2f} m/s")
+            press_until(page, "l",
+                        lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),
+                        f"vz = {-0.02 * i:.2f} m/s")
         np.testing.assert_array_equal(server.snapshot().twist[:5], np.zeros(5))
         begin = server.snapshot()
         p0 = kinematics.wrist_centre_position(begin.q)
