@@ -19,6 +19,8 @@ from wristdrake import arm, cli, simulation
 from wristdrake import controller as ctl
 from wristdrake import scenario as mut
 
+from conftest import EXAMPLES
+
 ARM_SDF = (arm.models_dir() / "arm.sdf").read_text()
 
 
@@ -158,7 +160,7 @@ def test_cli_missing_scenario_file(tmp_path, capfd):
 
 def test_cli_missing_argument(capfd):
     """``wristdrake simulate`` without --out: exit 2, the argument named."""
-    status = cli.main(["simulate", "examples/basic_coordinated.yaml"])
+    status = cli.main(["simulate", str(EXAMPLES / "basic_coordinated.yaml")])
     err = capfd.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1
     assert "--out" in err[0]

@@ -72,3 +72,32 @@ def test_elbow_singularity_loses_the_radial_direction():
     np.testing.assert_allclose(along_arm @ J[:, 1:3], np.zeros(2), atol=1e-12)
     # ... so the 3x3 wrist-centre Jacobian is rank 2 there.
     assert np.linalg.svd(J, compute_uv=False)[-1] < 1e-12
+
+
+def test_inverse_kinematics_recovers_every_pose():
+    # Independent check of the closed-form IK: FK of a random pose, then IK must return that
+    # pose among its solutions, and every solution must reproduce the hand pose.
+    lower = np.radians([-160, -135, -150, -270, -95, -270])
+    upper = -lower
+    for q in random_configurations(200, seed=7):
+        R, p = mut.hand_rotation(q), mut.wrist_centre_position(q)
+        solutions = mut.inverse_kinematics(R, p, lower, upper)
+        assert min(np.max(np.abs(s - q)) for s in solutions) < 1e-9
+        for s in solutions:
+            assert np.all(s >= lower - 1e-9) and np.all(s <= upper + 1e-9)
+            np.testing.assert_allclose(mut.hand_rotation(s), R, atol=1e-9)
+            np.testing.assert_allclose(mut.wrist_centre_position(s), p, atol=1e-9)
+
+
+def test_inverse_kinematics_respects_the_joint_5_limit():
+    # From the zero pose a rotation about X6 is a pure theta5 (Rz(-90) Ry(a) Rz(90) = Rx(a)):
+    # 94 deg is within the paper's 95 deg limit, 96 deg is not.
+    lower = np.radians([-160, -135, -150, -270, -95, -270])
+    p = mut.wrist_centre_position(np.zeros(6))
+
+    def rot_x(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+    assert mut.inverse_kinematics(rot_x(np.radians(94)), p, lower, -lower)
+    assert mut.inverse_kinematics(rot_x(np.radians(96)), p, lower, -lower) == []

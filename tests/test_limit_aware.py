@@ -18,8 +18,10 @@ from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
 from wristdrake.soak import direction_angle
 
+from conftest import EXAMPLES
+
 DEG = math.pi / 180.0
-EXAMPLE = "examples/theta4_limit_resolved_rate.yaml"
+EXAMPLE = str(EXAMPLES / "theta4_limit_resolved_rate.yaml")
 
 
 def _rotation_vector(R):
@@ -101,7 +103,7 @@ def test_limit_aware_keeps_the_coordinated_result():
     the same progress along the ideal path."""
     logs, metrics = {}, {}
     for aware in (False, True):
-        s = scen.load_scenario("examples/theta4_limit_coordinated.yaml")
+        s = scen.load_scenario(str(EXAMPLES / "theta4_limit_coordinated.yaml"))
         s.controller.limit_aware = aware
         logs[aware] = simulation.simulate(s)
         metrics[aware] = analysis.analyze(logs[aware])
@@ -180,3 +182,15 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     steps = p.period * b.rates
     room = np.where(steps > 0, np.array(p.upper) - q, q - np.array(p.lower))
     assert np.max(np.abs(steps) / room) == pytest.approx(mut.LIMIT_STEP_FRACTION, rel=1e-12)
+
+
+def test_stopping_short_of_a_limit_is_not_completion():
+    # With limit_aware the resolved-rate run of figs. 8-9 holds the hand still in front of
+    # the theta4 limit: it never moves along the path (progress 0), and the coordinated
+    # movement shows the arm could have done it, so the analysis must not call it completed.
+    from wristdrake import analysis, scenario as scen, simulation
+    s = scen.load_scenario(EXAMPLES / "theta4_limit_resolved_rate.yaml")
+    s.controller.limit_aware = True
+    m = analysis.analyze(simulation.simulate(s))
+    assert m["progress"] < 1e-6
+    assert m["completed"] is False and m["stopped_by_joint_limit"] is False

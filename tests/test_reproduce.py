@@ -11,6 +11,8 @@ import wristdrake.reproduce as mut
 from wristdrake import cli, plots
 from wristdrake import scenario as scen
 
+from conftest import EXAMPLES
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -107,7 +109,7 @@ def test_scenarios_are_the_example_files():
     scenarios = mut.paper_scenarios()
     files = sorted(EXAMPLES.glob("*.yaml"))
     if not files:
-        pytest.skip("examples/ not present")
+        pytest.skip(f"{EXAMPLES} not present")
     for path in files:
         if path.stem in scenarios:
             ours = scenarios[path.stem]

@@ -43,9 +43,15 @@ commanded twist schedule). Both return the same JSON-ready dict:
   oscillation slightly beyond 3 s" of the paper's fig. 4, as a number.
 - ``completed``: the hand ends on the ideal path (tip within 5 mm, orientation
   within 2 deg) having reached the ideal motion's end, or having gone as far
-  along it as the joint limits allow (a joint at its limit would have to move
-  outward to continue). ``False`` when it stalls or ends off the path.
-- ``stopped_by_joint_limit``: on the path, short of the end, blocked by a limit.
+  along it as the joint limits allow: two control steps further along, the ideal
+  pose has no joint solution within the limits that continues the final
+  configuration (closed-form inverse kinematics,
+  :func:`wristdrake.kinematics.inverse_kinematics`; at a singular wrist any split of
+  theta4 + theta6 counts, since the coordinated movement reaches it with the hand
+  still), so no controller could follow it further. ``False`` when it stalls (even against a limit some other joint solution
+  would avoid) or ends off the path.
+- ``stopped_by_joint_limit``: on the path, short of the end, where the ideal motion
+  leaves the joint limits' reach.
 - ``progress``: the ideal time reached by the end, over the ideal motion's end time.
 - ``max_rate_ratio``: the largest commanded |rate| / limit (at most 1 with rate scaling).
 - ``max_motion_ratio``: the largest |q_{k+1} - q_k| / (period * limit): how fast the
@@ -60,7 +66,6 @@ import math
 import numpy as np
 
 from wristdrake import kinematics
-from wristdrake import resolved_rate as rr
 
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
@@ -427,22 +432,30 @@ def main_oscillation(episodes):
     return min(episodes, key=lambda e: (-e["reversals"], e["start_s"], e["joint"]))
 
 
-def blocked_by_limits(q, twist, lower, upper, tolerance=1e-9):
-    """True when continuing ``twist`` at ``q`` needs a joint at its limit to move outward."""
-    p = rr.StepParameters(
-        method="resolved_rate", dead_band=1e-5, coordination_band=1e-6,
-        rate_limits=(1e9,) * 6, lower=tuple(lower), upper=tuple(upper), period=1.0)
-    out = rr.solve_step(q, twist, p, rr.StepMemory())
-    rates = out.rates
-    if not np.any(rates):
-        return False
-    big = 1e-6 * np.max(np.abs(rates))
-    for i in range(6):
-        if q[i] >= upper[i] - tolerance and rates[i] > big:
-            return True
-        if q[i] <= lower[i] + tolerance and rates[i] < -big:
-            return True
-    return False
+# How far (rad) a joint solution of the pose just ahead may lie from the final
+# configuration and still count as its continuation.
+CONTINUATION_TOLERANCE = 0.2
+# |sin theta5| below this: the wrist is singular and its self-motion (joints 4 and 6
+# counter-rotating, the hand still) connects every split of theta4 + theta6.
+SINGULAR_WRIST = 1e-3
+
+
+def out_of_reach(ideal, s, q_final, lower, upper):
+    """True when the ideal pose at ``s`` cannot be reached from ``q_final`` within the limits.
+
+    Reached means: a joint solution (closed-form inverse kinematics) inside the limits
+    that continues ``q_final`` (joints 1-3 and, unless the wrist is singular, joints
+    4-6 within :data:`CONTINUATION_TOLERANCE`). Other branches of the arm or of a
+    regular wrist do not count: the hand cannot get there without leaving the path.
+    """
+    R, p = ideal.pose(s)
+    singular = abs(math.sin(q_final[4])) < SINGULAR_WRIST
+    for sol in kinematics.inverse_kinematics(R, p, lower, upper):
+        d = np.abs(sol - q_final)
+        if np.all(d[:3] <= CONTINUATION_TOLERANCE) and (
+                singular or np.all(d[3:] <= CONTINUATION_TOLERANCE)):
+            return False
+    return True
 
 
 def analyze(log):
@@ -535,10 +548,11 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     on_path = (deviation[-1] <= COMPLETION_TOLERANCE_M
                and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG)
     reached = s_end >= ideal_end - 2 * h
-    # The twist that would carry the hand on from the point of the path it reached.
-    final_twist = ideal.twist_at(s_end)
-    blocked = bool(on_path and not reached and blocked_by_limits(
-        q[-1], final_twist, lower, upper))
+    # Short of the end, the run still completes when the ideal motion leaves what the
+    # arm can reach within its joint limits right there (two control steps further on):
+    # then no controller could have followed it further.
+    blocked = bool(on_path and not reached and out_of_reach(
+        ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper))
     completed = bool(on_path and (reached or blocked))
 
     oscillation = main_oscillation(oscillation_episodes(t, v, limits))

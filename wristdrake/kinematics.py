@@ -125,3 +125,87 @@ def hand_jacobian(q):
 def hand_twist(q, q_dot):
     """The hand twist [w_H; v_H] (hand axes) produced by joint rates ``q_dot``."""
     return hand_jacobian(q) @ np.asarray(q_dot, dtype=float)
+
+
+def _angle_variants(angle, lo, hi, tolerance):
+    """``angle`` + 2 pi k for every k that lies in [lo, hi] (within ``tolerance``)."""
+    two_pi = 2.0 * np.pi
+    k_lo = int(np.ceil((lo - tolerance - angle) / two_pi))
+    k_hi = int(np.floor((hi + tolerance - angle) / two_pi))
+    return [angle + k * two_pi for k in range(k_lo, k_hi + 1)]
+
+
+def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9):
+    """Every joint solution (rad) that puts the hand at (R_BH, p_BW) within the limits.
+
+    Closed form: joint 1 from the wrist centre's azimuth (two branches, the reach
+    in front of or behind the waist axis), joints 2 and 3 from the planar two-link
+    triangle (elbow either way), joints 4-6 as Z-Y-Z angles of the forearm-to-hand
+    rotation (theta5 positive or negative), each with its 2 pi variants inside the
+    limits. At theta5 = 0 only theta4 + theta6 is fixed; one split is returned.
+
+    Args:
+        R_BH: hand orientation (3x3).
+        p_BW: wrist-centre position (m).
+        lower, upper: joint limits (rad).
+        tolerance: slack on the limits and on the reach (rad, m).
+
+    Returns:
+        A list of six-vectors (empty when the pose is out of reach within the limits).
+    """
+    R_BH = np.asarray(R_BH, dtype=float)
+    px, py, pz = np.asarray(p_BW, dtype=float)
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    solutions = []
+    d2 = px * px + py * py - L_SN * L_SN
+    if d2 < -tolerance:
+        return solutions
+    for reach in {np.sqrt(max(d2, 0.0)), -np.sqrt(max(d2, 0.0))}:
+        theta1 = np.arctan2(py, px) - np.arctan2(L_SN, reach)
+        theta1 = (theta1 + np.pi) % (2.0 * np.pi) - np.pi
+        z = pz - L_NO
+        c3 = (reach * reach + z * z - L_ES ** 2 - L_WE ** 2) / (2.0 * L_ES * L_WE)
+        if abs(c3) > 1.0 + tolerance:
+            continue
+        c3 = min(1.0, max(-1.0, c3))
+        for theta3 in {np.arccos(c3), -np.arccos(c3)}:
+            theta2 = np.arctan2(reach, z) - np.arctan2(L_WE * np.sin(theta3),
+                                                       L_ES + L_WE * np.cos(theta3))
+            theta2 = (theta2 + np.pi) % (2.0 * np.pi) - np.pi
+            R_w = (rot_z(theta1) @ rot_y(theta2 + theta3)).T @ R_BH
+            for arm_q in ((a, b, theta3) for a in _angle_variants(
+                    theta1, lower[0], upper[0], tolerance) for b in _angle_variants(
+                    theta2, lower[1], upper[1], tolerance)):
+                if not lower[2] - tolerance <= theta3 <= upper[2] + tolerance:
+                    continue
+                for wrist in _wrist_solutions(R_w, lower, upper, tolerance):
+                    solutions.append(np.array([*arm_q, *wrist]))
+    return solutions
+
+
+def _wrist_solutions(R_w, lower, upper, tolerance):
+    """Z-Y-Z angles (theta4, theta5, theta6) of R_w inside the limits."""
+    out = []
+    s5 = np.hypot(R_w[0, 2], R_w[1, 2])
+    if s5 < 1e-9:
+        # Singular wrist: Rz(theta4 + theta6) (theta5 = 0) or theta5 = pi.
+        if R_w[2, 2] > 0:
+            phi = np.arctan2(R_w[1, 0], R_w[0, 0])
+            for total in _angle_variants(phi, lower[3] + lower[5], upper[3] + upper[5],
+                                         tolerance):
+                theta4 = min(upper[3], max(lower[3], total - upper[5]))
+                if lower[4] - tolerance <= 0.0 <= upper[4] + tolerance:
+                    out.append((theta4, 0.0, total - theta4))
+                    break
+        return out
+    for sign in (1.0, -1.0):
+        theta5 = sign * np.arctan2(s5, R_w[2, 2])
+        if not lower[4] - tolerance <= theta5 <= upper[4] + tolerance:
+            continue
+        theta4 = np.arctan2(sign * R_w[1, 2], sign * R_w[0, 2])
+        theta6 = np.arctan2(sign * R_w[2, 1], -sign * R_w[2, 0])
+        for a in _angle_variants(theta4, lower[3], upper[3], tolerance):
+            for c in _angle_variants(theta6, lower[5], upper[5], tolerance):
+                out.append((a, theta5, c))
+    return out
