@@ -43,8 +43,9 @@ commanded twist schedule). Both return the same JSON-ready dict:
   oscillation slightly beyond 3 s" of the paper's fig. 4, as a number.
 - ``completed``: the hand ends on the ideal path (tip within 5 mm, orientation
   within 2 deg) having reached the ideal motion's end, or having gone as far
-  along it as the joint limits allow: two control steps further along, the ideal
-  pose has no joint solution within the limits that continues the final
+  along it as the joint limits allow: it stops at a joint limit (within two
+  steps of motion) that the command pushes against, and two control steps further
+  along, the ideal pose has no joint solution within the limits that continues the final
   configuration (closed-form inverse kinematics,
   :func:`wristdrake.kinematics.inverse_kinematics`; at a singular wrist any split of
   theta4 + theta6 counts, since the coordinated movement reaches it with the hand
@@ -66,6 +67,7 @@ import math
 import numpy as np
 
 from wristdrake import kinematics
+from wristdrake import resolved_rate as rr
 
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
@@ -440,6 +442,24 @@ CONTINUATION_TOLERANCE = 0.2
 SINGULAR_WRIST = 1e-3
 
 
+def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins):
+    """True when the resolved-rate continuation of ``twist`` at ``q`` drives a joint that is
+    within ``margins`` (rad, per joint) of a limit outward."""
+    p = rr.StepParameters(
+        method="resolved_rate", dead_band=1e-5, coordination_band=1e-6,
+        rate_limits=(1e9,) * 6, lower=tuple(lower), upper=tuple(upper), period=1.0)
+    rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates
+    if not np.any(rates):
+        return False
+    big = 1e-6 * np.max(np.abs(rates))
+    for i in range(6):
+        if q[i] >= upper[i] - margins[i] and rates[i] > big:
+            return True
+        if q[i] <= lower[i] + margins[i] and rates[i] < -big:
+            return True
+    return False
+
+
 def out_of_reach(ideal, s, q_final, lower, upper):
     """True when the ideal pose at ``s`` cannot be reached from ``q_final`` within the limits.
 
@@ -551,7 +571,10 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     # Short of the end, the run still completes when the ideal motion leaves what the
     # arm can reach within its joint limits right there (two control steps further on):
     # then no controller could have followed it further.
-    blocked = bool(on_path and not reached and out_of_reach(
+    # The hand stops at a joint limit (within two steps of motion) that the command
+    # pushes against, and the pose just ahead is out of the arm's reach from there.
+    blocked = bool(on_path and not reached and pushes_a_joint_past_its_limit(
+        q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits) and out_of_reach(
         ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper))
     completed = bool(on_path and (reached or blocked))
 
