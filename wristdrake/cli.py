@@ -18,6 +18,7 @@ COMMANDS = {
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
+    "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),
 }
 
 
@@ -39,7 +40,12 @@ def add_arguments(parser):
     parser.add_argument("--html", default=None,
                         help="write a standalone replay page (e.g. DIR/run.html)")
     parser.add_argument("--realtime", type=float, default=None,
-                        help="real-time rate with --meshcat (default: as fast as possible)")
+                        help="target real-time rate (default with --meshcat: 1.0, "
+                             "otherwise as fast as possible)")
+    parser.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+                        help="with --meshcat: wait up to SECONDS for a browser to connect "
+                             "before the run starts, and as long for Enter after it (the "
+                             "replay stays served until then)")
 
 
 def run(args):
@@ -49,13 +55,21 @@ def run(args):
     scenario = scen.load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    meshcat = None
+    if args.wait < 0 or args.wait != args.wait:
+        raise ValueError(f"--wait must be a non-negative number of seconds, got {args.wait!r}")
+    realtime = args.realtime
+    if realtime is None and args.meshcat:
+        realtime = 1.0
     if args.meshcat or args.html:
         from wristdrake import visualization
         meshcat = visualization.start_meshcat()
-        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+            _wait_for_browser(meshcat, args.wait)
         log = visualization.simulate_with_meshcat(
-            scenario, meshcat, html=args.html, realtime=args.realtime)
+            scenario, meshcat, html=args.html, realtime=realtime)
+        if args.meshcat and args.wait > 0:
+            _wait_for_enter(args.wait)
     else:
         log = simulation.simulate(scenario)
     log.write_csv(out / "log.csv")
@@ -69,8 +83,29 @@ def run(args):
     return 0
 
 
+def _wait_for_browser(meshcat, seconds):
+    """Wait until a browser shows ``meshcat`` (at most ``seconds``)."""
+    import time
+    if seconds <= 0:
+        return
+    print(f"waiting up to {seconds:g} s for a browser to open it ...", flush=True)
+    deadline = time.monotonic() + seconds
+    while meshcat.GetNumActiveConnections() == 0 and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def _wait_for_enter(seconds):
+    """Keep the replay served until Enter (or ``seconds``) when a terminal is attached."""
+    import select
+    if not sys.stdin or not sys.stdin.isatty():
+        return
+    print(f"replay published; press Enter to exit (or wait {seconds:g} s)", flush=True)
+    select.select([sys.stdin], [], [], seconds)
+
+
 def build_parser():
-    parser = _Parser(prog="wristdrake", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="wristdrake", description="wristdrake: command a robot hand by "
+                     "velocity through the wrist singularity (Drake systems).")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)

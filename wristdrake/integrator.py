@@ -86,12 +86,12 @@ class JointRateIntegrator(LeafSystem):
         q0 = _six("initial_positions", initial_positions)
         for i in range(6):
             if not self._lower[i] < self._upper[i]:
-                raise ValueError(f"joint {i + 1}: lower limit {self._lower[i]!r} must be "
-                                 f"below upper limit {self._upper[i]!r}")
+                raise ValueError(f"joint {i + 1}: lower limit {float(self._lower[i])!r} must "
+                                 f"be below upper limit {float(self._upper[i])!r}")
             if not self._lower[i] <= q0[i] <= self._upper[i]:
                 raise ValueError(
-                    f"initial_positions[{i}] = {q0[i]!r} rad is outside the limits "
-                    f"[{self._lower[i]!r}, {self._upper[i]!r}] of joint {i + 1}")
+                    f"initial_positions[{i}] = {float(q0[i])!r} rad is outside the limits "
+                    f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}")
         self._period = float(period)
         self._scheme = scheme
         self._rates_input = self.DeclareVectorInputPort("joint_rates", 6)
