@@ -63,8 +63,8 @@ def run(args):
     if args.meshcat or args.html:
         from wristdrake import visualization
         meshcat = visualization.start_meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
         if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()}", flush=True)
             _wait_for_browser(meshcat, args.wait)
         log = visualization.simulate_with_meshcat(
             scenario, meshcat, html=args.html, realtime=realtime)
