@@ -48,16 +48,15 @@ from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsStatus,
     DoDifferentialInverseKinematics,
 )
-from pydrake.systems.framework import BasicVector, LeafSystem
-
 from wristdrake import arm
+from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
 
-# Status bits of the baselines (above the paper controller's bits 1-16).
-STATUS_DAMPED = 32  # DLS damped or the pseudo-inverse truncated a singular value
-STATUS_SLOWED = 64  # the servo ramp slowed the command (scale < 1 from the ramp)
-STATUS_STALLED = 128  # a non-zero command, but the hand does not move its way
-STATUS_NO_SOLUTION = 256  # Drake's differential IK found no solution
+# Status bits of the baselines (above the paper controller's bits 1-32).
+STATUS_DAMPED = 64  # DLS damped or the pseudo-inverse truncated a singular value
+STATUS_SLOWED = 128  # the servo ramp slowed the command (scale < 1 from the ramp)
+STATUS_STALLED = 256  # a non-zero command, but the hand does not move its way
+STATUS_NO_SOLUTION = 512  # Drake's differential IK found no solution
 STATUS_NAMES = {
     rr.STATUS_HOLD: "hold",
     STATUS_DAMPED: "damped",
@@ -169,32 +168,17 @@ def _positive(name, value, allow_zero=False):
     return float(value)
 
 
-class _BaselineController(LeafSystem):
-    """Ports, state and the periodic update shared by the baselines."""
+class _BaselineController(ctl.RateControllerSystem):
+    """The shared ports and update of the baselines; a subclass supplies :meth:`solve`."""
 
     def __init__(self, *, rate_limits, period):
-        super().__init__()
         self._rate_limits = _six_positive("rate_limits", rate_limits)
         self._period = _positive("period", period)
+        super().__init__(period=self._period)
         plant, handles = arm.make_arm_plant()
         self._plant = plant
         self._handles = handles
         self._kinematics = arm.PlantKinematics(plant, handles)
-
-        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
-        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
-        self._rates_state = self.DeclareDiscreteState(6)
-        self._mode_state = self.DeclareDiscreteState(1)
-        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
-        self._status_state = self.DeclareDiscreteState(1)
-        self._fault_state = self.DeclareDiscreteState(1)
-        self.DeclareStateOutputPort("joint_rates", self._rates_state)
-        self.DeclareStateOutputPort("mode", self._mode_state)
-        self.DeclareStateOutputPort("scale", self._scale_state)
-        self.DeclareStateOutputPort("status", self._status_state)
-        self.DeclareStateOutputPort("fault", self._fault_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update)
 
     @property
     def rate_limits(self):
@@ -216,9 +200,10 @@ class _BaselineController(LeafSystem):
             status |= STATUS_STALLED
         return rates, scale, status
 
-    def _update(self, context, discrete_state):
-        twist = np.asarray(self._twist_input.Eval(context), dtype=float)
-        q = np.asarray(self._positions_input.Eval(context), dtype=float)
+    def compute(self, context, twist, q, memory):
+        """Faults and zero commands as the controller handles them, else :meth:`solve`."""
+        twist = np.asarray(twist, dtype=float)
+        q = np.asarray(q, dtype=float)
         fault = rr.FAULT_NONE
         if not np.all(np.isfinite(twist)):
             fault = rr.FAULT_TWIST_NOT_FINITE
@@ -230,11 +215,7 @@ class _BaselineController(LeafSystem):
             rates, scale, status = np.zeros(6), 1.0, rr.STATUS_HOLD
         else:
             rates, scale, status = self.solve(q, twist)
-        discrete_state.set_value(self._rates_state, rates)
-        discrete_state.set_value(self._mode_state, [float(rr.MODE_RESOLVED_RATE)])
-        discrete_state.set_value(self._scale_state, [float(scale)])
-        discrete_state.set_value(self._status_state, [float(status)])
-        discrete_state.set_value(self._fault_state, [float(fault)])
+        return rates, rr.MODE_RESOLVED_RATE, scale, status, fault, None
 
 
 class DrakeDiffIkController(_BaselineController):

@@ -130,7 +130,70 @@ def _check_six(name, values):
     return tuple(float(v) for v in values)
 
 
-class WristRateController(LeafSystem):
+class RateControllerSystem(LeafSystem):
+    """Ports, state and the periodic update that every rate controller here shares.
+
+    Inputs ``commanded_twist`` (6) and ``joint_positions`` (6); outputs, all discrete
+    state updated every ``period`` seconds (offset 0) and held in between:
+    ``joint_rates`` (6), ``mode``, ``scale``, ``status``, ``fault`` (1 each). A subclass
+    supplies :meth:`compute`; with ``memory_size`` > 0 it also gets a memory vector
+    (discrete state, zero at the start) that :meth:`compute` reads and replaces.
+
+    Args:
+        period: the update period (in seconds).
+        memory_size: the length of the memory vector.
+    """
+
+    def __init__(self, *, period, memory_size=0):
+        super().__init__()
+        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
+        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
+        self._rates_state = self.DeclareDiscreteState(6)
+        self._mode_state = self.DeclareDiscreteState(1)
+        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
+        self._status_state = self.DeclareDiscreteState(1)
+        self._fault_state = self.DeclareDiscreteState(1)
+        self._memory_size = memory_size
+        self._memory_state = self.DeclareDiscreteState(memory_size) if memory_size else None
+        self.DeclareStateOutputPort("joint_rates", self._rates_state)
+        self.DeclareStateOutputPort("mode", self._mode_state)
+        self.DeclareStateOutputPort("scale", self._scale_state)
+        self.DeclareStateOutputPort("status", self._status_state)
+        self.DeclareStateOutputPort("fault", self._fault_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=period, offset_sec=0.0, update=self._update)
+
+    def compute(self, context, twist, q, memory):
+        """One update: returns (rates, mode, scale, status, fault, new memory or None)."""
+        raise NotImplementedError
+
+    def reset(self, context):
+        """Zero the outputs and the memory in this system's ``context`` (as at the start)."""
+        context.SetDiscreteState(self._rates_state, np.zeros(6))
+        context.SetDiscreteState(self._mode_state, [0.0])
+        context.SetDiscreteState(self._scale_state, [1.0])
+        context.SetDiscreteState(self._status_state, [0.0])
+        context.SetDiscreteState(self._fault_state, [0.0])
+        if self._memory_state is not None:
+            context.SetDiscreteState(self._memory_state, np.zeros(self._memory_size))
+
+    def _update(self, context, discrete_state):
+        twist = self._twist_input.Eval(context)
+        q = self._positions_input.Eval(context)
+        memory = (context.get_discrete_state(self._memory_state).value()
+                  if self._memory_state is not None else None)
+        rates, mode, scale, status, fault, new_memory = self.compute(
+            context, twist, q, memory)
+        discrete_state.set_value(self._rates_state, rates)
+        discrete_state.set_value(self._mode_state, [float(mode)])
+        discrete_state.set_value(self._scale_state, [float(scale)])
+        discrete_state.set_value(self._status_state, [float(status)])
+        discrete_state.set_value(self._fault_state, [float(fault)])
+        if self._memory_state is not None:
+            discrete_state.set_value(self._memory_state, new_memory)
+
+
+class WristRateController(RateControllerSystem):
     """Joint rates for a commanded hand twist, through the wrist singularity.
 
     .. pydrake_system::
@@ -165,53 +228,32 @@ class WristRateController(LeafSystem):
     """
 
     def __init__(self, config=None, **kwargs):
-        super().__init__()
         if config is None:
             config = ControllerConfig(**kwargs)
         elif kwargs:
             config = dataclasses.replace(config, **kwargs)
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
+        super().__init__(period=config.period, memory_size=13)
         self._config = config
         self._params = config.step_parameters()
-
-        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
-        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
-
-        self._rates_state = self.DeclareDiscreteState(6)
-        self._mode_state = self.DeclareDiscreteState(1)
-        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
-        self._status_state = self.DeclareDiscreteState(1)
-        self._fault_state = self.DeclareDiscreteState(1)
-        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
-        self._memory_state = self.DeclareDiscreteState(13)
-
-        self.DeclareStateOutputPort("joint_rates", self._rates_state)
-        self.DeclareStateOutputPort("mode", self._mode_state)
-        self.DeclareStateOutputPort("scale", self._scale_state)
-        self.DeclareStateOutputPort("status", self._status_state)
-        self.DeclareStateOutputPort("fault", self._fault_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=config.period, offset_sec=0.0, update=self._update)
 
     @property
     def config(self):
         """The :class:`ControllerConfig` in force."""
         return self._config
 
-    def _update(self, context, discrete_state):
-        twist = self._twist_input.Eval(context)
-        q = self._positions_input.Eval(context)
-        m = context.get_discrete_state(self._memory_state).value()
-        memory = rr.StepMemory(clean_rates=np.array(m[0:6]), pending=np.array(m[6:12]),
-                               started=bool(m[12]))
-        out = rr.solve_step(q, twist, self._params, memory)
-        discrete_state.set_value(self._rates_state, out.rates)
-        discrete_state.set_value(self._mode_state, [float(out.mode)])
-        discrete_state.set_value(self._scale_state, [out.scale])
-        discrete_state.set_value(self._status_state, [float(out.status)])
-        discrete_state.set_value(self._fault_state, [float(out.fault)])
+    def step_parameters(self, context):
+        """The :class:`~wristdrake.resolved_rate.StepParameters` of the next update."""
+        return self._params
+
+    def compute(self, context, twist, q, memory):
+        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state."""
+        step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),
+                                    pending=np.array(memory[6:12]), started=bool(memory[12]))
+        out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)
         mem = out.memory
-        discrete_state.set_value(
-            self._memory_state,
-            np.concatenate([mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]]))
+        new_memory = np.concatenate(
+            [mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]])
+        return out.rates, out.mode, out.scale, out.status, out.fault, new_memory

@@ -46,7 +46,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wristdrake import controller as ctl
-from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake import simulation
 
@@ -227,7 +226,7 @@ class OperatorInput(LeafSystem):
         output.SetFromVector(self.twist())
 
 
-class MethodSwitchController(LeafSystem):
+class MethodSwitchController(ctl.WristRateController):
     """The wrist-rate controller with a method that can be switched while it runs.
 
     .. pydrake_system::
@@ -256,35 +255,11 @@ class MethodSwitchController(LeafSystem):
     """
 
     def __init__(self, config):
-        super().__init__()
-        if not isinstance(config, ctl.ControllerConfig):
-            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
-        self._config = config
+        super().__init__(config)
         self._params = [dataclasses.replace(config, method=m).step_parameters()
                         for m in ctl.METHODS]
-        self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
-        self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
         self._method_param = self.DeclareNumericParameter(
             BasicVector([float(ctl.METHODS.index(config.method))]))
-        self._rates_state = self.DeclareDiscreteState(6)
-        self._mode_state = self.DeclareDiscreteState(1)
-        self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
-        self._status_state = self.DeclareDiscreteState(1)
-        self._fault_state = self.DeclareDiscreteState(1)
-        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
-        self._memory_state = self.DeclareDiscreteState(13)
-        self.DeclareStateOutputPort("joint_rates", self._rates_state)
-        self.DeclareStateOutputPort("mode", self._mode_state)
-        self.DeclareStateOutputPort("scale", self._scale_state)
-        self.DeclareStateOutputPort("status", self._status_state)
-        self.DeclareStateOutputPort("fault", self._fault_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=config.period, offset_sec=0.0, update=self._update)
-
-    @property
-    def config(self):
-        """The :class:`~wristdrake.controller.ControllerConfig` it was built with."""
-        return self._config
 
     def get_method(self, context):
         """The method in force in this system's ``context``."""
@@ -298,32 +273,9 @@ class MethodSwitchController(LeafSystem):
         context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
             0, float(ctl.METHODS.index(method)))
 
-    def reset(self, context):
-        """Zero the rates and the memory (as at the start), keeping the method."""
-        context.SetDiscreteState(self._rates_state, np.zeros(6))
-        context.SetDiscreteState(self._mode_state, [0.0])
-        context.SetDiscreteState(self._scale_state, [1.0])
-        context.SetDiscreteState(self._status_state, [0.0])
-        context.SetDiscreteState(self._fault_state, [0.0])
-        context.SetDiscreteState(self._memory_state, np.zeros(13))
-
-    def _update(self, context, discrete_state):
-        params = self._params[ctl.METHODS.index(self.get_method(context))]
-        twist = self._twist_input.Eval(context)
-        q = self._positions_input.Eval(context)
-        m = context.get_discrete_state(self._memory_state).value()
-        memory = rr.StepMemory(clean_rates=np.array(m[0:6]), pending=np.array(m[6:12]),
-                               started=bool(m[12]))
-        out = rr.solve_step(q, twist, params, memory)
-        discrete_state.set_value(self._rates_state, out.rates)
-        discrete_state.set_value(self._mode_state, [float(out.mode)])
-        discrete_state.set_value(self._scale_state, [out.scale])
-        discrete_state.set_value(self._status_state, [float(out.status)])
-        discrete_state.set_value(self._fault_state, [float(out.fault)])
-        mem = out.memory
-        discrete_state.set_value(
-            self._memory_state,
-            np.concatenate([mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]]))
+    def step_parameters(self, context):
+        """The parameters of the method in force."""
+        return self._params[ctl.METHODS.index(self.get_method(context))]
 
 
 def default_scenario():
