@@ -15,6 +15,8 @@ Example (zero pose: arm straight up, hand aligned with the base):
 [0.0, 0.152, 1.712]
 """
 
+import math
+
 import numpy as np
 
 L_NO = 0.660  # base to shoulder height (m)
@@ -39,10 +41,36 @@ def rot_y(angle):
 
 
 def hand_rotation(q):
-    """R_BH, the hand-to-base rotation L of eq. A1: Rz(q1) Ry(q2+q3) Rz(q4) Ry(q5) Rz(q6)."""
-    q = np.asarray(q, dtype=float)
-    return (rot_z(q[0]) @ rot_y(q[1] + q[2]) @ rot_z(q[3]) @ rot_y(q[4])
-            @ rot_z(q[5]))
+    """R_BH, the hand-to-base rotation L of eq. A1: Rz(q1) Ry(q2+q3) Rz(q4) Ry(q5) Rz(q6).
+
+    Multiplied out in scalars (the controller calls it every step).
+    """
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    c23, s23 = math.cos(q[1] + q[2]), math.sin(q[1] + q[2])
+    c4, s4 = math.cos(q[3]), math.sin(q[3])
+    c5, s5 = math.cos(q[4]), math.sin(q[4])
+    c6, s6 = math.cos(q[5]), math.sin(q[5])
+    # W = Rz(q4) Ry(q5) Rz(q6), the wrist.
+    w00 = c4 * c5 * c6 - s4 * s6
+    w01 = -c4 * c5 * s6 - s4 * c6
+    w02 = c4 * s5
+    w10 = s4 * c5 * c6 + c4 * s6
+    w11 = -s4 * c5 * s6 + c4 * c6
+    w12 = s4 * s5
+    w20 = -s5 * c6
+    w21 = s5 * s6
+    w22 = c5
+    # A = Rz(q1) Ry(q2 + q3), the forearm; R = A W.
+    a00, a01, a02 = c1 * c23, -s1, c1 * s23
+    a10, a11, a12 = s1 * c23, c1, s1 * s23
+    a20, a22 = -s23, c23
+    return np.array([
+        [a00 * w00 + a01 * w10 + a02 * w20, a00 * w01 + a01 * w11 + a02 * w21,
+         a00 * w02 + a01 * w12 + a02 * w22],
+        [a10 * w00 + a11 * w10 + a12 * w20, a10 * w01 + a11 * w11 + a12 * w21,
+         a10 * w02 + a11 * w12 + a12 * w22],
+        [a20 * w00 + a22 * w20, a20 * w01 + a22 * w21, a20 * w02 + a22 * w22],
+    ])
 
 
 def wrist_centre_position(q):
@@ -83,13 +111,15 @@ def wrist_centre_jacobian(q):
     return J
 
 
-def arm_angular_jacobian_hand(q):
+def arm_angular_jacobian_hand(q, R_BH=None):
     """(3x3) w123 = J q_dot[0:3]: hand angular velocity due to joints 1-3, hand axes.
 
     Joint 1 turns about base Z, joints 2 and 3 about Y1 = Rz(q1) Y (eq. 1's w123).
+    ``R_BH`` (the hand rotation at ``q``) may be passed to save computing it again.
     """
     q = np.asarray(q, dtype=float)
-    R_BH = hand_rotation(q)
+    if R_BH is None:
+        R_BH = hand_rotation(q)
     z_B = np.array([0.0, 0.0, 1.0])
     y1_B = rot_z(q[0]) @ np.array([0.0, 1.0, 0.0])
     J_B = np.column_stack([z_B, y1_B, y1_B])

@@ -108,9 +108,13 @@ def arm_rates(v_B, q, threshold, max_damping):
     Returns:
         (rates of joints 1-3 in rad/s, True when the filter changed anything).
     """
-    if not np.any(v_B):
+    if not v_B.any():
         return np.zeros(3), False
     J = kinematics.wrist_centre_jacobian(q)
+    # Fast path: s_min >= |det J| / (s_1 s_2) >= 2 |det J| / |J|_F^2; when that bound
+    # clears the threshold no singular value is filtered and the inverse is exact.
+    if 2.0 * abs(np.linalg.det(J)) >= threshold * float(np.sum(J * J)):
+        return np.linalg.solve(J, v_B), False
     U, S, Vt = np.linalg.svd(J)
     coeff = U.T @ v_B
     gains = np.empty(3)
@@ -307,7 +311,7 @@ def solve_step(q, twist, p, memory):
     twist = np.asarray(twist, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):  # rescued below
         out = _solve_step(q, twist, p, memory)
-    if out.fault != FAULT_NONE or np.all(np.isfinite(out.rates)):
+    if out.fault != FAULT_NONE or np.isfinite(out.rates).all():
         return out
     peak = float(np.max(np.abs(twist)))
     out = _solve_step(q, twist / peak, p, memory)
@@ -322,23 +326,27 @@ def _solve_step(q, twist, p, memory):
     limits = np.asarray(p.rate_limits, dtype=float)
     h = p.period
     ab2 = p.integrator == "ab2"
-    if not np.all(np.isfinite(twist)):
+    if not np.isfinite(twist).all():
         return _held(FAULT_TWIST_NOT_FINITE, memory, 0)
-    if not np.all(np.isfinite(q)):
+    if not np.isfinite(q).all():
         return _held(FAULT_POSITIONS_NOT_FINITE, memory, 0)
-    if not np.any(twist):
+    if not twist.any():
         return _held(FAULT_NONE, memory, STATUS_HOLD)
 
     status = 0
     w_c, v_H = twist[:3], twist[3:]
-    R_BH = kinematics.hand_rotation(q)
     u = np.zeros(6)
-    u[:3], damped = arm_rates(R_BH @ v_H, q, p.arm_singular_threshold,
-                              p.arm_max_damping)
-    if damped:
-        status |= STATUS_ARM_DAMPED
-    w123 = kinematics.arm_angular_jacobian_hand(q) @ u[:3]
-    w456 = w_c - w123  # eq. 2
+    if v_H.any():
+        R_BH = kinematics.hand_rotation(q)
+        u[:3], damped = arm_rates(R_BH @ v_H, q, p.arm_singular_threshold,
+                                  p.arm_max_damping)
+        if damped:
+            status |= STATUS_ARM_DAMPED
+    if u[:3].any():
+        w123 = kinematics.arm_angular_jacobian_hand(q, R_BH) @ u[:3]
+        w456 = w_c - w123  # eq. 2
+    else:
+        w456 = w_c  # eq. 2 with w123 = 0 (the paper's maneuvers)
 
     tail = memory.pending / 3.0 if ab2 else np.zeros(6)
     tail[np.abs(tail) < TAIL_CUTOFF] = 0.0
@@ -367,7 +375,7 @@ def _solve_step(q, twist, p, memory):
             G *= G_limit
             status |= STATUS_LIMIT_SLOWED
     rates = u + tail
-    if np.any(tail):
+    if tail.any():
         status |= STATUS_SETTLING
     new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
