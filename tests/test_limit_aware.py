@@ -194,3 +194,17 @@ def test_stopping_short_of_a_limit_is_not_completion():
     m = analysis.analyze(simulation.simulate(s))
     assert m["progress"] < 1e-6
     assert m["completed"] is False and m["stopped_by_joint_limit"] is False
+
+
+def test_limit_aware_completes_the_combined_twist_on_the_path():
+    # examples/compare/combined_twist.yaml: with the paper's hard stop joint 5 is clamped at
+    # its limit while joints 1-3 go on translating, and the tip leaves the path (by about
+    # 30 mm, see the comparison); with limit_aware the whole command slows to a stop on it.
+    from wristdrake import analysis, scenario as scen, simulation
+    s = scen.load_scenario(EXAMPLES / "compare" / "combined_twist.yaml")
+    plain = analysis.analyze(simulation.simulate(s))
+    assert plain["path_deviation_m"] > 0.01 and not plain["completed"]
+    s.controller.limit_aware = True
+    aware = analysis.analyze(simulation.simulate(s))
+    assert aware["completed"]
+    assert aware["path_deviation_m"] < 1e-4 and aware["orientation_error_deg"] < 0.01
