@@ -113,7 +113,10 @@ def arm_rates(v_B, q, threshold, max_damping):
     J = kinematics.wrist_centre_jacobian(q)
     # Fast path: s_min >= |det J| / (s_1 s_2) >= 2 |det J| / |J|_F^2; when that bound
     # clears the threshold no singular value is filtered and the inverse is exact.
-    if 2.0 * abs(np.linalg.det(J)) >= threshold * float(np.sum(J * J)):
+    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+           - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    if 2.0 * abs(det) >= threshold * float(np.sum(J * J)):
         return np.linalg.solve(J, v_B), False
     U, S, Vt = np.linalg.svd(J)
     coeff = U.T @ v_B
@@ -126,7 +129,7 @@ def arm_rates(v_B, q, threshold, max_damping):
             damped = damped or abs(coeff[i]) > 1e-15
         else:
             gains[i] = 1.0 / s
-    return Vt.T @ (gains * coeff), damped
+    return Vt.T @ (gains * coeff), bool(damped)
 
 
 def scale_to_limits(rates, limits):
