@@ -31,8 +31,7 @@ def analyze_csv(scenario, log_path):
         v=np.column_stack([columns[f"v{i}"] for i in range(1, 7)]),
         tip=np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]]),
         segments=scenario.command_segments(),
-        rate_limits=scenario.controller.rate_limits,
-        lower=sim.lower, upper=sim.upper,
+        rate_limits=sim.rate_limits, lower=sim.lower, upper=sim.upper,
         period=scenario.controller.period, duration=scenario.duration)
 
 

@@ -483,7 +483,7 @@ def analyze(log):
     scenario = log.scenario
     return analyze_run(
         t=log.t, q=log.q, v=log.v, tip=log.tip, segments=scenario.command_segments(),
-        rate_limits=scenario.controller.rate_limits, lower=log.lower, upper=log.upper,
+        rate_limits=log.rate_limits, lower=log.lower, upper=log.upper,
         period=scenario.controller.period, duration=scenario.duration)
 
 

@@ -44,6 +44,7 @@ class Simulation:
     scenario: scen.Scenario
     lower: np.ndarray
     upper: np.ndarray
+    rate_limits: np.ndarray
     meshcat: object = None
     visualizer: object = None
 
@@ -63,6 +64,7 @@ class RunLog:
         fault: fault codes, (N,).
         scenario: the scenario that ran.
         lower, upper: the joint position limits in force (rad).
+        rate_limits: the controller's rate limits in force (rad/s).
     """
 
     t: np.ndarray
@@ -76,11 +78,7 @@ class RunLog:
     scenario: scen.Scenario
     lower: np.ndarray
     upper: np.ndarray
-
-    @property
-    def rate_limits(self):
-        """The controller's rate limits (rad/s)."""
-        return np.asarray(self.scenario.controller.rate_limits, dtype=float)
+    rate_limits: np.ndarray
 
     def table(self):
         """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
@@ -214,7 +212,6 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                                         rate_limits=model_rates)
     except ValueError as e:
         raise scen.ScenarioError(f"controller: {e}") from None
-    scenario.controller.rate_limits = list(config.rate_limits)
     q0 = np.array(scenario.initial_positions)
     for i in range(6):
         if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
@@ -268,6 +265,7 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     return Simulation(diagram=diagram, plant=plant, arm=handles, scene_graph=scene_graph,
                       command=command, controller=controller, integrator=integrator,
                       loggers=loggers, scenario=scenario, lower=lower, upper=upper,
+                      rate_limits=np.array(config.rate_limits),
                       meshcat=meshcat, visualizer=visualizer)
 
 
@@ -313,4 +311,5 @@ def read_logs(sim, root_context, n):
         scale=ctrl("scale")[:, 0].copy(),
         status=ctrl("status")[:, 0].copy(),
         fault=ctrl("fault")[:, 0].copy(),
-        scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy())
+        scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy(),
+        rate_limits=sim.rate_limits.copy())
