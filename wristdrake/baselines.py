@@ -153,19 +153,12 @@ def achieved_scale(J, rates, V):
 
 
 def _six_positive(name, values):
-    a = np.asarray(values, dtype=float).reshape(-1)
-    if a.shape != (6,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
-        raise ValueError(f"{name} must be 6 positive finite numbers, got {values!r}")
-    return a
+    """Six finite positive numbers as an array (the controller's checks, element-wise)."""
+    return np.array([ctl._check_positive(f"{name}[{i}]", v)
+                     for i, v in enumerate(ctl._check_six(name, values))])
 
 
-def _positive(name, value, allow_zero=False):
-    ok = isinstance(value, (int, float)) and math.isfinite(value) and (
-        value >= 0 if allow_zero else value > 0)
-    if not ok:
-        kind = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"{name} must be a {kind} number, got {value!r}")
-    return float(value)
+_positive = ctl._check_positive
 
 
 class _BaselineController(ctl.RateControllerSystem):

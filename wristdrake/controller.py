@@ -106,10 +106,12 @@ def _check_choice(name, value, choices):
 
 
 def _check_positive(name, value, allow_zero=False):
+    """``value`` as a float; a ValueError naming ``name`` unless finite and > 0 (>= 0)."""
     if not _is_number(value) or not math.isfinite(value) or value < 0 or (
             value == 0 and not allow_zero):
         kind = "non-negative" if allow_zero else "positive"
         raise ValueError(f"{name} must be a {kind} finite number, got {value!r}")
+    return float(value)
 
 
 def _check_open_interval(name, value, lo, hi):
