@@ -103,8 +103,6 @@ BUILD_CASES = [
      r"model '.*broken\.sdf' could not be parsed: .*XML"),
     ("model_not_xml", "model: {dir}/garbage.sdf\n", r"model '.*garbage\.sdf' could not be parsed"),
     ("model_unknown_type", "model: {dir}/notamodel.txt\n", r"not a recognized type"),
-    ("model_without_joint4", "model: {dir}/no_joint4.sdf\n", r"has no joint named 'joint4'"),
-    ("model_without_probe", "model: {dir}/no_probe.sdf\n", r"has no frame named 'probe_tip'"),
 ]
 
 

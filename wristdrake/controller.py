@@ -7,6 +7,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
 
 METHODS = ("resolved_rate", "coordinated")
@@ -42,6 +43,9 @@ class ControllerConfig:
             the commanded direction and stops rather than moving wrongly
             (:func:`wristdrake.resolved_rate.limit_scale`). Off by default (the
             paper's behaviour).
+        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
+            paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
+            plant. Limits, rates and angles are in that model's joint convention.
     """
 
     method: str = "coordinated"
@@ -55,6 +59,7 @@ class ControllerConfig:
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
     limit_aware: bool = False
+    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
 
     def __post_init__(self):
         _check_choice("method", self.method, METHODS)
@@ -67,6 +72,8 @@ class ControllerConfig:
         _check_positive("period", self.period)
         _check_positive("arm_singular_threshold", self.arm_singular_threshold)
         _check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True)
+        if not isinstance(self.arm, kinematics.ArmKinematics):
+            raise ValueError(f"arm must be an ArmKinematics, got {self.arm!r}")
         if not isinstance(self.limit_aware, (bool, np.bool_)):
             raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
         rates = _check_six("rate_limits", self.rate_limits)
@@ -93,7 +100,7 @@ class ControllerConfig:
             integrator=self.integrator,
             arm_singular_threshold=self.arm_singular_threshold,
             arm_max_damping=self.arm_max_damping,
-            limit_aware=bool(self.limit_aware))
+            limit_aware=bool(self.limit_aware), arm=self.arm)
 
 
 def _is_number(x):

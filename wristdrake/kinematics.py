@@ -15,6 +15,7 @@ Example (zero pose: arm straight up, hand aligned with the base):
 [0.0, 0.152, 1.712]
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -26,6 +27,42 @@ L_WE = 0.432  # elbow to wrist centre (m)
 PROBE_LENGTH = 0.188  # probe along Z6 (m)
 
 NUM_JOINTS = 6
+
+
+@dataclasses.dataclass(frozen=True)
+class OpwLengths:
+    """The six lengths of an ortho-parallel arm with a spherical wrist (m).
+
+    Brandstoetter, Angerer and Hofbaur (2014), in their canonical frames: at zero
+    angles the arm points up along Z of the canonical base frame O, joints 2 and 3
+    turn about Y of the frame turned by theta1, and the wrist is Z-Y-Z at the wrist
+    centre W. The flange offset c4 of that paper is not needed here: the hand frame
+    is any frame fixed to link 6 (:class:`ArmKinematics`).
+
+    Attributes:
+        a1: offset of axis 2 from axis 1, along X.
+        a2: offset of the wrist centre from the forearm line through axis 3,
+            perpendicular to the forearm.
+        b: lateral offset along Y (axis 2 direction).
+        c1: height of axis 2 above O.
+        c2: upper-arm length (axis 2 to axis 3).
+        c3: forearm length (axis 3 to the wrist centre, along the forearm).
+    """
+
+    a1: float = 0.0
+    a2: float = 0.0
+    b: float = L_SN
+    c1: float = L_NO
+    c2: float = L_ES
+    c3: float = L_WE
+
+    @property
+    def forearm(self):
+        """(k, psi3): the distance from axis 3 to W and its angle from the forearm."""
+        return math.hypot(self.a2, self.c3), math.atan2(self.a2, self.c3)
+
+
+PAPER_LENGTHS = OpwLengths()
 
 
 def rot_z(angle):
@@ -73,42 +110,48 @@ def hand_rotation(q):
     ])
 
 
-def wrist_centre_position(q):
-    """p_BW, the wrist centre (hand origin, P06 of eq. A1) in base coordinates (m)."""
-    q = np.asarray(q, dtype=float)
-    s2, c2 = np.sin(q[1]), np.cos(q[1])
-    s23, c23 = np.sin(q[1] + q[2]), np.cos(q[1] + q[2])
-    reach = L_ES * s2 + L_WE * s23  # along X1
-    height = L_NO + L_ES * c2 + L_WE * c23
-    c1, s1 = np.cos(q[0]), np.sin(q[0])
-    return np.array([c1 * reach - s1 * L_SN, s1 * reach + c1 * L_SN, height])
+def wrist_centre_position(q, lengths=PAPER_LENGTHS):
+    """p_OW, the wrist centre in canonical base coordinates (m).
+
+    For the paper's arm (the default ``lengths``) O is the base frame and W the hand
+    origin (P06 of eq. A1). ``q`` are canonical angles (the paper's joint angles).
+    """
+    k, psi3 = lengths.forearm
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    s23, c23 = math.sin(q[1] + q[2] + psi3), math.cos(q[1] + q[2] + psi3)
+    reach = lengths.a1 + lengths.c2 * s2 + k * s23  # along X1
+    height = lengths.c1 + lengths.c2 * c2 + k * c23
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    b = lengths.b
+    return np.array([c1 * reach - s1 * b, s1 * reach + c1 * b, height])
 
 
 def probe_tip_position(q, probe_length=PROBE_LENGTH):
-    """p_BT = P06 + L q6 (eq. A1), the probe tip in base coordinates (m)."""
+    """p_BT = P06 + L q6 (eq. A1), the paper's probe tip in base coordinates (m)."""
     return (wrist_centre_position(q)
             + hand_rotation(q) @ np.array([0.0, 0.0, probe_length]))
 
 
-def wrist_centre_jacobian(q):
-    """J_BW (3x3): d p_BW / d(q1, q2, q3), base coordinates (m/rad).
+def wrist_centre_jacobian(q, lengths=PAPER_LENGTHS):
+    """J_OW (3x3): d p_OW / d(q1, q2, q3), canonical base coordinates (m/rad).
 
-    Joints 4-6 do not move the wrist centre (l_HW = 0).
+    Joints 4-6 do not move the wrist centre.
     """
-    q = np.asarray(q, dtype=float)
-    s2, c2 = np.sin(q[1]), np.cos(q[1])
-    s23, c23 = np.sin(q[1] + q[2]), np.cos(q[1] + q[2])
-    c1, s1 = np.cos(q[0]), np.sin(q[0])
-    reach = L_ES * s2 + L_WE * s23
-    d_reach = np.array([0.0, L_ES * c2 + L_WE * c23, L_WE * c23])
-    d_height = np.array([0.0, -L_ES * s2 - L_WE * s23, -L_WE * s23])
-    J = np.empty((3, 3))
-    J[0] = c1 * d_reach
-    J[1] = s1 * d_reach
-    J[2] = d_height
-    J[0, 0] = -s1 * reach - c1 * L_SN
-    J[1, 0] = c1 * reach - s1 * L_SN
-    return J
+    k, psi3 = lengths.forearm
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    s23, c23 = math.sin(q[1] + q[2] + psi3), math.cos(q[1] + q[2] + psi3)
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    reach = lengths.a1 + lengths.c2 * s2 + k * s23
+    d2 = lengths.c2 * c2 + k * c23
+    d3 = k * c23
+    h2 = -lengths.c2 * s2 - k * s23
+    h3 = -k * s23
+    b = lengths.b
+    return np.array([
+        [-s1 * reach - c1 * b, c1 * d2, c1 * d3],
+        [c1 * reach - s1 * b, s1 * d2, s1 * d3],
+        [0.0, h2, h3],
+    ])
 
 
 def arm_angular_jacobian_hand(q, R_BH=None):
@@ -137,24 +180,25 @@ def wrist_angular_jacobian_hand(q):
     ])
 
 
-def hand_jacobian(q):
-    """(6x6) hand twist [w_H; v_H] in hand axes from the six joint rates.
+def hand_jacobian(q, lengths=PAPER_LENGTHS):
+    """(6x6) twist [w_F; v_W] of the canonical wrist frame from the six rates.
 
-    Rows 0-2 are the angular velocity of H in H, rows 3-5 the velocity of the
-    hand origin (wrist centre) expressed in H, Drake's SpatialVelocity order.
+    For the paper's arm F is the hand frame H. Rows 0-2 are the angular velocity
+    of F in F axes, rows 3-5 the velocity of the wrist centre expressed in F,
+    Drake's SpatialVelocity order; ``q`` are canonical angles.
     """
     q = np.asarray(q, dtype=float)
-    R_BH = hand_rotation(q)
+    R_OF = hand_rotation(q)
     J = np.zeros((6, 6))
-    J[0:3, 0:3] = arm_angular_jacobian_hand(q)
+    J[0:3, 0:3] = arm_angular_jacobian_hand(q, R_OF)
     J[0:3, 3:6] = wrist_angular_jacobian_hand(q)
-    J[3:6, 0:3] = R_BH.T @ wrist_centre_jacobian(q)
+    J[3:6, 0:3] = R_OF.T @ wrist_centre_jacobian(q, lengths)
     return J
 
 
-def hand_twist(q, q_dot):
-    """The hand twist [w_H; v_H] (hand axes) produced by joint rates ``q_dot``."""
-    return hand_jacobian(q) @ np.asarray(q_dot, dtype=float)
+def hand_twist(q, q_dot, lengths=PAPER_LENGTHS):
+    """The twist [w_F; v_W] (F axes) produced by canonical rates ``q_dot``."""
+    return hand_jacobian(q, lengths) @ np.asarray(q_dot, dtype=float)
 
 
 def _angle_variants(angle, lo, hi, tolerance):
@@ -165,20 +209,24 @@ def _angle_variants(angle, lo, hi, tolerance):
     return [angle + k * two_pi for k in range(k_lo, k_hi + 1)]
 
 
-def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9):
-    """Every joint solution (rad) that puts the hand at (R_BH, p_BW) within the limits.
+def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9, lengths=PAPER_LENGTHS):
+    """Every canonical joint solution (rad) that puts F at (R_OF, p_OW) within the limits.
 
-    Closed form: joint 1 from the wrist centre's azimuth (two branches, the reach
-    in front of or behind the waist axis), joints 2 and 3 from the planar two-link
-    triangle (elbow either way), joints 4-6 as Z-Y-Z angles of the forearm-to-hand
-    rotation (theta5 positive or negative), each with its 2 pi variants inside the
-    limits. At theta5 = 0 only theta4 + theta6 is fixed; one split is returned.
+    Closed form for the OPW class: joint 1 from the wrist centre's azimuth (two
+    branches, the reach in front of or behind the waist axis), joints 2 and 3 from
+    the planar two-link triangle of the upper arm c2 and the forearm k =
+    hypot(a2, c3) (elbow either way), joints 4-6 as Z-Y-Z angles of the
+    forearm-to-hand rotation (theta5 positive or negative), each with its 2 pi
+    variants inside the limits. At theta5 = 0 only theta4 + theta6 is fixed; one
+    split is returned. For the paper's arm (the default ``lengths``) O is the base
+    frame B and F the hand frame H.
 
     Args:
-        R_BH: hand orientation (3x3).
-        p_BW: wrist-centre position (m).
-        lower, upper: joint limits (rad).
+        R_BH: orientation of F in O (3x3).
+        p_BW: wrist-centre position in O (m).
+        lower, upper: canonical joint limits (rad).
         tolerance: slack on the limits and on the reach (rad, m).
+        lengths: :class:`OpwLengths`.
 
     Returns:
         A list of six-vectors (empty when the pose is out of reach within the limits).
@@ -187,28 +235,33 @@ def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9):
     px, py, pz = np.asarray(p_BW, dtype=float)
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
+    b, a1, c1, c2 = lengths.b, lengths.a1, lengths.c1, lengths.c2
+    k, psi3 = lengths.forearm
     solutions = []
-    d2 = px * px + py * py - L_SN * L_SN
+    d2 = px * px + py * py - b * b
     if d2 < -tolerance:
         return solutions
     for reach in {np.sqrt(max(d2, 0.0)), -np.sqrt(max(d2, 0.0))}:
-        theta1 = np.arctan2(py, px) - np.arctan2(L_SN, reach)
+        theta1 = np.arctan2(py, px) - np.arctan2(b, reach)
         theta1 = (theta1 + np.pi) % (2.0 * np.pi) - np.pi
-        z = pz - L_NO
-        c3 = (reach * reach + z * z - L_ES ** 2 - L_WE ** 2) / (2.0 * L_ES * L_WE)
-        if abs(c3) > 1.0 + tolerance:
+        x = reach - a1
+        z = pz - c1
+        denom = 2.0 * c2 * k
+        if denom == 0.0:
             continue
-        c3 = min(1.0, max(-1.0, c3))
-        for theta3 in {np.arccos(c3), -np.arccos(c3)}:
-            theta2 = np.arctan2(reach, z) - np.arctan2(L_WE * np.sin(theta3),
-                                                       L_ES + L_WE * np.cos(theta3))
+        cphi = (x * x + z * z - c2 ** 2 - k ** 2) / denom
+        if abs(cphi) > 1.0 + tolerance:
+            continue
+        cphi = min(1.0, max(-1.0, cphi))
+        for phi in {np.arccos(cphi), -np.arccos(cphi)}:
+            theta2 = np.arctan2(x, z) - np.arctan2(k * np.sin(phi), c2 + k * np.cos(phi))
             theta2 = (theta2 + np.pi) % (2.0 * np.pi) - np.pi
+            theta3 = phi - psi3
             R_w = (rot_z(theta1) @ rot_y(theta2 + theta3)).T @ R_BH
-            for arm_q in ((a, b, theta3) for a in _angle_variants(
-                    theta1, lower[0], upper[0], tolerance) for b in _angle_variants(
-                    theta2, lower[1], upper[1], tolerance)):
-                if not lower[2] - tolerance <= theta3 <= upper[2] + tolerance:
-                    continue
+            for arm_q in ((a, bb, c) for a in _angle_variants(
+                    theta1, lower[0], upper[0], tolerance) for bb in _angle_variants(
+                    theta2, lower[1], upper[1], tolerance) for c in _angle_variants(
+                    theta3, lower[2], upper[2], tolerance)):
                 for wrist in _wrist_solutions(R_w, lower, upper, tolerance):
                     solutions.append(np.array([*arm_q, *wrist]))
     return solutions
@@ -239,3 +292,138 @@ def _wrist_solutions(R_w, lower, upper, tolerance):
             for c in _angle_variants(theta6, lower[5], upper[5], tolerance):
                 out.append((a, theta5, c))
     return out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ArmKinematics:
+    """The kinematics of an OPW arm in the model's own joints and frames.
+
+    Canonical angles theta = sign * q - offset (per joint) put the model's joints
+    into the canonical frames of :class:`OpwLengths`; two fixed transforms place
+    the canonical base O in the model's base frame B (``R_BO``, ``p_BO``) and the
+    hand frame H in the canonical wrist frame F at the wrist centre (``R_FH``,
+    ``p_FH``); ``p_HT`` is the tracked tip in hand coordinates. Everything is
+    found from a plant by :func:`wristdrake.arm.fit_arm_kinematics`; the default
+    is the paper's arm, where every sign is +1, every offset 0 and every transform
+    the identity, so theta = q and H = F.
+
+    Attributes:
+        lengths: :class:`OpwLengths` (m).
+        signs: six +-1.
+        offsets: six (rad).
+        R_BO, p_BO: the canonical base frame in B (3x3, m).
+        R_FH, p_FH: the hand frame in the canonical wrist frame (3x3, m).
+        p_HT: the tip in hand coordinates (m).
+
+    Example (the paper's arm at the zero pose):
+
+    >>> import numpy as np
+    >>> np.round(PAPER_ARM.tip_position(np.zeros(6)), 3).tolist()
+    [0.0, 0.152, 1.712]
+    """
+
+    lengths: OpwLengths = PAPER_LENGTHS
+    signs: tuple = (1.0,) * 6
+    offsets: tuple = (0.0,) * 6
+    R_BO: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
+    p_BO: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    R_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
+    p_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    p_HT: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.array([0.0, 0.0, PROBE_LENGTH]))
+
+    def __post_init__(self):
+        for name in ("R_BO", "R_FH"):
+            object.__setattr__(self, name, np.array(getattr(self, name), dtype=float))
+        for name in ("p_BO", "p_FH", "p_HT"):
+            object.__setattr__(self, name, np.array(getattr(self, name), dtype=float))
+        object.__setattr__(self, "signs", tuple(float(s) for s in self.signs))
+        object.__setattr__(self, "offsets", tuple(float(o) for o in self.offsets))
+        object.__setattr__(self, "_sign_array", np.array(self.signs))
+        object.__setattr__(self, "_offset_array", np.array(self.offsets))
+        identity = (self.signs == (1.0,) * 6 and self.offsets == (0.0,) * 6
+                    and np.array_equal(self.R_BO, np.eye(3)) and not self.p_BO.any()
+                    and np.array_equal(self.R_FH, np.eye(3)) and not self.p_FH.any())
+        object.__setattr__(self, "canonical_is_model", bool(identity))
+
+    # --- joint angles ---------------------------------------------------------
+    def canonical(self, q):
+        """theta = sign * q - offset (rad)."""
+        if self.canonical_is_model:
+            return np.asarray(q, dtype=float)
+        return self._sign_array * np.asarray(q, dtype=float) - self._offset_array
+
+    def joints(self, theta):
+        """q from canonical angles: q = sign * (theta + offset) (rad)."""
+        if self.canonical_is_model:
+            return np.asarray(theta, dtype=float)
+        return self._sign_array * (np.asarray(theta, dtype=float) + self._offset_array)
+
+    def joint_rates(self, theta_dot):
+        """q_dot = sign * theta_dot."""
+        if self.canonical_is_model:
+            return theta_dot
+        return self._sign_array * theta_dot
+
+    def canonical_limits(self, lower, upper):
+        """The joint limits (rad) as canonical (lower, upper), six each."""
+        lo = self.canonical(lower)
+        hi = self.canonical(upper)
+        return np.minimum(lo, hi), np.maximum(lo, hi)
+
+    # --- frames and twists ----------------------------------------------------
+    def wrist_twist(self, twist_H):
+        """[w_F; v_W] in F axes from a hand twist [w_H; v_H] in hand axes.
+
+        v_W = v_H + w x (p_W - p_H): the velocity of the wrist centre.
+        """
+        if self.canonical_is_model:
+            return twist_H
+        w_F = self.R_FH @ twist_H[:3]
+        v_F = self.R_FH @ twist_H[3:] + np.cross(self.p_FH, w_F)
+        return np.concatenate([w_F, v_F])
+
+    def hand_pose(self, q):
+        """(R_BH, p_BH): the hand frame in the model's base frame."""
+        theta = self.canonical(q)
+        R_OF = hand_rotation(theta)
+        p_OW = wrist_centre_position(theta, self.lengths)
+        if self.canonical_is_model:
+            return R_OF, p_OW
+        R_BF = self.R_BO @ R_OF
+        return R_BF @ self.R_FH, self.p_BO + self.R_BO @ p_OW + R_BF @ self.p_FH
+
+    def tip_position(self, q):
+        """p_BT, the tracked tip in the model's base frame (m)."""
+        R_BH, p_BH = self.hand_pose(q)
+        return p_BH + R_BH @ self.p_HT
+
+    def hand_jacobian(self, q):
+        """(6x6) [w_H; v_H] in hand axes from the six joint rates of the model."""
+        theta = self.canonical(q)
+        J = hand_jacobian(theta, self.lengths)  # [w_F; v_W] from theta_dot
+        if self.canonical_is_model:
+            return J
+        R_HF = self.R_FH.T
+        out = np.empty((6, 6))
+        out[:3] = R_HF @ J[:3]
+        # v_H = v_W + w x p_WH (F axes), p_WH = p_FH.
+        out[3:] = R_HF @ (J[3:] - _skew(self.p_FH) @ J[:3])
+        return out * self._sign_array
+
+    def inverse_kinematics(self, R_BH, p_BH, lower, upper, tolerance=1e-9):
+        """Every joint solution q (rad, model convention) for the hand pose, within limits."""
+        R_BH = np.asarray(R_BH, dtype=float)
+        p_BH = np.asarray(p_BH, dtype=float)
+        R_OF = self.R_BO.T @ R_BH @ self.R_FH.T
+        p_OW = self.R_BO.T @ (p_BH - self.p_BO) - R_OF @ self.p_FH
+        lo, hi = self.canonical_limits(lower, upper)
+        return [self.joints(theta) for theta in inverse_kinematics(
+            R_OF, p_OW, lo, hi, tolerance, self.lengths)]
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+PAPER_ARM = ArmKinematics()

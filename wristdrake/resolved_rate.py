@@ -22,6 +22,7 @@ command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 """
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -95,7 +96,7 @@ def wrist_rates(w456, theta5, theta6, dead_band):
     return np.array([theta4_dot, theta5_dot, theta6_dot]), bool(banded and numerator != 0.0)
 
 
-def arm_rates(v_B, q, threshold, max_damping):
+def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
     """Joints 1-3 rates that move the wrist centre at ``v_B`` (base axes, m/s).
 
     Elbow-singularity treatment: the wrist-centre Jacobian J = U S V^T is inverted
@@ -105,12 +106,15 @@ def arm_rates(v_B, q, threshold, max_damping):
     the straight arm at theta3 = 0) gets no motion at all instead of a blow-up,
     and a nearly lost one is attenuated smoothly.
 
+    ``q`` are canonical angles and ``v_B`` is in canonical base axes
+    (:class:`wristdrake.kinematics.ArmKinematics`; for the paper's arm, the base).
+
     Returns:
         (rates of joints 1-3 in rad/s, True when the filter changed anything).
     """
     if not v_B.any():
         return np.zeros(3), False
-    J = kinematics.wrist_centre_jacobian(q)
+    J = kinematics.wrist_centre_jacobian(q, lengths)
     # Fast path: s_min >= |det J| / (s_1 s_2) >= 2 |det J| / |J|_F^2; when that bound
     # clears the threshold no singular value is filtered and the inverse is exact.
     det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
@@ -210,6 +214,9 @@ class StepParameters:
         limit_aware: slow the whole resolved-rate command uniformly near a
             joint-angle limit (see :func:`limit_scale`); False is the paper's
             hard stop only.
+        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default:
+            the paper's). ``lower`` and ``upper`` are in the model's joint
+            convention; :attr:`canonical` holds them as canonical angles.
     """
 
     method: str
@@ -223,6 +230,16 @@ class StepParameters:
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
     limit_aware: bool = False
+    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
+
+    @functools.cached_property
+    def canonical(self):
+        """These parameters with the limits as canonical angles (what the equations use)."""
+        if self.arm.canonical_is_model:
+            return self
+        lower, upper = self.arm.canonical_limits(self.lower, self.upper)
+        return dataclasses.replace(self, lower=tuple(lower), upper=tuple(upper),
+                                   arm=kinematics.ArmKinematics(lengths=self.arm.lengths))
 
     @staticmethod
     def paper(method="coordinated", integrator="ab2"):
@@ -313,19 +330,34 @@ def solve_step(q, twist, p, memory):
     q = np.asarray(q, dtype=float)
     twist = np.asarray(twist, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):  # rescued below
-        out = _solve_step(q, twist, p, memory)
+        out = _solve_model(q, twist, p, memory)
     if out.fault != FAULT_NONE or np.isfinite(out.rates).all():
         return out
     peak = float(np.max(np.abs(twist)))
-    out = _solve_step(q, twist / peak, p, memory)
+    out = _solve_model(q, twist / peak, p, memory)
     if not np.all(np.isfinite(out.rates)):
         return _held(FAULT_RATES_NOT_FINITE, memory, 0)
     out.scale = out.scale / peak
     return out
 
 
+def _solve_model(q, twist, p, memory):
+    """:func:`_solve_step` in the model's joints and hand frame.
+
+    The equations run in canonical angles theta = sign * q - offset on the
+    twist of the canonical wrist frame (:class:`wristdrake.kinematics.ArmKinematics`);
+    the rates go back as q_dot = sign * theta_dot. The memory is canonical.
+    """
+    arm = p.arm
+    if arm.canonical_is_model:
+        return _solve_step(q, twist, p, memory)
+    out = _solve_step(arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory)
+    out.rates = arm.joint_rates(out.rates)
+    return out
+
+
 def _solve_step(q, twist, p, memory):
-    """:func:`solve_step` for one twist, without the overflow rescue."""
+    """:func:`solve_step` for one twist in canonical angles, without the overflow rescue."""
     limits = np.asarray(p.rate_limits, dtype=float)
     h = p.period
     ab2 = p.integrator == "ab2"
@@ -342,7 +374,7 @@ def _solve_step(q, twist, p, memory):
     if v_H.any():
         R_BH = kinematics.hand_rotation(q)
         u[:3], damped = arm_rates(R_BH @ v_H, q, p.arm_singular_threshold,
-                                  p.arm_max_damping)
+                                  p.arm_max_damping, p.arm.lengths)
         if damped:
             status |= STATUS_ARM_DAMPED
     if u[:3].any():
