@@ -135,12 +135,13 @@ class IdealMotion:
         probe_length: the probe along Z6 (m).
     """
 
-    def __init__(self, segments, q0, probe_length=kinematics.PROBE_LENGTH):
+    def __init__(self, segments, q0, probe_length=kinematics.PROBE_LENGTH, *,
+                 arm=kinematics.PAPER_ARM):
         self.probe_length = probe_length
+        self.p_HT = arm.p_HT
         self._starts = [0.0] + [float(s) for s, _ in segments]
         self._twists = [np.zeros(6)] + [np.asarray(t, dtype=float) for _, t in segments]
-        R = kinematics.hand_rotation(q0)
-        p = kinematics.wrist_centre_position(q0)
+        R, p = arm.hand_pose(q0)
         self._poses = []
         for i, start in enumerate(self._starts):
             self._poses.append((R, p))
@@ -165,7 +166,7 @@ class IdealMotion:
         return self._twists[i].copy()
 
     def pose(self, t):
-        """(R_BH, p_BW) at time ``t`` (s); before 0 the initial pose."""
+        """(R_BH, p_BH) at time ``t`` (s); before 0 the initial pose."""
         Rs, ps = self.poses([t])
         return Rs[0], ps[0]
 
@@ -184,21 +185,27 @@ class IdealMotion:
         return Rs, ps
 
     def tip(self, times):
-        """The ideal probe tip (N, 3) at ``times``."""
+        """The ideal tip (N, 3) at ``times``."""
         Rs, ps = self.poses(times)
-        return ps + Rs[:, :, 2] * self.probe_length
+        return ps + Rs @ self.p_HT
 
 
-def hand_points(Rs, ps, probe_length=kinematics.PROBE_LENGTH):
-    """(N, 3, 3): the probe tip and the points ``probe_length`` along X6 and Y6."""
-    return np.stack([ps + Rs[:, :, 2] * probe_length, ps + Rs[:, :, 0] * probe_length,
+def hand_points(Rs, ps, probe_length=kinematics.PROBE_LENGTH, p_HT=None):
+    """(N, 3, 3): the tip and the points ``probe_length`` along the hand's X and Y axes.
+
+    The tip is ``p_HT`` in hand coordinates (default: ``probe_length`` along Z, the
+    paper's probe).
+    """
+    tip = ps + Rs[:, :, 2] * probe_length if p_HT is None else ps + Rs @ p_HT
+    return np.stack([tip, ps + Rs[:, :, 0] * probe_length,
                      ps + Rs[:, :, 1] * probe_length], axis=1)
 
 
-def actual_poses(q):
-    """(R_BH, p_BW) of each row of joint positions ``q`` (closed form)."""
-    Rs = np.array([kinematics.hand_rotation(x) for x in q])
-    ps = np.array([kinematics.wrist_centre_position(x) for x in q])
+def actual_poses(q, arm=kinematics.PAPER_ARM):
+    """(R_BH, p_BH) of each row of joint positions ``q`` (closed form)."""
+    poses = [arm.hand_pose(x) for x in q]
+    Rs = np.array([R for R, _ in poses])
+    ps = np.array([p for _, p in poses])
     return Rs, ps
 
 
@@ -442,12 +449,12 @@ CONTINUATION_TOLERANCE = 0.2
 SINGULAR_WRIST = 1e-3
 
 
-def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins):
+def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins, arm=kinematics.PAPER_ARM):
     """True when the resolved-rate continuation of ``twist`` at ``q`` drives a joint that is
     within ``margins`` (rad, per joint) of a limit outward."""
     p = rr.StepParameters(
         method="resolved_rate", dead_band=1e-5, coordination_band=1e-6,
-        rate_limits=(1e9,) * 6, lower=tuple(lower), upper=tuple(upper), period=1.0)
+        rate_limits=(1e9,) * 6, lower=tuple(lower), upper=tuple(upper), period=1.0, arm=arm)
     rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates
     if not np.any(rates):
         return False
@@ -460,7 +467,7 @@ def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins):
     return False
 
 
-def out_of_reach(ideal, s, q_final, lower, upper):
+def out_of_reach(ideal, s, q_final, lower, upper, arm=kinematics.PAPER_ARM):
     """True when the ideal pose at ``s`` cannot be reached from ``q_final`` within the limits.
 
     Reached means: a joint solution (closed-form inverse kinematics) inside the limits
@@ -469,8 +476,8 @@ def out_of_reach(ideal, s, q_final, lower, upper):
     regular wrist do not count: the hand cannot get there without leaving the path.
     """
     R, p = ideal.pose(s)
-    singular = abs(math.sin(q_final[4])) < SINGULAR_WRIST
-    for sol in kinematics.inverse_kinematics(R, p, lower, upper):
+    singular = abs(math.sin(arm.canonical(q_final)[4])) < SINGULAR_WRIST
+    for sol in arm.inverse_kinematics(R, p, lower, upper):
         d = np.abs(sol - q_final)
         if np.all(d[:3] <= CONTINUATION_TOLERANCE) and (
                 singular or np.all(d[3:] <= CONTINUATION_TOLERANCE)):
@@ -484,11 +491,13 @@ def analyze(log):
     return analyze_run(
         t=log.t, q=log.q, v=log.v, tip=log.tip, segments=scenario.command_segments(),
         rate_limits=log.rate_limits, lower=log.lower, upper=log.upper,
-        period=scenario.controller.period, duration=scenario.duration)
+        period=scenario.controller.period, duration=scenario.duration,
+        arm=log.kinematics if log.kinematics is not None else kinematics.PAPER_ARM)
 
 
 def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, period=None,
-                duration=None, probe_length=kinematics.PROBE_LENGTH):
+                duration=None, probe_length=kinematics.PROBE_LENGTH,
+                arm=kinematics.PAPER_ARM):
     """The metrics of a run given as arrays (see the module docstring).
 
     Args:
@@ -502,7 +511,10 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
         tip: the probe tip (m), (N, 3); by default computed from ``q``.
         period: the control period (s); by default t[1] - t[0].
         duration: the scenario's duration (s); by default t[-1].
-        probe_length: the probe along Z6 (m).
+        probe_length: the length (m) of the hand points that represent the hand's
+            orientation (along its X and Y axes; the paper's probe length).
+        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
+            paper's), whose ``p_HT`` is the tracked tip.
 
     Returns:
         The metrics dict.
@@ -529,24 +541,25 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     t_end = float(t[-1])
     duration = t_end if duration is None else float(duration)
     if tip is None:
-        tip = np.array([kinematics.probe_tip_position(x, probe_length) for x in q])
+        tip = np.array([arm.tip_position(x) for x in q])
     tip_a = _check_array("tip", tip, (n, 3))
 
-    ideal = IdealMotion(segments, q[0], probe_length)
+    ideal = IdealMotion(segments, q[0], probe_length, arm=arm)
     L = probe_length
+    P = arm.p_HT
     dense_t = np.linspace(0.0, t_end, max(int(round(t_end / h)), 1) * DENSE_FACTOR + 1)
     R_i, p_i = ideal.poses(dense_t)
-    tip_i = p_i + R_i[:, :, 2] * L
-    pts_i = hand_points(R_i, p_i, L)
+    tip_i = p_i + R_i @ P
+    pts_i = hand_points(R_i, p_i, L, P)
 
-    R_a, p_a = actual_poses(q)
-    pts_a = hand_points(R_a, p_a, L)
+    R_a, p_a = actual_poses(q, arm)
+    pts_a = hand_points(R_a, p_a, L, P)
 
     deviation = distance_to_polyline(tip_a, tip_i)
 
     def ideal_points_at(times):
         Rs, ps = ideal.poses(times)
-        return hand_points(Rs, ps, L)
+        return hand_points(Rs, ps, L, P)
 
     # Nearest point of the ideal motion for each sample (hand points): the nearest
     # dense sample, then refined between its neighbours.
@@ -574,8 +587,8 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     # The hand stops at a joint limit (within two steps of motion) that the command
     # pushes against, and the pose just ahead is out of the arm's reach from there.
     blocked = bool(on_path and not reached and pushes_a_joint_past_its_limit(
-        q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits) and out_of_reach(
-        ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper))
+        q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits, arm) and out_of_reach(
+        ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm))
     completed = bool(on_path and (reached or blocked))
 
     oscillation = main_oscillation(oscillation_episodes(t, v, limits))

@@ -48,6 +48,24 @@ class ControllerScenario:
 
 
 @dataclasses.dataclass
+class ArmScenario:
+    """Which parts of the model are the arm (see :class:`wristdrake.arm.ArmSpec`)."""
+
+    joints: typing.Optional[list[str]] = None  # six joint names, base to hand; None: found
+    base_frame: typing.Optional[str] = None  # None: the parent body of the first joint
+    hand_frame: typing.Optional[str] = None  # commanded frame; None: child body of joint 6
+    tip_offset: typing.Optional[list[float]] = None  # m, hand axes; None: probe_tip or origin
+
+    def spec(self):
+        """The :class:`wristdrake.arm.ArmSpec` of this block."""
+        from wristdrake.arm import ArmSpec
+        return ArmSpec(
+            joints=tuple(self.joints) if self.joints is not None else None,
+            base_frame=self.base_frame, hand_frame=self.hand_frame,
+            tip_offset=tuple(self.tip_offset) if self.tip_offset is not None else None)
+
+
+@dataclasses.dataclass
 class Scenario:
     """One maneuver: initial pose, operator command, controller and integrator."""
 
@@ -61,7 +79,8 @@ class Scenario:
     integrator: str = "ab2"  # ab2 | euler
     position_limits_deg: dict[str, list[float]] = dataclasses.field(
         default_factory=dict)  # joint number (1-6) -> [lower, upper] deg; overrides the model
-    model: str = "package://wristdrake/arm.sdf"  # URL or file path of the arm model
+    model: str = "package://wristdrake/arm.sdf"  # URL or file path, URDF or SDFormat
+    arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
 
     @property
     def initial_positions(self):
@@ -150,6 +169,29 @@ def _check_shapes(raw):
                         f"controller.limit_aware must be true or false, got {value!r}")
             elif key not in ("method", "rate_limits") and not _is_number(value):
                 raise ScenarioError(f"controller.{key} must be a number, got {value!r}")
+    a = raw.get("arm")
+    if a is not None:
+        if not isinstance(a, dict):
+            raise ScenarioError("arm must be a mapping of fields (joints, base_frame, "
+                                "hand_frame, tip_offset)")
+        aknown = {f.name for f in dataclasses.fields(ArmScenario)}
+        for key, value in a.items():
+            if key not in aknown:
+                raise ScenarioError(
+                    f"unknown arm field {key!r}; known: {', '.join(sorted(aknown))}")
+            if value is None:
+                continue
+            if key == "joints":
+                if not (isinstance(value, list) and len(value) == 6
+                        and all(isinstance(x, str) for x in value)):
+                    raise ScenarioError(f"arm.joints must be a list of 6 joint names, "
+                                        f"got {value!r}")
+                if len(set(value)) != 6:
+                    raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
+            elif key == "tip_offset":
+                _check_number_list("arm.tip_offset", value, 3)
+            elif not isinstance(value, str):
+                raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
@@ -214,7 +256,7 @@ def check_scenario(s):
         raise ScenarioError(f"controller: {e}") from None
 
 
-def controller_config(s, *, lower, upper, rate_limits):
+def controller_config(s, *, lower, upper, rate_limits, arm=None):
     """The :class:`~wristdrake.controller.ControllerConfig` of scenario ``s``.
 
     ``lower``, ``upper`` (rad) and ``rate_limits`` (rad/s) are the model's; the
@@ -227,7 +269,8 @@ def controller_config(s, *, lower, upper, rate_limits):
         rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
         position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
         integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
-        arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware)
+        arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware,
+        **({"arm": arm} if arm is not None else {}))
 
 
 def apply_limit_overrides(s, lower, upper):

@@ -45,6 +45,7 @@ class Simulation:
     lower: np.ndarray
     upper: np.ndarray
     rate_limits: np.ndarray
+    kinematics: object = None
     meshcat: object = None
     visualizer: object = None
 
@@ -65,6 +66,7 @@ class RunLog:
         scenario: the scenario that ran.
         lower, upper: the joint position limits in force (rad).
         rate_limits: the controller's rate limits in force (rad/s).
+        kinematics: the arm's :class:`wristdrake.kinematics.ArmKinematics`.
     """
 
     t: np.ndarray
@@ -79,6 +81,7 @@ class RunLog:
     lower: np.ndarray
     upper: np.ndarray
     rate_limits: np.ndarray
+    kinematics: object = None
 
     def table(self):
         """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
@@ -129,12 +132,16 @@ def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
             ``joint_positions`` instead of the plant's state.
         name: the controller's name in the diagram.
 
+    The arm's kinematics are read from ``plant`` (:func:`wristdrake.arm.fit_arm_kinematics`)
+    and replace ``config.arm``; ``config``'s limits are in the model's joint convention.
+
     Returns:
         The controller system.
 
     Raises:
-        ValueError: a source port of the wrong size.
+        ValueError: a source port of the wrong size, or an arm outside the class.
     """
+    config = dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles))
     controller = builder.AddNamedSystem(name, WristRateController(config))
     if twist_source is not None:
         _check_port_size("twist_source", twist_source, 6)
@@ -195,30 +202,18 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     plant = builder.AddNamedSystem("plant", MultibodyPlant(period))
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    try:
-        handles = arm.add_arm(plant, url=scenario.model)
-    except ValueError as e:
-        raise scen.ScenarioError(f"model: {e}") from None
-    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
-    plant.Finalize()
+    handles, kin = _add_scenario_arm(plant, scenario)
     builder.Connect(scene_graph.get_query_output_port(),
                     plant.get_geometry_query_input_port())
-
-    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
-    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
-    lower, upper = np.array(lower), np.array(upper)
-    try:
-        config = scen.controller_config(scenario, lower=lower, upper=upper,
-                                        rate_limits=model_rates)
-    except ValueError as e:
-        raise scen.ScenarioError(f"controller: {e}") from None
+    lower, upper, config = _resolve_limits(plant, handles, kin, scenario)
     q0 = np.array(scenario.initial_positions)
+    names = [j.name() for j in handles.joints]
     for i in range(6):
         if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
             raise scen.ScenarioError(
                 f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
                 f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "
-                f"deg of joint {i + 1}")
+                f"deg of joint {i + 1} ({names[i]})")
     q0 = np.clip(q0, lower, upper)
 
     if command is None:
@@ -236,7 +231,17 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     builder.Connect(controller.GetOutputPort("joint_rates"), integrator.get_input_port())
 
     to_pose = builder.AddNamedSystem("to_pose", MultibodyPositionToGeometryPose(plant))
-    builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
+    starts = [j.position_start() for j in handles.joints]
+    if starts == list(range(6)):
+        builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
+    else:  # the plant orders its positions otherwise than the chain
+        from pydrake.systems.primitives import MatrixGain
+        order = np.zeros((6, 6))
+        for i, k in enumerate(starts):
+            order[k, i] = 1.0
+        reorder = builder.AddNamedSystem("to_plant_order", MatrixGain(order))
+        builder.Connect(integrator.get_output_port(), reorder.get_input_port())
+        builder.Connect(reorder.get_output_port(), to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(),
                     scene_graph.get_source_pose_port(plant.get_source_id()))
     tip = builder.AddNamedSystem("probe_tip", ProbeTipPosition(plant, handles))
@@ -265,8 +270,47 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     return Simulation(diagram=diagram, plant=plant, arm=handles, scene_graph=scene_graph,
                       command=command, controller=controller, integrator=integrator,
                       loggers=loggers, scenario=scenario, lower=lower, upper=upper,
-                      rate_limits=np.array(config.rate_limits),
+                      rate_limits=np.array(config.rate_limits), kinematics=kin,
                       meshcat=meshcat, visualizer=visualizer)
+
+
+def _add_scenario_arm(plant, scenario):
+    """Parse the scenario's model into ``plant`` (gravity off), finalize, fit the arm.
+
+    Returns:
+        (:class:`wristdrake.arm.ArmHandles`, :class:`wristdrake.kinematics.ArmKinematics`).
+    """
+    try:
+        handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+        plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+        plant.Finalize()
+        kin = arm.fit_arm_kinematics(plant, handles)
+    except ValueError as e:
+        raise scen.ScenarioError(f"model: {e}") from None
+    return handles, kin
+
+
+def _resolve_limits(plant, handles, kin, scenario):
+    """(lower, upper, ControllerConfig): the model's limits with the scenario's overrides."""
+    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
+    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
+    lower, upper = np.array(lower), np.array(upper)
+    for i, j in enumerate(handles.joints):
+        if not (math.isfinite(lower[i]) and math.isfinite(upper[i])):
+            raise scen.ScenarioError(
+                f"model: joint {i + 1} ({j.name()}) has no finite position limits; give "
+                f"them in position_limits_deg")
+        if scenario.controller.rate_limits is None and not (
+                math.isfinite(model_rates[i]) and model_rates[i] > 0):
+            raise scen.ScenarioError(
+                f"model: joint {i + 1} ({j.name()}) has no velocity limit "
+                f"({model_rates[i]!r} rad/s); give controller.rate_limits")
+    try:
+        config = scen.controller_config(scenario, lower=lower, upper=upper,
+                                        rate_limits=model_rates, arm=kin)
+    except ValueError as e:
+        raise scen.ScenarioError(f"controller: {e}") from None
+    return lower, upper, config
 
 
 def num_steps(scenario):
@@ -312,4 +356,4 @@ def read_logs(sim, root_context, n):
         status=ctrl("status")[:, 0].copy(),
         fault=ctrl("fault")[:, 0].copy(),
         scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy(),
-        rate_limits=sim.rate_limits.copy())
+        rate_limits=sim.rate_limits.copy(), kinematics=sim.kinematics)
