@@ -462,7 +462,7 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
     p_OH = in_O(X_BH.translation())
     R_FH = _snap(R_OF0.T @ R_OH)
     p_FH = np.round(R_OF0.T @ (p_OH - p_OW0), 12) + 0.0
-    p_HT = tip_offset(plant, handles, context)
+    p_HT = np.round(tip_offset(plant, handles, context), 12) + 0.0
     arm_kin = kin.ArmKinematics(lengths=lengths, signs=tuple(signs), offsets=tuple(offsets),
                                 R_BO=R_BO, p_BO=p_BO, R_FH=R_FH, p_FH=p_FH, p_HT=p_HT)
     _check_fit(plant, handles, arm_kin, tolerance, seed)
