@@ -21,9 +21,9 @@ drops into :func:`wristdrake.simulation.make_simulation` (``controller=``).
 The last three scale all six rates together to the rate limits (the paper's
 eq. 13, :func:`wristdrake.resolved_rate.scale_to_limits`), so every controller
 respects the same limits and they differ only in how they treat small
-singular values. The Jacobian is the MultibodyPlant's (a private plant from
-:func:`wristdrake.arm.make_arm_plant`), not the closed form the paper's
-controller uses.
+singular values. The Jacobian is the MultibodyPlant's (a private plant of the
+arm's model from :func:`wristdrake.arm.make_arm_plant`, ``model`` and ``spec``
+as in the scenario: any arm), not the closed form the paper's controller uses.
 
 Outputs:
 
@@ -164,11 +164,11 @@ _positive = ctl._check_positive
 class _BaselineController(ctl.RateControllerSystem):
     """The shared ports and update of the baselines; a subclass supplies :meth:`solve`."""
 
-    def __init__(self, *, rate_limits, period):
+    def __init__(self, *, rate_limits, period, model=arm.ARM_URL, spec=None):
         self._rate_limits = _six_positive("rate_limits", rate_limits)
         self._period = _positive("period", period)
         super().__init__(period=self._period)
-        plant, handles = arm.make_arm_plant()
+        plant, handles = arm.make_arm_plant(url=model, spec=spec)
         self._plant = plant
         self._handles = handles
         self._kinematics = arm.PlantKinematics(plant, handles)
@@ -242,17 +242,24 @@ class DrakeDiffIkController(_BaselineController):
         period: control period and the QP's time step (s).
     """
 
-    def __init__(self, *, rate_limits, lower, upper, period):
-        super().__init__(rate_limits=rate_limits, period=period)
+    def __init__(self, *, rate_limits, lower, upper, period, **model):
+        super().__init__(rate_limits=rate_limits, period=period, **model)
         lower = np.asarray(lower, dtype=float).reshape(-1)
         upper = np.asarray(upper, dtype=float).reshape(-1)
         if lower.shape != (6,) or upper.shape != (6,) or not np.all(lower < upper):
             raise ValueError(f"lower {lower.tolist()!r} must be six values below upper "
                              f"{upper.tolist()!r}")
+        # The plant orders its positions and velocities as it parsed the joints.
+        self._q_index = np.array([j.position_start() for j in self._handles.joints])
+        self._v_index = np.array([j.velocity_start() for j in self._handles.joints])
+        plant_lower, plant_upper = np.empty(6), np.empty(6)
+        plant_lower[self._q_index], plant_upper[self._q_index] = lower, upper
+        plant_rates = np.empty(6)
+        plant_rates[self._v_index] = self._rate_limits
         params = DifferentialInverseKinematicsParameters(6, 6)
         params.set_time_step(self._period)
-        params.set_joint_position_limits((lower, upper))
-        params.set_joint_velocity_limits((-self._rate_limits, self._rate_limits))
+        params.set_joint_position_limits((plant_lower, plant_upper))
+        params.set_joint_velocity_limits((-plant_rates, plant_rates))
         self._params = params
         self._plant_context = self._plant.CreateDefaultContext()
         self._world = self._plant.world_frame()
@@ -264,7 +271,8 @@ class DrakeDiffIkController(_BaselineController):
         return self._params
 
     def solve(self, q, twist):
-        self._plant.SetPositions(self._plant_context, q)
+        self._plant.SetPositions(self._plant_context,
+                                 arm.arm_positions_to_plant(self._plant, self._handles, q))
         R_WH = self._plant.CalcRelativeTransform(
             self._plant_context, self._world, self._hand).rotation().matrix()
         V_WE = np.concatenate([R_WH @ twist[:3], R_WH @ twist[3:]])
@@ -274,7 +282,7 @@ class DrakeDiffIkController(_BaselineController):
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or (
                 result.joint_velocities is None):
             return np.zeros(6), 0.0, STATUS_NO_SOLUTION | STATUS_STALLED
-        rates = np.asarray(result.joint_velocities, dtype=float).reshape(6)
+        rates = np.asarray(result.joint_velocities, dtype=float).reshape(6)[self._v_index]
         scale = achieved_scale(self.hand_jacobian(q), rates, twist)
         if result.status == DifferentialInverseKinematicsStatus.kStuck or scale < STALL_SCALE:
             status |= STATUS_STALLED
@@ -309,8 +317,8 @@ class DlsController(_BaselineController):
         damping: the damping lambda at a zero singular value (same units).
     """
 
-    def __init__(self, *, rate_limits, period, threshold=0.1, damping=0.1):
-        super().__init__(rate_limits=rate_limits, period=period)
+    def __init__(self, *, rate_limits, period, threshold=0.1, damping=0.1, **model):
+        super().__init__(rate_limits=rate_limits, period=period, **model)
         self._threshold = _positive("threshold", threshold)
         self._damping = _positive("damping", damping, allow_zero=True)
 
@@ -346,8 +354,8 @@ class PinvController(_BaselineController):
         tolerance: singular values below it are dropped (J's units).
     """
 
-    def __init__(self, *, rate_limits, period, tolerance=0.02):
-        super().__init__(rate_limits=rate_limits, period=period)
+    def __init__(self, *, rate_limits, period, tolerance=0.02, **model):
+        super().__init__(rate_limits=rate_limits, period=period, **model)
         self._tolerance = _positive("tolerance", tolerance)
 
     def solve(self, q, twist):
@@ -394,8 +402,8 @@ class ServoController(_BaselineController):
     """
 
     def __init__(self, *, rate_limits, period, lower_threshold=SERVO_LOWER_THRESHOLD,
-                 hard_stop_threshold=SERVO_HARD_STOP_THRESHOLD):
-        super().__init__(rate_limits=rate_limits, period=period)
+                 hard_stop_threshold=SERVO_HARD_STOP_THRESHOLD, **model):
+        super().__init__(rate_limits=rate_limits, period=period, **model)
         self._lower = _positive("lower_threshold", lower_threshold)
         self._hard_stop = _positive("hard_stop_threshold", hard_stop_threshold)
         if not self._hard_stop > self._lower:

@@ -12,6 +12,7 @@ probe-tip paths of the basic maneuver, every controller on one plot).
 """
 
 import copy
+import dataclasses
 import json
 import math
 import statistics
@@ -70,12 +71,8 @@ def load_maneuver(name, examples_dir=None):
 
 def scenario_limits(scenario):
     """(lower, upper, rate_limits) the simulation of ``scenario`` will use (rad, rad/s)."""
-    plant, handles = arm.make_arm_plant(url=scenario.model)
-    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
-    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
-    rates = scenario.controller.rate_limits
-    rates = model_rates if rates is None else rates
-    return np.array(lower), np.array(upper), np.array(rates, dtype=float)
+    setup = simulation.resolve_arm(scenario)
+    return setup.lower, setup.upper, setup.rate_limits
 
 
 _TIMED_CLASSES = {}
@@ -117,18 +114,20 @@ def make_controller(name, scenario, *, update_times=None):
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-    lower, upper, rates = scenario_limits(scenario)
+    setup = simulation.resolve_arm(scenario)
+    lower, upper, rates = setup.lower, setup.upper, setup.rate_limits
     period = scenario.controller.period
     if name in ("coordinated", "resolved_rate"):
         scenario.controller.method = name
         cls = WristRateController
-        args = (scen.controller_config(scenario, lower=lower, upper=upper, rate_limits=rates),)
+        args = (dataclasses.replace(setup.config, method=name),)
         kwargs = {}
     else:
         cls = {"drake_diffik": baselines.DrakeDiffIkController, "dls": baselines.DlsController,
                "pinv": baselines.PinvController, "servo": baselines.ServoController}[name]
         args = ()
-        kwargs = dict(rate_limits=rates, period=period)
+        kwargs = dict(rate_limits=rates, period=period, model=scenario.model,
+                      spec=scenario.arm.spec())
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)
     if update_times is None:

@@ -274,6 +274,41 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                       meshcat=meshcat, visualizer=visualizer)
 
 
+@dataclasses.dataclass(frozen=True)
+class ArmSetup:
+    """What a scenario's arm resolves to, outside any diagram (:func:`resolve_arm`).
+
+    Attributes:
+        kinematics: the :class:`wristdrake.kinematics.ArmKinematics` fitted from the model.
+        joint_names: the six joints, base to hand.
+        lower, upper: joint position limits in force (rad, the model's with the
+            scenario's overrides).
+        rate_limits: joint rate limits in force (rad/s).
+        config: the :class:`wristdrake.controller.ControllerConfig` of the scenario.
+    """
+
+    kinematics: object
+    joint_names: tuple
+    lower: np.ndarray
+    upper: np.ndarray
+    rate_limits: np.ndarray
+    config: object
+
+
+def resolve_arm(scenario):
+    """The arm, limits and controller configuration of ``scenario`` (no diagram is built).
+
+    Raises:
+        ScenarioError: the model or the limits do not fit (named in the message).
+    """
+    plant = MultibodyPlant(0.0)
+    handles, kin = _add_scenario_arm(plant, scenario)
+    lower, upper, config = _resolve_limits(plant, handles, kin, scenario)
+    return ArmSetup(kinematics=kin, joint_names=tuple(j.name() for j in handles.joints),
+                    lower=lower, upper=upper, rate_limits=np.array(config.rate_limits),
+                    config=config)
+
+
 def _add_scenario_arm(plant, scenario):
     """Parse the scenario's model into ``plant`` (gravity off), finalize, fit the arm.
 
