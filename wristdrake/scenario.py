@@ -65,6 +65,27 @@ class ArmScenario:
             tip_offset=tuple(self.tip_offset) if self.tip_offset is not None else None)
 
 
+PLANT_TYPES = ("kinematic", "dynamic")
+FEEDBACKS = ("desired", "measured")
+
+
+@dataclasses.dataclass
+class PlantScenario:
+    """The arm's side of the diagram (see :func:`wristdrake.station.make_station`).
+
+    ``kinematic``: the paper's kinematic simulation (the integrator's angles are the
+    arm). ``dynamic``: a discrete MultibodyPlant with the model's inertias and
+    gravity, each joint a PD servo (Drake's PD-controlled actuators, the model's
+    effort limits) with gravity feed-forward, following the integrated rates.
+    """
+
+    type: str = "kinematic"  # kinematic | dynamic
+    time_step: float = 0.001  # s, the dynamic plant's step (at most the control period)
+    kp: typing.Optional[list[float]] = None  # N m/rad, six; None: from the arm's inertia
+    kd: typing.Optional[list[float]] = None  # N m s/rad, six; None: from the arm's inertia
+    feedback: str = "desired"  # desired | measured: the angles the controller reads
+
+
 @dataclasses.dataclass
 class Scenario:
     """One maneuver: initial pose, operator command, controller and integrator."""
@@ -81,6 +102,7 @@ class Scenario:
         default_factory=dict)  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path, URDF or SDFormat
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
+    plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
 
     @property
     def initial_positions(self):
@@ -192,6 +214,31 @@ def _check_shapes(raw):
                 _check_number_list("arm.tip_offset", value, 3)
             elif not isinstance(value, str):
                 raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
+    pl = raw.get("plant")
+    if pl is not None:
+        if not isinstance(pl, dict):
+            raise ScenarioError("plant must be a mapping of fields (type, time_step, kp, kd, "
+                                "feedback)")
+        pknown = {f.name for f in dataclasses.fields(PlantScenario)}
+        for key, value in pl.items():
+            if key not in pknown:
+                raise ScenarioError(
+                    f"unknown plant field {key!r}; known: {', '.join(sorted(pknown))}")
+            if key in ("kp", "kd") and value is not None:
+                _check_number_list(f"plant.{key}", value, 6)
+                for i, x in enumerate(value):
+                    if not x > 0:
+                        raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
+            elif key == "type" and value not in PLANT_TYPES:
+                raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; "
+                                    f"got {value!r}")
+            elif key == "feedback" and value not in FEEDBACKS:
+                raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; "
+                                    f"got {value!r}")
+            elif key == "time_step" and not (_is_number(value) and math.isfinite(value)
+                                             and value > 0):
+                raise ScenarioError(f"plant.time_step must be a positive number (s), got "
+                                    f"{value!r}")
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
@@ -246,6 +293,12 @@ def check_scenario(s):
         if not lo < hi:
             raise ScenarioError(
                 f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}")
+    if s.plant.type not in PLANT_TYPES:
+        raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; got "
+                            f"{s.plant.type!r}")
+    if s.plant.feedback not in FEEDBACKS:
+        raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got "
+                            f"{s.plant.feedback!r}")
     band = s.controller.coordination_band_deg
     if not (math.isfinite(band) and band > 0):
         raise ScenarioError(
@@ -254,6 +307,11 @@ def check_scenario(s):
         controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
     except ValueError as e:
         raise ScenarioError(f"controller: {e}") from None
+    if s.plant.type == "dynamic" and not (
+            math.isfinite(s.plant.time_step)
+            and 0 < s.plant.time_step <= s.controller.period * (1 + 1e-12)):
+        raise ScenarioError(f"plant.time_step must be in (0, controller.period = "
+                            f"{s.controller.period!r}] s, got {s.plant.time_step!r}")
 
 
 def controller_config(s, *, lower, upper, rate_limits, arm=None):

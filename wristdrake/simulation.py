@@ -11,19 +11,17 @@ import math
 
 import numpy as np
 
-from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
-from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wristdrake import arm
 from wristdrake import scenario as scen
 from wristdrake.controller import WristRateController
 from wristdrake.integrator import JointRateIntegrator
 from wristdrake.resolved_rate import MODE_NAMES
-from wristdrake.systems import ProbeTipPosition, TwistSchedule
+from wristdrake.systems import TwistSchedule
 
 LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
                "v6", "tip_x", "tip_y", "tip_z", "mode", "scale")
@@ -48,6 +46,15 @@ class Simulation:
     kinematics: object = None
     meshcat: object = None
     visualizer: object = None
+    station: object = None
+
+    def create_context(self):
+        """A context of the diagram with the arm at the scenario's initial state."""
+        from wristdrake import station as st
+        context = self.diagram.CreateDefaultContext()
+        st.set_initial_state(self.station, self.diagram.GetSubsystemContext(
+            self.diagram.GetSubsystemByName("station"), context))
+        return context
 
 
 @dataclasses.dataclass
@@ -67,6 +74,9 @@ class RunLog:
         lower, upper: the joint position limits in force (rad).
         rate_limits: the controller's rate limits in force (rad/s).
         kinematics: the arm's :class:`wristdrake.kinematics.ArmKinematics`.
+        qd: dynamic arm only: the servo's desired angles (rad), (N, 6); q is measured.
+        u: dynamic arm only: the joint torques applied (N m), (N, 6), at t.
+        effort_limits: dynamic arm only: the actuators' effort limits (N m).
     """
 
     t: np.ndarray
@@ -82,6 +92,9 @@ class RunLog:
     upper: np.ndarray
     rate_limits: np.ndarray
     kinematics: object = None
+    qd: np.ndarray = None
+    u: np.ndarray = None
+    effort_limits: np.ndarray = None
 
     def table(self):
         """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
@@ -167,16 +180,17 @@ def _check_port_size(name, port, size):
 
 
 def make_simulation(scenario, meshcat=None, *, log=True, controller=None, command=None):
-    """Build the simulation diagram of ``scenario``.
+    """Build the simulation diagram of ``scenario``: a station and what drives it.
 
-    Systems (by name): ``command`` (:class:`TwistSchedule`), ``controller``
-    (:class:`WristRateController`), ``integrator`` (:class:`JointRateIntegrator`),
-    ``plant`` (MultibodyPlant of the arm, discrete at the control period, gravity
-    off: it supplies the kinematics and geometry, its own state is not used),
-    ``scene_graph``, ``to_pose`` (joint positions to geometry poses),
-    ``probe_tip`` (:class:`ProbeTipPosition`) and, with ``log``, VectorLogSinks
-    ``log_q``, ``log_rates``, ``log_tip``, ``log_mode``, ``log_scale``,
-    ``log_status`` and ``log_fault`` sampling at the control period.
+    Systems (by name): ``station`` (:func:`wristdrake.station.make_station`: the
+    arm, kinematic or dynamic, with its ``integrator``, ``scene_graph`` and, for
+    the dynamic arm, ``plant``), ``command`` (:class:`TwistSchedule`),
+    ``controller`` (:class:`WristRateController`) and, with ``log``,
+    VectorLogSinks ``log_q``, ``log_rates``, ``log_tip``, ``log_mode``,
+    ``log_scale``, ``log_status`` and ``log_fault`` (for the dynamic arm also
+    ``log_qd`` and ``log_u``) sampling at the control period. The controller reads
+    the station's ``joint_positions`` (kinematic, or dynamic with
+    ``plant.feedback: measured``) or ``desired_positions`` (dynamic, ``desired``).
 
     Args:
         scenario: a :class:`wristdrake.scenario.Scenario`.
@@ -196,156 +210,59 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         ValueError (:class:`wristdrake.scenario.ScenarioError`): the scenario or
             model does not fit (named in the message).
     """
+    from wristdrake import station as st
+
     scen.check_scenario(scenario)
     period = scenario.controller.period
+    built = st.make_station(scenario, meshcat)
     builder = DiagramBuilder()
-    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(period))
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    handles, kin = _add_scenario_arm(plant, scenario)
-    builder.Connect(scene_graph.get_query_output_port(),
-                    plant.get_geometry_query_input_port())
-    lower, upper, config = _resolve_limits(plant, handles, kin, scenario)
-    q0 = np.array(scenario.initial_positions)
-    names = [j.name() for j in handles.joints]
-    for i in range(6):
-        if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
-            raise scen.ScenarioError(
-                f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
-                f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "
-                f"deg of joint {i + 1} ({names[i]})")
-    q0 = np.clip(q0, lower, upper)
-
+    station = builder.AddNamedSystem("station", built.diagram)
     if command is None:
         command = TwistSchedule(scenario.command_segments())
     command = builder.AddNamedSystem("command", command)
     if controller is None:
-        controller = WristRateController(config)
+        controller = WristRateController(built.setup.config)
     controller = builder.AddNamedSystem("controller", controller)
-    integrator = builder.AddNamedSystem("integrator", JointRateIntegrator(
-        period=period, scheme=scenario.integrator, lower=lower, upper=upper,
-        initial_positions=q0))
+    feedback = ("desired_positions" if built.dynamic and scenario.plant.feedback == "desired"
+                else "joint_positions")
     builder.Connect(command.GetOutputPort("commanded_twist"),
                     controller.GetInputPort("commanded_twist"))
-    builder.Connect(integrator.get_output_port(), controller.GetInputPort("joint_positions"))
-    builder.Connect(controller.GetOutputPort("joint_rates"), integrator.get_input_port())
-
-    to_pose = builder.AddNamedSystem("to_pose", MultibodyPositionToGeometryPose(plant))
-    starts = [j.position_start() for j in handles.joints]
-    if starts == list(range(6)):
-        builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
-    else:  # the plant orders its positions otherwise than the chain
-        from pydrake.systems.primitives import MatrixGain
-        order = np.zeros((6, 6))
-        for i, k in enumerate(starts):
-            order[k, i] = 1.0
-        reorder = builder.AddNamedSystem("to_plant_order", MatrixGain(order))
-        builder.Connect(integrator.get_output_port(), reorder.get_input_port())
-        builder.Connect(reorder.get_output_port(), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(),
-                    scene_graph.get_source_pose_port(plant.get_source_id()))
-    tip = builder.AddNamedSystem("probe_tip", ProbeTipPosition(plant, handles))
-    builder.Connect(integrator.get_output_port(), tip.get_input_port())
+    builder.Connect(station.GetOutputPort(feedback), controller.GetInputPort("joint_positions"))
+    builder.Connect(controller.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
 
     loggers = {}
     if log:
-        for key, port in (("q", integrator.get_output_port()),
-                          ("rates", controller.GetOutputPort("joint_rates")),
-                          ("tip", tip.get_output_port()),
-                          ("mode", controller.GetOutputPort("mode")),
-                          ("scale", controller.GetOutputPort("scale")),
-                          ("status", controller.GetOutputPort("status")),
-                          ("fault", controller.GetOutputPort("fault"))):
+        ports = [("q", station.GetOutputPort("joint_positions")),
+                 ("rates", controller.GetOutputPort("joint_rates")),
+                 ("tip", station.GetOutputPort("tip_position")),
+                 ("mode", controller.GetOutputPort("mode")),
+                 ("scale", controller.GetOutputPort("scale")),
+                 ("status", controller.GetOutputPort("status")),
+                 ("fault", controller.GetOutputPort("fault"))]
+        if built.dynamic:
+            ports += [("qd", station.GetOutputPort("desired_positions")),
+                      ("u", station.GetOutputPort("joint_torques"))]
+        for key, port in ports:
             sink = LogVectorOutput(port, builder, period)
             sink.set_name(f"log_{key}")
             loggers[key] = sink
 
-    visualizer = None
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
-
     diagram = builder.Build()
     diagram.set_name("wristdrake_simulation")
-    return Simulation(diagram=diagram, plant=plant, arm=handles, scene_graph=scene_graph,
-                      command=command, controller=controller, integrator=integrator,
-                      loggers=loggers, scenario=scenario, lower=lower, upper=upper,
-                      rate_limits=np.array(config.rate_limits), kinematics=kin,
-                      meshcat=meshcat, visualizer=visualizer)
-
-
-@dataclasses.dataclass(frozen=True)
-class ArmSetup:
-    """What a scenario's arm resolves to, outside any diagram (:func:`resolve_arm`).
-
-    Attributes:
-        kinematics: the :class:`wristdrake.kinematics.ArmKinematics` fitted from the model.
-        joint_names: the six joints, base to hand.
-        lower, upper: joint position limits in force (rad, the model's with the
-            scenario's overrides).
-        rate_limits: joint rate limits in force (rad/s).
-        config: the :class:`wristdrake.controller.ControllerConfig` of the scenario.
-    """
-
-    kinematics: object
-    joint_names: tuple
-    lower: np.ndarray
-    upper: np.ndarray
-    rate_limits: np.ndarray
-    config: object
+    setup = built.setup
+    return Simulation(diagram=diagram, plant=built.plant, arm=built.arm,
+                      scene_graph=built.scene_graph, command=command, controller=controller,
+                      integrator=built.integrator, loggers=loggers, scenario=scenario,
+                      lower=setup.lower, upper=setup.upper, rate_limits=setup.rate_limits,
+                      kinematics=setup.kinematics, meshcat=meshcat,
+                      visualizer=built.visualizer, station=built)
 
 
 def resolve_arm(scenario):
-    """The arm, limits and controller configuration of ``scenario`` (no diagram is built).
-
-    Raises:
-        ScenarioError: the model or the limits do not fit (named in the message).
-    """
-    plant = MultibodyPlant(0.0)
-    handles, kin = _add_scenario_arm(plant, scenario)
-    lower, upper, config = _resolve_limits(plant, handles, kin, scenario)
-    return ArmSetup(kinematics=kin, joint_names=tuple(j.name() for j in handles.joints),
-                    lower=lower, upper=upper, rate_limits=np.array(config.rate_limits),
-                    config=config)
-
-
-def _add_scenario_arm(plant, scenario):
-    """Parse the scenario's model into ``plant`` (gravity off), finalize, fit the arm.
-
-    Returns:
-        (:class:`wristdrake.arm.ArmHandles`, :class:`wristdrake.kinematics.ArmKinematics`).
-    """
-    try:
-        handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
-        plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
-        plant.Finalize()
-        kin = arm.fit_arm_kinematics(plant, handles)
-    except ValueError as e:
-        raise scen.ScenarioError(f"model: {e}") from None
-    return handles, kin
-
-
-def _resolve_limits(plant, handles, kin, scenario):
-    """(lower, upper, ControllerConfig): the model's limits with the scenario's overrides."""
-    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
-    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
-    lower, upper = np.array(lower), np.array(upper)
-    for i, j in enumerate(handles.joints):
-        if not (math.isfinite(lower[i]) and math.isfinite(upper[i])):
-            raise scen.ScenarioError(
-                f"model: joint {i + 1} ({j.name()}) has no finite position limits; give "
-                f"them in position_limits_deg")
-        if scenario.controller.rate_limits is None and not (
-                math.isfinite(model_rates[i]) and model_rates[i] > 0):
-            raise scen.ScenarioError(
-                f"model: joint {i + 1} ({j.name()}) has no velocity limit "
-                f"({model_rates[i]!r} rad/s); give controller.rate_limits")
-    try:
-        config = scen.controller_config(scenario, lower=lower, upper=upper,
-                                        rate_limits=model_rates, arm=kin)
-    except ValueError as e:
-        raise scen.ScenarioError(f"controller: {e}") from None
-    return lower, upper, config
+    """The arm, limits and controller configuration of ``scenario``: see
+    :func:`wristdrake.station.resolve_arm`."""
+    from wristdrake import station as st
+    return st.resolve_arm(scenario)
 
 
 def num_steps(scenario):
@@ -359,13 +276,13 @@ def simulate(scenario, meshcat=None, *, sim=None):
     The controller's outputs are discrete state updated at t_k; a log sink
     sampling at t_k sees them as they were before that update, so the runner
     simulates one period past the end and pairs q_k with the sample taken at
-    t_{k+1} (the rates computed from q_k). The probe tip is the plant's.
+    t_{k+1} (the rates computed from q_k). The tip is the station's.
     """
     if sim is None:
         sim = make_simulation(scenario, meshcat)
     h = scenario.controller.period
     n = num_steps(scenario)
-    simulator = Simulator(sim.diagram)
+    simulator = Simulator(sim.diagram, sim.create_context())
     simulator.Initialize()
     simulator.AdvanceTo((n + 1) * h)
     return read_logs(sim, simulator.get_context(), n)
@@ -391,4 +308,8 @@ def read_logs(sim, root_context, n):
         status=ctrl("status")[:, 0].copy(),
         fault=ctrl("fault")[:, 0].copy(),
         scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy(),
-        rate_limits=sim.rate_limits.copy(), kinematics=sim.kinematics)
+        rate_limits=sim.rate_limits.copy(), kinematics=sim.kinematics,
+        qd=data["qd"][:, :n + 1].T.copy() if "qd" in data else None,
+        u=data["u"][:, :n + 1].T.copy() if "u" in data else None,
+        effort_limits=(sim.station.effort_limits.copy()
+                       if sim.station is not None and sim.station.dynamic else None))

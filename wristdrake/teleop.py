@@ -377,7 +377,7 @@ class TeleopSession:
             self.controller.set_method(self._controller_context, method)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
-        self._tip_port = self.sim.diagram.GetSubsystemByName("probe_tip").get_output_port()
+        self._tip_port = self.sim.diagram.GetSubsystemByName("station").GetOutputPort("tip_position")
         self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
         self._lock = threading.Lock()
         self._stopped = False

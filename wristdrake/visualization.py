@@ -275,7 +275,7 @@ def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
     h = scenario.controller.period
     n = simulation.num_steps(scenario)
     overlay = TipOverlay(meshcat, ideal=ideal, period=h)
-    tip_port = sim.diagram.GetSubsystemByName("probe_tip").get_output_port()
+    tip_port = sim.diagram.GetSubsystemByName("station").GetOutputPort("tip_position")
     mode_port = sim.controller.GetOutputPort("mode")
 
     def monitor(root_context):

@@ -1,0 +1,483 @@
+"""The arm's side of the diagram: a station, as Drake users know it from MakeHardwareStation.
+
+:func:`make_station` builds, from a scenario, a Diagram with exported, named ports:
+
+- input ``joint_rates`` (6, rad/s): from any rate controller;
+- output ``joint_positions`` (6, rad): the arm's actual angles;
+- output ``desired_positions`` (6, rad): the integrated rates (for the kinematic
+  station the same as ``joint_positions``);
+- output ``tip_position`` (3, m): the tracked tip in the arm's base frame;
+- output ``hand_pose`` (RigidTransform): the hand frame in the arm's base frame;
+- output ``joint_torques`` (6, N m; dynamic station only): the actuation applied.
+
+The controller, the command source, the loggers and Meshcat (besides the visualizer,
+added when a Meshcat is passed) are the caller's: :func:`wristdrake.simulation.make_simulation`
+is a thin layer on top. :func:`resolve_arm` resolves a scenario's arm, limits and
+controller configuration as a pure function, outside any diagram.
+
+``plant: {type: kinematic}`` (default): the paper's kinematic simulation. The
+:class:`~wristdrake.integrator.JointRateIntegrator` (AB2 or Euler, hard stops)
+holds the arm's angles; the MultibodyPlant only supplies the geometry (it is not a
+system of the diagram, so nothing in the diagram holds a stale pose); the tip and the
+hand pose come from the arm's closed-form kinematics, checked against the plant.
+
+``plant: {type: dynamic}``: a discrete MultibodyPlant (``time_step``, default 1 ms)
+with the model's inertias and gravity, each of the six joints driven by a
+PD-controlled actuator (Drake's ``JointActuator`` gains and the plant's desired-state
+input) within the model's effort limits, and a feed-forward of the plant's gravity
+torques. The servo follows the integrated rates: desired position
+q_d(t) = q_int + v (t - t_k) (q_int the integrator's angles for the nearest control
+time t_k, so q_d is continuous between updates) and desired velocity v. The
+plant's own joint limits act too.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pydrake.geometry import SceneGraph
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    DiscreteContactApproximation,
+    MultibodyPlant,
+)
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from wristdrake import arm
+from wristdrake import scenario as scen
+from wristdrake.integrator import JointRateIntegrator
+
+# Default servo: natural frequency (rad/s) and damping ratio of each joint's PD loop
+# on the arm's own inertia at the initial pose (the mass matrix diagonal).
+SERVO_FREQUENCY = 60.0
+SERVO_DAMPING = 1.0
+# Smallest joint inertia (kg m^2) the default gains assume.
+MIN_JOINT_INERTIA = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmSetup:
+    """What a scenario's arm resolves to, outside any diagram (:func:`resolve_arm`).
+
+    Attributes:
+        kinematics: the :class:`wristdrake.kinematics.ArmKinematics` fitted from the model.
+        joint_names: the six joints, base to hand.
+        lower, upper: joint position limits in force (rad, the model's with the
+            scenario's overrides).
+        rate_limits: joint rate limits in force (rad/s).
+        config: the :class:`wristdrake.controller.ControllerConfig` of the scenario.
+    """
+
+    kinematics: object
+    joint_names: tuple
+    lower: np.ndarray
+    upper: np.ndarray
+    rate_limits: np.ndarray
+    config: object
+
+
+def resolve_arm(scenario):
+    """The arm, limits and controller configuration of ``scenario`` (no diagram is built).
+
+    Raises:
+        ScenarioError: the model or the limits do not fit (named in the message).
+    """
+    plant = MultibodyPlant(0.0)
+    handles, kin = _add_scenario_arm(plant, scenario)
+    return _resolve_limits(plant, handles, kin, scenario)
+
+
+def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
+    """Parse the scenario's model into ``plant``, finalize, fit the arm.
+
+    Returns:
+        (:class:`wristdrake.arm.ArmHandles`, :class:`wristdrake.kinematics.ArmKinematics`).
+    """
+    try:
+        handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+        if not gravity:
+            plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+        if before_finalize is not None:
+            before_finalize(handles)
+        plant.Finalize()
+        kin = arm.fit_arm_kinematics(plant, handles)
+    except ValueError as e:
+        raise scen.ScenarioError(f"model: {e}") from None
+    return handles, kin
+
+
+def _resolve_limits(plant, handles, kin, scenario):
+    """The :class:`ArmSetup`: the model's limits with the scenario's overrides."""
+    model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
+    lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
+    lower, upper = np.array(lower), np.array(upper)
+    for i, j in enumerate(handles.joints):
+        if not (math.isfinite(lower[i]) and math.isfinite(upper[i])):
+            raise scen.ScenarioError(
+                f"model: joint {i + 1} ({j.name()}) has no finite position limits; give "
+                f"them in position_limits_deg")
+        if scenario.controller.rate_limits is None and not (
+                math.isfinite(model_rates[i]) and model_rates[i] > 0):
+            raise scen.ScenarioError(
+                f"model: joint {i + 1} ({j.name()}) has no velocity limit "
+                f"({model_rates[i]!r} rad/s); give controller.rate_limits")
+    try:
+        config = scen.controller_config(scenario, lower=lower, upper=upper,
+                                        rate_limits=model_rates, arm=kin)
+    except ValueError as e:
+        raise scen.ScenarioError(f"controller: {e}") from None
+    q0 = np.array(scenario.initial_positions)
+    for i, j in enumerate(handles.joints):
+        if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
+            raise scen.ScenarioError(
+                f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
+                f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "
+                f"deg of joint {i + 1} ({j.name()})")
+    return ArmSetup(kinematics=kin, joint_names=tuple(j.name() for j in handles.joints),
+                    lower=lower, upper=upper, rate_limits=np.array(config.rate_limits),
+                    config=config)
+
+
+class ArmPoses(LeafSystem):
+    """The tracked tip and the hand pose of the arm from its joint angles (closed form).
+
+    .. pydrake_system::
+
+        name: ArmPoses
+        input_ports:
+        - joint_positions
+        output_ports:
+        - tip_position
+        - hand_pose
+
+    Args:
+        kinematics: the arm's :class:`wristdrake.kinematics.ArmKinematics`.
+    """
+
+    def __init__(self, kinematics):
+        super().__init__()
+        self._kin = kinematics
+        self._q_input = self.DeclareVectorInputPort("joint_positions", 6)
+        self.DeclareVectorOutputPort("tip_position", 3, self._calc_tip)
+        self.DeclareAbstractOutputPort(
+            "hand_pose", lambda: _abstract(RigidTransform()), self._calc_pose)
+
+    def _calc_tip(self, context, output):
+        output.SetFromVector(self._kin.tip_position(self._q_input.Eval(context)))
+
+    def _calc_pose(self, context, output):
+        R, p = self._kin.hand_pose(self._q_input.Eval(context))
+        from pydrake.math import RotationMatrix
+        output.set_value(RigidTransform(RotationMatrix(R), p))
+
+
+def _abstract(value):
+    from pydrake.common.value import AbstractValue
+    return AbstractValue.Make(value)
+
+
+class ServoSetpoint(LeafSystem):
+    """The servo's desired state [q_d; v] from the integrated angles and the rates.
+
+    .. pydrake_system::
+
+        name: ServoSetpoint
+        input_ports:
+        - integrated_positions
+        - joint_rates
+        output_ports:
+        - desired_state
+
+    q_d(t) = q_int + v (t - t_k), t_k = round(t / period) period: the integrator
+    shows q_k from half a period before t_k to half a period after, so q_d passes
+    through q_k at t_k and moves at the commanded rate in between.
+    """
+
+    def __init__(self, period):
+        super().__init__()
+        self._period = float(period)
+        self._q_input = self.DeclareVectorInputPort("integrated_positions", 6)
+        self._v_input = self.DeclareVectorInputPort("joint_rates", 6)
+        self.DeclareVectorOutputPort("desired_state", 12, self._calc)
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        t_k = round(t / self._period) * self._period
+        v = self._v_input.Eval(context)
+        q = self._q_input.Eval(context) + v * (t - t_k)
+        output.SetFromVector(np.concatenate([q, v]))
+
+
+class GravityFeedForward(LeafSystem):
+    """Actuation that cancels gravity at the measured angles: u = -tau_g(q).
+
+    .. pydrake_system::
+
+        name: GravityFeedForward
+        input_ports:
+        - state
+        output_ports:
+        - actuation
+    """
+
+    def __init__(self, plant, handles, actuators):
+        super().__init__()
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._q_index = [j.position_start() for j in handles.joints]
+        self._v_index = [a.joint().velocity_start() for a in actuators]
+        self._nq = plant.num_positions()
+        self._state_input = self.DeclareVectorInputPort("state", plant.num_multibody_states())
+        self.DeclareVectorOutputPort("actuation", len(actuators), self._calc)
+
+    def _calc(self, context, output):
+        x = self._state_input.Eval(context)
+        self._plant.SetPositions(self._context, x[:self._nq])
+        tau_g = self._plant.CalcGravityGeneralizedForces(self._context)
+        output.SetFromVector(-tau_g[self._v_index])
+
+
+@dataclasses.dataclass
+class Station:
+    """A built station and handles to its parts.
+
+    Attributes:
+        diagram: the station Diagram (named ``station``, ports in the module docstring).
+        plant: the arm's MultibodyPlant (in the diagram only for the dynamic station).
+        arm: :class:`wristdrake.arm.ArmHandles`.
+        scene_graph: the SceneGraph in the station.
+        integrator: the :class:`~wristdrake.integrator.JointRateIntegrator`.
+        setup: :class:`ArmSetup` (kinematics, limits, controller configuration).
+        dynamic: True for ``plant: {type: dynamic}``.
+        effort_limits: the actuators' effort limits (N m; dynamic only).
+        kp, kd: the servo gains in force (dynamic only).
+        visualizer: the MeshcatVisualizer, when a Meshcat was passed.
+    """
+
+    diagram: object
+    plant: object
+    arm: arm.ArmHandles
+    scene_graph: object
+    integrator: JointRateIntegrator
+    setup: ArmSetup
+    dynamic: bool = False
+    effort_limits: np.ndarray = None
+    kp: np.ndarray = None
+    kd: np.ndarray = None
+    visualizer: object = None
+
+
+def make_station(scenario, meshcat=None):
+    """The station of ``scenario`` (kinematic or dynamic, by ``scenario.plant.type``).
+
+    Args:
+        scenario: a :class:`wristdrake.scenario.Scenario`.
+        meshcat: a pydrake Meshcat; when given, a MeshcatVisualizer of the station's
+            SceneGraph is added (the model's own geometry).
+
+    Returns:
+        :class:`Station`.
+
+    Raises:
+        ScenarioError: the scenario, the model or its limits do not fit (named in the
+            message); for the dynamic station also a model without masses or without
+            effort limits, or servo gains that do not fit.
+    """
+    scen.check_scenario(scenario)
+    builder = DiagramBuilder()
+    if scenario.plant.type == "dynamic":
+        station = _build_dynamic(builder, scenario)
+    else:
+        station = _build_kinematic(builder, scenario)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+        station.visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, station.scene_graph, meshcat)
+    station.diagram = builder.Build()
+    station.diagram.set_name("station")
+    return station
+
+
+def _integrator(builder, scenario, setup):
+    q0 = np.clip(np.array(scenario.initial_positions), setup.lower, setup.upper)
+    return builder.AddNamedSystem("integrator", JointRateIntegrator(
+        period=scenario.controller.period, scheme=scenario.integrator, lower=setup.lower,
+        upper=setup.upper, initial_positions=q0))
+
+
+def _build_kinematic(builder, scenario):
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    plant = MultibodyPlant(0.0)  # geometry and kinematics only: not a system here
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    handles, kin = _add_scenario_arm(plant, scenario)
+    setup = _resolve_limits(plant, handles, kin, scenario)
+    integrator = _integrator(builder, scenario, setup)
+    builder.ExportInput(integrator.get_input_port(), "joint_rates")
+    q_port = integrator.get_output_port()
+    to_pose = builder.AddNamedSystem("to_pose", MultibodyPositionToGeometryPose(plant))
+    builder.Connect(_to_plant_order(builder, handles, q_port), to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(),
+                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    poses = builder.AddNamedSystem("probe_tip", ArmPoses(kin))
+    builder.Connect(q_port, poses.get_input_port())
+    builder.ExportOutput(q_port, "joint_positions")
+    builder.ExportOutput(q_port, "desired_positions")
+    builder.ExportOutput(poses.GetOutputPort("tip_position"), "tip_position")
+    builder.ExportOutput(poses.GetOutputPort("hand_pose"), "hand_pose")
+    station = Station(diagram=None, plant=plant, arm=handles, scene_graph=scene_graph,
+                      integrator=integrator, setup=setup)
+    station._keep_alive = plant  # the plant outlives the diagram that references it
+    return station
+
+
+def _to_plant_order(builder, handles, port):
+    """``port`` (arm angles, chain order) in the plant's position order."""
+    starts = [j.position_start() for j in handles.joints]
+    if starts == list(range(6)):
+        return port
+    from pydrake.systems.primitives import MatrixGain
+    order = np.zeros((6, 6))
+    for i, k in enumerate(starts):
+        order[k, i] = 1.0
+    reorder = builder.AddNamedSystem("to_plant_order", MatrixGain(order))
+    builder.Connect(port, reorder.get_input_port())
+    return reorder.get_output_port()
+
+
+def _build_dynamic(builder, scenario):
+    ps = scenario.plant
+    h = scenario.controller.period
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=ps.time_step)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+    kp, kd = _servo_gains(scenario)
+    found = {}
+
+    def servos(handles):
+        lower, upper = scen.apply_limit_overrides(
+            scenario, *arm.joint_limits(plant, handles)[:2])
+        for i, j in enumerate(handles.joints):
+            j.set_position_limits([lower[i]], [upper[i]])
+        found["actuators"] = _arm_actuators(plant, handles)
+        for a, p, d in zip(found["actuators"], kp, kd):
+            a.set_controller_gains(PdControllerGains(p=p, d=d))
+
+    handles, kin = _add_scenario_arm(plant, scenario, gravity=True, before_finalize=servos)
+    setup = _resolve_limits(plant, handles, kin, scenario)
+    actuators = found["actuators"]
+    integrator = _integrator(builder, scenario, setup)
+    rates_in = builder.AddNamedSystem("rates", _PassThrough(6))
+    builder.ExportInput(rates_in.get_input_port(), "joint_rates")
+    builder.Connect(rates_in.get_output_port(), integrator.get_input_port())
+    setpoint = builder.AddNamedSystem("servo_setpoint", ServoSetpoint(h))
+    builder.Connect(integrator.get_output_port(), setpoint.GetInputPort("integrated_positions"))
+    builder.Connect(rates_in.get_output_port(), setpoint.GetInputPort("joint_rates"))
+    builder.Connect(setpoint.get_output_port(),
+                    plant.get_desired_state_input_port(handles.model_instance))
+    gravity = builder.AddNamedSystem("gravity_feed_forward",
+                                     GravityFeedForward(plant, handles, actuators))
+    builder.Connect(plant.get_state_output_port(), gravity.get_input_port())
+    builder.Connect(gravity.get_output_port(),
+                    plant.get_actuation_input_port(handles.model_instance))
+    selector = _selector(builder, plant, handles)
+    poses = builder.AddNamedSystem("probe_tip", ArmPoses(kin))
+    builder.Connect(selector, poses.get_input_port())
+    builder.ExportOutput(selector, "joint_positions")
+    builder.ExportOutput(integrator.get_output_port(), "desired_positions")
+    builder.ExportOutput(poses.GetOutputPort("tip_position"), "tip_position")
+    builder.ExportOutput(poses.GetOutputPort("hand_pose"), "hand_pose")
+    builder.ExportOutput(plant.get_net_actuation_output_port(handles.model_instance),
+                         "joint_torques")
+    effort = np.array([a.effort_limit() for a in actuators])
+    station = Station(diagram=None, plant=plant, arm=handles, scene_graph=scene_graph,
+                      integrator=integrator, setup=setup, dynamic=True, effort_limits=effort,
+                      kp=np.array(kp), kd=np.array(kd))
+    station._initial_positions = np.clip(np.array(scenario.initial_positions), setup.lower,
+                                         setup.upper)
+    return station
+
+
+class _PassThrough(LeafSystem):
+    """One input fanned out to several systems (an exported input feeds one port)."""
+
+    def __init__(self, size):
+        super().__init__()
+        port = self.DeclareVectorInputPort("u", size)
+        self.DeclareVectorOutputPort("y", size, lambda c, o: o.SetFromVector(port.Eval(c)))
+
+
+def _selector(builder, plant, handles):
+    """The arm's six angles (chain order) from the plant's state output."""
+    from pydrake.systems.primitives import MatrixGain
+    S = np.zeros((6, plant.num_multibody_states()))
+    for i, j in enumerate(handles.joints):
+        S[i, j.position_start()] = 1.0
+    gain = builder.AddNamedSystem("joint_selector", MatrixGain(S))
+    builder.Connect(plant.get_state_output_port(), gain.get_input_port())
+    return gain.get_output_port()
+
+
+def _arm_actuators(plant, handles):
+    """The six joints' actuators, in chain order: the model's own, else a ValueError."""
+    by_joint = {}
+    for i in plant.GetJointActuatorIndices(handles.model_instance):
+        a = plant.get_joint_actuator(i)
+        by_joint[a.joint().index()] = a
+    out = []
+    for j in handles.joints:
+        a = by_joint.get(j.index())
+        if a is None or not (math.isfinite(a.effort_limit()) and a.effort_limit() > 0):
+            limit = "none" if a is None else f"{a.effort_limit()!r} N m"
+            raise ValueError(
+                f"joint {j.name()!r} has no actuator with a finite effort limit ({limit}); "
+                f"plant: dynamic needs one per joint (SDFormat <effort>, URDF <transmission>)")
+        out.append(a)
+    if len(by_joint) != 6:
+        raise ValueError(f"the model has {len(by_joint)} actuators; plant: dynamic needs "
+                         f"exactly the arm's six")
+    return out
+
+
+def _check_masses(plant, handles):
+    context = plant.CreateDefaultContext()
+    for j in handles.joints:
+        body = j.child_body()
+        if not body.get_mass(context) > 0:
+            raise scen.ScenarioError(
+                f"model: link {body.name()!r} has no mass; plant: dynamic needs the model's "
+                f"inertias")
+
+
+def _servo_gains(scenario):
+    """kp, kd (six each): the scenario's, else from the mass matrix at the start pose
+    (the link inertias and the actuators' reflected rotor inertias)."""
+    ps = scenario.plant
+    plant = MultibodyPlant(0.0)
+    handles, _ = _add_scenario_arm(plant, scenario)
+    _check_masses(plant, handles)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, arm.arm_positions_to_plant(
+        plant, handles, np.array(scenario.initial_positions)))
+    M = plant.CalcMassMatrix(context)
+    v = [j.velocity_start() for j in handles.joints]
+    inertia = np.maximum(np.diag(M)[v], MIN_JOINT_INERTIA)
+    kp = ps.kp if ps.kp is not None else list(inertia * SERVO_FREQUENCY ** 2)
+    kd = ps.kd if ps.kd is not None else list(
+        inertia * 2.0 * SERVO_DAMPING * SERVO_FREQUENCY)
+    return [float(x) for x in kp], [float(x) for x in kd]
+
+
+def set_initial_state(station, station_context):
+    """Put the dynamic plant at the scenario's initial angles, at rest (the kinematic
+    station starts there by construction)."""
+    if not station.dynamic:
+        return
+    plant_context = station.plant.GetMyMutableContextFromRoot(station_context)
+    station.plant.SetPositions(plant_context, arm.arm_positions_to_plant(
+        station.plant, station.arm, station._initial_positions))
