@@ -11,7 +11,11 @@
 
   Mass properties are APPROXIMATIONS, not ABB data: the arm's nominal mass of
   about 380 kg shared among the links, each link a uniform solid cylinder.
-  Effort limits are 0 as published (no actuators are modelled in this file).
+  Effort limits (N m) are APPROXIMATIONS too (the support package publishes 0):
+  joints 2 and 3 about twice this model's largest gravity torque over the joint
+  ranges (1273 and 383 N m, computed with Drake at 3000 random poses), joint 1 half
+  of joint 2, the wrist joints round numbers far above their gravity torques (4 N m).
+  One transmission per joint makes Drake add the actuators (for plant: dynamic).
 -->
 <robot name="abb_irb2400">
   <material name="abb_orange"><color rgba="1 0.43 0 1"/></material>
@@ -114,43 +118,73 @@
     <parent link="base_link"/>
     <child link="link_1"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="0" velocity="2.618"/>
+    <limit lower="-3.1416" upper="3.1416" effort="1300" velocity="2.618"/>
   </joint>
   <joint name="joint_2" type="revolute">
     <origin xyz="0.1 0 0.615" rpy="0 0 0"/>
     <parent link="link_1"/>
     <child link="link_2"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.7453" upper="1.9199" effort="0" velocity="2.618"/>
+    <limit lower="-1.7453" upper="1.9199" effort="2600" velocity="2.618"/>
   </joint>
   <joint name="joint_3" type="revolute">
     <origin xyz="0 0 0.705" rpy="0 0 0"/>
     <parent link="link_2"/>
     <child link="link_3"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.0472" upper="1.1345" effort="0" velocity="2.618"/>
+    <limit lower="-1.0472" upper="1.1345" effort="800" velocity="2.618"/>
   </joint>
   <joint name="joint_4" type="revolute">
     <origin xyz="0.258 0 0.135" rpy="0 0 0"/>
     <parent link="link_3"/>
     <child link="link_4"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-3.49" upper="3.49" effort="0" velocity="6.2832"/>
+    <limit lower="-3.49" upper="3.49" effort="100" velocity="6.2832"/>
   </joint>
   <joint name="joint_5" type="revolute">
     <origin xyz="0.497 0 0" rpy="0 0 0"/>
     <parent link="link_4"/>
     <child link="link_5"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.0944" upper="2.0944" effort="0" velocity="6.2832"/>
+    <limit lower="-2.0944" upper="2.0944" effort="100" velocity="6.2832"/>
   </joint>
   <joint name="joint_6" type="revolute">
     <origin xyz="0.085 0 0" rpy="0 0 0"/>
     <parent link="link_5"/>
     <child link="link_6"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-6.9813" upper="6.9813" effort="0" velocity="7.854"/>
+    <limit lower="-6.9813" upper="6.9813" effort="50" velocity="7.854"/>
   </joint>
+  <transmission name="joint_1_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_1_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_2_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_2_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_3_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_3"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_3_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_4_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_4"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_4_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_5_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_5"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_5_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_6_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_6"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_6_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
   <joint name="joint_6-tool0" type="fixed">
     <parent link="link_6"/>
     <child link="tool0"/>

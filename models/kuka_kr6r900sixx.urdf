@@ -12,7 +12,11 @@
 
   Mass properties are APPROXIMATIONS, not KUKA data: the arm's nominal mass of
   about 52 kg shared among the links, each link a uniform solid cylinder.
-  Effort limits are 0 as published (no actuators are modelled in this file).
+  Effort limits (N m) are APPROXIMATIONS too (the support package publishes 0):
+  joints 2 and 3 about twice this model's largest gravity torque over the joint
+  ranges (119 and 26 N m, computed with Drake at 3000 random poses), joint 1 half
+  of joint 2, the wrist joints round numbers far above their gravity torques (1 N m).
+  One transmission per joint makes Drake add the actuators (for plant: dynamic).
 -->
 <robot name="kuka_kr6r900sixx">
   <material name="kuka_orange"><color rgba="0.96 0.47 0.13 1"/></material>
@@ -115,43 +119,73 @@
     <parent link="base_link"/>
     <child link="link_1"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.9670597284" upper="2.9670597284" effort="0" velocity="6.2831853072"/>
+    <limit lower="-2.9670597284" upper="2.9670597284" effort="120" velocity="6.2831853072"/>
   </joint>
   <joint name="joint_a2" type="revolute">
     <origin xyz="0.025 0 0" rpy="0 0 0"/>
     <parent link="link_1"/>
     <child link="link_2"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.3161255788" upper="0.7853981634" effort="0" velocity="5.2359877560"/>
+    <limit lower="-3.3161255788" upper="0.7853981634" effort="240" velocity="5.2359877560"/>
   </joint>
   <joint name="joint_a3" type="revolute">
     <origin xyz="0.455 0 0" rpy="0 0 0"/>
     <parent link="link_2"/>
     <child link="link_3"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.0943951024" upper="2.7227136331" effort="0" velocity="6.2831853072"/>
+    <limit lower="-2.0943951024" upper="2.7227136331" effort="60" velocity="6.2831853072"/>
   </joint>
   <joint name="joint_a4" type="revolute">
     <origin xyz="0 0 0.035" rpy="0 0 0"/>
     <parent link="link_3"/>
     <child link="link_4"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-3.2288591162" upper="3.2288591162" effort="0" velocity="6.6497044501"/>
+    <limit lower="-3.2288591162" upper="3.2288591162" effort="20" velocity="6.6497044501"/>
   </joint>
   <joint name="joint_a5" type="revolute">
     <origin xyz="0.420 0 0" rpy="0 0 0"/>
     <parent link="link_4"/>
     <child link="link_5"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.0943951024" upper="2.0943951024" effort="0" velocity="6.7718774977"/>
+    <limit lower="-2.0943951024" upper="2.0943951024" effort="20" velocity="6.7718774977"/>
   </joint>
   <joint name="joint_a6" type="revolute">
     <origin xyz="0.080 0 0" rpy="0 0 0"/>
     <parent link="link_5"/>
     <child link="link_6"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-6.1086523820" upper="6.1086523820" effort="0" velocity="10.7337748998"/>
+    <limit lower="-6.1086523820" upper="6.1086523820" effort="10" velocity="10.7337748998"/>
   </joint>
+  <transmission name="joint_a1_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a1_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_a2_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a2_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_a3_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a3"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a3_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_a4_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a4"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a4_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_a5_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a5"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a5_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="joint_a6_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="joint_a6"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="joint_a6_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
   <joint name="joint_a6-tool0" type="fixed">
     <parent link="link_6"/>
     <child link="tool0"/>

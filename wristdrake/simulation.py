@@ -52,8 +52,7 @@ class Simulation:
         """A context of the diagram with the arm at the scenario's initial state."""
         from wristdrake import station as st
         context = self.diagram.CreateDefaultContext()
-        st.set_initial_state(self.station, self.diagram.GetSubsystemContext(
-            self.diagram.GetSubsystemByName("station"), context))
+        st.set_initial_state(self.station, context)
         return context
 
 

@@ -426,9 +426,10 @@ def _selector(builder, plant, handles):
 def _arm_actuators(plant, handles):
     """The six joints' actuators, in chain order: the model's own, else a ValueError."""
     by_joint = {}
-    for i in plant.GetJointActuatorIndices(handles.model_instance):
+    for i in plant.GetJointActuatorIndices():  # per instance: only after Finalize
         a = plant.get_joint_actuator(i)
-        by_joint[a.joint().index()] = a
+        if a.joint().model_instance() == handles.model_instance:
+            by_joint[a.joint().index()] = a
     out = []
     for j in handles.joints:
         a = by_joint.get(j.index())
@@ -473,11 +474,12 @@ def _servo_gains(scenario):
     return [float(x) for x in kp], [float(x) for x in kd]
 
 
-def set_initial_state(station, station_context):
-    """Put the dynamic plant at the scenario's initial angles, at rest (the kinematic
-    station starts there by construction)."""
+def set_initial_state(station, root_context):
+    """Put the dynamic plant at the scenario's initial angles, at rest, in the
+    diagram context ``root_context`` (the kinematic station starts there by
+    construction)."""
     if not station.dynamic:
         return
-    plant_context = station.plant.GetMyMutableContextFromRoot(station_context)
+    plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
     station.plant.SetPositions(plant_context, arm.arm_positions_to_plant(
         station.plant, station.arm, station._initial_positions))
