@@ -1,12 +1,13 @@
 """Probe-tip error analysis of a run of your own, from Python.
 
-Two ways in:
+Two ways in (from any folder; ``python examples/analyze_my_run.py`` in a clone is the same):
 
-    # a scenario of yours: simulate it and analyse the run
-    python examples/analyze_my_run.py my_scenario.yaml
+    # a scenario of yours, or a shipped one by name: simulate it and analyse the run
+    python -m wristdrake.examples.analyze_my_run my_scenario.yaml
+    python -m wristdrake.examples.analyze_my_run basic_coordinated
 
     # a log.csv written by `wristdrake simulate my_scenario.yaml --out out/`
-    python examples/analyze_my_run.py my_scenario.yaml --log out/log.csv --plot out/tip.png
+    python -m wristdrake.examples.analyze_my_run my_scenario.yaml --log out/log.csv --plot out/tip.png
 
 It prints the path deviation, lag, orientation error, oscillation and completion
 (the same dict as metrics.json) and, with --plot, draws the probe tip against the
@@ -18,7 +19,7 @@ import json
 
 import numpy as np
 
-from wristdrake import analysis, scenario as scen, simulation
+from wristdrake import analysis, examples_index, scenario as scen, simulation
 
 
 def analyze_csv(scenario, log_path):
@@ -57,12 +58,16 @@ def plot_tip(log_t, tip, scenario, q0, path):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", help="scenario YAML (its command is the ideal motion)")
+    parser.add_argument("scenario", help="scenario YAML (its command is the ideal motion), "
+                        "or a shipped scenario's name")
     parser.add_argument("--log", help="a log.csv of that scenario (default: simulate it)")
     parser.add_argument("--plot", help="write the probe tip against the ideal to this PNG")
     args = parser.parse_args()
 
-    scenario = scen.load_scenario(args.scenario)
+    try:
+        scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+    except ValueError as e:  # a missing or malformed scenario: one line, exit status 2
+        parser.error(str(e))
     if args.log:
         metrics = analyze_csv(scenario, args.log)
         columns = simulation.read_csv(args.log)

@@ -229,8 +229,8 @@ def add_arguments(parser):
     parser.add_argument("--repeats", type=int, default=5,
                         help="runs per figure; the median is reported (default 5)")
     parser.add_argument("--examples", default=None,
-                        help="folder holding the scenario files (default: the repository's "
-                             "examples/)")
+                        help="folder holding the scenario files (default: the shipped "
+                             "wristdrake.examples)")
 
 
 def run(args):

@@ -33,7 +33,8 @@ class _Parser(argparse.ArgumentParser):
 
 def add_arguments(parser):
     """Arguments of ``wristdrake simulate``."""
-    parser.add_argument("scenario", help="scenario YAML file")
+    parser.add_argument("scenario", help="scenario YAML file, or a shipped scenario's name "
+                        "(basic_coordinated, compare/lost_axis, ...)")
     parser.add_argument("--out", required=True, help="output folder (created)")
     parser.add_argument("--meshcat", action="store_true",
                         help="show the run in Meshcat while it runs (URL printed)")
@@ -50,9 +51,9 @@ def add_arguments(parser):
 
 def run(args):
     """``wristdrake simulate``: run the scenario, write log.csv and metrics.json."""
-    from wristdrake import analysis, scenario as scen, simulation
+    from wristdrake import analysis, examples_index, scenario as scen, simulation
 
-    scenario = scen.load_scenario(args.scenario)
+    scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.wait < 0 or args.wait != args.wait:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, arm, baselines
+from wristdrake import analysis, arm, baselines, examples_index
 from wristdrake import scenario as scen
 from wristdrake import simulation
 from wristdrake.controller import WristRateController
@@ -52,8 +52,8 @@ ROW_KEYS = ("controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
 
 
 def default_examples_dir():
-    """The repository's ``examples`` folder (next to the package)."""
-    return Path(__file__).resolve().parent.parent / "examples"
+    """The shipped scenarios' folder (package ``wristdrake.examples``)."""
+    return examples_index.examples_dir()
 
 
 def load_maneuver(name, examples_dir=None):
@@ -336,8 +336,8 @@ def add_arguments(parser):
     parser.add_argument("--maneuvers", default=",".join(MANEUVERS),
                         help=f"comma-separated subset of {','.join(MANEUVERS)}")
     parser.add_argument("--examples", default=None,
-                        help="folder holding the scenario files (default: the repository's "
-                             "examples/)")
+                        help="folder holding the scenario files (default: the shipped "
+                             "wristdrake.examples)")
     parser.add_argument("--quiet", action="store_true", help="no line per run")
 
 

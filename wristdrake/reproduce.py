@@ -1,6 +1,6 @@
 """``wristdrake reproduce``: every maneuver of the paper, its figures and a report.
 
-Runs the paper's maneuvers (:func:`paper_scenarios`, the same as ``examples/*.yaml``)
+Runs the paper's maneuvers (:func:`paper_scenarios`: the shipped ``examples/*.yaml``)
 plus one of our own (the theta4-limit maneuver with joint 4's range extended, for
 the paper's last conclusion), analyses each run (:mod:`wristdrake.analysis`), and
 writes to ``--out DIR``:
@@ -18,6 +18,7 @@ own step function); nothing is copied from the paper. The command exits with 0
 when every row holds, 1 otherwise.
 """
 
+import copy
 import json
 import math
 import sys
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, borderlines
+from wristdrake import analysis, borderlines, examples_index
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake import simulation
@@ -34,52 +35,25 @@ from wristdrake import simulation
 DEG = math.pi / 180.0
 ETAS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
 
-_SCENARIO = """\
-name: {title}
-duration: 8.0
-initial_positions_deg: [0, 0, 0, {theta4}, 0, 0]
-command:
-  - {{start: 0.0, twist: [0.5, 0, 0, 0, 0, 0]}}
-controller:
-  method: {method}
-  dead_band: {eta:.1e}
-  coordination_band_deg: 0.01
-  rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
-  period: 0.03125
-integrator: ab2
-"""
-
-
-def _scenario(title, method, *, eta=1e-5, theta4_deg=0, joint4_limits_deg=None):
-    text = _SCENARIO.format(title=title, theta4=theta4_deg, method=method, eta=eta)
-    if joint4_limits_deg is not None:
-        text += f"position_limits_deg:\n  4: [{joint4_limits_deg[0]}, {joint4_limits_deg[1]}]\n"
-    return scen.load_scenario(text=text)
+# The paper's maneuvers, shipped as wristdrake.examples (examples/NAME.yaml).
+PAPER_MANEUVERS = ("basic_resolved_rate", "basic_coordinated",
+                   *(f"dead_band_{eta:.0e}".replace("e-0", "e-") for eta in ETAS),
+                   "theta4_limit_resolved_rate", "theta4_limit_coordinated")
 
 
 def paper_scenarios():
     """The paper's maneuvers (and our extended-range variant), by name.
 
-    Names match ``examples/NAME.yaml``; ``theta4_extended_range_resolved_rate`` is
-    ours: the theta4-limit maneuver with joint 4 allowed +-270 deg.
+    Each is the shipped scenario of that name (:mod:`wristdrake.examples_index`);
+    ``theta4_extended_range_resolved_rate`` is ours: ``theta4_limit_resolved_rate``
+    with joint 4 allowed +-270 deg.
     """
-    out = {
-        "basic_resolved_rate": _scenario("basic maneuver, resolved rate", "resolved_rate"),
-        "basic_coordinated": _scenario("basic maneuver, coordinated", "coordinated"),
-    }
-    for eta in ETAS:
-        out[f"dead_band_{eta:.0e}".replace("e-0", "e-")] = _scenario(
-            f"dead band eta = {eta:.0e} (fig. 6)".replace("e-0", "e-"), "resolved_rate",
-            eta=eta)
-    out["theta4_limit_resolved_rate"] = _scenario(
-        "theta4-limit maneuver, resolved rate", "resolved_rate", theta4_deg=-130,
-        joint4_limits_deg=(-135, 135))
-    out["theta4_limit_coordinated"] = _scenario(
-        "theta4-limit maneuver, coordinated", "coordinated", theta4_deg=-130,
-        joint4_limits_deg=(-135, 135))
-    out["theta4_extended_range_resolved_rate"] = _scenario(
-        "theta4-limit maneuver, resolved rate, joint 4 range +-270 deg", "resolved_rate",
-        theta4_deg=-130, joint4_limits_deg=(-270, 270))
+    out = {name: examples_index.load_example(name) for name in PAPER_MANEUVERS}
+    extended = copy.deepcopy(out["theta4_limit_resolved_rate"])
+    extended.name = "theta4-limit maneuver, resolved rate, joint 4 range +-270 deg"
+    extended.position_limits_deg = {4: [-270.0, 270.0]}
+    scen.check_scenario(extended)
+    out["theta4_extended_range_resolved_rate"] = extended
     return out
 
 
