@@ -7,7 +7,8 @@ Two ways in (from any folder; ``python examples/analyze_my_run.py`` in a clone i
     python -m wristdrake.examples.analyze_my_run basic_coordinated
 
     # a log.csv written by `wristdrake simulate my_scenario.yaml --out out/`
-    python -m wristdrake.examples.analyze_my_run my_scenario.yaml --log out/log.csv --plot out/tip.png
+    python -m wristdrake.examples.analyze_my_run my_scenario.yaml --log out/log.csv \
+        --plot out/tip.png
 
 It prints the path deviation, lag, orientation error, oscillation and completion
 (the same dict as metrics.json) and, with --plot, draws the probe tip against the

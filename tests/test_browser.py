@@ -189,7 +189,7 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         # (One press at a time: the page takes the server's echo of each value.)
         for i in range(1, 6):
             press_until(page, "l",
-                        lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),
+                        lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),  # noqa: B023
                         f"vz = {-0.02 * i:.2f} m/s")
         np.testing.assert_array_equal(server.snapshot().twist[:5], np.zeros(5))
         begin = server.snapshot()

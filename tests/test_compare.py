@@ -85,7 +85,7 @@ def test_markdown_marks_the_best_completed_value_only():
          "update_us": 20.0},
     ]
     md = mut.markdown(rows, {("a", "m"): {"progress": 1.0}, ("b", "m"): {"progress": 0.0}})
-    lines = [l for l in md.splitlines() if l.startswith("| a |") or l.startswith("| b |")]
+    lines = [s for s in md.splitlines() if s.startswith("| a |") or s.startswith("| b |")]
     # The stalled controller's zero deviation is not "best"; its update time is.
     assert "**2.00**" in lines[0] and "**20**" in lines[1]
     assert "**0.00**" not in lines[1]

@@ -26,8 +26,9 @@ def test_path_of_a_name_with_or_without_suffix():
     assert mut.scenario_path("compare/lost_axis.yaml") == mut.scenario_path("compare/lost_axis")
 
 
-@pytest.mark.parametrize("name", ["nope", "../examples/basic_coordinated", "compare/../basic_coordinated",
-                                  str(SOURCE_EXAMPLES / "missing"), "", "compare", "__init__"])
+@pytest.mark.parametrize("name", ["nope", "../examples/basic_coordinated",
+                                  "compare/../basic_coordinated", str(SOURCE_EXAMPLES / "missing"),
+                                  "", "compare", "__init__"])
 def test_only_shipped_names_are_found(name):
     with pytest.raises(ValueError, match="is not a shipped scenario"):
         mut.scenario_path(name)

@@ -33,14 +33,14 @@ def check_prints(expected, stdout):
     """Assert that ``stdout`` (one line per print) shows the ``expected`` values."""
     lines = stdout.strip().splitlines()
     assert len(lines) == len(expected), (expected, stdout)
-    for want, got in zip(expected, lines):
+    for want, got in zip(expected, lines, strict=True):
         want_numbers = _NUMBER.findall(want)
         if not want_numbers:
             assert got.strip() == want, (want, got)
             continue
         got_numbers = _NUMBER.findall(got)
         assert len(got_numbers) == len(want_numbers), (want, got)
-        for w, g in zip(want_numbers, got_numbers):
+        for w, g in zip(want_numbers, got_numbers, strict=True):
             # Written to the last digit shown: "52.8" means within 0.05.
             places = len(w.split(".")[1]) if "." in w else 0
             assert math.isclose(float(g), float(w), abs_tol=0.5 * 10.0 ** -places + 1e-12), (

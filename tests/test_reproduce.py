@@ -13,8 +13,6 @@ from wristdrake import scenario as scen
 
 from conftest import EXAMPLES
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
 
 @pytest.fixture(scope="module")
 def runs():

@@ -1,4 +1,4 @@
-"""Meshcat views of a run: same log as the plain simulation, trail, ideal path, hand axes, replay page."""
+"""Meshcat views of a run: same log as the plain simulation, trail, ideal path, hand axes, replay page."""  # noqa: E501
 
 import json
 import math
@@ -132,7 +132,7 @@ def test_core_simulation_does_not_load_meshcat_views():
     # Visualization is optional: simulating must not import this module.
     code = ("import sys; from pathlib import Path; "
             "from wristdrake import scenario, simulation; "
-            f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "
+            f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
             "print('wristdrake.visualization' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()

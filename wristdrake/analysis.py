@@ -49,8 +49,8 @@ commanded twist schedule). Both return the same JSON-ready dict:
   configuration (closed-form inverse kinematics,
   :func:`wristdrake.kinematics.inverse_kinematics`; at a singular wrist any split of
   theta4 + theta6 counts, since the coordinated movement reaches it with the hand
-  still), so no controller could follow it further. ``False`` when it stalls (even against a limit some other joint solution
-  would avoid) or ends off the path.
+  still), so no controller could follow it further. ``False`` when it stalls (even against
+  a limit some other joint solution would avoid) or ends off the path.
 - ``stopped_by_joint_limit``: on the path, short of the end, where the ideal motion
   leaves the joint limits' reach.
 - ``progress``: the ideal time reached by the end, over the ideal motion's end time.

@@ -24,7 +24,6 @@ Each figure is the median over ``--repeats`` runs (the diagram is built
 outside the timed part; each timed part is ``Simulator.AdvanceTo``).
 """
 
-import argparse
 import copy
 import json
 import statistics

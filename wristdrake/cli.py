@@ -14,7 +14,7 @@ from pathlib import Path
 # name -> (module, help); modules are imported only when their command runs.
 COMMANDS = {
     "simulate": ("wristdrake.cli", "run a scenario; write log.csv and metrics.json"),
-    "reproduce": ("wristdrake.reproduce", "run every maneuver of the paper; write figures and a report"),
+    "reproduce": ("wristdrake.reproduce", "run every maneuver of the paper; write figures and a report"),  # noqa: E501
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),

@@ -13,7 +13,6 @@ probe-tip paths of the basic maneuver, every controller on one plot).
 
 import copy
 import json
-import math
 import statistics
 import time
 from pathlib import Path

@@ -115,7 +115,7 @@ def _check_shapes(raw):
     known = {f.name for f in dataclasses.fields(Scenario)}
     for key in raw:
         if key not in known:
-            raise ScenarioError(f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}")
+            raise ScenarioError(f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}")  # noqa: E501
     cmd = raw.get("command")
     if cmd is not None:
         if not isinstance(cmd, list):
