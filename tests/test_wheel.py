@@ -51,9 +51,10 @@ def installed(tmp_path_factory):
     python = venv / "bin" / "python"
     site = Path(_run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                      cwd=base, env=env).stdout.strip())
-    # The dependencies: the folder that holds pydrake (and, in a venv, numpy and the rest).
-    (site / "_wristdrake_test_deps.pth").write_text(str(Path(pydrake.__file__).parents[1]) + "\n")
     _run([python, "-m", "pip", "install", "--no-deps", "-q", wheel], cwd=base, env=env)
+    # The dependencies: the folder that holds pydrake (and, in a venv, numpy and the rest),
+    # added after the install so that pip never sees this interpreter's own wristdrake.
+    (site / "_wristdrake_test_deps.pth").write_text(str(Path(pydrake.__file__).parents[1]) + "\n")
     empty = base / "empty"
     empty.mkdir()
     return python, venv / "bin" / "wristdrake", empty, env, wheel
