@@ -24,7 +24,6 @@ Each figure is the median over ``--repeats`` runs (the diagram is built
 outside the timed part; each timed part is ``Simulator.AdvanceTo``).
 """
 
-import argparse
 import copy
 import json
 import statistics
@@ -229,8 +228,8 @@ def add_arguments(parser):
     parser.add_argument("--repeats", type=int, default=5,
                         help="runs per figure; the median is reported (default 5)")
     parser.add_argument("--examples", default=None,
-                        help="folder holding the scenario files (default: the repository's "
-                             "examples/)")
+                        help="folder holding the scenario files (default: the shipped "
+                             "wristdrake.examples)")
 
 
 def run(args):
