@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, arm, baselines, examples_index
+from wristdrake import analysis, baselines, examples_index
 from wristdrake import scenario as scen
 from wristdrake import simulation
 from wristdrake.controller import WristRateController

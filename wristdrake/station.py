@@ -45,7 +45,6 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Multiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wristdrake import arm

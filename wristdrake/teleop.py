@@ -377,7 +377,8 @@ class TeleopSession:
             self.controller.set_method(self._controller_context, method)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
-        self._tip_port = self.sim.diagram.GetSubsystemByName("station").GetOutputPort("tip_position")
+        station = self.sim.diagram.GetSubsystemByName("station")
+        self._tip_port = station.GetOutputPort("tip_position")
         self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
         self._lock = threading.Lock()
         self._stopped = False
