@@ -31,6 +31,14 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+# Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first).
+SIMULATE_FILES = ("log.csv", "metrics.json")
+# A run longer than this (simulated seconds) prints its progress to stderr ...
+PROGRESS_MIN_DURATION_S = 60.0
+# ... one line every this many seconds of wall time.
+PROGRESS_INTERVAL_S = 5.0
+
+
 def add_arguments(parser):
     """Arguments of ``wristdrake simulate``."""
     parser.add_argument("scenario", help="scenario YAML file")
@@ -42,45 +50,136 @@ def add_arguments(parser):
     parser.add_argument("--realtime", type=float, default=None,
                         help="target real-time rate (default with --meshcat: 1.0, "
                              "otherwise as fast as possible)")
-    parser.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+    parser.add_argument("--wait", type=float, default=None, metavar="SECONDS",
                         help="with --meshcat: wait up to SECONDS for a browser to connect "
                              "before the run starts, and as long for Enter after it (the "
                              "replay stays served until then)")
+    parser.add_argument("--no-metrics", action="store_true",
+                        help="skip the analysis: write log.csv only (no metrics.json)")
 
 
 def run(args):
     """``wristdrake simulate``: run the scenario, write log.csv and metrics.json."""
-    from wristdrake import analysis, scenario as scen, simulation
+    import math
 
+    from wristdrake import analysis, outputs, scenario as scen
+
+    if args.wait is not None:
+        if not args.meshcat:
+            raise UsageError("--wait needs --meshcat (it waits for a browser to open "
+                             "the live view)")
+        if not (math.isfinite(args.wait) and args.wait >= 0):
+            raise UsageError(f"--wait must be a non-negative number of seconds, "
+                             f"got {args.wait!r}")
+    wait = args.wait or 0.0
+    if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime >= 0):
+        raise UsageError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     scenario = scen.load_scenario(args.scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.wait < 0 or args.wait != args.wait:
-        raise ValueError(f"--wait must be a non-negative number of seconds, got {args.wait!r}")
+    # Check every output place before removing the files of an earlier run.
+    out = outputs.OutputFolder(args.out, SIMULATE_FILES, option="--out", clear=False)
+    html = None
+    if args.html is not None:
+        html = outputs.check_output_file(args.html, option="--html", remove=False)
+        if html.resolve() in {(out / name).resolve() for name in SIMULATE_FILES}:
+            raise UsageError(f"--html {args.html!r} is one of the run's own files")
+        outputs.check_output_file(html, option="--html")
+    out.clear()
     realtime = args.realtime
     if realtime is None and args.meshcat:
         realtime = 1.0
-    if args.meshcat or args.html:
-        from wristdrake import visualization
-        meshcat = visualization.start_meshcat()
-        print(f"Meshcat: {meshcat.web_url()}", flush=True)
-        if args.meshcat:
-            _wait_for_browser(meshcat, args.wait)
-        log = visualization.simulate_with_meshcat(
-            scenario, meshcat, html=args.html, realtime=realtime)
-        if args.meshcat and args.wait > 0:
-            _wait_for_enter(args.wait)
+    long_run = scenario.duration > PROGRESS_MIN_DURATION_S
+    try:
+        if args.meshcat or html is not None:
+            from wristdrake import visualization
+            # The URL is printed once, here (Drake's own "listening" line is held back).
+            meshcat = _quiet_meshcat(visualization)
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+            if args.meshcat:
+                _wait_for_browser(meshcat, wait)
+            log = visualization.simulate_with_meshcat(
+                scenario, meshcat, html=html, realtime=realtime)
+            if args.meshcat and wait > 0:
+                _wait_for_enter(wait)
+        else:
+            log = _simulate(scenario, progress=long_run)
+        metrics = None
+        if not args.no_metrics:
+            if long_run:
+                print(f"simulate: analysing {len(log.t)} steps ...", file=sys.stderr,
+                      flush=True)
+            metrics = analysis.analyze(log)
+        log.write_csv(out / "log.csv")
+        out.mark_written("log.csv")
+        if metrics is not None:
+            out.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
+    except BaseException:
+        out.discard()
+        raise
+    name = scenario.name or Path(args.scenario).stem
+    written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])
+    if html is not None:
+        written.append(html)
+    wrote = "wrote " + (" and ".join(map(str, written)) if len(written) < 3 else
+                        ", ".join(map(str, written[:-1])) + f" and {written[-1]}")
+    if metrics is None:
+        print(f"{name}: {len(log.t)} steps; metrics skipped (--no-metrics); {wrote}")
     else:
-        log = simulation.simulate(scenario)
-    log.write_csv(out / "log.csv")
-    metrics = analysis.analyze(log)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    lag = "none" if metrics["lag_s"] is None else f"{metrics['lag_s']:.3f} s"
-    print(f"{scenario.name or Path(args.scenario).stem}: {len(log.t)} steps, "
-          f"path deviation {metrics['path_deviation_m'] * 1000:.3f} mm, lag {lag}, "
-          f"completed {metrics['completed']}; wrote {out / 'log.csv'} and "
-          f"{out / 'metrics.json'}")
+        lag = "none" if metrics["lag_s"] is None else f"{metrics['lag_s']:.3f} s"
+        print(f"{name}: {len(log.t)} steps, "
+              f"path deviation {metrics['path_deviation_m'] * 1000:.3f} mm, lag {lag}, "
+              f"completed {metrics['completed']}; {wrote}")
     return 0
+
+
+def _simulate(scenario, *, progress=False, stream=None):
+    """:func:`wristdrake.simulation.simulate`, printing progress to ``stream`` (stderr).
+
+    With ``progress`` a line ``simulate: 42% (t = 25.2 of 60 s simulated)`` is
+    printed every :data:`PROGRESS_INTERVAL_S` of wall time; the run (and its log)
+    is the same as without.
+    """
+    import time
+
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import EventStatus
+
+    from wristdrake import simulation
+
+    if not progress:
+        return simulation.simulate(scenario)
+    stream = stream or sys.stderr
+    sim = simulation.make_simulation(scenario)
+    h = scenario.controller.period
+    n = simulation.num_steps(scenario)
+    end = (n + 1) * h
+    next_report = [time.monotonic() + PROGRESS_INTERVAL_S]
+
+    def monitor(context):
+        now = time.monotonic()
+        if now >= next_report[0]:
+            next_report[0] = now + PROGRESS_INTERVAL_S
+            t = min(context.get_time(), n * h)
+            print(f"simulate: {100 * t / (n * h or 1):.0f}% (t = {t:.1f} of "
+                  f"{n * h:g} s simulated)", file=stream, flush=True)
+        return EventStatus.Succeeded()
+
+    simulator = Simulator(sim.diagram)
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    simulator.AdvanceTo(end)
+    return simulation.read_logs(sim, simulator.get_context(), n)
+
+
+def _quiet_meshcat(visualization):
+    """A Meshcat server started without Drake's own "listening at URL" log line."""
+    import logging
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
+    try:
+        return visualization.start_meshcat()
+    finally:
+        logger.setLevel(level)
 
 
 def _wait_for_browser(meshcat, seconds):
@@ -130,7 +229,7 @@ def main(argv=None):
             importlib.import_module(args._module))
         return module.run(args)
     except UsageError as e:
-        print(f"wristdrake: error: {e}", file=sys.stderr)
+        print(f"wristdrake: error: {str(e).strip().splitlines()[0]}", file=sys.stderr)
         return 2
     except ValueError as e:  # ScenarioError and every parameter check
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__

@@ -7,10 +7,12 @@ coordinated wrist movement. A malformed or out-of-range file raises
 
 import dataclasses
 import math
+import os
+import re
 import typing
 from pathlib import Path
 
-import yaml  # noqa: F401  (pydrake.common.yaml uses PyYAML; imported for its errors)
+import yaml
 
 from pydrake.common.yaml import yaml_load_typed
 
@@ -22,6 +24,46 @@ DEG = math.pi / 180.0
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the field and the value."""
+
+
+class _ScenarioYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader reading every decimal spelling of a number as a float.
+
+    YAML 1.1 (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings:
+    a float there needs a dot and a signed exponent. This loader reads them as
+    YAML 1.2 does: ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are
+    floats; ``.inf`` and ``.nan`` stay floats (and are refused by the range
+    checks); ``nan``, ``inf`` and ``abc`` stay strings.
+    """
+
+
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_ScenarioYamlLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != _FLOAT_TAG]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_ScenarioYamlLoader.add_implicit_resolver(
+    _FLOAT_TAG,
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?
+                  |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def parse_yaml(text):
+    """The data of scenario text ``text`` (``{}`` for an empty or comment-only file).
+
+    Raises:
+        ScenarioError: the text is not valid YAML (the line named).
+    """
+    try:
+        raw = yaml.load(text, Loader=_ScenarioYamlLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(f"scenario is not valid YAML{where}: "
+                            f"{getattr(e, 'problem', None) or e}") from None
+    return {} if raw is None else raw
 
 
 @dataclasses.dataclass
@@ -76,6 +118,13 @@ class Scenario:
 def load_scenario(path=None, *, text=None):
     """Load and check a scenario from a YAML file (or from ``text``).
 
+    The file is read once (:func:`parse_yaml`: every decimal spelling of a
+    number is a number; an empty or comment-only file is ``{}``, every field
+    optional), its shape is checked, and the same data, normalised, is handed to
+    ``yaml_load_typed``, so both readings agree. A relative ``model:`` path is
+    taken from the scenario file's folder (from the working directory for
+    ``text``); ``package://`` URLs and absolute paths are kept.
+
     Raises:
         ScenarioError: naming the field that is missing, unknown, malformed or
             out of range.
@@ -84,25 +133,31 @@ def load_scenario(path=None, *, text=None):
         p = Path(path)
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        text = p.read_text()
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"scenario is not valid YAML{where}: "
-                            f"{getattr(e, 'problem', None) or e}") from None
-    if raw is None:
-        raw = {}
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(f"scenario file {str(path)!r} cannot be read: "
+                                f"{getattr(e, 'strerror', None) or e}") from None
+    raw = parse_yaml(text)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     _check_shapes(raw)
+    if path is not None and isinstance(raw.get("model"), str):
+        raw["model"] = _model_from(Path(path).parent, raw["model"])
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
+        normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
+        scenario = yaml_load_typed(schema=Scenario, data=normalised)
     except Exception as e:  # Drake's loader raises RuntimeError/ValueError/TypeError
         raise ScenarioError(f"scenario: {_first_line(e)}") from None
     check_scenario(scenario)
     return scenario
+
+
+def _model_from(folder, model):
+    """``model`` (a URL or a file path) with a relative path taken from ``folder``."""
+    if "://" in model or not model or os.path.isabs(os.path.expanduser(model)):
+        return os.path.expanduser(model) if "://" not in model else model
+    return os.path.normpath(os.path.join(os.path.abspath(folder), model))
 
 
 def _first_line(e):
@@ -162,11 +217,19 @@ def _check_shapes(raw):
     if limits is not None:
         if not isinstance(limits, dict):
             raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        joints = {}
         for key, value in limits.items():
-            if not (isinstance(key, int) and 1 <= key <= 6):
+            # A bool is an int in Python (true == 1): refuse it before the range test.
+            number = (int(key) if isinstance(key, str) and key.strip().isdecimal()
+                      and key.strip().isascii() else key)
+            if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
                 raise ScenarioError(
                     f"position_limits_deg: joint {key!r} is not a joint number 1-6")
-            _check_number_list(f"position_limits_deg.{key}", value, 2)
+            if number in joints:
+                raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
+            _check_number_list(f"position_limits_deg.{number}", value, 2)
+            joints[number] = value
+        raw["position_limits_deg"] = joints
 
 
 def _is_number(x):
@@ -187,6 +250,11 @@ def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
+    period = s.controller.period
+    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
+            s.duration < period * (1 - 1e-9)):
+        raise ScenarioError(f"duration {s.duration!r} s is shorter than one control period "
+                            f"(controller.period = {period!r} s)")
     if s.integrator not in SCHEMES:
         raise ScenarioError(f"integrator must be one of {', '.join(SCHEMES)}; got {s.integrator!r}")
     if not s.command:

@@ -26,7 +26,9 @@ from wristdrake.resolved_rate import MODE_NAMES
 from wristdrake.systems import ProbeTipPosition, TwistSchedule
 
 LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
-               "v6", "tip_x", "tip_y", "tip_z", "mode", "scale")
+               "v6", "tip_x", "tip_y", "tip_z", "mode", "scale", "status", "fault")
+# Columns written as integers; logs written before status and fault existed end at scale.
+_INT_COLUMNS = ("mode", "status", "fault")
 
 
 @dataclasses.dataclass
@@ -85,13 +87,19 @@ class RunLog:
         return np.column_stack([self.t, self.q, self.v, self.tip, self.mode, self.scale])
 
     def write_csv(self, path):
-        """Write ``log.csv``: header :data:`LOG_COLUMNS`, one row per step."""
+        """Write ``log.csv``: header :data:`LOG_COLUMNS`, one row per step.
+
+        The file is written under a temporary name in the same folder and renamed
+        when complete, so an interrupted write leaves no truncated ``path``.
+        """
+        from wristdrake import outputs
         rows = self.table()
-        with open(path, "w") as f:
+        ints = np.column_stack([self.status, self.fault]).astype(np.int64)
+        with outputs.atomic_open(path) as f:
             f.write(",".join(LOG_COLUMNS) + "\n")
-            for row in rows:
+            for row, (status, fault) in zip(rows, ints):
                 f.write(",".join(_fmt(x) for x in row[:16]))
-                f.write(f",{int(row[16])},{_fmt(row[17])}\n")
+                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}\n")
 
     def mode_names(self):
         """The mode of each row as text."""
@@ -103,11 +111,27 @@ def _fmt(x):
 
 
 def read_csv(path):
-    """Read a ``log.csv`` written by :meth:`RunLog.write_csv` into a dict of arrays."""
+    """Read a ``log.csv`` written by :meth:`RunLog.write_csv` into a dict of arrays.
+
+    ``mode``, ``status`` and ``fault`` are integer arrays, the others float. A log
+    written before the ``status`` and ``fault`` columns existed (ending at
+    ``scale``) reads without those keys.
+
+    Raises:
+        ValueError: a header that is not :data:`LOG_COLUMNS` (or its older form
+            ending at ``scale``), naming the file.
+    """
     with open(path) as f:
         header = f.readline().strip().split(",")
+    old = list(LOG_COLUMNS[:LOG_COLUMNS.index("scale") + 1])
+    if header not in (list(LOG_COLUMNS), old):
+        raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header "
+                         f"{','.join(header)!r}")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, i] for i, name in enumerate(header)}
+    if data.size == 0:
+        data = np.zeros((0, len(header)))
+    return {name: (data[:, i].astype(np.int64) if name in _INT_COLUMNS else data[:, i])
+            for i, name in enumerate(header)}
 
 
 def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,

@@ -238,12 +238,17 @@ def record_trail(meshcat, t, tips, modes=None):
 
 
 def write_html(meshcat, path):
-    """Write ``meshcat.StaticHtml()`` (scene and recording, offline) to ``path``."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
-    return path
+    """Write ``meshcat.StaticHtml()`` (scene and recording, offline) to ``path``.
+
+    The page is written under a temporary name and renamed when complete.
+
+    Raises:
+        ValueError (:class:`wristdrake.outputs.OutputError`): ``path`` is a folder,
+            is under a regular file, or cannot be written (named in the message).
+    """
+    from wristdrake import outputs
+    path = outputs.check_output_file(path, option="html")
+    return outputs.write_text(path, meshcat.StaticHtml())
 
 
 def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):

@@ -1,0 +1,209 @@
+"""Output folders and files of the commands: checked up front, written atomically.
+
+Every command that writes files goes through :class:`OutputFolder` (``--out DIR``)
+or :func:`check_output_file` (``--html FILE``, ``bench --json FILE``):
+
+- the place is checked before any work: an existing file where a folder is wanted
+  (or a folder where a file is wanted), a path under a regular file, or a place
+  that cannot be created or written is an :class:`OutputError` (a ``ValueError``)
+  whose one-line message names the path;
+- the command's own files left by an earlier run are removed at the start, so a
+  run that fails never leaves an old file beside a new one;
+- each file is written under a temporary name in the same folder and renamed
+  (``os.replace``) when complete, so an interrupted write (Ctrl-C, a full disk)
+  leaves no truncated file.
+"""
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+class OutputError(ValueError):
+    """An output place that cannot be used; the message names the path."""
+
+
+def _first_existing(path):
+    """The nearest of ``path`` and its parents that exists (following symlinks)."""
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            return p
+        p = p.parent
+    return p
+
+
+def _ensure_dir(path, option):
+    """Create folder ``path`` (with parents) or raise :class:`OutputError` naming it."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option} {str(path)!r} is an existing file, not a folder")
+    base = _first_existing(path)
+    if not base.is_dir():
+        raise OutputError(f"{option} {str(path)!r} is under {str(base)!r}, which is a file, "
+                          f"not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{option} {str(path)!r}: cannot create the folder "
+                          f"({e.strerror or e})") from None
+    try:
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".wristdrake-write-test-")
+    except OSError as e:
+        raise OutputError(f"{option} {str(path)!r}: cannot write in the folder "
+                          f"({e.strerror or e})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
+def _remove(path, option):
+    """Remove the file ``path`` if it is there (a folder in its place is an error)."""
+    path = Path(path)
+    if path.is_dir() and not path.is_symlink():
+        raise OutputError(f"{option}: {str(path)!r} is a folder where the command writes a file")
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as e:
+        raise OutputError(f"{option}: cannot remove the earlier {str(path)!r} "
+                          f"({e.strerror or e})") from None
+
+
+def check_output_file(path, *, option, remove=True):
+    """Check that ``path`` can be written as a file and (with ``remove``) remove what is there.
+
+    The parent folder is created. Returns the path.
+
+    Raises:
+        OutputError: ``path`` is a folder, is under a regular file, or its
+            folder cannot be created or written.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"{option} {str(path)!r} is a folder; name a file in it "
+                          f"(e.g. {str(path / ('run' + _suffix(option)))!r})")
+    if str(path).endswith(os.sep) or not path.name:
+        raise OutputError(f"{option} {str(path)!r} must name a file")
+    base = _first_existing(path.parent)
+    if not base.is_dir():
+        raise OutputError(f"{option} {str(path)!r} is under {str(base)!r}, which is a file, "
+                          f"not a folder")
+    _ensure_dir(path.parent, option)
+    if path.is_dir():
+        raise OutputError(f"{option} {str(path)!r} is a folder")
+    if remove:
+        _remove(path, option)
+    return path
+
+
+def _suffix(option):
+    return ".json" if "json" in option else ".html"
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def temporary_path(path):
+    """Yield a temporary path beside ``path`` (same suffix); rename it to ``path`` on success.
+
+    The caller writes the temporary file (by name, e.g. for ``savefig``). When the
+    block raises (``KeyboardInterrupt`` included), the temporary file is removed
+    and ``path`` is untouched.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_open(path, mode="w"):
+    """Open a temporary file beside ``path``; it becomes ``path`` only when the block ends."""
+    with temporary_path(path) as tmp:
+        with open(tmp, mode) as f:
+            yield f
+
+
+def write_text(path, text):
+    """Write ``text`` to ``path`` atomically."""
+    with atomic_open(path, "w") as f:
+        f.write(text)
+    return Path(path)
+
+
+class OutputFolder:
+    """The ``--out`` folder of one command run.
+
+    Args:
+        path: the folder (created with its parents).
+        files: names of the files this command writes there; those left by an
+            earlier run are removed now (with ``clear``) or by :meth:`clear`.
+        option: the option's name, for messages.
+        clear: remove them now; pass False to check other outputs first.
+
+    Raises:
+        OutputError: naming the path.
+    """
+
+    def __init__(self, path, files, *, option="--out", clear=True):
+        self.option = option
+        self.path = _ensure_dir(path, option)
+        self.files = tuple(files)
+        self._written = []
+        for name in self.files:
+            if (self.path / name).is_dir():
+                raise OutputError(f"{option}: {str(self.path / name)!r} is a folder where "
+                                  f"the command writes a file")
+        if clear:
+            self.clear()
+
+    def clear(self):
+        """Remove this command's files left in the folder by an earlier run."""
+        for name in self.files:
+            _remove(self.path / name, self.option)
+
+    def __truediv__(self, name):
+        return self.path / name
+
+    def write_text(self, name, text):
+        """Write ``text`` to the file ``name`` atomically; returns its path."""
+        with self.open(name) as f:
+            f.write(text)
+        return self.path / name
+
+    @contextlib.contextmanager
+    def open(self, name, mode="w"):
+        """Open the file ``name`` for writing; it appears only when complete."""
+        with atomic_open(self.path / name, mode) as f:
+            yield f
+        self._written.append(self.path / name)
+
+    @contextlib.contextmanager
+    def temporary_path(self, name):
+        """A temporary path that becomes the file ``name`` when the block ends."""
+        with temporary_path(self.path / name) as tmp:
+            yield tmp
+        self._written.append(self.path / name)
+
+    def mark_written(self, name):
+        """Count the file ``name`` (written by another writer) as this run's."""
+        self._written.append(self.path / name)
+
+    def discard(self):
+        """Remove the files written so far in this run (after a failure)."""
+        for p in self._written:
+            with contextlib.suppress(OSError):
+                p.unlink()
+        self._written = []
