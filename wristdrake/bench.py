@@ -30,14 +30,13 @@ import json
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from wristdrake import compare, simulation
+from wristdrake import compare, outputs, simulation
 from wristdrake import scenario as scen
 
 
@@ -211,12 +210,12 @@ def report(m):
         "",
         f"floor (two empty Python LeafSystems):  {m['floor_step_us']:8.1f} us per step",
         f"our simulation step (coordinated):      {m['step_us']:8.1f} us per step "
-        f"({m['step_ratio_to_floor']:.2f} x floor; target <= 2 x)",
+        f"({m['step_ratio_to_floor']:.2f} x floor)",
         f"real-time factor at 32 Hz:              {m['rtf_32hz']:8.1f}",
         f"real-time factor at 1 kHz:              {m['rtf_1khz']:8.2f} "
         f"({m['step_1khz_us']:.1f} us per step; floor {m['floor_1khz_step_us']:.1f} us)",
         f"our update / Drake diff IK update:      {m['update_ratio_to_diffik']:8.2f} "
-        f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us; target <= 0.1)",
+        f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us)",
         f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
         f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
     ]
@@ -237,13 +236,14 @@ def run(args):
     """``wristdrake bench``: print the figures (and write them with --json)."""
     if args.repeats < 1:
         raise ValueError(f"--repeats must be at least 1, got {args.repeats!r}")
+    path = None
+    if args.json:  # checked before the minutes of measuring
+        path = outputs.check_output_file(args.json, option="--json")
     m = measure(repeats=args.repeats, examples_dir=args.examples,
                 progress=lambda s: print(s, file=sys.stderr, flush=True))
     print(report(m))
-    if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(m, indent=2) + "\n")
+    if path is not None:
+        outputs.write_text(path, json.dumps(m, indent=2) + "\n")
         print(f"wrote {path}")
     return 0
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, arm, baselines
+from wristdrake import analysis, arm, baselines, outputs
 from wristdrake import scenario as scen
 from wristdrake import simulation
 from wristdrake.controller import WristRateController
@@ -328,6 +328,10 @@ def _compress_png(path):
     small.save(path, optimize=True)
 
 
+# The files compare writes into --out (an earlier run's are removed first).
+OUTPUT_FILES = ("compare.md", "compare.json", "compare_paths.png")
+
+
 def add_arguments(parser):
     """Arguments of ``wristdrake compare``."""
     parser.add_argument("--out", required=True, help="output folder (created)")
@@ -355,16 +359,22 @@ def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
     maneuvers = _names(args.maneuvers, tuple(MANEUVERS), "maneuvers")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows, extras, basic_logs = compare(
-        controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
-        progress=None if args.quiet else (lambda s: print(s, flush=True)))
-    (out / "compare.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n")
-    (out / "compare.md").write_text(markdown(rows, extras))
-    written = [out / "compare.md", out / "compare.json"]
-    if basic_logs:
-        written.append(plot_paths(basic_logs, out / "compare_paths.png"))
+    folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")
+    out = folder.path
+    try:
+        rows, extras, basic_logs = compare(
+            controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
+            progress=None if args.quiet else (lambda s: print(s, flush=True)))
+        folder.write_text("compare.json", json.dumps({"rows": rows}, indent=2) + "\n")
+        folder.write_text("compare.md", markdown(rows, extras))
+        written = [out / "compare.md", out / "compare.json"]
+        if basic_logs:
+            with folder.temporary_path("compare_paths.png") as tmp:
+                plot_paths(basic_logs, tmp)
+            written.append(out / "compare_paths.png")
+    except BaseException:
+        folder.discard()
+        raise
     done = sum(r["completed"] for r in rows)
     print(f"{len(rows)} runs, {done} completed; wrote " + ", ".join(str(p) for p in written))
     return 0

@@ -82,7 +82,7 @@ def check_output_file(path, *, option, remove=True):
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{option} {str(path)!r} is a folder; name a file in it "
-                          f"(e.g. {str(path / ('run' + _suffix(option)))!r})")
+                          f"(e.g. {str(path / _example_name(option))!r})")
     if str(path).endswith(os.sep) or not path.name:
         raise OutputError(f"{option} {str(path)!r} must name a file")
     base = _first_existing(path.parent)
@@ -97,8 +97,8 @@ def check_output_file(path, *, option, remove=True):
     return path
 
 
-def _suffix(option):
-    return ".json" if "json" in option else ".html"
+def _example_name(option):
+    return "bench.json" if "json" in option else "run.html"
 
 
 def _umask():
@@ -109,23 +109,25 @@ def _umask():
 
 @contextlib.contextmanager
 def temporary_path(path):
-    """Yield a temporary path beside ``path`` (same suffix); rename it to ``path`` on success.
+    """Yield a temporary path for ``path``; it is renamed to ``path`` when the block ends.
 
-    The caller writes the temporary file (by name, e.g. for ``savefig``). When the
-    block raises (``KeyboardInterrupt`` included), the temporary file is removed
-    and ``path`` is untouched.
+    The temporary file has ``path``'s name, in a fresh hidden folder beside it
+    (same file system, so the rename is atomic). The caller writes it by name
+    (``savefig``, say). When the block raises (``KeyboardInterrupt`` included),
+    the temporary file is removed and ``path`` is untouched.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
+    folder = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
+    tmp = folder / path.name
     try:
-        yield Path(tmp)
+        yield tmp
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    finally:
         with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+            tmp.unlink()
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 @contextlib.contextmanager

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, borderlines
+from wristdrake import analysis, borderlines, outputs
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake import simulation
@@ -379,7 +379,8 @@ def make_figures(runs, out, *, dpi=90, progress=None):
 
     def save(name, fig):
         path = Path(out) / FIGURES[name]
-        plots.save(fig, path, dpi=dpi)
+        with outputs.temporary_path(path) as tmp:  # renamed to path once complete
+            plots.save(fig, tmp, dpi=dpi)
         paths[name] = path
 
     announce("fig3")
@@ -402,6 +403,10 @@ def make_figures(runs, out, *, dpi=90, progress=None):
     save("fig9", plots.fig_joints(runs["theta4_limit_coordinated"][0],
                                   "theta4 limit, coordinated"))
     return paths
+
+
+# Every file reproduce writes into --out (an earlier run's are removed first).
+OUTPUT_FILES = tuple(FIGURES.values()) + ("report.md", "summary.json")
 
 
 def _cell(text):
@@ -463,7 +468,7 @@ def write_report(out, rows, runs, figure_paths):
             if name in figure_paths:
                 parts += [f"### {FIGURE_CAPTIONS[name]}", "",
                           f"![{FIGURE_CAPTIONS[name]}]({figure_paths[name].name})", ""]
-    (Path(out) / "report.md").write_text("\n".join(parts))
+    outputs.write_text(Path(out) / "report.md", "\n".join(parts))
 
 
 def _jsonable(x):
@@ -494,24 +499,40 @@ def run_maneuvers(progress=None, names=None):
 def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
     """Run everything and write the outputs into ``out`` (created).
 
+    ``out`` is checked first (:class:`wristdrake.outputs.OutputFolder`); the files
+    of an earlier run there (:data:`OUTPUT_FILES`) are removed, each file is
+    written under a temporary name and renamed when complete, and a run that
+    fails or is interrupted removes the files it had written.
+
     Returns:
         The summary dict written to ``summary.json``.
+
+    Raises:
+        ValueError (:class:`wristdrake.outputs.OutputError`): ``out`` is a file,
+            under a file, or cannot be created or written.
     """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    total = len(paper_scenarios()) + (len(FIGURES) if figures else 0) + 1
-    bar = Progress(total, stream=stream, enabled=progress)
-    runs = run_maneuvers(bar)
-    bar.step("measure")
-    rows = evaluate(runs)
-    paths = make_figures(runs, out, dpi=dpi, progress=bar) if figures else {}
-    write_report(out, rows, runs, paths)
-    summary = _jsonable({
-        "results": [{k: r[k] for k in ("id", "paper", "measured", "holds", "criterion",
-                                       "values")} for r in rows],
-        "runs": {name: m for name, (_, m) in runs.items()},
-    })
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    folder = outputs.OutputFolder(out, OUTPUT_FILES, option="--out")
+    out = folder.path
+    try:
+        total = len(paper_scenarios()) + (len(FIGURES) if figures else 0) + 1
+        bar = Progress(total, stream=stream, enabled=progress)
+        runs = run_maneuvers(bar)
+        bar.step("measure")
+        rows = evaluate(runs)
+        paths = make_figures(runs, out, dpi=dpi, progress=bar) if figures else {}
+        for path in paths.values():
+            folder.mark_written(path.name)
+        write_report(out, rows, runs, paths)
+        folder.mark_written("report.md")
+        summary = _jsonable({
+            "results": [{k: r[k] for k in ("id", "paper", "measured", "holds", "criterion",
+                                           "values")} for r in rows],
+            "runs": {name: m for name, (_, m) in runs.items()},
+        })
+        folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
+    except BaseException:
+        folder.discard()
+        raise
     bar.finish()
     return summary
 

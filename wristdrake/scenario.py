@@ -27,27 +27,42 @@ class ScenarioError(ValueError):
 
 
 class _ScenarioYamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader reading every decimal spelling of a number as a float.
+    """PyYAML's safe loader reading numbers as YAML 1.2 (core schema) does.
 
-    YAML 1.1 (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings:
-    a float there needs a dot and a signed exponent. This loader reads them as
-    YAML 1.2 does: ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are
-    floats; ``.inf`` and ``.nan`` stay floats (and are refused by the range
-    checks); ``nan``, ``inf`` and ``abc`` stay strings.
+    YAML 1.1 (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings
+    (a float there needs a dot and a signed exponent), ``010`` as 8 and ``1:30``
+    as 90. Here ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are
+    floats, ``-2``, ``010`` (ten), ``0x1f`` and ``0o17`` ints; ``.inf`` and
+    ``.nan`` stay floats (refused by the range checks); ``nan``, ``inf``,
+    ``1:30``, ``1_000`` and ``abc`` are strings (refused where a number is due).
     """
 
 
+_INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 _ScenarioYamlLoader.yaml_implicit_resolvers = {
-    first: [(tag, regexp) for tag, regexp in resolvers if tag != _FLOAT_TAG]
+    first: [(tag, regexp) for tag, regexp in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 _ScenarioYamlLoader.add_implicit_resolver(
+    _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
+    list("-+0123456789"))
+_ScenarioYamlLoader.add_implicit_resolver(
     _FLOAT_TAG,
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?
-                  |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                  |[-+]?[0-9]+[eE][-+]?[0-9]+
                   |[-+]?\.(?:inf|Inf|INF)
                   |\.(?:nan|NaN|NAN))$""", re.X),
     list("-+0123456789."))
+
+
+def _construct_int(loader, node):
+    text = loader.construct_scalar(node)
+    if text.startswith(("0o", "0x")):
+        return int(text, 0)
+    return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
+
+
+_ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
 
 
 def parse_yaml(text):

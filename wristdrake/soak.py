@@ -314,6 +314,10 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False):
     return report, wall
 
 
+# The longest soak run: its log (about 2 kB a simulated second) fits in memory.
+MAX_HOURS = 100.0
+
+
 def add_arguments(parser):
     """Arguments of the soak test."""
     parser.add_argument("--hours", type=float, default=1.0,
@@ -330,8 +334,9 @@ def add_arguments(parser):
 
 def run(args):
     """Run the soak and print the report; 0 when every invariant held."""
-    if not args.hours > 0:
-        raise ValueError(f"--hours must be positive, got {args.hours!r}")
+    if not (math.isfinite(args.hours) and 0 < args.hours <= MAX_HOURS):  # inf would never end
+        raise ValueError(f"--hours must be a finite number in (0, {MAX_HOURS:g}], "
+                         f"got {args.hours!r}")
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True

@@ -504,6 +504,32 @@ class TeleopSession:
         self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
 
 
+# Ports teleop may serve Meshcat on: unprivileged TCP ports.
+PORT_RANGE = (1024, 65535)
+
+
+def check_port(port):
+    """Refuse a Meshcat port outside :data:`PORT_RANGE` or already in use.
+
+    In use is tested by binding a TCP socket to the port on every interface (as
+    Meshcat does) and closing it again.
+
+    Raises:
+        ValueError: naming the port.
+    """
+    import errno
+    import socket
+    lo, hi = PORT_RANGE
+    if isinstance(port, bool) or not isinstance(port, int) or not lo <= port <= hi:
+        raise ValueError(f"--port must be a TCP port in {lo}-{hi}, got {port!r}")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(("", port))
+        except OSError as e:
+            why = "in use" if e.errno == errno.EADDRINUSE else (e.strerror or str(e))
+            raise ValueError(f"--port {port} is not free ({why})") from None
+
+
 def add_arguments(parser):
     """Arguments of ``wristdrake teleop``."""
     parser.add_argument("--scenario", default=None,
@@ -517,7 +543,8 @@ def add_arguments(parser):
     parser.add_argument("--realtime", type=float, default=1.0,
                         help="real-time rate (default 1; 0: as fast as possible)")
     parser.add_argument("--port", type=int, default=None,
-                        help="Meshcat port (default: the first free one from 7000)")
+                        help="Meshcat port, 1024-65535 and free (default: the first free "
+                             "one from 7000)")
 
 
 def run(args):
@@ -529,8 +556,14 @@ def run(args):
                          f"got {args.duration!r}")
     if not (math.isfinite(args.realtime) and args.realtime >= 0):
         raise ValueError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
+    if args.port is not None:
+        check_port(args.port)
     scenario = scen.load_scenario(args.scenario) if args.scenario else default_scenario()
-    meshcat = visualization.start_meshcat(port=args.port)
+    try:
+        meshcat = visualization.start_meshcat(port=args.port)
+    except RuntimeError as e:  # Drake could not open the port after all
+        raise ValueError(f"--port {args.port}: Meshcat could not start: "
+                         f"{str(e).strip().splitlines()[0] if str(e).strip() else e!r}") from None
     session = TeleopSession(meshcat, scenario, realtime=args.realtime, method=args.method)
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     print("Keys: Q/A W/S E/D = wx wy wz +/-, U/J I/K O/L = vx vy vz +/-, Space = zero, "
