@@ -1,0 +1,416 @@
+"""Reliability, second round: the command line and the files it writes.
+
+One test per item of the issue (items 8, 9, 10, 12, 14, 15 and the command-line
+part of 17), then the edges of the packaging issue (numbers in YAML, relative
+model paths, --wait, --html, bench). Every failure is one line
+``wristdrake: error: ...`` naming the value, exit status 2, and nothing
+half-written.
+"""
+
+import json
+import math
+import shutil
+import socket
+
+import numpy as np
+import pytest
+
+from wristdrake import analysis, arm, bench, cli, simulation, soak
+from wristdrake import scenario as scen
+
+from conftest import EXAMPLES
+
+BASIC = str(EXAMPLES / "basic_coordinated.yaml")
+
+
+def _one_error_line(capfd, status):
+    """The single ``wristdrake: error:`` line of a refused command."""
+    err = capfd.readouterr().err.strip().splitlines()
+    assert status == 2, err
+    assert len(err) == 1, err
+    assert err[0].startswith("wristdrake: error: "), err[0]
+    return err[0]
+
+
+def _bad_places(tmp_path):
+    """An existing regular file, a path under it, and a place no one can create."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder\n")
+    return {"existing_file": a_file, "under_a_file": a_file / "out",
+            "uncreatable": "/proc/wristdrake-no-such-dir/out"}
+
+
+# --- item 8: --out, --json and --html naming a place that cannot be used ---------
+
+@pytest.mark.parametrize("kind", ["existing_file", "under_a_file", "uncreatable"])
+@pytest.mark.parametrize("command", [["simulate", BASIC], ["reproduce", "--quiet"],
+                                     ["compare", "--quiet"]])
+def test_item08_out_is_a_file(tmp_path, capfd, monkeypatch, command, kind):
+    """``--out`` that is a file, under a file or uncreatable: one line naming it, exit 2,
+    before any run (a run would take minutes: it is made to fail the test)."""
+    from wristdrake import compare, reproduce
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the command ran before checking --out")
+
+    monkeypatch.setattr(reproduce, "run_maneuvers", no_run)
+    monkeypatch.setattr(compare, "compare", no_run)
+    place = str(_bad_places(tmp_path)[kind])
+    line = _one_error_line(capfd, cli.main(command + ["--out", place]))
+    assert "--out" in line and place in line, line
+
+
+def test_item08_bench_json_names_a_directory(tmp_path, capfd, monkeypatch):
+    """``bench --json DIR``: one line naming DIR, before the minutes of measuring."""
+    def no_measure(**kwargs):
+        raise AssertionError("bench measured before checking --json")
+
+    monkeypatch.setattr(bench, "measure", no_measure)
+    line = _one_error_line(capfd, cli.main(["bench", "--json", str(tmp_path)]))
+    assert f"--json {str(tmp_path)!r} is a folder" in line, line
+    a_file = _bad_places(tmp_path)["existing_file"]
+    line = _one_error_line(capfd, cli.main(["bench", "--json", str(a_file / "b.json")]))
+    assert "which is a file" in line, line
+
+
+def test_item08_html_names_a_directory(tmp_path, capfd):
+    """``simulate --html DIR``: one line naming DIR; nothing written to --out."""
+    out = tmp_path / "out"
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out),
+                                            "--html", str(tmp_path)]))
+    assert f"--html {str(tmp_path)!r} is a folder" in line, line
+    assert not (out / "log.csv").exists()
+
+
+# --- item 9: teleop --port ----------------------------------------------------------
+
+@pytest.mark.parametrize("port", [22, 0, 1023, 65536, -1])
+def test_item09_teleop_port_outside_1024_65535(capfd, port):
+    line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port),
+                                            "--duration", "0"]))
+    assert f"--port must be a TCP port in 1024-65535, got {port}" in line, line
+
+
+def test_item09_teleop_port_in_use(capfd):
+    """A port another program listens on (a socket of this test): one line, exit 2."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port),
+                                                "--duration", "0"]))
+    assert f"--port {port} is not free" in line, line
+
+
+# --- item 10: soak --hours ----------------------------------------------------------
+
+@pytest.mark.parametrize("hours", ["inf", "-inf", "nan", "1e9", "0", "-1"])
+def test_item10_soak_hours_must_be_finite(capfd, monkeypatch, hours):
+    """Non-finite or absurd hours are refused before any run (a run fails the test)."""
+    def no_run(**kwargs):
+        raise AssertionError(f"soak started with --hours {hours}")
+
+    monkeypatch.setattr(soak, "soak", no_run)
+    line = _one_error_line(capfd, cli.main(["soak", f"--hours={hours}"]))
+    assert "--hours must be a finite number in (0, 100]" in line, line
+    assert repr(float(hours)) in line, line
+
+
+# --- item 12: a bool is not a joint number ------------------------------------------
+
+@pytest.mark.parametrize("key", ["true", "false", "yes", "on"])
+def test_item12_bool_joint_key_is_refused(key):
+    """YAML 1.1 reads true/yes/on as True, and True == 1 in Python: refused, named."""
+    with pytest.raises(scen.ScenarioError,
+                       match=r"position_limits_deg: joint (True|False) is not a joint number"):
+        scen.load_scenario(text=f"position_limits_deg: {{{key}: [-10, 10]}}\n")
+
+
+def test_item12_joint_keys_as_numbers_or_digit_strings():
+    """``4:`` and ``"4":`` are joint 4 (the same limits in force); both at once is refused."""
+    as_int = scen.load_scenario(text="position_limits_deg: {4: [-10, 10]}\n")
+    as_str = scen.load_scenario(text="position_limits_deg: {'4': [-10, 10]}\n")
+    for s in (as_int, as_str):
+        lower, upper = scen.apply_limit_overrides(s, [-1.0] * 6, [1.0] * 6)
+        np.testing.assert_allclose([lower[3], upper[3]], np.radians([-10, 10]))
+        np.testing.assert_allclose(lower[:3] + lower[4:], [-1.0] * 5)
+    with pytest.raises(scen.ScenarioError, match="joint 4 is given twice"):
+        scen.load_scenario(text="position_limits_deg: {4: [-10, 10], '4': [-5, 5]}\n")
+
+
+# --- item 14: a failed or interrupted run leaves nothing misleading ------------------
+
+def _good_run(out):
+    assert cli.main(["simulate", BASIC, "--out", str(out)]) == 0
+    return (out / "log.csv").read_text(), (out / "metrics.json").read_text()
+
+
+def test_item14_too_short_duration_names_the_field_and_keeps_the_earlier_run(tmp_path, capfd):
+    """Shorter than one control period: one line naming ``duration``; the folder still
+    holds the earlier run's log.csv and metrics.json, untouched."""
+    out = tmp_path / "out"
+    before = _good_run(out)
+    short = tmp_path / "short.yaml"
+    short.write_text("duration: 0.01\n")
+    capfd.readouterr()
+    line = _one_error_line(capfd, cli.main(["simulate", str(short), "--out", str(out)]))
+    assert "duration 0.01 s is shorter than one control period" in line, line
+    assert ((out / "log.csv").read_text(), (out / "metrics.json").read_text()) == before
+
+
+def test_item14_sigint_while_writing_leaves_no_partial_log(tmp_path, capfd, monkeypatch):
+    """Ctrl-C in the middle of writing log.csv: exit 130, no log.csv (not even cut), no
+    metrics.json from the earlier run, no temporary file left."""
+    out = tmp_path / "out"
+    _good_run(out)
+    calls = {"n": 0}
+    fmt = simulation._fmt
+
+    def interrupted_fmt(x):
+        calls["n"] += 1
+        if calls["n"] == 100 * 16:  # row 100 of 257
+            raise KeyboardInterrupt
+        return fmt(x)
+
+    monkeypatch.setattr(simulation, "_fmt", interrupted_fmt)
+    assert cli.main(["simulate", BASIC, "--out", str(out)]) == 130
+    assert calls["n"] == 1600
+    assert sorted(p.name for p in out.iterdir()) == []
+
+
+def test_item14_failed_analysis_leaves_no_file_of_either_run(tmp_path, monkeypatch):
+    """The analysis fails after the simulation: neither the earlier run's files nor a
+    new log.csv stay behind to be read as one run."""
+    out = tmp_path / "out"
+    _good_run(out)
+
+    def broken(log):
+        raise RuntimeError("analysis failed")
+
+    monkeypatch.setattr(analysis, "analyze", broken)
+    with pytest.raises(RuntimeError, match="analysis failed"):
+        cli.main(["simulate", BASIC, "--out", str(out)])
+    assert sorted(p.name for p in out.iterdir()) == []
+
+
+# --- item 15: empty scenario files ----------------------------------------------------
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n", "# a\n# b\n"])
+def test_item15_empty_or_comment_only_scenario_is_the_defaults(tmp_path, capfd, text):
+    """Every field is optional: an empty file is the default scenario (the basic
+    coordinated maneuver), from Python and through the command line."""
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    assert scen.load_scenario(path) == scen.Scenario()
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 0
+    log = simulation.read_csv(tmp_path / "out" / "log.csv")
+    # The default: 8 s at 1/32 s, 257 rows; eq. 14 at the zero pose: 4 and 6 at -/+ M.
+    assert len(log["t"]) == 257 and log["v4"][0] == -0.5 and log["v6"][0] == 0.5
+
+
+# --- item 17 (command line): --no-metrics and progress ---------------------------------
+
+def test_item17_no_metrics_skips_the_analysis(tmp_path, capsys, monkeypatch):
+    """``--no-metrics``: log.csv only, no metrics.json (an earlier one removed), the line
+    says so, and the analysis is not called."""
+    out = tmp_path / "out"
+    _good_run(out)
+
+    def no_analysis(log):
+        raise AssertionError("analysed with --no-metrics")
+
+    monkeypatch.setattr(analysis, "analyze", no_analysis)
+    capsys.readouterr()
+    assert cli.main(["simulate", BASIC, "--out", str(out), "--no-metrics"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert "metrics skipped (--no-metrics)" in line and str(out / "log.csv") in line
+    assert sorted(p.name for p in out.iterdir()) == ["log.csv"]
+    assert len(simulation.read_csv(out / "log.csv")["t"]) == 257
+
+
+def test_item17_progress_on_a_long_run(tmp_path, capfd, monkeypatch):
+    """A run longer than the threshold prints progress lines to stderr; its log is the
+    one :func:`simulation.simulate` gives, sample for sample. Short runs stay quiet."""
+    text = "duration: 2.0\n"
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "quiet")]) == 0
+    assert capfd.readouterr().err == ""
+    monkeypatch.setattr(cli, "PROGRESS_MIN_DURATION_S", 1.0)
+    monkeypatch.setattr(cli, "PROGRESS_INTERVAL_S", 0.0)
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "long")]) == 0
+    err = capfd.readouterr().err.splitlines()
+    progress = [line for line in err if line.startswith("simulate: ") and "%" in line]
+    assert progress and progress[-1] == "simulate: 100% (t = 2.0 of 2 s simulated)", err
+    assert any(line.startswith("simulate: analysing 65 steps") for line in err), err
+    expected = simulation.simulate(scen.load_scenario(text=text))
+    got = simulation.read_csv(tmp_path / "long" / "log.csv")
+    np.testing.assert_array_equal(got["t"], expected.t)
+    np.testing.assert_array_equal(np.column_stack([got[f"q{i}"] for i in range(1, 7)]),
+                                  expected.q)
+
+
+# --- log.csv: status and fault columns -------------------------------------------------
+
+def test_log_csv_has_status_and_fault_columns(tmp_path):
+    """The last two columns are the controller's status bits and fault code, integers,
+    equal to the RunLog's (fig. 9's maneuver: joint 4 reaches its limit, status set)."""
+    s = scen.load_scenario(EXAMPLES / "theta4_limit_coordinated.yaml")
+    log = simulation.simulate(s)
+    log.write_csv(tmp_path / "log.csv")
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    assert lines[0].split(",")[-3:] == ["scale", "status", "fault"]
+    assert simulation.LOG_COLUMNS[-2:] == ("status", "fault")
+    back = simulation.read_csv(tmp_path / "log.csv")
+    np.testing.assert_array_equal(back["status"], log.status.astype(int))
+    np.testing.assert_array_equal(back["fault"], log.fault.astype(int))
+    assert back["status"].dtype.kind == "i" and np.any(back["status"] != 0)
+    for line in lines[1:]:
+        status, fault = line.split(",")[-2:]
+        assert status.isdigit() and fault.isdigit(), line
+
+
+def test_read_csv_reads_logs_without_status_and_fault(tmp_path):
+    """A log.csv written before the two columns existed (ending at ``scale``) reads."""
+    log = simulation.simulate(scen.load_scenario(text="duration: 1.0\n"))
+    log.write_csv(tmp_path / "new.csv")
+    old = [",".join(line.split(",")[:-2]) for line in
+           (tmp_path / "new.csv").read_text().splitlines()]
+    (tmp_path / "old.csv").write_text("\n".join(old) + "\n")
+    back = simulation.read_csv(tmp_path / "old.csv")
+    assert "status" not in back and "fault" not in back
+    np.testing.assert_array_equal(back["q5"], log.q[:, 4])
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="is not a wristdrake log.csv"):
+        simulation.read_csv(tmp_path / "other.csv")
+
+
+# --- numbers in YAML ----------------------------------------------------------------------
+
+# Each field with a template; the value is placed where {v} is.
+NUMBER_FIELDS = {
+    "duration": ("duration: {v}", lambda s: s.duration),
+    "initial_positions_deg": ("initial_positions_deg: [0, 0, 0, {v}, 0, 0]",
+                              lambda s: s.initial_positions_deg[3]),
+    "command.start": ("command: [{{start: {v}, twist: [0.5, 0, 0, 0, 0, 0]}}]",
+                      lambda s: s.command[0].start),
+    "command.twist": ("command: [{{start: 0, twist: [0, 0, 0, 0, {v}, 0]}}]",
+                      lambda s: s.command[0].twist[4]),
+    "controller.dead_band": ("controller: {{dead_band: {v}}}", lambda s: s.controller.dead_band),
+    "controller.coordination_band_deg": ("controller: {{coordination_band_deg: {v}}}",
+                                         lambda s: s.controller.coordination_band_deg),
+    "controller.rate_limits": ("controller: {{rate_limits: [1, {v}, 1, 1, 1, 1]}}",
+                               lambda s: s.controller.rate_limits[1]),
+    "controller.period": ("controller: {{period: {v}}}", lambda s: s.controller.period),
+    "controller.arm_singular_threshold": ("controller: {{arm_singular_threshold: {v}}}",
+                                          lambda s: s.controller.arm_singular_threshold),
+    "controller.arm_max_damping": ("controller: {{arm_max_damping: {v}}}",
+                                   lambda s: s.controller.arm_max_damping),
+    "position_limits_deg": ("position_limits_deg: {{4: [-300, {v}]}}",
+                            lambda s: s.position_limits_deg[4][1]),
+}
+# Spellings of a number (each valid in every field: a value in (0, 1) for the dead
+# band, small ones for the period); the expected value is Python's float() of it.
+SPELLINGS = {
+    "duration": ["1e1", "1E1", "1.0e1", "1.e+1", "+3.5", "2", ".5e1", "1.0e9"],
+    "initial_positions_deg": ["1e1", "1E1", "1.0e1", ".5", "-2", "+3.5", "-1.5e1"],
+    "command.start": ["1e-3", "1E0", "1.0e0", ".5", "+3.5", "2"],
+    "command.twist": ["1e-3", "1E3", "1.0e9", ".5", "-2", "+3.5"],
+    "controller.dead_band": ["1e-3", "1E-3", "1.0e-3", ".5", "+0.25", "1.0e-12"],
+    "controller.coordination_band_deg": ["1e-3", "1E-3", "1.0e-2", ".5", "+3.5", "2"],
+    "controller.rate_limits": ["1e-3", "1E3", "1.0e0", ".5", "+3.5", "2"],
+    "controller.period": ["1e-3", "1E-2", "3.125e-2", ".5", "+0.25"],
+    "controller.arm_singular_threshold": ["1e-3", "1E-2", "2.0e-2", ".5", "+3.5"],
+    "controller.arm_max_damping": ["1e-3", "1E-2", "2.0e-2", ".5", "+3.5", "0"],
+    "position_limits_deg": ["1e2", "1E2", "1.5e2", ".5", "-2", "+3.5"],
+}
+
+
+@pytest.mark.parametrize("field, spelling", [(f, v) for f, vs in SPELLINGS.items() for v in vs])
+def test_every_spelling_of_a_number_is_that_number(field, spelling):
+    """YAML 1.1 reads ``1e-3`` and ``1.0e9`` as strings; every field takes them as the
+    number Python's ``float()`` reads, from both readings of the file."""
+    template, get = NUMBER_FIELDS[field]
+    s = scen.load_scenario(text=template.format(v=spelling) + "\n")
+    assert get(s) == float(spelling)
+    assert isinstance(get(s), float)
+
+
+@pytest.mark.parametrize("field", list(NUMBER_FIELDS))
+@pytest.mark.parametrize("spelling", ["abc", "true", "nan", "inf", ".inf", "-.inf", ".nan",
+                                      "'1.5'", "1:30", "1_000", "null"])
+def test_only_numbers_are_numbers(field, spelling):
+    """Text, bools, nan/inf in any spelling, sexagesimal and quoted numbers are refused
+    with one line naming the field (no field allows nan or inf)."""
+    template, _ = NUMBER_FIELDS[field]
+    with pytest.raises(scen.ScenarioError) as info:
+        scen.load_scenario(text=template.format(v=spelling) + "\n")
+    message = str(info.value)
+    assert "\n" not in message
+    name = field.split(".")[-1]
+    assert name in message or field.split(".")[0] in message, message
+
+
+def test_leading_zero_is_decimal_not_octal():
+    """``010`` is ten (YAML 1.2), not YAML 1.1's octal eight; ``0x10`` is sixteen."""
+    assert scen.load_scenario(text="duration: 010\n").duration == 10.0
+    assert scen.load_scenario(text="duration: 0x10\n").duration == 16.0
+
+
+# --- a relative model path is taken from the scenario's folder -----------------------------
+
+def test_relative_model_path_is_from_the_scenario_folder(tmp_path, monkeypatch):
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(arm.models_dir() / "arm.sdf", models / "my_arm.sdf")
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    (scenarios / "s.yaml").write_text("duration: 1.0\nmodel: ../models/my_arm.sdf\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    s = scen.load_scenario(scenarios / "s.yaml")
+    assert s.model == str(models / "my_arm.sdf")
+    simulation.make_simulation(s, log=False)  # the file is found and fits
+    # Absolute paths and package:// URLs are kept as written.
+    for model in (str(models / "my_arm.sdf"), "package://wristdrake/arm.sdf"):
+        (scenarios / "t.yaml").write_text(f"model: {model}\n")
+        assert scen.load_scenario(scenarios / "t.yaml").model == model
+
+
+# --- --wait, --html, bench -----------------------------------------------------------------
+
+@pytest.mark.parametrize("wait", ["5", "0"])
+def test_wait_without_meshcat_is_an_error(tmp_path, capfd, wait):
+    out = tmp_path / "out"
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out),
+                                            "--wait", wait]))
+    assert "--wait needs --meshcat" in line, line
+    assert not out.exists()
+
+
+def test_html_alone_prints_the_url_once_and_ends_with_the_page(tmp_path, capfd):
+    """``--html`` without ``--meshcat``: one Meshcat URL in all the output (Drake's own
+    log line included, read at the file-descriptor level); the last line names the page."""
+    page = tmp_path / "out" / "run.html"
+    assert cli.main(["simulate", BASIC, "--out", str(tmp_path / "out"),
+                     "--html", str(page)]) == 0
+    captured = capfd.readouterr()
+    assert (captured.out + captured.err).count("http://") == 1, captured
+    assert captured.out.strip().splitlines()[-1].endswith(str(page))
+    assert page.read_text().lstrip().startswith("<")
+
+
+def test_bench_report_prints_figures_without_goals():
+    """Each figure with what it is measured against; no goal printed as if failing."""
+    c = {"median_us": 40.0, "p99_us": 90.0, "mean_us": 45.0, "step_us": 120.0}
+    m = {"duration_s": 8.0, "period_s": 1 / 32, "repeats": 1, "floor_step_us": 3.0,
+         "controllers": {"coordinated": c}, "step_us": 120.0, "update_us": 40.0,
+         "diffik_update_us": 125.0, "update_ratio_to_diffik": 0.32,
+         "step_ratio_to_floor": 40.0, "rtf_32hz": 260.4, "step_1khz_us": 130.0,
+         "rtf_1khz": 7.7, "floor_1khz_step_us": 3.1, "solve_step_us": 20.0,
+         "diffik_call_us": 90.0}
+    text = bench.report(m)
+    assert "target" not in text
+    assert "(40.00 x floor)" in text
+    assert "0.32 (40.0 us / 125.0 us)" in text
