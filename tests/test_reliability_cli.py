@@ -312,7 +312,7 @@ NUMBER_FIELDS = {
 # Spellings of a number (each valid in every field: a value in (0, 1) for the dead
 # band, small ones for the period); the expected value is Python's float() of it.
 SPELLINGS = {
-    "duration": ["1e1", "1E1", "1.0e1", "1.e+1", "+3.5", "2", ".5e1", "1.0e9"],
+    "duration": ["1e1", "1E1", "1.0e1", "1.e+1", "+3.5", "2", ".5e1", "1.0e2"],
     "initial_positions_deg": ["1e1", "1E1", "1.0e1", ".5", "-2", "+3.5", "-1.5e1"],
     "command.start": ["1e-3", "1E0", "1.0e0", ".5", "+3.5", "2"],
     "command.twist": ["1e-3", "1E3", "1.0e9", ".5", "-2", "+3.5"],
@@ -414,3 +414,66 @@ def test_bench_report_prints_figures_without_goals():
     assert "target" not in text
     assert "(40.00 x floor)" in text
     assert "0.32 (40.0 us / 125.0 us)" in text
+
+
+# --- more hostile places and values ---------------------------------------------------------
+
+def test_item08_a_device_or_fifo_is_never_replaced(tmp_path, capfd, monkeypatch):
+    """``--json /dev/null`` or a FIFO where log.csv goes: refused in one line, and the
+    special file is still there (it is not removed to make room)."""
+    import os
+    import stat
+    monkeypatch.setattr(bench, "measure", lambda **kw: pytest.fail("measured"))
+    line = _one_error_line(capfd, cli.main(["bench", "--json", "/dev/null"]))
+    assert "'/dev/null' exists and is not a regular file" in line, line
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / "log.csv")
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out)]))
+    assert "log.csv' exists and is not a regular file" in line, line
+    assert stat.S_ISFIFO(os.stat(out / "log.csv").st_mode)
+
+
+@pytest.mark.parametrize("args, pattern", [
+    (["--out", ""], "--out must name a folder, got ''"),
+    (["--out", "{tmp}/o", "--html", ""], "--html must name a file, got ''"),
+])
+def test_item08_empty_paths_are_refused(tmp_path, capfd, args, pattern):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC] + args))
+    assert pattern in line, line
+
+
+def test_item08_a_write_that_fails_is_one_line(tmp_path, capfd, monkeypatch):
+    """A full disk while writing (the rename fails with ENOSPC): one line naming the file,
+    exit 2, and no file of the run left."""
+    import errno
+    import os
+    from wristdrake import outputs
+
+    def full(src, dst):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(dst))
+
+    monkeypatch.setattr(outputs.os, "replace", full)
+    out = tmp_path / "out"
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out)]))
+    assert f"cannot write {str(out / 'log.csv')!r}: No space left on device" in line, line
+    assert sorted(p.name for p in out.iterdir()) == []
+
+
+def test_duration_of_more_steps_than_a_log_holds_is_refused():
+    """``duration: 1.0e9`` reads as a number now; 3.2e10 steps at 1/32 s are refused,
+    named, instead of filling the memory."""
+    with pytest.raises(scen.ScenarioError,
+                       match=r"duration 1000000000\.0 s is 3\.2e\+10 control steps .* at most "
+                             rf"{scen.MAX_STEPS}"):
+        scen.load_scenario(text="duration: 1.0e9\n")
+    # The longest soak (100 h at 1/32 s, 11.52e6 steps) is within the bound.
+    assert 100 * 3600 * 32 <= scen.MAX_STEPS
+
+
+def test_scenario_path_that_is_a_folder(tmp_path, capfd):
+    line = _one_error_line(capfd, cli.main(["simulate", str(tmp_path), "--out",
+                                            str(tmp_path / "out")]))
+    assert f"scenario file {str(tmp_path)!r} is a folder" in line, line

@@ -235,6 +235,10 @@ def main(argv=None):
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         print(f"wristdrake: error: {message}", file=sys.stderr)
         return 2
+    except OSError as e:  # a file that could not be written (disk full, permissions, ...)
+        where = f" {str(e.filename)!r}" if e.filename else ""
+        print(f"wristdrake: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("wristdrake: interrupted", file=sys.stderr)
         return 130

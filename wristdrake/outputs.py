@@ -36,6 +36,8 @@ def _first_existing(path):
 
 def _ensure_dir(path, option):
     """Create folder ``path`` (with parents) or raise :class:`OutputError` naming it."""
+    if not str(path).strip():
+        raise OutputError(f"{option} must name a folder, got {str(path)!r}")
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputError(f"{option} {str(path)!r} is an existing file, not a folder")
@@ -58,11 +60,19 @@ def _ensure_dir(path, option):
     return path
 
 
-def _remove(path, option):
-    """Remove the file ``path`` if it is there (a folder in its place is an error)."""
+def _check_replaceable(path, option):
+    """Refuse a ``path`` that exists and is not a regular file (a folder, a device, ...)."""
     path = Path(path)
-    if path.is_dir() and not path.is_symlink():
+    if path.is_dir():
         raise OutputError(f"{option}: {str(path)!r} is a folder where the command writes a file")
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{option}: {str(path)!r} exists and is not a regular file")
+
+
+def _remove(path, option):
+    """Remove the regular file ``path`` if it is there (anything else there is an error)."""
+    path = Path(path)
+    _check_replaceable(path, option)
     try:
         path.unlink(missing_ok=True)
     except OSError as e:
@@ -79,6 +89,8 @@ def check_output_file(path, *, option, remove=True):
         OutputError: ``path`` is a folder, is under a regular file, or its
             folder cannot be created or written.
     """
+    if not str(path).strip():
+        raise OutputError(f"{option} must name a file, got {str(path)!r}")
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{option} {str(path)!r} is a folder; name a file in it "
@@ -90,8 +102,7 @@ def check_output_file(path, *, option, remove=True):
         raise OutputError(f"{option} {str(path)!r} is under {str(base)!r}, which is a file, "
                           f"not a folder")
     _ensure_dir(path.parent, option)
-    if path.is_dir():
-        raise OutputError(f"{option} {str(path)!r} is a folder")
+    _check_replaceable(path, option)
     if remove:
         _remove(path, option)
     return path
@@ -165,9 +176,7 @@ class OutputFolder:
         self.files = tuple(files)
         self._written = []
         for name in self.files:
-            if (self.path / name).is_dir():
-                raise OutputError(f"{option}: {str(self.path / name)!r} is a folder where "
-                                  f"the command writes a file")
+            _check_replaceable(self.path / name, option)
         if clear:
             self.clear()
 

@@ -20,6 +20,8 @@ from wristdrake import controller as ctl
 from wristdrake.integrator import SCHEMES
 
 DEG = math.pi / 180.0
+# The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
+MAX_STEPS = 20_000_000
 
 
 class ScenarioError(ValueError):
@@ -146,6 +148,8 @@ def load_scenario(path=None, *, text=None):
     """
     if text is None:
         p = Path(path)
+        if p.is_dir():
+            raise ScenarioError(f"scenario file {str(path)!r} is a folder")
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
         try:
@@ -270,6 +274,11 @@ def check_scenario(s):
             s.duration < period * (1 - 1e-9)):
         raise ScenarioError(f"duration {s.duration!r} s is shorter than one control period "
                             f"(controller.period = {period!r} s)")
+    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
+            s.duration / period > MAX_STEPS):
+        raise ScenarioError(f"duration {s.duration!r} s is {s.duration / period:.3g} control "
+                            f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
+                            f"(the log is kept in memory)")
     if s.integrator not in SCHEMES:
         raise ScenarioError(f"integrator must be one of {', '.join(SCHEMES)}; got {s.integrator!r}")
     if not s.command:
