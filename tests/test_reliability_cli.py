@@ -7,8 +7,6 @@ model paths, --wait, --html, bench). Every failure is one line
 half-written.
 """
 
-import json
-import math
 import shutil
 import socket
 
@@ -477,3 +475,17 @@ def test_scenario_path_that_is_a_folder(tmp_path, capfd):
     line = _one_error_line(capfd, cli.main(["simulate", str(tmp_path), "--out",
                                             str(tmp_path / "out")]))
     assert f"scenario file {str(tmp_path)!r} is a folder" in line, line
+
+
+def test_item14_failed_run_leaves_no_replay_page(tmp_path, monkeypatch):
+    """With --html, a run whose analysis fails leaves neither the files nor the page."""
+    out = tmp_path / "out"
+    page = out / "run.html"
+
+    def broken(log):
+        raise RuntimeError("analysis failed")
+
+    monkeypatch.setattr(analysis, "analyze", broken)
+    with pytest.raises(RuntimeError, match="analysis failed"):
+        cli.main(["simulate", BASIC, "--out", str(out), "--html", str(page)])
+    assert sorted(p.name for p in out.iterdir()) == []

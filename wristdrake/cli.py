@@ -114,6 +114,8 @@ def run(args):
             out.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
     except BaseException:
         out.discard()
+        if html is not None:  # removed before the run: a page there now is this run's
+            html.unlink(missing_ok=True)
         raise
     name = scenario.name or Path(args.scenario).stem
     written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])

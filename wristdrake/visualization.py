@@ -22,7 +22,6 @@ it records the run into a Meshcat animation (the replay slider under
 """
 
 import math
-from pathlib import Path
 
 import numpy as np
 
