@@ -7,6 +7,7 @@ model paths, --wait, --html, bench). Every failure is one line
 half-written.
 """
 
+import re
 import shutil
 import socket
 
@@ -489,3 +490,27 @@ def test_item14_failed_run_leaves_no_replay_page(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="analysis failed"):
         cli.main(["simulate", BASIC, "--out", str(out), "--html", str(page)])
     assert sorted(p.name for p in out.iterdir()) == []
+
+
+BIG = "1" + "0" * 400  # an integer beyond a float's range (1e400)
+
+
+@pytest.mark.parametrize("text, pattern", [
+    (f"duration: {BIG}\n", r"^duration must be a finite number, got an integer of 1329 bits$"),
+    (f"controller: {{dead_band: {BIG}}}\n", r"^controller\.dead_band must be a finite number"),
+    (f"command: [{{start: {BIG}}}]\n", r"^command\[0\]\.start must be a finite number"),
+    (f"initial_positions_deg: [{BIG}, 0, 0, 0, 0, 0]\n",
+     r"^initial_positions_deg\[0\] must be a finite number, got an integer of 1329 bits$"),
+    (f"position_limits_deg: {{4: [-{BIG}, 10]}}\n",
+     r"^position_limits_deg\.4\[0\] must be a finite number"),
+    (f"position_limits_deg: {{{BIG}: [-10, 10]}}\n",
+     r"^position_limits_deg: joint an integer of 1329 bits is not a joint number 1-6$"),
+    ("duration: " + "9" * 5000 + "\n",
+     r"^scenario is not valid YAML at line 1: an integer of 5000 digits is too long$"),
+])
+def test_integers_beyond_a_float_are_refused_naming_the_field(text, pattern):
+    """1 followed by 400 zeros overflows float(): one line naming the field, never an
+    OverflowError (the bit count is 400 log2(10) = 1328.8, so 1329 bits)."""
+    with pytest.raises(scen.ScenarioError) as info:
+        scen.load_scenario(text=text)
+    assert re.search(pattern, str(info.value)), str(info.value)

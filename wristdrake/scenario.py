@@ -59,9 +59,14 @@ _ScenarioYamlLoader.add_implicit_resolver(
 
 def _construct_int(loader, node):
     text = loader.construct_scalar(node)
-    if text.startswith(("0o", "0x")):
-        return int(text, 0)
-    return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
+    try:
+        if text.startswith(("0o", "0x")):
+            return int(text, 0)
+        return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
+    except ValueError:  # beyond Python's limit on the digits of an int
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an integer of {len(text)} digits is too long",
+            node.start_mark) from None
 
 
 _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
@@ -202,8 +207,8 @@ def _check_shapes(raw):
                     raise ScenarioError(f"command[{i}] has unknown field {key!r}")
             if "twist" in seg:
                 _check_number_list(f"command[{i}].twist", seg["twist"], 6)
-            if "start" in seg and not _is_number(seg["start"]):
-                raise ScenarioError(f"command[{i}].start must be a number, got {seg['start']!r}")
+            if "start" in seg:
+                _check_scalar(f"command[{i}].start", seg["start"])
     c = raw.get("controller")
     if c is not None:
         if not isinstance(c, dict):
@@ -222,13 +227,13 @@ def _check_shapes(raw):
                 if not isinstance(value, bool):
                     raise ScenarioError(
                         f"controller.limit_aware must be true or false, got {value!r}")
-            elif key not in ("method", "rate_limits") and not _is_number(value):
-                raise ScenarioError(f"controller.{key} must be a number, got {value!r}")
+            elif key not in ("method", "rate_limits"):
+                _check_scalar(f"controller.{key}", value)
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
-        if key in raw and not _is_number(raw[key]):
-            raise ScenarioError(f"{key} must be a number, got {raw[key]!r}")
+        if key in raw:
+            _check_scalar(key, raw[key])
     for key in ("integrator", "model", "name"):
         if key in raw and not isinstance(raw[key], str):
             raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
@@ -243,7 +248,7 @@ def _check_shapes(raw):
                       and key.strip().isascii() else key)
             if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
                 raise ScenarioError(
-                    f"position_limits_deg: joint {key!r} is not a joint number 1-6")
+                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6")
             if number in joints:
                 raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
             _check_number_list(f"position_limits_deg.{number}", value, 2)
@@ -255,14 +260,34 @@ def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+def _too_large(x):
+    """An int beyond the range of a float (``float(x)`` would overflow)."""
+    return isinstance(x, int) and x.bit_length() > 1024
+
+
+def _show(x):
+    """``repr(x)``, or a short description of an int too long to print."""
+    if isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 128:
+        return f"an integer of {x.bit_length()} bits"
+    return repr(x)
+
+
+def _check_scalar(name, x):
+    """A number (not a bool, not text); nan and inf are left to the range checks."""
+    if not _is_number(x):
+        raise ScenarioError(f"{name} must be a number, got {x!r}")
+    if _too_large(x):
+        raise ScenarioError(f"{name} must be a finite number, got {_show(x)}")
+
+
 def _check_number_list(name, value, n):
     if not isinstance(value, list):
         raise ScenarioError(f"{name} must be a list of {n} numbers, got {value!r}")
     if len(value) != n:
         raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
     for i, x in enumerate(value):
-        if not _is_number(x) or not math.isfinite(x):
-            raise ScenarioError(f"{name}[{i}] must be a finite number, got {x!r}")
+        if not _is_number(x) or _too_large(x) or not math.isfinite(x):
+            raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
 
 
 def check_scenario(s):
