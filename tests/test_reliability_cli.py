@@ -514,3 +514,14 @@ def test_integers_beyond_a_float_are_refused_naming_the_field(text, pattern):
     with pytest.raises(scen.ScenarioError) as info:
         scen.load_scenario(text=text)
     assert re.search(pattern, str(info.value)), str(info.value)
+
+
+@pytest.mark.parametrize("dpi", ["0", "-5", "100000"])
+def test_reproduce_dpi_out_of_range(tmp_path, capfd, monkeypatch, dpi):
+    """An absurd --dpi is refused before any run (a figure at 1e5 dpi would not fit in
+    memory); the run is made to fail the test."""
+    from wristdrake import reproduce
+    monkeypatch.setattr(reproduce, "run_maneuvers", lambda *a, **k: pytest.fail("ran"))
+    line = _one_error_line(capfd, cli.main(["reproduce", "--out", str(tmp_path),
+                                            f"--dpi={dpi}"]))
+    assert f"--dpi must be positive and at most 600, got {dpi}" in line, line

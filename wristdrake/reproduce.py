@@ -537,6 +537,10 @@ def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
     return summary
 
 
+# The finest figure resolution reproduce draws (dots per inch).
+MAX_DPI = 600
+
+
 def add_arguments(parser):
     """Arguments of ``wristdrake reproduce``."""
     parser.add_argument("--out", required=True, help="output folder (created)")
@@ -548,8 +552,8 @@ def add_arguments(parser):
 
 def run(args):
     """``wristdrake reproduce``: exit status 0 when every result holds, else 1."""
-    if args.dpi <= 0:
-        raise ValueError(f"--dpi must be positive, got {args.dpi!r}")
+    if not 0 < args.dpi <= MAX_DPI:  # a 9 x 6 in figure at 1e5 dpi would be 5e11 pixels
+        raise ValueError(f"--dpi must be positive and at most {MAX_DPI}, got {args.dpi!r}")
     summary = reproduce(args.out, figures=not args.no_figures, dpi=args.dpi,
                         progress=not args.quiet)
     results = summary["results"]
