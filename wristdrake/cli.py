@@ -1,8 +1,10 @@
 """The ``wristdrake`` command line.
 
 Subcommands are modules of this package that provide ``add_arguments(parser)``
-and ``run(args) -> int``; ``simulate`` lives here. A bad scenario, model or
-argument prints one line ``wristdrake: error: ...`` and exits with status 2.
+and ``run(args) -> int``; ``simulate`` lives here. A bad scenario, model,
+argument or output place prints one line ``wristdrake: error: ...`` and exits
+with status 2; Ctrl-C exits with 130. Output folders and files go through
+:mod:`wristdrake.outputs` (checked up front, written atomically).
 """
 
 import argparse
