@@ -57,7 +57,7 @@ def resolve_scenario(arg):
     Raises:
         ValueError: neither (one line naming ``arg`` and listing the shipped names).
     """
-    if Path(arg).is_file():
+    if Path(arg).exists():  # a file, or a folder the loader names as such
         return arg
     try:
         return scenario_path(arg)

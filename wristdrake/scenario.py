@@ -7,10 +7,12 @@ coordinated wrist movement. A malformed or out-of-range file raises
 
 import dataclasses
 import math
+import os
+import re
 import typing
 from pathlib import Path
 
-import yaml  # noqa: F401  (pydrake.common.yaml uses PyYAML; imported for its errors)
+import yaml
 
 from pydrake.common.yaml import yaml_load_typed
 
@@ -18,10 +20,72 @@ from wristdrake import controller as ctl
 from wristdrake.integrator import SCHEMES
 
 DEG = math.pi / 180.0
+# The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
+MAX_STEPS = 20_000_000
 
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the field and the value."""
+
+
+class _ScenarioYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader reading numbers as YAML 1.2 (core schema) does.
+
+    YAML 1.1 (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings
+    (a float there needs a dot and a signed exponent), ``010`` as 8 and ``1:30``
+    as 90. Here ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are
+    floats, ``-2``, ``010`` (ten), ``0x1f`` and ``0o17`` ints; ``.inf`` and
+    ``.nan`` stay floats (refused by the range checks); ``nan``, ``inf``,
+    ``1:30``, ``1_000`` and ``abc`` are strings (refused where a number is due).
+    """
+
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_ScenarioYamlLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_ScenarioYamlLoader.add_implicit_resolver(
+    _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
+    list("-+0123456789"))
+_ScenarioYamlLoader.add_implicit_resolver(
+    _FLOAT_TAG,
+    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                  |[-+]?[0-9]+[eE][-+]?[0-9]+
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _construct_int(loader, node):
+    text = loader.construct_scalar(node)
+    try:
+        if text.startswith(("0o", "0x")):
+            return int(text, 0)
+        return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
+    except ValueError:  # beyond Python's limit on the digits of an int
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an integer of {len(text)} digits is too long",
+            node.start_mark) from None
+
+
+_ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
+
+
+def parse_yaml(text):
+    """The data of scenario text ``text`` (``{}`` for an empty or comment-only file).
+
+    Raises:
+        ScenarioError: the text is not valid YAML (the line named).
+    """
+    try:
+        raw = yaml.load(text, Loader=_ScenarioYamlLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(f"scenario is not valid YAML{where}: "
+                            f"{getattr(e, 'problem', None) or e}") from None
+    return {} if raw is None else raw
 
 
 @dataclasses.dataclass
@@ -117,33 +181,48 @@ class Scenario:
 def load_scenario(path=None, *, text=None):
     """Load and check a scenario from a YAML file (or from ``text``).
 
+    The file is read once (:func:`parse_yaml`: every decimal spelling of a
+    number is a number; an empty or comment-only file is ``{}``, every field
+    optional), its shape is checked, and the same data, normalised, is handed to
+    ``yaml_load_typed``, so both readings agree. A relative ``model:`` path is
+    taken from the scenario file's folder (from the working directory for
+    ``text``); ``package://`` URLs and absolute paths are kept.
+
     Raises:
         ScenarioError: naming the field that is missing, unknown, malformed or
             out of range.
     """
     if text is None:
         p = Path(path)
+        if p.is_dir():
+            raise ScenarioError(f"scenario file {str(path)!r} is a folder")
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        text = p.read_text()
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"scenario is not valid YAML{where}: "
-                            f"{getattr(e, 'problem', None) or e}") from None
-    if raw is None:
-        raw = {}
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(f"scenario file {str(path)!r} cannot be read: "
+                                f"{getattr(e, 'strerror', None) or e}") from None
+    raw = parse_yaml(text)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     _check_shapes(raw)
+    if path is not None and isinstance(raw.get("model"), str):
+        raw["model"] = _model_from(Path(path).parent, raw["model"])
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
+        normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
+        scenario = yaml_load_typed(schema=Scenario, data=normalised)
     except Exception as e:  # Drake's loader raises RuntimeError/ValueError/TypeError
         raise ScenarioError(f"scenario: {_first_line(e)}") from None
     check_scenario(scenario)
     return scenario
+
+
+def _model_from(folder, model):
+    """``model`` (a URL or a file path) with a relative path taken from ``folder``."""
+    if "://" in model or not model or os.path.isabs(os.path.expanduser(model)):
+        return os.path.expanduser(model) if "://" not in model else model
+    return os.path.normpath(os.path.join(os.path.abspath(folder), model))
 
 
 def _first_line(e):
@@ -169,8 +248,8 @@ def _check_shapes(raw):
                     raise ScenarioError(f"command[{i}] has unknown field {key!r}")
             if "twist" in seg:
                 _check_number_list(f"command[{i}].twist", seg["twist"], 6)
-            if "start" in seg and not _is_number(seg["start"]):
-                raise ScenarioError(f"command[{i}].start must be a number, got {seg['start']!r}")
+            if "start" in seg:
+                _check_scalar(f"command[{i}].start", seg["start"])
     c = raw.get("controller")
     if c is not None:
         if not isinstance(c, dict):
@@ -189,8 +268,8 @@ def _check_shapes(raw):
                 if not isinstance(value, bool):
                     raise ScenarioError(
                         f"controller.limit_aware must be true or false, got {value!r}")
-            elif key not in ("method", "rate_limits") and not _is_number(value):
-                raise ScenarioError(f"controller.{key} must be a number, got {value!r}")
+            elif key not in ("method", "rate_limits"):
+                _check_scalar(f"controller.{key}", value)
     a = raw.get("arm")
     if a is not None:
         if not isinstance(a, dict):
@@ -242,8 +321,8 @@ def _check_shapes(raw):
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
-        if key in raw and not _is_number(raw[key]):
-            raise ScenarioError(f"{key} must be a number, got {raw[key]!r}")
+        if key in raw:
+            _check_scalar(key, raw[key])
     for key in ("integrator", "model", "name"):
         if key in raw and not isinstance(raw[key], str):
             raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
@@ -251,15 +330,43 @@ def _check_shapes(raw):
     if limits is not None:
         if not isinstance(limits, dict):
             raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        joints = {}
         for key, value in limits.items():
-            if not (isinstance(key, int) and 1 <= key <= 6):
+            # A bool is an int in Python (true == 1): refuse it before the range test.
+            number = (int(key) if isinstance(key, str) and key.strip().isdecimal()
+                      and key.strip().isascii() else key)
+            if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
                 raise ScenarioError(
-                    f"position_limits_deg: joint {key!r} is not a joint number 1-6")
-            _check_number_list(f"position_limits_deg.{key}", value, 2)
+                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6")
+            if number in joints:
+                raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
+            _check_number_list(f"position_limits_deg.{number}", value, 2)
+            joints[number] = value
+        raw["position_limits_deg"] = joints
 
 
 def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _too_large(x):
+    """An int beyond the range of a float (``float(x)`` would overflow)."""
+    return isinstance(x, int) and x.bit_length() > 1024
+
+
+def _show(x):
+    """``repr(x)``, or a short description of an int too long to print."""
+    if isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 128:
+        return f"an integer of {x.bit_length()} bits"
+    return repr(x)
+
+
+def _check_scalar(name, x):
+    """A number (not a bool, not text); nan and inf are left to the range checks."""
+    if not _is_number(x):
+        raise ScenarioError(f"{name} must be a number, got {x!r}")
+    if _too_large(x):
+        raise ScenarioError(f"{name} must be a finite number, got {_show(x)}")
 
 
 def _check_number_list(name, value, n):
@@ -268,14 +375,24 @@ def _check_number_list(name, value, n):
     if len(value) != n:
         raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
     for i, x in enumerate(value):
-        if not _is_number(x) or not math.isfinite(x):
-            raise ScenarioError(f"{name}[{i}] must be a finite number, got {x!r}")
+        if not _is_number(x) or _too_large(x) or not math.isfinite(x):
+            raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
 
 
 def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
+    period = s.controller.period
+    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
+            s.duration < period * (1 - 1e-9)):
+        raise ScenarioError(f"duration {s.duration!r} s is shorter than one control period "
+                            f"(controller.period = {period!r} s)")
+    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
+            s.duration / period > MAX_STEPS):
+        raise ScenarioError(f"duration {s.duration!r} s is {s.duration / period:.3g} control "
+                            f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
+                            f"(the log is kept in memory)")
     if s.integrator not in SCHEMES:
         raise ScenarioError(f"integrator must be one of {', '.join(SCHEMES)}; got {s.integrator!r}")
     if not s.command:

@@ -22,13 +22,11 @@ it records the run into a Meshcat animation (the replay slider under
 """
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from wristdrake import analysis
@@ -238,12 +236,17 @@ def record_trail(meshcat, t, tips, modes=None):
 
 
 def write_html(meshcat, path):
-    """Write ``meshcat.StaticHtml()`` (scene and recording, offline) to ``path``."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
-    return path
+    """Write ``meshcat.StaticHtml()`` (scene and recording, offline) to ``path``.
+
+    The page is written under a temporary name and renamed when complete.
+
+    Raises:
+        ValueError (:class:`wristdrake.outputs.OutputError`): ``path`` is a folder,
+            is under a regular file, or cannot be written (named in the message).
+    """
+    from wristdrake import outputs
+    path = outputs.check_output_file(path, option="html")
+    return outputs.write_text(path, meshcat.StaticHtml())
 
 
 def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
@@ -286,15 +289,9 @@ def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
             overlay.update(t, tip, int(mode))
         return EventStatus.Succeeded()
 
-    simulator = Simulator(sim.diagram)
-    if realtime:
-        simulator.set_target_realtime_rate(realtime)
-    simulator.set_monitor(monitor)
     meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
-    simulator.Initialize()
-    simulator.AdvanceTo((n + 1) * h)
+    log = simulation.simulate(scenario, sim=sim, monitor=monitor, realtime=realtime)
     meshcat.StopRecording()
-    log = simulation.read_logs(sim, simulator.get_context(), n)
     record_trail(meshcat, log.t, log.tip, log.mode)
     meshcat.PublishRecording()
     if html is not None:
