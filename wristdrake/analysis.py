@@ -485,8 +485,43 @@ def out_of_reach(ideal, s, q_final, lower, upper, arm=kinematics.PAPER_ARM):
     return True
 
 
+def dynamic_metrics(q, qd, u, effort_limits):
+    """What a dynamic arm's servos did (a dict, JSON-ready).
+
+    Args:
+        q: the plant's measured angles (rad), (N, 6).
+        qd: the servo's desired angles (rad), (N, 6).
+        u: the joint torques applied (N m), (N, 6).
+        effort_limits: the actuators' effort limits (N m), six.
+
+    Returns:
+        ``max_tracking_error_rad`` (six: the largest |q - qd| per joint),
+        ``max_torque_ratio`` (six: the largest |u| / effort limit) and
+        ``torque_limit_steps`` (six: the samples at the limit, |u| >= (1 - 1e-9) limit).
+    """
+    q, qd, u = (np.asarray(a, dtype=float) for a in (q, qd, u))
+    limits = np.asarray(effort_limits, dtype=float)
+    ratio = np.abs(u) / limits
+    return {
+        "max_tracking_error_rad": [float(x) for x in np.max(np.abs(q - qd), axis=0)],
+        "max_torque_ratio": [float(x) for x in np.max(ratio, axis=0)],
+        "torque_limit_steps": [int(x) for x in np.sum(ratio >= 1.0 - 1e-9, axis=0)],
+    }
+
+
 def analyze(log):
-    """The metrics of a :class:`wristdrake.simulation.RunLog` (a dict, JSON-ready)."""
+    """The metrics of a :class:`wristdrake.simulation.RunLog` (a dict, JSON-ready).
+
+    For a dynamic arm's log the probe-tip analysis is of the measured arm, and
+    :func:`dynamic_metrics` is added.
+    """
+    metrics = _analyze_log(log)
+    if log.qd is not None:
+        metrics.update(dynamic_metrics(log.q, log.qd, log.u, log.effort_limits))
+    return metrics
+
+
+def _analyze_log(log):
     scenario = log.scenario
     return analyze_run(
         t=log.t, q=log.q, v=log.v, tip=log.tip, segments=scenario.command_segments(),

@@ -24,6 +24,9 @@ from wristdrake.systems import TwistSchedule
 
 LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
                "v6", "tip_x", "tip_y", "tip_z", "mode", "scale", "status", "fault")
+# Columns a dynamic run adds after LOG_COLUMNS: the servo's desired angles (rad) and
+# the joint torques applied (N m); q1..q6 are then the plant's measured angles.
+DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
 # Columns written as integers; logs written before status and fault existed end at scale.
 _INT_COLUMNS = ("mode", "status", "fault")
 
@@ -109,11 +112,16 @@ class RunLog:
         from wristdrake import outputs
         rows = self.table()
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
+        dynamic = self.qd is not None
+        extra = np.column_stack([self.qd, self.u]) if dynamic else np.zeros((len(rows), 0))
         with outputs.atomic_open(path) as f:
-            f.write(",".join(LOG_COLUMNS) + "\n")
-            for row, (status, fault) in zip(rows, ints):
+            f.write(",".join(LOG_COLUMNS + (DYNAMIC_COLUMNS if dynamic else ())) + "\n")
+            for row, (status, fault), more in zip(rows, ints, extra):
                 f.write(",".join(_fmt(x) for x in row[:16]))
-                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}\n")
+                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}")
+                if dynamic:
+                    f.write("," + ",".join(_fmt(x) for x in more))
+                f.write("\n")
 
     def mode_names(self):
         """The mode of each row as text."""
@@ -129,7 +137,8 @@ def read_csv(path):
 
     ``mode``, ``status`` and ``fault`` are integer arrays, the others float. A log
     written before the ``status`` and ``fault`` columns existed (ending at
-    ``scale``) reads without those keys.
+    ``scale``) reads without those keys; a dynamic run's log has
+    :data:`DYNAMIC_COLUMNS` too.
 
     Raises:
         ValueError: a header that is not :data:`LOG_COLUMNS` (or its older form
@@ -138,7 +147,7 @@ def read_csv(path):
     with open(path) as f:
         header = f.readline().strip().split(",")
     old = list(LOG_COLUMNS[:LOG_COLUMNS.index("scale") + 1])
-    if header not in (list(LOG_COLUMNS), old):
+    if header not in (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS)):
         raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header "
                          f"{','.join(header)!r}")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
