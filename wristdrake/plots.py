@@ -169,3 +169,25 @@ def fig6_dead_band_x(logs_by_eta):
     fig.suptitle("Fig. 6: probe tip x for five dead bands (ideally 0)", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def fig_dynamic_joint4(logs):
+    """Joint 4 on the dynamic arm: torque (N m) and tracking error q - q_d (deg) against
+    time, for the runs in ``logs`` ({label: RunLog}, the basic maneuver's methods)."""
+    styles = [RR_STYLE, COORD_STYLE, dict(color="tab:orange", linewidth=1.0),
+              dict(color="tab:purple", linewidth=1.0)]
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 6.0), sharex=True)
+    for (label, log), style in zip(logs.items(), styles):
+        style = dict(style, label=label)
+        axes[0].plot(log.t, log.u[:, 3], **style)
+        axes[1].plot(log.t, np.degrees(log.q[:, 3] - log.qd[:, 3]), **style)
+    limit = next(iter(logs.values())).effort_limits[3]
+    axes[0].set_ylabel(f"joint 4 torque (N m; limit {limit:g})")
+    axes[1].set_ylabel("joint 4 tracking error (deg)")
+    axes[1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("Basic maneuver on the dynamic arm: joint 4", fontsize=11)
+    fig.tight_layout()
+    return fig

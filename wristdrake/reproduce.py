@@ -70,6 +70,7 @@ FIGURES = {
     "fig7": "fig7_coordinated_joints.png",
     "fig8": "fig8_theta4_limit_resolved_rate.png",
     "fig9": "fig9_theta4_limit_coordinated.png",
+    "fig10": "fig10_dynamic_joint4.png",
 }
 FIGURE_CAPTIONS = {
     "fig3": "Fig. 3 (a-d): rate-limiting borderlines, eqs. 9-12.",
@@ -79,7 +80,63 @@ FIGURE_CAPTIONS = {
     "fig7": "Fig. 7: joint rates and angles, coordinated wrist movement.",
     "fig8": "Fig. 8: theta4-limit maneuver (|theta4| <= 135 deg), resolved rate.",
     "fig9": "Fig. 9: theta4-limit maneuver (|theta4| <= 135 deg), coordinated.",
+    "fig10": "Beyond the paper: the basic maneuver on the dynamic arm, joint 4 torque and "
+             "tracking error, both methods.",
 }
+
+# Beyond the paper: the basic maneuver on the dynamic arm (plant: dynamic, default
+# gains), both methods, reading the integrated (desired) or the measured angles.
+DYNAMIC_RUNS = {
+    "dynamic_resolved_rate": ("basic_resolved_rate", "desired"),
+    "dynamic_coordinated": ("basic_coordinated", "desired"),
+    "dynamic_resolved_rate_measured": ("basic_resolved_rate", "measured"),
+    "dynamic_coordinated_measured": ("basic_coordinated", "measured"),
+}
+
+
+def dynamic_scenarios():
+    """The scenarios of :data:`DYNAMIC_RUNS`, by name."""
+    out = {}
+    for name, (base, feedback) in DYNAMIC_RUNS.items():
+        s = examples_index.load_example(base)
+        s.name = f"{s.name}, dynamic arm, {feedback} feedback"
+        s.plant = scen.PlantScenario(type="dynamic", feedback=feedback)
+        scen.check_scenario(s)
+        out[name] = s
+    return out
+
+
+def run_dynamic(runs, progress=None):
+    """Simulate :func:`dynamic_scenarios` ({name: (log, metrics)}) and add, per run,
+    ``tip_vs_kinematic_m``: the largest distance of the measured tip from the tip of
+    the kinematic run of the same maneuver (in ``runs``)."""
+    out = {}
+    for name, s in dynamic_scenarios().items():
+        if progress is not None:
+            progress.step(f"run {name}")
+        log = simulation.simulate(s)
+        m = analysis.analyze(log)
+        kin = runs[DYNAMIC_RUNS[name][0]][0]
+        m["tip_vs_kinematic_m"] = float(np.max(np.linalg.norm(log.tip - kin.tip, axis=1)))
+        out[name] = (log, m)
+    return out
+
+
+def dynamic_table(dynamic):
+    """The Markdown table of the dynamic runs."""
+    lines = ["| Run | Lag (s) | Path deviation (mm) | Tip vs kinematic (mm) | "
+             "Tracking error j4 (deg) | Torque / limit j4 | Steps at limit (all joints) | "
+             "Rate reversals j4 / j6 | Completed |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, (_, m) in dynamic.items():
+        lag = "-" if m["lag_s"] is None else f"{m['lag_s']:.3f}"
+        lines.append(
+            f"| {name} | {lag} | {_mm(m['path_deviation_m']):.3f} | "
+            f"{_mm(m['tip_vs_kinematic_m']):.3f} | "
+            f"{math.degrees(m['max_tracking_error_rad'][3]):.3f} | "
+            f"{m['max_torque_ratio'][3]:.3f} | {sum(m['torque_limit_steps'])} | "
+            f"{m['rate_reversals'][3]} / {m['rate_reversals'][5]} | {m['completed']} |")
+    return "\n".join(lines)
 
 
 class Progress:
@@ -376,6 +433,11 @@ def make_figures(runs, out, *, dpi=90, progress=None):
     announce("fig9")
     save("fig9", plots.fig_joints(runs["theta4_limit_coordinated"][0],
                                   "theta4 limit, coordinated"))
+    if "dynamic_coordinated" in runs:
+        announce("fig10")
+        save("fig10", plots.fig_dynamic_joint4({
+            "resolved rate": runs["dynamic_resolved_rate"][0],
+            "coordinated": runs["dynamic_coordinated"][0]}))
     return paths
 
 
@@ -435,7 +497,16 @@ def write_report(out, rows, runs, figure_paths):
               "Basic maneuver: theta1-3 = 0, start at the singularity theta4-6 = 0, command "
               "wx = 0.5 rad/s for 8 s, rate limits 0.5 rad/s, period 1/32 s, AB2. Lag and "
               "path deviation are against the ideal motion (the command integrated exactly).",
-              "", runs_table(runs), ""]
+              "", runs_table({k: v for k, v in runs.items() if k not in DYNAMIC_RUNS}), ""]
+    dynamic = {k: runs[k] for k in DYNAMIC_RUNS if k in runs}
+    if dynamic:
+        parts += ["## Beyond the paper: the dynamic arm", "",
+                  "The basic maneuver with `plant: {type: dynamic}`: the paper's arm with the "
+                  "PUMA 560's inertias, motor inertias and effort limits (a documented "
+                  "stand-in, `models/arm.sdf`), gravity, PD servos with the default gains and "
+                  "gravity feed-forward, plant step 1 ms. Path deviation is the measured "
+                  "arm's; tip vs kinematic is the largest distance from the kinematic run's "
+                  "tip at the same time.", "", dynamic_table(dynamic), ""]
     if figure_paths:
         parts += ["## Figures", ""]
         for name in FIGURES:
@@ -488,11 +559,13 @@ def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
     folder = outputs.OutputFolder(out, OUTPUT_FILES, option="--out")
     out = folder.path
     try:
-        total = len(paper_scenarios()) + (len(FIGURES) if figures else 0) + 1
+        total = (len(paper_scenarios()) + len(DYNAMIC_RUNS) + (len(FIGURES) if figures else 0)
+                 + 1)
         bar = Progress(total, stream=stream, enabled=progress)
         runs = run_maneuvers(bar)
         bar.step("measure")
         rows = evaluate(runs)
+        runs.update(run_dynamic(runs, bar))
         paths = make_figures(runs, out, dpi=dpi, progress=bar) if figures else {}
         for path in paths.values():
             folder.mark_written(path.name)
