@@ -47,6 +47,17 @@ MANEUVERS = {
     "lost_axis": "compare/lost_axis.yaml",
 }
 
+# The maneuvers of each shipped arm: the paper's arm's set above, and for the
+# industrial arms their singular tilt, combined twist and joint-4 limit cases.
+ARM_MANEUVERS = {
+    "paper": MANEUVERS,
+    **{arm_name: {"singular_tilt": f"arms/{arm_name}_singular_tilt.yaml",
+                  "combined_twist": f"arms/{arm_name}_combined.yaml",
+                  "theta4_limit": f"arms/{arm_name}_theta4_limit.yaml"}
+       for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")},
+}
+PLANTS = ("kinematic", "dynamic")
+
 ROW_KEYS = ("controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
             "orientation_error_deg", "oscillations", "update_us")
 
@@ -56,16 +67,23 @@ def default_examples_dir():
     return examples_index.examples_dir()
 
 
-def load_maneuver(name, examples_dir=None):
-    """The :class:`~wristdrake.scenario.Scenario` of maneuver ``name``."""
-    if name not in MANEUVERS:
-        raise ValueError(f"unknown maneuver {name!r}; known: {', '.join(MANEUVERS)}")
+def load_maneuver(name, examples_dir=None, *, arm="paper", plant=None):
+    """The :class:`~wristdrake.scenario.Scenario` of maneuver ``name`` of ``arm``
+    (:data:`ARM_MANEUVERS`), on the ``plant`` type given (default: the scenario's)."""
+    maneuvers = ARM_MANEUVERS[arm]
+    if name not in maneuvers:
+        raise ValueError(f"unknown maneuver {name!r} for arm {arm!r}; known: "
+                         f"{', '.join(maneuvers)}")
     folder = Path(examples_dir) if examples_dir is not None else default_examples_dir()
-    path = folder / MANEUVERS[name]
+    path = folder / maneuvers[name]
     if not path.is_file():
         raise ValueError(f"maneuver {name!r}: scenario file {str(path)!r} does not exist "
                          f"(pass --examples DIR)")
-    return scen.load_scenario(path)
+    scenario = scen.load_scenario(path)
+    if plant is not None:
+        scenario.plant = scen.PlantScenario(type=plant)
+        scen.check_scenario(scenario)
+    return scenario
 
 
 def scenario_limits(scenario):
@@ -163,17 +181,22 @@ def row_of(controller, maneuver, metrics, times):
     }
 
 
-def compare(*, controllers=CONTROLLERS, maneuvers=tuple(MANEUVERS), examples_dir=None,
-            progress=None):
+def compare(*, controllers=CONTROLLERS, maneuvers=None, examples_dir=None,
+            progress=None, arm="paper", plant=None):
     """Run every pair; returns (rows, extras, basic logs by controller).
+
+    ``maneuvers`` are names of ``arm``'s set (:data:`ARM_MANEUVERS`; default: all);
+    ``plant`` ("kinematic" or "dynamic") overrides every scenario's plant type.
 
     ``extras`` maps (controller, maneuver) to the progress along the ideal
     motion and whether a joint limit stopped it; ``progress`` is called with a
     line of text per pair.
     """
+    if maneuvers is None:
+        maneuvers = tuple(ARM_MANEUVERS[arm])
     rows, extras, basic_logs = [], {}, {}
     for m in maneuvers:
-        scenario = load_maneuver(m, examples_dir)
+        scenario = load_maneuver(m, examples_dir, arm=arm, plant=plant)
         for c in controllers:
             log, metrics, times = run_pair(c, scenario)
             row = row_of(c, m, metrics, times)
@@ -210,7 +233,7 @@ def markdown(rows, extras):
     lines = ["# How the controllers compare", ""]
     lines += [
         "Every controller runs every maneuver in the same diagram (command, AB2 "
-        "integrator, 0.5 rad/s rate limits, joint limits, 1/32 s period). Columns:",
+        "integrator, the arm's rate and joint limits, 1/32 s period). Columns:",
         "",
         "- **completed**: the hand ends on the ideal path having reached its end, or "
         "as far along it as the joint limits allow (tip within 5 mm, orientation "
@@ -273,7 +296,8 @@ def plot_paths(logs, path):
     import matplotlib.pyplot as plt
 
     any_log = next(iter(logs.values()))
-    ideal = analysis.IdealMotion(any_log.scenario.command_segments(), any_log.q[0])
+    ideal = analysis.IdealMotion(any_log.scenario.command_segments(), any_log.q[0],
+                                 arm=any_log.kinematics)
     t = np.linspace(0.0, float(any_log.t[-1]), 1024)
     tip_i = ideal.tip(t)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.1, 1]})
@@ -335,8 +359,14 @@ def add_arguments(parser):
     parser.add_argument("--out", required=True, help="output folder (created)")
     parser.add_argument("--controllers", default=",".join(CONTROLLERS),
                         help=f"comma-separated subset of {','.join(CONTROLLERS)}")
-    parser.add_argument("--maneuvers", default=",".join(MANEUVERS),
-                        help=f"comma-separated subset of {','.join(MANEUVERS)}")
+    parser.add_argument("--arm", default="paper", choices=tuple(ARM_MANEUVERS),
+                        help="the shipped arm whose maneuvers to run (default: the paper's)")
+    parser.add_argument("--plant", default=None, choices=PLANTS,
+                        help="run every maneuver on this plant type (default: the "
+                             "scenario's, kinematic)")
+    parser.add_argument("--maneuvers", default=None,
+                        help="comma-separated subset of the arm's maneuvers (paper: "
+                             f"{','.join(MANEUVERS)})")
     parser.add_argument("--examples", default=None,
                         help="folder holding the scenario files (default: the shipped "
                              "wristdrake.examples)")
@@ -356,12 +386,14 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    maneuvers = _names(args.maneuvers, tuple(MANEUVERS), "maneuvers")
+    known = tuple(ARM_MANEUVERS[args.arm])
+    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
     folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")
     out = folder.path
     try:
         rows, extras, basic_logs = compare(
             controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
+            arm=args.arm, plant=args.plant,
             progress=None if args.quiet else (lambda s: print(s, flush=True)))
         folder.write_text("compare.json", json.dumps({"rows": rows}, indent=2) + "\n")
         folder.write_text("compare.md", markdown(rows, extras))

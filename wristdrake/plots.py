@@ -45,7 +45,7 @@ def save(fig, path, *, dpi=90):
 
 def ideal_tip(log):
     """The ideal probe tip (N, 3) at the log's times (m)."""
-    ideal = IdealMotion(log.scenario.command_segments(), log.q[0])
+    ideal = IdealMotion(log.scenario.command_segments(), log.q[0], arm=log.kinematics)
     return ideal.tip(log.t)
 
 
