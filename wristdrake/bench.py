@@ -77,8 +77,8 @@ def floor_diagram(period):
     return builder.Build()
 
 
-def _advance(diagram, t_end):
-    simulator = Simulator(diagram)
+def _advance(diagram, t_end, context=None):
+    simulator = Simulator(diagram, context) if context is not None else Simulator(diagram)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(t_end)
@@ -102,7 +102,7 @@ def time_simulation(scenario, repeats, controller="coordinated"):
         times = []
         system = compare.make_controller(controller, s, update_times=times)
         sim = simulation.make_simulation(s, controller=system)
-        walls.append(_advance(sim.diagram, n * h) / n)
+        walls.append(_advance(sim.diagram, n * h, sim.create_context()) / n)
         updates.extend(times)
     return statistics.median(walls), updates
 
@@ -186,6 +186,22 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["step_1khz_us"] = fast_step * 1e6
     out["rtf_1khz"] = fast.controller.period / fast_step
     out["floor_1khz_step_us"] = time_floor(fast, max(1, repeats // 2)) * 1e6
+    say("basic maneuver on the dynamic arm ...")
+    dynamic = copy.deepcopy(basic)
+    dynamic.plant = scen.PlantScenario(type="dynamic")
+    dyn_step, _ = time_simulation(dynamic, 1)
+    out["dynamic_step_us"] = dyn_step * 1e6
+    out["dynamic_step_ratio_to_kinematic"] = dyn_step / step
+    out["arms"] = {}
+    for arm_name in compare.ARM_MANEUVERS:
+        if arm_name == "paper":
+            continue
+        say(f"{arm_name} singular tilt ...")
+        tilt = compare.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
+        wall, times = time_simulation(tilt, max(1, repeats // 2))
+        out["arms"][arm_name] = {"update_us": float(np.median(times)) * 1e6,
+                                 "step_us": wall * 1e6,
+                                 "step_ratio_to_floor": wall * 1e6 / out["floor_step_us"]}
     say("bare calls: solve_step and DoDifferentialInverseKinematics ...")
     ours, theirs = time_bare_calls(basic)
     out["solve_step_us"] = ours * 1e6
@@ -217,7 +233,12 @@ def report(m):
         f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us)",
         f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
         f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
+        f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us per control "
+        f"step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the kinematic step)",
     ]
+    for name, a in m.get("arms", {}).items():
+        lines.append(f"{name + ' singular tilt:':<40}update {a['update_us']:.1f} us, step "
+                     f"{a['step_us']:.1f} us ({a['step_ratio_to_floor']:.2f} x floor)")
     return "\n".join(lines)
 
 

@@ -239,7 +239,7 @@ def markdown(rows, extras):
         "as far along it as the joint limits allow (tip within 5 mm, orientation "
         "within 2 deg); **progress**: the fraction of the ideal motion's duration "
         "reached (below 1 for a completed run when a joint limit ends the motion "
-        "early, as joint 5's 95 deg limit does in most maneuvers here).",
+        "early, as joint 5's limit does in most maneuvers here).",
         "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
         "(none when the hand never moves).",
         "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
