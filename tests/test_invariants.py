@@ -130,7 +130,7 @@ def _check(trace, config):
     report = mut.check_invariants(
         trace, rate_limits=config.rate_limits, lower=config.position_lower,
         upper=config.position_upper, period=config.period,
-        coordination_band=config.coordination_band)
+        coordination_band=config.coordination_band, limit_aware=config.limit_aware)
     assert report["violations"] == []
     # Steer the search toward the worst cases seen so far.
     target(report["max_direction_error_rad"] * 1e9, label="direction error (nrad)")

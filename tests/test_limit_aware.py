@@ -150,10 +150,11 @@ def test_limit_scale_at_far_from_and_near_a_limit():
 
 
 def test_limit_scale_with_ab2_history():
-    """AB2: the step is h (1.5 G u - 0.5 v_prev); both with and without the history
-    (the integrator drops it at a clamp) must fit. 0.1 rad from the limit, u = 0.5,
-    v_prev = -0.5 (moving away last step): 0.1 (0.75 G + 0.25) <= 0.025 => G = 0;
-    without history 0.075 G <= 0.025 => G = 1/3; the smaller wins."""
+    """AB2: the step is h (1.5 G u - 0.5 v_prev), with the history exactly as the
+    integrator holds it (solve_step clears it for a joint stopped on a limit).
+    0.1 rad from the limit, u = 0.5, v_prev = -0.5 (moving away last step):
+    0.1 (0.75 G + 0.25) <= 0.025 => G = 0; v_prev = +0.5: 0.1 (0.75 G - 0.25) <=
+    0.025 => G = 2/3."""
     p = _params("ab2")
     q = np.array([0, 0, 0, 0.9, 0, 0])
     u = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
@@ -161,15 +162,17 @@ def test_limit_scale_with_ab2_history():
     away = mut.StepMemory(clean_rates=prev, pending=np.zeros(6), started=True)
     assert mut.limit_scale(q, u, np.zeros(6), away, p) == 0.0
     toward = mut.StepMemory(clean_rates=-prev, pending=np.zeros(6), started=True)
-    # With v_prev = +0.5: 0.1 (0.75 G - 0.25) <= 0.025 => G <= 2/3; without: 1/3.
-    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(1 / 3, rel=1e-12)
+    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(2 / 3, rel=1e-12)
 
 
 def test_solve_step_applies_the_factor_to_all_six_rates():
     """solve_step with the option: the same rates as without, times one factor G_L,
-    the scale output multiplied by it and STATUS_LIMIT_SLOWED set."""
+    the scale output multiplied by it and STATUS_LIMIT_SLOWED set. (Without the
+    option the controller would stop joint 4 on its limit this step, so the rates
+    to compare with are those of limits too far away to matter.)"""
     p = _params()
-    off = mut.StepParameters(**{**p.__dict__, "limit_aware": False})
+    off = mut.StepParameters(**{**p.__dict__, "limit_aware": False,
+                                "lower": (-10.0,) * 6, "upper": (10.0,) * 6})
     q = np.array([0.2, 0.3, 0.5, -0.995, 0.4, -0.1])  # joint 4 moves toward -1 rad
     twist = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.03])
     a = mut.solve_step(q, twist, off, mut.StepMemory())

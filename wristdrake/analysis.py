@@ -445,9 +445,11 @@ SINGULAR_WRIST = 1e-3
 def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins):
     """True when the resolved-rate continuation of ``twist`` at ``q`` drives a joint that is
     within ``margins`` (rad, per joint) of a limit outward."""
+    # The equations' own rates: no position limits, so the controller stops no joint.
     p = rr.StepParameters(
         method="resolved_rate", dead_band=1e-5, coordination_band=1e-6,
-        rate_limits=(1e9,) * 6, lower=tuple(lower), upper=tuple(upper), period=1.0)
+        rate_limits=(1e9,) * 6, lower=(-math.inf,) * 6, upper=(math.inf,) * 6,
+        period=1.0)
     rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates
     if not np.any(rates):
         return False

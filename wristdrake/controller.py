@@ -27,9 +27,11 @@ class ControllerConfig:
         dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
         coordination_band: delta5 of eq. 14 (in radians; 0.01 deg by default).
         rate_limits: M_i for joints 1-6 (in rad/s, positive).
-        position_lower: joint lower limits (in radians), used to choose the
-            coordinated movement's target.
-        position_upper: joint upper limits (in radians).
+        position_lower: joint lower limits (in radians, finite, within
+            +-:data:`~wristdrake.resolved_rate.MAX_ABS_LIMIT` = 100 rad): the
+            controller never commands a joint past them and uses them to choose
+            the coordinated movement's target.
+        position_upper: joint upper limits (in radians, same bounds).
         period: control period (in seconds, positive).
         integrator: "ab2" or "euler": the scheme that integrates the rates
             downstream, so the coordinated movement lands on its target without
@@ -75,6 +77,12 @@ class ControllerConfig:
                 raise ValueError(f"rate_limits[{i}] must be positive, got {m!r}")
         lower = _check_six("position_lower", self.position_lower)
         upper = _check_six("position_upper", self.position_upper)
+        for name, values in (("position_lower", lower), ("position_upper", upper)):
+            for i, v in enumerate(values):
+                if not abs(v) <= rr.MAX_ABS_LIMIT:
+                    raise ValueError(
+                        f"{name}[{i}] must be finite and within +-{rr.MAX_ABS_LIMIT:g} rad, "
+                        f"got {v!r}")
         for i in range(6):
             if not lower[i] < upper[i]:
                 raise ValueError(
@@ -217,14 +225,18 @@ class WristRateController(RateControllerSystem):
     both and computes the rates with :func:`wristdrake.resolved_rate.solve_step`;
     the outputs are discrete state, held until the next update:
 
-    - ``joint_rates`` (6, rad/s), never above ``rate_limits``;
+    - ``joint_rates`` (6, rad/s), never above ``rate_limits``, and never
+      carrying a joint past its position limit within the next period, as the
+      integrator named by ``integrator`` moves it ("euler" for any that holds
+      the rate, e.g. Drake's ``Integrator`` or a velocity-servoed plant);
     - ``mode``: 0 resolved rate, 1 coordinated wrist movement (hand held still);
     - ``scale``: the factor G applied to the command (1 unscaled; 0 while the
       coordinated movement holds the hand, or on a fault);
     - ``status``: bit flags of :mod:`wristdrake.resolved_rate` (dead band,
-      arm damping, AB2 settling, blocked, hold);
-    - ``fault``: 0, or a code when an input had a NaN or infinity (the rates are
-      then zero for that step; the next good input recovers).
+      arm damping, AB2 settling, blocked, hold, limit slowed, at limit);
+    - ``fault``: 0, or a code when an input had a NaN or infinity, or a joint
+      position beyond +-1000 rad (the rates are then zero for that step; the
+      next good input recovers).
 
     Build it from a :class:`ControllerConfig` or keyword arguments of one.
     """

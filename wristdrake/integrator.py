@@ -6,6 +6,8 @@ import numpy as np
 
 from pydrake.systems.framework import LeafSystem
 
+from wristdrake.resolved_rate import MAX_ABS_LIMIT
+
 SCHEMES = ("ab2", "euler")
 
 
@@ -26,8 +28,12 @@ def integrate_step(q, rates, history, started, period, scheme, lower, upper):
 
     A joint whose rate is exactly zero is held and its history cleared, so a
     released command never makes the predictor drift the joint back. A joint that
-    would pass a limit is clamped at it and its history cleared: its motion stops.
-    Non-finite rates hold every joint.
+    would reach or pass a limit is clamped at it and its history cleared: its
+    motion stops. So a joint ends a step on a limit exactly when its history was
+    cleared, which the controller, seeing q, can tell
+    (:func:`wristdrake.resolved_rate.solve_step` keeps the same books). The
+    controller already stops every joint at its limit itself; the clamp is the
+    second guard. Non-finite rates hold every joint.
     """
     q = np.asarray(q, dtype=float)
     rates = np.asarray(rates, dtype=float)
@@ -42,8 +48,8 @@ def integrate_step(q, rates, history, started, period, scheme, lower, upper):
     q_new = q + step
     new_history = rates.copy()
     new_history[held] = 0.0
-    over = q_new > upper
-    under = q_new < lower
+    over = q_new >= upper
+    under = q_new <= lower
     q_new[over] = np.asarray(upper)[over]
     q_new[under] = np.asarray(lower)[under]
     new_history[over | under] = 0.0
@@ -70,8 +76,8 @@ class JointRateIntegrator(LeafSystem):
     Args:
         period: step h (in seconds), the controller's period.
         scheme: "ab2" (the paper's predictor; first step Euler) or "euler".
-        lower: position lower limits (in radians, six).
-        upper: position upper limits (in radians, six).
+        lower: position lower limits (in radians, six, finite, within +-100 rad).
+        upper: position upper limits (in radians, six, finite, within +-100 rad).
         initial_positions: q_0 (in radians, six); must lie within the limits.
     """
 
@@ -84,6 +90,10 @@ class JointRateIntegrator(LeafSystem):
         self._lower = _six("lower", lower)
         self._upper = _six("upper", upper)
         q0 = _six("initial_positions", initial_positions)
+        for name, values in (("lower", self._lower), ("upper", self._upper)):
+            if np.any(np.abs(values) > MAX_ABS_LIMIT):
+                raise ValueError(f"{name} limits must lie within +-{MAX_ABS_LIMIT:g} rad, "
+                                 f"got {values.tolist()!r}")
         for i in range(6):
             if not self._lower[i] < self._upper[i]:
                 raise ValueError(f"joint {i + 1}: lower limit {float(self._lower[i])!r} must "

@@ -39,6 +39,7 @@ STATUS_SETTLING = 4  # AB2 history cancellation after/before a coordinated move
 STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
 STATUS_HOLD = 16  # zero command: every joint held
 STATUS_LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
+STATUS_AT_LIMIT = 64  # a joint's rate was cut so that it stops at (or short of) its limit
 STATUS_NAMES = {
     STATUS_DEAD_BAND: "dead_band",
     STATUS_ARM_DAMPED: "arm_damped",
@@ -46,6 +47,7 @@ STATUS_NAMES = {
     STATUS_BLOCKED: "blocked",
     STATUS_HOLD: "hold",
     STATUS_LIMIT_SLOWED: "limit_slowed",
+    STATUS_AT_LIMIT: "at_limit",
 }
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
@@ -53,12 +55,22 @@ FAULT_NONE = 0
 FAULT_TWIST_NOT_FINITE = 1
 FAULT_POSITIONS_NOT_FINITE = 2
 FAULT_RATES_NOT_FINITE = 3
+FAULT_POSITIONS_OUT_OF_RANGE = 4
 FAULT_NAMES = {
     FAULT_NONE: "none",
     FAULT_TWIST_NOT_FINITE: "commanded_twist has a NaN or infinite component",
     FAULT_POSITIONS_NOT_FINITE: "joint_positions has a NaN or infinite component",
     FAULT_RATES_NOT_FINITE: "the rates could not be computed as finite numbers",
+    FAULT_POSITIONS_OUT_OF_RANGE: "joint_positions has a component beyond +-1000 rad",
 }
+
+# Joint position limits must lie within +-MAX_ABS_LIMIT (rad, about 16 turns): beyond
+# it an angle has lost the precision a control step needs, and the coordinated
+# movement's search over the candidates theta6* + k pi stays short (at most 64).
+MAX_ABS_LIMIT = 100.0
+# A joint position beyond +-MAX_ABS_POSITION (rad) is no measurement of a joint that
+# the limits above bound: the step faults (FAULT_POSITIONS_OUT_OF_RANGE) and holds.
+MAX_ABS_POSITION = 1000.0
 
 # Below this |(w456_x, w456_y)| (rad/s) a command has no tilt part to align with.
 TILT_TOLERANCE = 1e-9
@@ -66,6 +78,13 @@ TILT_TOLERANCE = 1e-9
 ALIGN_TOLERANCE = 1e-9
 # AB2 cancellation terms below this (rad/s) are dropped.
 TAIL_CUTOFF = 1e-12
+# The elbow filter counts as changing the command when it changes the wrist-centre
+# velocity by more than this fraction of the command's own size (relative).
+ARM_DAMPED_TOLERANCE = 1e-12
+# Eq. 6 also applies where |sin theta5| < WRIST_RELATIVE_FLOOR |numerator| / |w456|:
+# closer to the singularity the rounding of eq. 5 (2.2e-16 |theta4_dot|) exceeds
+# 2.2e-16 / WRIST_RELATIVE_FLOOR = 2.2e-10 of the hand's rotation, whatever eta is.
+WRIST_RELATIVE_FLOOR = 1e-6
 # limit_aware: a joint moving toward a limit covers at most this fraction of its
 # remaining distance in one step, so it slows geometrically and never reaches it.
 LIMIT_STEP_FRACTION = 0.25
@@ -81,15 +100,25 @@ def wrist_rates(w456, theta5, theta6, dead_band):
 
     Returns:
         (rates of joints 4, 5, 6 in rad/s, True when eq. 6 changed theta4_dot).
+
+    The band is relative as well as absolute: eq. 6 uses
+    eta' = max(eta, :data:`WRIST_RELATIVE_FLOOR` |numerator| / |w456|), so a tiny
+    eta (say 1e-12) never lets the cancellation in eq. 5 spoil the direction
+    unreported (eta' <= max(eta, 1e-6)).
     """
     wx, wy, wz = w456
     s6, c6 = math.sin(theta6), math.cos(theta6)
     s5, c5 = math.sin(theta5), math.cos(theta5)
     theta5_dot = wx * s6 + wy * c6  # eq. 3
     numerator = -wx * c6 + wy * s6
-    banded = abs(s5) < dead_band
+    band = dead_band
+    if numerator != 0.0:
+        peak = max(abs(wx), abs(wy), abs(wz))  # |w456| without overflow or underflow
+        size = peak * math.sqrt((wx / peak) ** 2 + (wy / peak) ** 2 + (wz / peak) ** 2)
+        band = max(band, WRIST_RELATIVE_FLOOR * (abs(numerator) / size))
+    banded = abs(s5) < band
     if banded:
-        s5 = dead_band * (1.0 if s5 >= 0.0 else -1.0)  # eq. 6, sgn(0) = +1
+        s5 = band * (1.0 if s5 >= 0.0 else -1.0)  # eq. 6, sgn(0) = +1
     theta4_dot = numerator / s5  # eq. 4
     theta6_dot = wz - theta4_dot * c5  # eq. 5
     return np.array([theta4_dot, theta5_dot, theta6_dot]), bool(banded and numerator != 0.0)
@@ -104,6 +133,10 @@ def arm_rates(v_B, q, threshold, max_damping):
     Well-conditioned directions are exact; a lost direction (s_i = 0, e.g. along
     the straight arm at theta3 = 0) gets no motion at all instead of a blow-up,
     and a nearly lost one is attenuated smoothly.
+
+    The filter counts as changing the command when it changes the wrist-centre
+    velocity J u by more than :data:`ARM_DAMPED_TOLERANCE` of |v_B| (relative, so
+    a command of 1e-16 m/s is judged as one of 1 m/s).
 
     Returns:
         (rates of joints 1-3 in rad/s, True when the filter changed anything).
@@ -120,13 +153,16 @@ def arm_rates(v_B, q, threshold, max_damping):
         return np.linalg.solve(J, v_B), False
     U, S, Vt = np.linalg.svd(J)
     coeff = U.T @ v_B
+    size = float(np.max(np.abs(coeff)))  # |v_B| to a factor sqrt(3), never underflows
     gains = np.empty(3)
     damped = False
     for i, s in enumerate(S):
         if s < threshold:
             lam2 = (1.0 - (s / threshold) ** 2) * max_damping ** 2
             gains[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
-            damped = damped or abs(coeff[i]) > 1e-15
+            # J u differs from v_B along U_i by (1 - s_i g_i) coeff_i.
+            lost = (1.0 - s * gains[i]) * (abs(coeff[i]) / size) if size > 0.0 else 0.0
+            damped = damped or lost > ARM_DAMPED_TOLERANCE
         else:
             gains[i] = 1.0 / s
     return Vt.T @ (gains * coeff), bool(damped)
@@ -139,18 +175,29 @@ def scale_to_limits(rates, limits):
     rate is scaled by the same factor and the hand keeps the commanded direction.
     A limit of zero (no head room) stops the motion (G = 0).
 
+    The rates are divided by |rate_k| before they are multiplied by limit_k, so
+    that a G below the normal floats (a command of 1e303 against limits of 1e-6)
+    loses no precision, and the result is clipped to the limits: max |rate_i| /
+    limit_i <= 1 holds exactly, not to a rounding.
+
     Returns:
         (scaled rates, G).
     """
     rates = np.asarray(rates, dtype=float)
-    G = 1.0
-    for r, m in zip(rates, limits):
-        if abs(r) > m:
-            G = min(G, m / abs(r))
-    return rates * G, G
+    limits = np.asarray(limits, dtype=float)
+    G, k = 1.0, None
+    for i, (r, m) in enumerate(zip(rates, limits)):
+        if abs(r) > m and m / abs(r) < G:
+            G, k = m / abs(r), i
+    if k is None:
+        return rates.copy(), G
+    if limits[k] == 0.0:
+        return np.zeros_like(rates), 0.0
+    scaled = (rates / abs(rates[k])) * limits[k]
+    return np.clip(scaled, -limits, limits), G
 
 
-def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper):
+def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper, margin=0.0):
     """The coordinated wrist movement's target for joint 6, or None if none fits.
 
     Joint 5's axis in hand axes is (sin theta6, cos theta6, 0); it lies along the
@@ -159,11 +206,15 @@ def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper):
     theta6, which keeps theta4 + theta6 and so the hand still at theta5 = 0. Among
     the candidates whose theta4 and theta6 stay inside the limits, and whose joint-5
     direction is open, the least |d| wins; a tie goes to joint 5 moving positive.
+    With ``margin`` > 0 (``limit_aware``) a candidate must leave theta4 and theta6
+    more than ``margin`` inside their limits: the landing never reaches a limit.
 
     Args:
         theta4, theta5, theta6: wrist angles (rad).
         w_tilt: (wx, wy) of the wrist's share of the command, hand axes (rad/s).
         lower, upper: joint position limits, six each (rad).
+        margin: how far inside the limits the target must stay (rad); 0 allows
+            a target on a limit (the paper's hard stop).
 
     Returns:
         (theta6 target in rad, +1 or -1 for joint 5's direction) or None.
@@ -171,12 +222,15 @@ def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper):
     phi = math.atan2(w_tilt[0], w_tilt[1])
     k_lo = math.ceil((lower[5] - phi) / math.pi - 1e-12)
     k_hi = math.floor((upper[5] - phi) / math.pi + 1e-12)
+    slack = -margin if margin > 0.0 else 1e-12
     best = None
     for k in range(k_lo, k_hi + 1):
         target = phi + k * math.pi
+        if target < lower[5] - slack or target > upper[5] + slack:
+            continue
         d = target - theta6
         theta4_new = theta4 - d
-        if theta4_new < lower[3] - 1e-12 or theta4_new > upper[3] + 1e-12:
+        if theta4_new < lower[3] - slack or theta4_new > upper[3] + slack:
             continue
         direction = 1 if k % 2 == 0 else -1
         if direction > 0 and theta5 >= upper[4]:
@@ -245,6 +299,12 @@ class StepMemory:
             cancellation terms are taken out (rad/s, six).
         pending: AB2 history to cancel at the next step (rad/s, six).
         started: False before the first step (the integrator's first step is Euler).
+            Every step sets it, a held or faulted one too, as the integrator's
+            started flag is set by every step it makes.
+
+    ``clean_rates + pending`` is the rate sent last step: the history the
+    integrator holds, except for a joint that now sits at a limit, whose history
+    the integrator cleared (it stopped there); :func:`solve_step` clears it too.
     """
 
     clean_rates: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
@@ -300,10 +360,23 @@ def solve_step(q, twist, p, memory):
        aligned: joints 4 and 6 at their maximum common rate, equal and opposite,
        every other joint still, the last step sized to land on the target.
     5. Otherwise all six rates scaled together to the limits (eq. 13).
+    6. Position limits, whoever integrates the rates: the step predicts every
+       joint's displacement exactly as the integrator named by ``p.integrator``
+       will make it (:func:`predicted_displacement`). With ``p.limit_aware``,
+       :func:`limit_scale` slows all six rates together so that no joint reaches
+       a limit. Then (either way) a joint whose displacement would still carry
+       it past its limit gets the rate that stops it exactly on the limit (zero
+       once it is there; with ``limit_aware`` a quarter of the way to it), the
+       other joints keep theirs, and status ``at_limit`` says the direction is
+       lost (the paper's hard stop, made by the controller). The coordinated
+       movement moves joints 4 and 6 together or not at all: its target lies
+       within both joints' limits (strictly inside with ``limit_aware``).
     With integrator "ab2", a decaying term (1/3 of the previous one each step)
     cancels the predictor's memory of the rates on entering and leaving the
     coordinated move, so the joints move exactly as the step intends.
-    With ``p.limit_aware``, step 5 is followed by :func:`limit_scale`.
+
+    Joint positions beyond +-:data:`MAX_ABS_POSITION` fault
+    (:data:`FAULT_POSITIONS_OUT_OF_RANGE`) like non-finite ones.
 
     A finite command so large that the rates overflow (say 1e308) is solved
     again divided by its largest component (every equation is linear in the
@@ -333,8 +406,18 @@ def _solve_step(q, twist, p, memory):
         return _held(FAULT_TWIST_NOT_FINITE, memory, 0)
     if not np.isfinite(q).all():
         return _held(FAULT_POSITIONS_NOT_FINITE, memory, 0)
+    if np.any(np.abs(q) > MAX_ABS_POSITION):
+        return _held(FAULT_POSITIONS_OUT_OF_RANGE, memory, 0)
     if not twist.any():
         return _held(FAULT_NONE, memory, STATUS_HOLD)
+    lower = np.asarray(p.lower, dtype=float)
+    upper = np.asarray(p.upper, dtype=float)
+    at_limit = (q >= upper) | (q <= lower)
+    if at_limit.any():
+        # The integrator cleared the history of every joint it left on a limit.
+        memory = StepMemory(clean_rates=np.where(at_limit, 0.0, memory.clean_rates),
+                            pending=np.where(at_limit, 0.0, memory.pending),
+                            started=memory.started)
 
     status = 0
     w_c, v_H = twist[:3], twist[3:]
@@ -358,12 +441,20 @@ def _solve_step(q, twist, p, memory):
     tilt = math.hypot(w456[0], w456[1])
     if (p.method == "coordinated" and abs(theta5) < p.coordination_band
             and tilt > TILT_TOLERANCE):
-        found = coordination_target(theta4, theta5, theta6, w456[:2], p.lower, p.upper)
+        margin = ALIGN_TOLERANCE if p.limit_aware else 0.0
+        found = coordination_target(theta4, theta5, theta6, w456[:2], p.lower, p.upper,
+                                    margin=margin)
         if found is None:
             return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
         target, _ = found
         d = target - theta6
         if abs(d) > ALIGN_TOLERANCE:
+            # Joints 4 and 6 move together or not at all: neither may pass a limit.
+            d_max = min(upper[5] - theta6, theta4 - lower[3])
+            d_min = max(lower[5] - theta6, theta4 - upper[3])
+            d = min(max(d, d_min), d_max) if d_min <= d_max else 0.0
+            if d == 0.0:
+                return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
             return _coordinated(d, memory, tail, limits, h, ab2, status)
 
     u[3:], banded = wrist_rates(w456, theta5, theta6, p.dead_band)
@@ -377,19 +468,92 @@ def _solve_step(q, twist, p, memory):
             u = u * G_limit
             G *= G_limit
             status |= STATUS_LIMIT_SLOWED
-    rates = u + tail
+    u, stopped = _stop_at_limits(q, u, tail, memory, p)
+    if stopped:
+        status |= STATUS_AT_LIMIT
+    rates = np.clip(u + tail, -limits, limits)
     if tail.any():
         status |= STATUS_SETTLING
     new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
 
 
+def predicted_displacement(rate, history, p, started):
+    """The displacement (rad) the integrator makes with ``rate`` over one period.
+
+    The rule of :func:`wristdrake.integrator.integrate_step` before its hard stop:
+    a rate of exactly zero holds the joint; otherwise AB2, h (1.5 rate - 0.5
+    history), once started with ``p.integrator`` "ab2", else Euler, h rate (also
+    what any integrator that holds the rate over the period makes).
+
+    Args:
+        rate: the rate sent (rad/s).
+        history: the rate the integrator remembers from the previous step (rad/s).
+        p: :class:`StepParameters`.
+        started: whether the integrator has made a step already.
+    """
+    if rate == 0.0:
+        return 0.0
+    if p.integrator == "ab2" and started:
+        return p.period * (1.5 * rate - 0.5 * history)
+    return p.period * rate
+
+
+def _stop_at_limits(q, u, tail, memory, p):
+    """Cut the rate of every joint that this step would carry past a position limit.
+
+    Such a joint gets the rate whose displacement ends exactly on its limit
+    (nothing further once it is there); with ``p.limit_aware`` a quarter of the
+    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
+    other joints keep their rates.
+
+    Returns:
+        (rates ``u`` with those joints' rates replaced, True when one was cut).
+    """
+    lower = np.asarray(p.lower, dtype=float)
+    upper = np.asarray(p.upper, dtype=float)
+    limits = np.asarray(p.rate_limits, dtype=float)
+    history = memory.clean_rates + memory.pending
+    u = u.copy()
+    stopped = False
+    for i in range(6):
+        rate = u[i] + tail[i]
+        step = predicted_displacement(rate, history[i], p, memory.started)
+        room_up = max(upper[i] - q[i], 0.0)
+        room_down = max(q[i] - lower[i], 0.0)
+        if p.limit_aware:
+            # limit_scale keeps every step within a quarter of the room; only a
+            # step that would reach the limit (a rate limit_scale cannot scale,
+            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
+            if step >= room_up and step > 0.0:
+                allowed = LIMIT_STEP_FRACTION * room_up
+            elif step <= -room_down and step < 0.0:
+                allowed = -LIMIT_STEP_FRACTION * room_down
+            else:
+                continue
+        elif step > room_up:
+            allowed = room_up
+        elif step < -room_down:
+            allowed = -room_down
+        else:
+            continue
+        stopped = True
+        if allowed == 0.0 and (history[i] == 0.0 or not memory.started
+                               or p.integrator != "ab2"):
+            new_rate = 0.0  # held: the integrator does not move it at all
+        else:
+            new_rate = _rate_for_step(allowed, history[i], p.period,
+                                      p.integrator == "ab2", memory.started)
+        u[i] = float(np.clip(new_rate, -limits[i], limits[i])) - tail[i]
+    return u, stopped
+
+
 def limit_scale(q, u, tail, memory, p):
     """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
 
     Every joint's next displacement, as the integrator will make it with rates
-    ``G_L u + tail`` (AB2 with the previous rates from ``memory``, and also
-    without them, since the integrator drops the history of a joint it clamped),
+    ``G_L u + tail`` (AB2 with the previous rates from ``memory``, which
+    :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
     must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
     limit it moves toward. The largest G_L that satisfies every joint scales all
     six rates together, so the hand keeps the commanded direction and slows down;
@@ -416,23 +580,28 @@ def limit_scale(q, u, tail, memory, p):
             continue
         if (u[i] > 0.0 and q[i] >= upper[i]) or (u[i] < 0.0 and q[i] <= lower[i]):
             return 0.0
-        previous = [memory.clean_rates[i] + memory.pending[i], 0.0]
-        for prev in previous:
-            if p.integrator == "ab2" and memory.started:
-                a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * prev)
-            else:
-                a, b = h * u[i], h * tail[i]
-            # displacement a G + b within [-room_down, room_up]
-            if a > 0.0:
-                G = min(G, (room_up[i] - b) / a)
-            else:
-                G = min(G, (room_down[i] + b) / -a)
+        prev = memory.clean_rates[i] + memory.pending[i]
+        if p.integrator == "ab2" and memory.started:
+            a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * prev)
+        else:
+            a, b = h * u[i], h * tail[i]
+        # displacement a G + b within [-room_down, room_up]
+        if a == 0.0:
+            continue  # u underflowed in h u: the step cannot carry it anywhere
+        if a > 0.0:
+            G = min(G, (room_up[i] - b) / a)
+        else:
+            G = min(G, (room_down[i] + b) / -a)
     return float(min(max(G, 0.0), 1.0))
 
 
 def _held(fault, memory, status, mode=MODE_RESOLVED_RATE):
-    """Zero rates: every joint held (the integrator clears a held joint's history)."""
-    new_memory = StepMemory(started=memory.started)
+    """Zero rates: every joint held (the integrator clears a held joint's history).
+
+    The integrator still makes its step (holding every joint), so its started
+    flag is set afterwards, and so is the memory's.
+    """
+    new_memory = StepMemory(started=True)
     return StepResult(np.zeros(6), mode, 0.0 if status != STATUS_HOLD else 1.0,
                       status, fault, new_memory)
 
@@ -460,10 +629,15 @@ def _coordinated(d, memory, tail, limits, h, ab2, status):
     u = np.zeros(6)
     u[3], u[5] = -u6, u6
     rates = u + tail
-    if np.any(tail):
+    if entering and np.any(tail):
         status |= STATUS_SETTLING
-    if landing and ab2:
-        # Next step starts from a clean history: cancel this one's rates.
+    if ab2:
+        # The next step starts from a clean history, whether it lands, goes on or
+        # leaves the movement: this one's rates are cancelled (a third each step).
+        # In the movement that changes nothing (rates M with the last third
+        # cancelled move h M, as M with AB2's memory does); leaving it without a
+        # landing, the counter-rotation's memory can no longer turn the hand
+        # (it would when the next step holds joint 4 and not joint 6).
         new_memory = StepMemory(clean_rates=np.zeros(6), pending=rates.copy(),
                                 started=True)
     else:

@@ -15,9 +15,11 @@ Exit status 0 when every invariant held, 1 otherwise.
 Invariants (``check_invariants``):
 
 - no joint rate exceeds its limit: max |v_i| / M_i <= 1 + :data:`RATE_TOLERANCE`;
-- no joint angle leaves its limits;
+- no joint angle leaves its limits; with ``limit_aware`` (``check_invariants(...,
+  limit_aware=True)``) no joint that is off its limits at step k is on one at
+  step k + 1 (a joint may start on a limit);
 - direction: on every step in resolved-rate mode with no fault and none of the
-  status bits dead_band, arm_damped, settling, the achieved hand twist
+  status bits dead_band, arm_damped, settling, at_limit, the achieved hand twist
   J(q_k) v_k is parallel to the commanded twist at t_k: the angle between
   the two 6-vectors, angular parts multiplied by the probe length (0.188 m) so
   both halves are in m/s, is at most :data:`DIRECTION_TOLERANCE_RAD` (a zero
@@ -27,6 +29,18 @@ Invariants (``check_invariants``):
   (L the probe length: what a counter-rotation of joints 4 and 6 can do to the
   tip with joint 5 held), which within the band |theta5| < delta5 is at most
   L sin(delta5) 2 M4 h per step (1.0e-6 m with the paper's numbers);
+- hand orientation in the coordinated movement: on the same steps the hand turns
+  (the angle of R_BH(q_k)^T R_BH(q_k+1)) by at most 2 |sin(theta5 / 2)| |d theta4|
+  + 1e-12 rad (joints 4 and 6 turning by -d and +d about axes 2 |sin(theta5 / 2)|
+  apart), at most 2 sin(delta5 / 2) 2 M4 h within the band: zero at theta5 = 0;
+- hand orientation on the first step after a coordinated one (the landing, whose
+  AB2 bookkeeping the next step inherits), unless arm_damped or at_limit is set:
+  the hand turns by at most 1.5 h G_k |w_k| (the command's angular part as
+  scaled, moved by AB2's 1.5 h or Euler's h; twice that with dead_band, as eq. 6
+  changes only the tilt part, by at most |w_k|) plus
+  2 |sin(theta5 / 2)| 2 M6 h (what an equal-and-opposite rest of the coordinated
+  movement can do) plus (sum |d q_i|)^2 / 2 (the second-order rest of composing
+  the joints' rotations) + 1e-12 rad;
 - faults: a step whose command has a NaN or infinity reports fault 1, zero
   rates, and the arm does not move; the next finite command clears the fault;
 - nothing is NaN or infinite (positions, rates, scale, probe tip).
@@ -50,7 +64,13 @@ DIRECTION_TOLERANCE_RAD = 1e-7
 # Absolute slack of the coordinated-movement tip bound (m): rounding.
 TIP_SLACK_M = 1e-12
 # Status bits under which the paper's method deliberately changes the direction.
-DIRECTION_EXEMPT = rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING
+DIRECTION_EXEMPT = (rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING
+                    | rr.STATUS_AT_LIMIT)
+# Status bits under which the step after a coordinated landing may turn the hand
+# other than as commanded.
+TURN_EXEMPT = rr.STATUS_ARM_DAMPED | rr.STATUS_AT_LIMIT
+# Absolute slack of the hand-orientation bounds (rad): rounding.
+TURN_SLACK_RAD = 1e-12
 # Angular parts of twists are multiplied by this length (m) to compare them with
 # linear parts.
 DIRECTION_METRIC_LENGTH = kinematics.PROBE_LENGTH
@@ -177,14 +197,26 @@ def direction_angle(J, v, twist):
     if peak == 0.0:
         return 0.0 if not np.any(a) else math.pi
     b = w * (twist / peak)  # normalized first: a command of 1e300 has a norm too
-    na, nb = np.linalg.norm(a), np.linalg.norm(b)
-    if na == 0.0:
+    peak_a = np.max(np.abs(a))
+    if peak_a == 0.0:
         return 0.0
-    a, b = a / na, b / nb
+    a = a / peak_a  # and so is J v: a twist of 1e-160 has a norm (no underflow)
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
     return 2.0 * math.atan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
 
 
-def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_band):
+def rotation_angle(R_a, R_b):
+    """The angle (rad) of the rotation R_a^T R_b, accurate near zero.
+
+    From |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2) (no arccos of a number near 1,
+    which would lose the half of the digits below 1e-8 rad).
+    """
+    x = float(np.linalg.norm(np.asarray(R_a) - np.asarray(R_b))) / (2.0 * math.sqrt(2.0))
+    return 2.0 * math.asin(min(1.0, x))
+
+
+def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_band,
+                     limit_aware=False):
     """Check every invariant of the module docstring over ``trace``.
 
     Returns:
@@ -193,7 +225,13 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
         ``min_limit_margin_rad``, ``steps_at_limit``, ``direction_steps`` (steps
         the direction invariant applied to), ``max_direction_error_rad``,
         ``coordinated_steps``, ``max_coordinated_tip_step_m``,
-        ``tip_step_bound_m``, ``fault_steps``, ``limit_slowed_steps``.
+        ``tip_step_bound_m``, ``max_coordinated_turn_rad``, ``turn_bound_rad``,
+        ``landing_steps`` (first steps after a coordinated one, checked),
+        ``max_landing_turn_excess_rad`` (turn minus its bound, at most 0),
+        ``fault_steps``, ``limit_slowed_steps``, ``at_limit_steps``.
+
+    Args:
+        limit_aware: also check that no joint reaches a limit it was off.
     """
     M = np.asarray(rate_limits, dtype=float)
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
@@ -219,13 +257,27 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
     margin = np.minimum(q - lower, upper - q)
     for k in np.flatnonzero(np.any(margin < 0.0, axis=1)):
         fail(f"step {k}: q = {q[k].tolist()!r} outside the limits")
+    if limit_aware and len(q) > 1:
+        reached = (margin[1:] <= 0.0) & (margin[:-1] > 0.0)
+        for k in np.flatnonzero(np.any(reached, axis=1)):
+            fail(f"step {k + 1}: joint {int(np.argmax(reached[k])) + 1} reached its limit "
+                 f"with limit_aware")
 
     max_dir, n_dir = 0.0, 0
     max_tip, n_coord = 0.0, 0
     tip_bound = (kinematics.PROBE_LENGTH * math.sin(coordination_band)
                  * 2.0 * M[3] * period + TIP_SLACK_M)
+    turn_bound = 2.0 * math.sin(coordination_band / 2.0) * 2.0 * M[3] * period + TURN_SLACK_RAD
+    max_turn, n_landing, max_excess = 0.0, 0, -math.inf
     fault_steps = 0
     last = len(trace.t) - 1
+    R = [None] * len(trace.t)
+
+    def hand(k):
+        if R[k] is None:
+            R[k] = kinematics.hand_rotation(q[k])
+        return R[k]
+
     for k in range(len(trace.t)):
         twist = trace.twist[k]
         fault, mode, status = int(trace.fault[k]), int(trace.mode[k]), int(trace.status[k])
@@ -258,6 +310,29 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
             if step > min(bound, tip_bound) + 1e-15:
                 fail(f"step {k}: probe tip moved {step!r} m in the coordinated movement "
                      f"(bound {min(bound, tip_bound)!r})")
+            turn = rotation_angle(hand(k), hand(k + 1))
+            max_turn = max(max_turn, turn)
+            bound = 2.0 * abs(math.sin(q[k, 4] / 2.0)) * abs(dq[3]) + TURN_SLACK_RAD
+            if turn > min(bound, turn_bound):
+                fail(f"step {k}: the hand turned {turn!r} rad in the coordinated movement "
+                     f"(bound {min(bound, turn_bound)!r})")
+        if (mode == rr.MODE_RESOLVED_RATE and 0 < k < last and not status & TURN_EXEMPT
+                and int(trace.mode[k - 1]) == rr.MODE_COORDINATED):
+            n_landing += 1
+            dq = q[k + 1] - q[k]
+            w = twist[:3] * trace.scale[k]
+            # Eq. 6 changes only the tilt part of the hand's rotation, by at most
+            # |w_tilt| <= |w|: the hand then turns at most twice as fast.
+            banded = 2.0 if status & rr.STATUS_DEAD_BAND else 1.0
+            s5 = max(abs(math.sin(q[k, 4] / 2.0)), abs(math.sin(q[k + 1, 4] / 2.0)))
+            bound = (1.5 * period * banded * float(np.linalg.norm(w))
+                     + 2.0 * s5 * 2.0 * M[5] * period
+                     + 0.5 * float(np.sum(np.abs(dq))) ** 2 + TURN_SLACK_RAD)
+            turn = rotation_angle(hand(k), hand(k + 1))
+            max_excess = max(max_excess, turn - bound)
+            if turn > bound:
+                fail(f"step {k}: the hand turned {turn!r} rad on the step after the "
+                     f"coordinated movement (bound {bound!r})")
     return {
         "steps": int(len(trace.t)),
         "violations": violations,
@@ -270,8 +345,13 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
         "coordinated_steps": n_coord,
         "max_coordinated_tip_step_m": max_tip,
         "tip_step_bound_m": tip_bound,
+        "max_coordinated_turn_rad": max_turn,
+        "turn_bound_rad": turn_bound,
+        "landing_steps": n_landing,
+        "max_landing_turn_excess_rad": max_excess if n_landing else 0.0,
         "fault_steps": fault_steps,
         "limit_slowed_steps": int(np.sum(trace.status.astype(int) & rr.STATUS_LIMIT_SLOWED != 0)),
+        "at_limit_steps": int(np.sum(trace.status.astype(int) & rr.STATUS_AT_LIMIT != 0)),
     }
 
 
@@ -309,7 +389,8 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False):
     wall = time.perf_counter() - start
     report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
                               upper=upper, period=config.period,
-                              coordination_band=config.coordination_band)
+                              coordination_band=config.coordination_band,
+                              limit_aware=limit_aware)
     report["segments"] = len(segments)
     return report, wall
 
@@ -352,8 +433,13 @@ def run(args):
                   f"{r['max_direction_error_rad']:.2e} rad; coordinated "
                   f"{r['coordinated_steps']} steps, max tip step "
                   f"{r['max_coordinated_tip_step_m']:.2e} m (bound "
-                  f"{r['tip_step_bound_m']:.2e}); faulted commands {r['fault_steps']} steps; "
-                  f"limit-slowed {r['limit_slowed_steps']} steps")
+                  f"{r['tip_step_bound_m']:.2e}), max hand turn "
+                  f"{r['max_coordinated_turn_rad']:.2e} rad (bound "
+                  f"{r['turn_bound_rad']:.2e}); after a landing {r['landing_steps']} steps, "
+                  f"turn - bound at most {r['max_landing_turn_excess_rad']:.2e} rad; "
+                  f"faulted commands {r['fault_steps']} steps; "
+                  f"limit-slowed {r['limit_slowed_steps']} steps; "
+                  f"at a limit (status) {r['at_limit_steps']} steps")
             for line in r["violations"]:
                 print(f"  VIOLATION {line}")
     print("all invariants held" if ok else "INVARIANTS VIOLATED")
