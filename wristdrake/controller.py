@@ -38,12 +38,12 @@ class ControllerConfig:
             overshoot ("euler" also fits any integrator that holds the rate).
         arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
         arm_max_damping: the filter's damping at a zero singular value (in m/rad).
-        limit_aware: besides the hard stop at the joint-angle limits, never
-            command a joint outward at its limit and slow the whole resolved-rate
-            command uniformly as a joint approaches its limit, so the hand keeps
-            the commanded direction and stops rather than moving wrongly
-            (:func:`wristdrake.resolved_rate.limit_scale`). Off by default (the
-            paper's behaviour).
+        limit_aware: instead of the hard stop at the joint-angle limits (a
+            joint stops on its limit, the others go on, status ``at_limit``),
+            slow the whole command uniformly as a joint approaches its limit, so
+            the hand keeps the commanded direction and stops before any joint
+            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
+            default (the paper's behaviour).
     """
 
     method: str = "coordinated"

@@ -9,6 +9,8 @@ axes (angular first, as Drake orders a SpatialVelocity).
 - :func:`scale_to_limits`: steps 1-3 of the paper (eq. 13), uniform scaling.
 - :func:`coordination_target`: the least rotation of joints 4 and 6 (equal and
   opposite) that lays joint 5's axis along the commanded rotation, within limits.
+- :func:`limit_scale`, :func:`predicted_displacement`: the position limits, with
+  each joint's next displacement predicted as the integrator will make it.
 - :func:`solve_step`: one control update combining them (what the LeafSystem calls).
 
 Worked example (paper, basic maneuver, first step): at the singular zero pose a
@@ -262,8 +264,9 @@ class StepParameters:
         arm_singular_threshold: elbow-singularity filter threshold (m/rad).
         arm_max_damping: the filter's damping at a zero singular value (m/rad).
         limit_aware: slow the whole resolved-rate command uniformly near a
-            joint-angle limit (see :func:`limit_scale`); False is the paper's
-            hard stop only.
+            joint-angle limit (see :func:`limit_scale`) so that no joint reaches
+            one; False is the paper's hard stop only (made by the controller:
+            a joint stops on its limit, the others go on).
     """
 
     method: str
