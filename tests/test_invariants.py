@@ -106,16 +106,38 @@ def twists(draw, limits):
     return t
 
 
+# Every shipped arm (issue "any spherical-wrist arm"): its model, hand frame and the
+# kinematics fitted from its plant. Limits and rates are drawn as for the paper's arm.
+ARM_MODELS = {
+    "paper": ("package://wristdrake/arm.sdf", None),
+    "abb_irb2400": ("package://wristdrake/abb_irb2400.urdf", "tool0"),
+    "kuka_kr6r900sixx": ("package://wristdrake/kuka_kr6r900sixx.urdf", "tool0"),
+}
+_FITTED = {}
+
+
+def arm_kinematics(name):
+    """The fitted :class:`wristdrake.kinematics.ArmKinematics` of shipped arm ``name``."""
+    if name not in _FITTED:
+        from wristdrake import arm
+        url, hand = ARM_MODELS[name]
+        plant, handles = arm.make_arm_plant(url=url, spec=arm.ArmSpec(hand_frame=hand))
+        _FITTED[name] = arm.fit_arm_kinematics(plant, handles)
+    return _FITTED[name]
+
+
 @st.composite
 def runs(draw, max_segments=6):
-    """(parameters, q_0, segments [(start s, twist)], duration s)."""
-    p = draw(parameters())
+    """(parameters, q_0, segments [(start s, twist)], duration s); parameters["arm"]
+    names the shipped arm."""
+    p = dict(draw(parameters()))
+    p["arm"] = draw(st.sampled_from(sorted(ARM_MODELS)))
     q0 = draw(initial_positions(p))
     segments, t = [], 0.0
     for _ in range(draw(st.integers(1, max_segments))):
         segments.append((t, draw(twists(p["rate_limits"]))))
         t += draw(st.floats(0.05, 2.0))
-    return p, q0, segments, t
+    return p, q0, segments, max(t, p["period"])  # at least one control period
 
 
 def _config(p):
@@ -123,14 +145,16 @@ def _config(p):
         method=p["method"], dead_band=p["dead_band"],
         coordination_band=p["coordination_band"], rate_limits=tuple(p["rate_limits"]),
         position_lower=tuple(p["lower"]), position_upper=tuple(p["upper"]),
-        period=p["period"], integrator=p["integrator"], limit_aware=p["limit_aware"])
+        period=p["period"], integrator=p["integrator"], limit_aware=p["limit_aware"],
+        arm=arm_kinematics(p.get("arm", "paper")))
 
 
 def _check(trace, config):
     report = mut.check_invariants(
         trace, rate_limits=config.rate_limits, lower=config.position_lower,
         upper=config.position_upper, period=config.period,
-        coordination_band=config.coordination_band)
+        coordination_band=config.coordination_band, limit_aware=config.limit_aware,
+        arm=config.arm)
     assert report["violations"] == []
     # Steer the search toward the worst cases seen so far.
     target(report["max_direction_error_rad"] * 1e9, label="direction error (nrad)")
@@ -150,8 +174,10 @@ def test_invariants_of_the_plain_functions(run):
 
 
 def _scenario(p, q0, duration):
+    url, hand = ARM_MODELS[p.get("arm", "paper")]
     s = scen.Scenario(duration=duration, integrator=p["integrator"],
-                      initial_positions_deg=[x / DEG for x in q0])
+                      initial_positions_deg=[x / DEG for x in q0], model=url,
+                      arm=scen.ArmScenario(hand_frame=hand))
     s.controller = scen.ControllerScenario(
         method=p["method"], dead_band=p["dead_band"],
         coordination_band_deg=p["coordination_band"] / DEG,

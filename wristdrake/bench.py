@@ -233,9 +233,11 @@ def report(m):
         f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us)",
         f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
         f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
-        f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us per control "
-        f"step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the kinematic step)",
     ]
+    if "dynamic_step_us" in m:
+        lines.append(f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us "
+                     f"per control step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the "
+                     f"kinematic step)")
     for name, a in m.get("arms", {}).items():
         lines.append(f"{name + ' singular tilt:':<40}update {a['update_us']:.1f} us, step "
                      f"{a['step_us']:.1f} us ({a['step_ratio_to_floor']:.2f} x floor)")
