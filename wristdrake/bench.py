@@ -19,6 +19,9 @@ Measured in one run, on one machine, without visualization:
 - ``solve_step_us``, ``diffik_call_us``: our
   :func:`~wristdrake.resolved_rate.solve_step` and Drake's
   ``DoDifferentialInverseKinematics`` called directly, outside any diagram.
+- ``analysis_scaling``: wall time (s) of :func:`wristdrake.analysis.analyze` on a
+  60 s and a 600 s run of :func:`varied_maneuver`, and their ratio (target: at most
+  15 for ten times the samples, i.e. near-linear).
 
 Each figure is the median over ``--repeats`` runs (the diagram is built
 outside the timed part; each timed part is ``Simulator.AdvanceTo``).
@@ -153,6 +156,75 @@ def time_bare_calls(scenario):
     return ours, theirs
 
 
+# A varied maneuver: rotations about X6, Y6, Z6 and a diagonal, each undone by the
+# next segment, with a linear velocity cycling over the six hand-axis directions (a
+# period of six segments against the rotations' eight), so the path does not repeat
+# for 24 segments.
+VARIED_ROTATIONS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1),
+                    (0.7, 0.7, 0), (-0.7, -0.7, 0))
+VARIED_TRANSLATIONS = ((1, 0, 0), (0, 1, 0), (-1, 0, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+
+
+def varied_maneuver(duration, *, segment=3.0, angular=0.15, linear=0.02):
+    """A long coordinated run with a new command every ``segment`` s.
+
+    Args:
+        duration: the run's duration (s).
+        segment: how long each command lasts (s).
+        angular: the rotation rate of each command (rad/s).
+        linear: the wrist centre's speed of each command (m/s).
+
+    Returns:
+        A :class:`wristdrake.scenario.Scenario` starting at
+        [0, 30, 60, 0, 30, 0] deg (away from every singularity and limit; the
+        600 s run stays within 60 deg of it).
+    """
+    command = []
+    for i in range(max(int(duration // segment), 1)):
+        w = [angular * x for x in VARIED_ROTATIONS[i % len(VARIED_ROTATIONS)]]
+        v = [linear * x for x in VARIED_TRANSLATIONS[i % len(VARIED_TRANSLATIONS)]]
+        command.append({"start": i * segment, "twist": w + v})
+    text = json.dumps({"name": f"varied maneuver, {duration:g} s", "duration": float(duration),
+                       "initial_positions_deg": [0, 30, 60, 0, 30, 0], "command": command,
+                       "controller": {"method": "coordinated"}})
+    return scen.load_scenario(text=text)  # JSON is YAML
+
+
+def time_analysis_scaling(repeats, durations=(60.0, 600.0)):
+    """Wall time (s) of :func:`wristdrake.analysis.analyze` on :func:`varied_maneuver` runs.
+
+    Args:
+        repeats: timed analyses per run (the median is reported).
+        durations: the two runs' durations (s).
+
+    Returns:
+        A dict: ``durations_s``, ``samples``, ``analyze_s`` (one per duration) and
+        ``ratio`` (the last time over the first).
+    """
+    from wristdrake import analysis
+
+    times, samples = [], []
+    for d in durations:
+        log = simulation.simulate(varied_maneuver(d))
+        walls = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            analysis.analyze(log)
+            walls.append(time.perf_counter() - start)
+        times.append(statistics.median(walls))
+        samples.append(len(log.t))
+    return {"durations_s": list(durations), "samples": samples, "analyze_s": times,
+            "ratio": times[-1] / times[0]}
+
+
+def report_analysis_scaling(m):
+    """The ``analysis_scaling`` figure as text."""
+    a = m["analysis_scaling"]
+    (d0, d1), (t0, t1) = a["durations_s"], a["analyze_s"]
+    return (f"analysis of a varied run:               {d0:g} s in {t0:.2f} s, {d1:g} s in "
+            f"{t1:.2f} s ({a['ratio']:.1f} x for {d1 / d0:g} x the samples; target <= 15 x)")
+
+
 def measure(*, repeats=5, examples_dir=None, progress=None):
     """Every figure of the benchmark (a dict; times in us)."""
     say = progress or (lambda s: None)
@@ -192,6 +264,8 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     ours, theirs = time_bare_calls(basic)
     out["solve_step_us"] = ours * 1e6
     out["diffik_call_us"] = theirs * 1e6
+    say("analysis of a 60 s and a 600 s varied run ...")
+    out["analysis_scaling"] = time_analysis_scaling(max(1, min(repeats, 3)))
     return out
 
 
@@ -240,6 +314,7 @@ def run(args):
     m = measure(repeats=args.repeats, examples_dir=args.examples,
                 progress=lambda s: print(s, file=sys.stderr, flush=True))
     print(report(m))
+    print(report_analysis_scaling(m))
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
