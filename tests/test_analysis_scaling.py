@@ -216,9 +216,16 @@ def recorded_metrics():
 def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
     # The pinned numbers come from the brute-force searches (module docstring); the
     # near-linear searches find the same nearest points and the same lag.
+    # Every figure to 1e-12 relative, except the lag: its golden-section search ends
+    # with a bracket of period / 2 x 0.618^40 (6.8e-11 s at 1/32 s), inside which the
+    # cost is flat to rounding, so a last-bit change of the cost may move the result
+    # by up to that bracket.
     m = recorded_metrics[name]
+    lag_accuracy = load_runs()[name]["period"] / 2 * mut.GOLDEN ** 40
     for key, expected in PINNED[name].items():
-        if isinstance(expected, float):
+        if key == "lag_s" and expected is not None:
+            np.testing.assert_allclose(m[key], expected, rtol=1e-12, atol=lag_accuracy)
+        elif isinstance(expected, float):
             np.testing.assert_allclose(m[key], expected, rtol=1e-12, atol=0.0, err_msg=key)
         else:
             assert m[key] == expected, key

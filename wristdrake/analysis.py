@@ -147,6 +147,14 @@ class IdealMotion:
             if i + 1 < len(self._starts):
                 dR, dp = twist_exp(self._twists[i], self._starts[i + 1] - start)
                 R, p = R @ dR, p + R @ dp
+        # Per segment, as stacked arrays: its start pose, twist, |w| and [w], [w]^2.
+        self._starts_array = np.array(self._starts)
+        self._R0 = np.array([R0 for R0, _ in self._poses])
+        self._p0 = np.array([p0 for _, p0 in self._poses])
+        self._v = np.array([t[3:] for t in self._twists])
+        self._speed = np.array([float(np.linalg.norm(t[:3])) for t in self._twists])
+        self._W = np.array([_skew(t[:3]) for t in self._twists])
+        self._W2 = self._W @ self._W
 
     def end_time(self, duration):
         """When the ideal motion stops: the last zero-twist segment's start, else ``duration``."""
@@ -173,15 +181,31 @@ class IdealMotion:
         """Arrays (N, 3, 3) and (N, 3) at ``times`` (s); before 0 the initial pose."""
         times = np.maximum(np.asarray(times, dtype=float).reshape(-1), 0.0)
         seg = np.searchsorted(self._starts, times, side="right") - 1
-        Rs = np.empty((len(times), 3, 3))
+        # Every time at once (no pass per segment): twist_exp_many with each time's
+        # segment gathered.
+        tau = times - self._starts_array[seg]
+        theta = self._speed[seg] * tau
+        with np.errstate(divide="ignore", invalid="ignore"):
+            small = theta < 1e-6
+            safe = np.where(small, 1.0, theta)
+            a = np.where(small, tau, np.sin(safe) / safe * tau)  # coefficient of W
+            b = np.where(small, tau ** 2 / 2, (1 - np.cos(safe)) / safe ** 2 * tau ** 2)
+            c = np.where(small, tau ** 3 / 6, (safe - np.sin(safe)) / safe ** 3 * tau ** 3)
+        W, W2 = self._W[seg], self._W2[seg]
+        eye = np.eye(3)
+        dR = eye[None] + a[:, None, None] * W + b[:, None, None] * W2
+        V_tau = tau[:, None, None] * eye[None] + b[:, None, None] * W + c[:, None, None] * W2
+        dp = np.matmul(V_tau, self._v[seg][:, :, None])[:, :, 0]
+        # p0 + R0 dp as one product per segment (the same arithmetic as a single
+        # segment's, to the last bit).
         ps = np.empty((len(times), 3))
-        for i in np.unique(seg):
-            sel = seg == i
-            R0, p0 = self._poses[i]
-            dR, dp = twist_exp_many(self._twists[i], times[sel] - self._starts[i])
-            Rs[sel] = R0 @ dR
-            ps[sel] = p0 + dp @ R0.T
-        return Rs, ps
+        order = np.argsort(seg, kind="stable")
+        cuts = np.flatnonzero(np.diff(seg[order])) + 1
+        for sel in np.split(order, cuts):
+            if len(sel):
+                i = seg[sel[0]]
+                ps[sel] = self._p0[i] + dp[sel] @ self._R0[i].T
+        return self._R0[seg] @ dR, ps
 
     def tip(self, times):
         """The ideal probe tip (N, 3) at ``times``."""
@@ -202,34 +226,282 @@ def actual_poses(q):
     return Rs, ps
 
 
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def golden_section(cost, lo, hi, iterations=40):
+    """Golden-section search of a minimum of ``cost`` in [lo, hi], elementwise.
+
+    Args:
+        cost: function of an array of abscissae (shaped as ``lo``) -> their costs,
+            element i depending on abscissa i only.
+        lo, hi: the brackets (arrays, or numbers), one per search.
+        iterations: bracket reductions (each by the golden ratio, one cost
+            evaluation each).
+
+    Returns:
+        (lo, hi): the final brackets (arrays).
+    """
+    lo = np.array(lo, dtype=float, ndmin=1)
+    hi = np.array(hi, dtype=float, ndmin=1)
+    c, d = hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo)
+    fc, fd = cost(c), cost(d)
+    for _ in range(iterations):
+        # Left: the minimum is in [lo, d], d <- c and a new c; right: in [c, hi],
+        # c <- d and a new d.
+        left = fc < fd
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+        new = np.where(left, hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo))
+        f_new = cost(new)
+        c, d = np.where(left, new, d), np.where(left, c, new)
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
+    return lo, hi
+
+
+# Items (samples or segments) per leaf of a :class:`_BoxTree`.
+TREE_LEAF = 16
+# Pairs of (point, item) evaluated at once in the leaves.
+_CHUNK = 1 << 17
+
+
+class _BoxTree:
+    """Bounding boxes of runs of consecutive items of a sequence, in a k-d tree.
+
+    Item i is vertex i (samples) or the segment from vertex i to i + 1 (a polyline). A
+    leaf holds :data:`TREE_LEAF` consecutive items and the bounding box of their
+    vertices (so of their convex hull): the distance from a point x to any of its
+    items is at least the distance from x to the box, and to one of them at most the
+    distance to the box's farthest corner. The leaves are ordered by recursive median
+    splits of their centres along the widest axis (a complete binary tree over the
+    leaves padded to a power of two), each node's box the union of its children's.
+
+    Args:
+        vertices: (V, D) array.
+        segments: whether the items are the V - 1 segments, else the V vertices.
+    """
+
+    def __init__(self, vertices, *, segments):
+        self.n_items = len(vertices) - 1 if segments else len(vertices)
+        n_leaves = max(1, -(-self.n_items // TREE_LEAF))
+        self.depth = max(1, int(math.ceil(math.log2(n_leaves))) + 1)
+        size = 1 << (self.depth - 1)
+        # Vertices padded (with the last one) to whole leaves; a segments' leaf also
+        # holds the vertex after its last item.
+        n_pad = n_leaves * TREE_LEAF + 1
+        padded = np.concatenate([vertices, np.repeat(vertices[-1:], n_pad - len(vertices),
+                                                     axis=0)])
+        body = padded[:-1].reshape(n_leaves, TREE_LEAF, -1)
+        lo, hi = body.min(axis=1), body.max(axis=1)
+        if segments:
+            lo = np.minimum(lo, padded[TREE_LEAF::TREE_LEAF])
+            hi = np.maximum(hi, padded[TREE_LEAF::TREE_LEAF])
+        dim = vertices.shape[1]
+        # The k-d order of the leaves (-1: padding), splitting each node's slots in half.
+        order = np.full(size, -1)
+        order[:n_leaves] = np.arange(n_leaves)
+        centre = np.vstack([0.5 * (lo + hi), np.full((1, dim), np.inf)])  # row -1: padding
+        for level in range(self.depth - 1):
+            slots = order.reshape(1 << level, -1)
+            c = centre[slots]  # (nodes, per, D)
+            real = slots >= 0
+            spread = (np.max(np.where(real[..., None], c, -np.inf), axis=1)
+                      - np.min(np.where(real[..., None], c, np.inf), axis=1))
+            axis = np.argmax(np.where(np.isfinite(spread), spread, -1.0), axis=1)
+            key = np.take_along_axis(c, axis[:, None, None], axis=2)[..., 0]
+            slots = np.take_along_axis(slots, np.argsort(key, axis=1, kind="stable"), axis=1)
+            order = slots.reshape(-1)
+        self.order = order
+        # Boxes, leaves up to the root (empty: lo = +inf, hi = -inf).
+        lo_s = np.vstack([lo, np.full((1, dim), np.inf)])[order]
+        hi_s = np.vstack([hi, np.full((1, dim), -np.inf)])[order]
+        self.lo, self.hi = [lo_s], [hi_s]
+        while len(lo_s) > 1:
+            lo_s = np.minimum(lo_s[0::2], lo_s[1::2])
+            hi_s = np.maximum(hi_s[0::2], hi_s[1::2])
+            self.lo.append(lo_s)
+            self.hi.append(hi_s)
+        self.lo.reverse()  # level 0: the root
+        self.hi.reverse()
+
+    def _bounds(self, level, node, x):
+        """Distances from ``x`` to the nodes' boxes and to their farthest corners
+        (+inf and 0 for empty nodes), and whether each node is real."""
+        lo, hi = self.lo[level][node], self.hi[level][node]
+        real = np.isfinite(lo[:, 0])
+        gap = np.maximum(np.maximum(lo - x, x - hi), 0.0)
+        near = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        far_gap = np.maximum(np.abs(x - lo), np.abs(x - hi))
+        far = np.sqrt(np.einsum("ij,ij->i", far_gap, far_gap))
+        return np.where(real, near, np.inf), np.where(real, far, 0.0), real
+
+    def greedy_leaf(self, x):
+        """For each of the points ``x`` (N, D), a leaf found by descending to the child
+        with the nearer box (a first guess of the nearest leaf)."""
+        node = np.zeros(len(x), dtype=int)
+        for level in range(1, self.depth):
+            left, right = 2 * node, 2 * node + 1
+            near_l, _, _ = self._bounds(level, left, x)
+            near_r, _, _ = self._bounds(level, right, x)
+            node = np.where(near_l <= near_r, left, right)
+        return self.order[node]
+
+    def candidate_leaves(self, x, bound):
+        """(point index, leaf) pairs of every leaf that may hold the item nearest to each
+        of the points ``x`` (N, D), given ``bound`` (N,), a distance no smaller than
+        that item's (tightened on the way down); grouped by point in increasing order."""
+        point = np.arange(len(x))
+        node = np.zeros(len(x), dtype=int)
+        bound = np.array(bound, dtype=float)
+        for level in range(self.depth):
+            near, far, real = self._bounds(level, node, x[point])
+            # Some item of a node is within its farthest corner (inflated against
+            # rounding): a tighter bound as the boxes shrink.
+            np.minimum.at(bound, point[real], far[real] * (1.0 + 1e-9))
+            # A generous allowance for rounding: a node is skipped only when it is
+            # certainly farther than the bound.
+            keep = real & (near <= bound[point] * (1.0 + 1e-9) + 1e-300)
+            point, node = point[keep], node[keep]
+            if level + 1 < self.depth:
+                point = np.repeat(point, 2)
+                node = np.stack([2 * node, 2 * node + 1], axis=1).reshape(-1)
+        return point, self.order[node]
+
+    def leaf_items(self, leaves):
+        """(P, TREE_LEAF) item indices of ``leaves`` and a mask of the real ones."""
+        items = leaves[:, None] * TREE_LEAF + np.arange(TREE_LEAF)[None, :]
+        real = items < self.n_items
+        return np.where(real, items, 0), real
+
+
+def _keep_first_two_of_each_run(path):
+    """Indices of ``path`` (M, D) dropping repeats of a vertex beyond its first two.
+
+    A run of identical consecutive vertices makes identical zero-length segments:
+    one of them (and the segment leaving the run) gives every distance the run gives.
+    """
+    same = np.all(path[1:] == path[:-1], axis=1)
+    drop = np.zeros(len(path), dtype=bool)
+    drop[2:] = same[1:] & same[:-1]
+    return np.flatnonzero(~drop)
+
+
+def _segment_distances2(x, a, ab, denom):
+    """Squared distances of points ``x`` to segments from ``a`` along ``ab`` (rows paired)."""
+    ax = x - a
+    s = np.where(denom > 0, np.einsum("ij,ij->i", ax, ab) / np.where(denom > 0, denom, 1), 0)
+    s = np.clip(s, 0.0, 1.0)
+    d = ax - s[:, None] * ab
+    return np.einsum("ij,ij->i", d, d)
+
+
 def distance_to_polyline(points, path):
-    """For each of ``points`` (N, 3), the distance to the polyline ``path`` (M, 3)."""
-    points = np.asarray(points, dtype=float)
-    path = np.asarray(path, dtype=float)
+    """For each of ``points`` (N, 3), the distance to the polyline ``path`` (M, 3).
+
+    Exact (the minimum over every segment): a branch-and-bound search over
+    :class:`_BoxTree` boxes of the segments, about O(N log M) when each point has
+    few stretches of the path near it.
+    """
+    return _distance_to_polyline(points, path)
+
+
+def _leaf_guesses(tree, x, hints, kept):
+    """Leaves to try first for each of the points ``x``: the greedy descent's, and the
+    ones holding the items of ``hints`` (arrays (N,) of indices before ``kept``)."""
+    leaves = [tree.greedy_leaf(x)]
+    for hint in hints:
+        item = np.searchsorted(kept, np.asarray(hint, dtype=int), side="right") - 1
+        leaves.append(np.clip(item, 0, max(tree.n_items - 1, 0)) // TREE_LEAF)
+    return leaves
+
+
+def _distance_to_polyline(points, path, hints=()):
+    """:func:`distance_to_polyline`, trying first the segments of ``hints`` (arrays (N,)
+    of path indices likely near each point: a good first guess speeds the search up)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
     if len(path) == 1:
         return np.linalg.norm(points - path[0], axis=1)
+    kept = _keep_first_two_of_each_run(path)
+    path = path[kept]
     a = path[:-1]
     ab = path[1:] - a
     denom = np.einsum("ij,ij->i", ab, ab)
-    out = np.empty(len(points))
-    for k, x in enumerate(points):
-        ax = x - a
-        s = np.where(denom > 0, np.einsum("ij,ij->i", ax, ab) / np.where(denom > 0, denom, 1), 0)
-        s = np.clip(s, 0.0, 1.0)
-        d = ax - s[:, None] * ab
-        out[k] = math.sqrt(float(np.min(np.einsum("ij,ij->i", d, d))))
-    return out
+    tree = _BoxTree(path, segments=True)
+
+    def leaf_min(point, leaves):
+        # (P,) the smallest squared distance of each point to the segments of its leaf.
+        out = np.empty(len(point))
+        for i in range(0, len(point), _CHUNK // TREE_LEAF):
+            p, lv = point[i:i + _CHUNK // TREE_LEAF], leaves[i:i + _CHUNK // TREE_LEAF]
+            items, real = tree.leaf_items(lv)
+            k = items.reshape(-1)
+            d2 = _segment_distances2(np.repeat(points[p], TREE_LEAF, axis=0), a[k], ab[k],
+                                     denom[k]).reshape(items.shape)
+            out[i:i + len(p)] = np.min(np.where(real, d2, np.inf), axis=1)
+        return out
+
+    everyone = np.arange(len(points))
+    best = np.full(len(points), np.inf)
+    for guess in _leaf_guesses(tree, points, hints, kept):
+        best = np.minimum(best, leaf_min(everyone, guess))
+    point, leaves = tree.candidate_leaves(points, np.sqrt(best))
+    np.minimum.at(best, point, leaf_min(point, leaves))
+    return np.sqrt(best)
 
 
 def nearest_samples(points, reference, chunk=64):
-    """For each of ``points`` (N, K, 3), the index of the nearest ``reference`` (M, K, 3)."""
+    """For each of ``points`` (N, K, 3), the index of the nearest ``reference`` (M, K, 3).
+
+    Exact, ties to the lowest index (as ``np.argmin`` over all of ``reference``): a
+    branch-and-bound search over :class:`_BoxTree` boxes of the reference samples.
+    ``chunk`` is kept for compatibility; it no longer matters.
+    """
+    return _nearest_samples(points, reference)
+
+
+def _nearest_samples(points, reference, hints=()):
+    """:func:`nearest_samples`, trying first the samples of ``hints`` (arrays (N,) of
+    reference indices likely near each point)."""
     a = np.asarray(points, dtype=float).reshape(len(points), -1)
     b = np.asarray(reference, dtype=float).reshape(len(reference), -1)
-    out = np.empty(len(a), dtype=int)
-    for i in range(0, len(a), chunk):
-        d2 = np.sum((a[i:i + chunk, None, :] - b[None, :, :]) ** 2, axis=2)
-        out[i:i + chunk] = np.argmin(d2, axis=1)
-    return out
+    # A sample equal to the one before it never wins: the earlier one ties and comes first.
+    kept = np.flatnonzero(np.concatenate([[True], np.any(b[1:] != b[:-1], axis=1)]))
+    b = b[kept]
+    tree = _BoxTree(b, segments=False)
+
+    def leaf_best(point, leaves):
+        # (P,) the smallest squared distance in each point's leaf and its first index.
+        d2_out = np.empty(len(point))
+        i_out = np.empty(len(point), dtype=int)
+        step = _CHUNK // TREE_LEAF
+        for i in range(0, len(point), step):
+            p, lv = point[i:i + step], leaves[i:i + step]
+            items, real = tree.leaf_items(lv)
+            diff = np.repeat(a[p], TREE_LEAF, axis=0) - b[items.reshape(-1)]
+            d2 = np.sum(diff ** 2, axis=1).reshape(items.shape)
+            d2 = np.where(real, d2, np.inf)
+            j = np.argmin(d2, axis=1)
+            d2_out[i:i + len(p)] = d2[np.arange(len(p)), j]
+            i_out[i:i + len(p)] = items[np.arange(len(p)), j]
+        return d2_out, i_out
+
+    everyone = np.arange(len(a))
+    guesses = _leaf_guesses(tree, a, hints, kept)
+    first_guess = np.full(len(a), np.inf)
+    for guess in guesses:
+        first_guess = np.minimum(first_guess, leaf_best(everyone, guess)[0])
+    point, leaves = tree.candidate_leaves(a, np.sqrt(first_guess))
+    # The guesses too, in case rounding dropped one from the candidates.
+    point = np.concatenate([everyone] * len(guesses) + [point])
+    d2, idx = leaf_best(point, np.concatenate(guesses + [leaves]))
+    best = np.full(len(a), np.inf)
+    np.minimum.at(best, point, d2)
+    # Among the candidates at the smallest distance, the lowest index.
+    tie = d2 == best[point]
+    index = np.full(len(a), len(b))
+    np.minimum.at(index, point[tie], idx[tie])
+    return kept[index]
 
 
 def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
@@ -240,25 +512,12 @@ def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
         (N,) times.
     """
     a = np.asarray(points, dtype=float).reshape(len(points), -1)
-    lo = np.asarray(lo, dtype=float).copy()
-    hi = np.asarray(hi, dtype=float).copy()
 
     def cost(tt):
         return np.sum((ideal_points_at(tt).reshape(len(tt), -1) - a) ** 2, axis=1)
 
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
-    fc, fd = cost(c), cost(d)
-    for _ in range(iterations):
-        left = fc < fd
-        hi = np.where(left, d, hi)
-        lo = np.where(left, lo, c)
-        c_new = hi - g * (hi - lo)
-        d_new = lo + g * (hi - lo)
-        c, d = np.where(left, c_new, d), np.where(left, c, d_new)
-        fc, fd = np.where(left, 0.0, fd), np.where(left, fc, 0.0)
-        fc = np.where(left, cost(c), fc)
-        fd = np.where(left, fd, cost(d))
+    lo, hi = golden_section(cost, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float),
+                            iterations)
     best = 0.5 * (lo + hi)
     # Never worse than the sample it started from.
     start = np.asarray(times, dtype=float)
@@ -306,30 +565,88 @@ def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fracti
 
     span = times[-1] - times[0]
     grid = np.arange(-0.25 * span, span + period / 4, period / 4)
-    # The grid's costs in vectorized chunks of shifts.
-    costs = np.empty(len(grid))
-    chunk = max(1, 20000 // len(t_m))
-    for i in range(0, len(grid), chunk):
-        taus = grid[i:i + chunk]
-        shifted = (t_m[None, :] - taus[:, None]).reshape(-1)
-        ideal = ideal_points_at(shifted).reshape(len(taus), len(t_m), -1)
-        costs[i:i + chunk] = np.mean(np.sum((a_m[None] - ideal) ** 2, axis=2), axis=1)
-    i = int(np.argmin(costs))
+    i = _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, period / 4)
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = lo, hi
-    c, d = b - g * (b - a), a + g * (b - a)
-    fc, fd = cost(c), cost(d)
-    for _ in range(40):
-        if fc < fd:
-            b, d, fd = d, c, fc
-            c = b - g * (b - a)
-            fc = cost(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + g * (b - a)
-            fd = cost(d)
-    return 0.5 * (a + b)
+    a, b = golden_section(lambda taus: np.array([cost(x) for x in taus]), lo, hi)
+    return float(0.5 * (a[0] + b[0]))
+
+
+def _lag_costs(taus, t_m, a_m, ideal_points_at):
+    """The lag cost (mean squared hand-point distance, m^2) at each shift of ``taus``."""
+    costs = np.empty(len(taus))
+    chunk = max(1, 20000 // len(t_m))
+    for i in range(0, len(taus), chunk):
+        shifts = taus[i:i + chunk]
+        shifted = (t_m[None, :] - shifts[:, None]).reshape(-1)
+        ideal = ideal_points_at(shifted).reshape(len(shifts), len(t_m), -1)
+        costs[i:i + chunk] = np.mean(np.sum((a_m[None] - ideal) ** 2, axis=2), axis=1)
+    return costs
+
+
+def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
+    """The index of the smallest :func:`_lag_costs` over ``grid`` (the first on ties).
+
+    Every cost of the grid at once, as a cross-correlation: the shifted times t_k - tau_j
+    fall on a lattice of ``step`` (the grid's step), where the ideal points are computed
+    once, and sum_k a_k . ideal(t_k - tau_j) for every j is one FFT product. The costs so
+    found are within a bound of the exact ones (the FFT's rounding, and the ideal's motion
+    over the distance from each t_k to the lattice); the grid points that could be the
+    smallest within that bound are evaluated exactly, as a plain evaluation of every grid
+    point would.
+
+    Args:
+        grid: the shifts tau_j (s), increasing by ``step``.
+        t_m: the sample times (s), (n,).
+        a_m: the actual hand points at ``t_m``, (n, D).
+        ideal_points_at: function of an array of times -> ideal hand points.
+        step: the grid's step (s).
+
+    Returns:
+        An index into ``grid``.
+    """
+    n_grid = len(grid)
+    n = len(t_m)
+    u = (t_m - t_m[0]) / step
+    lattice = np.rint(u).astype(int)
+    # s from each t_k - tau_j to its lattice time (with the rounding of the times).
+    eps = np.finfo(float).eps
+    residual = (np.abs(u - lattice) * step
+                + 8.0 * eps * (np.max(np.abs(t_m)) + np.max(np.abs(grid))))
+    # Ideal points at T_l = t_m[0] - grid[0] + (l - (n_grid - 1)) step, l = 0 .. L - 1:
+    # the shifted time t_k - tau_j is (about) T at l = lattice_k - j + n_grid - 1.
+    n_a = int(lattice[-1]) + 1
+    n_i = n_a + n_grid - 1
+    times_i = t_m[0] - grid[0] + (np.arange(n_i) - (n_grid - 1)) * step
+    ideal = ideal_points_at(times_i).reshape(n_i, -1)
+    A = np.zeros((n_a, a_m.shape[1]))
+    np.add.at(A, lattice, a_m)
+    W = np.bincount(lattice, minlength=n_a).astype(float)
+    Q = np.sum(ideal ** 2, axis=1)
+    size = 1 << int(math.ceil(math.log2(n_a + n_i)))
+    # corr[c] = sum_n A[n] . ideal[n + c]: the convolution of A reversed with ideal.
+    spec = np.sum(np.fft.rfft(A[::-1], size, axis=0) * np.fft.rfft(ideal, size, axis=0), axis=1)
+    cross = np.fft.irfft(spec, size)[n_a - 1:n_a - 1 + n_grid]
+    square = np.fft.irfft(np.fft.rfft(W[::-1], size) * np.fft.rfft(Q, size), size)[
+        n_a - 1:n_a - 1 + n_grid]
+    # Grid point j pairs with c = n_grid - 1 - j.
+    approx = (np.sum(a_m ** 2) - 2.0 * cross[::-1] + square[::-1]) / n
+    # The bound: the FFT's rounding (norm-wise, generous), and the ideal's motion over
+    # the residuals: a change e_k of the ideal point changes |a - ideal|^2 by at most
+    # e_k (2 |a - ideal| + e_k), so the mean by at most 2 sqrt(E2 approx) + E2.
+    norms = (2.0 * np.linalg.norm(A) * np.linalg.norm(ideal)
+             + np.linalg.norm(W) * np.linalg.norm(Q) + np.sum(a_m ** 2))
+    fft_error = 64.0 * eps * math.log2(size) * norms / n
+    speed = np.max(np.linalg.norm(np.diff(ideal, axis=0), axis=1)) / step if n_i > 1 else 0.0
+    E2 = float(np.mean((2.0 * speed * residual) ** 2))  # twice the lattice speed: margin
+    bound = fft_error + 2.0 * np.sqrt(E2 * np.maximum(approx, 0.0) + E2 * fft_error) + E2
+    candidates = np.flatnonzero(approx - bound <= np.min(approx + bound))
+    # Shifts past every sample time see the ideal's initial pose at every sample: the
+    # same cost, of which only the first can be the first smallest.
+    frozen = grid[candidates] >= t_m[-1]
+    if np.count_nonzero(frozen) > 1:
+        candidates = np.concatenate([candidates[~frozen], candidates[frozen][:1]])
+    exact = _lag_costs(grid[candidates], t_m, a_m, ideal_points_at)
+    return int(candidates[np.argmin(exact)])
 
 
 def reversal_indices(x, limit, tolerance=REVERSAL_TOLERANCE):
@@ -542,15 +859,24 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     R_a, p_a = actual_poses(q)
     pts_a = hand_points(R_a, p_a, L)
 
-    deviation = distance_to_polyline(tip_a, tip_i)
-
     def ideal_points_at(times):
         Rs, ps = ideal.poses(times)
         return hand_points(Rs, ps, L)
 
+    lag = estimate_lag(t, pts_a, ideal_points_at, h)
+
+    # First guesses of each sample's nearest dense ideal sample (the searches are exact
+    # whatever the guess; a good one makes them fast): the same time, and the time
+    # one lag earlier.
+    def dense_index(times):
+        return np.rint(np.clip(times, 0.0, t_end) / t_end * (len(dense_t) - 1)).astype(int)
+
+    hints = [dense_index(t)] + ([] if lag is None else [dense_index(t - lag)])
+    deviation = _distance_to_polyline(tip_a, tip_i, hints)
+
     # Nearest point of the ideal motion for each sample (hand points): the nearest
     # dense sample, then refined between its neighbours.
-    match = nearest_samples(pts_a, pts_i)
+    match = _nearest_samples(pts_a, pts_i, hints)
     lo = dense_t[np.maximum(match - 1, 0)]
     hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
     s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
@@ -559,8 +885,6 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
 
     ideal_same_time = ideal.tip(t)
     error = np.linalg.norm(tip_a - ideal_same_time, axis=1)
-
-    lag = estimate_lag(t, pts_a, ideal_points_at, h)
 
     # Completion: where the run ends along the ideal motion.
     ideal_end = ideal.end_time(duration)

@@ -30,6 +30,7 @@ outside the timed part; each timed part is ``Simulator.AdvanceTo``).
 import argparse
 import copy
 import json
+import math
 import statistics
 import sys
 import time
@@ -156,17 +157,19 @@ def time_bare_calls(scenario):
     return ours, theirs
 
 
-# A varied maneuver: rotations about X6, Y6, Z6 and a diagonal, each undone by the
-# next segment, with a linear velocity cycling over the six hand-axis directions (a
-# period of six segments against the rotations' eight), so the path does not repeat
-# for 24 segments.
-VARIED_ROTATIONS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1),
-                    (0.7, 0.7, 0), (-0.7, -0.7, 0))
+# A varied maneuver: rotations each undone by the next segment, about axes turning by
+# the golden angle from pair to pair (no two pairs alike, so the path never repeats),
+# with a linear velocity cycling over the six hand-axis directions.
+GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))  # rad
 VARIED_TRANSLATIONS = ((1, 0, 0), (0, 1, 0), (-1, 0, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 
 
-def varied_maneuver(duration, *, segment=3.0, angular=0.15, linear=0.02):
+def varied_maneuver(duration, *, segment=3.0, angular=0.1, linear=0.02):
     """A long coordinated run with a new command every ``segment`` s.
+
+    Segments 2k and 2k + 1 turn the hand at ``angular`` about the hand axis
+    (cos phi_k, sin phi_k, sin 2 phi_k) / norm and back, phi_k = k x the golden angle;
+    the wrist centre moves at ``linear`` along X6, Y6, -X6, -Y6, Z6, -Z6 in turn.
 
     Args:
         duration: the run's duration (s).
@@ -176,14 +179,15 @@ def varied_maneuver(duration, *, segment=3.0, angular=0.15, linear=0.02):
 
     Returns:
         A :class:`wristdrake.scenario.Scenario` starting at
-        [0, 30, 60, 0, 30, 0] deg (away from every singularity and limit; the
-        600 s run stays within 60 deg of it).
+        [0, 30, 60, 0, 30, 0] deg, away from every singularity and limit.
     """
     command = []
     for i in range(max(int(duration // segment), 1)):
-        w = [angular * x for x in VARIED_ROTATIONS[i % len(VARIED_ROTATIONS)]]
+        phi = (i // 2) * GOLDEN_ANGLE
+        axis = np.array([math.cos(phi), math.sin(phi), math.sin(2.0 * phi)])
+        w = (angular * (1.0 if i % 2 == 0 else -1.0) / np.linalg.norm(axis)) * axis
         v = [linear * x for x in VARIED_TRANSLATIONS[i % len(VARIED_TRANSLATIONS)]]
-        command.append({"start": i * segment, "twist": w + v})
+        command.append({"start": i * segment, "twist": [float(x) for x in w] + v})
     text = json.dumps({"name": f"varied maneuver, {duration:g} s", "duration": float(duration),
                        "initial_positions_deg": [0, 30, 60, 0, 30, 0], "command": command,
                        "controller": {"method": "coordinated"}})
