@@ -6,7 +6,7 @@ Two kinds of check:
   stored in ``tests/data/analysis_runs.npz`` (so the check does not depend on the
   controller), and their metrics, computed with the brute-force analysis (every actual
   sample against every ideal sample, every lag of the grid evaluated), are pinned below.
-  Both were produced at commit 5263e73 with::
+  Both were produced at commit e7e18e2 (the analysis of 5263e73, brute force) with::
 
       python tests/test_analysis_scaling.py --record   # the logs, from the examples
       python tests/test_analysis_scaling.py --pin      # prints PINNED
@@ -37,13 +37,15 @@ RECORDED = {
     "combined_twist": "compare/combined_twist.yaml",
     "oblique_theta6_45": "compare/oblique_theta6_45.yaml",
     "pass_through": "compare/pass_through.yaml",
-    "varied_60s": None,  # wristdrake.bench.varied_maneuver(60.0)
+    # wristdrake.bench.varied_maneuver(60.0) as at e7e18e2 (rotations about X6, Y6, Z6
+    # and a diagonal at 0.15 rad/s, each undone by the next segment).
+    "varied_60s": None,
 }
 METRICS = ("path_deviation_m", "final_deviation_m", "lag_s", "max_error_m",
            "orientation_error_deg", "completed", "stopped_by_joint_limit", "progress",
            "max_rate_ratio", "max_motion_ratio", "rate_reversals", "oscillation_time_s")
 
-# Printed by --pin at commit 5263e73 (the brute-force analysis).
+# Printed by --pin at commit e7e18e2 (the brute-force analysis).
 PINNED = {
     'basic_coordinated': {
         'path_deviation_m': 2.3913493166164838e-08,
@@ -229,6 +231,160 @@ def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
             np.testing.assert_allclose(m[key], expected, rtol=1e-12, atol=0.0, err_msg=key)
         else:
             assert m[key] == expected, key
+
+
+def first_part(run, duration):
+    """The recorded ``run`` cut at ``duration`` (s): its samples and command up to then."""
+    n = int(np.searchsorted(run["t"], duration, side="right"))
+    out = dict(run, duration=duration,
+               segments=[seg for seg in run["segments"] if seg[0] < duration])
+    for key in ("t", "q", "v", "tip"):
+        out[key] = run[key][:n]
+    return out
+
+
+def test_work_grows_linearly_with_the_samples(monkeypatch):
+    # Work, not time: the ideal poses the analysis evaluates and the (point, item)
+    # distances its nearest-point searches compute, for the varied run's first 15 s
+    # and all 60 s (4 x the samples). Brute force evaluated 5 N x N poses in the lag
+    # search (about 16 x for 4 x) and N x M distances (16 x).
+    counts = {"poses": 0, "items": 0}
+    poses, leaf_items = mut.IdealMotion.poses, mut._BoxTree.leaf_items
+
+    def counted_poses(self, times):
+        counts["poses"] += np.size(times)
+        return poses(self, times)
+
+    def counted_leaf_items(self, leaves):
+        counts["items"] += len(leaves) * mut.TREE_LEAF
+        return leaf_items(self, leaves)
+
+    monkeypatch.setattr(mut.IdealMotion, "poses", counted_poses)
+    monkeypatch.setattr(mut._BoxTree, "leaf_items", counted_leaf_items)
+    run = load_runs()["varied_60s"]
+    work = []
+    for duration in (15.0, 60.0):
+        counts.update(poses=0, items=0)
+        analyze_recorded(first_part(run, duration))
+        work.append(dict(counts))
+    assert work[1]["poses"] <= 5.0 * work[0]["poses"], work
+    assert work[1]["items"] <= 5.0 * work[0]["items"], work
+
+
+# Brute-force references: every point against every segment or sample.
+
+
+def brute_distance_to_polyline(points, path):
+    a = path[:-1]
+    ab = path[1:] - a
+    denom = np.einsum("ij,ij->i", ab, ab)
+    out = np.empty(len(points))
+    for k, x in enumerate(points):
+        ax = x - a
+        s = np.where(denom > 0, np.einsum("ij,ij->i", ax, ab) / np.where(denom > 0, denom, 1), 0)
+        d = ax - np.clip(s, 0.0, 1.0)[:, None] * ab
+        out[k] = math.sqrt(float(np.min(np.einsum("ij,ij->i", d, d))))
+    return out
+
+
+def brute_nearest_samples(points, reference):
+    a = points.reshape(len(points), -1)
+    b = reference.reshape(len(reference), -1)
+    return np.array([int(np.argmin(np.sum((x - b) ** 2, axis=1))) for x in a])
+
+
+def wandering_path(rng, n, *, step=1e-3):
+    """A random walk that stops (repeated samples), jumps back onto itself and retraces."""
+    path = np.cumsum(rng.normal(size=(n, 3)) * step, axis=0)
+    path[n // 4:n // 4 + n // 50] = path[n // 4]  # standing still: exact ties
+    k = n // 2
+    path[k:k + n // 10] = path[k - 1:k - 1 - n // 10:-1]  # back along itself
+    path[-n // 20:] = path[-n // 20]  # standing still at the end
+    return path
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_distance_to_polyline_equals_brute_force_on_a_long_random_path(seed):
+    rng = np.random.default_rng(seed)
+    path = wandering_path(rng, 20000)
+    # Points near the path, on it, at a vertex of a still stretch, and far from it.
+    points = path[rng.integers(0, len(path), 1500)] + rng.normal(size=(1500, 3)) * 2e-3
+    points[:20] = path[rng.integers(0, len(path), 20)]
+    points[20:40] = rng.normal(size=(20, 3))
+    points[40] = path[len(path) // 4]
+    np.testing.assert_allclose(mut.distance_to_polyline(points, path),
+                               brute_distance_to_polyline(points, path), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_nearest_samples_equal_brute_force_with_ties_to_the_first(seed):
+    rng = np.random.default_rng(seed)
+    path = wandering_path(rng, 20000)
+    reference = np.stack([path, path + [0.0, 0.188, 0.0], 2.0 * path], axis=1)
+    points = (reference[rng.integers(0, len(path), 1500)]
+              + rng.normal(size=(1500, 3, 3)) * 2e-3)
+    points[:20] = reference[len(path) // 4 + 3]  # on a still stretch: the first sample wins
+    points[20:40] = rng.normal(size=(20, 3, 3))
+    expected = brute_nearest_samples(points, reference)
+    assert expected[0] == len(path) // 4
+    np.testing.assert_array_equal(mut.nearest_samples(points, reference), expected)
+
+
+def random_ideal(rng, duration, segment=2.0):
+    segments = [(i * segment, list(np.concatenate([rng.normal(size=3) * 0.3,
+                                                   rng.normal(size=3) * 0.03])))
+                for i in range(int(duration // segment))]
+    q0 = np.radians([0.0, 30.0, 60.0, 10.0, 40.0, -20.0])
+    return mut.IdealMotion(segments, q0)
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_lag_grid_search_equals_evaluating_every_shift(jitter):
+    # The FFT screening finds the same grid point as evaluating the cost at all of them
+    # (mut._lag_costs is the cost as evaluated by the brute-force estimate_lag), also
+    # for sample times off the lattice of the grid's step.
+    rng = np.random.default_rng(3)
+    h = 1.0 / 32.0
+    ideal = random_ideal(rng, 24.0)
+
+    def points_at(times):
+        Rs, ps = ideal.poses(times)
+        return mut.hand_points(Rs, ps).reshape(len(times), -1)
+
+    t = np.arange(577) * h
+    if jitter:
+        t[1:-1] += rng.uniform(-0.3, 0.3, len(t) - 2) * h
+    actual = points_at(t - 1.3) + rng.normal(size=(len(t), 9)) * 1e-3
+    span = t[-1] - t[0]
+    grid = np.arange(-0.25 * span, span + h / 4, h / 4)
+    expected = int(np.argmin(mut._lag_costs(grid, t, actual, points_at)))
+    assert mut._lag_grid_argmin(grid, t, actual, points_at, h / 4) == expected
+    # And the lag found is the delay, to the noise.
+    np.testing.assert_allclose(mut.estimate_lag(t, actual, points_at, h), 1.3, atol=2e-3)
+
+
+def test_ideal_poses_equal_one_segment_at_a_time():
+    # IdealMotion.poses gathers every time's segment at once; twist_exp_many of each
+    # segment from its start pose gives the same poses.
+    rng = np.random.default_rng(4)
+    ideal = random_ideal(rng, 20.0)
+    times = np.sort(rng.uniform(-1.0, 22.0, 3000))
+    Rs, ps = ideal.poses(times)
+    for k in rng.integers(0, len(times), 50):
+        tk = max(times[k], 0.0)
+        i = int(np.searchsorted(ideal._starts, tk, side="right")) - 1
+        R0, p0 = ideal._poses[i]
+        dR, dp = mut.twist_exp(ideal._twists[i], tk - ideal._starts[i])
+        np.testing.assert_allclose(Rs[k], R0 @ dR, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ps[k], p0 + R0 @ dp, rtol=0, atol=1e-14)
+
+
+def test_golden_section_finds_the_minimum_of_a_parabola_per_element():
+    # Minima at 0.3 and -1.2 (s); the bracket shrinks to 0.618^40 of its width.
+    centre = np.array([0.3, -1.2])
+    lo, hi = mut.golden_section(lambda x: (x - centre) ** 2, [0.0, -2.0], [1.0, 0.0])
+    np.testing.assert_allclose(hi - lo, np.array([1.0, 2.0]) * mut.GOLDEN ** 40, rtol=1e-6)
+    np.testing.assert_allclose(0.5 * (lo + hi), centre, atol=1e-8)
 
 
 if __name__ == "__main__":
