@@ -869,7 +869,7 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     # whatever the guess; a good one makes them fast): the same time, and the time
     # one lag earlier.
     def dense_index(times):
-        return np.rint(np.clip(times, 0.0, t_end) / t_end * (len(dense_t) - 1)).astype(int)
+        return np.minimum(np.searchsorted(dense_t, times), len(dense_t) - 1)
 
     hints = [dense_index(t)] + ([] if lag is None else [dense_index(t - lag)])
     deviation = _distance_to_polyline(tip_a, tip_i, hints)
