@@ -60,6 +60,12 @@ commanded twist schedule). Both return the same JSON-ready dict:
   rate is within its limit: the Adams-Bashforth predictor moves
   h (1.5 v_k - 0.5 v_{k-1}), 1.5 h M when a rate jumps from 0 to M.
 - ``final_positions_deg``: the joint angles at the end.
+
+The cost is about linear in the number of samples: the nearest points of the dense
+ideal motion are found by an exact branch-and-bound search over a k-d tree of boxes of
+its samples (:class:`_BoxTree`; the same answers as comparing every pair, ties to the
+earliest sample), and the lag's grid of shifts is screened at once by an FFT
+cross-correlation, the near-best shifts evaluated exactly (:func:`_lag_grid_argmin`).
 """
 
 import math
@@ -415,6 +421,51 @@ def _leaf_guesses(tree, x, hints, kept):
     return leaves
 
 
+# Every this many points (a sequence's samples in time order) the nearest item is found
+# first; its neighbours in between then start from it.
+_ANCHOR_STRIDE = 16
+
+
+def _nearest_items(tree, x, leaf_best, guesses):
+    """The nearest item of ``tree`` to each of the points ``x`` (N, D), exactly.
+
+    Args:
+        tree: a :class:`_BoxTree`.
+        x: the points, in sequence (neighbours in the array are near in space).
+        leaf_best: function (point indices, leaves) -> (squared distances, item
+            indices) of the nearest item of each leaf (the first on ties).
+        guesses: list of arrays (N,) of leaves to try first.
+
+    Returns:
+        (N,) squared distances and (N,) item indices (the lowest on ties).
+    """
+    def search(idx, first_leaves):
+        first = np.full(len(idx), np.inf)
+        for leaves in first_leaves:
+            first = np.minimum(first, leaf_best(idx, leaves)[0])
+        point, leaves = tree.candidate_leaves(x[idx], np.sqrt(first))
+        # The guesses too, in case rounding dropped one from the candidates.
+        point = np.concatenate([np.arange(len(idx))] * len(first_leaves) + [point])
+        d2, item = leaf_best(idx[point], np.concatenate(list(first_leaves) + [leaves]))
+        best = np.full(len(idx), np.inf)
+        np.minimum.at(best, point, d2)
+        tie = d2 == best[point]
+        index = np.full(len(idx), tree.n_items)
+        np.minimum.at(index, point[tie], item[tie])
+        return best, index
+
+    n = len(x)
+    if n > 4 * _ANCHOR_STRIDE:
+        # Anchors first; each point then also starts from the leaves of the anchors
+        # before and after it (the hand moves little in between).
+        anchors = np.arange(0, n, _ANCHOR_STRIDE)
+        _, anchor_item = search(anchors, [g[anchors] for g in guesses])
+        k = np.arange(n) // _ANCHOR_STRIDE
+        guesses = list(guesses) + [anchor_item[k] // TREE_LEAF,
+                                   anchor_item[np.minimum(k + 1, len(anchors) - 1)] // TREE_LEAF]
+    return search(np.arange(n), guesses)
+
+
 def _distance_to_polyline(points, path, hints=()):
     """:func:`distance_to_polyline`, trying first the segments of ``hints`` (arrays (N,)
     of path indices likely near each point: a good first guess speeds the search up)."""
@@ -429,24 +480,24 @@ def _distance_to_polyline(points, path, hints=()):
     denom = np.einsum("ij,ij->i", ab, ab)
     tree = _BoxTree(path, segments=True)
 
-    def leaf_min(point, leaves):
+    def leaf_best(point, leaves):
         # (P,) the smallest squared distance of each point to the segments of its leaf.
-        out = np.empty(len(point))
-        for i in range(0, len(point), _CHUNK // TREE_LEAF):
-            p, lv = point[i:i + _CHUNK // TREE_LEAF], leaves[i:i + _CHUNK // TREE_LEAF]
+        d2_out = np.empty(len(point))
+        i_out = np.empty(len(point), dtype=int)
+        step = _CHUNK // TREE_LEAF
+        for i in range(0, len(point), step):
+            p, lv = point[i:i + step], leaves[i:i + step]
             items, real = tree.leaf_items(lv)
             k = items.reshape(-1)
             d2 = _segment_distances2(np.repeat(points[p], TREE_LEAF, axis=0), a[k], ab[k],
                                      denom[k]).reshape(items.shape)
-            out[i:i + len(p)] = np.min(np.where(real, d2, np.inf), axis=1)
-        return out
+            d2 = np.where(real, d2, np.inf)
+            j = np.argmin(d2, axis=1)
+            d2_out[i:i + len(p)] = d2[np.arange(len(p)), j]
+            i_out[i:i + len(p)] = items[np.arange(len(p)), j]
+        return d2_out, i_out
 
-    everyone = np.arange(len(points))
-    best = np.full(len(points), np.inf)
-    for guess in _leaf_guesses(tree, points, hints, kept):
-        best = np.minimum(best, leaf_min(everyone, guess))
-    point, leaves = tree.candidate_leaves(points, np.sqrt(best))
-    np.minimum.at(best, point, leaf_min(point, leaves))
+    best, _ = _nearest_items(tree, points, leaf_best, _leaf_guesses(tree, points, hints, kept))
     return np.sqrt(best)
 
 
@@ -486,21 +537,7 @@ def _nearest_samples(points, reference, hints=()):
             i_out[i:i + len(p)] = items[np.arange(len(p)), j]
         return d2_out, i_out
 
-    everyone = np.arange(len(a))
-    guesses = _leaf_guesses(tree, a, hints, kept)
-    first_guess = np.full(len(a), np.inf)
-    for guess in guesses:
-        first_guess = np.minimum(first_guess, leaf_best(everyone, guess)[0])
-    point, leaves = tree.candidate_leaves(a, np.sqrt(first_guess))
-    # The guesses too, in case rounding dropped one from the candidates.
-    point = np.concatenate([everyone] * len(guesses) + [point])
-    d2, idx = leaf_best(point, np.concatenate(guesses + [leaves]))
-    best = np.full(len(a), np.inf)
-    np.minimum.at(best, point, d2)
-    # Among the candidates at the smallest distance, the lowest index.
-    tie = d2 == best[point]
-    index = np.full(len(a), len(b))
-    np.minimum.at(index, point[tie], idx[tie])
+    _, index = _nearest_items(tree, a, leaf_best, _leaf_guesses(tree, a, hints, kept))
     return kept[index]
 
 
