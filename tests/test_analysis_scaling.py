@@ -363,6 +363,26 @@ def test_lag_grid_search_equals_evaluating_every_shift(jitter):
     np.testing.assert_allclose(mut.estimate_lag(t, actual, points_at, h), 1.3, atol=2e-3)
 
 
+def test_lag_grid_search_with_an_ideal_standing_still():
+    # A zero command while the hand moves: every shift costs exactly the same, and the
+    # first grid point wins, as evaluating every shift gives; only a few are evaluated.
+    rng = np.random.default_rng(5)
+    h = 1.0 / 32.0
+    ideal = mut.IdealMotion([(0.0, [0.0] * 6)], np.radians([0.0, 30.0, 60.0, 0.0, 30.0, 0.0]))
+
+    def points_at(times):
+        Rs, ps = ideal.poses(times)
+        return mut.hand_points(Rs, ps).reshape(len(times), -1)
+
+    t = np.arange(321) * h
+    actual = points_at(t) + np.cumsum(rng.normal(size=(len(t), 9)) * 1e-3, axis=0)
+    span = t[-1] - t[0]
+    grid = np.arange(-0.25 * span, span + h / 4, h / 4)
+    costs = mut._lag_costs(grid, t, actual, points_at)
+    assert np.all(costs == costs[0])
+    assert mut._lag_grid_argmin(grid, t, actual, points_at, h / 4) == 0
+
+
 def test_ideal_poses_equal_one_segment_at_a_time():
     # IdealMotion.poses gathers every time's segment at once; twist_exp_many of each
     # segment from its start pose gives the same poses.

@@ -620,6 +620,10 @@ def _lag_costs(taus, t_m, a_m, ideal_points_at):
     return costs
 
 
+# At most this many shifts of the lag grid are evaluated exactly (see _lag_grid_argmin).
+LAG_MAX_EXACT = 64
+
+
 def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     """The index of the smallest :func:`_lag_costs` over ``grid`` (the first on ties).
 
@@ -629,7 +633,8 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     found are within a bound of the exact ones (the FFT's rounding, and the ideal's motion
     over the distance from each t_k to the lattice); the grid points that could be the
     smallest within that bound are evaluated exactly, as a plain evaluation of every grid
-    point would.
+    point would (the first :data:`LAG_MAX_EXACT` of them: more only where the cost is
+    flat to rounding, and there the first of exact ties wins as before).
 
     Args:
         grid: the shifts tau_j (s), increasing by ``step``.
@@ -682,6 +687,10 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     frozen = grid[candidates] >= t_m[-1]
     if np.count_nonzero(frozen) > 1:
         candidates = np.concatenate([candidates[~frozen], candidates[frozen][:1]])
+    # A cost flat to rounding over very many shifts (an ideal motion standing still
+    # while the hand moves): which of them is smallest is rounding noise, except for
+    # exact ties, which go to the first; evaluate only the first ones.
+    candidates = np.sort(candidates)[:LAG_MAX_EXACT]
     exact = _lag_costs(grid[candidates], t_m, a_m, ideal_points_at)
     return int(candidates[np.argmin(exact)])
 
