@@ -679,7 +679,10 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
              + np.linalg.norm(W) * np.linalg.norm(Q) + np.sum(a_m ** 2))
     fft_error = 64.0 * eps * math.log2(size) * norms / n
     speed = np.max(np.linalg.norm(np.diff(ideal, axis=0), axis=1)) / step if n_i > 1 else 0.0
-    E2 = float(np.mean((2.0 * speed * residual) ** 2))  # twice the lattice speed: margin
+    # Twice the chord speed between lattice points bounds the ideal's speed while it
+    # turns less than 3.79 rad a step (an arc is at most twice its chord up to there):
+    # below 485 rad/s at the paper's period.
+    E2 = float(np.mean((2.0 * speed * residual) ** 2))
     bound = fft_error + 2.0 * np.sqrt(E2 * np.maximum(approx, 0.0) + E2 * fft_error) + E2
     candidates = np.flatnonzero(approx - bound <= np.min(approx + bound))
     # Shifts past every sample time see the ideal's initial pose at every sample: the
