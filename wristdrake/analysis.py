@@ -132,6 +132,10 @@ def twist_exp_many(twist, taus):
     return R, V_tau @ v
 
 
+# IdealMotion.poses computes at most this many poses at once.
+_POSES_CHUNK = 1 << 16
+
+
 class IdealMotion:
     """The commanded twist schedule integrated exactly from the initial hand pose.
 
@@ -186,6 +190,14 @@ class IdealMotion:
     def poses(self, times):
         """Arrays (N, 3, 3) and (N, 3) at ``times`` (s); before 0 the initial pose."""
         times = np.maximum(np.asarray(times, dtype=float).reshape(-1), 0.0)
+        if len(times) > _POSES_CHUNK:  # bounded temporaries
+            parts = [self._poses_of(times[i:i + _POSES_CHUNK])
+                     for i in range(0, len(times), _POSES_CHUNK)]
+            return (np.concatenate([R for R, _ in parts]),
+                    np.concatenate([p for _, p in parts]))
+        return self._poses_of(times)
+
+    def _poses_of(self, times):
         seg = np.searchsorted(self._starts, times, side="right") - 1
         # Every time at once (no pass per segment): twist_exp_many with each time's
         # segment gathered.
@@ -666,7 +678,9 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     Q = np.sum(ideal ** 2, axis=1)
     size = 1 << int(math.ceil(math.log2(n_a + n_i)))
     # corr[c] = sum_n A[n] . ideal[n + c]: the convolution of A reversed with ideal.
-    spec = np.sum(np.fft.rfft(A[::-1], size, axis=0) * np.fft.rfft(ideal, size, axis=0), axis=1)
+    spec = np.zeros(size // 2 + 1, dtype=complex)
+    for d in range(A.shape[1]):  # one coordinate at a time: a tenth of the memory
+        spec += np.fft.rfft(A[::-1, d], size) * np.fft.rfft(ideal[:, d], size)
     cross = np.fft.irfft(spec, size)[n_a - 1:n_a - 1 + n_grid]
     square = np.fft.irfft(np.fft.rfft(W[::-1], size) * np.fft.rfft(Q, size), size)[
         n_a - 1:n_a - 1 + n_grid]
