@@ -289,11 +289,11 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                       visualizer=built.visualizer, station=built)
 
 
-def resolve_arm(scenario):
+def resolve_arm(scenario, *, check_initial=True):
     """The arm, limits and controller configuration of ``scenario``: see
     :func:`wristdrake.station.resolve_arm`."""
     from wristdrake import station as st
-    return st.resolve_arm(scenario)
+    return st.resolve_arm(scenario, check_initial=check_initial)
 
 
 def num_steps(scenario):

@@ -361,24 +361,39 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
     }
 
 
-def soak(*, hours, seed, method, integrator, engine, limit_aware=False):
-    """One soak run; returns (report dict, wall time in seconds)."""
+def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=None):
+    """One soak run; returns (report dict, wall time in seconds).
+
+    ``base``: a scenario whose arm (model, ``arm`` block, joint and rate limits) is
+    used (default: the paper's arm with 0.5 rad/s on every joint); the run starts
+    at a random pose within the limits with the wrist singular (canonical theta5 = 0).
+    """
+    import copy
+
     from wristdrake import scenario as scen
+    from wristdrake import station
 
     rng = np.random.default_rng(seed)
     duration = hours * 3600.0
-    s = scen.Scenario(name=f"soak {method} {integrator}", duration=duration,
-                      integrator=integrator)
+    if base is None:
+        s = scen.Scenario()
+        s.controller.rate_limits = [0.5] * 6
+    else:
+        s = copy.deepcopy(base)
+    s.name = f"soak {method} {integrator}"
+    s.duration = duration
+    s.integrator = integrator
     s.controller.method = method
     s.controller.limit_aware = limit_aware
-    s.controller.rate_limits = [0.5] * 6
-    lower = np.radians([-160, -135, -150, -270, -95, -270])
-    upper = -lower
-    q0 = rng.uniform(lower, upper)
-    q0[4] = 0.0  # start at the wrist singularity
-    s.initial_positions_deg = list(np.degrees(q0))
-    segments = random_schedule(rng, duration, s.controller.rate_limits)
     s.command = [scen.CommandSegment(0.0, [0.0] * 6)]
+    setup = station.resolve_arm(s, check_initial=False)
+    kin = setup.kinematics
+    q0 = rng.uniform(setup.lower, setup.upper)
+    theta = kin.canonical(q0)
+    theta[4] = 0.0  # start at the wrist singularity
+    q0 = np.clip(kin.joints(theta), setup.lower, setup.upper)
+    s.initial_positions_deg = list(np.degrees(q0))
+    segments = random_schedule(rng, duration, setup.rate_limits)
     n = int(math.floor(duration / s.controller.period + 1e-9))
     start = time.perf_counter()
     if engine == "diagram":
@@ -386,17 +401,13 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False):
         lower, upper = sim.lower, sim.upper
         config = sim.controller.config
     else:
-        from wristdrake import arm
-        plant, handles = arm.make_arm_plant()
-        lower, upper, rates = arm.joint_limits(plant, handles)
-        config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
-        q0 = np.radians(s.initial_positions_deg)
-        trace = run_loop(np.clip(q0, lower, upper), segments, config.step_parameters(), n)
+        lower, upper, config = setup.lower, setup.upper, setup.config
+        trace = run_loop(q0, segments, config.step_parameters(), n)
     wall = time.perf_counter() - start
     report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
                               upper=upper, period=config.period,
                               coordination_band=config.coordination_band,
-                              limit_aware=limit_aware)
+                              limit_aware=limit_aware, arm=kin)
     report["segments"] = len(segments)
     return report, wall
 
@@ -417,6 +428,9 @@ def add_arguments(parser):
     parser.add_argument("--integrator", choices=("both", "ab2", "euler"), default="both")
     parser.add_argument("--limit-aware", action="store_true",
                         help="turn on the controller's limit_aware option")
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML or shipped name whose arm to soak (its model, "
+                             "arm block and limits; default: the paper's arm)")
 
 
 def run(args):
@@ -424,16 +438,23 @@ def run(args):
     if not (math.isfinite(args.hours) and 0 < args.hours <= MAX_HOURS):  # inf would never end
         raise ValueError(f"--hours must be a finite number in (0, {MAX_HOURS:g}], "
                          f"got {args.hours!r}")
+    base = None
+    if args.scenario is not None:
+        from wristdrake import examples_index
+        from wristdrake import scenario as scen
+        base = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True
-    print(f"soak: {args.hours:g} h simulated per run at 1/32 s, engine {args.engine}, "
+    print(f"soak: {args.hours:g} h simulated per run at 1/32 s, "
+          f"arm {base.model if base is not None else 'package://wristdrake/arm.sdf'}, "
+          f"engine {args.engine}, "
           f"seed {args.seed}, limit_aware {args.limit_aware}")
     for i, method in enumerate(methods):
         for j, scheme in enumerate(schemes):
             r, wall = soak(hours=args.hours, seed=args.seed + 2 * i + j, method=method,
                            integrator=scheme, engine=args.engine,
-                           limit_aware=args.limit_aware)
+                           limit_aware=args.limit_aware, base=base)
             ok = ok and not r["violations"]
             print(f"{method:13s} {scheme:5s}: {r['steps']} steps, {r['segments']} commands, "
                   f"{wall:.1f} s wall; violations {r['violation_count']}; "

@@ -80,15 +80,18 @@ class ArmSetup:
     config: object
 
 
-def resolve_arm(scenario):
+def resolve_arm(scenario, *, check_initial=True):
     """The arm, limits and controller configuration of ``scenario`` (no diagram is built).
+
+    With ``check_initial`` False the initial positions are not checked against the
+    limits (to choose them from the limits).
 
     Raises:
         ScenarioError: the model or the limits do not fit (named in the message).
     """
     plant = MultibodyPlant(0.0)
     handles, kin = _add_scenario_arm(plant, scenario)
-    return _resolve_limits(plant, handles, kin, scenario)
+    return _resolve_limits(plant, handles, kin, scenario, check_initial=check_initial)
 
 
 def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
@@ -110,7 +113,7 @@ def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
     return handles, kin
 
 
-def _resolve_limits(plant, handles, kin, scenario):
+def _resolve_limits(plant, handles, kin, scenario, *, check_initial=True):
     """The :class:`ArmSetup`: the model's limits with the scenario's overrides."""
     model_lower, model_upper, model_rates = arm.joint_limits(plant, handles)
     lower, upper = scen.apply_limit_overrides(scenario, model_lower, model_upper)
@@ -132,7 +135,7 @@ def _resolve_limits(plant, handles, kin, scenario):
         raise scen.ScenarioError(f"controller: {e}") from None
     q0 = np.array(scenario.initial_positions)
     for i, j in enumerate(handles.joints):
-        if not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
+        if check_initial and not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
             raise scen.ScenarioError(
                 f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
                 f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "

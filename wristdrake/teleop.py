@@ -345,7 +345,7 @@ class TeleopSession:
         self._meshcat = meshcat
         self._scenario = scenario
         self._period = scenario.controller.period
-        config = simulation.make_simulation(scenario, log=False).controller.config
+        config = simulation.resolve_arm(scenario).config
         meshcat.Delete(visualization.ROOT)
         self.operator = OperatorInput(meshcat, period=self._period)
         self.controller = MethodSwitchController(config)
@@ -534,7 +534,8 @@ def check_port(port):
 def add_arguments(parser):
     """Arguments of ``wristdrake teleop``."""
     parser.add_argument("--scenario", default=None,
-                        help="scenario YAML: initial pose, limits and controller "
+                        help="scenario YAML or shipped name (any arm): its model, initial "
+                             "pose, limits and controller "
                              "(its command is ignored); default: elbow bent, wrist singular")
     parser.add_argument("--method", choices=ctl.METHODS, default=None,
                         help="method at the start (default: the scenario's, coordinated)")
@@ -559,7 +560,9 @@ def run(args):
         raise ValueError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     if args.port is not None:
         check_port(args.port)
-    scenario = scen.load_scenario(args.scenario) if args.scenario else default_scenario()
+    from wristdrake import examples_index
+    scenario = (scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+                if args.scenario else default_scenario())
     try:
         meshcat = visualization.start_meshcat(port=args.port)
     except RuntimeError as e:  # Drake could not open the port after all
