@@ -270,54 +270,36 @@ def _check_shapes(raw):
                         f"controller.limit_aware must be true or false, got {value!r}")
             elif key not in ("method", "rate_limits"):
                 _check_scalar(f"controller.{key}", value)
-    a = raw.get("arm")
-    if a is not None:
-        if not isinstance(a, dict):
-            raise ScenarioError("arm must be a mapping of fields (joints, base_frame, "
-                                "hand_frame, tip_offset)")
-        aknown = {f.name for f in dataclasses.fields(ArmScenario)}
-        for key, value in a.items():
-            if key not in aknown:
-                raise ScenarioError(
-                    f"unknown arm field {key!r}; known: {', '.join(sorted(aknown))}")
-            if value is None:
-                continue
-            if key == "joints":
-                if not (isinstance(value, list) and len(value) == 6
-                        and all(isinstance(x, str) for x in value)):
-                    raise ScenarioError(f"arm.joints must be a list of 6 joint names, "
-                                        f"got {value!r}")
-                if len(set(value)) != 6:
-                    raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
-            elif key == "tip_offset":
-                _check_number_list("arm.tip_offset", value, 3)
-            elif not isinstance(value, str):
-                raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
-    pl = raw.get("plant")
-    if pl is not None:
-        if not isinstance(pl, dict):
-            raise ScenarioError("plant must be a mapping of fields (type, time_step, kp, kd, "
-                                "feedback)")
-        pknown = {f.name for f in dataclasses.fields(PlantScenario)}
-        for key, value in pl.items():
-            if key not in pknown:
-                raise ScenarioError(
-                    f"unknown plant field {key!r}; known: {', '.join(sorted(pknown))}")
-            if key in ("kp", "kd") and value is not None:
-                _check_number_list(f"plant.{key}", value, 6)
-                for i, x in enumerate(value):
-                    if not x > 0:
-                        raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
-            elif key == "type" and value not in PLANT_TYPES:
-                raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; "
+    for key, value in _block(raw, "arm", ArmScenario):
+        if value is None:
+            continue
+        if key == "joints":
+            if not (isinstance(value, list) and len(value) == 6
+                    and all(isinstance(x, str) for x in value)):
+                raise ScenarioError(f"arm.joints must be a list of 6 joint names, "
                                     f"got {value!r}")
-            elif key == "feedback" and value not in FEEDBACKS:
-                raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; "
-                                    f"got {value!r}")
-            elif key == "time_step" and not (_is_number(value) and math.isfinite(value)
-                                             and value > 0):
-                raise ScenarioError(f"plant.time_step must be a positive number (s), got "
-                                    f"{value!r}")
+            if len(set(value)) != 6:
+                raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
+        elif key == "tip_offset":
+            _check_number_list("arm.tip_offset", value, 3)
+        elif not isinstance(value, str):
+            raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
+    for key, value in _block(raw, "plant", PlantScenario):
+        if key in ("kp", "kd") and value is not None:
+            _check_number_list(f"plant.{key}", value, 6)
+            for i, x in enumerate(value):
+                if not x > 0:
+                    raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
+        elif key == "type" and value not in PLANT_TYPES:
+            raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; "
+                                f"got {value!r}")
+        elif key == "feedback" and value not in FEEDBACKS:
+            raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; "
+                                f"got {value!r}")
+        elif key == "time_step" and not (_is_number(value) and math.isfinite(value)
+                                         and value > 0):
+            raise ScenarioError(f"plant.time_step must be a positive number (s), got "
+                                f"{value!r}")
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
@@ -343,6 +325,22 @@ def _check_shapes(raw):
             _check_number_list(f"position_limits_deg.{number}", value, 2)
             joints[number] = value
         raw["position_limits_deg"] = joints
+
+
+def _block(raw, name, schema):
+    """The (key, value) pairs of the optional mapping ``raw[name]``; a ScenarioError
+    unless it is a mapping of ``schema``'s fields."""
+    block = raw.get(name)
+    if block is None:
+        return []
+    known = [f.name for f in dataclasses.fields(schema)]
+    if not isinstance(block, dict):
+        raise ScenarioError(f"{name} must be a mapping of fields ({', '.join(known)})")
+    for key in block:
+        if key not in known:
+            raise ScenarioError(f"unknown {name} field {key!r}; known: "
+                                f"{', '.join(sorted(known))}")
+    return list(block.items())
 
 
 def _is_number(x):
