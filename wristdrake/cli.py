@@ -19,6 +19,7 @@ COMMANDS = {
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
     "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),
+    "sweep": ("wristdrake.sweep", "many runs over the workspace on Dask: results.parquet, summary, maps"),
 }
 
 

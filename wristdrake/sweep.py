@@ -1,0 +1,973 @@
+"""``wristdrake sweep SPEC.yaml --out DIR``: many runs over the workspace, on Dask.
+
+A sweep spec names a base scenario, the controllers to run (names as in
+``wristdrake compare``) and axes: scenario field paths with the values they take,
+as a full grid or as random samples drawn with a seed::
+
+    base: ../basic_coordinated.yaml   # a scenario file (relative to the spec) or a mapping
+    controllers: [coordinated, drake_diffik]
+    samples: 1000                     # random samples; omit for the full grid
+    seed: 1
+    axes:
+      initial_positions_deg.5: {uniform: [-180, 180]}
+      command.0.twist.0: {values: [0.1, 0.3, 0.5]}
+      controller.dead_band: {linspace: [1.0e-5, 1.0e-3, 4]}
+
+Every sample runs every controller; a run is one (sample, controller) pair. The
+samples are drawn up front in the client (one ``numpy.random.Generator`` seeded
+with ``seed``, axis after axis in the spec's order), so sample ``i`` is the same
+whatever the number of workers or the order in which runs finish. Runs go to
+the Dask workers in batches; each finished batch is written to
+``DIR/parts/`` (one Parquet file, written under a temporary name and renamed),
+so a stopped sweep keeps every finished run and ``--resume`` skips them. At the
+end the parts are combined into ``DIR/results.parquet`` (one row per run),
+``DIR/summary.md`` (a table per controller) and the maps ``DIR/map_*.png``.
+
+Besides the scenario's own fields (see :mod:`wristdrake.scenario`), a command
+segment has two derived axes: ``command.N.direction_deg`` turns the X-Y part of
+the segment's angular velocity (hand axes) to the angle phi from X6 toward Y6,
+its magnitude kept, and ``command.N.scale`` multiplies the segment's twist.
+"""
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+import typing
+import uuid
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from wristdrake import scenario as scen
+
+SPEC_KEYS = ("name", "base", "controllers", "samples", "seed", "axes")
+AXIS_KINDS = ("values", "uniform", "linspace")
+DERIVED_COMMAND_AXES = ("direction_deg", "scale")
+# Axis paths of blocks being added to the scenario, accepted before the scenario has them:
+# a run that sets one fails with the scenario's own one-line error (kept in its row).
+PENDING_AXES = {"plant.type": str}
+MAX_SAMPLES = 10_000_000  # samples (grid points or random draws) in one sweep
+
+# Scalar metrics of analysis.analyze() kept as columns (rate_reversals is summed).
+METRIC_COLUMNS = (
+    ("completed", "bool"), ("stopped_by_joint_limit", "bool"), ("progress", "float64"),
+    ("lag_s", "float64"), ("path_deviation_m", "float64"), ("final_deviation_m", "float64"),
+    ("max_error_m", "float64"), ("orientation_error_deg", "float64"),
+    ("oscillation_time_s", "float64"), ("rate_reversals", "int64"),
+    ("max_rate_ratio", "float64"), ("max_motion_ratio", "float64"),
+)
+MAP_METRICS = (("completed", "completion", "{:.0%}"), ("lag_s", "lag (s)", "{:.2f}"),
+               ("path_deviation_m", "path deviation (mm)", "{:.1f}"))
+
+
+class SpecError(ValueError):
+    """A sweep spec that cannot run; the message names the field and the value."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Axis:
+    """One axis of a sweep.
+
+    Attributes:
+        path: the scenario field path (``initial_positions_deg.5``), also the column name.
+        kind: ``values``, ``uniform`` or ``linspace``.
+        values: the values (``values``, ``linspace``) or the range [low, high] (``uniform``).
+        dtype: ``float64``, ``bool`` or ``string`` (the column's type).
+    """
+
+    path: str
+    kind: str
+    values: tuple
+    dtype: str
+
+    def grid_values(self):
+        """The values this axis takes in a grid."""
+        return self.values
+
+
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """A validated sweep spec (see the module docstring).
+
+    Attributes:
+        base: the base scenario as a YAML mapping (plain data).
+        controllers: controller names, in the spec's order.
+        axes: the axes, in the spec's order.
+        samples: random samples, or None for the full grid.
+        seed: the random generator's seed.
+        name: free text.
+        hash: SHA-256 of the spec's content (base mapping included), hex.
+    """
+
+    base: dict
+    controllers: tuple
+    axes: tuple
+    samples: typing.Optional[int]
+    seed: int
+    name: str
+    hash: str
+
+    @property
+    def num_samples(self):
+        """Samples in the sweep (grid points or random draws)."""
+        if self.samples is not None:
+            return self.samples
+        return math.prod(len(a.values) for a in self.axes)
+
+    def sample_values(self):
+        """[{path: value}] for every sample, in order (drawn with the seed)."""
+        if self.samples is None:
+            grid = itertools.product(*(a.grid_values() for a in self.axes))
+            return [dict(zip((a.path for a in self.axes), point)) for point in grid]
+        rng = np.random.default_rng(self.seed)
+        columns = {}
+        for a in self.axes:
+            if a.kind == "uniform":
+                columns[a.path] = [float(x) for x in rng.uniform(a.values[0], a.values[1],
+                                                                 size=self.samples)]
+            else:
+                idx = rng.integers(0, len(a.values), size=self.samples)
+                columns[a.path] = [a.values[int(i)] for i in idx]
+        return [{p: columns[p][i] for p in columns} for i in range(self.samples)]
+
+
+# ----------------------------------------------------------------------------- spec
+
+
+def load_spec(path=None, *, text=None, base_dir=None):
+    """Load and check a sweep spec from a YAML file (or from ``text``).
+
+    Args:
+        path: the spec file; a ``base`` file name is relative to its folder.
+        text: the spec as YAML text instead of a file.
+        base_dir: folder for a relative ``base`` when ``text`` is given (default: cwd).
+
+    Raises:
+        SpecError: naming the field that is missing, unknown, malformed or out of range.
+    """
+    if text is None:
+        p = Path(path)
+        if not p.is_file():
+            raise SpecError(f"sweep spec file {str(path)!r} does not exist")
+        text = p.read_text()
+        base_dir = p.resolve().parent
+    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise SpecError(f"sweep spec is not valid YAML{where}: "
+                        f"{getattr(e, 'problem', None) or e}") from None
+    if not isinstance(raw, dict):
+        raise SpecError("sweep spec must be a mapping with base, controllers and axes")
+    for key in raw:
+        if key not in SPEC_KEYS:
+            raise SpecError(f"unknown sweep spec field {key!r}; known: {', '.join(SPEC_KEYS)}")
+    base_raw, base = _load_base(raw.get("base"), base_dir)
+    controllers = _check_controllers(raw.get("controllers"))
+    samples = raw.get("samples")
+    if samples is not None and not (isinstance(samples, int) and not isinstance(samples, bool)):
+        raise SpecError(f"samples must be a whole number of random samples, got {samples!r}")
+    if samples is not None and samples <= 0:
+        raise SpecError(f"samples must be positive, got {samples!r}")
+    if samples is not None and samples > MAX_SAMPLES:
+        raise SpecError(f"samples must be at most {MAX_SAMPLES}, got {samples!r}")
+    seed = raw.get("seed", 0)
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+        raise SpecError(f"seed must be a non-negative whole number, got {seed!r}")
+    name = raw.get("name", "")
+    if not isinstance(name, str):
+        raise SpecError(f"name must be a string, got {name!r}")
+    axes_raw = raw.get("axes")
+    if axes_raw is None:
+        axes_raw = {}
+    if not isinstance(axes_raw, dict):
+        raise SpecError("axes must map scenario field paths to {values|uniform|linspace: ...}")
+    axes = tuple(_check_axis(str(p), v, base, random=samples is not None)
+                 for p, v in axes_raw.items())
+    if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
+        raise SpecError(f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
+                        f"than {MAX_SAMPLES}; use samples: N for random sampling")
+    content = {"base": base_raw, "controllers": list(controllers), "samples": samples,
+               "seed": seed, "axes": [[a.path, a.kind, list(a.values)] for a in axes]}
+    digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
+    return Spec(base=base_raw, controllers=controllers, axes=axes, samples=samples, seed=seed,
+                name=name, hash=digest)
+
+
+def _load_base(value, base_dir):
+    """(plain mapping, Scenario) of the spec's ``base``."""
+    if value is None:
+        raise SpecError("base is missing: name a scenario file or give a scenario mapping")
+    if isinstance(value, str):
+        path = Path(value)
+        if not path.is_absolute():
+            path = base_dir / path
+        if not path.is_file():
+            raise SpecError(f"base: scenario file {str(path)!r} does not exist")
+        text = path.read_text()
+        try:
+            scenario = scen.load_scenario(text=text)
+        except ValueError as e:
+            raise SpecError(f"base {value!r}: {_first_line(e)}") from None
+        raw = yaml.safe_load(text) or {}
+    elif isinstance(value, dict):
+        raw = copy.deepcopy(value)
+        try:
+            scenario = scen.load_scenario(text=yaml.safe_dump(raw))
+        except ValueError as e:
+            raise SpecError(f"base: {_first_line(e)}") from None
+    else:
+        raise SpecError(f"base must be a scenario file name or a mapping, got {value!r}")
+    return raw, scenario
+
+
+def _check_controllers(value):
+    from wristdrake.compare import CONTROLLERS
+    if value is None:
+        value = ["coordinated"]
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        raise SpecError(f"controllers must be a list of at least one of "
+                        f"{', '.join(CONTROLLERS)}, got {value!r}")
+    for c in value:
+        if c not in CONTROLLERS:
+            raise SpecError(f"controllers: unknown controller {c!r}; known: "
+                            f"{', '.join(CONTROLLERS)}")
+    if len(set(value)) != len(value):
+        raise SpecError(f"controllers names a controller twice: {value!r}")
+    return tuple(value)
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _check_axis(path, value, base, *, random):
+    """The :class:`Axis` of ``axes[path]``, its path checked against the Scenario schema."""
+    where = f"axes.{path}"
+    leaf = field_type(path, base)
+    if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in AXIS_KINDS):
+        raise SpecError(f"{where} must be one of {{values: [...]}}, {{uniform: [low, high]}}, "
+                        f"{{linspace: [low, high, count]}}; got {value!r}")
+    kind, arg = next(iter(value.items()))
+    if kind == "values":
+        if not isinstance(arg, list):
+            raise SpecError(f"{where}.values must be a list, got {arg!r}")
+        if not arg:
+            raise SpecError(f"{where}.values is empty: give at least one value")
+        for i, x in enumerate(arg):
+            ok = (_is_number(x) if leaf is float else isinstance(x, bool) if leaf is bool
+                  else isinstance(x, str))
+            if not ok:
+                want = {float: "a finite number", bool: "true or false"}.get(leaf, "a string")
+                raise SpecError(f"{where}.values[{i}] must be {want}, got {x!r}")
+        values = tuple(float(x) if leaf is float else x for x in arg)
+    else:
+        if leaf is not float:
+            raise SpecError(f"{where}: {kind} needs a numeric field; {path} is not a number")
+        n = 2 if kind == "uniform" else 3
+        if not (isinstance(arg, list) and len(arg) == n):
+            shape = "[low, high]" if kind == "uniform" else "[low, high, count]"
+            raise SpecError(f"{where}.{kind} must be {shape}, got {arg!r}")
+        lo, hi = arg[0], arg[1]
+        for i, x in enumerate((lo, hi)):
+            if not _is_number(x):
+                raise SpecError(f"{where}.{kind}[{i}] must be a finite number, got {x!r}")
+        if kind == "uniform":
+            if not lo < hi:
+                raise SpecError(f"{where}.uniform: empty range [{lo!r}, {hi!r}]: low must be "
+                                f"below high")
+            if not random:
+                raise SpecError(f"{where}.uniform needs random sampling: set samples: N (or "
+                                f"use linspace for a grid)")
+            values = (float(lo), float(hi))
+        else:
+            count = arg[2]
+            if not (isinstance(count, int) and not isinstance(count, bool)):
+                raise SpecError(f"{where}.linspace count must be a whole number, got {count!r}")
+            if count <= 0:
+                raise SpecError(f"{where}.linspace count must be positive, got {count!r}")
+            if count > 1 and not lo < hi:
+                raise SpecError(f"{where}.linspace: empty range [{lo!r}, {hi!r}]: low must be "
+                                f"below high")
+            if count > MAX_SAMPLES:
+                raise SpecError(f"{where}.linspace count must be at most {MAX_SAMPLES}")
+            values = tuple(float(x) for x in np.linspace(lo, hi, count))
+    dtype = {float: "float64", bool: "bool"}.get(leaf, "string")
+    return Axis(path=path, kind=kind, values=values, dtype=dtype)
+
+
+def _unwrap_optional(t):
+    if typing.get_origin(t) is typing.Union:
+        args = [a for a in typing.get_args(t) if a is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return t
+
+
+def field_type(path, base):
+    """The Python type (float, str, bool) of the scenario field at ``path``.
+
+    ``path`` names a field of :class:`wristdrake.scenario.Scenario` with dots,
+    list entries by their index (``command.0.twist.2``). List entries and map
+    keys must exist in the ``base`` scenario.
+
+    Raises:
+        SpecError: naming the part of the path that does not exist.
+    """
+    where = f"axes.{path}"
+    parts = path.split(".")
+    if any(not p for p in parts):
+        raise SpecError(f"{where}: malformed field path")
+    known = {f.name for f in dataclasses.fields(scen.Scenario)}
+    if path in PENDING_AXES and parts[0] not in known:
+        return PENDING_AXES[path]
+    typ, value = scen.Scenario, base
+    for k, part in enumerate(parts):
+        here = ".".join(parts[:k + 1])
+        typ = _unwrap_optional(typ)
+        if dataclasses.is_dataclass(typ):
+            if (typ is scen.CommandSegment and part in DERIVED_COMMAND_AXES
+                    and k == len(parts) - 1):
+                if part == "direction_deg" and math.hypot(*value.twist[:2]) == 0.0:
+                    raise SpecError(f"{where}: the base command segment has no rotation about "
+                                    f"X6 or Y6 to turn (twist {value.twist!r})")
+                return float
+            names = [f.name for f in dataclasses.fields(typ)]
+            if part not in names:
+                extra = list(DERIVED_COMMAND_AXES) if typ is scen.CommandSegment else []
+                raise SpecError(f"{where}: unknown field {here!r}; known: "
+                                f"{', '.join(names + extra)}")
+            typ = typing.get_type_hints(typ)[part]
+            value = getattr(value, part)
+            continue
+        origin = typing.get_origin(typ)
+        if origin is list:
+            if value is None:
+                raise SpecError(f"{where}: {'.'.join(parts[:k])} is not set in the base "
+                                f"scenario; set it there to vary one entry")
+            if not part.isdigit() or int(part) >= len(value):
+                raise SpecError(f"{where}: {here!r} is not an entry of "
+                                f"{'.'.join(parts[:k])} (indices 0-{len(value) - 1})")
+            typ, value = typing.get_args(typ)[0], value[int(part)]
+            continue
+        if origin is dict:
+            keys = {str(key): key for key in value}
+            if part not in keys:
+                raise SpecError(f"{where}: {'.'.join(parts[:k])} has no entry {part!r} in the "
+                                f"base scenario; set it there to vary it")
+            typ, value = typing.get_args(typ)[1], value[keys[part]]
+            continue
+        raise SpecError(f"{where}: {'.'.join(parts[:k])} is a single value, it has no "
+                        f"field {part!r}")
+    typ = _unwrap_optional(typ)
+    if typ is int:
+        typ = float
+    if typ not in (float, str, bool):
+        raise SpecError(f"{where}: {path} is not a single value; name one entry of it "
+                        f"(e.g. {path}.0)")
+    return typ
+
+
+def _first_line(e):
+    s = str(e).strip()
+    return s.splitlines()[0] if s else type(e).__name__
+
+
+# ---------------------------------------------------------------------- one sample
+
+
+def _plain(value):
+    """A scenario value as YAML data (dataclasses as mappings)."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {(int(k) if isinstance(k, str) and k.isdigit() else k): _plain(v)
+                for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def scenario_mapping(base, values):
+    """The scenario mapping of one sample: ``base`` with every axis value set.
+
+    Args:
+        base: the base scenario's YAML mapping (not changed).
+        values: {field path: value}; derived command axes are applied after the fields.
+
+    Returns:
+        A new mapping; fields the base file leaves out are filled from the defaults.
+    """
+    raw = copy.deepcopy(base)
+    defaults = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+    derived = []
+    for path, v in values.items():
+        parts = path.split(".")
+        if len(parts) == 3 and parts[0] == "command" and parts[2] in DERIVED_COMMAND_AXES:
+            derived.append((int(parts[1]), parts[2], v))
+            continue
+        _set(raw, defaults, parts, v)
+    for index, what, v in derived:
+        if "command" not in raw or raw["command"] is None:
+            raw["command"] = copy.deepcopy(defaults["command"])
+        segment = raw["command"][index]
+        twist = list(segment.get("twist") or defaults["command"][index]["twist"])
+        if what == "direction_deg":
+            w = math.hypot(twist[0], twist[1])
+            twist[0], twist[1] = w * math.cos(math.radians(v)), w * math.sin(math.radians(v))
+        else:
+            twist = [x * v for x in twist]
+        segment["twist"] = twist
+    return raw
+
+
+def _key(container, part):
+    if isinstance(container, list):
+        return int(part)
+    for k in container:
+        if str(k) == part:
+            return k
+    return int(part) if part.isdigit() and container is not None else part
+
+
+def _set(raw, defaults, parts, value):
+    """Set ``raw`` at ``parts``, copying missing levels from ``defaults``."""
+    node, dnode = raw, defaults
+    for part in parts[:-1]:
+        k = _key(node, part)
+        dk = _key(dnode, part) if dnode is not None else k
+        dchild = None
+        if isinstance(dnode, dict) and dk in dnode:
+            dchild = dnode[dk]
+        elif isinstance(dnode, list) and isinstance(dk, int) and dk < len(dnode):
+            dchild = dnode[dk]
+        missing = (k not in node) if isinstance(node, dict) else (k >= len(node))
+        if missing or node[k] is None:
+            fill = copy.deepcopy(dchild) if isinstance(dchild, list) else {}
+            if isinstance(node, dict):
+                node[k] = fill
+            else:
+                node.extend([{}] * (k + 1 - len(node)))
+                node[k] = fill
+        node, dnode = node[k], dchild
+    k = _key(node, parts[-1])
+    if isinstance(node, list):
+        node[k] = value
+    else:
+        node[k] = value
+
+
+def run_unit(base, run, controller, values):
+    """One run: the row of (sample ``run``, ``controller``) with ``values`` set.
+
+    A run that cannot be set up or fails returns its row with the first line
+    of the error in ``error`` and no metrics.
+    """
+    from wristdrake import compare
+    row = {"run": int(run), "controller": controller}
+    row.update(values)
+    start = time.perf_counter()
+    try:
+        scenario = scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base, values)))
+        _, metrics, _ = compare.run_pair(controller, scenario)
+        for name, dtype in METRIC_COLUMNS:
+            v = metrics.get(name)
+            if name == "rate_reversals" and v is not None:
+                v = int(sum(v))
+            row[name] = v
+        row["error"] = ""
+    except Exception as e:  # a failed run is a row, not a failed sweep
+        for name, _ in METRIC_COLUMNS:
+            row[name] = None
+        row["error"] = f"{type(e).__name__}: {_first_line(e)}"
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def run_batch(base, units):
+    """Rows of ``units`` [(run, controller, values)], run in turn (one Dask task)."""
+    return [run_unit(base, run, c, values) for run, c, values in units]
+
+
+# ----------------------------------------------------------------- tables and files
+
+
+def schema(spec):
+    """The pyarrow schema of ``results.parquet`` for ``spec``."""
+    import pyarrow as pa
+    types = {"float64": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
+             "int64": pa.int64()}
+    fields = [pa.field("run", pa.int64()), pa.field("controller", pa.string())]
+    fields += [pa.field(a.path, types[a.dtype]) for a in spec.axes]
+    fields += [pa.field(n, types[t]) for n, t in METRIC_COLUMNS]
+    fields += [pa.field("error", pa.string()), pa.field("wall_s", pa.float64())]
+    return pa.schema(fields)
+
+
+def _table(spec, rows):
+    import pyarrow as pa
+    sch = schema(spec)
+    return pa.Table.from_pylist(rows, schema=sch)
+
+
+def _write_atomic(table, path):
+    import pyarrow.parquet as pq
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def read_parts(spec, out):
+    """Every finished row in ``out/parts`` (a pyarrow Table)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    parts = sorted((Path(out) / "parts").glob("part-*.parquet"))
+    tables = [pq.read_table(p, schema=schema(spec)) for p in parts]
+    if not tables:
+        return schema(spec).empty_table()
+    return pa.concat_tables(tables)
+
+
+def sorted_results(spec, table):
+    """``table`` sorted by run, then controller in the spec's order, one row per run."""
+    import pyarrow as pa
+    order = {c: i for i, c in enumerate(spec.controllers)}
+    runs = table.column("run").to_pylist()
+    ctrls = table.column("controller").to_pylist()
+    seen, keep = set(), []
+    for i in sorted(range(len(runs)), key=lambda i: (runs[i], order.get(ctrls[i], 99))):
+        if (runs[i], ctrls[i]) not in seen:  # a batch finished twice is kept once
+            seen.add((runs[i], ctrls[i]))
+            keep.append(i)
+    return table.take(pa.array(keep, type=pa.int64()))
+
+
+def prepare_out(spec, out, *, resume):
+    """Check the output folder against ``spec``; create it and store the spec's hash.
+
+    Raises:
+        SpecError: ``out`` holds another spec's results, or this spec's without
+            ``resume``, or other files.
+    """
+    out = Path(out)
+    stamp = out / "spec.json"
+    if out.exists() and not out.is_dir():
+        raise SpecError(f"--out {str(out)!r} is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not stamp.is_file():
+            raise SpecError(f"--out {str(out)!r} is not empty and holds no sweep; choose an "
+                            f"empty or new folder")
+        try:
+            held = json.loads(stamp.read_text()).get("hash")
+        except (ValueError, AttributeError):
+            held = None
+        if held != spec.hash:
+            raise SpecError(f"--out {str(out)!r} holds the results of another sweep spec; "
+                            f"choose another folder")
+        if not resume:
+            raise SpecError(f"--out {str(out)!r} holds results of this spec; pass --resume to "
+                            f"continue it or choose another folder")
+    (out / "parts").mkdir(parents=True, exist_ok=True)
+    if not stamp.is_file():
+        tmp = out / ".spec.json.tmp"
+        tmp.write_text(json.dumps({"hash": spec.hash, "name": spec.name,
+                                   "controllers": list(spec.controllers),
+                                   "samples": spec.samples, "seed": spec.seed,
+                                   "axes": [a.path for a in spec.axes]}, indent=2) + "\n")
+        os.replace(tmp, stamp)
+    return out
+
+
+# ---------------------------------------------------------------------- the sweep
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes:
+        total: runs in the sweep (within ``limit``).
+        executed: runs executed now (the others were in the folder already).
+        errors: rows with an error, in the whole table.
+        wall_s: wall time of the runs executed now (s).
+        files: files written.
+    """
+
+    total: int
+    executed: int
+    errors: int
+    wall_s: float
+    files: tuple
+
+
+def units_of(spec, limit=None):
+    """[(run, controller, values)] of the sweep's first ``limit`` samples (all: None)."""
+    samples = spec.sample_values()
+    if limit is not None:
+        samples = samples[:limit]
+    return [(i, c, values) for i, values in enumerate(samples) for c in spec.controllers]
+
+
+def batch_size(n_units, n_workers):
+    """Runs per task: about 8 tasks per worker, 1 to 16 runs each."""
+    return max(1, min(16, math.ceil(n_units / max(1, 8 * n_workers))))
+
+
+def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_batch=None,
+              retries=3):
+    """Run ``spec`` on the Dask ``client``, write the results into ``out``.
+
+    Args:
+        spec: a :class:`Spec`.
+        out: the output folder (see :func:`prepare_out`).
+        client: a ``distributed.Client``.
+        resume: continue the runs of the same spec already in ``out``.
+        limit: run only the first ``limit`` samples (every controller each).
+        progress: called with (done, total, errors) after each finished batch.
+        on_batch: called with the number of finished batches (tests use it).
+        retries: times a task that raised is tried again.
+
+    Returns:
+        A :class:`SweepResult`.
+    """
+    from distributed import as_completed
+    out = prepare_out(spec, out, resume=resume)
+    units = units_of(spec, limit)
+    done = {(r, c) for r, c in zip(read_parts(spec, out).column("run").to_pylist(),
+                                   read_parts(spec, out).column("controller").to_pylist())}
+    todo = [u for u in units if (u[0], u[1]) not in done]
+    total = len(units)
+    finished = total - len(todo)
+    errors = 0
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    size = batch_size(len(todo), workers)
+    batches = [todo[i:i + size] for i in range(0, len(todo), size)]
+    start = time.perf_counter()
+    if progress is not None:
+        progress(finished, total, errors)
+    if batches:
+        [base] = client.scatter([spec.base], broadcast=True)
+        futures = [client.submit(run_batch, base, b, retries=retries, pure=False,
+                                 key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
+        n_batches = 0
+        for future in as_completed(futures):
+            rows = future.result()
+            _write_atomic(_table(spec, rows), out / "parts" / f"part-{uuid.uuid4().hex}.parquet")
+            finished += len(rows)
+            errors += sum(1 for r in rows if r["error"])
+            n_batches += 1
+            future.release()
+            if progress is not None:
+                progress(finished, total, errors)
+            if on_batch is not None:
+                on_batch(n_batches)
+    wall = time.perf_counter() - start
+    table = sorted_results(spec, read_parts(spec, out))
+    _write_atomic(table, out / "results.parquet")
+    files = [out / "results.parquet"] + write_summary(spec, table, out)
+    n_err = sum(1 for e in table.column("error").to_pylist() if e)
+    return SweepResult(total=total, executed=len(todo), errors=n_err, wall_s=wall,
+                       files=tuple(files))
+
+
+# ---------------------------------------------------------------- summary and maps
+
+
+def controller_summary(table, controller):
+    """{runs, errors, completion, lag and deviation medians and worst, oscillation share}."""
+    ctrls = table.column("controller").to_pylist()
+    sel = [i for i, c in enumerate(ctrls) if c == controller]
+    errs = table.column("error").to_pylist()
+    ok = [i for i in sel if not errs[i]]
+
+    def col(name):
+        values = table.column(name).to_pylist()
+        return [values[i] for i in ok]
+
+    lag = [x for x in col("lag_s") if x is not None]
+    dev = [x for x in col("path_deviation_m") if x is not None]
+    osc = col("oscillation_time_s")
+    done = col("completed")
+    return {
+        "runs": len(sel), "errors": len(sel) - len(ok),
+        "completion": (sum(bool(x) for x in done) / len(ok)) if ok else None,
+        "lag_median_s": float(np.median(lag)) if lag else None,
+        "lag_worst_s": float(np.max(lag)) if lag else None,
+        "deviation_median_m": float(np.median(dev)) if dev else None,
+        "deviation_worst_m": float(np.max(dev)) if dev else None,
+        "oscillation_share": (sum(x is not None for x in osc) / len(ok)) if ok else None,
+    }
+
+
+def _fmt(x, fmt):
+    return "-" if x is None else fmt.format(x)
+
+
+def summary_markdown(spec, table, maps):
+    """``summary.md``: the spec, a table of every controller and the maps."""
+    n = table.num_rows
+    samples = len(set(table.column("run").to_pylist()))
+    how = (f"{spec.samples} random samples, seed {spec.seed}" if spec.samples is not None
+           else "the full grid")
+    lines = [f"# Sweep{': ' + spec.name if spec.name else ''}", "",
+             f"{n} runs: {samples} samples ({how}) x {len(spec.controllers)} controllers. "
+             f"Spec hash `{spec.hash[:12]}`.", "", "Axes:", ""]
+    for a in spec.axes:
+        if a.kind == "uniform":
+            rng = f"uniform in [{a.values[0]:g}, {a.values[1]:g}]"
+        else:
+            shown = ", ".join(f"{v:g}" if isinstance(v, float) else str(v)
+                              for v in a.values[:8])
+            rng = f"{len(a.values)} values: {shown}{', ...' if len(a.values) > 8 else ''}"
+        lines.append(f"- `{a.path}`: {rng}")
+    lines += ["", "| controller | runs | errors | completed | median lag (s) | worst lag (s) | "
+              "median deviation (mm) | worst deviation (mm) | oscillation |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for c in spec.controllers:
+        s = controller_summary(table, c)
+        mm = 1000.0
+        lines.append(
+            f"| {c} | {s['runs']} | {s['errors']} | {_fmt(s['completion'], '{:.1%}')} | "
+            f"{_fmt(s['lag_median_s'], '{:.3f}')} | {_fmt(s['lag_worst_s'], '{:.3f}')} | "
+            f"{_fmt(None if s['deviation_median_m'] is None else s['deviation_median_m'] * mm, '{:.2f}')} | "
+            f"{_fmt(None if s['deviation_worst_m'] is None else s['deviation_worst_m'] * mm, '{:.2f}')} | "
+            f"{_fmt(s['oscillation_share'], '{:.1%}')} |")
+    lines += ["", "Completed: the share of runs (without an error) that end on the ideal path "
+              "having reached its end or as far as the joint limits allow; lag: the time shift "
+              "that best aligns the hand with the ideal motion; deviation: the largest "
+              "distance of the probe tip from the ideal tip path; oscillation: the share of "
+              "runs with an oscillation episode (rate reversals on a joint). Errors: runs "
+              "that could not be set up or failed (the `error` column of "
+              "`results.parquet`)."]
+    if maps:
+        lines += ["", "## Maps", ""]
+        for path, caption in maps:
+            lines += [f"![{caption}]({path.name})", "", f"*{caption}*", ""]
+    errs = [e for e in table.column("error").to_pylist() if e]
+    if errs:
+        lines += ["", "## Errors", ""]
+        for e, count in sorted({e: errs.count(e) for e in set(errs)}.items(),
+                               key=lambda kv: -kv[1])[:10]:
+            lines.append(f"- {count} x `{e}`")
+    return "\n".join(lines) + "\n"
+
+
+def map_axes(spec):
+    """The two numeric axes the maps are drawn over (the spec's first two), or fewer."""
+    return [a for a in spec.axes if a.dtype == "float64"][:2]
+
+
+def _bins(axis, values, n_bins=12):
+    """(bin index per value, bin edges or None, tick labels) for an axis."""
+    distinct = sorted(set(values))
+    if len(distinct) <= 16:
+        index = {v: i for i, v in enumerate(distinct)}
+        return [index[v] for v in values], [f"{v:g}" for v in distinct]
+    lo, hi = min(values), max(values)
+    edges = np.linspace(lo, hi, n_bins + 1)
+    idx = [min(n_bins - 1, int(np.searchsorted(edges, v, side="right")) - 1) for v in values]
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    return idx, [f"{c:.3g}" for c in centres]
+
+
+def write_maps(spec, table, out):
+    """One PNG per metric of :data:`MAP_METRICS`: a heat map over the two map axes per
+    controller, side by side. Returns [(path, caption)]."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from wristdrake.plots import save
+
+    axes = map_axes(spec)
+    if not axes or table.num_rows == 0:
+        return []
+    errs = table.column("error").to_pylist()
+    ctrls = table.column("controller").to_pylist()
+    ok = [i for i, e in enumerate(errs) if not e]
+    if not ok:
+        return []
+    xa = axes[0]
+    ya = axes[1] if len(axes) > 1 else None
+    xv = table.column(xa.path).to_pylist()
+    xi, xlabels = _bins(xa, [xv[i] for i in ok])
+    if ya is not None:
+        yv = table.column(ya.path).to_pylist()
+        yi, ylabels = _bins(ya, [yv[i] for i in ok])
+    else:
+        yi, ylabels = [0] * len(ok), [""]
+    maps = []
+    for metric, title, _ in MAP_METRICS:
+        values = table.column(metric).to_pylist()
+        ncol = len(spec.controllers)
+        fig, axs = plt.subplots(1, ncol, figsize=(2.3 * ncol + 0.8, 2.6), squeeze=False,
+                                sharey=True)
+        grids = []
+        for c in spec.controllers:
+            total = np.zeros((len(ylabels), len(xlabels)))
+            count = np.zeros_like(total)
+            for k, i in enumerate(ok):
+                v = values[i]
+                if ctrls[i] != c or v is None:
+                    continue
+                total[yi[k], xi[k]] += float(v) * (1000.0 if metric == "path_deviation_m"
+                                                   else 1.0)
+                count[yi[k], xi[k]] += 1
+            with np.errstate(invalid="ignore", divide="ignore"):
+                grids.append(np.where(count > 0, total / np.maximum(count, 1), np.nan))
+        finite = np.concatenate([g[np.isfinite(g)] for g in grids]) if grids else np.zeros(0)
+        if metric == "completed":
+            vmin, vmax, cmap = 0.0, 1.0, "RdYlGn"
+        else:
+            vmin = 0.0
+            vmax = float(np.percentile(finite, 98)) if finite.size else 1.0
+            vmax = vmax if vmax > 0 else 1.0
+            cmap = "viridis"
+        image = None
+        for ax, c, g in zip(axs[0], spec.controllers, grids):
+            image = ax.imshow(g, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap=cmap,
+                              interpolation="nearest")
+            ax.set_title(c, fontsize=8)
+            step = max(1, len(xlabels) // 4)
+            ax.set_xticks(range(0, len(xlabels), step), xlabels[::step], fontsize=6)
+            ax.set_xlabel(xa.path, fontsize=7)
+            ystep = max(1, len(ylabels) // 5)
+            ax.set_yticks(range(0, len(ylabels), ystep), ylabels[::ystep], fontsize=6)
+        if ya is not None:
+            axs[0][0].set_ylabel(ya.path, fontsize=7)
+        fig.colorbar(image, ax=list(axs[0]), shrink=0.85).ax.tick_params(labelsize=6)
+        fig.suptitle(f"{title}" + ("" if metric == "completed" else
+                                   " (mean per cell; colour scale capped at the 98th "
+                                   "percentile)"), fontsize=8)
+        path = Path(out) / f"map_{metric}.png"
+        save(fig, path)
+        over = f"{xa.path}" + (f" and {ya.path}" if ya is not None else "")
+        maps.append((path, f"{title} over {over}, per controller (mean of the runs in each "
+                           f"cell; blank: no run)"))
+    return maps
+
+
+def write_summary(spec, table, out):
+    """Write ``summary.md`` and the maps into ``out``; returns the files written."""
+    maps = write_maps(spec, table, out)
+    path = Path(out) / "summary.md"
+    tmp = path.with_name(".summary.md.tmp")
+    tmp.write_text(summary_markdown(spec, table, maps))
+    os.replace(tmp, path)
+    return [path] + [p for p, _ in maps]
+
+
+# ----------------------------------------------------------------- command line
+
+
+def need_dask():
+    """Import dask.distributed and pyarrow, or raise a one-line error naming the extra."""
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+        import pyarrow.parquet  # noqa: F401
+    except ImportError as e:
+        raise SpecError(f"wristdrake sweep needs dask[distributed] and pyarrow ({e.name} is "
+                        f"missing): pip install 'wristdrake[sweep]'") from None
+
+
+def start_client(*, workers=None, scheduler=None):
+    """A ``distributed.Client``: on ``scheduler`` (an address) or on a new LocalCluster.
+
+    Args:
+        workers: worker processes of the local cluster (default: the cores).
+        scheduler: address of a running Dask scheduler (``tcp://host:port``).
+
+    Returns:
+        (client, cluster or None).
+    """
+    from distributed import Client, LocalCluster
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as e:
+            raise SpecError(f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})") \
+                from None
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+class ProgressBar:
+    """A progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
+
+    def __init__(self, stream=None):
+        self._stream = stream or sys.stderr
+        self._tty = hasattr(self._stream, "isatty") and self._stream.isatty()
+        self._start = time.monotonic()
+        self._shown = -1
+
+    def __call__(self, done, total, errors):
+        frac = done / total if total else 1.0
+        elapsed = time.monotonic() - self._start
+        eta = "" if frac <= 0 or frac >= 1 else f", {elapsed * (1 - frac) / frac:.0f} s left"
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        text = f"[{bar}] {done}/{total} runs, {errors} errors{eta}"
+        if self._tty:
+            self._stream.write("\r" + text + " " * 8 + ("\n" if done >= total else ""))
+            self._stream.flush()
+        elif int(frac * 10) > self._shown or done >= total:
+            self._shown = int(frac * 10)
+            self._stream.write(text + "\n")
+            self._stream.flush()
+
+
+def add_arguments(parser):
+    """Arguments of ``wristdrake sweep``."""
+    parser.add_argument("spec", help="sweep spec YAML file")
+    parser.add_argument("--out", required=True, help="output folder (new, empty or, with "
+                        "--resume, holding this spec's results)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes of the local cluster (default: the cores)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on an existing Dask cluster (tcp://host:port)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep in --out, skipping the runs it holds")
+    parser.add_argument("--limit", type=int, default=None, metavar="N",
+                        help="run only the first N samples (every controller each)")
+
+
+def run(args):
+    """``wristdrake sweep``: run the spec, write results.parquet, summary.md and maps."""
+    need_dask()
+    if args.workers is not None and args.workers < 1:
+        raise SpecError(f"--workers must be at least 1, got {args.workers!r}")
+    if args.workers is not None and args.scheduler is not None:
+        raise SpecError("--workers is for the local cluster; with --scheduler the cluster's "
+                        "workers run the sweep")
+    if args.limit is not None and args.limit < 1:
+        raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
+    spec = load_spec(args.spec)
+    prepare_out(spec, args.out, resume=args.resume)  # refuse a bad folder before any cluster
+    client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
+    try:
+        print(f"Dask dashboard: {client.dashboard_link}", flush=True)
+        result = run_sweep(spec, args.out, client, resume=True, limit=args.limit,
+                           progress=ProgressBar())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    skipped = result.total - result.executed
+    print(f"{result.total} runs ({result.executed} run now, {skipped} already in "
+          f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
+          + ", ".join(str(p) for p in result.files))
+    return 0
