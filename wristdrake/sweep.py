@@ -602,6 +602,9 @@ class SweepResult:
         errors: rows with an error, in the whole table.
         wall_s: wall time of the runs executed now (s).
         files: files written.
+        unfinished: runs whose task failed for good (their workers kept dying); a
+            later ``--resume`` runs them again.
+        failure: the first line of the last such failure ("" when none).
     """
 
     total: int
@@ -609,6 +612,8 @@ class SweepResult:
     errors: int
     wall_s: float
     files: tuple
+    unfinished: int = 0
+    failure: str = ""
 
 
 def units_of(spec, limit=None):
@@ -644,12 +649,14 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
     from distributed import as_completed
     out = prepare_out(spec, out, resume=resume)
     units = units_of(spec, limit)
-    done = {(r, c) for r, c in zip(read_parts(spec, out).column("run").to_pylist(),
-                                   read_parts(spec, out).column("controller").to_pylist())}
+    held = read_parts(spec, out)
+    done = set(zip(held.column("run").to_pylist(), held.column("controller").to_pylist()))
     todo = [u for u in units if (u[0], u[1]) not in done]
     total = len(units)
     finished = total - len(todo)
-    errors = 0
+    errors = sum(1 for e in held.column("error").to_pylist() if e)
+    lost = 0
+    failure = ""
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     size = batch_size(len(todo), workers)
     batches = [todo[i:i + size] for i in range(0, len(todo), size)]
@@ -660,9 +667,15 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         [base] = client.scatter([spec.base], broadcast=True)
         futures = [client.submit(run_batch, base, b, retries=retries, pure=False,
                                  key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
+        batch_of = {f.key: b for f, b in zip(futures, batches)}
         n_batches = 0
         for future in as_completed(futures):
-            rows = future.result()
+            try:
+                rows = future.result()
+            except Exception as e:  # the task's workers died more often than allowed
+                lost += len(batch_of[future.key])
+                failure = f"{type(e).__name__}: {_first_line(e)}"
+                continue
             _write_atomic(_table(spec, rows), out / "parts" / f"part-{uuid.uuid4().hex}.parquet")
             finished += len(rows)
             errors += sum(1 for r in rows if r["error"])
@@ -677,8 +690,8 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
     _write_atomic(table, out / "results.parquet")
     files = [out / "results.parquet"] + write_summary(spec, table, out)
     n_err = sum(1 for e in table.column("error").to_pylist() if e)
-    return SweepResult(total=total, executed=len(todo), errors=n_err, wall_s=wall,
-                       files=tuple(files))
+    return SweepResult(total=total, executed=len(todo) - lost, errors=n_err, wall_s=wall,
+                       files=tuple(files), unfinished=lost, failure=failure)
 
 
 # ---------------------------------------------------------------- summary and maps
@@ -769,14 +782,15 @@ def map_axes(spec):
 
 
 def _bins(axis, values, n_bins=12):
-    """(bin index per value, bin edges or None, tick labels) for an axis."""
-    distinct = sorted(set(values))
-    if len(distinct) <= 16:
-        index = {v: i for i, v in enumerate(distinct)}
-        return [index[v] for v in values], [f"{v:g}" for v in distinct]
-    lo, hi = min(values), max(values)
+    """(cell index per value, tick labels) of ``axis``: its own values, or bins of its range."""
+    if axis.kind != "uniform" and len(axis.values) <= 24:
+        index = {v: i for i, v in enumerate(axis.values)}
+        return [index[v] for v in values], [f"{v:g}" for v in axis.values]
+    lo, hi = (axis.values[0], axis.values[1]) if axis.kind == "uniform" else (
+        min(axis.values), max(axis.values))
     edges = np.linspace(lo, hi, n_bins + 1)
-    idx = [min(n_bins - 1, int(np.searchsorted(edges, v, side="right")) - 1) for v in values]
+    idx = [min(n_bins - 1, max(0, int(np.searchsorted(edges, v, side="right")) - 1))
+           for v in values]
     centres = 0.5 * (edges[:-1] + edges[1:])
     return idx, [f"{c:.3g}" for c in centres]
 
@@ -811,8 +825,8 @@ def write_maps(spec, table, out):
     for metric, title, _ in MAP_METRICS:
         values = table.column(metric).to_pylist()
         ncol = len(spec.controllers)
-        fig, axs = plt.subplots(1, ncol, figsize=(2.3 * ncol + 0.8, 2.6), squeeze=False,
-                                sharey=True)
+        fig, axs = plt.subplots(1, ncol, figsize=(2.2 * ncol + 1.0, 2.8), squeeze=False,
+                                sharey=True, layout="constrained")
         grids = []
         for c in spec.controllers:
             total = np.zeros((len(ylabels), len(xlabels)))
@@ -847,9 +861,8 @@ def write_maps(spec, table, out):
         if ya is not None:
             axs[0][0].set_ylabel(ya.path, fontsize=7)
         fig.colorbar(image, ax=list(axs[0]), shrink=0.85).ax.tick_params(labelsize=6)
-        fig.suptitle(f"{title}" + ("" if metric == "completed" else
-                                   " (mean per cell; colour scale capped at the 98th "
-                                   "percentile)"), fontsize=8)
+        fig.suptitle(title + ("" if metric == "completed" else " (colours capped at the "
+                                                                "98th percentile)"), fontsize=9)
         path = Path(out) / f"map_{metric}.png"
         save(fig, path)
         over = f"{xa.path}" + (f" and {ya.path}" if ya is not None else "")
@@ -966,8 +979,12 @@ def run(args):
         client.close()
         if cluster is not None:
             cluster.close()
-    skipped = result.total - result.executed
+    skipped = result.total - result.executed - result.unfinished
     print(f"{result.total} runs ({result.executed} run now, {skipped} already in "
           f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
           + ", ".join(str(p) for p in result.files))
+    if result.unfinished:
+        print(f"wristdrake: {result.unfinished} runs did not finish ({result.failure}); "
+              f"run the same command with --resume to retry them", file=sys.stderr)
+        return 1
     return 0
