@@ -153,6 +153,73 @@ def time_bare_calls(scenario):
     return ours, theirs
 
 
+def _warm_worker():
+    """Import the simulation on a Dask worker before it is timed."""
+    import wristdrake.compare  # noqa: F401
+    import wristdrake.sweep  # noqa: F401
+    return True
+
+
+def time_sweep(*, examples_dir=None, samples=6, progress=None):
+    """The sweep's parallel efficiency and overhead on the quick-start spec.
+
+    Runs the first ``samples`` samples of ``examples/sweeps/quick.yaml`` (every
+    controller each) three ways: directly in this process, one run after the
+    other (``t0``); on a local Dask cluster of one worker process (``t1``); and
+    of two (``t2``). Cluster start-up and the workers' first import are not
+    timed; each sweep's time is from the first submission to the last result.
+
+    Returns:
+        {"sweep_runs", "sweep_direct_s", "sweep_1_worker_s", "sweep_2_workers_s",
+        "sweep_parallel_efficiency": t1 / (2 t2), "sweep_overhead_ratio": t1 / t0 - 1},
+        or {} without dask and pyarrow (``wristdrake[sweep]``).
+    """
+    import tempfile
+
+    say = progress or (lambda s: None)
+    try:
+        from wristdrake import sweep
+        sweep.need_dask()
+    except ValueError as e:
+        say(f"sweep figures skipped: {e}")
+        return {}
+    folder = Path(examples_dir) if examples_dir is not None else compare.default_examples_dir()
+    spec = sweep.load_spec(folder / "sweeps" / "quick.yaml")
+    units = sweep.units_of(spec, samples)
+    say(f"sweep: {len(units)} runs directly in this process ...")
+    start = time.perf_counter()
+    sweep.run_batch(spec.base, units)
+    direct = time.perf_counter() - start
+    walls = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (1, 2):
+            say(f"sweep: the same {len(units)} runs on {n} Dask worker(s) ...")
+            client, cluster = sweep.start_client(workers=n)
+            try:
+                client.wait_for_workers(n, timeout=120)
+                client.run(_warm_worker)
+                result = sweep.run_sweep(spec, Path(tmp) / f"w{n}", client, limit=samples)
+                walls[n] = result.wall_s
+            finally:
+                client.close()
+                cluster.close()
+    return {"sweep_runs": len(units), "sweep_direct_s": direct,
+            "sweep_1_worker_s": walls[1], "sweep_2_workers_s": walls[2],
+            "sweep_parallel_efficiency": walls[1] / (2.0 * walls[2]),
+            "sweep_overhead_ratio": walls[1] / direct - 1.0}
+
+
+def sweep_report(m):
+    """The sweep figures of :func:`time_sweep` as text (empty without them)."""
+    if "sweep_parallel_efficiency" not in m:
+        return ""
+    return (f"sweep ({m['sweep_runs']} runs of examples/sweeps/quick.yaml): parallel efficiency "
+            f"{m['sweep_parallel_efficiency']:.2f} on 2 workers (target >= 0.8), overhead "
+            f"{m['sweep_overhead_ratio']:+.1%} per run against direct calls (target <= 10 %); "
+            f"{m['sweep_direct_s']:.1f} s direct, {m['sweep_1_worker_s']:.1f} s on 1 worker, "
+            f"{m['sweep_2_workers_s']:.1f} s on 2")
+
+
 def measure(*, repeats=5, examples_dir=None, progress=None):
     """Every figure of the benchmark (a dict; times in us)."""
     say = progress or (lambda s: None)
@@ -192,6 +259,7 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     ours, theirs = time_bare_calls(basic)
     out["solve_step_us"] = ours * 1e6
     out["diffik_call_us"] = theirs * 1e6
+    out.update(time_sweep(examples_dir=examples_dir, progress=say))
     return out
 
 
@@ -240,6 +308,8 @@ def run(args):
     m = measure(repeats=args.repeats, examples_dir=args.examples,
                 progress=lambda s: print(s, file=sys.stderr, flush=True))
     print(report(m))
+    if sweep_report(m):
+        print(sweep_report(m))
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
