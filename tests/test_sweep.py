@@ -90,6 +90,8 @@ def cluster():
      "unknown controller 'jacobian'"),
     ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
     ("model: {values: [1.5]}", "", "model"),
+    ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
+    ("command.0.twist: {values: [1]}", "", "not a single value"),
 ])
 def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, extra, needle):
     spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\n{extra}axes:\n  {axes}\n")

@@ -196,6 +196,8 @@ def load_spec(path=None, *, text=None, base_dir=None):
     if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
         raise SpecError(f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
                         f"than {MAX_SAMPLES}; use samples: N for random sampling")
+    for a in axes:
+        _check_axis_values(a, base_raw)
     content = {"base": base_raw, "controllers": list(controllers), "samples": samples,
                "seed": seed, "axes": [[a.path, a.kind, list(a.values)] for a in axes]}
     digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
@@ -305,6 +307,24 @@ def _check_axis(path, value, base, *, random):
             values = tuple(float(x) for x in np.linspace(lo, hi, count))
     dtype = {float: "float64", bool: "bool"}.get(leaf, "string")
     return Axis(path=path, kind=kind, values=values, dtype=dtype)
+
+
+def _check_axis_values(axis, base_raw, most=200):
+    """Each value of ``axis`` alone in the base scenario must load (ranges, names).
+
+    Checks the values (at most ``most`` of them, spread over the list) or the
+    ends of a ``uniform`` range; combinations are checked when they run.
+    """
+    if axis.path in PENDING_AXES:
+        return
+    values = axis.values
+    if len(values) > most:
+        values = [values[int(i)] for i in np.linspace(0, len(values) - 1, most)]
+    for v in values:
+        try:
+            scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base_raw, {axis.path: v})))
+        except ValueError as e:
+            raise SpecError(f"axes.{axis.path}: value {v!r}: {_first_line(e)}") from None
 
 
 def _unwrap_optional(t):
@@ -553,8 +573,10 @@ def sorted_results(spec, table):
     return table.take(pa.array(keep, type=pa.int64()))
 
 
-def prepare_out(spec, out, *, resume):
+def prepare_out(spec, out, *, resume, create=True):
     """Check the output folder against ``spec``; create it and store the spec's hash.
+
+    With ``create`` false, only check.
 
     Raises:
         SpecError: ``out`` holds another spec's results, or this spec's without
@@ -575,9 +597,11 @@ def prepare_out(spec, out, *, resume):
         if held != spec.hash:
             raise SpecError(f"--out {str(out)!r} holds the results of another sweep spec; "
                             f"choose another folder")
-        if not resume:
+        if not resume and any((out / "parts").glob("part-*.parquet")):
             raise SpecError(f"--out {str(out)!r} holds results of this spec; pass --resume to "
                             f"continue it or choose another folder")
+    if not create:
+        return out
     (out / "parts").mkdir(parents=True, exist_ok=True)
     if not stamp.is_file():
         tmp = out / ".spec.json.tmp"
@@ -969,7 +993,7 @@ def run(args):
     if args.limit is not None and args.limit < 1:
         raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
     spec = load_spec(args.spec)
-    prepare_out(spec, args.out, resume=args.resume)  # refuse a bad folder before any cluster
+    prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
     client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
     try:
         print(f"Dask dashboard: {client.dashboard_link}", flush=True)
