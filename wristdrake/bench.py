@@ -153,25 +153,55 @@ def time_bare_calls(scenario):
     return ours, theirs
 
 
-def _warm_worker():
-    """Import the simulation on a Dask worker before it is timed."""
-    import wristdrake.compare  # noqa: F401
-    import wristdrake.sweep  # noqa: F401
+def _warm(base, units):
+    """Run ``units`` once, untimed: imports and first-use caches, in a worker or here."""
+    from wristdrake import sweep
+    sweep.run_batch(base, units)
     return True
 
 
-def time_sweep(*, examples_dir=None, samples=6, progress=None):
+_DIRECT_BATCH = """
+import sys, time
+from wristdrake import bench, sweep
+spec = sweep.load_spec(sys.argv[1])
+units = sweep.units_of(spec, int(sys.argv[2]))
+bench._warm(spec.base, units[:len(spec.controllers)])
+start = time.perf_counter()
+sweep.run_batch(spec.base, units)
+print(time.perf_counter() - start)
+"""
+
+
+def time_plain_processes(spec_path, samples, n):
+    """Wall time (s) of ``n`` plain Python processes each running the same runs at once.
+
+    What the machine gives ``n`` processes without Dask: the floor of a sweep's
+    parallel efficiency on a machine shared with other work.
+    """
+    import subprocess
+    procs = [subprocess.Popen([sys.executable, "-c", _DIRECT_BATCH, str(spec_path), str(samples)],
+                              stdout=subprocess.PIPE, text=True) for _ in range(n)]
+    times = [float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    return max(times)
+
+
+def time_sweep(*, examples_dir=None, samples=10, progress=None):
     """The sweep's parallel efficiency and overhead on the quick-start spec.
 
     Runs the first ``samples`` samples of ``examples/sweeps/quick.yaml`` (every
     controller each) three ways: directly in this process, one run after the
     other (``t0``); on a local Dask cluster of one worker process (``t1``); and
-    of two (``t2``). Cluster start-up and the workers' first import are not
-    timed; each sweep's time is from the first submission to the last result.
+    of two (``t2``). Cluster start-up and a first, untimed run of each
+    controller (in this process and in every worker: imports and first-use
+    caches) are not timed; each sweep's time is from the first submission to the
+    last result.
 
     Returns:
         {"sweep_runs", "sweep_direct_s", "sweep_1_worker_s", "sweep_2_workers_s",
-        "sweep_parallel_efficiency": t1 / (2 t2), "sweep_overhead_ratio": t1 / t0 - 1},
+        "sweep_parallel_efficiency": t1 / (2 t2), "sweep_overhead_ratio": t1 / t0 - 1,
+        "sweep_machine_parallel_efficiency": the same ratio for plain processes without
+        Dask (:func:`time_plain_processes`: one process running the runs against two
+        running them each at once; below 1 when other work shares the cores)},
         or {} without dask and pyarrow (``wristdrake[sweep]``).
     """
     import tempfile
@@ -187,6 +217,8 @@ def time_sweep(*, examples_dir=None, samples=6, progress=None):
     spec = sweep.load_spec(folder / "sweeps" / "quick.yaml")
     units = sweep.units_of(spec, samples)
     say(f"sweep: {len(units)} runs directly in this process ...")
+    warm = units[:len(spec.controllers)]
+    _warm(spec.base, warm)
     start = time.perf_counter()
     sweep.run_batch(spec.base, units)
     direct = time.perf_counter() - start
@@ -197,13 +229,17 @@ def time_sweep(*, examples_dir=None, samples=6, progress=None):
             client, cluster = sweep.start_client(workers=n)
             try:
                 client.wait_for_workers(n, timeout=120)
-                client.run(_warm_worker)
+                client.run(_warm, spec.base, warm)
                 result = sweep.run_sweep(spec, Path(tmp) / f"w{n}", client, limit=samples)
                 walls[n] = result.wall_s
             finally:
                 client.close()
                 cluster.close()
+    say("sweep: the same runs in one and in two plain processes at once ...")
+    plain1 = time_plain_processes(folder / "sweeps" / "quick.yaml", samples, 1)
+    plain2 = time_plain_processes(folder / "sweeps" / "quick.yaml", samples, 2)
     return {"sweep_runs": len(units), "sweep_direct_s": direct,
+            "sweep_machine_parallel_efficiency": plain1 / plain2,
             "sweep_1_worker_s": walls[1], "sweep_2_workers_s": walls[2],
             "sweep_parallel_efficiency": walls[1] / (2.0 * walls[2]),
             "sweep_overhead_ratio": walls[1] / direct - 1.0}
@@ -217,7 +253,8 @@ def sweep_report(m):
             f"{m['sweep_parallel_efficiency']:.2f} on 2 workers (target >= 0.8), overhead "
             f"{m['sweep_overhead_ratio']:+.1%} per run against direct calls (target <= 10 %); "
             f"{m['sweep_direct_s']:.1f} s direct, {m['sweep_1_worker_s']:.1f} s on 1 worker, "
-            f"{m['sweep_2_workers_s']:.1f} s on 2")
+            f"{m['sweep_2_workers_s']:.1f} s on 2; two plain processes without Dask reach "
+            f"{m['sweep_machine_parallel_efficiency']:.2f} on this machine now")
 
 
 def measure(*, repeats=5, examples_dir=None, progress=None):

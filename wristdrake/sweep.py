@@ -838,11 +838,14 @@ def write_maps(spec, table, out):
         return []
     xa = axes[0]
     ya = axes[1] if len(axes) > 1 else None
+    # Bins of a random axis: about 3 runs of each controller per cell, 3 to 16 bins.
+    per_controller = len(ok) / max(1, len(spec.controllers))
+    n_bins = max(3, min(16, int(math.sqrt(per_controller / 3.0))))
     xv = table.column(xa.path).to_pylist()
-    xi, xlabels = _bins(xa, [xv[i] for i in ok])
+    xi, xlabels = _bins(xa, [xv[i] for i in ok], n_bins)
     if ya is not None:
         yv = table.column(ya.path).to_pylist()
-        yi, ylabels = _bins(ya, [yv[i] for i in ok])
+        yi, ylabels = _bins(ya, [yv[i] for i in ok], n_bins)
     else:
         yi, ylabels = [0] * len(ok), [""]
     maps = []
@@ -936,10 +939,19 @@ def start_client(*, workers=None, scheduler=None):
         except (OSError, TimeoutError) as e:
             raise SpecError(f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})") \
                 from None
+    import dask
     n = workers if workers is not None else (os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                           silence_logs=40)
+    # Dask's nannies start workers with MALLOC_TRIM_THRESHOLD_=65536, which returns
+    # freed memory to the system at once: a run, which allocates many small arrays, was
+    # 10-30 % slower in such a worker than in a plain process (measured with
+    # ``wristdrake bench``). The one-thread limits for BLAS and OpenMP are kept.
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
+                                                {}).items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                               silence_logs=40)
     return Client(cluster), cluster
 
 
