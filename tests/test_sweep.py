@@ -103,6 +103,20 @@ def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, 
     assert not (tmp_path / "out").exists()  # nothing written for a bad spec
 
 
+@pytest.mark.parametrize("args, needle", [
+    (["--workers", "0"], "--workers must be at least 1"),
+    (["--workers", "100000"], "more than 4 x"),
+    (["--limit", "0"], "--limit must be at least 1"),
+    (["--workers", "1", "--scheduler", "tcp://127.0.0.1:1"], "with --scheduler"),
+])
+def test_bad_options_are_one_line_before_any_cluster(tmp_path, capsys, args, needle):
+    spec = write(tmp_path, GRID_SPEC)
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")] + args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_base_scenario_that_does_not_load_is_one_line(tmp_path, capsys):
     bad = write(tmp_path, "duration: -1\n", "bad.yaml")
     spec = write(tmp_path, f"base: {bad.name}\naxes: {{}}\n")

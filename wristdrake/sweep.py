@@ -999,6 +999,10 @@ def run(args):
     need_dask()
     if args.workers is not None and args.workers < 1:
         raise SpecError(f"--workers must be at least 1, got {args.workers!r}")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and args.workers > 4 * cores:
+        raise SpecError(f"--workers {args.workers} is more than 4 x this machine's {cores} "
+                        f"cores; for more workers start a cluster and pass --scheduler")
     if args.workers is not None and args.scheduler is not None:
         raise SpecError("--workers is for the local cluster; with --scheduler the cluster's "
                         "workers run the sweep")
