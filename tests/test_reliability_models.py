@@ -81,9 +81,9 @@ def test_item11_longer_forearm_runs_on_its_own_kinematics(tmp_path):
                            '<pose relative_to="link3">0 0 0.6 0 0 0</pose>')
     assert text != ARM_SDF
     model = _write(tmp_path, "long.sdf", text)
-    s = scenario.load_scenario(text=f"model: {model}\ninitial_positions_deg: [0, 20, 40, 0, 0, 0]"
-                                    f"\ncommand:\n  - {{start: 0, twist: [0.2, 0.1, 0, 0.05, 0, 0.02]}}"
-                                    f"\nduration: 3\n")
+    s = scenario.load_scenario(
+        text=f"model: {model}\ninitial_positions_deg: [0, 20, 40, 0, 0, 0]\n"
+             f"command:\n  - {{start: 0, twist: [0.2, 0.1, 0, 0.05, 0, 0.02]}}\nduration: 3\n")
     log = simulation.simulate(s)
     assert log.kinematics.lengths.c3 == pytest.approx(0.6)
     plant, handles = arm.make_arm_plant(url=str(model))

@@ -22,9 +22,11 @@ def examples_dir():
 
 
 def scenario_names():
-    """Every shipped scenario's name, sorted (``compare/...`` after the paper's)."""
+    """Every shipped scenario's name, sorted (``compare/...`` after the paper's; the
+    sweep specs of ``sweeps/`` are not scenarios)."""
     root = examples_dir()
-    return sorted((p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml")),
+    names = (p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))
+    return sorted((n for n in names if not n.startswith("sweeps/")),  # sweep specs
                   key=lambda name: (name.count("/"), name))
 
 
