@@ -354,3 +354,24 @@ def test_user_plant_with_more_than_the_arm(tmp_path):
     # The rates produce the commanded twist on the model's own (Drake's) Jacobian.
     J = arm.PlantKinematics(plant, handles).hand_jacobian(q)
     np.testing.assert_allclose(J @ rates_out, twist, atol=1e-12)
+
+
+def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
+    """Found by the property tests: on the ABB (joint 3 zero offset -90 deg) a pure vx
+    command with limit_aware and +-3 deg limits crept onto joint 3's limit by round-off
+    (canonical angles near 90 deg round 20 x coarser than the model's near 0). The
+    limit logic now leaves the last ulps alone: every joint stays strictly inside."""
+    from wristdrake import soak
+    from wristdrake.controller import ControllerConfig
+    _, _, kin = _fitted(*SHIPPED["abb_irb2400"])
+    lim = math.radians(3.0)
+    for method in ("resolved_rate", "coordinated"):
+        config = ControllerConfig(
+            method=method, dead_band=0.1, rate_limits=(1.0,) * 6,
+            position_lower=(-lim,) * 6, position_upper=(lim,) * 6, period=1 / 64,
+            integrator="ab2", limit_aware=True, arm=kin)
+        segments = [(0.0, np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))]
+        trace = soak.run_loop(np.zeros(6), segments, config.step_parameters(), 128)
+        margin = np.minimum(trace.q - (-lim), lim - trace.q)
+        assert np.all(margin > 0.0), np.min(margin)
+        assert np.min(margin[:, 2]) < 1e-3  # it did close in on joint 3's limit

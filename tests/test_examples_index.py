@@ -16,6 +16,7 @@ def test_names_are_the_yaml_files_of_the_examples_folder():
     # Independent listing: the source tree's examples/ folder, walked here.
     files = {p.relative_to(SOURCE_EXAMPLES).with_suffix("").as_posix()
              for p in SOURCE_EXAMPLES.rglob("*.yaml")}
+    files = {f for f in files if not f.startswith("sweeps/")}  # sweep specs, not scenarios
     assert set(mut.scenario_names()) == files
     assert {"basic_coordinated", "theta4_limit_coordinated", "compare/lost_axis"} <= files
 

@@ -91,6 +91,8 @@ WRIST_RELATIVE_FLOOR = 1e-6
 # limit_aware: a joint moving toward a limit covers at most this fraction of its
 # remaining distance in one step, so it slows geometrically and never reaches it.
 LIMIT_STEP_FRACTION = 0.25
+# limit_aware: within this fraction of |limit| (16 ulps) a joint counts as on its limit.
+LIMIT_ROUND_OFF = 16 * 2.0 ** -52
 
 
 def wrist_rates(w456, theta5, theta6, dead_band):
@@ -606,13 +608,19 @@ def limit_scale(q, u, tail, memory, p):
     h = p.period
     lower = np.asarray(p.lower, dtype=float)
     upper = np.asarray(p.upper, dtype=float)
-    room_up = LIMIT_STEP_FRACTION * np.maximum(upper - q, 0.0)
-    room_down = LIMIT_STEP_FRACTION * np.maximum(q - lower, 0.0)
+    # The last few ulps before a limit count as the limit: canonical angles are the
+    # model's shifted by the zero offsets, so their rounding differs from the
+    # integrator's by about an ulp of the larger (LIMIT_ROUND_OFF, relative).
+    eps_up = LIMIT_ROUND_OFF * np.maximum(np.abs(upper), np.abs(q))
+    eps_down = LIMIT_ROUND_OFF * np.maximum(np.abs(lower), np.abs(q))
+    room_up = LIMIT_STEP_FRACTION * np.maximum(upper - eps_up - q, 0.0)
+    room_down = LIMIT_STEP_FRACTION * np.maximum(q - lower - eps_down, 0.0)
     G = 1.0
     for i in range(6):
         if u[i] == 0.0:
             continue
-        if (u[i] > 0.0 and q[i] >= upper[i]) or (u[i] < 0.0 and q[i] <= lower[i]):
+        if ((u[i] > 0.0 and q[i] >= upper[i] - eps_up[i])
+                or (u[i] < 0.0 and q[i] <= lower[i] + eps_down[i])):
             return 0.0
         prev = memory.clean_rates[i] + memory.pending[i]
         if p.integrator == "ab2" and memory.started:
