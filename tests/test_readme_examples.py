@@ -60,6 +60,12 @@ def test_readme_has_the_two_api_examples():
     assert expected_prints(blocks[0]) == ["True"]
     # The own-diagram example: joints 4 and 6 at 90 deg after the counter-rotation.
     assert expected_prints(blocks[1]) == ["[0, 0, 0, -90, 52.8, 90]"]
+    # The dynamic station driven through its ports: the same counter-rotation, joint 5
+    # 0.4 deg further (AB2's first step of joint 5 is 1.5 h M: 0.5 x 0.03125 x 0.5 rad
+    # = 0.45 deg more than Euler's), the servo trailing the integrated angles by 0.1 deg.
+    assert len(blocks) >= 3
+    assert "station.make_station" in blocks[2] and '"desired_positions"' in blocks[2]
+    assert expected_prints(blocks[2]) == ["[0, 0, 0, -90, 53.2, 90]"]
 
 
 def test_check_prints_compares_numbers_to_their_written_precision():

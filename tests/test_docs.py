@@ -1,0 +1,200 @@
+"""The documentation stays true: links reach their targets, examples run, the format loads.
+
+Every relative link of README.md and of the markdown pages under docs/ (including the
+pages the commands write there) must point at an existing file, and a ``#anchor`` into a
+markdown file at one of its headings (GitHub's heading ids). Every ```python block of
+docs/*.md runs from an empty folder, as README's do in tests/test_readme_examples.py.
+README's scenario block is a scenario that loads.
+"""
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test_readme_examples import check_prints, expected_prints, python_blocks, run_in
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+# Pages another change adds: a link to one of them is checked once the page exists.
+PENDING_PAGES = {DOCS / "sweeps.md"}
+
+_FENCE = re.compile(r"^```.*?^```", flags=re.S | re.M)
+_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def pages():
+    """README.md and every markdown page under docs/, sorted."""
+    return [README, *sorted(DOCS.rglob("*.md"))]
+
+
+def heading_ids(text):
+    """The ids GitHub gives the headings of a markdown ``text`` (outside code blocks)."""
+    ids, seen = set(), {}
+    for line in _FENCE.sub("", text).splitlines():
+        m = re.match(r"^#{1,6}\s+(.*?)\s*#*\s*$", line)
+        if not m:
+            continue
+        slug = re.sub(r"[^\w\- ]", "", m.group(1).strip().lower()).replace(" ", "-")
+        n = seen.get(slug, 0)
+        seen[slug] = n + 1
+        ids.add(slug if n == 0 else f"{slug}-{n}")
+    return ids
+
+
+def relative_links(text):
+    """The link targets of a markdown ``text`` that are not URLs (outside code blocks)."""
+    return [t for t in _LINK.findall(_FENCE.sub("", text))
+            if not re.match(r"^[a-z][a-z0-9+.-]*:", t)]
+
+
+def broken_links(page, pending=frozenset()):
+    """``[(target, reason)]`` for each relative link of ``page`` that reaches nothing."""
+    text = page.read_text()
+    broken = []
+    for target in relative_links(text):
+        path, _, anchor = target.partition("#")
+        file = (page.parent / path).resolve() if path else page
+        if file in pending and not file.exists():
+            continue
+        if not file.exists():
+            broken.append((target, "no such file"))
+        elif anchor and file.suffix == ".md" and anchor not in heading_ids(file.read_text()):
+            broken.append((target, f"no heading #{anchor} in {file.name}"))
+    return broken
+
+
+def test_heading_ids_are_githubs():
+    # GitHub's ids: lower case, punctuation dropped (not - or _), spaces to hyphens,
+    # a repeated heading numbered; a '#' line in a code block is not a heading.
+    text = ("# How it compares\n## Driving the arm by hand (teleop)\n"
+            "## Joint-angle limits: `limit_aware`\n## Soak\n## Soak\n"
+            "```bash\n# set up and run\n```\n")
+    assert heading_ids(text) == {"how-it-compares", "driving-the-arm-by-hand-teleop",
+                                 "joint-angle-limits-limit_aware", "soak", "soak-1"}
+
+
+def test_broken_links_finds_a_missing_file_and_a_missing_heading(tmp_path):
+    (tmp_path / "other.md").write_text("# Present\n")
+    page = tmp_path / "page.md"
+    page.write_text("[a](other.md#present) [b](other.md#absent) [c](missing.md) "
+                    "![d](missing.png) [e](#here) [f](#nowhere) [g](https://x.org/y)\n"
+                    "[h](pending.md)\n```\n[i](in_code.md)\n```\n# Here\n")
+    assert broken_links(page, pending={tmp_path / "pending.md"}) == [
+        ("other.md#absent", "no heading #absent in other.md"),
+        ("missing.md", "no such file"), ("missing.png", "no such file"),
+        ("#nowhere", "no heading #nowhere in page.md")]
+
+
+@pytest.mark.parametrize("page", pages(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_relative_link_reaches_its_target(page):
+    assert broken_links(page, pending=PENDING_PAGES) == []
+
+
+def test_pending_pages_are_only_skipped_while_missing():
+    missing = sorted(str(p.relative_to(ROOT)) for p in PENDING_PAGES if not p.exists())
+    if missing:
+        pytest.skip(f"not written yet, links to it unchecked: {', '.join(missing)}")
+
+
+def test_readme_stays_short():
+    # The README is what a newcomer needs; the rest lives in docs/.
+    assert len(README.read_text().splitlines()) <= 250
+
+
+def docs_python_blocks():
+    """``[(page name, index, source)]`` of every ```python block of docs/*.md."""
+    return [(p.name, i, b) for p in sorted(DOCS.glob("*.md"))
+            for i, b in enumerate(python_blocks(p.read_text()))]
+
+
+def test_docs_have_python_examples():
+    # docs/arms.md carries one (the ABB's OPW lengths); the test below runs them all.
+    assert any(name == "arms.md" for name, _, _ in docs_python_blocks())
+
+
+@pytest.mark.parametrize("name,index,block", docs_python_blocks(),
+                         ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None)
+def test_docs_python_block_runs_from_an_empty_folder(name, index, block, tmp_path):
+    assert expected_prints(block), f"{name} block {index} prints nothing to check"
+    script = tmp_path / "block.py"
+    script.write_text(block)
+    folder = tmp_path / "empty"
+    folder.mkdir()
+    result = run_in(folder, sys.executable, [str(script)])
+    assert result.returncode == 0, result.stderr
+    check_prints(expected_prints(block), result.stdout)
+
+
+def readme_scenario_block():
+    """The ```yaml block of README.md's Scenarios section."""
+    section = README.read_text().split("## Scenarios", 1)[1]
+    return re.search(r"^```yaml\n(.*?)^```", section, flags=re.S | re.M).group(1)
+
+
+def test_readme_scenario_block_loads_and_its_gains_are_the_defaults(tmp_path):
+    from wristdrake import scenario, station
+
+    path = tmp_path / "every_field.yaml"
+    path.write_text(readme_scenario_block())
+    s = scenario.load_scenario(path)
+    # Every block of the format is there and was read, not defaulted.
+    assert s.position_limits_deg == {4: [-135.0, 135.0]}
+    assert s.arm.hand_frame == "link6" and s.plant.feedback == "desired"
+    # The arm block names the paper's arm as the defaults find it: the same tip at q = 0
+    # (the model's probe_tip frame, 188 mm along Z6 from the wrist centre at
+    # (0, 0.152, 1.524) m).
+    for sc in (s, scenario.Scenario()):
+        st = station.make_station(sc)
+        tip = st.diagram.GetOutputPort("tip_position").Eval(st.diagram.CreateDefaultContext())
+        np.testing.assert_allclose(tip, [0.0, 0.152, 1.712], atol=1e-9)
+    # The gains shown are the defaults at q = 0 (kp = I w^2, kd = 2 zeta w I on the mass
+    # matrix diagonal, station.SERVO_FREQUENCY), to the integers written.
+    shown_kp, shown_kd = np.array(s.plant.kp), np.array(s.plant.kd)
+    s.plant.kp = s.plant.kd = None
+    s.plant.type = "dynamic"
+    dynamic = station.make_station(s)
+    np.testing.assert_allclose(dynamic.kp, shown_kp, atol=0.5)
+    np.testing.assert_allclose(dynamic.kd, shown_kd, atol=0.5)
+
+
+def quoted_runs():
+    """``[(page, command, quoted)]``: each ```bash block holding one ``wristdrake simulate``
+    line followed by ``prints `...` `` in the text, and the quoted first line."""
+    found = []
+    for page in pages():
+        for cmd, quoted in re.findall(r"^```bash\n(wristdrake simulate [^\n]+)\n```\s*\nprints `([^`]+)`",
+                                      page.read_text(), flags=re.M):
+            found.append((page.name, cmd, " ".join(quoted.split())))
+    return found
+
+
+def test_the_quoted_runs_are_found():
+    # README's and docs/arms.md's worked example of an industrial arm.
+    assert {name for name, _, _ in quoted_runs()} >= {"README.md", "arms.md"}
+
+
+@pytest.mark.parametrize("name,command,quoted", quoted_runs(),
+                         ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None)
+def test_a_quoted_run_prints_what_the_page_says(name, command, quoted, tmp_path):
+    # The line the page quotes is the command's own first line (the numbers are the
+    # run's analysis: steps, path deviation, lag, completed).
+    args = command.split()[1:]
+    result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.cli", *args])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[0].startswith(quoted), (quoted, result.stdout)
+
+
+def test_readme_quick_start_prints_what_the_readme_says(tmp_path):
+    # The quick start's first command (run here without the set-up): the README quotes the
+    # start of the one line it prints.
+    quoted = re.search(r"The first prints `([^`]+)`", README.read_text()).group(1)
+    quoted = " ".join(quoted.split()).removesuffix(" ...").removesuffix(";")
+    result = run_in(tmp_path, sys.executable,
+                    ["-m", "wristdrake.cli", "simulate", "basic_coordinated", "--out", "out/basic"])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(quoted), (quoted, result.stdout)
+    assert (tmp_path / "out" / "basic" / "metrics.json").is_file()
