@@ -198,3 +198,28 @@ def test_readme_quick_start_prints_what_the_readme_says(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(quoted), (quoted, result.stdout)
     assert (tmp_path / "out" / "basic" / "metrics.json").is_file()
+
+
+@pytest.mark.parametrize("arm,folder,maneuvers", [
+    ("paper", "paper", "basic,theta4_limit"),
+    ("abb_irb2400", "abb_irb2400", "singular_tilt"),
+])
+def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuvers, tmp_path):
+    # docs/compare/FOLDER was written by `wristdrake compare [--arm ARM] --out
+    # docs/compare/FOLDER`; a fresh run of some of its maneuvers gives the same rows
+    # (every figure but the wall-clock update time), so the pages show what the command
+    # measures today.
+    import json
+
+    result = run_in(tmp_path, sys.executable,
+                    ["-m", "wristdrake.cli", "compare", "--arm", arm, "--out", "fresh",
+                     "--maneuvers", maneuvers, "--quiet"])
+    assert result.returncode == 0, result.stderr
+
+    def rows(path):
+        return {(r["controller"], r["maneuver"]): {k: v for k, v in r.items() if k != "update_us"}
+                for r in json.loads(path.read_text())["rows"]}
+
+    fresh = rows(tmp_path / "fresh" / "compare.json")
+    shipped = rows(DOCS / "compare" / folder / "compare.json")
+    assert fresh and all(shipped[key] == row for key, row in fresh.items())
