@@ -223,3 +223,23 @@ def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuve
     fresh = rows(tmp_path / "fresh" / "compare.json")
     shipped = rows(DOCS / "compare" / folder / "compare.json")
     assert fresh and all(shipped[key] == row for key, row in fresh.items())
+
+
+def test_the_paper_report_in_docs_is_the_commands_output():
+    # docs/paper was written by `wristdrake reproduce --out docs/paper`; the metrics of a
+    # fresh run of the basic maneuver with both methods (paper figs. 4, 5 and 7) are the
+    # ones its summary.json holds, to 1e-12 (JSON keeps every digit of a float).
+    import json
+
+    from wristdrake import reproduce
+
+    shipped = json.loads((DOCS / "paper" / "summary.json").read_text())["runs"]
+    names = {"basic_resolved_rate", "basic_coordinated"}
+    for name, (_, metrics) in reproduce.run_maneuvers(names=names).items():
+        fresh = json.loads(json.dumps(reproduce._jsonable(metrics)))
+        assert fresh.keys() == shipped[name].keys()
+        for key, value in fresh.items():
+            if isinstance(value, float):
+                assert value == pytest.approx(shipped[name][key], rel=1e-12, abs=1e-15), key
+            else:
+                assert value == shipped[name][key], key
