@@ -24,6 +24,8 @@ PENDING_PAGES = {DOCS / "sweeps.md"}
 
 _FENCE = re.compile(r"^```.*?^```", flags=re.S | re.M)
 _LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+# A ```bash block of one `wristdrake simulate` line, then "prints `FIRST LINE`".
+_QUOTED_RUN = r"^```bash\n(wristdrake simulate [^\n]+)\n```\s*\nprints `([^`]+)`"
 
 
 def pages():
@@ -166,8 +168,7 @@ def quoted_runs():
     line followed by ``prints `...` `` in the text, and the quoted first line."""
     found = []
     for page in pages():
-        for cmd, quoted in re.findall(r"^```bash\n(wristdrake simulate [^\n]+)\n```\s*\nprints `([^`]+)`",
-                                      page.read_text(), flags=re.M):
+        for cmd, quoted in re.findall(_QUOTED_RUN, page.read_text(), flags=re.M):
             found.append((page.name, cmd, " ".join(quoted.split())))
     return found
 
