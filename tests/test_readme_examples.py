@@ -26,7 +26,7 @@ def python_blocks(text=None):
 
 def expected_prints(block):
     """The ``# EXPECTED`` comment of each ``print(...)`` line of ``block``, in order."""
-    return [m.group(1).strip() for m in re.finditer(r"^print\(.*\)\s+#\s*(.+)$", block, re.M)]
+    return [m.group(1).strip() for m in re.finditer(r"^\s*print\(.*\)\s+#\s*(.+)$", block, re.M)]
 
 
 def check_prints(expected, stdout):
