@@ -375,3 +375,38 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
         margin = np.minimum(trace.q - (-lim), lim - trace.q)
         assert np.all(margin > 0.0), np.min(margin)
         assert np.min(margin[:, 2]) < 1e-3  # it did close in on joint 3's limit
+
+
+def test_compare_on_a_shipped_arm_and_on_a_scenario_of_ones_own(tmp_path, capsys):
+    """compare --arm runs the arm's maneuvers; --scenario any scenario (here an arm never
+    seen): at the singular tilt ours completes on the path, the servo ramp halts, and
+    Drake's differential IK does not complete (ARMS.md: kStuck at the singularity)."""
+    import json
+    out = tmp_path / "kuka"
+    assert cli.main(["compare", "--out", str(out), "--arm", "kuka_kr6r900sixx", "--quiet",
+                     "--maneuvers", "singular_tilt",
+                     "--controllers", "coordinated,drake_diffik,servo"]) == 0
+    rows = {r["controller"]: r for r in json.loads((out / "compare.json").read_text())["rows"]}
+    assert rows["coordinated"]["completed"] and rows["coordinated"]["path_deviation_mm"] < 0.1
+    assert not rows["servo"]["completed"] and rows["servo"]["lag_s"] is None  # never moves
+    assert not rows["drake_diffik"]["completed"]
+    text, _, _, _ = random_arm_urdf(3)
+    (tmp_path / "arm.urdf").write_text(text)
+    plant, handles = arm.make_arm_plant(url=str(tmp_path / "arm.urdf"),
+                                        spec=arm.ArmSpec(hand_frame="flange"))
+    kin = arm.fit_arm_kinematics(plant, handles)
+    theta0 = kin.canonical(np.array([0.3, 0.4, 0.9, 0.5, 0.0, -0.7]))
+    theta0[4] = 0.0
+    s = _singular_tilt_scenario(tmp_path / "arm.urdf", kin, kin.joints(theta0), duration=2.0)
+    import yaml
+    (tmp_path / "mine.yaml").write_text(yaml.safe_dump({
+        "model": str(tmp_path / "arm.urdf"), "arm": {"hand_frame": "flange"},
+        "duration": 2.0, "initial_positions_deg": s.initial_positions_deg,
+        "command": [{"start": 0.0, "twist": list(s.command[0].twist)}]}))
+    out2 = tmp_path / "mine"
+    assert cli.main(["compare", "--out", str(out2), "--scenario", str(tmp_path / "mine.yaml"),
+                     "--controllers", "coordinated,dls", "--quiet"]) == 0
+    rows = json.loads((out2 / "compare.json").read_text())["rows"]
+    assert [r["maneuver"] for r in rows] == ["mine", "mine"]
+    assert rows[0]["controller"] == "coordinated" and rows[0]["path_deviation_mm"] < 1.0
+    capsys.readouterr()

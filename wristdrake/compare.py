@@ -182,21 +182,27 @@ def row_of(controller, maneuver, metrics, times):
 
 
 def compare(*, controllers=CONTROLLERS, maneuvers=None, examples_dir=None,
-            progress=None, arm="paper", plant=None):
+            progress=None, arm="paper", plant=None, scenarios=None):
     """Run every pair; returns (rows, extras, basic logs by controller).
 
     ``maneuvers`` are names of ``arm``'s set (:data:`ARM_MANEUVERS`; default: all);
     ``plant`` ("kinematic" or "dynamic") overrides every scenario's plant type.
+    ``scenarios`` ({name: Scenario}, any arm) replaces the maneuvers altogether.
 
     ``extras`` maps (controller, maneuver) to the progress along the ideal
     motion and whether a joint limit stopped it; ``progress`` is called with a
     line of text per pair.
     """
-    if maneuvers is None:
-        maneuvers = tuple(ARM_MANEUVERS[arm])
+    if scenarios is None:
+        if maneuvers is None:
+            maneuvers = tuple(ARM_MANEUVERS[arm])
+        scenarios = {m: load_maneuver(m, examples_dir, arm=arm, plant=plant) for m in maneuvers}
+    elif plant is not None:
+        for s in scenarios.values():
+            s.plant = scen.PlantScenario(type=plant)
+            scen.check_scenario(s)
     rows, extras, basic_logs = [], {}, {}
-    for m in maneuvers:
-        scenario = load_maneuver(m, examples_dir, arm=arm, plant=plant)
+    for m, scenario in scenarios.items():
         for c in controllers:
             log, metrics, times = run_pair(c, scenario)
             row = row_of(c, m, metrics, times)
@@ -370,6 +376,9 @@ def add_arguments(parser):
     parser.add_argument("--examples", default=None,
                         help="folder holding the scenario files (default: the shipped "
                              "wristdrake.examples)")
+    parser.add_argument("--scenario", action="append", default=None, metavar="SCENARIO",
+                        help="compare on this scenario (YAML file or shipped name, any "
+                             "arm) instead of the arm's maneuvers; repeatable")
     parser.add_argument("--quiet", action="store_true", help="no line per run")
 
 
@@ -388,12 +397,24 @@ def run(args):
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
     known = tuple(ARM_MANEUVERS[args.arm])
     maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    scenarios = None
+    if args.scenario:
+        if args.maneuvers or args.arm != "paper":
+            raise ValueError("--scenario replaces the maneuvers: give it without "
+                             "--maneuvers and --arm")
+        scenarios = {}
+        for text in args.scenario:
+            name = Path(text).stem
+            if name in scenarios:
+                raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given "
+                                 f"twice")
+            scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
     folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")
     out = folder.path
     try:
         rows, extras, basic_logs = compare(
             controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
-            arm=args.arm, plant=args.plant,
+            arm=args.arm, plant=args.plant, scenarios=scenarios,
             progress=None if args.quiet else (lambda s: print(s, flush=True)))
         folder.write_text("compare.json", json.dumps({"rows": rows}, indent=2) + "\n")
         folder.write_text("compare.md", markdown(rows, extras))
