@@ -170,7 +170,7 @@ BAD_PLANT = [
     ("negative_gain", "plant: {type: dynamic, kp: [1, 1, 1, -1, 1, 1]}\n",
      r"plant\.kp\[3\] must be positive"),
     ("time_step_too_long", "plant: {type: dynamic, time_step: 0.05}\n",
-     r"plant\.time_step must be in \(0, controller\.period = 0\.03125\] s, got 0\.05"),
+     r"plant\.time_step must be in \[1e-05, controller\.period = 0\.03125\] s, got 0\.05"),
     ("unknown_field", "plant: {type: dynamic, stiffness: 3}\n", r"unknown plant field 'stiffness'"),
     ("bad_feedback", "plant: {type: dynamic, feedback: both}\n",
      r"plant\.feedback must be one of desired, measured"),

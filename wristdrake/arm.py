@@ -126,6 +126,14 @@ def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=N
     base_body = handles.base_frame.body()
     welded = any(plant.get_joint(j).child_body().index() == base_body.index()
                  for j in plant.GetJointIndices(instance))
+    world = plant.world_body().index()
+    for j in plant.GetJointIndices(instance):
+        joint = plant.get_joint(j)
+        if joint.parent_body().index() == world and joint.child_body().index() != (
+                base_body.index()):
+            raise ValueError(f"joint {joint.name()!r} attaches {joint.child_body().name()!r} "
+                             f"to the world; only the arm's base "
+                             f"({base_body.name()!r}) may be")
     if weld and not welded:
         plant.WeldFrames(plant.world_frame(), handles.base_frame,
                          X_WB if X_WB is not None else RigidTransform())

@@ -389,6 +389,8 @@ def _names(text, known, what):
     for n in names:
         if n not in known:
             raise ValueError(f"unknown {what[:-1]} {n!r} in --{what}; known: {', '.join(known)}")
+        if names.count(n) > 1:
+            raise ValueError(f"--{what} names {n!r} twice")
     return names
 
 
@@ -408,7 +410,11 @@ def run(args):
             if name in scenarios:
                 raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given "
                                  f"twice")
-            scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
+            try:
+                scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
+                simulation.resolve_arm(scenarios[name])
+            except ValueError as e:
+                raise ValueError(f"--scenario {text!r}: {e}") from None
     folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")
     out = folder.path
     try:

@@ -16,6 +16,7 @@ INTEGRATORS = ("ab2", "euler")
 DEG = math.pi / 180.0
 DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
 DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
+PAPER_RATE_LIMITS = (0.5,) * 6  # rad/s, the paper's M_i
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,7 +28,10 @@ class ControllerConfig:
             (the same plus the coordinated wrist movement of eq. 14).
         dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
         coordination_band: delta5 of eq. 14 (in radians; 0.01 deg by default).
-        rate_limits: M_i for joints 1-6 (in rad/s, positive).
+        rate_limits: M_i for joints 1-6 (in rad/s, positive). Not given (None),
+            the model's: :func:`wristdrake.simulation.add_wrist_controller` takes
+            them from the plant; a controller built alone uses the paper's 0.5.
+            The same holds for the position limits (the paper arm's by default).
         position_lower: joint lower limits (in radians, finite, within
             +-:data:`~wristdrake.resolved_rate.MAX_ABS_LIMIT` = 100 rad): the
             controller never commands a joint past them and uses them to choose
@@ -53,9 +57,9 @@ class ControllerConfig:
     method: str = "coordinated"
     dead_band: float = 1e-5
     coordination_band: float = 0.01 * DEG
-    rate_limits: tuple = (0.5,) * 6
-    position_lower: tuple = DEFAULT_LOWER
-    position_upper: tuple = DEFAULT_UPPER
+    rate_limits: tuple = None
+    position_lower: tuple = None
+    position_upper: tuple = None
     period: float = 1.0 / 32.0
     integrator: str = "euler"
     arm_singular_threshold: float = 0.02
@@ -78,6 +82,16 @@ class ControllerConfig:
             raise ValueError(f"arm must be an ArmKinematics, got {self.arm!r}")
         if not isinstance(self.limit_aware, (bool, np.bool_)):
             raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
+        # Limits not given are the model's: add_wrist_controller takes them from the
+        # plant (limits_from_model says which); here they are the paper arm's.
+        object.__setattr__(self, "limits_from_model", tuple(
+            getattr(self, name) is None
+            for name in ("rate_limits", "position_lower", "position_upper")))
+        for name, default in (("rate_limits", PAPER_RATE_LIMITS),
+                              ("position_lower", DEFAULT_LOWER),
+                              ("position_upper", DEFAULT_UPPER)):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, default)
         rates = _check_six("rate_limits", self.rate_limits)
         for i, m in enumerate(rates):
             if not m > 0.0:

@@ -59,6 +59,8 @@ def resolve_scenario(arg):
     Raises:
         ValueError: neither (one line naming ``arg`` and listing the shipped names).
     """
+    if not str(arg).strip():
+        raise ValueError("scenario file name is empty")
     if Path(arg).exists():  # a file, or a folder the loader names as such
         return arg
     try:

@@ -130,6 +130,8 @@ class ArmScenario:
 
 
 PLANT_TYPES = ("kinematic", "dynamic")
+# The dynamic plant's shortest step (s): a 0.5 s run then takes 5e4 plant steps a second.
+MIN_PLANT_TIME_STEP = 1e-5
 FEEDBACKS = ("desired", "measured")
 
 
@@ -236,6 +238,9 @@ def _check_shapes(raw):
     for key in raw:
         if key not in known:
             raise ScenarioError(f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}")  # noqa: E501
+    for key in ("command", "controller", "arm", "plant", "position_limits_deg"):
+        if key in raw and raw[key] is None:
+            raise ScenarioError(f"{key} is empty (null); leave the field out for its defaults")
     cmd = raw.get("command")
     if cmd is not None:
         if not isinstance(cmd, list):
@@ -330,9 +335,9 @@ def _check_shapes(raw):
 def _block(raw, name, schema):
     """The (key, value) pairs of the optional mapping ``raw[name]``; a ScenarioError
     unless it is a mapping of ``schema``'s fields."""
-    block = raw.get(name)
-    if block is None:
+    if name not in raw:
         return []
+    block = raw[name]
     known = [f.name for f in dataclasses.fields(schema)]
     if not isinstance(block, dict):
         raise ScenarioError(f"{name} must be a mapping of fields ({', '.join(known)})")
@@ -424,9 +429,16 @@ def check_scenario(s):
         raise ScenarioError(f"controller: {e}") from None
     if s.plant.type == "dynamic" and not (
             math.isfinite(s.plant.time_step)
-            and 0 < s.plant.time_step <= s.controller.period * (1 + 1e-12)):
-        raise ScenarioError(f"plant.time_step must be in (0, controller.period = "
-                            f"{s.controller.period!r}] s, got {s.plant.time_step!r}")
+            and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)):
+        raise ScenarioError(f"plant.time_step must be in [{MIN_PLANT_TIME_STEP:g}, "
+                            f"controller.period = {s.controller.period!r}] s, got "
+                            f"{s.plant.time_step!r}")
+    if s.plant.type == "kinematic":
+        defaults = PlantScenario()
+        for field in ("time_step", "kp", "kd", "feedback"):
+            if getattr(s.plant, field) != getattr(defaults, field):
+                raise ScenarioError(f"plant.{field} applies only to plant type dynamic "
+                                    f"(this plant is kinematic)")
 
 
 def controller_config(s, *, lower, upper, rate_limits, arm=None):

@@ -177,7 +177,9 @@ def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
         name: the controller's name in the diagram.
 
     The arm's kinematics are read from ``plant`` (:func:`wristdrake.arm.fit_arm_kinematics`)
-    and replace ``config.arm``; ``config``'s limits are in the model's joint convention.
+    and replace ``config.arm``; the limits ``config`` does not give are the model's, and
+    the ones it gives (in the model's joint convention) must lie within the model's
+    (:func:`model_limits_config`).
 
     Returns:
         The controller system.
@@ -185,7 +187,7 @@ def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
     Raises:
         ValueError: a source port of the wrong size, or an arm outside the class.
     """
-    config = dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles))
+    config = model_limits_config(config, plant, handles)
     controller = builder.AddNamedSystem(name, WristRateController(config))
     if twist_source is not None:
         _check_port_size("twist_source", twist_source, 6)
@@ -202,6 +204,42 @@ def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
     _check_port_size("positions_source", positions_source, 6)
     builder.Connect(positions_source, controller.GetInputPort("joint_positions"))
     return controller
+
+
+def model_limits_config(config, plant, handles):
+    """``config`` for the arm ``handles`` of ``plant``: the arm's kinematics fitted from
+    the plant, and the limits the config does not give taken from the model.
+
+    Limits the config gives must lie within the model's (a tighter range is fine).
+
+    Raises:
+        ValueError: an arm outside the class, a model limit that is missing where
+            the config gives none, or a config limit beyond the model's (named).
+    """
+    import math as _m
+    lower_m, upper_m, rates_m = arm.joint_limits(plant, handles)
+    names = [j.name() for j in handles.joints]
+    rates_given, lower_given, upper_given = (
+        not flag for flag in getattr(config, "limits_from_model", (False, False, False)))
+    values = {}
+    for field, given, model in (("position_lower", lower_given, lower_m),
+                                ("position_upper", upper_given, upper_m),
+                                ("rate_limits", rates_given, rates_m)):
+        ours = np.array(getattr(config, field), dtype=float)
+        for i, name in enumerate(names):
+            m = float(model[i])
+            if not given:
+                if not _m.isfinite(m) or (field == "rate_limits" and not m > 0):
+                    raise ValueError(f"joint {i + 1} ({name}) has no finite {field} in the "
+                                     f"model ({m!r}); give {field} in the ControllerConfig")
+                continue
+            beyond = (ours[i] > m if field == "rate_limits"
+                      else ours[i] < m if field == "position_lower" else ours[i] > m)
+            if beyond:
+                raise ValueError(f"{field}[{i}] = {float(ours[i])!r} is beyond the model's "
+                                 f"{m!r} for joint {i + 1} ({name})")
+        values[field] = tuple(float(x) for x in (ours if given else model))
+    return dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles), **values)
 
 
 def _check_port_size(name, port, size):

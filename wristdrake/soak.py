@@ -315,13 +315,13 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
                      + TIP_SLACK_M)
             if step > min(bound, tip_bound) + 1e-15:
                 fail(f"step {k}: probe tip moved {step!r} m in the coordinated movement "
-                     f"(bound {min(bound, tip_bound)!r})")
+                     f"(bound {float(min(bound, tip_bound))!r})")
             turn = rotation_angle(hand(k), hand(k + 1))
             max_turn = max(max_turn, turn)
             bound = 2.0 * abs(math.sin(theta5[k] / 2.0)) * abs(dq[3]) + TURN_SLACK_RAD
             if turn > min(bound, turn_bound):
                 fail(f"step {k}: the hand turned {turn!r} rad in the coordinated movement "
-                     f"(bound {min(bound, turn_bound)!r})")
+                     f"(bound {float(min(bound, turn_bound))!r})")
         if (mode == rr.MODE_RESOLVED_RATE and 0 < k < last and not status & TURN_EXEMPT
                 and int(trace.mode[k - 1]) == rr.MODE_COORDINATED):
             n_landing += 1
@@ -365,7 +365,8 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
     """One soak run; returns (report dict, wall time in seconds).
 
     ``base``: a scenario whose arm (model, ``arm`` block, joint and rate limits) is
-    used (default: the paper's arm with 0.5 rad/s on every joint); the run starts
+    used (default: the paper's arm with 0.5 rad/s on every joint), always on the
+    kinematic arm (its ``plant`` block is not used); the run starts
     at a random pose within the limits with the wrist singular (canonical theta5 = 0).
     """
     import copy
@@ -380,6 +381,7 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
         s.controller.rate_limits = [0.5] * 6
     else:
         s = copy.deepcopy(base)
+        s.plant = scen.PlantScenario()  # the invariants are the kinematic arm's: exact
     s.name = f"soak {method} {integrator}"
     s.duration = duration
     s.integrator = integrator

@@ -127,7 +127,7 @@ def _resolve_limits(plant, handles, kin, scenario, *, check_initial=True):
                 math.isfinite(model_rates[i]) and model_rates[i] > 0):
             raise scen.ScenarioError(
                 f"model: joint {i + 1} ({j.name()}) has no velocity limit "
-                f"({model_rates[i]!r} rad/s); give controller.rate_limits")
+                f"({float(model_rates[i])!r} rad/s); give controller.rate_limits")
     try:
         config = scen.controller_config(scenario, lower=lower, upper=upper,
                                         rate_limits=model_rates, arm=kin)
