@@ -269,6 +269,24 @@ class WristRateController(RateControllerSystem):
         """The :class:`~wristdrake.resolved_rate.StepParameters` of the next update."""
         return self._params
 
+    def set_config(self, config):
+        """Use ``config`` from the next update on (no diagram rebuild).
+
+        Only the numbers of :class:`~wristdrake.resolved_rate.StepParameters` are
+        replaced; the update event keeps its period, so ``config.period`` must be
+        the built one.
+
+        Raises:
+            ValueError: not a :class:`ControllerConfig`, or another period.
+        """
+        if not isinstance(config, ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        if config.period != self._config.period:
+            raise ValueError(f"period {config.period!r} s differs from the built controller's "
+                             f"{self._config.period!r} s; build a new simulation")
+        self._config = config
+        self._params = config.step_parameters()
+
     def compute(self, context, twist, q, memory):
         """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state."""
         step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),

@@ -4,6 +4,8 @@
 - :func:`make_simulation`: command schedule + controller + integrator + plant +
   SceneGraph + probe tip + loggers (and Meshcat when one is passed), from a scenario.
 - :func:`simulate`: runs a scenario and returns a :class:`RunLog`.
+- :func:`run`: runs a built simulation again, from new initial positions, command
+  segments, controller parameters or duration, without rebuilding it.
 """
 
 import dataclasses
@@ -13,14 +15,14 @@ import numpy as np
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from wristdrake import arm
 from wristdrake import scenario as scen
 from wristdrake.controller import WristRateController
 from wristdrake.integrator import JointRateIntegrator
 from wristdrake.resolved_rate import MODE_NAMES
-from wristdrake.systems import TwistSchedule
+from wristdrake import systems
 
 LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
                "v6", "tip_x", "tip_y", "tip_z", "mode", "scale", "status", "fault")
@@ -42,7 +44,8 @@ class Simulation:
     command: object
     controller: object
     integrator: JointRateIntegrator
-    loggers: dict
+    logger: object
+    log_slices: dict
     scenario: scen.Scenario
     lower: np.ndarray
     upper: np.ndarray
@@ -51,6 +54,7 @@ class Simulation:
     meshcat: object = None
     visualizer: object = None
     station: object = None
+    _simulator: object = dataclasses.field(default=None, repr=False)
 
     def create_context(self):
         """A context of the diagram with the arm at the scenario's initial state."""
@@ -215,11 +219,15 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
 
     Systems (by name): ``station`` (:func:`wristdrake.station.make_station`: the
     arm, kinematic or dynamic, with its ``integrator``, ``scene_graph`` and, for
-    the dynamic arm, ``plant``), ``command`` (:class:`TwistSchedule`),
-    ``controller`` (:class:`WristRateController`) and, with ``log``,
-    VectorLogSinks ``log_q``, ``log_rates``, ``log_tip``, ``log_mode``,
-    ``log_scale``, ``log_status`` and ``log_fault`` (for the dynamic arm also
-    ``log_qd`` and ``log_u``) sampling at the control period. The controller reads
+    the dynamic arm, ``plant``), ``command`` (a Drake ``TrajectorySource`` of the
+    scenario's segments, :func:`wristdrake.systems.make_command_source`),
+    ``controller`` (:class:`WristRateController`) and, with ``log``, one
+    ``VectorLogSink`` ``log`` sampling at the control period, fed by a C++
+    ``Multiplexer`` ``log_columns`` of the joint positions, the controller's rates,
+    mode, scale, status and fault (for the dynamic arm also the servo's desired
+    angles and the joint torques); :attr:`Simulation.log_slices` names its rows.
+    The tip is not logged: :func:`read_logs` computes it from the logged angles
+    with the arm's kinematics, as the station's ``tip_position`` does. The controller reads
     the station's ``joint_positions`` (kinematic, or dynamic with
     ``plant.feedback: measured``) or ``desired_positions`` (dynamic, ``desired``).
 
@@ -232,7 +240,7 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
             ``status`` and ``fault`` out) to use instead of a
             :class:`WristRateController` built from the scenario (baselines).
         command: a LeafSystem with a ``commanded_twist`` output (6) to use instead
-            of the scenario's :class:`TwistSchedule` (an operator, say).
+            of the scenario's schedule (an operator, say).
 
     Returns:
         :class:`Simulation`.
@@ -249,23 +257,22 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", built.diagram)
     if command is None:
-        command = TwistSchedule(scenario.command_segments())
+        command = systems.make_command_source(scenario.command_segments())
     command = builder.AddNamedSystem("command", command)
     if controller is None:
         controller = WristRateController(built.setup.config)
     controller = builder.AddNamedSystem("controller", controller)
     feedback = ("desired_positions" if built.dynamic and scenario.plant.feedback == "desired"
                 else "joint_positions")
-    builder.Connect(command.GetOutputPort("commanded_twist"),
+    builder.Connect(systems.command_output(command),
                     controller.GetInputPort("commanded_twist"))
     builder.Connect(station.GetOutputPort(feedback), controller.GetInputPort("joint_positions"))
     builder.Connect(controller.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
 
-    loggers = {}
+    logger, slices = None, {}
     if log:
         ports = [("q", station.GetOutputPort("joint_positions")),
                  ("rates", controller.GetOutputPort("joint_rates")),
-                 ("tip", station.GetOutputPort("tip_position")),
                  ("mode", controller.GetOutputPort("mode")),
                  ("scale", controller.GetOutputPort("scale")),
                  ("status", controller.GetOutputPort("status")),
@@ -273,17 +280,23 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         if built.dynamic:
             ports += [("qd", station.GetOutputPort("desired_positions")),
                       ("u", station.GetOutputPort("joint_torques"))]
-        for key, port in ports:
-            sink = LogVectorOutput(port, builder, period)
-            sink.set_name(f"log_{key}")
-            loggers[key] = sink
+        sizes = [port.size() for _, port in ports]
+        mux = builder.AddNamedSystem("log_columns", Multiplexer(sizes))
+        start = 0
+        for i, ((key, port), size) in enumerate(zip(ports, sizes)):
+            builder.Connect(port, mux.get_input_port(i))
+            slices[key] = slice(start, start + size)
+            start += size
+        logger = LogVectorOutput(mux.get_output_port(), builder, period)
+        logger.set_name("log")
 
     diagram = builder.Build()
     diagram.set_name("wristdrake_simulation")
     setup = built.setup
     return Simulation(diagram=diagram, plant=built.plant, arm=built.arm,
                       scene_graph=built.scene_graph, command=command, controller=controller,
-                      integrator=built.integrator, loggers=loggers, scenario=scenario,
+                      integrator=built.integrator, logger=logger, log_slices=slices,
+                      scenario=scenario,
                       lower=setup.lower, upper=setup.upper, rate_limits=setup.rate_limits,
                       kinematics=setup.kinematics, meshcat=meshcat,
                       visualizer=built.visualizer, station=built)
@@ -326,21 +339,152 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
     return read_logs(sim, simulator.get_context(), n)
 
 
+# Scenario fields that run() may change without a rebuild; any other must be the built one's.
+RERUN_FIELDS = ("name", "duration", "initial_positions_deg", "command", "controller")
+
+
+def run(sim, scenario=None, *, initial_positions=None, segments=None, controller=None,
+        duration=None):
+    """Run the built simulation ``sim`` again and return its :class:`RunLog`.
+
+    The diagram is not rebuilt: its simulator (kept in ``sim``) gets a new default
+    context (the integrator's positions and history, the controller's outputs
+    and memory, the dynamic plant's state, the log, all as built), the
+    integrator (and the dynamic plant) the new start, the command source the new
+    segments and the controller the new parameters. The log is the one a
+    fresh ``simulate(make_simulation(new_scenario))`` gives, to the last bit.
+
+    Args:
+        sim: a :class:`Simulation` from :func:`make_simulation` (with ``log``).
+        scenario: the scenario to run (default: ``sim.scenario``); it may differ
+            from the built one only in :data:`RERUN_FIELDS` (name, duration,
+            initial angles, command, controller block except ``period``).
+        initial_positions: six joint angles (rad, model convention) replacing the
+            scenario's ``initial_positions_deg`` (stored there in degrees; the run
+            starts from that scenario's angles, as a fresh build of it does).
+        segments: [(start s, twist [wx, wy, wz, vx, vy, vz] rad/s, m/s)]
+            replacing the scenario's command.
+        controller: a :class:`wristdrake.scenario.ControllerScenario` replacing
+            the scenario's controller block (same ``period``).
+        duration: the run's duration (s).
+
+    Returns:
+        :class:`RunLog`; ``sim.scenario`` (and ``sim.rate_limits``) become the
+        run's.
+
+    Raises:
+        ValueError (:class:`wristdrake.scenario.ScenarioError`): a value that does
+            not fit, named; a change that needs a rebuild (another model, plant,
+            integrator, position limits or period), named.
+    """
+    from wristdrake import station as st
+
+    if sim.logger is None:
+        raise ValueError("this simulation was built with log=False: it has no log to run")
+    s = dataclasses.replace(sim.scenario if scenario is None else scenario)
+    if not isinstance(s, scen.Scenario):
+        raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
+    if initial_positions is not None:
+        q0 = np.asarray(initial_positions, dtype=float).reshape(-1)
+        if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            raise scen.ScenarioError(
+                f"initial_positions must be 6 finite angles (rad), got {initial_positions!r}")
+        s.initial_positions_deg = [math.degrees(x) for x in q0]
+    if segments is not None:
+        s.command = [scen.CommandSegment(start=float(t), twist=[float(x) for x in w])
+                     for t, w in segments]
+    if controller is not None:
+        s.controller = controller
+    if duration is not None:
+        s.duration = duration
+    built = sim.scenario
+    for field in dataclasses.fields(scen.Scenario):
+        if field.name not in RERUN_FIELDS and getattr(s, field.name) != getattr(
+                built, field.name):
+            raise scen.ScenarioError(
+                f"{field.name} differs from the built simulation's; build a new one "
+                f"(make_simulation) for it")
+    if s.controller.period != built.controller.period:
+        raise scen.ScenarioError(
+            f"controller.period {s.controller.period!r} s differs from the built "
+            f"simulation's {built.controller.period!r} s; build a new one for it")
+    scen.check_scenario(s)
+    setup = st._resolve_limits(sim.plant, sim.arm, sim.kinematics, s)
+    q0 = np.clip(np.array(s.initial_positions), setup.lower, setup.upper)
+    if isinstance(sim.controller, WristRateController):
+        sim.controller.set_config(setup.config)
+    elif s.controller != built.controller:
+        raise scen.ScenarioError(
+            f"the controller {sim.controller.get_name()!r} takes no controller parameters")
+    if s.command != built.command:
+        systems.set_command_segments(sim.command, s.command_segments())
+
+    dynamic = sim.station is not None and sim.station.dynamic
+    if dynamic:
+        _set_dynamic_gains(sim, s)
+    # A new default context: every state, parameter, cache entry and log as built
+    # (the dynamic plant keeps its last step's actuation where a reused context
+    # would still show it at t = 0).
+    context = sim.diagram.CreateDefaultContext()
+    if sim._simulator is None:
+        sim._simulator = Simulator(sim.diagram, context)
+    else:
+        sim._simulator.reset_context(context)
+    simulator = sim._simulator
+    sim.integrator.set_positions(sim.integrator.GetMyMutableContextFromRoot(context), q0)
+    if dynamic:
+        sim.station._initial_positions = q0
+        st.set_initial_state(sim.station, context)
+    sim.scenario = s
+    sim.rate_limits = np.array(setup.rate_limits)
+    h = s.controller.period
+    n = num_steps(s)
+    simulator.Initialize()
+    simulator.AdvanceTo((n + 1) * h)
+    return read_logs(sim, context, n)
+
+
+def _set_dynamic_gains(sim, s):
+    """The dynamic plant's servo gains as a fresh build of scenario ``s`` sets them (by
+    default they depend on the start pose's inertia): the plant's default
+    parameters, which resetting the context then puts in force."""
+    from pydrake.multibody.tree import PdControllerGains
+
+    from wristdrake import station as st
+
+    station = sim.station
+    kp, kd = st._servo_gains(s)
+    for a, p, d in zip(st._arm_actuators(station.plant, station.arm), kp, kd):
+        a.set_controller_gains(PdControllerGains(p=p, d=d))
+    station.kp, station.kd = np.array(kp), np.array(kd)
+
+
 def read_logs(sim, root_context, n):
-    """Assemble the :class:`RunLog` of the first ``n + 1`` steps from the loggers."""
-    data = {k: sink.FindLog(root_context).data() for k, sink in sim.loggers.items()}
-    times = sim.loggers["q"].FindLog(root_context).sample_times()
+    """Assemble the :class:`RunLog` of the first ``n + 1`` steps from the log sink.
+
+    The sink's rows are split by :attr:`Simulation.log_slices`; the tip is the
+    arm's :meth:`~wristdrake.kinematics.ArmKinematics.tip_position` of each logged
+    q (the station's ``tip_position`` output, computed only for the rows kept).
+    """
+    if sim.logger is None:
+        raise ValueError("this simulation was built with log=False: it has no log")
+    sink_log = sim.logger.FindLog(root_context)
+    table = sink_log.data()
+    times = sink_log.sample_times()
     if len(times) < n + 2:
         raise RuntimeError(f"expected {n + 2} log samples, got {len(times)}")
+    data = {k: table[cols] for k, cols in sim.log_slices.items()}
+    q = data["q"][:, :n + 1].T.copy()
+    tip = np.array([sim.kinematics.tip_position(row) for row in q]).reshape(-1, 3)
 
     def ctrl(key):
         return data[key][:, 1:n + 2].T
 
     return RunLog(
         t=times[:n + 1].copy(),
-        q=data["q"][:, :n + 1].T.copy(),
+        q=q,
         v=ctrl("rates").copy(),
-        tip=data["tip"][:, :n + 1].T.copy(),
+        tip=tip,
         mode=ctrl("mode")[:, 0].copy(),
         scale=ctrl("scale")[:, 0].copy(),
         status=ctrl("status")[:, 0].copy(),
