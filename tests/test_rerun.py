@@ -22,7 +22,7 @@ from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 
 import wristdrake.simulation as mut
 from wristdrake import scenario as scen
-from wristdrake import systems
+from wristdrake import fast, systems
 
 ROOT = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((Path(__file__).parent / "data" / "runlog_digests.json").read_text())
@@ -56,8 +56,10 @@ def load(relative):
 
 
 @pytest.mark.parametrize("key", sorted(DIGESTS))
-def test_every_shipped_run_is_bitwise_the_recorded_one(key):
-    # Source: the digests recorded from the diagram before it became lean.
+def test_every_shipped_run_is_bitwise_the_recorded_one(key, monkeypatch):
+    # Source: the digests recorded from the diagram before it became lean, with
+    # the pure-Python step (the compiled one agrees to rounding: tests/test_fast.py).
+    monkeypatch.setattr(fast, "AVAILABLE", False)
     dynamic = key.startswith("dynamic:")
     s = load(key.split(":", 1)[1] if dynamic else key)
     if dynamic:

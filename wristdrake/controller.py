@@ -48,6 +48,10 @@ class ControllerConfig:
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
+        compiled: compute each update with the compiled kernel
+            (:mod:`wristdrake.fast`, the same numbers to 1e-12) when numba is
+            installed and ``WRISTDRAKE_NO_JIT`` is not set; False: always the
+            pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
     """
 
     method: str = "coordinated"
@@ -62,6 +66,7 @@ class ControllerConfig:
     arm_max_damping: float = 0.02
     limit_aware: bool = False
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
+    compiled: bool = True
 
     def __post_init__(self):
         _check_choice("method", self.method, METHODS)
@@ -78,6 +83,8 @@ class ControllerConfig:
             raise ValueError(f"arm must be an ArmKinematics, got {self.arm!r}")
         if not isinstance(self.limit_aware, (bool, np.bool_)):
             raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
+        if not isinstance(self.compiled, (bool, np.bool_)):
+            raise ValueError(f"compiled must be true or false, got {self.compiled!r}")
         rates = _check_six("rate_limits", self.rate_limits)
         for i, m in enumerate(rates):
             if not m > 0.0:
@@ -257,8 +264,20 @@ class WristRateController(RateControllerSystem):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
         # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
         super().__init__(period=config.period, memory_size=13)
+        self._set_params(config)
+
+    def _set_params(self, config):
+        from wristdrake import fast
         self._config = config
         self._params = config.step_parameters()
+        # The compiled kernel's packed parameters, or None for the Python reference.
+        self._packed = (fast.pack_parameters(self._params)
+                        if config.compiled and fast.AVAILABLE else None)
+
+    @property
+    def compiled(self):
+        """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
+        return self._packed is not None
 
     @property
     def config(self):
@@ -284,11 +303,16 @@ class WristRateController(RateControllerSystem):
         if config.period != self._config.period:
             raise ValueError(f"period {config.period!r} s differs from the built controller's "
                              f"{self._config.period!r} s; build a new simulation")
-        self._config = config
-        self._params = config.step_parameters()
+        self._set_params(config)
 
     def compute(self, context, twist, q, memory):
-        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state."""
+        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state
+        (through the compiled kernel when :attr:`compiled`)."""
+        if self._packed is not None and type(self).step_parameters is (
+                WristRateController.step_parameters):
+            from wristdrake import fast
+            out = fast.step(q, twist, self._packed, memory)
+            return (out[0:6], out[6], out[7], out[8], out[9], out[10:23])
         step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),
                                     pending=np.array(memory[6:12]), started=bool(memory[12]))
         out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)

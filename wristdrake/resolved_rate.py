@@ -88,6 +88,9 @@ ARM_DAMPED_TOLERANCE = 1e-12
 # closer to the singularity the rounding of eq. 5 (2.2e-16 |theta4_dot|) exceeds
 # 2.2e-16 / WRIST_RELATIVE_FLOOR = 2.2e-10 of the hand's rotation, whatever eta is.
 WRIST_RELATIVE_FLOOR = 1e-6
+# A command whose largest component exceeds this (rad/s or m/s) is solved divided by
+# that component, so no intermediate of the step can overflow (see solve_step).
+HUGE_TWIST = 1e100
 # limit_aware: a joint moving toward a limit covers at most this fraction of its
 # remaining distance in one step, so it slows geometrically and never reaches it.
 LIMIT_STEP_FRACTION = 0.25
@@ -134,8 +137,10 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
     with a singular-value filter: each 1/s_i becomes s_i / (s_i^2 + l_i^2) with
     l_i^2 = (1 - (s_i / threshold)^2) max_damping^2 when s_i < threshold, else 0.
     Well-conditioned directions are exact; a lost direction (s_i = 0, e.g. along
-    the straight arm at theta3 = 0) gets no motion at all instead of a blow-up,
-    and a nearly lost one is attenuated smoothly.
+    the straight arm at theta3 = 0, or s_i at most 3 eps s_1, numpy's rank
+    tolerance, where s_i is rounding noise) gets no motion at all instead of a
+    blow-up, also with ``max_damping`` 0, and a nearly lost one is attenuated
+    smoothly.
 
     ``q`` are canonical angles and ``v_B`` is in canonical base axes
     (:class:`wristdrake.kinematics.ArmKinematics`; for the paper's arm, the base).
@@ -161,8 +166,16 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
     size = float(np.max(np.abs(coeff)))  # |v_B| to a factor sqrt(3), never underflows
     gains = np.empty(3)
     damped = False
+    # A singular value at rounding level of the largest is a lost direction (numpy's
+    # rank tolerance): no motion along it, whatever the damping (with none, 1/s of
+    # rounding noise would otherwise pick the motion).
+    lost_below = S[0] * 3.0 * np.finfo(float).eps
     for i, s in enumerate(S):
-        if s < threshold:
+        if s <= lost_below:
+            gains[i] = 0.0
+            damped = damped or (abs(coeff[i]) / size if size > 0.0 else 0.0) > (
+                ARM_DAMPED_TOLERANCE)
+        elif s < threshold:
             lam2 = (1.0 - (s / threshold) ** 2) * max_damping ** 2
             gains[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
             # J u differs from v_B along U_i by (1 - s_i g_i) coeff_i.
@@ -397,18 +410,20 @@ def solve_step(q, twist, p, memory):
     Joint positions beyond +-:data:`MAX_ABS_POSITION` fault
     (:data:`FAULT_POSITIONS_OUT_OF_RANGE`) like non-finite ones.
 
-    A finite command so large that the rates overflow (say 1e308) is solved
-    again divided by its largest component (every equation is linear in the
-    twist), and ``scale`` reports G relative to the command as sent: a command
-    far beyond the limits is scaled, never passed through.
+    A finite command whose largest component exceeds :data:`HUGE_TWIST`, or so
+    large that the rates overflow, is solved divided by that component (every
+    equation is linear in the twist), and ``scale`` reports G relative to the
+    command as sent: a command far beyond the limits is scaled, never passed
+    through, and whether it is does not hang on where an intermediate overflows.
     """
     q = np.asarray(q, dtype=float)
     twist = np.asarray(twist, dtype=float)
-    with np.errstate(over="ignore", invalid="ignore"):  # rescued below
-        out = _solve_model(q, twist, p, memory)
-    if out.fault != FAULT_NONE or np.isfinite(out.rates).all():
-        return out
     peak = float(np.max(np.abs(twist)))
+    if not peak > HUGE_TWIST or not math.isfinite(peak):
+        with np.errstate(over="ignore", invalid="ignore"):  # rescued below
+            out = _solve_model(q, twist, p, memory)
+        if out.fault != FAULT_NONE or np.isfinite(out.rates).all():
+            return out
     out = _solve_model(q, twist / peak, p, memory)
     if not np.all(np.isfinite(out.rates)):
         return _held(FAULT_RATES_NOT_FINITE, memory, 0)

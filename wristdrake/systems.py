@@ -7,6 +7,8 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from wristdrake import arm
+
 
 class TwistSchedule(LeafSystem):
     """A piecewise-constant hand twist, the scenario's operator.

@@ -1,0 +1,207 @@
+"""The compiled step (wristdrake.fast) against the pure-Python reference.
+
+Source of truth: :func:`wristdrake.resolved_rate.solve_step`. On random steps of
+every shipped arm, with random parameters and memories, including singular,
+near-limit, at-limit, huge, tiny, zero, NaN and infinite inputs, both give the
+same mode, status and fault, and rates, scale and memory equal to 1e-12.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from wristdrake import arm
+from wristdrake import controller as ctl
+from wristdrake import resolved_rate as rr
+
+fast = pytest.importorskip("wristdrake.fast")
+if not fast.AVAILABLE:
+    pytest.skip("numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set",
+                allow_module_level=True)
+
+ARM_MODELS = {
+    "paper": ("package://wristdrake/arm.sdf", None),
+    "abb_irb2400": ("package://wristdrake/abb_irb2400.urdf", "tool0"),
+    "kuka_kr6r900sixx": ("package://wristdrake/kuka_kr6r900sixx.urdf", "tool0"),
+}
+_FITTED = {}
+MAGNITUDES = (0.0, 1e-300, 1e-16, 1e-9, 1e-3, 0.1, 1.0, 1e3, 1e200, 1e308)
+
+
+def arm_setup(name):
+    """(ArmKinematics, lower, upper) of shipped arm ``name`` (rad, model joints)."""
+    if name not in _FITTED:
+        url, hand = ARM_MODELS[name]
+        plant, handles = arm.make_arm_plant(url=url, spec=arm.ArmSpec(hand_frame=hand))
+        kin = arm.fit_arm_kinematics(plant, handles)
+        lower, upper, _ = arm.joint_limits(plant, handles)
+        _FITTED[name] = (kin, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+    return _FITTED[name]
+
+
+def random_parameters(rng, kin, lower, upper):
+    config = ctl.ControllerConfig(
+        method=str(rng.choice(["coordinated", "resolved_rate"])),
+        dead_band=float(rng.choice([1e-5, 1e-3, 0.1, 1e-12])),
+        coordination_band=float(rng.choice([0.01, 1.0, 10.0])) * math.pi / 180,
+        rate_limits=tuple(rng.uniform(0.05, 2.0, 6)),
+        position_lower=tuple(lower), position_upper=tuple(upper),
+        period=float(rng.choice([1 / 32, 1e-3, 0.1])),
+        integrator=str(rng.choice(["ab2", "euler"])),
+        arm_singular_threshold=float(rng.choice([0.02, 0.2, 1e-4])),
+        # At s_i = 0 the filter's gain moves by 1/lambda^2 per unit of s_i, so both
+        # paths' rounding of s_i (eps s_1) shows as eps s_1 / lambda^2 in the rates:
+        # below 1e-12 for lambda >= 0.02 m/rad (the default).
+        arm_max_damping=float(rng.choice([0.02, 0.0, 0.5, 0.1])),
+        limit_aware=bool(rng.integers(2)), arm=kin)
+    return config.step_parameters()
+
+
+def random_positions(rng, kin, lower, upper, damped=True):
+    """Random angles; elbow- and shoulder-singular ones only with ``damped`` (with
+    max_damping 0 the filter is the plain inverse, whose answer there is rounding
+    noise amplified by 1/s_min in either path: nothing to agree on)."""
+    q = rng.uniform(lower, upper)
+    theta = kin.canonical(q)
+    kind = rng.integers(8)
+    if not damped and kind in (1, 5):
+        kind = 7
+    if kind == 0:  # wrist singular: theta5 = 0 or within the coordination band
+        theta[4] = float(rng.choice([0.0, 1e-12, -1e-7, 1e-5, -1e-4]))
+    elif kind == 1:  # elbow straight: the forearm along the upper arm
+        theta[2] = -kin.lengths.forearm[1] + float(rng.choice([0.0, 1e-9, -1e-4]))
+    elif kind == 2:  # on a limit, or one ulp inside
+        j = rng.integers(6)
+        q[j] = float(rng.choice([lower[j], upper[j], math.nextafter(upper[j], 0.0)]))
+        return q
+    elif kind == 3:  # near a limit
+        j = rng.integers(6)
+        q[j] = upper[j] - float(rng.choice([1e-9, 1e-4, 1e-2]))
+        return q
+    elif kind == 4 and rng.random() < 0.2:  # not finite or out of range
+        q[rng.integers(6)] = float(rng.choice([math.nan, math.inf, -math.inf, 2e3]))
+        return q
+    elif kind == 5:  # wrist centre over axis 1 (shoulder singular) for the paper's arm
+        theta[1], theta[2] = 0.0, 0.0
+    q = kin.joints(theta)
+    return np.clip(q, lower, upper) if rng.random() < 0.9 else q
+
+
+def random_twist(rng):
+    with np.errstate(over="ignore"):
+        twist = rng.normal(size=6) * rng.choice(MAGNITUDES)
+    mask = rng.random(6) < 0.3
+    twist[mask] = 0.0
+    if rng.random() < 0.3:
+        twist[3:] = 0.0  # rotation only (the paper's maneuvers)
+    if rng.random() < 0.03:
+        twist[rng.integers(6)] = float(rng.choice([math.nan, math.inf, -math.inf]))
+    return twist
+
+
+def random_memory(rng):
+    if rng.random() < 0.2:
+        return rr.StepMemory()
+    scale = float(rng.choice([0.0, 1e-13, 1e-3, 0.5]))
+    clean = rng.normal(size=6) * scale
+    pending = rng.normal(size=6) * float(rng.choice([0.0, 1e-13, 1e-3, 0.3]))
+    if rng.random() < 0.2:  # the coordinated movement's books: joints 4, 6 opposite
+        clean[:] = 0.0
+        clean[3], clean[5] = -0.4, 0.4
+    return rr.StepMemory(clean_rates=clean, pending=pending, started=bool(rng.integers(2)))
+
+
+def assert_same_result(fast_out, ref, where, tol=1e-12):
+    assert fast_out.fault == ref.fault, where
+    assert fast_out.mode == ref.mode, where
+    assert fast_out.status == ref.status, where
+    np.testing.assert_allclose(fast_out.rates, ref.rates, rtol=tol, atol=tol,
+                               err_msg=where)
+    np.testing.assert_allclose(fast_out.scale, ref.scale, rtol=tol, atol=tol,
+                               err_msg=where)
+    np.testing.assert_allclose(fast_out.memory.clean_rates, ref.memory.clean_rates,
+                               rtol=tol, atol=tol, err_msg=where)
+    np.testing.assert_allclose(fast_out.memory.pending, ref.memory.pending,
+                               rtol=tol, atol=tol, err_msg=where)
+    assert fast_out.memory.started == ref.memory.started, where
+
+
+@pytest.mark.parametrize("name", sorted(ARM_MODELS))
+def test_kernel_equals_reference_on_random_steps(name):
+    kin, lower, upper = arm_setup(name)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    counts = {"faults": 0, "coordinated": 0, "at_limit": 0, "damped": 0, "scaled": 0}
+    for i in range(3000):
+        if i % 50 == 0:
+            p = random_parameters(rng, kin, lower, upper)
+            packed = fast.pack_parameters(p)
+        q = random_positions(rng, kin, lower, upper, damped=p.arm_max_damping > 0.0)
+        twist = random_twist(rng)
+        memory = random_memory(rng)
+        with np.errstate(all="ignore"):
+            ref = rr.solve_step(q, twist, p, memory)
+        out = fast.solve_step(q, twist, p, memory, packed=packed)
+        assert_same_result(out, ref, f"{name} step {i}: q={q!r} twist={twist!r} p={p!r} "
+                                     f"memory={memory!r}")
+        counts["faults"] += ref.fault != 0
+        counts["coordinated"] += ref.mode == rr.MODE_COORDINATED
+        counts["at_limit"] += bool(ref.status & rr.STATUS_AT_LIMIT)
+        counts["damped"] += bool(ref.status & rr.STATUS_ARM_DAMPED)
+        counts["scaled"] += 0.0 < ref.scale < 1.0
+    # The draws reach every branch named (not a test that cannot fail on them).
+    assert all(v > 10 for v in counts.values()), counts
+
+
+def test_kernel_through_a_whole_run_equals_the_reference_memory_chain():
+    # Feed each path its own memory for 400 steps of a coordinated pass through the
+    # singularity with AB2 books: the chains stay together (same modes and status
+    # every step; the rates to 1e-9, as near theta5 = 0 eq. 4 divides the memory's
+    # 1e-16 differences by sin theta5).
+    kin, lower, upper = arm_setup("abb_irb2400")
+    p = ctl.ControllerConfig(method="coordinated", integrator="ab2", position_lower=tuple(lower),
+                             position_upper=tuple(upper), arm=kin).step_parameters()
+    packed = fast.pack_parameters(p)
+    q = kin.joints(np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0]))
+    twist = np.array([0.3, 0.2, 0.1, 0.02, 0.0, 0.01])
+    m_ref, m_fast = rr.StepMemory(), rr.StepMemory()
+    for i in range(400):
+        ref = rr.solve_step(q, twist, p, m_ref)
+        out = fast.solve_step(q, twist, p, m_fast, packed=packed)
+        assert_same_result(out, ref, f"step {i}", tol=1e-9)
+        m_ref, m_fast = ref.memory, out.memory
+        q = q + p.period * ref.rates
+
+
+def test_the_controller_uses_the_kernel_and_can_be_switched_off():
+    on = ctl.WristRateController(ctl.ControllerConfig())
+    off = ctl.WristRateController(ctl.ControllerConfig(compiled=False))
+    assert on.compiled and not off.compiled
+    outputs = []
+    for system in (on, off):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("commanded_twist").FixValue(context, [0.5, 0, 0, 0, 0, 0])
+        system.GetInputPort("joint_positions").FixValue(context, np.zeros(6))
+        state = system.EvalUniquePeriodicDiscreteUpdate(context)
+        outputs.append(np.concatenate([state.get_vector(i).value()
+                                       for i in range(state.num_groups())]))
+    # Paper, basic maneuver, first step: joints 4 and 6 counter-rotate at 0.5 rad/s.
+    np.testing.assert_array_equal(outputs[0], outputs[1])
+    np.testing.assert_array_equal(outputs[0][:6], [0, 0, 0, -0.5, 0, 0.5])
+
+
+def test_compiled_must_be_a_bool():
+    with pytest.raises(ValueError, match="compiled"):
+        ctl.ControllerConfig(compiled="yes")
+
+
+def test_pack_parameters_holds_the_canonical_limits():
+    kin, lower, upper = arm_setup("kuka_kr6r900sixx")
+    p = ctl.ControllerConfig(position_lower=tuple(lower), position_upper=tuple(upper),
+                             arm=kin).step_parameters()
+    packed = fast.pack_parameters(p)
+    lo, hi = kin.canonical_limits(lower, upper)
+    np.testing.assert_array_equal(packed[9:15], lo)
+    np.testing.assert_array_equal(packed[15:21], hi)
+    assert dataclasses.replace(p).canonical.lower == tuple(lo)
