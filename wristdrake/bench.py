@@ -19,6 +19,22 @@ Measured in one run, on one machine, without visualization:
 - ``solve_step_us``, ``diffik_call_us``: our
   :func:`~wristdrake.resolved_rate.solve_step` and Drake's
   ``DoDifferentialInverseKinematics`` called directly, outside any diagram.
+- ``compiled``: whether the controller's step ran compiled (:mod:`wristdrake.fast`);
+  ``python`` the same figures (``step_us``, ``update_us`` and their ratios) with
+  the pure-Python step (``ControllerConfig(compiled=False)``).
+- ``arms``: for every shipped arm (the paper's basic maneuver, the others' singular
+  tilt) our update, Drake differential IK's update on the same maneuver, the
+  step, and the ratios, compiled and pure Python.
+- ``breakdown``: where a step's time goes: one Python LeafSystem's empty
+  periodic update, our controller's update (compiled and Python) and the
+  integrator's, each alone through ``EvalUniquePeriodicDiscreteUpdate`` (after
+  a ``SetTime``, so that it is computed, not read from the cache); and the
+  cost per step of one more empty Python system, one more C++ primitive
+  (a ``ZeroOrderHold``) and the logger (``Multiplexer`` + ``VectorLogSink``)
+  added to the floor diagram.
+- ``first_call_s``: the compiled kernel's first call in a fresh process with an
+  empty numba cache (compilation) and with the cache filled (what the quick-start
+  command pays), each in a subprocess.
 - ``analysis_scaling``: wall time (s) of :func:`wristdrake.analysis.analyze` on a
   60 s and a 600 s run of :func:`varied_maneuver`, and their ratio (target: at most
   15 for ten times the samples, i.e. near-linear).
@@ -28,7 +44,11 @@ outside the timed part; each timed part is ``Simulator.AdvanceTo``).
 """
 
 import copy
+import dataclasses
 import json
+import os
+import subprocess
+import tempfile
 import math
 import statistics
 import sys
@@ -38,6 +58,7 @@ import numpy as np
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
 
 from wristdrake import compare, outputs, simulation
 from wristdrake import scenario as scen
@@ -96,8 +117,11 @@ def time_floor(scenario, repeats):
     return statistics.median(_advance(floor_diagram(h), n * h) / n for _ in range(repeats))
 
 
-def time_simulation(scenario, repeats, controller="coordinated"):
-    """(wall time per step in s, update times in s) of the full diagram of ``scenario``."""
+def time_simulation(scenario, repeats, controller="coordinated", compiled=True):
+    """(wall time per step in s, update times in s) of the full diagram of ``scenario``.
+
+    ``compiled`` False runs our controllers' pure-Python step.
+    """
     h = scenario.controller.period
     n = simulation.num_steps(scenario) + 1
     walls, updates = [], []
@@ -105,10 +129,103 @@ def time_simulation(scenario, repeats, controller="coordinated"):
         s = copy.deepcopy(scenario)
         times = []
         system = compare.make_controller(controller, s, update_times=times)
+        if not compiled and hasattr(system, "set_config"):
+            system.set_config(dataclasses.replace(system.config, compiled=False))
         sim = simulation.make_simulation(s, controller=system)
         walls.append(_advance(sim.diagram, n * h, sim.create_context()) / n)
         updates.extend(times)
     return statistics.median(walls), updates
+
+
+def _floor_plus(period, extra):
+    """:func:`floor_diagram` with ``extra(builder, a)`` adding systems fed by ``a``."""
+    builder = DiagramBuilder()
+    a = builder.AddNamedSystem("a", EmptyDiscreteSystem(period=period, offset=0.0))
+    b = builder.AddNamedSystem("b", EmptyDiscreteSystem(period=period, offset=period / 2))
+    builder.Connect(a.get_output_port(), b.get_input_port())
+    builder.Connect(b.get_output_port(), a.get_input_port())
+    extra(builder, a)
+    return builder.Build()
+
+
+def _time_diagram_step(diagram, n, h, repeats):
+    return statistics.median(_advance(diagram, n * h) / n for _ in range(repeats))
+
+
+def time_breakdown(scenario, repeats):
+    """Where a simulation step's time goes (s); see the module docstring."""
+    from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
+
+    from wristdrake import controller as ctl
+    from wristdrake.integrator import JointRateIntegrator
+
+    h = scenario.controller.period
+    n = simulation.num_steps(scenario) + 1
+    out = {}
+
+    def one_update(system, inputs):
+        # A new time before each evaluation: the update is computed, not the cached one.
+        context = system.CreateDefaultContext()
+        for name, value in inputs.items():
+            system.GetInputPort(name).FixValue(context, value)
+        ticks = iter(range(10 ** 9))
+
+        def once():
+            context.SetTime(next(ticks) * h)
+            system.EvalUniquePeriodicDiscreteUpdate(context)
+        return time_call(once, 4000)
+
+    q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
+    twist = np.array([0.3, -0.2, 0.1, 0.01, 0.0, 0.0])
+    out["empty_python_update"] = one_update(
+        EmptyDiscreteSystem(period=h, offset=0.0), {"u": np.zeros(6)})
+    for key, compiled in (("controller_update", True), ("controller_update_python", False)):
+        out[key] = one_update(ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
+                              {"commanded_twist": twist, "joint_positions": q})
+    lower, upper = np.array(ctl.DEFAULT_LOWER), np.array(ctl.DEFAULT_UPPER)
+    out["integrator_update"] = one_update(
+        JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
+                            initial_positions=q), {"joint_rates": twist})
+    floor = _time_diagram_step(floor_diagram(h), n, h, repeats)
+
+    def one_more_python(builder, a):
+        builder.AddNamedSystem("c", EmptyDiscreteSystem(period=h, offset=0.0))
+
+    def one_more_cxx(builder, a):
+        zoh = builder.AddNamedSystem("zoh", ZeroOrderHold(h, 6))
+        builder.Connect(a.get_output_port(), zoh.get_input_port())
+
+    def logger(builder, a):
+        mux = builder.AddNamedSystem("mux", Multiplexer([6, 6]))
+        builder.Connect(a.get_output_port(), mux.get_input_port(0))
+        builder.Connect(a.get_output_port(), mux.get_input_port(1))
+        LogVectorOutput(mux.get_output_port(), builder, h)
+
+    for key, extra in (("one_more_python_system_step", one_more_python),
+                       ("one_more_cxx_primitive_step", one_more_cxx),
+                       ("logger_step", logger)):
+        out[key] = _time_diagram_step(_floor_plus(h, extra), n, h, repeats) - floor
+    return out
+
+
+def time_first_call():
+    """(compile s, cached load s): the compiled kernel's first call in a new process,
+    with an empty numba cache and then with that cache filled."""
+    from wristdrake import fast
+    if not fast.AVAILABLE:
+        return None
+    code = ("import time, numpy as np; t = time.perf_counter(); "
+            "from wristdrake import fast, resolved_rate as rr; "
+            "fast.solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), "
+            "rr.StepParameters.paper(), rr.StepMemory()); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        times = []
+        for _ in range(2):
+            done = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                  capture_output=True, text=True)
+            times.append(float(done.stdout.strip().splitlines()[-1]))
+    return {"compile": times[0], "cached": times[1]}
 
 
 def time_call(fn, repeats=2000):
@@ -255,13 +372,22 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["update_ratio_to_diffik"] = out["update_us"] / out["diffik_update_us"]
     out["step_ratio_to_floor"] = out["step_us"] / out["floor_step_us"]
     out["rtf_32hz"] = basic.controller.period / step
+    from wristdrake import fast
+    out["compiled"] = bool(fast.AVAILABLE)
+    say("basic maneuver with the pure-Python step ...")
+    py_wall, py_times = time_simulation(basic, repeats, "coordinated", compiled=False)
+    out["python"] = {"step_us": py_wall * 1e6,
+                     "update_us": float(np.median(py_times)) * 1e6}
+    out["python"]["update_ratio_to_diffik"] = (out["python"]["update_us"]
+                                               / out["diffik_update_us"])
+    out["python"]["step_ratio_to_floor"] = out["python"]["step_us"] / out["floor_step_us"]
     say("basic maneuver at a 1 kHz control rate ...")
-    fast = copy.deepcopy(basic)
-    fast.controller.period = 0.001
-    fast_step, _ = time_simulation(fast, max(1, repeats // 2))
+    fast_rate = copy.deepcopy(basic)
+    fast_rate.controller.period = 0.001
+    fast_step, _ = time_simulation(fast_rate, max(1, repeats // 2))
     out["step_1khz_us"] = fast_step * 1e6
-    out["rtf_1khz"] = fast.controller.period / fast_step
-    out["floor_1khz_step_us"] = time_floor(fast, max(1, repeats // 2)) * 1e6
+    out["rtf_1khz"] = fast_rate.controller.period / fast_step
+    out["floor_1khz_step_us"] = time_floor(fast_rate, max(1, repeats // 2)) * 1e6
     say("basic maneuver on the dynamic arm ...")
     dynamic = copy.deepcopy(basic)
     dynamic.plant = scen.PlantScenario(type="dynamic")
@@ -270,14 +396,36 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["dynamic_step_ratio_to_kinematic"] = dyn_step / step
     out["arms"] = {}
     for arm_name in compare.ARM_MANEUVERS:
+        say(f"{arm_name} ...")
         if arm_name == "paper":
-            continue
-        say(f"{arm_name} singular tilt ...")
-        tilt = compare.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
-        wall, times = time_simulation(tilt, max(1, repeats // 2))
-        out["arms"][arm_name] = {"update_us": float(np.median(times)) * 1e6,
-                                 "step_us": wall * 1e6,
-                                 "step_ratio_to_floor": wall * 1e6 / out["floor_step_us"]}
+            maneuver = basic
+            figures = {"maneuver": "basic", "update_us": out["update_us"],
+                       "step_us": out["step_us"], "diffik_update_us": out["diffik_update_us"],
+                       "update_python_us": out["python"]["update_us"],
+                       "step_python_us": out["python"]["step_us"]}
+        else:
+            maneuver = compare.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
+            r = max(1, repeats // 2)
+            wall, times = time_simulation(maneuver, r)
+            py_wall, py_times = time_simulation(maneuver, r, compiled=False)
+            _, ik_times = time_simulation(maneuver, r, "drake_diffik")
+            figures = {"maneuver": "singular_tilt", "update_us": float(np.median(times)) * 1e6,
+                       "step_us": wall * 1e6,
+                       "diffik_update_us": float(np.median(ik_times)) * 1e6,
+                       "update_python_us": float(np.median(py_times)) * 1e6,
+                       "step_python_us": py_wall * 1e6}
+        floor_us = out["floor_step_us"]
+        figures.update({
+            "update_ratio_to_diffik": figures["update_us"] / figures["diffik_update_us"],
+            "step_ratio_to_floor": figures["step_us"] / floor_us,
+            "update_python_ratio_to_diffik": (figures["update_python_us"]
+                                              / figures["diffik_update_us"]),
+            "step_python_ratio_to_floor": figures["step_python_us"] / floor_us})
+        out["arms"][arm_name] = figures
+    say("where a step's time goes ...")
+    out["breakdown"] = {k: v * 1e6 for k, v in time_breakdown(basic, repeats).items()}
+    say("the compiled kernel's first call (fresh processes) ...")
+    out["first_call_s"] = time_first_call()
     say("bare calls: solve_step and DoDifferentialInverseKinematics ...")
     ours, theirs = time_bare_calls(basic)
     out["solve_step_us"] = ours * 1e6
@@ -309,16 +457,53 @@ def report(m):
         f"({m['step_1khz_us']:.1f} us per step; floor {m['floor_1khz_step_us']:.1f} us)",
         f"our update / Drake diff IK update:      {m['update_ratio_to_diffik']:8.2f} "
         f"({m['update_us']:.1f} us / {m['diffik_update_us']:.1f} us)",
+    ]
+    kernel = "compiled kernel" if m.get("compiled") else "pure Python (numba not installed)"
+    lines[-4] += f", {kernel}"
+    if "python" in m:
+        p = m["python"]
+        lines += [
+            f"  with the pure-Python step:            update {p['update_us']:.1f} us "
+            f"({p['update_ratio_to_diffik']:.2f} x diff IK), step {p['step_us']:.1f} us "
+            f"({p['step_ratio_to_floor']:.2f} x floor)"]
+    lines += [
         f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
         f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
     ]
+    b = m.get("breakdown")
+    if b:
+        lines += [
+            "where a step's time goes (us; each update alone: SetTime, then "
+            "EvalUniquePeriodicDiscreteUpdate):",
+            f"  empty Python update {b['empty_python_update']:.1f}, our controller "
+            f"{b['controller_update']:.1f} (pure Python {b['controller_update_python']:.1f}), "
+            f"the integrator {b['integrator_update']:.1f}",
+            f"  per step added to the floor diagram: one more empty Python system "
+            f"{b['one_more_python_system_step']:.1f}, one more C++ primitive "
+            f"{b['one_more_cxx_primitive_step']:.1f}, the logger (Multiplexer + "
+            f"VectorLogSink) {b['logger_step']:.1f}",
+            f"  the step is bounded below by floor + controller + integrator = "
+            f"{m['floor_step_us'] + b['controller_update'] + b['integrator_update']:.1f} us "
+            f"(measured {m['step_us']:.1f} us)",
+        ]
+    first = m.get("first_call_s")
+    if first:
+        lines.append(f"compiled kernel's first call:           {first['compile']:.1f} s with an "
+                     f"empty cache (compiling), {first['cached']:.2f} s from the cache "
+                     f"(every later process)")
     if "dynamic_step_us" in m:
         lines.append(f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us "
                      f"per control step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the "
                      f"kinematic step)")
     for name, a in m.get("arms", {}).items():
-        lines.append(f"{name + ' singular tilt:':<40}update {a['update_us']:.1f} us, step "
-                     f"{a['step_us']:.1f} us ({a['step_ratio_to_floor']:.2f} x floor)")
+        if "diffik_update_us" not in a:
+            continue
+        lines.append(
+            f"{name + ' ' + a['maneuver'] + ':':<40}update {a['update_us']:.1f} us "
+            f"({a['update_ratio_to_diffik']:.2f} x diff IK {a['diffik_update_us']:.1f} us), "
+            f"step {a['step_us']:.1f} us ({a['step_ratio_to_floor']:.2f} x floor); "
+            f"pure Python {a['update_python_ratio_to_diffik']:.2f} x, "
+            f"{a['step_python_ratio_to_floor']:.2f} x")
     return "\n".join(lines)
 
 

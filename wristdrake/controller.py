@@ -273,6 +273,7 @@ class WristRateController(RateControllerSystem):
         # The compiled kernel's packed parameters, or None for the Python reference.
         self._packed = (fast.pack_parameters(self._params)
                         if config.compiled and fast.AVAILABLE else None)
+        self._fast_step = fast.step
 
     @property
     def compiled(self):
@@ -305,13 +306,28 @@ class WristRateController(RateControllerSystem):
                              f"{self._config.period!r} s; build a new simulation")
         self._set_params(config)
 
+    def _update(self, context, discrete_state):
+        """The periodic update; with the compiled kernel one call, its result vector
+        written by slices (:data:`wristdrake.fast.RESULT_SIZE` layout)."""
+        if self._packed is None or type(self).step_parameters is not (
+                WristRateController.step_parameters):
+            return super()._update(context, discrete_state)
+        out = self._fast_step(self._positions_input.Eval(context),
+                              self._twist_input.Eval(context), self._packed,
+                              context.get_discrete_state(self._memory_state).value())
+        discrete_state.set_value(self._rates_state, out[0:6])
+        discrete_state.set_value(self._mode_state, out[6:7])
+        discrete_state.set_value(self._scale_state, out[7:8])
+        discrete_state.set_value(self._status_state, out[8:9])
+        discrete_state.set_value(self._fault_state, out[9:10])
+        discrete_state.set_value(self._memory_state, out[10:23])
+
     def compute(self, context, twist, q, memory):
         """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state
         (through the compiled kernel when :attr:`compiled`)."""
         if self._packed is not None and type(self).step_parameters is (
                 WristRateController.step_parameters):
-            from wristdrake import fast
-            out = fast.step(q, twist, self._packed, memory)
+            out = self._fast_step(q, twist, self._packed, memory)
             return (out[0:6], out[6], out[7], out[8], out[9], out[10:23])
         step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),
                                     pending=np.array(memory[6:12]), started=bool(memory[12]))

@@ -704,24 +704,22 @@ def _step(q, twist, P, memory, out):
     out[_OUT_SCALE] = out[_OUT_SCALE] / peak
 
 
-@_jit
-def _step_new(q, twist, P, memory):
-    out = np.zeros(RESULT_SIZE)
-    _step(q, twist, P, memory, out)
-    return out
-
-
-def step(q, twist, packed, memory):
+def _step_py(q, twist, P, memory):
     """One control step on packed parameters.
 
     Args:
         q: joint positions (rad, six, float64).
         twist: commanded hand twist (six, float64).
-        packed: :func:`pack_parameters`.
+        P: :func:`pack_parameters`.
         memory: clean rates (6), pending (6), started (1, 0 or 1), float64.
 
     Returns:
         A float64 vector of :data:`RESULT_SIZE`: rates (6, rad/s), mode, scale,
         status, fault, then the new memory (13).
     """
-    return _step_new(q, twist, packed, memory)
+    out = np.zeros(RESULT_SIZE)
+    _step(q, twist, P, memory, out)
+    return out
+
+
+step = _jit(_step_py)
