@@ -14,6 +14,7 @@ Profiles: the default runs in well under a minute; set
 
 import math
 import os
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 
 from wristdrake import controller as ctl
+from wristdrake import fast
 from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
@@ -194,7 +196,10 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     """The Drake diagram keeps every invariant and makes the plain functions' numbers."""
     p, q0, segments, duration = run
     s = _scenario(p, q0, duration)
-    trace, sim = mut.run_diagram(s, segments)
+    # The diagram's controller on the pure-Python step, as the loop: the compiled
+    # kernel's own agreement (to 1e-12 a step) is tests/test_fast.py's.
+    with mock.patch.object(fast, "AVAILABLE", False):
+        trace, sim = mut.run_diagram(s, segments)
     config = sim.controller.config
     _check(trace, config)
     n = len(trace.t) - 1
