@@ -49,7 +49,8 @@ _METHOD, _DEAD_BAND, _BAND, _RATES, _LOWER, _UPPER = 0, 1, 2, 3, 9, 15
 _PERIOD, _AB2, _THRESHOLD, _DAMPING, _LIMIT_AWARE = 21, 22, 23, 24, 25
 _A1, _B, _C1, _C2, _K, _PSI3, _IDENTITY, _SIGNS, _OFFSETS, _R_FH, _P_FH = (
     26, 27, 28, 29, 30, 31, 32, 33, 39, 45, 54)
-PARAMETER_SIZE = 57
+_LOWER_MODEL, _UPPER_MODEL = 57, 63  # the limits in the model's joints
+PARAMETER_SIZE = 69
 # Layout of the result vector.
 _OUT_RATES, _OUT_MODE, _OUT_SCALE, _OUT_STATUS, _OUT_FAULT, _OUT_MEMORY = 0, 6, 7, 8, 9, 10
 RESULT_SIZE = 23
@@ -86,6 +87,8 @@ def pack_parameters(p):
     out[_OFFSETS:_OFFSETS + 6] = arm.offsets
     out[_R_FH:_R_FH + 9] = np.asarray(arm.R_FH, dtype=float).reshape(9)
     out[_P_FH:_P_FH + 3] = arm.p_FH
+    out[_LOWER_MODEL:_LOWER_MODEL + 6] = p.lower
+    out[_UPPER_MODEL:_UPPER_MODEL + 6] = p.upper
     return out
 
 
@@ -470,8 +473,9 @@ def _coordinated(d, clean, pending, started, tail, limits, h, ab2, status, out):
 
 
 @_jit
-def _solve_canonical(q, twist, P, memory, out):
-    """resolved_rate._solve_step (canonical angles and wrist twist) into out."""
+def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
+    """resolved_rate._solve_step (canonical angles and wrist twist) into out; the rooms
+    are resolved_rate.canonical_rooms."""
     limits = P[_RATES:_RATES + 6]
     lower = P[_LOWER:_LOWER + 6]
     upper = P[_UPPER:_UPPER + 6]
@@ -499,7 +503,7 @@ def _solve_canonical(q, twist, P, memory, out):
     pending = memory[6:12].copy()
     started = memory[12] != 0.0
     for i in range(6):
-        if q[i] >= upper[i] or q[i] <= lower[i]:
+        if room_up[i] <= 0.0 or room_down[i] <= 0.0:
             clean[i] = 0.0
             pending[i] = 0.0
 
@@ -548,8 +552,8 @@ def _solve_canonical(q, twist, P, memory, out):
             return
         d = target - theta6
         if abs(d) > ALIGN_TOLERANCE:
-            d_max = min(upper[5] - theta6, theta4 - lower[3])
-            d_min = max(lower[5] - theta6, theta4 - upper[3])
+            d_max = min(room_up[5], room_down[3])
+            d_min = max(-room_down[5], -room_up[3])
             d = min(max(d, d_min), d_max) if d_min <= d_max else 0.0
             if d == 0.0:
                 _held(out, 0, STATUS_BLOCKED, 1)
@@ -587,11 +591,11 @@ def _solve_canonical(q, twist, P, memory, out):
         for i in range(6):
             if u[i] == 0.0:
                 continue
-            if (u[i] > 0.0 and q[i] >= upper[i]) or (u[i] < 0.0 and q[i] <= lower[i]):
+            if (u[i] > 0.0 and room_up[i] <= 0.0) or (u[i] < 0.0 and room_down[i] <= 0.0):
                 stop = True
                 break
-            room_up = LIMIT_STEP_FRACTION * max(upper[i] - q[i], 0.0)
-            room_down = LIMIT_STEP_FRACTION * max(q[i] - lower[i], 0.0)
+            quarter_up = LIMIT_STEP_FRACTION * max(room_up[i], 0.0)
+            quarter_down = LIMIT_STEP_FRACTION * max(room_down[i], 0.0)
             if ab2 and started:
                 a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * history[i])
             else:
@@ -599,9 +603,9 @@ def _solve_canonical(q, twist, P, memory, out):
             if a == 0.0:
                 continue
             if a > 0.0:
-                G_limit = min(G_limit, (room_up - b) / a)
+                G_limit = min(G_limit, (quarter_up - b) / a)
             else:
-                G_limit = min(G_limit, (room_down + b) / -a)
+                G_limit = min(G_limit, (quarter_down + b) / -a)
         if stop:
             G_limit = 0.0
         G_limit = min(max(G_limit, 0.0), 1.0)
@@ -615,19 +619,19 @@ def _solve_canonical(q, twist, P, memory, out):
     for i in range(6):
         rate = u[i] + tail[i]
         stepped = _predicted(rate, history[i], h, ab2, started)
-        room_up = max(upper[i] - q[i], 0.0)
-        room_down = max(q[i] - lower[i], 0.0)
+        up = max(room_up[i], 0.0)
+        down = max(room_down[i], 0.0)
         if limit_aware:
-            if stepped >= room_up and stepped > 0.0:
-                allowed = LIMIT_STEP_FRACTION * room_up
-            elif stepped <= -room_down and stepped < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * room_down
+            if stepped >= up and stepped > 0.0:
+                allowed = LIMIT_STEP_FRACTION * up
+            elif stepped <= -down and stepped < 0.0:
+                allowed = -LIMIT_STEP_FRACTION * down
             else:
                 continue
-        elif stepped > room_up:
-            allowed = room_up
-        elif stepped < -room_down:
-            allowed = -room_down
+        elif stepped > up:
+            allowed = up
+        elif stepped < -down:
+            allowed = -down
         else:
             continue
         stopped = True
@@ -656,8 +660,16 @@ def _solve_canonical(q, twist, P, memory, out):
 @_jit
 def _solve_model(q, twist, P, memory, out):
     """resolved_rate._solve_model: canonical angles and wrist twist, rates back."""
+    room_up = np.empty(6)
+    room_down = np.empty(6)
+    for i in range(6):
+        up = P[_UPPER_MODEL + i] - q[i]
+        down = q[i] - P[_LOWER_MODEL + i]
+        if P[_SIGNS + i] < 0.0:
+            up, down = down, up
+        room_up[i], room_down[i] = up, down
     if P[_IDENTITY] != 0.0:
-        _solve_canonical(q, twist, P, memory, out)
+        _solve_canonical(q, twist, P, memory, out, room_up, room_down)
         return
     theta = np.empty(6)
     for i in range(6):
@@ -673,7 +685,7 @@ def _solve_model(q, twist, P, memory, out):
     wt[3] += py * wt[2] - pz * wt[1]
     wt[4] += pz * wt[0] - px * wt[2]
     wt[5] += px * wt[1] - py * wt[0]
-    _solve_canonical(theta, wt, P, memory, out)
+    _solve_canonical(theta, wt, P, memory, out, room_up, room_down)
     for i in range(6):
         out[i] = P[_SIGNS + i] * out[i]
 

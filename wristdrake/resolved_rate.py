@@ -441,13 +441,36 @@ def _solve_model(q, twist, p, memory):
     arm = p.arm
     if arm.canonical_is_model:
         return _solve_step(q, twist, p, memory)
-    out = _solve_step(arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory)
+    out = _solve_step(arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory,
+                      rooms=canonical_rooms(q, p))
     out.rates = arm.joint_rates(out.rates)
     return out
 
 
-def _solve_step(q, twist, p, memory):
-    """:func:`solve_step` for one twist in canonical angles, without the overflow rescue."""
+def canonical_rooms(q, p):
+    """Each joint's distance to its limits, (room up, room down) in canonical angles (rad).
+
+    Measured in the model's joints (upper - q, q - lower), where the integrator
+    moves and stops them, and swapped where a joint's sign is -1: in canonical
+    angles the rounding of theta = sign q - offset near a limit (one ulp of the
+    offset, 2.2e-16 rad at pi/2) would hide a distance of a few ulps of q.
+
+    Args:
+        q: joint positions (rad, model convention).
+        p: :class:`StepParameters` (limits in the model convention).
+    """
+    q = np.asarray(q, dtype=float)
+    up = np.asarray(p.upper, dtype=float) - q
+    down = q - np.asarray(p.lower, dtype=float)
+    flip = np.asarray(p.arm.signs) < 0.0
+    return np.where(flip, down, up), np.where(flip, up, down)
+
+
+def _solve_step(q, twist, p, memory, rooms=None):
+    """:func:`solve_step` for one twist in canonical angles, without the overflow rescue.
+
+    ``rooms``: :func:`canonical_rooms` (default: from ``q`` and ``p``'s limits, for
+    an arm whose canonical angles are its joints)."""
     limits = np.asarray(p.rate_limits, dtype=float)
     h = p.period
     ab2 = p.integrator == "ab2"
@@ -461,7 +484,10 @@ def _solve_step(q, twist, p, memory):
         return _held(FAULT_NONE, memory, STATUS_HOLD)
     lower = np.asarray(p.lower, dtype=float)
     upper = np.asarray(p.upper, dtype=float)
-    at_limit = (q >= upper) | (q <= lower)
+    if rooms is None:
+        rooms = (upper - q, q - lower)
+    room_up, room_down = rooms
+    at_limit = (room_up <= 0.0) | (room_down <= 0.0)
     if at_limit.any():
         # The integrator cleared the history of every joint it left on a limit.
         memory = StepMemory(clean_rates=np.where(at_limit, 0.0, memory.clean_rates),
@@ -499,8 +525,8 @@ def _solve_step(q, twist, p, memory):
         d = target - theta6
         if abs(d) > ALIGN_TOLERANCE:
             # Joints 4 and 6 move together or not at all: neither may pass a limit.
-            d_max = min(upper[5] - theta6, theta4 - lower[3])
-            d_min = max(lower[5] - theta6, theta4 - upper[3])
+            d_max = min(room_up[5], room_down[3])
+            d_min = max(-room_down[5], -room_up[3])
             d = min(max(d, d_min), d_max) if d_min <= d_max else 0.0
             if d == 0.0:
                 return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
@@ -512,12 +538,12 @@ def _solve_step(q, twist, p, memory):
     headroom = np.maximum(limits - np.abs(tail), 0.0)
     u, G = scale_to_limits(u, headroom)
     if p.limit_aware:
-        G_limit = limit_scale(q, u, tail, memory, p)
+        G_limit = limit_scale(q, u, tail, memory, p, rooms=rooms)
         if G_limit < 1.0:
             u = u * G_limit
             G *= G_limit
             status |= STATUS_LIMIT_SLOWED
-    u, stopped = _stop_at_limits(q, u, tail, memory, p)
+    u, stopped = _stop_at_limits(q, u, tail, memory, p, rooms)
     if stopped:
         status |= STATUS_AT_LIMIT
     rates = np.clip(u + tail, -limits, limits)
@@ -548,7 +574,7 @@ def predicted_displacement(rate, history, p, started):
     return p.period * rate
 
 
-def _stop_at_limits(q, u, tail, memory, p):
+def _stop_at_limits(q, u, tail, memory, p, rooms):
     """Cut the rate of every joint that this step would carry past a position limit.
 
     Such a joint gets the rate whose displacement ends exactly on its limit
@@ -559,8 +585,6 @@ def _stop_at_limits(q, u, tail, memory, p):
     Returns:
         (rates ``u`` with those joints' rates replaced, True when one was cut).
     """
-    lower = np.asarray(p.lower, dtype=float)
-    upper = np.asarray(p.upper, dtype=float)
     limits = np.asarray(p.rate_limits, dtype=float)
     history = memory.clean_rates + memory.pending
     u = u.copy()
@@ -568,8 +592,8 @@ def _stop_at_limits(q, u, tail, memory, p):
     for i in range(6):
         rate = u[i] + tail[i]
         step = predicted_displacement(rate, history[i], p, memory.started)
-        room_up = max(upper[i] - q[i], 0.0)
-        room_down = max(q[i] - lower[i], 0.0)
+        room_up = max(rooms[0][i], 0.0)
+        room_down = max(rooms[1][i], 0.0)
         if p.limit_aware:
             # limit_scale keeps every step within a quarter of the room; only a
             # step that would reach the limit (a rate limit_scale cannot scale,
@@ -597,7 +621,7 @@ def _stop_at_limits(q, u, tail, memory, p):
     return u, stopped
 
 
-def limit_scale(q, u, tail, memory, p):
+def limit_scale(q, u, tail, memory, p, rooms=None):
     """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
 
     Every joint's next displacement, as the integrator will make it with rates
@@ -614,20 +638,22 @@ def limit_scale(q, u, tail, memory, p):
         tail: the AB2 cancellation term added to them (rad/s).
         memory: :class:`StepMemory` of the previous step.
         p: :class:`StepParameters`.
+        rooms: (room up, room down) of :func:`canonical_rooms` (default: the
+            limits of ``p`` less ``q``).
 
     Returns:
         G_L (1.0 when no joint is near a limit in the direction it moves).
     """
     h = p.period
-    lower = np.asarray(p.lower, dtype=float)
-    upper = np.asarray(p.upper, dtype=float)
-    room_up = LIMIT_STEP_FRACTION * np.maximum(upper - q, 0.0)
-    room_down = LIMIT_STEP_FRACTION * np.maximum(q - lower, 0.0)
+    if rooms is None:
+        rooms = (np.asarray(p.upper, dtype=float) - q, q - np.asarray(p.lower, dtype=float))
+    room_up = LIMIT_STEP_FRACTION * np.maximum(rooms[0], 0.0)
+    room_down = LIMIT_STEP_FRACTION * np.maximum(rooms[1], 0.0)
     G = 1.0
     for i in range(6):
         if u[i] == 0.0:
             continue
-        if (u[i] > 0.0 and q[i] >= upper[i]) or (u[i] < 0.0 and q[i] <= lower[i]):
+        if (u[i] > 0.0 and rooms[0][i] <= 0.0) or (u[i] < 0.0 and rooms[1][i] <= 0.0):
             return 0.0
         prev = memory.clean_rates[i] + memory.pending[i]
         if p.integrator == "ab2" and memory.started:
