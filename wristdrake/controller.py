@@ -52,6 +52,10 @@ class ControllerConfig:
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
+        compiled: compute each update with the compiled kernel
+            (:mod:`wristdrake.fast`, the same numbers to 1e-12) when numba is
+            installed and ``WRISTDRAKE_NO_JIT`` is not set; False: always the
+            pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
     """
 
     method: str = "coordinated"
@@ -66,6 +70,7 @@ class ControllerConfig:
     arm_max_damping: float = 0.02
     limit_aware: bool = False
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
+    compiled: bool = True
 
     def __post_init__(self):
         _check_choice("method", self.method, METHODS)
@@ -82,6 +87,8 @@ class ControllerConfig:
             raise ValueError(f"arm must be an ArmKinematics, got {self.arm!r}")
         if not isinstance(self.limit_aware, (bool, np.bool_)):
             raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
+        if not isinstance(self.compiled, (bool, np.bool_)):
+            raise ValueError(f"compiled must be true or false, got {self.compiled!r}")
         # Limits not given are the model's: add_wrist_controller takes them from the
         # plant (limits_from_model says which); here they are the paper arm's.
         object.__setattr__(self, "limits_from_model", tuple(
@@ -271,8 +278,21 @@ class WristRateController(RateControllerSystem):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
         # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
         super().__init__(period=config.period, memory_size=13)
+        self._set_params(config)
+
+    def _set_params(self, config):
+        from wristdrake import fast
         self._config = config
         self._params = config.step_parameters()
+        # The compiled kernel's packed parameters, or None for the Python reference.
+        self._packed = (fast.pack_parameters(self._params)
+                        if config.compiled and fast.AVAILABLE else None)
+        self._fast_step = fast.step
+
+    @property
+    def compiled(self):
+        """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
+        return self._packed is not None
 
     @property
     def config(self):
@@ -283,8 +303,46 @@ class WristRateController(RateControllerSystem):
         """The :class:`~wristdrake.resolved_rate.StepParameters` of the next update."""
         return self._params
 
+    def set_config(self, config):
+        """Use ``config`` from the next update on (no diagram rebuild).
+
+        Only the numbers of :class:`~wristdrake.resolved_rate.StepParameters` are
+        replaced; the update event keeps its period, so ``config.period`` must be
+        the built one.
+
+        Raises:
+            ValueError: not a :class:`ControllerConfig`, or another period.
+        """
+        if not isinstance(config, ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        if config.period != self._config.period:
+            raise ValueError(f"period {config.period!r} s differs from the built controller's "
+                             f"{self._config.period!r} s; build a new simulation")
+        self._set_params(config)
+
+    def _update(self, context, discrete_state):
+        """The periodic update; with the compiled kernel one call, its result vector
+        written by slices (:data:`wristdrake.fast.RESULT_SIZE` layout)."""
+        if self._packed is None or type(self).step_parameters is not (
+                WristRateController.step_parameters):
+            return super()._update(context, discrete_state)
+        out = self._fast_step(self._positions_input.Eval(context),
+                              self._twist_input.Eval(context), self._packed,
+                              context.get_discrete_state(self._memory_state).value())
+        discrete_state.set_value(self._rates_state, out[0:6])
+        discrete_state.set_value(self._mode_state, out[6:7])
+        discrete_state.set_value(self._scale_state, out[7:8])
+        discrete_state.set_value(self._status_state, out[8:9])
+        discrete_state.set_value(self._fault_state, out[9:10])
+        discrete_state.set_value(self._memory_state, out[10:23])
+
     def compute(self, context, twist, q, memory):
-        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state."""
+        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state
+        (through the compiled kernel when :attr:`compiled`)."""
+        if self._packed is not None and type(self).step_parameters is (
+                WristRateController.step_parameters):
+            out = self._fast_step(q, twist, self._packed, memory)
+            return (out[0:6], out[6], out[7], out[8], out[9], out[10:23])
         step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),
                                     pending=np.array(memory[6:12]), started=bool(memory[12]))
         out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)
