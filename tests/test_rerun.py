@@ -27,6 +27,13 @@ from wristdrake import fast, systems
 ROOT = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((Path(__file__).parent / "data" / "runlog_digests.json").read_text())
 FIELDS = ("t", "q", "v", "tip", "mode", "scale", "status", "fault", "qd", "u")
+# The drake the digests were recorded with (the kinematic runs match on every version).
+RECORDED_DRAKE = "1.51.1"
+
+
+def _drake_version():
+    from importlib.metadata import version
+    return version("drake")
 
 
 def digest(log):
@@ -61,6 +68,9 @@ def test_every_shipped_run_is_bitwise_the_recorded_one(key, monkeypatch):
     # the pure-Python step (the compiled one agrees to rounding: tests/test_fast.py).
     monkeypatch.setattr(fast, "AVAILABLE", False)
     dynamic = key.startswith("dynamic:")
+    if dynamic and _drake_version() != RECORDED_DRAKE:
+        pytest.skip(f"the dynamic plant's digests are drake {RECORDED_DRAKE}'s; drake "
+                    f"{_drake_version()}'s contact solver rounds differently")
     s = load(key.split(":", 1)[1] if dynamic else key)
     if dynamic:
         s.plant = scen.PlantScenario(type="dynamic")
