@@ -499,25 +499,36 @@ def _distance_to_polyline(points, path, hints=()):
     denom = np.einsum("ij,ij->i", ab, ab)
     tree = _BoxTree(path, segments=True)
 
+    # The squared distance of each point to the segments of its leaf.
+    leaf_best = _leaf_best(tree, lambda p, k: _segment_distances2(points[p], a[k], ab[k],
+                                                                  denom[k]))
+    best, _ = _nearest_items(tree, points, leaf_best, _leaf_guesses(tree, points, hints, kept))
+    return np.sqrt(best)
+
+
+def _leaf_best(tree, distances2):
+    """The ``leaf_best`` of :func:`_nearest_items` for squared distances ``distances2``.
+
+    ``distances2(p, k)`` gives, for arrays of point indices ``p`` and leaf items ``k``
+    of the same length, the squared distance of each point to each item. The returned
+    function maps (points, their leaves) to (the smallest squared distance in each
+    point's leaf, the item that has it; ties to the first item).
+    """
     def leaf_best(point, leaves):
-        # (P,) the smallest squared distance of each point to the segments of its leaf.
         d2_out = np.empty(len(point))
         i_out = np.empty(len(point), dtype=int)
         step = _CHUNK // TREE_LEAF
         for i in range(0, len(point), step):
             p, lv = point[i:i + step], leaves[i:i + step]
             items, real = tree.leaf_items(lv)
-            k = items.reshape(-1)
-            d2 = _segment_distances2(np.repeat(points[p], TREE_LEAF, axis=0), a[k], ab[k],
-                                     denom[k]).reshape(items.shape)
+            d2 = distances2(np.repeat(p, TREE_LEAF), items.reshape(-1)).reshape(items.shape)
             d2 = np.where(real, d2, np.inf)
             j = np.argmin(d2, axis=1)
             d2_out[i:i + len(p)] = d2[np.arange(len(p)), j]
             i_out[i:i + len(p)] = items[np.arange(len(p)), j]
         return d2_out, i_out
 
-    best, _ = _nearest_items(tree, points, leaf_best, _leaf_guesses(tree, points, hints, kept))
-    return np.sqrt(best)
+    return leaf_best
 
 
 def nearest_samples(points, reference, chunk=64):
@@ -540,22 +551,8 @@ def _nearest_samples(points, reference, hints=()):
     b = b[kept]
     tree = _BoxTree(b, segments=False)
 
-    def leaf_best(point, leaves):
-        # (P,) the smallest squared distance in each point's leaf and its first index.
-        d2_out = np.empty(len(point))
-        i_out = np.empty(len(point), dtype=int)
-        step = _CHUNK // TREE_LEAF
-        for i in range(0, len(point), step):
-            p, lv = point[i:i + step], leaves[i:i + step]
-            items, real = tree.leaf_items(lv)
-            diff = np.repeat(a[p], TREE_LEAF, axis=0) - b[items.reshape(-1)]
-            d2 = np.sum(diff ** 2, axis=1).reshape(items.shape)
-            d2 = np.where(real, d2, np.inf)
-            j = np.argmin(d2, axis=1)
-            d2_out[i:i + len(p)] = d2[np.arange(len(p)), j]
-            i_out[i:i + len(p)] = items[np.arange(len(p)), j]
-        return d2_out, i_out
-
+    # The squared distance of each point to the samples of its leaf.
+    leaf_best = _leaf_best(tree, lambda p, k: np.sum((a[p] - b[k]) ** 2, axis=1))
     _, index = _nearest_items(tree, a, leaf_best, _leaf_guesses(tree, a, hints, kept))
     return kept[index]
 
