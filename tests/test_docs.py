@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_readme_examples import check_prints, expected_prints, python_blocks, run_in
+from test_readme_examples import (expected_prints, python_blocks, run_block_from_an_empty_folder,
+                                  run_in)
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -122,13 +123,7 @@ def test_docs_have_python_examples():
                          ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None)
 def test_docs_python_block_runs_from_an_empty_folder(name, index, block, tmp_path):
     assert expected_prints(block), f"{name} block {index} prints nothing to check"
-    script = tmp_path / "block.py"
-    script.write_text(block)
-    folder = tmp_path / "empty"
-    folder.mkdir()
-    result = run_in(folder, sys.executable, [str(script)])
-    assert result.returncode == 0, result.stderr
-    check_prints(expected_prints(block), result.stdout)
+    run_block_from_an_empty_folder(block, tmp_path)
 
 
 def readme_scenario_block():

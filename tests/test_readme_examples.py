@@ -78,12 +78,16 @@ def test_check_prints_compares_numbers_to_their_written_precision():
 
 @pytest.mark.parametrize("index", range(len(python_blocks())))
 def test_readme_python_block_runs_from_an_empty_folder(index, tmp_path):
-    block = python_blocks()[index]
+    run_block_from_an_empty_folder(python_blocks()[index], tmp_path)
+
+
+def run_block_from_an_empty_folder(block, tmp_path, python=sys.executable):
+    """Run ``block`` in an empty folder with ``python``; check its ``# EXPECTED`` prints."""
     script = tmp_path / "block.py"
     script.write_text(block)
     folder = tmp_path / "empty"
     folder.mkdir()
-    result = run_in(folder, sys.executable, [str(script)])
+    result = run_in(folder, python, [str(script)])
     assert result.returncode == 0, result.stderr
     check_prints(expected_prints(block), result.stdout)
 
