@@ -110,6 +110,19 @@ def twist_exp(twist, tau):
     return R, V @ v
 
 
+def _exp_coefficients(theta, tau):
+    """(a, b, c): the coefficients of W, W^2 in exp(W tau) and of W, W^2 in its
+    integral, per duration ``tau`` (W the unit-free skew of w, theta = |w| tau); the
+    series below theta = 1e-6."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = theta < 1e-6
+        safe = np.where(small, 1.0, theta)
+        a = np.where(small, tau, np.sin(safe) / safe * tau)  # coefficient of W
+        b = np.where(small, tau ** 2 / 2, (1 - np.cos(safe)) / safe ** 2 * tau ** 2)
+        c = np.where(small, tau ** 3 / 6, (safe - np.sin(safe)) / safe ** 3 * tau ** 3)
+    return a, b, c
+
+
 def twist_exp_many(twist, taus):
     """:func:`twist_exp` for an array of durations: (N, 3, 3) and (N, 3)."""
     taus = np.asarray(taus, dtype=float).reshape(-1)
@@ -118,13 +131,7 @@ def twist_exp_many(twist, taus):
     speed = float(np.linalg.norm(w))
     W = _skew(w)
     W2 = W @ W
-    theta = speed * taus
-    with np.errstate(divide="ignore", invalid="ignore"):
-        small = theta < 1e-6
-        safe = np.where(small, 1.0, theta)
-        a = np.where(small, taus, np.sin(safe) / safe * taus)  # coefficient of W
-        b = np.where(small, taus ** 2 / 2, (1 - np.cos(safe)) / safe ** 2 * taus ** 2)
-        c = np.where(small, taus ** 3 / 6, (safe - np.sin(safe)) / safe ** 3 * taus ** 3)
+    a, b, c = _exp_coefficients(speed * taus, taus)
     eye = np.eye(3)
     R = eye[None] + a[:, None, None] * W[None] + b[:, None, None] * W2[None]
     V_tau = (taus[:, None, None] * eye[None] + b[:, None, None] * W[None]
@@ -203,13 +210,7 @@ class IdealMotion:
         # Every time at once (no pass per segment): twist_exp_many with each time's
         # segment gathered.
         tau = times - self._starts_array[seg]
-        theta = self._speed[seg] * tau
-        with np.errstate(divide="ignore", invalid="ignore"):
-            small = theta < 1e-6
-            safe = np.where(small, 1.0, theta)
-            a = np.where(small, tau, np.sin(safe) / safe * tau)  # coefficient of W
-            b = np.where(small, tau ** 2 / 2, (1 - np.cos(safe)) / safe ** 2 * tau ** 2)
-            c = np.where(small, tau ** 3 / 6, (safe - np.sin(safe)) / safe ** 3 * tau ** 3)
+        a, b, c = _exp_coefficients(self._speed[seg] * tau, tau)
         W, W2 = self._W[seg], self._W2[seg]
         eye = np.eye(3)
         dR = eye[None] + a[:, None, None] * W + b[:, None, None] * W2

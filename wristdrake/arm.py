@@ -428,8 +428,8 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
         return R_BO.T @ (p - p_BO)
 
     signs = [1.0 if u1 @ z_O > 0 else -1.0, 1.0, 1.0 if u3 @ u2 > 0 else -1.0, 1.0, 1.0, 1.0]
-    a1, _, c1 = in_O(p2)
     shoulder = in_O(p2)
+    a1, _, c1 = shoulder
     elbow = in_O(p3)
     W_O = in_O(W)
     d = elbow - shoulder

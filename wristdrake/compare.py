@@ -22,7 +22,7 @@ import numpy as np
 
 from wristdrake import analysis, baselines, examples_index, outputs
 from wristdrake import scenario as scen
-from wristdrake import simulation
+from wristdrake import simulation, station
 from wristdrake.controller import WristRateController
 
 CONTROLLERS = ("coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo")
@@ -88,7 +88,7 @@ def load_maneuver(name, examples_dir=None, *, arm="paper", plant=None):
 
 def scenario_limits(scenario):
     """(lower, upper, rate_limits) the simulation of ``scenario`` will use (rad, rad/s)."""
-    setup = simulation.resolve_arm(scenario)
+    setup = station.resolve_arm(scenario)
     return setup.lower, setup.upper, setup.rate_limits
 
 
@@ -131,7 +131,7 @@ def make_controller(name, scenario, *, update_times=None):
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-    setup = simulation.resolve_arm(scenario)
+    setup = station.resolve_arm(scenario)
     lower, upper, rates = setup.lower, setup.upper, setup.rate_limits
     period = scenario.controller.period
     if name in ("coordinated", "resolved_rate"):
@@ -412,7 +412,7 @@ def run(args):
                                  f"twice")
             try:
                 scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
-                simulation.resolve_arm(scenarios[name])
+                station.resolve_arm(scenarios[name])
             except ValueError as e:
                 raise ValueError(f"--scenario {text!r}: {e}") from None
     folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")

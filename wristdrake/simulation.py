@@ -340,13 +340,6 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                       visualizer=built.visualizer, station=built)
 
 
-def resolve_arm(scenario, *, check_initial=True):
-    """The arm, limits and controller configuration of ``scenario``: see
-    :func:`wristdrake.station.resolve_arm`."""
-    from wristdrake import station as st
-    return st.resolve_arm(scenario, check_initial=check_initial)
-
-
 def num_steps(scenario):
     """Control steps in the run: rows are t = 0 ... N h with N h <= duration."""
     return int(math.floor(scenario.duration / scenario.controller.period + 1e-9))

@@ -231,7 +231,6 @@ class GravityFeedForward(LeafSystem):
         super().__init__()
         self._plant = plant
         self._context = plant.CreateDefaultContext()
-        self._q_index = [j.position_start() for j in handles.joints]
         self._v_index = [a.joint().velocity_start() for a in actuators]
         self._nq = plant.num_positions()
         self._state_input = self.DeclareVectorInputPort("state", plant.num_multibody_states())

@@ -7,7 +7,6 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from wristdrake import arm
 
 
 class TwistSchedule(LeafSystem):
@@ -122,29 +121,3 @@ def set_command_segments(system, segments):
         system._set_segments(segments)
     else:
         raise ValueError(f"the command system {system.get_name()!r} takes no segments")
-
-
-class ProbeTipPosition(LeafSystem):
-    """p_BT, the probe tip in the arm's base frame, from the plant's kinematics.
-
-    .. pydrake_system::
-
-        name: ProbeTipPosition
-        input_ports:
-        - joint_positions
-        output_ports:
-        - probe_tip_position
-
-    Args:
-        plant: a finalized MultibodyPlant holding the arm.
-        handles: the :class:`wristdrake.arm.ArmHandles` of that arm.
-    """
-
-    def __init__(self, plant, handles):
-        super().__init__()
-        self._kinematics = arm.PlantKinematics(plant, handles)
-        self._q_input = self.DeclareVectorInputPort("joint_positions", 6)
-        self.DeclareVectorOutputPort("probe_tip_position", 3, self._calc)
-
-    def _calc(self, context, output):
-        output.SetFromVector(self._kinematics.probe_tip_position(self._q_input.Eval(context)))

@@ -47,7 +47,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wristdrake import controller as ctl
 from wristdrake import scenario as scen
-from wristdrake import simulation
+from wristdrake import simulation, station
 
 MAX_ANGULAR = 0.5  # rad/s, slider limit of wx, wy, wz (the wrist rate limits)
 MAX_LINEAR = 0.2  # m/s, slider limit of vx, vy, vz
@@ -345,7 +345,7 @@ class TeleopSession:
         self._meshcat = meshcat
         self._scenario = scenario
         self._period = scenario.controller.period
-        config = simulation.resolve_arm(scenario).config
+        config = station.resolve_arm(scenario).config
         meshcat.Delete(visualization.ROOT)
         self.operator = OperatorInput(meshcat, period=self._period)
         self.controller = MethodSwitchController(config)
@@ -377,8 +377,8 @@ class TeleopSession:
             self.controller.set_method(self._controller_context, method)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
-        station = self.sim.diagram.GetSubsystemByName("station")
-        self._tip_port = station.GetOutputPort("tip_position")
+        station_system = self.sim.diagram.GetSubsystemByName("station")
+        self._tip_port = station_system.GetOutputPort("tip_position")
         self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
         self._lock = threading.Lock()
         self._stopped = False
