@@ -83,3 +83,56 @@ def test_config_defaults_are_the_papers():
     assert c.coordination_band == pytest.approx(math.radians(0.01))
     assert c.rate_limits == (0.5,) * 6
     assert c.period == 1 / 32
+
+
+def test_memory_is_named_state_groups():
+    # The predictor's books are three discrete state groups (resolved_rate.StepMemory):
+    # after the basic maneuver's first AB2 step they hold solve_step's memory (the
+    # independent reference): clean rates 0, the whole coordinated rate pending
+    # ([0, 0, 0, -0.5, 0, 0.5] rad/s, resolved_rate._coordinated's books), started.
+    system = mut.WristRateController(method="coordinated", integrator="ab2")
+    context = update(system, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    memory = system.get_memory(context)
+    ref = resolved_rate.solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0]),
+                                   system.step_parameters(context), resolved_rate.StepMemory())
+    np.testing.assert_array_equal(memory.clean_rates, ref.memory.clean_rates)
+    np.testing.assert_array_equal(memory.pending, [0, 0, 0, -0.5, 0, 0.5])
+    assert memory.started is True and ref.memory.started is True
+    for name, size in mut.MEMORY_GROUPS:
+        index = system.memory_state(name)
+        assert context.get_discrete_state(index).size() == size, name
+    np.testing.assert_array_equal(
+        context.get_discrete_state(system.memory_state("pending")).value(), ref.memory.pending)
+    with pytest.raises(ValueError, match="no memory group 'history'"):
+        system.memory_state("history")
+
+
+def test_set_memory_is_read_by_the_next_update():
+    # A memory written into the context is the one the next update uses: the same
+    # result as solve_step with that memory (AB2 books of a running resolved-rate move).
+    system = mut.WristRateController(method="resolved_rate", integrator="ab2")
+    q = np.radians([0, 20, 40, 10, 30, 0])
+    twist = np.array([0.0, 0.2, 0.1, 0, 0, 0])
+    memory = resolved_rate.StepMemory(clean_rates=np.full(6, 0.1), pending=np.zeros(6),
+                                      started=True)
+    context = system.CreateDefaultContext()
+    system.set_memory(context, memory)
+    update(system, twist, q, context)
+    ref = resolved_rate.solve_step(q, twist, system.step_parameters(context), memory)
+    np.testing.assert_allclose(system.GetOutputPort("joint_rates").Eval(context), ref.rates,
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(system.get_memory(context).clean_rates, ref.memory.clean_rates,
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_reset_takes_the_default_context_state():
+    system = mut.WristRateController(method="coordinated", integrator="ab2")
+    context = update(system, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    assert system.get_memory(context).started
+    system.reset(context)
+    default = system.CreateDefaultContext()
+    for i in range(default.num_discrete_state_groups()):
+        np.testing.assert_array_equal(context.get_discrete_state(i).value(),
+                                      default.get_discrete_state(i).value())
+    assert system.GetOutputPort("scale").Eval(context)[0] == 1.0  # the declared default
+    assert not system.get_memory(context).started

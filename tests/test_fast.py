@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from wristdrake import arm
+from wristdrake import arm, examples_index, simulation, station
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
 
@@ -205,3 +205,72 @@ def test_pack_parameters_holds_the_canonical_limits():
     np.testing.assert_array_equal(packed[9:15], lo)
     np.testing.assert_array_equal(packed[15:21], hi)
     assert dataclasses.replace(p).canonical.lower == tuple(lo)
+
+
+def _random_limits(rng):
+    lower = rng.uniform(-3.0, 0.5, 6) * float(rng.choice([1.0, 30.0]))
+    upper = lower + rng.uniform(1e-6, 5.0, 6)
+    return np.clip(lower, -100.0, 99.0), np.clip(upper, -99.0, 100.0)
+
+
+def test_integrator_kernel_equals_the_reference_on_random_steps():
+    # Source of truth: integrator.integrate_step (numpy). Random limits, positions on,
+    # near and between them, rates with held (zero, -0.0) joints, non-finite entries
+    # and huge values, both schemes, started or not: the kernel gives the same
+    # positions and history to the bit (so within 1e-12 a fortiori).
+    from wristdrake import integrator as integ
+    rng = np.random.default_rng(2024)
+    counts = {"held": 0, "clamped": 0, "not_finite": 0, "predicted": 0}
+    for i in range(5000):
+        lower, upper = _random_limits(rng)
+        if lower.min() >= upper.min():
+            continue
+        q = rng.uniform(lower, upper)
+        j = rng.integers(6)
+        q[j] = float(rng.choice([lower[j], upper[j], math.nextafter(upper[j], lower[j]),
+                                 upper[j] - 1e-9]))
+        with np.errstate(over="ignore"):
+            rates = rng.normal(size=6) * float(rng.choice([1e-12, 1e-3, 0.5, 5.0, 1e3]))
+        rates[rng.random(6) < 0.2] = 0.0
+        if rng.random() < 0.1:
+            rates[rng.integers(6)] = -0.0
+        if rng.random() < 0.05:
+            rates[rng.integers(6)] = float(rng.choice([math.nan, math.inf, -math.inf]))
+        history = rng.normal(size=6) * float(rng.choice([0.0, 1e-3, 0.5]))
+        started = bool(rng.integers(2))
+        period = float(rng.choice([1 / 32, 1e-3, 0.1, 2.0]))
+        scheme = str(rng.choice(["ab2", "euler"]))
+        ref_q, ref_h = integ.integrate_step(q, rates, history, started, period, scheme,
+                                            lower, upper)
+        out_q, out_h = fast.integrate_step(q, rates, history, started, period, scheme,
+                                           lower, upper)
+        where = f"step {i}: q={q!r} rates={rates!r} history={history!r} {started} {scheme}"
+        np.testing.assert_array_equal(out_q, ref_q, err_msg=where)
+        np.testing.assert_array_equal(out_h, ref_h, err_msg=where)
+        assert np.array_equal(np.signbit(out_q), np.signbit(ref_q)), where
+        finite = np.all(np.isfinite(rates))
+        counts["not_finite"] += not finite
+        counts["held"] += finite and bool(np.any(rates == 0.0))
+        counts["clamped"] += finite and bool(np.any((ref_q == lower) | (ref_q == upper)))
+        counts["predicted"] += finite and started and scheme == "ab2"
+    # The draws reach every branch named (not a test that cannot fail on them).
+    assert all(v > 50 for v in counts.values()), counts
+
+
+@pytest.mark.parametrize("name", examples_index.scenario_names())
+def test_the_integrator_kernel_logs_every_shipped_run_bit_for_bit(name, monkeypatch):
+    # The same run with the integrator's kernel and with its Python reference (the
+    # controller compiled in both): every logged array equal to the bit.
+    s = examples_index.load_example(name)
+    logs = []
+    for compiled in (True, False):
+        controller = ctl.WristRateController(station.resolve_arm(s).config)
+        assert controller.compiled
+        monkeypatch.setattr(fast, "AVAILABLE", compiled)  # read when the integrator is built
+        sim = simulation.make_simulation(s, controller=controller)
+        monkeypatch.undo()
+        assert sim.integrator.compiled == compiled
+        logs.append(simulation.run(sim))
+    for field in ("t", "q", "v", "tip", "mode", "scale", "status", "fault"):
+        np.testing.assert_array_equal(getattr(logs[0], field), getattr(logs[1], field),
+                                      err_msg=field)

@@ -69,3 +69,35 @@ def test_system_validates_and_integrates():
     np.testing.assert_allclose(system.get_output_port().Eval(context), np.full(6, 3 * H * 0.5))
     system.set_positions(context, np.full(6, 0.1))
     np.testing.assert_allclose(system.get_output_port().Eval(context), np.full(6, 0.1))
+
+
+def test_named_state_and_set_positions_restarts_the_predictor():
+    system = mut.JointRateIntegrator(period=H, scheme="ab2", lower=LOWER, upper=UPPER,
+                                     initial_positions=np.zeros(6))
+    context = system.CreateDefaultContext()
+    assert system.history(context)[1] is False  # the default: not started
+    system.get_input_port().FixValue(context, np.full(6, 0.5))
+    for _ in range(2):
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    history, started = system.history(context)
+    np.testing.assert_array_equal(history, np.full(6, 0.5))
+    assert started is True
+    np.testing.assert_array_equal(
+        context.get_discrete_state(system.history_state).value(), history)
+    system.set_positions(context, np.full(6, 0.1))
+    history, started = system.history(context)
+    np.testing.assert_array_equal(history, np.zeros(6))  # the default context's
+    assert started is False
+    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    # Restarted: the first step is Euler, q = 0.1 + h v (AB2 would add 1.5 h v).
+    np.testing.assert_array_equal(
+        context.get_discrete_state(system.positions_state).value(), np.full(6, 0.1 + H * 0.5))
+    assert context.get_discrete_state(system.started_state).value()[0] == 1.0
+
+
+def test_compiled_switch():
+    kwargs = dict(period=H, scheme="euler", lower=LOWER, upper=UPPER,
+                  initial_positions=np.zeros(6))
+    assert not mut.JointRateIntegrator(compiled=False, **kwargs).compiled
+    with pytest.raises(ValueError, match="compiled"):
+        mut.JointRateIntegrator(compiled="no", **kwargs)

@@ -17,6 +17,10 @@ DEG = math.pi / 180.0
 DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
 DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
 PAPER_RATE_LIMITS = (0.5,) * 6  # rad/s, the paper's M_i
+# WristRateController's memory, (name, size) of each discrete state group: the
+# clean rates (rad/s) and pending AB2 cancellation (rad/s) of the predictor's books
+# (wristdrake.resolved_rate.StepMemory), and the started flag (0 before the first update).
+MEMORY_GROUPS = (("clean_rates", 6), ("pending", 6), ("started", 1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,15 +178,16 @@ class RateControllerSystem(LeafSystem):
     Inputs ``commanded_twist`` (6) and ``joint_positions`` (6); outputs, all discrete
     state updated every ``period`` seconds (offset 0) and held in between:
     ``joint_rates`` (6), ``mode``, ``scale``, ``status``, ``fault`` (1 each). A subclass
-    supplies :meth:`compute`; with ``memory_size`` > 0 it also gets a memory vector
-    (discrete state, zero at the start) that :meth:`compute` reads and replaces.
+    supplies :meth:`compute`; with ``memory`` it also gets named discrete state groups
+    (zero at the start) that :meth:`compute` reads and replaces.
 
     Args:
         period: the update period (in seconds).
-        memory_size: the length of the memory vector.
+        memory: (name, size) of each memory group, in the order :meth:`compute`
+            takes them.
     """
 
-    def __init__(self, *, period, memory_size=0):
+    def __init__(self, *, period, memory=()):
         super().__init__()
         self._twist_input = self.DeclareVectorInputPort("commanded_twist", 6)
         self._positions_input = self.DeclareVectorInputPort("joint_positions", 6)
@@ -191,8 +196,8 @@ class RateControllerSystem(LeafSystem):
         self._scale_state = self.DeclareDiscreteState(BasicVector([1.0]))
         self._status_state = self.DeclareDiscreteState(1)
         self._fault_state = self.DeclareDiscreteState(1)
-        self._memory_size = memory_size
-        self._memory_state = self.DeclareDiscreteState(memory_size) if memory_size else None
+        self._memory_states = {name: self.DeclareDiscreteState(size) for name, size in memory}
+        self._default_state = None  # the default context's, made on first use
         self.DeclareStateOutputPort("joint_rates", self._rates_state)
         self.DeclareStateOutputPort("mode", self._mode_state)
         self.DeclareStateOutputPort("scale", self._scale_state)
@@ -201,25 +206,31 @@ class RateControllerSystem(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._update)
 
+    def memory_state(self, name):
+        """The discrete state group (index) of memory group ``name``."""
+        if name not in self._memory_states:
+            raise ValueError(f"no memory group {name!r}; the groups: "
+                             f"{', '.join(self._memory_states) or 'none'}")
+        return self._memory_states[name]
+
     def compute(self, context, twist, q, memory):
-        """One update: returns (rates, mode, scale, status, fault, new memory or None)."""
+        """One update: returns (rates, mode, scale, status, fault, new memory or None);
+        ``memory`` holds the memory groups' values in declaration order, as does
+        the new memory."""
         raise NotImplementedError
 
     def reset(self, context):
-        """Zero the outputs and the memory in this system's ``context`` (as at the start)."""
-        context.SetDiscreteState(self._rates_state, np.zeros(6))
-        context.SetDiscreteState(self._mode_state, [0.0])
-        context.SetDiscreteState(self._scale_state, [1.0])
-        context.SetDiscreteState(self._status_state, [0.0])
-        context.SetDiscreteState(self._fault_state, [0.0])
-        if self._memory_state is not None:
-            context.SetDiscreteState(self._memory_state, np.zeros(self._memory_size))
+        """The state of a default context in this system's ``context``: zero outputs
+        (scale 1) and memory, as at the start; parameters are kept."""
+        if self._default_state is None:
+            self._default_state = self.CreateDefaultContext().get_discrete_state().Clone()
+        context.SetDiscreteState(self._default_state)
 
     def _update(self, context, discrete_state):
         twist = self._twist_input.Eval(context)
         q = self._positions_input.Eval(context)
-        memory = (context.get_discrete_state(self._memory_state).value()
-                  if self._memory_state is not None else None)
+        memory = tuple(context.get_discrete_state(i).value()
+                       for i in self._memory_states.values())
         rates, mode, scale, status, fault, new_memory = self.compute(
             context, twist, q, memory)
         discrete_state.set_value(self._rates_state, rates)
@@ -227,8 +238,9 @@ class RateControllerSystem(LeafSystem):
         discrete_state.set_value(self._scale_state, [float(scale)])
         discrete_state.set_value(self._status_state, [float(status)])
         discrete_state.set_value(self._fault_state, [float(fault)])
-        if self._memory_state is not None:
-            discrete_state.set_value(self._memory_state, new_memory)
+        if self._memory_states:
+            for index, value in zip(self._memory_states.values(), new_memory):
+                discrete_state.set_value(index, value)
 
 
 class WristRateController(RateControllerSystem):
@@ -276,8 +288,8 @@ class WristRateController(RateControllerSystem):
             config = dataclasses.replace(config, **kwargs)
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
-        # Memory: clean rates (6), pending AB2 cancellation (6), started flag (1).
-        super().__init__(period=config.period, memory_size=13)
+        super().__init__(period=config.period, memory=MEMORY_GROUPS)
+        self._memory_groups = tuple(self.memory_state(name) for name, _ in MEMORY_GROUPS)
         self._set_params(config)
 
     def _set_params(self, config):
@@ -287,7 +299,7 @@ class WristRateController(RateControllerSystem):
         # The compiled kernel's packed parameters, or None for the Python reference.
         self._packed = (fast.pack_parameters(self._params)
                         if config.compiled and fast.AVAILABLE else None)
-        self._fast_step = fast.step
+        self._fast_step = fast.step_into
 
     @property
     def compiled(self):
@@ -320,33 +332,42 @@ class WristRateController(RateControllerSystem):
                              f"{self._config.period!r} s; build a new simulation")
         self._set_params(config)
 
+    def get_memory(self, context):
+        """The :class:`~wristdrake.resolved_rate.StepMemory` in this system's ``context``
+        (groups ``clean_rates``, ``pending``, ``started``)."""
+        clean, pending, started = (context.get_discrete_state(i).value()
+                                   for i in self._memory_groups)
+        return rr.StepMemory(clean_rates=clean.copy(), pending=pending.copy(),
+                             started=bool(started[0]))
+
+    def set_memory(self, context, memory):
+        """Write a :class:`~wristdrake.resolved_rate.StepMemory` into ``context``."""
+        clean, pending, started = self._memory_groups
+        context.SetDiscreteState(clean, np.asarray(memory.clean_rates, dtype=float))
+        context.SetDiscreteState(pending, np.asarray(memory.pending, dtype=float))
+        context.SetDiscreteState(started, [1.0 if memory.started else 0.0])
+
     def _update(self, context, discrete_state):
-        """The periodic update; with the compiled kernel one call, its result vector
-        written by slices (:data:`wristdrake.fast.RESULT_SIZE` layout)."""
+        """The periodic update; with the compiled kernel one call that reads the
+        memory groups and writes every group in place (Drake fills
+        ``discrete_state`` with the current state before the update)."""
         if self._packed is None or type(self).step_parameters is not (
                 WristRateController.step_parameters):
             return super()._update(context, discrete_state)
-        out = self._fast_step(self._positions_input.Eval(context),
-                              self._twist_input.Eval(context), self._packed,
-                              context.get_discrete_state(self._memory_state).value())
-        discrete_state.set_value(self._rates_state, out[0:6])
-        discrete_state.set_value(self._mode_state, out[6:7])
-        discrete_state.set_value(self._scale_state, out[7:8])
-        discrete_state.set_value(self._status_state, out[8:9])
-        discrete_state.set_value(self._fault_state, out[9:10])
-        discrete_state.set_value(self._memory_state, out[10:23])
+        view = discrete_state.get_mutable_value
+        clean, pending, started = self._memory_groups
+        self._fast_step(self._positions_input.Eval(context), self._twist_input.Eval(context),
+                        self._packed, view(self._rates_state), view(self._mode_state),
+                        view(self._scale_state), view(self._status_state),
+                        view(self._fault_state), view(clean), view(pending), view(started))
 
     def compute(self, context, twist, q, memory):
-        """:func:`wristdrake.resolved_rate.solve_step`, with its memory as state
-        (through the compiled kernel when :attr:`compiled`)."""
-        if self._packed is not None and type(self).step_parameters is (
-                WristRateController.step_parameters):
-            out = self._fast_step(q, twist, self._packed, memory)
-            return (out[0:6], out[6], out[7], out[8], out[9], out[10:23])
-        step_memory = rr.StepMemory(clean_rates=np.array(memory[0:6]),
-                                    pending=np.array(memory[6:12]), started=bool(memory[12]))
+        """:func:`wristdrake.resolved_rate.solve_step` (the pure-Python reference),
+        with its memory as the groups ``clean_rates``, ``pending``, ``started``."""
+        clean, pending, started = memory
+        step_memory = rr.StepMemory(clean_rates=np.array(clean), pending=np.array(pending),
+                                    started=bool(started[0]))
         out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)
         mem = out.memory
-        new_memory = np.concatenate(
-            [mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0]])
+        new_memory = (mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0])
         return out.rates, out.mode, out.scale, out.status, out.fault, new_memory

@@ -8,14 +8,19 @@ rescue, any arm through its :class:`~wristdrake.kinematics.ArmKinematics`
 numbers), so one call from the controller does the whole update without a
 Python object per step. The pure-Python functions of
 :mod:`wristdrake.resolved_rate` stay the reference; ``tests/test_fast.py``
-checks that both agree to 1e-12 on random steps of every shipped arm.
+checks that both agree to 1e-12 on random steps of every shipped arm, and that
+the integrator's kernel agrees with :func:`wristdrake.integrator.integrate_step`.
 
 - :data:`AVAILABLE`: True when numba imports and ``WRISTDRAKE_NO_JIT`` is not set
   to a non-empty value other than ``0``.
 - :func:`pack_parameters`: a :class:`~wristdrake.resolved_rate.StepParameters`
   as the kernel's float vector.
 - :func:`step`: one step on packed parameters and a 13-vector memory (clean
-  rates, pending, started), as the controller keeps it.
+  rates, pending, started); :func:`step_into` the same read from and written into
+  the controller's named state groups in place (one call per update).
+- :func:`integrate_into`: :func:`wristdrake.integrator.integrate_step` in place on
+  the integrator's state groups; :func:`integrate_step` the same with the
+  reference's arguments and result (for tests and direct use).
 - :func:`solve_step`: the same with :func:`~wristdrake.resolved_rate.solve_step`'s
   arguments and result (for tests and direct use).
 
@@ -735,3 +740,90 @@ def _step_py(q, twist, P, memory):
 
 
 step = _jit(_step_py)
+
+
+def _step_into_py(q, twist, P, rates, mode, scale, status, fault, clean, pending, started):
+    """:func:`step` on the controller's state groups, in place.
+
+    ``clean`` (6), ``pending`` (6) and ``started`` (1) hold the memory before the
+    step and are overwritten with it after; ``rates`` (6), ``mode``, ``scale``,
+    ``status`` and ``fault`` (1 each) receive the outputs (float64 vectors).
+    """
+    memory = np.empty(MEMORY_SIZE)
+    for i in range(6):
+        memory[i] = clean[i]
+        memory[6 + i] = pending[i]
+    memory[12] = started[0]
+    out = np.zeros(RESULT_SIZE)
+    _step(q, twist, P, memory, out)
+    for i in range(6):
+        rates[i] = out[_OUT_RATES + i]
+        clean[i] = out[_OUT_MEMORY + i]
+        pending[i] = out[_OUT_MEMORY + 6 + i]
+    mode[0] = out[_OUT_MODE]
+    scale[0] = out[_OUT_SCALE]
+    status[0] = out[_OUT_STATUS]
+    fault[0] = out[_OUT_FAULT]
+    started[0] = out[_OUT_MEMORY + 12]
+
+
+step_into = _jit(_step_into_py)
+
+
+def _integrate_into_py(rates, q, history, started, period, ab2, lower, upper):
+    """:func:`wristdrake.integrator.integrate_step` in place, scalar by scalar.
+
+    Args:
+        rates: joint rates held over the step (rad/s, six).
+        q: joint positions (rad, six): read, then overwritten with the new ones.
+        history: the predictor's rates of the previous step (six): read, then
+            overwritten with the new history.
+        started: a 1-vector, 0 before the first step (Euler under either scheme);
+            set to 1.
+        period: step h (s).
+        ab2: True for the AB2 predictor, False for Euler.
+        lower, upper: position limits (rad, six).
+    """
+    finite = True
+    for i in range(6):
+        finite = finite and math.isfinite(rates[i])
+    predict = ab2 and started[0] != 0.0
+    started[0] = 1.0
+    if not finite:  # every joint held, the history cleared
+        for i in range(6):
+            history[i] = 0.0
+        return
+    for i in range(6):
+        rate = rates[i]
+        new_history = rate
+        if rate == 0.0:  # held: no predictor drift, history cleared
+            step = 0.0
+            new_history = 0.0
+        elif predict:
+            step = period * (1.5 * rate - 0.5 * history[i])
+        else:
+            step = period * rate
+        x = q[i] + step
+        if x >= upper[i]:
+            x = upper[i]
+            new_history = 0.0
+        elif x <= lower[i]:
+            x = lower[i]
+            new_history = 0.0
+        q[i] = x
+        history[i] = new_history
+
+
+integrate_into = _jit(_integrate_into_py)
+
+
+def integrate_step(q, rates, history, started, period, scheme, lower, upper):
+    """:func:`wristdrake.integrator.integrate_step` through :func:`integrate_into`
+    (the same arguments and result)."""
+    q_new = np.array(q, dtype=float)
+    new_history = np.array(history, dtype=float)
+    flag = np.array([1.0 if started else 0.0])
+    integrate_into(np.asarray(rates, dtype=float), q_new, new_history, flag, float(period),
+                   scheme == "ab2", np.asarray(lower, dtype=float),
+                   np.asarray(upper, dtype=float))
+    return q_new, new_history

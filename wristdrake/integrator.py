@@ -73,15 +73,24 @@ class JointRateIntegrator(LeafSystem):
     q_{k+1} when the controller next samples it at t_{k+1}: exactly the paper's
     loop, q_{k+1} = q_k + h (1.5 v_k - 0.5 v_{k-1}), with no extra step of delay.
 
+    Its state is three named discrete groups: the positions (6, rad;
+    :attr:`positions_state`, the output), the predictor's ``history`` (6, rad/s;
+    :attr:`history_state`) and ``started`` (a 1-vector flag, 0 until the first
+    step; :attr:`started_state`). Each update is :func:`integrate_step`, through
+    the compiled kernel :func:`wristdrake.fast.integrate_into` when numba is
+    installed (the same numbers, bit for bit).
+
     Args:
         period: step h (in seconds), the controller's period.
         scheme: "ab2" (the paper's predictor; first step Euler) or "euler".
         lower: position lower limits (in radians, six, finite, within +-100 rad).
         upper: position upper limits (in radians, six, finite, within +-100 rad).
         initial_positions: q_0 (in radians, six); must lie within the limits.
+        compiled: use the compiled kernel when available (False: always the
+            Python :func:`integrate_step`).
     """
 
-    def __init__(self, *, period, scheme, lower, upper, initial_positions):
+    def __init__(self, *, period, scheme, lower, upper, initial_positions, compiled=True):
         super().__init__()
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
             raise ValueError(f"period must be a positive number of seconds, got {period!r}")
@@ -102,12 +111,18 @@ class JointRateIntegrator(LeafSystem):
                 raise ValueError(
                     f"initial_positions[{i}] = {float(q0[i])!r} rad is outside the limits "
                     f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}")
+        if not isinstance(compiled, (bool, np.bool_)):
+            raise ValueError(f"compiled must be true or false, got {compiled!r}")
         self._period = float(period)
-        self._scheme = scheme
+        self._ab2 = scheme == "ab2"
+        from wristdrake import fast
+        self._kernel = (fast.integrate_into if compiled and fast.AVAILABLE
+                        else _integrate_into)
         self._rates_input = self.DeclareVectorInputPort("joint_rates", 6)
         self._q_state = self.DeclareDiscreteState(q0)
-        # The predictor's history (6) and the started flag (1).
-        self._history_state = self.DeclareDiscreteState(7)
+        self._history_state = self.DeclareDiscreteState(6)
+        self._started_state = self.DeclareDiscreteState(1)
+        self._default_state = None  # the default context's, made on first use
         self.DeclareStateOutputPort("joint_positions", self._q_state)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._period, offset_sec=self._period / 2.0, update=self._update)
@@ -122,21 +137,55 @@ class JointRateIntegrator(LeafSystem):
         """Position upper limits (rad)."""
         return self._upper.copy()
 
+    @property
+    def compiled(self):
+        """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
+        return self._kernel is not _integrate_into
+
+    @property
+    def positions_state(self):
+        """The discrete state group of the positions (6, rad)."""
+        return self._q_state
+
+    @property
+    def history_state(self):
+        """The discrete state group of the predictor's history (6, rad/s)."""
+        return self._history_state
+
+    @property
+    def started_state(self):
+        """The discrete state group of the started flag (1: 0 before the first step)."""
+        return self._started_state
+
+    def history(self, context):
+        """(history (6, rad/s), started) in this system's ``context``."""
+        return (context.get_discrete_state(self._history_state).value().copy(),
+                bool(context.get_discrete_state(self._started_state).value()[0]))
+
     def set_positions(self, context, q):
-        """Set q in this system's ``context`` and restart the predictor (Euler next)."""
+        """Set q in this system's ``context`` and restart the predictor (Euler next):
+        the default context's history and flag, then q (clipped to the limits)."""
         q = np.clip(_six("q", q), self._lower, self._upper)
+        if self._default_state is None:
+            self._default_state = self.CreateDefaultContext().get_discrete_state().Clone()
+        context.SetDiscreteState(self._default_state)
         context.SetDiscreteState(self._q_state, q)
-        context.SetDiscreteState(self._history_state, np.zeros(7))
 
     def _update(self, context, discrete_state):
-        q = context.get_discrete_state(self._q_state).value()
-        memory = context.get_discrete_state(self._history_state).value()
-        rates = self._rates_input.Eval(context)
-        q_new, history = integrate_step(
-            q, rates, memory[:6], bool(memory[6]), self._period, self._scheme,
-            self._lower, self._upper)
-        discrete_state.set_value(self._q_state, q_new)
-        discrete_state.set_value(self._history_state, np.concatenate([history, [1.0]]))
+        # Drake fills discrete_state with the current state before the update, so the
+        # kernel reads and overwrites the groups in place (one call each).
+        self._kernel(self._rates_input.Eval(context),
+                     discrete_state.get_mutable_value(self._q_state),
+                     discrete_state.get_mutable_value(self._history_state),
+                     discrete_state.get_mutable_value(self._started_state),
+                     self._period, self._ab2, self._lower, self._upper)
+
+
+def _integrate_into(rates, q, history, started, period, ab2, lower, upper):
+    """:func:`integrate_step` on the state groups in place (the kernel's Python form)."""
+    q[:], history[:] = integrate_step(q, rates, history, started[0] != 0.0, period,
+                                      "ab2" if ab2 else "euler", lower, upper)
+    started[0] = 1.0
 
 
 def _six(name, values):
