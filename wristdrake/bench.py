@@ -19,22 +19,28 @@ Measured in one run, on one machine, without visualization:
 - ``solve_step_us``, ``diffik_call_us``: our
   :func:`~wristdrake.resolved_rate.solve_step` and Drake's
   ``DoDifferentialInverseKinematics`` called directly, outside any diagram.
-- ``compiled``: whether the controller's step ran compiled (:mod:`wristdrake.fast`);
-  ``python`` the same figures (``step_us``, ``update_us`` and their ratios) with
-  the pure-Python step (``ControllerConfig(compiled=False)``).
+- ``compiled``: whether the controller's and the integrator's steps ran compiled
+  (:mod:`wristdrake.fast`); ``python`` the same figures (``step_us``, ``update_us``
+  and their ratios) with the controller's pure-Python step
+  (``ControllerConfig(compiled=False)``; the integrator still compiled).
 - ``arms``: for every shipped arm (the paper's basic maneuver, the others' singular
   tilt) our update, Drake differential IK's update on the same maneuver, the
   step, and the ratios, compiled and pure Python.
 - ``breakdown``: where a step's time goes: one Python LeafSystem's empty
   periodic update, our controller's update (compiled and Python) and the
-  integrator's, each alone through ``EvalUniquePeriodicDiscreteUpdate`` (after
-  a ``SetTime``, so that it is computed, not read from the cache); and the
-  cost per step of one more empty Python system, one more C++ primitive
-  (a ``ZeroOrderHold``) and the logger (``Multiplexer`` + ``VectorLogSink``)
-  added to the floor diagram.
-- ``first_call_s``: the compiled kernel's first call in a fresh process with an
-  empty numba cache (compilation) and with the cache filled (what the quick-start
-  command pays), each in a subprocess.
+  integrator's (compiled and Python), each alone through
+  ``EvalUniquePeriodicDiscreteUpdate`` (after a ``SetTime``, so that it is
+  computed, not read from the cache); what one call costs inside an update
+  (``InputPort.Eval``, ``DiscreteValues.get_mutable_value``, ``set_value``: eight
+  calls in an empty update, less the empty update, over eight) and the two
+  kernels called alone (:func:`wristdrake.fast.step_into`,
+  :func:`wristdrake.fast.integrate_into`); and the cost per step of one more
+  empty Python system, one more C++ primitive (a ``ZeroOrderHold``) and the
+  logger (``Multiplexer`` + ``VectorLogSink``) added to the floor diagram.
+- ``first_call_s``: the compiled kernels' first calls (the controller's and the
+  integrator's, as the diagram calls them) in a fresh process with an empty numba
+  cache (compilation) and with the cache filled (what the quick-start command
+  pays), each in a subprocess.
 - ``analysis_scaling``: wall time (s) of :func:`wristdrake.analysis.analyze` on a
   60 s and a 600 s run of :func:`varied_maneuver`, and their ratio (target: at most
   15 for ten times the samples, i.e. near-linear).
@@ -91,6 +97,38 @@ class EmptyDiscreteSystem(LeafSystem):
 
     def _update(self, context, discrete_state):
         pass
+
+
+class CallProbe(EmptyDiscreteSystem):
+    """An :class:`EmptyDiscreteSystem` whose update makes ``calls`` calls of one kind.
+
+    Args:
+        period: update period (s).
+        kind: "eval" (``InputPort.Eval``), "view"
+            (``DiscreteValues.get_mutable_value``) or "set" (``DiscreteValues.set_value``).
+        calls: how many per update.
+    """
+
+    KINDS = ("eval", "view", "set")
+
+    def __init__(self, *, period, kind, calls=8):
+        super().__init__(period=period, offset=0.0)
+        if kind not in self.KINDS:
+            raise ValueError(f"kind must be one of {', '.join(self.KINDS)}; got {kind!r}")
+        self._kind = kind
+        self._calls = range(calls)
+        self._zeros = np.zeros(6)
+
+    def _update(self, context, discrete_state):
+        if self._kind == "eval":
+            for _ in self._calls:
+                self._input.Eval(context)
+        elif self._kind == "view":
+            for _ in self._calls:
+                discrete_state.get_mutable_value(0)
+        else:
+            for _ in self._calls:
+                discrete_state.set_value(0, self._zeros)
 
 
 def floor_diagram(period):
@@ -178,15 +216,22 @@ def time_breakdown(scenario, repeats):
 
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.01, 0.0, 0.0])
-    out["empty_python_update"] = one_update(
-        EmptyDiscreteSystem(period=h, offset=0.0), {"u": np.zeros(6)})
+    empty = one_update(EmptyDiscreteSystem(period=h, offset=0.0), {"u": np.zeros(6)})
+    out["empty_python_update"] = empty
     for key, compiled in (("controller_update", True), ("controller_update_python", False)):
         out[key] = one_update(ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
                               {"commanded_twist": twist, "joint_positions": q})
     lower, upper = np.array(ctl.DEFAULT_LOWER), np.array(ctl.DEFAULT_UPPER)
-    out["integrator_update"] = one_update(
-        JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
-                            initial_positions=q), {"joint_rates": twist})
+    for key, compiled in (("integrator_update", True), ("integrator_update_python", False)):
+        out[key] = one_update(
+            JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
+                                initial_positions=q, compiled=compiled), {"joint_rates": twist})
+    calls = 8
+    for kind, key in (("eval", "port_eval_call"), ("view", "state_view_call"),
+                      ("set", "state_set_call")):
+        probe = CallProbe(period=h, kind=kind, calls=calls)
+        out[key] = (one_update(probe, {"u": np.zeros(6)}) - empty) / calls
+    out.update(time_kernels(q, twist, lower, upper, h))
     floor = _time_diagram_step(floor_diagram(h), n, h, repeats)
 
     def one_more_python(builder, a):
@@ -209,21 +254,47 @@ def time_breakdown(scenario, repeats):
     return out
 
 
+def time_kernels(q, twist, lower, upper, h):
+    """{"controller_kernel", "integrator_kernel"}: s per call of each compiled kernel
+    alone, on the arguments an update gives it (empty without numba)."""
+    from wristdrake import fast
+    from wristdrake import resolved_rate as rr
+    if not fast.AVAILABLE:
+        return {}
+    packed = fast.pack_parameters(rr.StepParameters.paper())
+    groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
+              np.zeros(6), np.zeros(1)]
+    positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
+    return {"controller_kernel": time_call(lambda: fast.step_into(q, twist, packed, *groups)),
+            "integrator_kernel": time_call(lambda: fast.integrate_into(
+                twist, positions, history, started, h, True, lower, upper))}
+
+
+_FIRST_CALL = """
+import time
+import numpy as np
+t = time.perf_counter()
+from wristdrake import fast, resolved_rate as rr
+q, twist, v = np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), np.zeros(6)
+groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
+          np.zeros(6), np.zeros(1)]
+fast.step_into(q, twist, fast.pack_parameters(rr.StepParameters.paper()), *groups)
+fast.integrate_into(v, q, np.zeros(6), np.zeros(1), 0.03125, True, q - 1.0, q + 1.0)
+print(time.perf_counter() - t)
+"""
+
+
 def time_first_call():
-    """(compile s, cached load s): the compiled kernel's first call in a new process,
+    """(compile s, cached load s): the compiled kernels' first calls in a new process,
     with an empty numba cache and then with that cache filled."""
     from wristdrake import fast
     if not fast.AVAILABLE:
         return None
-    code = ("import time, numpy as np; t = time.perf_counter(); "
-            "from wristdrake import fast, resolved_rate as rr; "
-            "fast.solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), "
-            "rr.StepParameters.paper(), rr.StepMemory()); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         times = []
         for _ in range(2):
-            done = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+            done = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
                                   capture_output=True, text=True)
             times.append(float(done.stdout.strip().splitlines()[-1]))
     return {"compile": times[0], "cached": times[1]}
@@ -578,23 +649,10 @@ def report(m):
     ]
     b = m.get("breakdown")
     if b:
-        lines += [
-            "where a step's time goes (us; each update alone: SetTime, then "
-            "EvalUniquePeriodicDiscreteUpdate):",
-            f"  empty Python update {b['empty_python_update']:.1f}, our controller "
-            f"{b['controller_update']:.1f} (pure Python {b['controller_update_python']:.1f}), "
-            f"the integrator {b['integrator_update']:.1f}",
-            f"  per step added to the floor diagram: one more empty Python system "
-            f"{b['one_more_python_system_step']:.1f}, one more C++ primitive "
-            f"{b['one_more_cxx_primitive_step']:.1f}, the logger (Multiplexer + "
-            f"VectorLogSink) {b['logger_step']:.1f}",
-            f"  the step is bounded below by floor + controller + integrator = "
-            f"{m['floor_step_us'] + b['controller_update'] + b['integrator_update']:.1f} us "
-            f"(measured {m['step_us']:.1f} us)",
-        ]
+        lines += breakdown_report(m)
     first = m.get("first_call_s")
     if first:
-        lines.append(f"compiled kernel's first call:           {first['compile']:.1f} s with an "
+        lines.append(f"compiled kernels' first calls:          {first['compile']:.1f} s with an "
                      f"empty cache (compiling), {first['cached']:.2f} s from the cache "
                      f"(every later process)")
     if "dynamic_step_us" in m:
@@ -611,6 +669,44 @@ def report(m):
             f"pure Python {a['update_python_ratio_to_diffik']:.2f} x, "
             f"{a['step_python_ratio_to_floor']:.2f} x")
     return "\n".join(lines)
+
+
+def breakdown_report(m):
+    """The lines of "where a step's time goes" (``m["breakdown"]``, us)."""
+    b = m["breakdown"]
+    empty = b["empty_python_update"]
+    lines = [
+        "where a step's time goes (us; each update alone: SetTime, then "
+        "EvalUniquePeriodicDiscreteUpdate):",
+        f"  empty Python update {empty:.1f}, our controller {b['controller_update']:.1f} "
+        f"(pure Python {b['controller_update_python']:.1f}), the integrator "
+        f"{b['integrator_update']:.1f} (pure Python {b['integrator_update_python']:.1f})",
+        f"  one call in an update: InputPort.Eval {b['port_eval_call']:.2f}, "
+        f"get_mutable_value {b['state_view_call']:.2f}, set_value {b['state_set_call']:.2f}",
+    ]
+    if "controller_kernel" in b:
+        # Our updates' calls: the controller's 2 port reads, 8 state groups and its
+        # kernel; the integrator's 1 port read, 3 state groups and its kernel.
+        ev, view = b["port_eval_call"], b["state_view_call"]
+        controller = empty + 2 * ev + 8 * view + b["controller_kernel"]
+        integrator = empty + ev + 3 * view + b["integrator_kernel"]
+        lines.append(
+            f"  the kernels alone: controller {b['controller_kernel']:.1f}, integrator "
+            f"{b['integrator_kernel']:.1f}; empty update + port reads + state groups + "
+            f"kernel: controller {empty:.1f} + 2 x {ev:.2f} + 8 x {view:.2f} + "
+            f"{b['controller_kernel']:.1f} = {controller:.1f}, integrator {empty:.1f} + "
+            f"{ev:.2f} + 3 x {view:.2f} + {b['integrator_kernel']:.1f} = {integrator:.1f}")
+    added = b["controller_update"] + b["integrator_update"] - 2.0 * empty
+    lines += [
+        f"  per step added to the floor diagram: one more empty Python system "
+        f"{b['one_more_python_system_step']:.1f}, one more C++ primitive "
+        f"{b['one_more_cxx_primitive_step']:.1f}, the logger (Multiplexer + "
+        f"VectorLogSink) {b['logger_step']:.1f}",
+        f"  the step is bounded below by the floor + what our two updates add to empty "
+        f"ones = {m['floor_step_us']:.1f} + {added:.1f} = {m['floor_step_us'] + added:.1f} us "
+        f"(measured {m['step_us']:.1f} us; 5 x floor = {5 * m['floor_step_us']:.1f} us)",
+    ]
+    return lines
 
 
 def add_arguments(parser):

@@ -1,5 +1,6 @@
 """The control step compiled with numba: :func:`wristdrake.resolved_rate.solve_step`
-as one nopython kernel (the optional ``fast`` extra: ``pip install wristdrake[fast]``).
+as one nopython kernel, and the integrator's step beside it (the optional ``fast``
+extra: ``pip install wristdrake[fast]``).
 
 The whole step is ported, branching included (faults, hold, the arm filter with
 its SVD path, the coordinated movement and its target search, the dead band,
@@ -9,7 +10,8 @@ numbers), so one call from the controller does the whole update without a
 Python object per step. The pure-Python functions of
 :mod:`wristdrake.resolved_rate` stay the reference; ``tests/test_fast.py``
 checks that both agree to 1e-12 on random steps of every shipped arm, and that
-the integrator's kernel agrees with :func:`wristdrake.integrator.integrate_step`.
+the integrator's kernel gives :func:`wristdrake.integrator.integrate_step`'s
+numbers to the bit.
 
 - :data:`AVAILABLE`: True when numba imports and ``WRISTDRAKE_NO_JIT`` is not set
   to a non-empty value other than ``0``.
@@ -18,14 +20,14 @@ the integrator's kernel agrees with :func:`wristdrake.integrator.integrate_step`
 - :func:`step`: one step on packed parameters and a 13-vector memory (clean
   rates, pending, started); :func:`step_into` the same read from and written into
   the controller's named state groups in place (one call per update).
-- :func:`integrate_into`: :func:`wristdrake.integrator.integrate_step` in place on
-  the integrator's state groups; :func:`integrate_step` the same with the
-  reference's arguments and result (for tests and direct use).
 - :func:`solve_step`: the same with :func:`~wristdrake.resolved_rate.solve_step`'s
   arguments and result (for tests and direct use).
+- :func:`integrate_into`: :func:`wristdrake.integrator.integrate_step` in place on
+  the integrator's state groups; :func:`integrate_step` the same with the
+  reference's arguments and result.
 
-The kernel is compiled with ``cache=True``: the first call in a new environment
-compiles it (a few seconds, see ``wristdrake bench``), later processes load it
+The kernels are compiled with ``cache=True``: the first call in a new environment
+compiles them (a few seconds, see ``wristdrake bench``), later processes load them
 from numba's cache next to this file (or ``NUMBA_CACHE_DIR``).
 
 The 3x3 singular-value decomposition of the arm filter is a one-sided Jacobi
