@@ -46,7 +46,8 @@ Measured in one run, on one machine, without visualization:
   15 for ten times the samples, i.e. near-linear).
 
 Each figure is the median over ``--repeats`` runs (the diagram is built
-outside the timed part; each timed part is ``Simulator.AdvanceTo``).
+outside the timed part; each timed part is ``Simulator.AdvanceTo``), after one
+untimed run of the basic maneuver (the kernels' first calls are ``first_call_s``).
 """
 
 import copy
@@ -526,6 +527,8 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     basic = compare.load_maneuver("basic", examples_dir)
     out = {"duration_s": basic.duration, "period_s": basic.controller.period,
            "repeats": repeats}
+    say("warm-up: one untimed run (the kernels' first calls, first-use caches) ...")
+    time_simulation(basic, 1)
     say("floor: two empty Python LeafSystems ...")
     out["floor_step_us"] = time_floor(basic, repeats) * 1e6
     per_controller = {}
@@ -704,7 +707,8 @@ def breakdown_report(m):
         f"VectorLogSink) {b['logger_step']:.1f}",
         f"  the step is bounded below by the floor + what our two updates add to empty "
         f"ones = {m['floor_step_us']:.1f} + {added:.1f} = {m['floor_step_us'] + added:.1f} us "
-        f"(measured {m['step_us']:.1f} us; 5 x floor = {5 * m['floor_step_us']:.1f} us)",
+        f"(measured {m['step_us']:.1f} us, the rest the logger, the command source and "
+        f"the ports between the diagrams; 5 x floor = {5 * m['floor_step_us']:.1f} us)",
     ]
     return lines
 
