@@ -40,11 +40,10 @@ for method in ("resolved_rate", "coordinated"):
     m = analysis.analyze_run(t=t_log, q=q_log, v=v_log, segments=segments,
                              rate_limits=p.rate_limits, lower=p.lower, upper=p.upper,
                              period=h, duration=duration)
-    osc = m["oscillation"]
-    osc_text = "none" if osc is None else f"at {osc['start_s']:.2f} s"
-    print(f"{method:>13}: lag {m['lag_s']:.3f} s, path deviation "
-          f"{m['path_deviation_m'] * 1000:.3f} mm, orientation error "
-          f"{m['orientation_error_deg']:.3f} deg, rate reversals {m['rate_reversals']}, "
+    osc_text = "none" if m.oscillation is None else f"at {m.oscillation.start_s:.2f} s"
+    print(f"{method:>13}: lag {m.lag_s:.3f} s, path deviation "
+          f"{m.path_deviation_m * 1000:.3f} mm, orientation error "
+          f"{m.orientation_error_deg:.3f} deg, rate reversals {list(m.rate_reversals)}, "
           f"oscillation {osc_text}, "
-          f"completed {m['completed']} (reached {100 * m['progress']:.0f} % of the ideal "
+          f"completed {m.completed} (reached {100 * m.progress:.0f} % of the ideal "
           f"motion: rate control does not make up the lag)")

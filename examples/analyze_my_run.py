@@ -10,9 +10,9 @@ Two ways in (from any folder; ``python examples/analyze_my_run.py`` in a clone i
     python -m wristdrake.examples.analyze_my_run my_scenario.yaml --log out/log.csv \
         --plot out/tip.png
 
-It prints the path deviation, lag, orientation error, oscillation and completion
-(the same dict as metrics.json) and, with --plot, draws the probe tip against the
-ideal motion.
+It prints the metrics (the same JSON as metrics.json, ``Metrics.to_dict()``), then the
+path deviation, lag, orientation error, oscillation and completion and, with --plot,
+draws the probe tip against the ideal motion.
 """
 
 import argparse
@@ -80,15 +80,16 @@ def main():
         metrics = analysis.analyze(log)
         t, tip, q0 = log.t, log.tip, log.q[0]
 
-    print(json.dumps(metrics, indent=2))
-    osc = metrics["oscillation"]
-    print(f"path deviation {metrics['path_deviation_m'] * 1000:.3f} mm, "
-          f"lag {metrics['lag_s'] if metrics['lag_s'] is None else round(metrics['lag_s'], 3)} s, "
-          f"orientation error {metrics['orientation_error_deg']:.3f} deg, "
-          + (f"oscillation of joint {osc['joint']} from {osc['start_s']:.2f} s to "
-             f"{osc['end_s']:.2f} s at {osc['frequency_hz']:.0f} Hz, " if osc else
+    print(json.dumps(metrics.to_dict(), indent=2))
+    osc = metrics.oscillation
+    lag = metrics.lag_s
+    print(f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, "
+          f"lag {lag if lag is None else round(lag, 3)} s, "
+          f"orientation error {metrics.orientation_error_deg:.3f} deg, "
+          + (f"oscillation of joint {osc.joint} from {osc.start_s:.2f} s to "
+             f"{osc.end_s:.2f} s at {osc.frequency_hz:.0f} Hz, " if osc else
              "no oscillation, ")
-          + ("completed" if metrics["completed"] else "did NOT complete"))
+          + ("completed" if metrics.completed else "did NOT complete"))
     if args.plot:
         plot_tip(t, tip, scenario, q0, args.plot)
 

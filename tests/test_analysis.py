@@ -46,22 +46,22 @@ def test_pure_time_shift_gives_that_lag_and_no_deviation():
     t, q, v = shifted_rotation(delay=1.0, duration=4.0)
     m = analyze(t, q, v)
     # The shift is 1 s exactly; the path and the orientation are the ideal ones.
-    np.testing.assert_allclose(m["lag_s"], 1.0, atol=1e-3)
-    assert m["path_deviation_m"] < 1e-6
-    assert m["orientation_error_deg"] < 1e-4
+    np.testing.assert_allclose(m.lag_s, 1.0, atol=1e-3)
+    assert m.path_deviation_m < 1e-6
+    assert m.orientation_error_deg < 1e-4
     # At the same time the tip is 0.5 rad behind on a 188 mm circle: chord 2 R sin(0.25).
-    np.testing.assert_allclose(m["max_error_m"], 2 * R * math.sin(0.25), rtol=1e-6)
+    np.testing.assert_allclose(m.max_error_m, 2 * R * math.sin(0.25), rtol=1e-6)
     # The run ends (t = 4 s) at 3 s of the ideal motion, with no limit in the way: stalled.
-    assert m["completed"] is False and m["stopped_by_joint_limit"] is False
-    np.testing.assert_allclose(m["progress"], 3.0 / 4.0, atol=H / 8)
-    assert m["rate_reversals"] == [0] * 6 and m["oscillation"] is None
+    assert m.completed is False and m.stopped_by_joint_limit is False
+    np.testing.assert_allclose(m.progress, 3.0 / 4.0, atol=H / 8)
+    assert m.rate_reversals == (0,) * 6 and m.oscillation is None
     # Joint 5 moves 0.5 rad/s x h per step: exactly its limit.
-    np.testing.assert_allclose(m["max_motion_ratio"], 1.0, rtol=1e-9)
+    np.testing.assert_allclose(m.max_motion_ratio, 1.0, rtol=1e-9)
 
 
 def test_another_shift():
     t, q, v = shifted_rotation(delay=2.5, duration=5.0)
-    np.testing.assert_allclose(analyze(t, q, v)["lag_s"], 2.5, atol=1e-3)
+    np.testing.assert_allclose(analyze(t, q, v).lag_s, 2.5, atol=1e-3)
 
 
 def test_ending_at_a_joint_limit_on_the_path_completes():
@@ -69,16 +69,16 @@ def test_ending_at_a_joint_limit_on_the_path_completes():
     # the ideal path and could only go on by pushing joint 5 past its limit.
     t, q, v = shifted_rotation(delay=1.0, duration=6.0)
     m = analyze(t, q, v)
-    assert m["completed"] is True and m["stopped_by_joint_limit"] is True
-    np.testing.assert_allclose(m["final_positions_deg"][4], 95.0)
+    assert m.completed is True and m.stopped_by_joint_limit is True
+    np.testing.assert_allclose(m.final_positions_deg[4], 95.0)
 
 
 def test_ending_at_the_commanded_end_completes():
     # The command stops at 2 s; the run is 1 s late and has 2 s to spare.
     t, q, v = shifted_rotation(delay=1.0, duration=5.0, theta5_max=WX * 2.0)
     m = analyze(t, q, v, segments=[(0.0, [WX, 0, 0, 0, 0, 0]), (2.0, [0.0] * 6)])
-    assert m["completed"] is True and m["stopped_by_joint_limit"] is False
-    np.testing.assert_allclose(m["progress"], 1.0)
+    assert m.completed is True and m.stopped_by_joint_limit is False
+    np.testing.assert_allclose(m.progress, 1.0)
 
 
 def test_known_offset_gives_that_deviation():
@@ -87,11 +87,11 @@ def test_known_offset_gives_that_deviation():
     t, q, v = shifted_rotation(delay=1.0, duration=4.0)
     tip = np.array([kinematics.probe_tip_position(x) for x in q]) + [0.003, 0.0, 0.0]
     m = analyze(t, q, v, tip=tip)
-    np.testing.assert_allclose(m["path_deviation_m"], 0.003, rtol=1e-6)
-    np.testing.assert_allclose(m["final_deviation_m"], 0.003, rtol=1e-6)
+    np.testing.assert_allclose(m.path_deviation_m, 0.003, rtol=1e-6)
+    np.testing.assert_allclose(m.final_deviation_m, 0.003, rtol=1e-6)
     # 3 mm off the path at the end is within the 5 mm completion tolerance only if
     # the run had reached the end; it has not (stalled at 3 s of 4).
-    assert m["completed"] is False
+    assert m.completed is False
 
 
 def test_offset_beyond_tolerance_does_not_complete():
@@ -99,8 +99,8 @@ def test_offset_beyond_tolerance_does_not_complete():
     tip = np.array([kinematics.probe_tip_position(x) for x in q])
     tip[-1] += [0.006, 0.0, 0.0]  # 6 mm off at the end > 5 mm
     m = analyze(t, q, v, tip=tip)
-    np.testing.assert_allclose(m["final_deviation_m"], 0.006, rtol=1e-6)
-    assert m["completed"] is False
+    np.testing.assert_allclose(m.final_deviation_m, 0.006, rtol=1e-6)
+    assert m.completed is False
 
 
 def test_reversals_and_oscillation_of_a_flip_flop():
@@ -115,10 +115,10 @@ def test_reversals_and_oscillation_of_a_flip_flop():
     assert mut.rate_reversals(v, LIMITS) == [0, 0, 0, 9, 0, 0]
     assert len(m) == 1
     episode = m[0]
-    assert episode["joint"] == 4 and episode["reversals"] == 9
-    np.testing.assert_allclose([episode["start_s"], episode["end_s"]], [3.0, 3.25])
-    np.testing.assert_allclose(episode["frequency_hz"], 16.0)
-    np.testing.assert_allclose(episode["peak_to_peak_rad_s"], 1.0)
+    assert episode.joint == 4 and episode.reversals == 9
+    np.testing.assert_allclose([episode.start_s, episode.end_s], [3.0, 3.25])
+    np.testing.assert_allclose(episode.frequency_hz, 16.0)
+    np.testing.assert_allclose(episode.peak_to_peak_rad_s, 1.0)
     # Every step's swing of 2 M is undone by the next: the high-frequency measure is 1.
     np.testing.assert_allclose(mut.rate_high_frequency(v, LIMITS)[3], 1.0)
     assert mut.rate_high_frequency(v, LIMITS)[5] < 1e-5
@@ -177,10 +177,10 @@ duration: 8.0
 controller: {method: coordinated}
 """)
     m = mut.analyze(simulation.simulate(s))
-    assert m["path_deviation_m"] < 1e-6 and m["orientation_error_deg"] < 1e-4
-    assert math.pi - H / 4 <= m["lag_s"] <= math.pi + 2 * H
-    assert m["rate_reversals"] == [0] * 6 and m["oscillation"] is None
-    assert m["completed"] is True and m["stopped_by_joint_limit"] is True
+    assert m.path_deviation_m < 1e-6 and m.orientation_error_deg < 1e-4
+    assert math.pi - H / 4 <= m.lag_s <= math.pi + 2 * H
+    assert m.rate_reversals == (0,) * 6 and m.oscillation is None
+    assert m.completed is True and m.stopped_by_joint_limit is True
 
 
 def test_example_analysis_of_a_log_csv_matches_the_run(tmp_path):
@@ -201,6 +201,8 @@ controller: {method: resolved_rate, dead_band: 1.0e-2}
     from_csv = example.analyze_csv(s, tmp_path / "log.csv")
     direct = mut.analyze(log)
     for key in ("path_deviation_m", "lag_s", "orientation_error_deg", "max_error_m"):
-        np.testing.assert_allclose(from_csv[key], direct[key], rtol=1e-12, err_msg=key)
+        np.testing.assert_allclose(getattr(from_csv, key), getattr(direct, key), rtol=1e-12,
+                                   err_msg=key)
     for key in ("rate_reversals", "completed", "oscillation"):
-        assert from_csv[key] == direct[key], key
+        assert getattr(from_csv, key) == getattr(direct, key), key
+

@@ -199,7 +199,7 @@ def _pin():
     out = {}
     for name, run in load_runs().items():
         m = analyze_recorded(run)
-        out[name] = {k: m[k] for k in METRICS}
+        out[name] = {k: getattr(m, k) for k in METRICS}
     print("PINNED = {")
     for name, m in out.items():
         print(f"    {name!r}: {{")
@@ -225,12 +225,13 @@ def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
     m = recorded_metrics[name]
     lag_accuracy = load_runs()[name]["period"] / 2 * mut.GOLDEN ** 40
     for key, expected in PINNED[name].items():
+        actual = getattr(m, key)
         if key == "lag_s" and expected is not None:
-            np.testing.assert_allclose(m[key], expected, rtol=1e-12, atol=lag_accuracy)
+            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=lag_accuracy)
         elif isinstance(expected, float):
-            np.testing.assert_allclose(m[key], expected, rtol=1e-12, atol=0.0, err_msg=key)
-        else:
-            assert m[key] == expected, key
+            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=0.0, err_msg=key)
+        else:  # per-joint lists were pinned as lists; the metrics hold tuples
+            assert actual == (tuple(expected) if isinstance(expected, list) else expected), key
 
 
 def first_part(run, duration):

@@ -236,11 +236,11 @@ def _random_arm_singular_tilt(tmp_path, seed):
     expected = abs(d) / 1.0  # the generator's rate limits are 1 rad/s
     assert abs(len(coordinated) * h - expected) <= h  # the counter-rotation's duration
     # The fitted time shift also carries the tilt's own slow-down near joint 5's limit.
-    assert abs(m["lag_s"] - expected) <= 4 * h, (m["lag_s"], expected)
+    assert abs(m.lag_s - expected) <= 4 * h, (m.lag_s, expected)
     if np.any(log.status.astype(int) & rr.STATUS_ARM_DAMPED):
         return 0
-    assert m["completed"], (seed, m)
-    assert m["path_deviation_m"] < 1e-3
+    assert m.completed, (seed, m)
+    assert m.path_deviation_m < 1e-3
     return 1
 
 
@@ -252,8 +252,8 @@ def test_shipped_arm_examples_complete(path):
     sim = simulation.make_simulation(s)
     log = simulation.simulate(s, sim=sim)
     m = analysis.analyze(log)
-    assert m["completed"], m
-    assert m["path_deviation_m"] < 1e-4
+    assert m.completed, m
+    assert m.path_deviation_m < 1e-4
     kin = log.kinematics
     coordinated = np.flatnonzero(log.mode == rr.MODE_COORDINATED)
     assert len(coordinated) > 0
@@ -262,7 +262,7 @@ def test_shipped_arm_examples_complete(path):
     th = np.array([kin.canonical(q) for q in log.q])
     turn = abs(th[coordinated[-1] + 1, 5] - th[0, 5])
     rate = min(log.rate_limits[3], log.rate_limits[5])
-    assert abs(m["lag_s"] - turn / rate) <= s.controller.period
+    assert abs(m.lag_s - turn / rate) <= s.controller.period
 
 
 # --- refused models --------------------------------------------------------------

@@ -71,7 +71,7 @@ def test_drake_diffik_progress_is_zero_on_the_basic_maneuver():
     scenario = mut.load_maneuver("basic")
     scenario.duration = 1.0
     log, metrics, times = mut.run_pair("drake_diffik", scenario)
-    assert metrics["progress"] == pytest.approx(0.0, abs=1e-9)
+    assert metrics.progress == pytest.approx(0.0, abs=1e-9)
     assert len(times) == len(log.t)  # one timed update per control step
 
 

@@ -242,7 +242,7 @@ def test_the_paper_report_in_docs_is_the_commands_output():
     shipped = json.loads((DOCS / "paper" / "summary.json").read_text())["runs"]
     names = {"basic_resolved_rate", "basic_coordinated"}
     for name, (_, metrics) in reproduce.run_maneuvers(names=names).items():
-        fresh = json.loads(json.dumps(reproduce._jsonable(metrics)))
+        fresh = json.loads(json.dumps(metrics.to_dict()))
         assert fresh.keys() == shipped[name].keys()
         for key, value in fresh.items():
             if isinstance(value, float):

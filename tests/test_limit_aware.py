@@ -62,7 +62,7 @@ def test_paper_resolved_rate_rotates_the_hand_about_an_uncommanded_axis(theta4_r
     log = theta4_runs[False]
     assert np.min(log.q[:, 3]) == pytest.approx(-135 * DEG, abs=1e-12)  # the hard stop
     assert _uncommanded_rotation_deg(log) > 45.0
-    assert analysis.analyze(log)["orientation_error_deg"] > 45.0
+    assert analysis.analyze(log).orientation_error_deg > 45.0
 
 
 def test_limit_aware_hand_keeps_the_commanded_axis_and_stops(theta4_runs):
@@ -74,7 +74,7 @@ def test_limit_aware_hand_keeps_the_commanded_axis_and_stops(theta4_runs):
     assert np.all(q4 > -135 * DEG)
     assert np.min(q4) < -134.9 * DEG  # it did go to the limit, slowing down
     assert _uncommanded_rotation_deg(log) < 1e-3
-    assert analysis.analyze(log)["orientation_error_deg"] < 1e-3
+    assert analysis.analyze(log).orientation_error_deg < 1e-3
     last_second = int(round(1.0 / log.scenario.controller.period))
     assert np.linalg.norm(log.tip[-1] - log.tip[-last_second]) < 1e-6
     slowed = (log.status.astype(int) & mut.STATUS_LIMIT_SLOWED) != 0
@@ -109,11 +109,11 @@ def test_limit_aware_keeps_the_coordinated_result():
         metrics[aware] = analysis.analyze(logs[aware])
     log, m = logs[True], metrics[True]
     assert log.q[-1, 3] > -130 * DEG and log.q[-1, 5] < 0.0
-    assert m["path_deviation_m"] < 1e-6  # on the ideal path
-    assert m["orientation_error_deg"] < 1e-4
+    assert m.path_deviation_m < 1e-6  # on the ideal path
+    assert m.orientation_error_deg < 1e-4
     assert -95 * DEG < log.q[-1, 4] < -94.99 * DEG
     assert logs[False].q[-1, 4] == pytest.approx(-95 * DEG, abs=1e-12)
-    assert m["progress"] == pytest.approx(metrics[False]["progress"], abs=1e-4)
+    assert m.progress == pytest.approx(metrics[False].progress, abs=1e-4)
 
 
 def test_scenario_field_turns_the_option_on():
@@ -195,8 +195,8 @@ def test_stopping_short_of_a_limit_is_not_completion():
     s = scen.load_scenario(EXAMPLES / "theta4_limit_resolved_rate.yaml")
     s.controller.limit_aware = True
     m = analysis.analyze(simulation.simulate(s))
-    assert m["progress"] < 1e-6
-    assert m["completed"] is False and m["stopped_by_joint_limit"] is False
+    assert m.progress < 1e-6
+    assert m.completed is False and m.stopped_by_joint_limit is False
 
 
 def test_limit_aware_completes_the_combined_twist_on_the_path():
@@ -206,8 +206,8 @@ def test_limit_aware_completes_the_combined_twist_on_the_path():
     from wristdrake import analysis, scenario as scen, simulation
     s = scen.load_scenario(EXAMPLES / "compare" / "combined_twist.yaml")
     plain = analysis.analyze(simulation.simulate(s))
-    assert plain["path_deviation_m"] > 0.01 and not plain["completed"]
+    assert plain.path_deviation_m > 0.01 and not plain.completed
     s.controller.limit_aware = True
     aware = analysis.analyze(simulation.simulate(s))
-    assert aware["completed"]
-    assert aware["path_deviation_m"] < 1e-4 and aware["orientation_error_deg"] < 0.01
+    assert aware.completed
+    assert aware.path_deviation_m < 1e-4 and aware.orientation_error_deg < 0.01

@@ -40,8 +40,8 @@ def test_basic_maneuver_resolved_rate_fig_4(run_example):
     assert deg[-1, 4] == pytest.approx(95, abs=1e-9)
     # Fig. 5: the tip follows the ideal Y-Z path (small x oscillation) about 3 s late.
     m = analysis.analyze(log)
-    assert m["path_deviation_m"] < 1e-3
-    assert 3.0 < m["lag_s"] < 3.4
+    assert m.path_deviation_m < 1e-3
+    assert 3.0 < m.lag_s < 3.4
     assert 0 < np.max(np.abs(log.tip[:, 0])) < 1e-3
 
 
@@ -60,11 +60,11 @@ def test_basic_maneuver_coordinated_fig_7(run_example):
     # Fig. 5: the probe tip moves exactly as in the ideal maneuver (sub-millimetre; in fact
     # to rounding), delayed by pi/2 / 0.5 s plus at most two steps.
     m = analysis.analyze(log)
-    assert m["path_deviation_m"] < 1e-6
-    assert math.pi - 0.01 < m["lag_s"] < math.pi + 2 * H
+    assert m.path_deviation_m < 1e-6
+    assert math.pi - 0.01 < m.lag_s < math.pi + 2 * H
     assert np.max(np.abs(log.tip[:, 0])) < 1e-12  # x_tip stays 0 (ideal)
     assert np.degrees(log.q[-1, 4]) == pytest.approx(95, abs=1e-9)
-    assert m["completed"]
+    assert m.completed
 
 
 def test_dead_band_trade_off_fig_6(run_example):
@@ -93,8 +93,8 @@ def test_theta4_limit_resolved_rate_fails_fig_8(run_example):
     assert np.all(deg[log.t >= reached, 3] < -133)
     assert deg[-1, 3] == pytest.approx(-135, abs=1e-9)
     m = analysis.analyze(log)
-    assert not m["completed"]
-    assert m["orientation_error_deg"] > 30  # the hand turned about an axis nobody commanded
+    assert not m.completed
+    assert m.orientation_error_deg > 30  # the hand turned about an axis nobody commanded
 
 
 def test_theta4_limit_coordinated_completes_fig_9(run_example):
@@ -110,7 +110,7 @@ def test_theta4_limit_coordinated_completes_fig_9(run_example):
     Rx = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
     np.testing.assert_allclose(kinematics.hand_rotation(log.q[-1]), R0 @ Rx, atol=1e-9)
     m = analysis.analyze(log)
-    assert m["completed"] and m["path_deviation_m"] < 1e-6
+    assert m.completed and m.path_deviation_m < 1e-6
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.yaml")))

@@ -69,7 +69,7 @@ def test_item11_base_already_welded_runs(tmp_path):
     model = _write(tmp_path, "welded.sdf", welded)
     log = simulation.simulate(scenario.load_scenario(text=f"model: {model}\n"))
     m = analysis.analyze(log)
-    assert m["completed"] and m["path_deviation_m"] < 1e-6  # the paper's basic maneuver
+    assert m.completed and m.path_deviation_m < 1e-6  # the paper's basic maneuver
 
 
 def test_item11_longer_forearm_runs_on_its_own_kinematics(tmp_path):
@@ -91,4 +91,4 @@ def test_item11_longer_forearm_runs_on_its_own_kinematics(tmp_path):
     for k in range(0, len(log.t), 16):
         np.testing.assert_allclose(log.tip[k], drake.probe_tip_position(log.q[k]), atol=1e-9)
     m = analysis.analyze(log)
-    assert m["path_deviation_m"] < 1e-3, m["path_deviation_m"]
+    assert m.path_deviation_m < 1e-3, m.path_deviation_m

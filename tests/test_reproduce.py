@@ -97,9 +97,9 @@ def test_rows_are_measured_not_copied(runs):
     # Swap the coordinated run for the resolved-rate one: result 4 must fail (it is
     # decided on the run, not written in), and with it the conclusions (6).
     swapped = dict(runs, basic_coordinated=runs["basic_resolved_rate"])
-    rows = {r["id"]: r for r in mut.evaluate(swapped)}
-    assert rows[4]["holds"] is False and rows[6]["holds"] is False
-    assert rows[1]["holds"] is True and rows[5]["holds"] is True
+    rows = {r.id: r for r in mut.evaluate(swapped)}
+    assert rows[4].holds is False and rows[6].holds is False
+    assert rows[1].holds is True and rows[5].holds is True
 
 
 def test_scenarios_are_the_example_files():

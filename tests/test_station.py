@@ -98,9 +98,9 @@ def test_dynamic_basic_maneuver_stays_near_the_kinematic_one():
     dyn = simulation.simulate(scenario.load_scenario(text="plant: {type: dynamic}\n"))
     assert np.max(np.linalg.norm(dyn.tip - kin.tip, axis=1)) < 5e-3
     m = analysis.analyze(dyn)
-    assert m["completed"]
-    assert sum(m["rate_reversals"]) == 0
-    assert all(r <= 1.0 for r in m["max_torque_ratio"])
+    assert m.completed
+    assert sum(m.rate_reversals) == 0
+    assert all(r <= 1.0 for r in m.dynamic.max_torque_ratio)
 
 
 def test_measured_feedback_runs_and_differs():
@@ -130,8 +130,8 @@ def test_effort_limits_saturate_and_are_counted(tmp_path):
     log = simulation.simulate(s, sim=sim)
     assert np.all(np.abs(log.u) <= st.effort_limits * (1 + 1e-12))
     m = analysis.analyze(log)
-    assert m["torque_limit_steps"][3] > 0
-    assert m["max_torque_ratio"][3] == pytest.approx(1.0)
+    assert m.dynamic.torque_limit_steps[3] > 0
+    assert m.dynamic.max_torque_ratio[3] == pytest.approx(1.0)
 
 
 def test_effort_limits_hold_between_control_steps(tmp_path):

@@ -206,11 +206,11 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     _, metrics, _ = compare.run_pair("drake_diffik", s)
     row = [r for r in tables[0].to_pylist() if r["run"] == 2 and r["controller"] ==
            "drake_diffik"][0]
-    assert row["path_deviation_m"] == pytest.approx(metrics["path_deviation_m"], rel=1e-12)
-    assert row["lag_s"] == metrics["lag_s"] or row["lag_s"] == pytest.approx(metrics["lag_s"],
+    assert row["path_deviation_m"] == pytest.approx(metrics.path_deviation_m, rel=1e-12)
+    assert row["lag_s"] == metrics.lag_s or row["lag_s"] == pytest.approx(metrics.lag_s,
                                                                              rel=1e-12)
-    assert row["rate_reversals"] == sum(metrics["rate_reversals"])
-    assert row["completed"] == metrics["completed"]
+    assert row["rate_reversals"] == sum(metrics.rate_reversals)
+    assert row["completed"] == metrics.completed
 
 
 def test_resume_skips_the_runs_already_in_the_folder(tmp_path, cluster, capsys):

@@ -124,8 +124,8 @@ def test_cli_simulate_html_writes_the_page_and_the_usual_outputs(tmp_path, capsy
     # The same metrics as the run without Meshcat (independent computation).
     ref = analysis.analyze(simulation.simulate(
         scen.load_scenario(EXAMPLES / "basic_resolved_rate.yaml")))
-    assert metrics["path_deviation_m"] == pytest.approx(ref["path_deviation_m"], abs=0)
-    assert metrics["lag_s"] == pytest.approx(ref["lag_s"], abs=0)
+    assert metrics["path_deviation_m"] == pytest.approx(ref.path_deviation_m, abs=0)
+    assert metrics["lag_s"] == pytest.approx(ref.lag_s, abs=0)
 
 
 def test_core_simulation_does_not_load_meshcat_views():

@@ -7,59 +7,8 @@ times in seconds, angles in radians unless a name ends in ``_deg``.
 
 :func:`analyze` takes a :class:`wristdrake.simulation.RunLog`; :func:`analyze_run`
 takes plain arrays (a log of one's own: times, joint angles, joint rates and the
-commanded twist schedule). Both return the same JSON-ready dict:
-
-- ``path_deviation_m``: the largest distance from the actual probe tip to the
-  ideal tip path (a polyline sampled at period / 8), independent of timing.
-- ``final_deviation_m``: the same distance at the last sample (what is left of
-  the uncommanded motion at the end).
-- ``lag_s``: the time shift tau that best aligns the actual hand with the ideal
-  one delayed by tau (least squares over the samples where the actual hand
-  moves; the hand is represented by the probe tip and two points 188 mm along
-  X6 and Y6, so a rotation about Z6 counts too). ``None`` when the hand never moves.
-- ``max_error_m``: the largest distance between the actual and the ideal tip at
-  the same time.
-- ``orientation_error_deg``: the largest angle between the actual hand
-  orientation and the ideal one at the point of the ideal motion the hand is
-  nearest to (timing-independent, like the path deviation).
-- ``rate_reversals``: per joint, how often the commanded rate changes sign
-  (rates below :data:`REVERSAL_TOLERANCE` of the joint's limit have no sign and
-  are skipped, so numerical noise around zero does not count).
-- ``rate_roughness``: per joint, the RMS second difference of the rate divided by
-  its limit (0 for a smooth profile, up to 4 for a full +-limit flip every step).
-- ``rate_high_frequency``: per joint, the largest step-to-step change of the rate
-  that the next step reverses, over twice the limit: 1 for a full +-limit flip
-  every step (an oscillation at the Nyquist frequency 1 / (2 period)), 0 for a
-  smooth, ramped or stepwise profile, about A / (2 M) for a sine of amplitude A
-  at a quarter of the sampling frequency.
-- ``oscillation``: the main oscillation episode, or ``None``: the joint whose rate
-  reverses at least :data:`OSCILLATION_MIN_REVERSALS` times with no more than
-  :data:`OSCILLATION_MAX_GAP_S` between reversals, with the most reversals
-  (ties: the earliest, then the lowest joint). A dict with ``joint`` (1-6),
-  ``start_s`` and ``end_s`` (first and last reversal), ``reversals``,
-  ``frequency_hz`` ((reversals - 1) half-cycles over end - start) and
-  ``peak_to_peak_rad_s`` (of that joint's rate over the episode).
-- ``oscillation_time_s``: the episode's ``start_s`` (``None`` without one): "the
-  oscillation slightly beyond 3 s" of the paper's fig. 4, as a number.
-- ``completed``: the hand ends on the ideal path (tip within 5 mm, orientation
-  within 2 deg) having reached the ideal motion's end, or having gone as far
-  along it as the joint limits allow: it stops at a joint limit (within two
-  steps of motion) that the command pushes against, and two control steps further
-  along, the ideal pose has no joint solution within the limits that continues the final
-  configuration (closed-form inverse kinematics,
-  :func:`wristdrake.kinematics.inverse_kinematics`; at a singular wrist any split of
-  theta4 + theta6 counts, since the coordinated movement reaches it with the hand
-  still), so no controller could follow it further. ``False`` when it stalls (even against
-  a limit some other joint solution would avoid) or ends off the path.
-- ``stopped_by_joint_limit``: on the path, short of the end, where the ideal motion
-  leaves the joint limits' reach.
-- ``progress``: the ideal time reached by the end, over the ideal motion's end time.
-- ``max_rate_ratio``: the largest commanded |rate| / limit (at most 1 with rate scaling).
-- ``max_motion_ratio``: the largest |q_{k+1} - q_k| / (period * limit): how fast the
-  joints actually moved. It can exceed 1 for one step although every commanded
-  rate is within its limit: the Adams-Bashforth predictor moves
-  h (1.5 v_k - 0.5 v_{k-1}), 1.5 h M when a rate jumps from 0 to M.
-- ``final_positions_deg``: the joint angles at the end.
+commanded twist schedule). Both return a frozen :class:`Metrics` (its fields are
+documented there); :meth:`Metrics.to_dict` is the JSON-ready dict of ``metrics.json``.
 
 The cost is about linear in the number of samples: the nearest points of the dense
 ideal motion are found by an exact branch-and-bound search over a k-d tree of boxes of
@@ -68,6 +17,7 @@ earliest sample), and the lag's grid of shifts is screened at once by an FFT
 cross-correlation, the near-best shifts evaluated exactly (:func:`_lag_grid_argmin`).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -83,6 +33,166 @@ REVERSAL_TOLERANCE = 1e-3
 # An oscillation: at least this many reversals, each within the gap of the previous one.
 OSCILLATION_MIN_REVERSALS = 3
 OSCILLATION_MAX_GAP_S = 0.25
+
+
+def _plain(value):
+    """``value`` as JSON-ready builtins: tuples as lists, dataclasses by ``to_dict``."""
+    if isinstance(value, tuple):
+        return [_plain(x) for x in value]
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    return value
+
+
+def _fields_dict(obj):
+    return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+
+
+@dataclasses.dataclass(frozen=True)
+class OscillationEpisode:
+    """A run of at least :data:`OSCILLATION_MIN_REVERSALS` sign reversals of one joint's
+    rate, each within :data:`OSCILLATION_MAX_GAP_S` of the previous one.
+
+    Attributes:
+        joint: the joint (1-6).
+        start_s: the time of the first reversal (s).
+        end_s: the time of the last reversal (s).
+        reversals: how many reversals.
+        frequency_hz: (reversals - 1) half-cycles over end - start (Hz).
+        peak_to_peak_rad_s: the peak-to-peak of that joint's rate over the episode
+            (rad/s).
+    """
+
+    joint: int
+    start_s: float
+    end_s: float
+    reversals: int
+    frequency_hz: float
+    peak_to_peak_rad_s: float
+
+    def to_dict(self):
+        """The JSON-ready dict (the fields, in order)."""
+        return _fields_dict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class DynamicMetrics:
+    """What a dynamic arm's servos did (:func:`dynamic_metrics`); six values each.
+
+    Attributes:
+        max_tracking_error_rad: per joint, the largest |q - qd| (rad).
+        max_torque_ratio: per joint, the largest |u| / effort limit.
+        torque_limit_steps: per joint, the samples at the limit,
+            |u| >= (1 - 1e-9) limit.
+    """
+
+    max_tracking_error_rad: tuple[float, ...]
+    max_torque_ratio: tuple[float, ...]
+    torque_limit_steps: tuple[int, ...]
+
+    def to_dict(self):
+        """The JSON-ready dict (the fields, in order; tuples as lists)."""
+        return _fields_dict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Metrics:
+    """The metrics of a run against the ideal motion (:func:`analyze`, :func:`analyze_run`).
+
+    Per-joint values are tuples of six, joint 1 first.
+
+    Attributes:
+        path_deviation_m: the largest distance from the actual probe tip to the ideal
+            tip path (a polyline sampled at period / 8), independent of timing (m).
+        final_deviation_m: the same distance at the last sample (what is left of the
+            uncommanded motion at the end) (m).
+        lag_s: the time shift tau that best aligns the actual hand with the ideal one
+            delayed by tau (least squares over the samples where the actual hand moves;
+            the hand is represented by the probe tip and two points 188 mm along X6 and
+            Y6, so a rotation about Z6 counts too) (s). ``None`` when the hand never
+            moves.
+        max_error_m: the largest distance between the actual and the ideal tip at the
+            same time (m).
+        orientation_error_deg: the largest angle between the actual hand orientation
+            and the ideal one at the point of the ideal motion the hand is nearest to
+            (timing-independent, like the path deviation) (degrees, at the edge).
+        rate_reversals: per joint, how often the commanded rate changes sign (rates
+            below :data:`REVERSAL_TOLERANCE` of the joint's limit have no sign and are
+            skipped, so numerical noise around zero does not count).
+        rate_roughness: per joint, the RMS second difference of the rate divided by its
+            limit (0 for a smooth profile, up to 4 for a full +-limit flip every step).
+        rate_high_frequency: per joint, the largest step-to-step change of the rate that
+            the next step reverses, over twice the limit: 1 for a full +-limit flip every
+            step (an oscillation at the Nyquist frequency 1 / (2 period)), 0 for a
+            smooth, ramped or stepwise profile, about A / (2 M) for a sine of amplitude A
+            at a quarter of the sampling frequency.
+        oscillation: the main :class:`OscillationEpisode` (:func:`main_oscillation`:
+            the joint whose rate reverses at least :data:`OSCILLATION_MIN_REVERSALS`
+            times with no more than :data:`OSCILLATION_MAX_GAP_S` between reversals,
+            with the most reversals; ties: the earliest, then the lowest joint), or
+            ``None``.
+        completed: the hand ends on the ideal path (tip within 5 mm, orientation within
+            2 deg) having reached the ideal motion's end, or having gone as far along it
+            as the joint limits allow: it stops at a joint limit (within two steps of
+            motion) that the command pushes against, and two control steps further
+            along, the ideal pose has no joint solution within the limits that continues
+            the final configuration (closed-form inverse kinematics,
+            :func:`wristdrake.kinematics.inverse_kinematics`; at a singular wrist any
+            split of theta4 + theta6 counts, since the coordinated movement reaches it
+            with the hand still), so no controller could follow it further. ``False``
+            when it stalls (even against a limit some other joint solution would avoid)
+            or ends off the path.
+        stopped_by_joint_limit: on the path, short of the end, where the ideal motion
+            leaves the joint limits' reach.
+        progress: the ideal time reached by the end, over the ideal motion's end time.
+        max_rate_ratio: the largest commanded |rate| / limit (at most 1 with rate
+            scaling).
+        max_motion_ratio: the largest |q_{k+1} - q_k| / (period * limit): how fast the
+            joints actually moved. It can exceed 1 for one step although every commanded
+            rate is within its limit: the Adams-Bashforth predictor moves
+            h (1.5 v_k - 0.5 v_{k-1}), 1.5 h M when a rate jumps from 0 to M.
+        final_positions_deg: the joint angles at the end (degrees, at the edge).
+        dynamic: a dynamic arm's :class:`DynamicMetrics` (:func:`analyze` of a dynamic
+            run), else ``None``.
+    """
+
+    path_deviation_m: float
+    final_deviation_m: float
+    lag_s: float | None
+    max_error_m: float
+    orientation_error_deg: float
+    rate_reversals: tuple[int, ...]
+    rate_roughness: tuple[float, ...]
+    rate_high_frequency: tuple[float, ...]
+    oscillation: OscillationEpisode | None
+    completed: bool
+    stopped_by_joint_limit: bool
+    progress: float
+    max_rate_ratio: float
+    max_motion_ratio: float
+    final_positions_deg: tuple[float, ...]
+    dynamic: DynamicMetrics | None = None
+
+    @property
+    def oscillation_time_s(self):
+        """The oscillation's ``start_s`` (``None`` without one): "the oscillation
+        slightly beyond 3 s" of the paper's fig. 4, as a number (s)."""
+        return None if self.oscillation is None else self.oscillation.start_s
+
+    def to_dict(self):
+        """The JSON-ready dict of ``metrics.json``: the fields in order (tuples as
+        lists), ``oscillation_time_s`` after ``oscillation``, and a dynamic run's
+        :class:`DynamicMetrics` fields last in place of ``dynamic``."""
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.name == "dynamic":
+                continue
+            out[f.name] = _plain(getattr(self, f.name))
+            if f.name == "oscillation":
+                out["oscillation_time_s"] = self.oscillation_time_s
+        if self.dynamic is not None:
+            out.update(self.dynamic.to_dict())
+        return out
 
 
 def _skew(w):
@@ -776,8 +886,7 @@ def oscillation_episodes(t, v, limits, *, min_reversals=OSCILLATION_MIN_REVERSAL
     rate, each within ``max_gap`` seconds of the previous one.
 
     Returns:
-        A list of dicts with ``joint`` (1-6), ``start_s``, ``end_s``, ``reversals``,
-        ``frequency_hz`` and ``peak_to_peak_rad_s``.
+        A list of :class:`OscillationEpisode`.
     """
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
@@ -800,15 +909,11 @@ def oscillation_episodes(t, v, limits, *, min_reversals=OSCILLATION_MIN_REVERSAL
             first = int(before[-1]) if len(before) else g[0]
             window = v[first:g[-1] + 1, j]
             start, end = float(t[g[0]]), float(t[g[-1]])
-            episodes.append({
-                "joint": j + 1,
-                "start_s": start,
-                "end_s": end,
-                "reversals": len(g),
-                "frequency_hz": float((len(g) - 1) / (2.0 * (end - start))),
-                "peak_to_peak_rad_s": float(np.ptp(window)),
-            })
-    episodes.sort(key=lambda e: (e["start_s"], e["joint"]))
+            episodes.append(OscillationEpisode(
+                joint=j + 1, start_s=start, end_s=end, reversals=len(g),
+                frequency_hz=float((len(g) - 1) / (2.0 * (end - start))),
+                peak_to_peak_rad_s=float(np.ptp(window))))
+    episodes.sort(key=lambda e: (e.start_s, e.joint))
     return episodes
 
 
@@ -816,7 +921,7 @@ def main_oscillation(episodes):
     """The episode with the most reversals (ties: the earliest, then the lowest joint)."""
     if not episodes:
         return None
-    return min(episodes, key=lambda e: (-e["reversals"], e["start_s"], e["joint"]))
+    return min(episodes, key=lambda e: (-e.reversals, e.start_s, e.joint))
 
 
 # How far (rad) a joint solution of the pose just ahead may lie from the final
@@ -866,7 +971,7 @@ def out_of_reach(ideal, s, q_final, lower, upper, arm=kinematics.PAPER_ARM):
 
 
 def dynamic_metrics(q, qd, u, effort_limits):
-    """What a dynamic arm's servos did (a dict, JSON-ready).
+    """What a dynamic arm's servos did.
 
     Args:
         q: the plant's measured angles (rad), (N, 6).
@@ -875,29 +980,27 @@ def dynamic_metrics(q, qd, u, effort_limits):
         effort_limits: the actuators' effort limits (N m), six.
 
     Returns:
-        ``max_tracking_error_rad`` (six: the largest |q - qd| per joint),
-        ``max_torque_ratio`` (six: the largest |u| / effort limit) and
-        ``torque_limit_steps`` (six: the samples at the limit, |u| >= (1 - 1e-9) limit).
+        The :class:`DynamicMetrics`.
     """
     q, qd, u = (np.asarray(a, dtype=float) for a in (q, qd, u))
     limits = np.asarray(effort_limits, dtype=float)
     ratio = np.abs(u) / limits
-    return {
-        "max_tracking_error_rad": [float(x) for x in np.max(np.abs(q - qd), axis=0)],
-        "max_torque_ratio": [float(x) for x in np.max(ratio, axis=0)],
-        "torque_limit_steps": [int(x) for x in np.sum(ratio >= 1.0 - 1e-9, axis=0)],
-    }
+    return DynamicMetrics(
+        max_tracking_error_rad=tuple(float(x) for x in np.max(np.abs(q - qd), axis=0)),
+        max_torque_ratio=tuple(float(x) for x in np.max(ratio, axis=0)),
+        torque_limit_steps=tuple(int(x) for x in np.sum(ratio >= 1.0 - 1e-9, axis=0)))
 
 
 def analyze(log):
-    """The metrics of a :class:`wristdrake.simulation.RunLog` (a dict, JSON-ready).
+    """The :class:`Metrics` of a :class:`wristdrake.simulation.RunLog`.
 
     For a dynamic arm's log the probe-tip analysis is of the measured arm, and
-    :func:`dynamic_metrics` is added.
+    ``dynamic`` holds its :func:`dynamic_metrics`.
     """
     metrics = _analyze_log(log)
     if log.qd is not None:
-        metrics.update(dynamic_metrics(log.q, log.qd, log.u, log.effort_limits))
+        metrics = dataclasses.replace(
+            metrics, dynamic=dynamic_metrics(log.q, log.qd, log.u, log.effort_limits))
     return metrics
 
 
@@ -913,7 +1016,7 @@ def _analyze_log(log):
 def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, period=None,
                 duration=None, probe_length=kinematics.PROBE_LENGTH,
                 arm=kinematics.PAPER_ARM):
-    """The metrics of a run given as arrays (see the module docstring).
+    """The :class:`Metrics` of a run given as arrays.
 
     Args:
         t: sample times (s), (N,), from the start of the command (t[0] = 0).
@@ -932,7 +1035,7 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
             paper's), whose ``p_HT`` is the tracked tip.
 
     Returns:
-        The metrics dict.
+        The :class:`Metrics` (``dynamic`` is ``None``).
 
     Raises:
         ValueError: arrays of the wrong shape or not finite, times not increasing.
@@ -1013,26 +1116,23 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
         ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm))
     completed = bool(on_path and (reached or blocked))
 
-    oscillation = main_oscillation(oscillation_episodes(t, v, limits))
-    return {
-        "path_deviation_m": float(np.max(deviation)),
-        "final_deviation_m": float(deviation[-1]),
-        "lag_s": None if lag is None else float(lag),
-        "max_error_m": float(np.max(error)),
-        "orientation_error_deg": float(np.degrees(np.max(orientation))),
-        "rate_reversals": rate_reversals(v, limits),
-        "rate_roughness": rate_roughness(v, limits),
-        "rate_high_frequency": rate_high_frequency(v, limits),
-        "oscillation": oscillation,
-        "oscillation_time_s": None if oscillation is None else oscillation["start_s"],
-        "completed": completed,
-        "stopped_by_joint_limit": blocked,
-        "progress": float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
-        "max_rate_ratio": float(np.max(np.abs(v) / limits)),
-        "max_motion_ratio": float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
-                                         / limits)),
-        "final_positions_deg": [float(x) for x in np.degrees(q[-1])],
-    }
+    return Metrics(
+        path_deviation_m=float(np.max(deviation)),
+        final_deviation_m=float(deviation[-1]),
+        lag_s=None if lag is None else float(lag),
+        max_error_m=float(np.max(error)),
+        orientation_error_deg=float(np.degrees(np.max(orientation))),
+        rate_reversals=tuple(rate_reversals(v, limits)),
+        rate_roughness=tuple(rate_roughness(v, limits)),
+        rate_high_frequency=tuple(rate_high_frequency(v, limits)),
+        oscillation=main_oscillation(oscillation_episodes(t, v, limits)),
+        completed=completed,
+        stopped_by_joint_limit=blocked,
+        progress=float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
+        max_rate_ratio=float(np.max(np.abs(v) / limits)),
+        max_motion_ratio=float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+                                      / limits)),
+        final_positions_deg=tuple(float(x) for x in np.degrees(q[-1])))
 
 
 def _check_array(name, value, shape):

@@ -116,7 +116,7 @@ def run(args):
         log.write_csv(out / "log.csv")
         out.mark_written("log.csv")
         if metrics is not None:
-            out.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
+            out.write_text("metrics.json", json.dumps(metrics.to_dict(), indent=2) + "\n")
     except BaseException:
         out.discard()
         if html is not None:  # removed before the run: a page there now is this run's
@@ -131,10 +131,10 @@ def run(args):
     if metrics is None:
         print(f"{name}: {len(log.t)} steps; metrics skipped (--no-metrics); {wrote}")
     else:
-        lag = "none" if metrics["lag_s"] is None else f"{metrics['lag_s']:.3f} s"
+        lag = "none" if metrics.lag_s is None else f"{metrics.lag_s:.3f} s"
         print(f"{name}: {len(log.t)} steps, "
-              f"path deviation {metrics['path_deviation_m'] * 1000:.3f} mm, lag {lag}, "
-              f"completed {metrics['completed']}; {wrote}")
+              f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
+              f"completed {metrics.completed}; {wrote}")
     return 0
 
 

@@ -156,8 +156,8 @@ def run_pair(controller, scenario):
     """Run ``scenario`` with controller ``controller``.
 
     Returns:
-        (the :class:`~wristdrake.simulation.RunLog`, the metrics of
-        :func:`wristdrake.analysis.analyze`, the update times in s).
+        (the :class:`~wristdrake.simulation.RunLog`, its
+        :class:`~wristdrake.analysis.Metrics`, the update times in s).
     """
     scenario = copy.deepcopy(scenario)
     times = []
@@ -172,11 +172,11 @@ def row_of(controller, maneuver, metrics, times):
     return {
         "controller": controller,
         "maneuver": maneuver,
-        "completed": bool(metrics["completed"]),
-        "lag_s": None if metrics["lag_s"] is None else round(metrics["lag_s"], 4),
-        "path_deviation_mm": round(metrics["path_deviation_m"] * 1000.0, 3),
-        "orientation_error_deg": round(metrics["orientation_error_deg"], 3),
-        "oscillations": int(sum(metrics["rate_reversals"])),
+        "completed": bool(metrics.completed),
+        "lag_s": None if metrics.lag_s is None else round(metrics.lag_s, 4),
+        "path_deviation_mm": round(metrics.path_deviation_m * 1000.0, 3),
+        "orientation_error_deg": round(metrics.orientation_error_deg, 3),
+        "oscillations": int(sum(metrics.rate_reversals)),
         "update_us": round(statistics.fmean(times) * 1e6, 1) if times else None,
     }
 
@@ -207,13 +207,13 @@ def compare(*, controllers=CONTROLLERS, maneuvers=None, examples_dir=None,
             log, metrics, times = run_pair(c, scenario)
             row = row_of(c, m, metrics, times)
             rows.append(row)
-            extras[(c, m)] = {"progress": metrics["progress"],
-                              "stopped_by_joint_limit": metrics["stopped_by_joint_limit"]}
+            extras[(c, m)] = {"progress": metrics.progress,
+                              "stopped_by_joint_limit": metrics.stopped_by_joint_limit}
             if m == "basic":
                 basic_logs[c] = log
             if progress is not None:
                 progress(f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
-                         f"progress {metrics['progress']:.2f} "
+                         f"progress {metrics.progress:.2f} "
                          f"deviation {row['path_deviation_mm']:.2f} mm")
     return rows, extras, basic_logs
 

@@ -58,7 +58,7 @@ def _shade(ax, window):
 def fig_joints(log, title, *, oscillation=None):
     """Joint rates (a) and joint angles (b) of joints 4-6 against time (figs. 4, 7, 8, 9)."""
     fig, (ax_rate, ax_angle) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
-    window = None if oscillation is None else (oscillation["start_s"], oscillation["end_s"])
+    window = None if oscillation is None else (oscillation.start_s, oscillation.end_s)
     for ax in (ax_rate, ax_angle):
         _shade(ax, window)
     for j, colour in zip(WRIST, WRIST_COLOURS):

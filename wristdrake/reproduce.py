@@ -11,7 +11,12 @@ writes to ``--out DIR``:
   paper's statement, our measured figure, the criterion and whether it holds,
   then the per-run metrics and the figures;
 - ``summary.json``: ``{"results": [{"id", "paper", "measured", "holds",
-  "criterion", "values"}], "runs": {name: metrics}}``.
+  "criterion", "values"}], "runs": {name: metrics}}`` (each run's
+  :meth:`wristdrake.analysis.Metrics.to_dict`).
+
+Each result is one function returning a frozen :class:`ResultRow`
+(:func:`borderlines_result` ... :func:`conclusions_result`); :func:`evaluate` calls
+the six.
 
 Every "measured" figure comes from the runs (or, for fig. 3, from the controller's
 own step function); nothing is copied from the paper. The command exits with 0
@@ -19,6 +24,7 @@ when every row holds, 1 otherwise.
 """
 
 import copy
+import dataclasses
 import json
 import math
 import sys
@@ -106,36 +112,54 @@ def dynamic_scenarios():
     return out
 
 
+@dataclasses.dataclass(frozen=True)
+class DynamicRunMetrics:
+    """A dynamic run's metrics and how far its tip strays from the kinematic run's.
+
+    Attributes:
+        metrics: the run's :class:`~wristdrake.analysis.Metrics` (``dynamic`` set).
+        tip_vs_kinematic_m: the largest distance of the measured tip from the tip of
+            the kinematic run of the same maneuver at the same time (m).
+    """
+
+    metrics: analysis.Metrics
+    tip_vs_kinematic_m: float
+
+    def to_dict(self):
+        """The metrics' dict with ``tip_vs_kinematic_m`` last (``summary.json``)."""
+        return {**self.metrics.to_dict(), "tip_vs_kinematic_m": self.tip_vs_kinematic_m}
+
+
 def run_dynamic(runs, progress=None):
-    """Simulate :func:`dynamic_scenarios` ({name: (log, metrics)}) and add, per run,
-    ``tip_vs_kinematic_m``: the largest distance of the measured tip from the tip of
-    the kinematic run of the same maneuver (in ``runs``)."""
+    """Simulate :func:`dynamic_scenarios`: {name: (log, :class:`DynamicRunMetrics`)},
+    against the kinematic runs of the same maneuvers in ``runs``."""
     out = {}
     for name, s in dynamic_scenarios().items():
         if progress is not None:
             progress.step(f"run {name}")
         log = simulation.simulate(s)
-        m = analysis.analyze(log)
         kin = runs[DYNAMIC_RUNS[name][0]][0]
-        m["tip_vs_kinematic_m"] = float(np.max(np.linalg.norm(log.tip - kin.tip, axis=1)))
-        out[name] = (log, m)
+        out[name] = (log, DynamicRunMetrics(
+            metrics=analysis.analyze(log),
+            tip_vs_kinematic_m=float(np.max(np.linalg.norm(log.tip - kin.tip, axis=1)))))
     return out
 
 
 def dynamic_table(dynamic):
-    """The Markdown table of the dynamic runs."""
+    """The Markdown table of the dynamic runs (:func:`run_dynamic`)."""
     lines = ["| Run | Lag (s) | Path deviation (mm) | Tip vs kinematic (mm) | "
              "Tracking error j4 (deg) | Torque / limit j4 | Steps at limit (all joints) | "
              "Rate reversals j4 / j6 | Completed |",
              "|---|---|---|---|---|---|---|---|---|"]
-    for name, (_, m) in dynamic.items():
-        lag = "-" if m["lag_s"] is None else f"{m['lag_s']:.3f}"
+    for name, (_, d) in dynamic.items():
+        m, servo = d.metrics, d.metrics.dynamic
+        lag = "-" if m.lag_s is None else f"{m.lag_s:.3f}"
         lines.append(
-            f"| {name} | {lag} | {_mm(m['path_deviation_m']):.3f} | "
-            f"{_mm(m['tip_vs_kinematic_m']):.3f} | "
-            f"{math.degrees(m['max_tracking_error_rad'][3]):.3f} | "
-            f"{m['max_torque_ratio'][3]:.3f} | {sum(m['torque_limit_steps'])} | "
-            f"{m['rate_reversals'][3]} / {m['rate_reversals'][5]} | {m['completed']} |")
+            f"| {name} | {lag} | {_mm(m.path_deviation_m):.3f} | "
+            f"{_mm(d.tip_vs_kinematic_m):.3f} | "
+            f"{math.degrees(servo.max_tracking_error_rad[3]):.3f} | "
+            f"{servo.max_torque_ratio[3]:.3f} | {sum(servo.torque_limit_steps)} | "
+            f"{m.rate_reversals[3]} / {m.rate_reversals[5]} | {m.completed} |")
     return "\n".join(lines)
 
 
@@ -213,13 +237,42 @@ def _mm(x):
     return 1000.0 * x
 
 
-def evaluate(runs):
-    """The six result rows from ``runs`` ({name: (RunLog, metrics)})."""
-    rows = []
-    M = 0.5  # rad/s, the paper's wrist rate limits
-    h = runs["basic_resolved_rate"][0].scenario.controller.period
+# The paper's wrist rate limits M4 = M5 = M6 (rad/s).
+PAPER_RATE_LIMIT = 0.5
 
-    # 1. Fig. 3a and 3d.
+
+@dataclasses.dataclass(frozen=True)
+class ResultRow:
+    """One result of the paper (PAPER.md "Results" 1-6) measured on our runs.
+
+    Attributes:
+        id: the result's number (1-6).
+        paper: what the paper reports.
+        measured: what we measure (text, with the numbers).
+        criterion: what decides whether it holds.
+        holds: whether it holds.
+        figures: the keys of :data:`FIGURES` that show it.
+        values: the measured numbers (JSON-ready; SI, or mm, deg and percent as named).
+    """
+
+    id: int
+    paper: str
+    measured: str
+    criterion: str
+    holds: bool
+    figures: tuple[str, ...]
+    values: dict
+
+    def to_dict(self):
+        """The row of ``summary.json``'s ``results``."""
+        return {"id": self.id, "paper": self.paper, "measured": self.measured,
+                "holds": self.holds, "criterion": self.criterion, "values": self.values}
+
+
+def borderlines_result():
+    """Result 1, figs. 3a and 3d: where rate limiting starts, from the controller's own
+    step function (by bisection) against eqs. 9 and 12."""
+    M = PAPER_RATE_LIMIT
     a_eq = borderlines.wx_joint4(10 * DEG, 0.0)
     a_ctl = largest_unscaled_by_controller("wx", 10 * DEG, 0.0, [M] * 6) / M
     d_eq = M * borderlines.wy_joint6(12 * DEG, 90 * DEG)
@@ -227,7 +280,7 @@ def evaluate(runs):
     d_ctl = largest_unscaled_by_controller("wy", 12 * DEG, 90 * DEG, [1e3] * 5 + [M])
     holds = bool(abs(100 * a_ctl - 17.0) <= 1.0 and abs(d_ctl - 0.1) <= 0.01
                  and abs(a_ctl - a_eq) <= 1e-6 and abs(d_ctl - d_eq) <= 1e-6)
-    rows.append(dict(
+    return ResultRow(
         id=1,
         paper=("Fig. 3a: at theta6 = 0, theta5 = 10 deg, rate limiting on joint 4 starts "
                "above about 17 % of M4. Fig. 3d: M6 = 0.5 rad/s, theta6 = 90 deg, "
@@ -237,58 +290,67 @@ def evaluate(runs):
                   f"{d_ctl:.4f} rad/s = {math.degrees(d_ctl):.2f} deg/s (eq. 12: {d_eq:.4f})"),
         criterion=("controller within 1 percentage point of 17 % and within 0.01 rad/s of "
                    "0.1 rad/s, and equal to eqs. 9 and 12 to 1e-6"),
-        holds=holds, figures=["fig3"],
+        holds=holds, figures=("fig3",),
         values=dict(fig3a_percent=100 * a_ctl, fig3a_eq9_percent=100 * a_eq,
-                    fig3d_rad_s=d_ctl, fig3d_eq12_rad_s=d_eq)))
+                    fig3d_rad_s=d_ctl, fig3d_eq12_rad_s=d_eq))
 
-    # 2. Figs. 4-5, resolved rate, eta = 1e-5.
+
+def resolved_rate_result(runs):
+    """Result 2, figs. 4-5: the resolved-rate equations' oscillation at eta = 1e-5 (the
+    run ``basic_resolved_rate`` of ``runs``, {name: (RunLog, Metrics)})."""
+    M = PAPER_RATE_LIMIT
     log, m = runs["basic_resolved_rate"]
-    osc = m["oscillation"]
-    q_end = m["final_positions_deg"]
-    start = osc["start_s"] if osc else math.nan
+    h = log.scenario.controller.period
+    osc = m.oscillation
+    q_end = m.final_positions_deg
+    start = osc.start_s if osc else math.nan
     before = log.t < start - 1e-9
     counter = bool(osc and np.allclose(log.v[before, 3], -M) and np.allclose(
         log.v[before, 5], M))
-    x_rev = _tip_x_reversals(log, (osc["start_s"], osc["end_s"] + h)) if osc else 0
+    x_rev = _tip_x_reversals(log, (osc.start_s, osc.end_s + h)) if osc else 0
     x_max = float(np.max(np.abs(log.tip[:, 0])))
-    holds = bool(osc and counter and 3.0 < start < 3.5 and osc["reversals"] >= 3
-                 and osc["frequency_hz"] >= 4.0 and abs(q_end[3] + 90) <= 5
+    holds = bool(osc and counter and 3.0 < start < 3.5 and osc.reversals >= 3
+                 and osc.frequency_hz >= 4.0 and abs(q_end[3] + 90) <= 5
                  and abs(q_end[5] - 90) <= 5 and abs(q_end[4] - 95) <= 0.5
-                 and m["path_deviation_m"] < 1e-3 and 3.0 <= m["lag_s"] <= 3.5
+                 and m.path_deviation_m < 1e-3 and 3.0 <= m.lag_s <= 3.5
                  and x_rev >= 2 and 0 < x_max < 1e-3)
-    rows.append(dict(
+    return ResultRow(
         id=2,
         paper=("Figs. 4-5, resolved rate, eta = 1e-5: joints 4 and 6 counter-rotate until "
                "slightly beyond 3 s, then a high-frequency oscillation; theta4 ends near "
                "-90 deg, theta6 near +90 deg; joint 5 tilts the hand to 95 deg. The probe "
                "tip follows the ideal Y-Z path about 3 s late, with a small oscillation in x."),
         measured=(f"counter-rotation at -M4/+M6 until {start:.2f} s, then "
-                  f"{osc['reversals'] if osc else 0} rate reversals of joint "
-                  f"{osc['joint'] if osc else '-'} at {osc['frequency_hz'] if osc else 0:.0f} Hz "
-                  f"until {osc['end_s'] if osc else math.nan:.2f} s (peak to peak "
-                  f"{math.degrees(osc['peak_to_peak_rad_s']) if osc else 0:.1f} deg/s); "
+                  f"{osc.reversals if osc else 0} rate reversals of joint "
+                  f"{osc.joint if osc else '-'} at {osc.frequency_hz if osc else 0:.0f} Hz "
+                  f"until {osc.end_s if osc else math.nan:.2f} s (peak to peak "
+                  f"{math.degrees(osc.peak_to_peak_rad_s) if osc else 0:.1f} deg/s); "
                   f"final theta4 {q_end[3]:.2f}, theta5 {q_end[4]:.2f}, theta6 {q_end[5]:.2f} "
-                  f"deg; path deviation {_mm(m['path_deviation_m']):.3f} mm, lag "
-                  f"{m['lag_s']:.3f} s, tip x within {_mm(x_max):.3f} mm, {x_rev} reversals "
+                  f"deg; path deviation {_mm(m.path_deviation_m):.3f} mm, lag "
+                  f"{m.lag_s:.3f} s, tip x within {_mm(x_max):.3f} mm, {x_rev} reversals "
                   f"of x in the oscillation"),
         criterion=("oscillation (>= 3 reversals, >= 4 Hz) starting in (3.0, 3.5) s after "
                    "a pure counter-rotation; theta4, theta6 within 5 deg of -90, +90 and "
                    "theta5 within 0.5 deg of 95; path deviation < 1 mm; lag in [3.0, 3.5] s; "
                    "tip x oscillates (>= 2 reversals) within 1 mm"),
-        holds=holds, figures=["fig4", "fig5"],
-        values=dict(oscillation=osc, final_positions_deg=q_end,
-                    path_deviation_mm=_mm(m["path_deviation_m"]), lag_s=m["lag_s"],
-                    tip_x_max_mm=_mm(x_max), tip_x_reversals=x_rev)))
+        holds=holds, figures=("fig4", "fig5"),
+        values=dict(oscillation=osc.to_dict() if osc else None,
+                    final_positions_deg=list(q_end),
+                    path_deviation_mm=_mm(m.path_deviation_m), lag_s=m.lag_s,
+                    tip_x_max_mm=_mm(x_max), tip_x_reversals=x_rev))
 
-    # 3. Fig. 6: five dead bands.
+
+def dead_band_result(runs):
+    """Result 3, fig. 6: the five dead bands' oscillation and uncommanded motion (the
+    runs ``dead_band_1e-5`` ... ``dead_band_1e-1`` of ``runs``)."""
     per_eta = {}
     for eta in ETAS:
         _, me = runs[dead_band_name(eta)]
         per_eta[eta] = dict(
-            reversals=me["oscillation"]["reversals"] if me["oscillation"] else 0,
-            path_deviation_mm=_mm(me["path_deviation_m"]),
-            final_deviation_mm=_mm(me["final_deviation_m"]),
-            completed=me["completed"])
+            reversals=me.oscillation.reversals if me.oscillation else 0,
+            path_deviation_mm=_mm(me.path_deviation_m),
+            final_deviation_mm=_mm(me.final_deviation_m),
+            completed=me.completed)
     revs = [per_eta[e]["reversals"] for e in ETAS]
     final = [per_eta[e]["final_deviation_mm"] for e in ETAS]
     dev = [per_eta[e]["path_deviation_mm"] for e in ETAS]
@@ -296,7 +358,7 @@ def evaluate(runs):
                  and all(a >= b for a, b in zip(revs, revs[1:]))
                  and all(a < b for a, b in zip(final, final[1:]))
                  and dev[-1] > 10 * dev[0])
-    rows.append(dict(
+    return ResultRow(
         id=3,
         paper=("Fig. 6: a larger eta (1e-5 ... 1e-1) removes the oscillation but adds "
                "uncommanded probe-tip motion, growing with eta."),
@@ -309,89 +371,108 @@ def evaluate(runs):
                    "1e-1; the deviation left at the end strictly increasing with eta; the "
                    "largest deviation at 1e-1 over 10 times that at 1e-5 (below 1e-3 the "
                    "largest deviation is the oscillation's own, about 0.1 mm)"),
-        holds=holds, figures=["fig6"],
-        values={f"{e:.0e}": per_eta[e] for e in ETAS}))
+        holds=holds, figures=("fig6",),
+        values={f"{e:.0e}": per_eta[e] for e in ETAS})
 
-    # 4. Figs. 5 and 7: coordinated.
+
+def coordinated_result(runs):
+    """Result 4, figs. 5 and 7: the coordinated wrist movement follows the ideal motion
+    with the physical minimum lag (the run ``basic_coordinated`` of ``runs``)."""
     log_c, mc = runs["basic_coordinated"]
-    minimum = (math.pi / 2) / M
-    holds = bool(mc["rate_reversals"] == [0] * 6 and mc["oscillation"] is None
-                 and mc["path_deviation_m"] < 1e-5 and mc["orientation_error_deg"] < 0.01
-                 and abs(mc["lag_s"] - minimum) <= h and mc["completed"])
-    rows.append(dict(
+    h = log_c.scenario.controller.period
+    minimum = (math.pi / 2) / PAPER_RATE_LIMIT
+    holds = bool(mc.rate_reversals == (0,) * 6 and mc.oscillation is None
+                 and mc.path_deviation_m < 1e-5 and mc.orientation_error_deg < 0.01
+                 and abs(mc.lag_s - minimum) <= h and mc.completed)
+    return ResultRow(
         id=4,
         paper=("Figs. 5 and 7, coordinated wrist movement: no oscillation; the probe tip "
                "moves exactly as in the ideal maneuver, delayed by slightly over 3 s "
                "(pi/2 / 0.5 = 3.14 s, the physical minimum)."),
-        measured=(f"rate reversals {mc['rate_reversals']}; path deviation "
-                  f"{_mm(mc['path_deviation_m']):.6f} mm, orientation error "
-                  f"{mc['orientation_error_deg']:.5f} deg; lag {mc['lag_s']:.3f} s "
+        measured=(f"rate reversals {list(mc.rate_reversals)}; path deviation "
+                  f"{_mm(mc.path_deviation_m):.6f} mm, orientation error "
+                  f"{mc.orientation_error_deg:.5f} deg; lag {mc.lag_s:.3f} s "
                   f"(counter-rotation pi/2 / M = {minimum:.3f} s; the AB2 predictor's first "
                   f"step of joint 5, 1.5 h M, wins back half a step); completed "
-                  f"{mc['completed']}"),
+                  f"{mc.completed}"),
         criterion=("no rate reversal on any joint; path deviation < 0.01 mm and orientation "
                    "error < 0.01 deg; lag within one period (1/32 s) of pi/2 / M; completed"),
-        holds=holds, figures=["fig5", "fig7"],
-        values=dict(rate_reversals=mc["rate_reversals"],
-                    path_deviation_mm=_mm(mc["path_deviation_m"]),
-                    orientation_error_deg=mc["orientation_error_deg"], lag_s=mc["lag_s"],
-                    minimum_lag_s=minimum)))
+        holds=holds, figures=("fig5", "fig7"),
+        values=dict(rate_reversals=list(mc.rate_reversals),
+                    path_deviation_mm=_mm(mc.path_deviation_m),
+                    orientation_error_deg=mc.orientation_error_deg, lag_s=mc.lag_s,
+                    minimum_lag_s=minimum))
 
-    # 5. Figs. 8-9: theta4 limit.
+
+def theta4_limit_result(runs):
+    """Result 5, figs. 8-9: at |theta4| <= 135 deg the resolved-rate equations stop at
+    the limit and the coordinated movement completes (the runs
+    ``theta4_limit_resolved_rate`` and ``theta4_limit_coordinated`` of ``runs``)."""
     log_r, mr = runs["theta4_limit_resolved_rate"]
     log_k, mk = runs["theta4_limit_coordinated"]
     r4_min = math.degrees(float(np.min(log_r.q[:, 3])))
-    r4_end = mr["final_positions_deg"][3]
-    k_end = mk["final_positions_deg"]
+    r4_end = mr.final_positions_deg[3]
+    k_end = list(mk.final_positions_deg)
     k4_first = math.degrees(float(log_k.q[1, 3] - log_k.q[0, 3]))
     holds = bool(abs(r4_min + 135) <= 0.01 and abs(r4_end + 135) <= 0.01
-                 and not mr["completed"] and k4_first > 0 and k_end[3] > -130
-                 and k_end[5] < 0 and mk["completed"] and mk["path_deviation_m"] < 1e-5)
-    rows.append(dict(
+                 and not mr.completed and k4_first > 0 and k_end[3] > -130
+                 and k_end[5] < 0 and mk.completed and mk.path_deviation_m < 1e-5)
+    return ResultRow(
         id=5,
         paper=("Figs. 8-9, |theta4| <= 135 deg, start theta4 = -130 deg: resolved rate "
                "drives theta4 negative to -135 deg where it stops (the maneuver fails); "
                "the coordinated movement turns theta4 positive and theta6 negative and "
                "completes it."),
         measured=(f"resolved rate: theta4 from -130 to {r4_end:.2f} deg (lowest "
-                  f"{r4_min:.2f}), path deviation {_mm(mr['path_deviation_m']):.0f} mm, "
-                  f"completed {mr['completed']}; coordinated: theta4 -> {k_end[3]:.2f}, "
+                  f"{r4_min:.2f}), path deviation {_mm(mr.path_deviation_m):.0f} mm, "
+                  f"completed {mr.completed}; coordinated: theta4 -> {k_end[3]:.2f}, "
                   f"theta6 -> {k_end[5]:.2f}, theta5 -> {k_end[4]:.2f} deg, path deviation "
-                  f"{_mm(mk['path_deviation_m']):.6f} mm, completed {mk['completed']}"),
+                  f"{_mm(mk.path_deviation_m):.6f} mm, completed {mk.completed}"),
         criterion=("resolved rate: theta4 reaches and ends at -135 deg (0.01 deg) and the "
                    "run does not complete; coordinated: theta4 first moves positive and "
                    "ends above -130 deg, theta6 ends negative, path deviation < 0.01 mm, "
                    "completed"),
-        holds=holds, figures=["fig8", "fig9"],
+        holds=holds, figures=("fig8", "fig9"),
         values=dict(resolved_rate=dict(theta4_end_deg=r4_end, theta4_min_deg=r4_min,
-                                       completed=mr["completed"]),
-                    coordinated=dict(final_positions_deg=k_end, completed=mk["completed"]))))
+                                       completed=mr.completed),
+                    coordinated=dict(final_positions_deg=k_end, completed=mk.completed)))
 
-    # 6. Conclusions.
+
+def conclusions_result(runs, rows):
+    """Result 6, the paper's conclusions: ``rows`` (results 1-5) hold, no run of
+    ``runs`` commands a rate above its limit, and with joint 4's range extended the
+    resolved-rate theta4-limit maneuver completes (``theta4_extended_range_resolved_rate``)."""
     _, mx = runs["theta4_extended_range_resolved_rate"]
-    ratio = max(mm["max_rate_ratio"] for _, mm in runs.values())
-    motion = max(mm["max_motion_ratio"] for _, mm in runs.values())
-    holds = bool(all(r["holds"] for r in rows) and ratio <= 1.0 + 1e-9 and mx["completed"])
-    rows.append(dict(
+    ratio = max(m.max_rate_ratio for _, m in runs.values())
+    motion = max(m.max_motion_ratio for _, m in runs.values())
+    earlier = all(r.holds for r in rows)
+    holds = bool(earlier and ratio <= 1.0 + 1e-9 and mx.completed)
+    return ResultRow(
         id=6,
         paper=("Conclusions: rates must be scaled; a small dead band oscillates and a large "
                "one moves the hand wrongly; coordinated movement removes the oscillation; "
                "joints 4 and 6 should have extended rotation range."),
-        measured=(f"rows 1-5 hold: {all(r['holds'] for r in rows)}; largest commanded "
+        measured=(f"rows 1-5 hold: {earlier}; largest commanded "
                   f"|rate| / limit over every run {ratio:.6f} (the AB2-integrated motion "
                   f"reaches {motion:.2f} x the limit for single steps where a rate jumps or "
                   f"flips); "
                   f"theta4-limit maneuver, resolved rate, with "
                   f"joint 4 allowed +-270 deg: theta4 -> "
-                  f"{mx['final_positions_deg'][3]:.2f} deg, completed {mx['completed']}"),
+                  f"{mx.final_positions_deg[3]:.2f} deg, completed {mx.completed}"),
         criterion=("rows 1-5 hold; no run commands a rate above its limit (scaling); with "
                    "joint 4's range extended the resolved-rate theta4-limit maneuver "
                    "completes"),
-        holds=holds, figures=[],
+        holds=holds, figures=(),
         values=dict(max_rate_ratio=ratio, max_motion_ratio=motion,
-                    extended_range_completed=mx["completed"],
-                    extended_range_final_positions_deg=mx["final_positions_deg"])))
-    return rows
+                    extended_range_completed=mx.completed,
+                    extended_range_final_positions_deg=list(mx.final_positions_deg)))
+
+
+def evaluate(runs):
+    """The six :class:`ResultRow` from ``runs`` ({name: (RunLog, Metrics)}), in order."""
+    rows = [borderlines_result(), resolved_rate_result(runs), dead_band_result(runs),
+            coordinated_result(runs), theta4_limit_result(runs)]
+    return rows + [conclusions_result(runs, rows)]
 
 
 # ----------------------------------------------------------------------------------
@@ -419,7 +500,7 @@ def make_figures(runs, out, *, dpi=90, progress=None):
     log, m = runs["basic_resolved_rate"]
     announce("fig4")
     save("fig4", plots.fig_joints(log, "resolved rate, eta = 1e-5",
-                                  oscillation=m["oscillation"]))
+                                  oscillation=m.oscillation))
     announce("fig5")
     save("fig5", plots.fig5_probe_tip(log, runs["basic_coordinated"][0]))
     announce("fig6")
@@ -429,7 +510,7 @@ def make_figures(runs, out, *, dpi=90, progress=None):
     announce("fig8")
     log8, m8 = runs["theta4_limit_resolved_rate"]
     save("fig8", plots.fig_joints(log8, "theta4 limit, resolved rate",
-                                  oscillation=m8["oscillation"]))
+                                  oscillation=m8.oscillation))
     announce("fig9")
     save("fig9", plots.fig_joints(runs["theta4_limit_coordinated"][0],
                                   "theta4 limit, coordinated"))
@@ -453,8 +534,8 @@ def results_table(rows):
     """The Markdown table of the result rows (id, paper, measured, holds)."""
     lines = ["| # | Paper | Measured | Holds |", "|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['id']} | {_cell(r['paper'])} | {_cell(r['measured'])} | "
-                     f"{'yes' if r['holds'] else '**no**'} |")
+        lines.append(f"| {r.id} | {_cell(r.paper)} | {_cell(r.measured)} | "
+                     f"{'yes' if r.holds else '**no**'} |")
     return "\n".join(lines)
 
 
@@ -464,19 +545,19 @@ def runs_table(runs):
              "Rate reversals j4 / j6 | Oscillation | Completed |",
              "|---|---|---|---|---|---|---|"]
     for name, (_, m) in runs.items():
-        osc = m["oscillation"]
-        osc_text = (f"joint {osc['joint']}, {osc['start_s']:.2f}-{osc['end_s']:.2f} s, "
-                    f"{osc['frequency_hz']:.0f} Hz" if osc else "none")
-        lag = "-" if m["lag_s"] is None else f"{m['lag_s']:.3f}"
-        lines.append(f"| {name} | {lag} | {_mm(m['path_deviation_m']):.3f} | "
-                     f"{m['orientation_error_deg']:.3f} | {m['rate_reversals'][3]} / "
-                     f"{m['rate_reversals'][5]} | {osc_text} | {m['completed']} |")
+        osc = m.oscillation
+        osc_text = (f"joint {osc.joint}, {osc.start_s:.2f}-{osc.end_s:.2f} s, "
+                    f"{osc.frequency_hz:.0f} Hz" if osc else "none")
+        lag = "-" if m.lag_s is None else f"{m.lag_s:.3f}"
+        lines.append(f"| {name} | {lag} | {_mm(m.path_deviation_m):.3f} | "
+                     f"{m.orientation_error_deg:.3f} | {m.rate_reversals[3]} / "
+                     f"{m.rate_reversals[5]} | {osc_text} | {m.completed} |")
     return "\n".join(lines)
 
 
 def write_report(out, rows, runs, figure_paths):
     """Write ``report.md`` into ``out``."""
-    held = sum(r["holds"] for r in rows)
+    held = sum(r.holds for r in rows)
     parts = [
         "# Reproducing the paper's results",
         "",
@@ -492,7 +573,7 @@ def write_report(out, rows, runs, figure_paths):
         "",
     ]
     for r in rows:
-        parts.append(f"{r['id']}. {r['criterion']}.")
+        parts.append(f"{r.id}. {r.criterion}.")
     parts += ["", "## Runs", "",
               "Basic maneuver: theta1-3 = 0, start at the singularity theta4-6 = 0, command "
               "wx = 0.5 rad/s for 8 s, rate limits 0.5 rad/s, period 1/32 s, AB2. Lag and "
@@ -529,7 +610,7 @@ def _jsonable(x):
 
 
 def run_maneuvers(progress=None, names=None):
-    """Simulate and analyse the maneuvers of :func:`paper_scenarios` ({name: (log, metrics)})."""
+    """Simulate and analyse the maneuvers of :func:`paper_scenarios`: {name: (RunLog, Metrics)}."""
     runs = {}
     for name, scenario in paper_scenarios().items():
         if names is not None and name not in names:
@@ -565,16 +646,15 @@ def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
         runs = run_maneuvers(bar)
         bar.step("measure")
         rows = evaluate(runs)
-        runs.update(run_dynamic(runs, bar))
+        runs = {**runs, **run_dynamic(runs, bar)}
         paths = make_figures(runs, out, dpi=dpi, progress=bar) if figures else {}
         for path in paths.values():
             folder.mark_written(path.name)
         write_report(out, rows, runs, paths)
         folder.mark_written("report.md")
         summary = _jsonable({
-            "results": [{k: r[k] for k in ("id", "paper", "measured", "holds", "criterion",
-                                           "values")} for r in rows],
-            "runs": {name: m for name, (_, m) in runs.items()},
+            "results": [r.to_dict() for r in rows],
+            "runs": {name: m.to_dict() for name, (_, m) in runs.items()},
         })
         folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
     except BaseException:

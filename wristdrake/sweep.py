@@ -502,7 +502,7 @@ def run_unit(base, run, controller, values):
         scenario = scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base, values)))
         _, metrics, _ = compare.run_pair(controller, scenario)
         for name, _dtype in METRIC_COLUMNS:
-            v = metrics.get(name)
+            v = getattr(metrics, name)
             if name == "rate_reversals" and v is not None:
                 v = int(sum(v))
             row[name] = v
