@@ -1,5 +1,7 @@
 """Error analysis on synthetic logs whose answers are known, and on the paper's runs."""
 
+import dataclasses
+import json
 import math
 
 import numpy as np
@@ -206,3 +208,46 @@ controller: {method: resolved_rate, dead_band: 1.0e-2}
     for key in ("rate_reversals", "completed", "oscillation"):
         assert getattr(from_csv, key) == getattr(direct, key), key
 
+
+def _metrics_from_json(d):
+    """A :class:`Metrics` holding the values of a metrics.json dict ``d``."""
+    dynamic = None
+    if "max_torque_ratio" in d:
+        dynamic = mut.DynamicMetrics(
+            **{f.name: tuple(d[f.name]) for f in dataclasses.fields(mut.DynamicMetrics)})
+    fields = {}
+    for f in dataclasses.fields(mut.Metrics):
+        if f.name == "dynamic":
+            continue
+        value = d[f.name]
+        if isinstance(value, list):
+            value = tuple(value)
+        elif f.name == "oscillation" and value is not None:
+            value = mut.OscillationEpisode(**value)
+        fields[f.name] = value
+    return mut.Metrics(**fields, dynamic=dynamic)
+
+
+def test_to_dict_is_the_metrics_json_of_the_shipped_runs():
+    # docs/paper/summary.json holds every reproduce run's metrics as metrics.json has them
+    # (kinematic and dynamic runs, with and without an oscillation): the same values
+    # back in a Metrics give the same JSON text, key order included (reproduce adds
+    # tip_vs_kinematic_m to the dynamic runs' last).
+    from pathlib import Path
+    summary = Path(__file__).resolve().parents[1] / "docs" / "paper" / "summary.json"
+    runs = json.loads(summary.read_text())["runs"]
+    assert any("max_torque_ratio" in d for d in runs.values())
+    assert any(d["oscillation"] is not None for d in runs.values())
+    for name, d in runs.items():
+        d = {k: v for k, v in d.items() if k != "tip_vs_kinematic_m"}
+        m = _metrics_from_json(d)
+        assert json.dumps(m.to_dict(), indent=2) == json.dumps(d, indent=2), name
+        assert m.oscillation_time_s == d["oscillation_time_s"], name
+
+
+def test_metrics_are_frozen():
+    t, q, v = shifted_rotation(delay=1.0, duration=4.0)
+    m = analyze(t, q, v)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.lag_s = 0.0
+    assert m.dynamic is None and "max_torque_ratio" not in m.to_dict()
