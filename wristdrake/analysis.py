@@ -74,6 +74,7 @@ import numpy as np
 
 from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
+from wristdrake.schedule import segment_in_force
 
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
@@ -187,7 +188,7 @@ class IdealMotion:
 
     def twist_at(self, t):
         """The commanded twist in force at time ``t`` (s); zero before the first segment."""
-        i = int(np.searchsorted(self._starts, max(float(t), 0.0), side="right")) - 1
+        i = int(segment_in_force(self._starts_array, max(float(t), 0.0)))
         return self._twists[i].copy()
 
     def pose(self, t):
@@ -206,7 +207,7 @@ class IdealMotion:
         return self._poses_of(times)
 
     def _poses_of(self, times):
-        seg = np.searchsorted(self._starts, times, side="right") - 1
+        seg = segment_in_force(self._starts_array, times)
         # Every time at once (no pass per segment): twist_exp_many with each time's
         # segment gathered.
         tau = times - self._starts_array[seg]

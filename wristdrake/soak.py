@@ -56,6 +56,7 @@ import numpy as np
 
 from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
+from wristdrake.schedule import schedule_arrays, twist_in_force
 
 # Relative tolerance of the rate-limit invariant.
 RATE_TOLERANCE = 1e-12
@@ -115,13 +116,6 @@ def random_schedule(rng, duration, limits, *, shortest=0.1, longest=2.0):
     return segments
 
 
-def twist_at(segments, t):
-    """The schedule's twist at ``t`` (as :class:`wristdrake.systems.TwistSchedule`)."""
-    starts = np.array([s for s, _ in segments])
-    i = np.searchsorted(starts, t, side="right") - 1
-    return np.zeros(6) if i < 0 else np.asarray(segments[i][1], dtype=float)
-
-
 @dataclasses.dataclass
 class Trace:
     """One run, one row per control step k (t_k, q_k, and what the controller did at t_k)."""
@@ -151,13 +145,11 @@ def run_loop(q0, segments, params, n):
     q = np.array(q0, dtype=float)
     memory = rr.StepMemory()
     history, started = np.zeros(6), False
-    starts = np.array([s for s, _ in segments])
-    twists = np.array([np.asarray(w, dtype=float) for _, w in segments]).reshape(-1, 6)
+    starts, twists = schedule_arrays(segments)
     rows = {k: [] for k in ("t", "q", "v", "twist", "mode", "scale", "status", "fault")}
     for k in range(n + 1):
         t = k * h
-        i = np.searchsorted(starts, t, side="right") - 1
-        twist = np.zeros(6) if i < 0 else twists[i]
+        twist = twist_in_force(starts, twists, t)
         out = rr.solve_step(q, twist, params, memory)
         memory = out.memory
         for key, value in (("t", t), ("q", q), ("v", out.rates), ("twist", twist),
@@ -180,7 +172,7 @@ def run_diagram(scenario, segments):
 
     sim = simulation.make_simulation(scenario, command=TwistSchedule(segments))
     log = simulation.simulate(scenario, sim=sim)
-    twist = np.array([twist_at(segments, t) for t in log.t])
+    twist = twist_in_force(*schedule_arrays(segments), log.t)
     return Trace(t=log.t, q=log.q, v=log.v, twist=twist, tip=log.tip, mode=log.mode,
                  scale=log.scale, status=log.status, fault=log.fault), sim
 

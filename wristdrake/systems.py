@@ -1,5 +1,6 @@
-"""Small systems: the command schedule (a Drake TrajectorySource of a zero-order
-hold, and the equivalent LeafSystem :class:`TwistSchedule`) and the probe-tip position."""
+"""The command source: the twist schedule as a Drake TrajectorySource of a
+zero-order hold, and the equivalent LeafSystem :class:`TwistSchedule` (the segment
+in force looked up by :mod:`wristdrake.schedule`)."""
 
 import numpy as np
 
@@ -7,6 +8,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from wristdrake.schedule import schedule_arrays, twist_in_force
 
 
 class TwistSchedule(LeafSystem):
@@ -31,17 +33,11 @@ class TwistSchedule(LeafSystem):
         self.DeclareVectorOutputPort("commanded_twist", 6, self._calc)
 
     def _set_segments(self, segments):
-        starts = [float(s) for s, _ in segments]
-        if any(b < a for a, b in zip(starts, starts[1:])):
-            raise ValueError(f"command segment starts must not decrease, got {starts!r}")
-        self._starts = np.array(starts)
-        self._twists = np.array([np.asarray(t, dtype=float).reshape(6) for _, t in segments]
-                                ).reshape(-1, 6)
+        self._starts, self._twists = schedule_arrays(segments)
 
     def twist_at(self, t):
-        """The commanded twist at time ``t`` (s)."""
-        i = np.searchsorted(self._starts, t, side="right") - 1
-        return np.zeros(6) if i < 0 else self._twists[i]
+        """The commanded twist at time ``t`` (s) (:func:`wristdrake.schedule.twist_in_force`)."""
+        return twist_in_force(self._starts, self._twists, t)
 
     def _calc(self, context, output):
         output.SetFromVector(self.twist_at(context.get_time()))
@@ -70,13 +66,11 @@ def schedule_trajectory(segments):
     starts = [float(s) for s, _ in segments]
     if not all(np.isfinite(starts)):
         raise ValueError(f"command segment starts must be finite, got {starts!r}")
-    if any(b < a for a, b in zip(starts, starts[1:])):
-        raise ValueError(f"command segment starts must not decrease, got {starts!r}")
-    twists = [np.asarray(t, dtype=float).reshape(6) for _, t in segments]
-    if not starts:
+    starts, twists = schedule_arrays(segments)
+    if not len(starts):
         return PiecewisePolynomial(np.zeros((6, 1)))
     kept_starts, kept = [], []
-    for start, twist in zip(starts, twists):
+    for start, twist in zip(starts.tolist(), twists):
         if kept_starts and start == kept_starts[-1]:
             kept[-1] = twist  # the later of two equal starts wins
         else:
