@@ -83,3 +83,27 @@ def test_config_defaults_are_the_papers():
     assert c.coordination_band == pytest.approx(math.radians(0.01))
     assert c.rate_limits == (0.5,) * 6
     assert c.period == 1 / 32
+
+
+def test_update_timer_records_each_update_and_changes_nothing():
+    # The timer is given the wall time of every update and nothing else; the outputs are
+    # those of an untimed controller (paper, basic maneuver's first step at the singular
+    # zero pose: the coordinated movement counter-rotates joints 4 and 6).
+    timed, plain = mut.WristRateController(), mut.WristRateController()
+    times = []
+    timed.set_update_timer(times.append)
+    ctx_timed = update(timed, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    ctx_plain = update(plain, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
+    assert len(times) == 1 and 0.0 < times[0] < 1.0  # s
+    np.testing.assert_allclose(timed.GetOutputPort("joint_rates").Eval(ctx_timed),
+                               [0, 0, 0, -0.5, 0, 0.5], atol=1e-12)
+    for name in ("joint_rates", "mode", "scale", "status", "fault"):
+        np.testing.assert_array_equal(timed.GetOutputPort(name).Eval(ctx_timed),
+                                      plain.GetOutputPort(name).Eval(ctx_plain), err_msg=name)
+    ctx_timed.SetTime(1.0)  # a new time: the update is computed again, not cached
+    update(timed, [0.5, 0, 0, 0, 0, 0], np.zeros(6), ctx_timed)
+    assert len(times) == 2
+    timed.set_update_timer(None)
+    ctx_timed.SetTime(2.0)
+    update(timed, [0.5, 0, 0, 0, 0, 0], np.zeros(6), ctx_timed)
+    assert len(times) == 2

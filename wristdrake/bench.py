@@ -11,7 +11,8 @@ Measured in one run, on one machine, without visualization:
   (:func:`wristdrake.simulation.make_simulation`: command, coordinated
   controller, integrator, plant, SceneGraph, probe tip, loggers).
 - ``update_us``: median wall time of the coordinated controller's update
-  callback in that diagram (timed by :func:`wristdrake.compare.timed_controller`);
+  callback in that diagram (timed by the controller's update timer,
+  :meth:`wristdrake.controller.RateControllerSystem.set_update_timer`);
   ``diffik_update_us`` the same for Drake's differential IK baseline; the
   median and p99 of every controller are printed.
 - ``rtf_32hz``, ``rtf_1khz``: real-time factor (simulated s per wall s) of the

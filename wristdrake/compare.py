@@ -4,7 +4,7 @@ Every controller (:data:`CONTROLLERS`) runs every maneuver (:data:`MANEUVERS`)
 in the same simulation diagram (:func:`wristdrake.simulation.make_simulation`
 with ``controller=``): same command, integrator, limits and period. Each pair
 is scored by :func:`wristdrake.analysis.analyze`; the controller's update
-callback is timed in the run (:func:`timed_controller`).
+callback is timed in the run (:func:`make_controller` with ``update_times``).
 
 Writes ``DIR/compare.md`` (tables, the best value of each column marked),
 ``DIR/compare.json`` (``{"rows": [...]}``) and ``DIR/compare_paths.png`` (the
@@ -15,7 +15,6 @@ import copy
 import dataclasses
 import json
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -92,41 +91,11 @@ def scenario_limits(scenario):
     return setup.lower, setup.upper, setup.rate_limits
 
 
-_TIMED_CLASSES = {}
-
-
-def _timed_class(cls):
-    if cls not in _TIMED_CLASSES:
-        def __init__(self, *args, update_times, **kwargs):
-            self._update_times = update_times
-            cls.__init__(self, *args, **kwargs)
-
-        def _update(self, context, discrete_state):
-            start = time.perf_counter()
-            result = cls._update(self, context, discrete_state)
-            self._update_times.append(time.perf_counter() - start)
-            return result
-
-        _TIMED_CLASSES[cls] = type(f"Timed{cls.__name__}", (cls,),
-                                   {"__init__": __init__, "_update": _update})
-    return _TIMED_CLASSES[cls]
-
-
-def timed_controller(cls, *args, update_times, **kwargs):
-    """An instance of controller class ``cls`` whose update callback is timed.
-
-    Each periodic update appends its wall time (s, ``time.perf_counter``) to
-    the list ``update_times``: the Python callback that reads the input ports,
-    computes the rates and writes the discrete state, as it runs inside the
-    simulation (Drake's event dispatch around it is not included).
-    """
-    return _timed_class(cls)(*args, update_times=update_times, **kwargs)
-
-
 def make_controller(name, scenario, *, update_times=None):
     """Controller ``name`` for ``scenario`` (its limits and period).
 
-    With a list ``update_times`` the update callback is timed into it.
+    With a list ``update_times`` each update's wall time (s) is appended to it
+    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`).
     ``scenario.controller.method`` is set for our two controllers.
     """
     if name not in CONTROLLERS:
@@ -147,9 +116,10 @@ def make_controller(name, scenario, *, update_times=None):
                       spec=scenario.arm.spec())
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)
-    if update_times is None:
-        return cls(*args, **kwargs)
-    return timed_controller(cls, *args, update_times=update_times, **kwargs)
+    system = cls(*args, **kwargs)
+    if update_times is not None:
+        system.set_update_timer(update_times.append)
+    return system
 
 
 def run_pair(controller, scenario):

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -199,7 +200,26 @@ class RateControllerSystem(LeafSystem):
         self.DeclareStateOutputPort("status", self._status_state)
         self.DeclareStateOutputPort("fault", self._fault_state)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=period, offset_sec=0.0, update=self._update)
+            period_sec=period, offset_sec=0.0, update=self._timed_update)
+
+    # The update timer: None, or a function given each update's wall time (s).
+    _update_timer = None
+
+    def set_update_timer(self, record):
+        """Time every periodic update: after each one, ``record(seconds)`` gets its wall
+        time (``time.perf_counter`` around the update callback: reading the inputs,
+        computing, writing the state; Drake's event dispatch around it is not
+        included). ``None`` stops the timing."""
+        self._update_timer = record
+
+    def _timed_update(self, context, discrete_state):
+        record = self._update_timer
+        if record is None:
+            return self._update(context, discrete_state)
+        start = time.perf_counter()
+        result = self._update(context, discrete_state)
+        record(time.perf_counter() - start)
+        return result
 
     def compute(self, context, twist, q, memory):
         """One update: returns (rates, mode, scale, status, fault, new memory or None)."""
