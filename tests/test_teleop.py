@@ -202,6 +202,107 @@ def test_session_shows_mode_scale_and_theta5(meshcat):
     session.close()
 
 
+def _buttons_outputs(buttons, context):
+    return tuple(buttons.GetOutputPort(name).Eval(context)[0]
+                 for name in ("method", "resets", "stops"))
+
+
+def test_buttons_count_clicks_in_the_context_state(meshcat):
+    buttons = mut.TeleopButtons(meshcat, method="coordinated", period=0.1)
+    simulator = Simulator(buttons)
+    context = simulator.get_mutable_context()
+    # Outputs (method index of ctl.METHODS, reset clicks, stop clicks) at the start.
+    assert _buttons_outputs(buttons, context) == (1.0, 0.0, 0.0)
+    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, mut.RESET_BUTTON[0])
+    click(meshcat, mut.RESET_BUTTON[0])
+    assert _buttons_outputs(buttons, context) == (1.0, 0.0, 0.0)  # not polled yet
+    simulator.AdvanceTo(0.05)  # the update at t = 0 polls
+    assert _buttons_outputs(buttons, context) == (0.0, 2.0, 0.0)
+    assert buttons.get_method(context) == "resolved_rate" and buttons.resets(context) == 2
+    # The counts are the context's state, not the system's: a fresh context starts over.
+    fresh = buttons.CreateDefaultContext()
+    assert _buttons_outputs(buttons, fresh) == (1.0, 0.0, 0.0)
+    # Both method buttons between two polls: coordinated (the later in METHODS) wins;
+    # a single click of one switches to it, whichever was in force.
+    click(meshcat, mut.METHOD_BUTTONS["coordinated"][0])
+    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    buttons.poll(context)  # at once, without simulating
+    assert buttons.get_method(context) == "coordinated"
+    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    buttons.poll(context)
+    assert buttons.get_method(context) == "resolved_rate"
+    buttons.poll(context)  # no new click: unchanged
+    assert buttons.get_method(context) == "resolved_rate"
+    buttons.set_method(context, "coordinated")
+    assert _buttons_outputs(buttons, context) == (1.0, 2.0, 0.0)
+    with pytest.raises(ValueError, match="method"):
+        buttons.set_method(context, "damped")
+    buttons.delete_controls()
+    assert mut.STOP_BUTTON[0] not in meshcat.GetButtonNames()
+
+
+def test_stop_button_terminates_a_simulation_at_the_next_poll(meshcat):
+    # As manipulation's StopButton: the update after the click requests termination.
+    buttons = mut.TeleopButtons(meshcat, period=0.1)
+    simulator = Simulator(buttons)
+    simulator.AdvanceTo(0.25)
+    click(meshcat, mut.STOP_BUTTON[0])
+    status = simulator.AdvanceTo(10.0)
+    assert status.reason() == status.ReturnReason.kReachedTerminationCondition
+    assert simulator.get_context().get_time() == pytest.approx(0.3)  # the poll at 0.3 s
+    assert buttons.stops(simulator.get_context()) == 1
+
+
+def test_a_method_click_acts_on_the_next_update_and_set_method_holds(meshcat):
+    # Paper's basic pose (theta5 = 0, singular), wx = 0.5 rad/s. Resolved rate
+    # (eqs. 4, 6, 13): mode 0, G = 1e-5 (theta4_dot = -0.5 / 1e-5 scaled to the 0.5
+    # rad/s limit). Coordinated (eq. 14): mode 1, G = 0, the hand held.
+    scenario = scen.load_scenario(text="initial_positions_deg: [0, 0, 0, 0, 0, 0]\n")
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0, method="resolved_rate")
+    session.operator.set_twist([0.5, 0, 0, 0, 0, 0])
+    session.step()
+    snap = session.snapshot()
+    assert snap.method == "resolved_rate" and snap.mode == rr.MODE_RESOLVED_RATE
+    assert snap.scale == pytest.approx(1e-5, rel=1e-9)
+    # A click before a step switches the update of that very step.
+    click(meshcat, mut.METHOD_BUTTONS["coordinated"][0])
+    session.step()
+    snap = session.snapshot()
+    assert snap.method == "coordinated" and snap.mode == rr.MODE_COORDINATED
+    assert snap.scale == 0.0
+    assert meshcat.GetSliderValue(mut.METHOD_DISPLAY) == 1.0
+    # set_method from the code is not undone by the buttons' (unchanged) state.
+    session.set_method("resolved_rate")
+    session.step()
+    session.step()
+    snap = session.snapshot()
+    assert snap.method == "resolved_rate" and snap.mode == rr.MODE_RESOLVED_RATE
+    assert meshcat.GetSliderValue(mut.METHOD_DISPLAY) == 0.0
+    session.close()
+
+
+def test_teleop_diagram_exports_named_ports(meshcat):
+    teleop = mut.make_teleop(None, meshcat, method="resolved_rate")
+    diagram = teleop.diagram
+    assert diagram.get_name() == "teleop"
+    assert [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())
+            ] == [name for name, _, _ in mut.TELEOP_OUTPUTS]
+    assert diagram.num_input_ports() == 0
+    context = teleop.create_context()
+    # The default start (0, 30, 60, 0, 0, 0 deg), resolved rate, nothing clicked.
+    np.testing.assert_allclose(diagram.GetOutputPort("joint_positions").Eval(context),
+                               np.radians(mut.DEFAULT_POSITIONS_DEG), atol=1e-15)
+    assert diagram.GetOutputPort("method").Eval(context)[0] == 0.0
+    assert teleop.controller.get_method(
+        teleop.controller.GetMyContextFromRoot(context)) == "resolved_rate"
+    # tip_position is the station's: the arm's own kinematics at those angles.
+    np.testing.assert_allclose(
+        diagram.GetOutputPort("tip_position").Eval(context),
+        teleop.station.setup.kinematics.tip_position(np.radians(mut.DEFAULT_POSITIONS_DEG)),
+        atol=1e-12)
+
+
 def test_session_rejects_bad_arguments(meshcat):
     with pytest.raises(ValueError, match="realtime"):
         mut.TeleopSession(meshcat, realtime=-1.0)
@@ -223,3 +324,4 @@ def test_cli_teleop_bad_values_exit_2(capsys):
     assert "--realtime" in capsys.readouterr().err
     assert cli.main(["teleop", "--duration", "nan"]) == 2
     assert "--duration" in capsys.readouterr().err
+

@@ -252,6 +252,40 @@ def _check_port_size(name, port, size):
                          f"({port.get_name()!r})")
 
 
+def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command=None):
+    """Add the closed loop of ``scenario`` to ``builder``: ``station``, ``command`` and
+    ``controller`` (named so), wired as :func:`make_simulation` describes.
+
+    Args: as :func:`make_simulation`'s.
+
+    Returns:
+        (the :class:`wristdrake.station.Station` built, and the station, command and
+        controller systems as added).
+
+    Raises:
+        ValueError (:class:`wristdrake.scenario.ScenarioError`): the scenario or
+            model does not fit (named in the message).
+    """
+    from wristdrake import station as st
+
+    scen.check_scenario(scenario)
+    built = st.make_station(scenario, meshcat)
+    station = builder.AddNamedSystem("station", built.diagram)
+    if command is None:
+        command = systems.make_command_source(scenario.command_segments())
+    command = builder.AddNamedSystem("command", command)
+    if controller is None:
+        controller = WristRateController(built.setup.config)
+    controller = builder.AddNamedSystem("controller", controller)
+    feedback = ("desired_positions" if built.dynamic and scenario.plant.feedback == "desired"
+                else "joint_positions")
+    builder.Connect(systems.command_output(command),
+                    controller.GetInputPort("commanded_twist"))
+    builder.Connect(station.GetOutputPort(feedback), controller.GetInputPort("joint_positions"))
+    builder.Connect(controller.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
+    return built, station, command, controller
+
+
 def make_simulation(scenario, meshcat=None, *, log=True, controller=None, command=None):
     """Build the simulation diagram of ``scenario``: a station and what drives it.
 
@@ -287,25 +321,10 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         ValueError (:class:`wristdrake.scenario.ScenarioError`): the scenario or
             model does not fit (named in the message).
     """
-    from wristdrake import station as st
-
-    scen.check_scenario(scenario)
     period = scenario.controller.period
-    built = st.make_station(scenario, meshcat)
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", built.diagram)
-    if command is None:
-        command = systems.make_command_source(scenario.command_segments())
-    command = builder.AddNamedSystem("command", command)
-    if controller is None:
-        controller = WristRateController(built.setup.config)
-    controller = builder.AddNamedSystem("controller", controller)
-    feedback = ("desired_positions" if built.dynamic and scenario.plant.feedback == "desired"
-                else "joint_positions")
-    builder.Connect(systems.command_output(command),
-                    controller.GetInputPort("commanded_twist"))
-    builder.Connect(station.GetOutputPort(feedback), controller.GetInputPort("joint_positions"))
-    builder.Connect(controller.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
+    built, station, command, controller = add_closed_loop(
+        builder, scenario, meshcat, controller=controller, command=command)
 
     logger, slices = None, {}
     if log:

@@ -29,10 +29,12 @@ limit): left stick vx (right +) and vy (up +), right stick wx (right +) and wy
 (up +), triggers wz (right +, left -), bumpers vz (right +, left -).
 
 Parts: :class:`OperatorInput` (the operator as a LeafSystem with a
-``commanded_twist`` output, in place of the scenario's TwistSchedule),
+``commanded_twist`` output, in place of the scenario's command),
 :class:`MethodSwitchController` (the controller with a method that can be
-switched in its Context) and :class:`TeleopSession` (diagram, simulator and the
-real-time loop).
+switched in its Context), :class:`TeleopButtons` (the method, reset and stop
+buttons, their clicks in state), :func:`make_teleop` (the diagram, with named
+exported ports), :class:`TeleopDisplays` (the live displays) and
+:class:`TeleopSession` (the real-time loop: poll the buttons, act, step).
 """
 
 import dataclasses
@@ -43,7 +45,7 @@ import time
 import numpy as np
 
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
 from wristdrake import controller as ctl
 from wristdrake import scenario as scen
@@ -278,11 +280,267 @@ class MethodSwitchController(ctl.WristRateController):
         return self._params[ctl.METHODS.index(self.get_method(context))]
 
 
+class TeleopButtons(LeafSystem):
+    """The teleop's buttons in Meshcat (method, reset, stop), their clicks held in state.
+
+    .. pydrake_system::
+
+        name: TeleopButtons
+        output_ports:
+        - method
+        - resets
+        - stops
+
+    Adds the buttons of :data:`METHOD_BUTTONS`, :data:`RESET_BUTTON` and
+    :data:`STOP_BUTTON` (each with its key) to Meshcat. Every ``period`` (offset 0)
+    a discrete update polls their click counts (``Meshcat.GetButtonClicks``) into
+    the state; :meth:`poll` does the same at once. The outputs are state:
+
+    - ``method``: the method requested, as its index in
+      :data:`wristdrake.controller.METHODS` (0 resolved rate, 1 coordinated): the
+      last method button clicked (of both clicked between two polls,
+      coordinated), else the start method;
+    - ``resets``: the Reset button's clicks since it was added;
+    - ``stops``: the Stop button's clicks since it was added; from the first one
+      on, the update returns ``EventStatus.ReachedTermination`` so that a
+      Simulator stops (as manipulation's ``StopButton``).
+
+    The system only counts; what a click does (switch the controller, reset the
+    pose, stop) is up to whoever reads the outputs (:class:`TeleopSession`).
+
+    Args:
+        meshcat: a pydrake Meshcat; the buttons are added to it.
+        method: the method at the start ("resolved_rate" or "coordinated").
+        period: how often the buttons are polled (in seconds).
+    """
+
+    def __init__(self, meshcat, *, method="coordinated", period=1.0 / 32.0):
+        super().__init__()
+        if method not in ctl.METHODS:
+            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a positive number, got {period!r}")
+        self._meshcat = meshcat
+        self._method_names = [METHOD_BUTTONS[m][0] for m in ctl.METHODS]
+        for name, key in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+            meshcat.AddButton(name, key)  # (re)added: its click count starts at 0
+        self._method_state = self.DeclareDiscreteState(
+            BasicVector([float(ctl.METHODS.index(method))]))
+        self._resets_state = self.DeclareDiscreteState(1)
+        self._stops_state = self.DeclareDiscreteState(1)
+        # The method buttons' click counts at the last poll (a change is a click).
+        self._method_clicks_state = self.DeclareDiscreteState(len(ctl.METHODS))
+        self.DeclareStateOutputPort("method", self._method_state)
+        self.DeclareStateOutputPort("resets", self._resets_state)
+        self.DeclareStateOutputPort("stops", self._stops_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0,
+                                                update=self._poll)
+
+    def poll(self, context):
+        """Poll the buttons now into this system's ``context``, as the periodic update does."""
+        state = context.get_discrete_state().Clone()
+        self._poll(context, state)
+        context.SetDiscreteState(state)
+
+    def get_method(self, context):
+        """The method requested in this system's ``context``."""
+        return ctl.METHODS[int(context.get_discrete_state(self._method_state).GetAtIndex(0))]
+
+    def set_method(self, context, method):
+        """Make ``method`` the one requested (as its button does)."""
+        if method not in ctl.METHODS:
+            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        context.SetDiscreteState(self._method_state, [float(ctl.METHODS.index(method))])
+
+    def resets(self, context):
+        """The Reset clicks counted in ``context``."""
+        return int(context.get_discrete_state(self._resets_state).GetAtIndex(0))
+
+    def stops(self, context):
+        """The Stop clicks counted in ``context``."""
+        return int(context.get_discrete_state(self._stops_state).GetAtIndex(0))
+
+    def delete_controls(self):
+        """Remove the buttons from Meshcat."""
+        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+            self._meshcat.DeleteButton(name, strict=False)
+
+    def _poll(self, context, discrete_state):
+        clicks = [float(self._meshcat.GetButtonClicks(name)) for name in self._method_names]
+        before = context.get_discrete_state(self._method_clicks_state).value()
+        method = context.get_discrete_state(self._method_state).GetAtIndex(0)
+        for i, (now, then) in enumerate(zip(clicks, before)):
+            if now != then:
+                method = float(i)
+        stops = float(self._meshcat.GetButtonClicks(STOP_BUTTON[0]))
+        discrete_state.set_value(self._method_clicks_state, clicks)
+        discrete_state.set_value(self._method_state, [method])
+        discrete_state.set_value(self._resets_state,
+                                 [float(self._meshcat.GetButtonClicks(RESET_BUTTON[0]))])
+        discrete_state.set_value(self._stops_state, [stops])
+        if stops > 0:
+            return EventStatus.ReachedTermination(self, "Stop was clicked")
+        return EventStatus.Succeeded()
+
+
 def default_scenario():
     """The teleop start: elbow bent, forearm horizontal, wrist singular; coordinated."""
     return scen.Scenario(name="teleop", duration=1.0,
                          initial_positions_deg=list(DEFAULT_POSITIONS_DEG),
                          command=[scen.CommandSegment(0.0, [0.0] * 6)])
+
+
+def teleop_scenario(scenario=None):
+    """The scenario teleop runs: ``scenario`` (:func:`default_scenario` by default)
+    with a zero command (the operator commands), checked.
+
+    Raises:
+        ValueError (:class:`wristdrake.scenario.ScenarioError`): a value that does not
+            fit, named. (The model is checked when the station is built.)
+    """
+    if scenario is None:
+        scenario = default_scenario()
+    scenario = dataclasses.replace(
+        scenario, command=[scen.CommandSegment(0.0, [0.0] * 6)],
+        controller=dataclasses.replace(scenario.controller))
+    scen.check_scenario(scenario)
+    return scenario
+
+
+# The teleop diagram's exported outputs: (name, system, the system's port).
+TELEOP_OUTPUTS = (
+    ("commanded_twist", "command", "commanded_twist"),
+    ("joint_positions", "station", "joint_positions"),
+    ("tip_position", "station", "tip_position"),
+    ("joint_rates", "controller", "joint_rates"),
+    ("mode", "controller", "mode"),
+    ("scale", "controller", "scale"),
+    ("method", "buttons", "method"),
+    ("resets", "buttons", "resets"),
+    ("stops", "buttons", "stops"),
+)
+
+
+@dataclasses.dataclass
+class Teleop:
+    """A built teleop diagram (:func:`make_teleop`) and handles to its parts.
+
+    Attributes:
+        diagram: the Diagram ``teleop``.
+        scenario: the scenario in force (its command is zero: the operator commands).
+        operator: the :class:`OperatorInput` (system ``command``).
+        controller: the :class:`MethodSwitchController` (``controller``).
+        buttons: the :class:`TeleopButtons` (``buttons``).
+        station: the :class:`wristdrake.station.Station` (``station``).
+        initial_positions: the start (rad), within the limits.
+    """
+
+    diagram: object
+    scenario: scen.Scenario
+    operator: OperatorInput
+    controller: MethodSwitchController
+    buttons: TeleopButtons
+    station: object
+    initial_positions: np.ndarray
+
+    @property
+    def integrator(self):
+        """The station's :class:`~wristdrake.integrator.JointRateIntegrator`."""
+        return self.station.integrator
+
+    @property
+    def scene_graph(self):
+        """The station's SceneGraph."""
+        return self.station.scene_graph
+
+    @property
+    def arm(self):
+        """The station's :class:`wristdrake.arm.ArmHandles`."""
+        return self.station.arm
+
+    @property
+    def lower(self):
+        """The joint lower limits in force (rad)."""
+        return self.station.setup.lower
+
+    @property
+    def upper(self):
+        """The joint upper limits in force (rad)."""
+        return self.station.setup.upper
+
+    def create_context(self):
+        """A context of the diagram with the arm at the scenario's initial state."""
+        context = self.diagram.CreateDefaultContext()
+        station.set_initial_state(self.station, context)
+        return context
+
+
+def make_teleop(scenario, meshcat, *, method=None):
+    """Build the teleop diagram: the station of ``scenario`` driven by the operator.
+
+    .. pydrake_system::
+
+        name: teleop
+        output_ports:
+        - commanded_twist
+        - joint_positions
+        - tip_position
+        - joint_rates
+        - mode
+        - scale
+        - method
+        - resets
+        - stops
+
+    Systems (by name): ``command`` (an :class:`OperatorInput`, the sliders, keys
+    and gamepad), ``controller`` (a :class:`MethodSwitchController`), ``station``
+    (:func:`wristdrake.station.make_station`, with a MeshcatVisualizer and the
+    hand axes), wired as in :func:`wristdrake.simulation.make_simulation`, and
+    ``buttons`` (:class:`TeleopButtons`); no log. The outputs are those systems'
+    ports of the same names (:data:`TELEOP_OUTPUTS`). All poll at the control
+    period.
+
+    Args:
+        scenario: its model, initial pose, limits and controller are used (not its
+            command or duration, :func:`teleop_scenario`); None: :func:`default_scenario`.
+        meshcat: a pydrake Meshcat; the controls are added to it.
+        method: the method at the start; the scenario's by default.
+
+    Returns:
+        :class:`Teleop`.
+
+    Raises:
+        ValueError: a bad method; (:class:`wristdrake.scenario.ScenarioError`) a
+            scenario or model that does not fit, named.
+    """
+    from wristdrake import visualization
+
+    if method is not None and method not in ctl.METHODS:
+        raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+    scenario = teleop_scenario(scenario)
+    config = station.resolve_arm(scenario).config
+    if method is not None:
+        config = dataclasses.replace(config, method=method)
+    period = scenario.controller.period
+    builder = DiagramBuilder()
+    operator = OperatorInput(meshcat, period=period)
+    built, station_system, _, controller = simulation.add_closed_loop(
+        builder, scenario, meshcat, command=operator,
+        controller=MethodSwitchController(config))
+    buttons = builder.AddNamedSystem(
+        "buttons", TeleopButtons(meshcat, method=config.method, period=period))
+    systems = {"command": operator, "station": station_system, "controller": controller,
+               "buttons": buttons}
+    for name, system, port in TELEOP_OUTPUTS:
+        builder.ExportOutput(systems[system].GetOutputPort(port), name)
+    diagram = builder.Build()
+    diagram.set_name("teleop")
+    q0 = np.clip(np.array(scenario.initial_positions), built.setup.lower, built.setup.upper)
+    teleop = Teleop(diagram=diagram, scenario=scenario, operator=operator,
+                    controller=controller, buttons=buttons, station=built,
+                    initial_positions=q0)
+    visualization.add_hand_axes(teleop)
+    return teleop
 
 
 @dataclasses.dataclass(frozen=True)
@@ -310,14 +568,53 @@ class Snapshot:
     resets: int
 
 
-class TeleopSession:
-    """The arm in Meshcat driven by an :class:`OperatorInput`, stepped in real time.
+class TeleopDisplays:
+    """The live, read-only displays of the controls panel: mode, method, G and theta5.
 
-    Builds :func:`wristdrake.simulation.make_simulation` with the operator as
-    ``command`` and a :class:`MethodSwitchController`, adds the method, reset
-    and stop buttons and the live displays, and steps the simulator one control
-    period at a time (:meth:`step`, :meth:`run`), handling the buttons between
-    steps. :meth:`snapshot` may be called from another thread.
+    Sliders the session overwrites (:data:`MODE_DISPLAY`, :data:`METHOD_DISPLAY`,
+    :data:`SCALE_DISPLAY`, :data:`THETA5_DISPLAY`), at most once per
+    :data:`DISPLAY_PERIOD` of simulated time unless forced. Not a system: the
+    session calls :meth:`update` after its steps.
+
+    Args:
+        meshcat: a pydrake Meshcat.
+        theta5_limits: joint 5's limits (rad), the theta5 slider's range.
+    """
+
+    def __init__(self, meshcat, *, theta5_limits):
+        self._meshcat = meshcat
+        lo5, hi5 = (x / DEG for x in theta5_limits)
+        meshcat.AddSlider(MODE_DISPLAY, 0.0, 1.0, 1.0, 0.0)
+        meshcat.AddSlider(METHOD_DISPLAY, 0.0, 1.0, 1.0, 0.0)
+        meshcat.AddSlider(SCALE_DISPLAY, 0.0, 1.0, 0.001, 1.0)
+        meshcat.AddSlider(THETA5_DISPLAY, lo5, hi5, 0.01, 0.0)
+        self._last = -math.inf
+
+    def update(self, snap, method, *, force=False):
+        """Show :class:`Snapshot` ``snap`` with the method in force ``method``."""
+        if not force and snap.t < self._last + DISPLAY_PERIOD:
+            return
+        self._last = snap.t
+        self._meshcat.SetSliderValue(MODE_DISPLAY, float(snap.mode))
+        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(ctl.METHODS.index(method)))
+        self._meshcat.SetSliderValue(SCALE_DISPLAY, snap.scale)
+        self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
+
+    def delete(self):
+        """Remove the displays from Meshcat."""
+        for name in (MODE_DISPLAY, METHOD_DISPLAY, SCALE_DISPLAY, THETA5_DISPLAY):
+            self._meshcat.DeleteSlider(name, strict=False)
+
+
+class TeleopSession:
+    """The teleop diagram (:func:`make_teleop`) in Meshcat, stepped in real time.
+
+    Each :meth:`step` polls the buttons (:meth:`TeleopButtons.poll`), does what
+    they request (switch the method, reset the pose, stop), advances the
+    simulator one control period (paced at ``realtime``) and updates the tip's
+    trail and the displays. Everything runs in the thread that made the session
+    (Meshcat's), except :meth:`snapshot` and :meth:`stop`, which another thread
+    may call.
 
     Args:
         meshcat: a pydrake Meshcat.
@@ -331,59 +628,33 @@ class TeleopSession:
     def __init__(self, meshcat, scenario=None, *, realtime=1.0, method=None):
         from wristdrake import visualization
 
-        if scenario is None:
-            scenario = default_scenario()
         if not (isinstance(realtime, (int, float)) and math.isfinite(realtime)
                 and realtime >= 0):
             raise ValueError(f"realtime must be a non-negative rate, got {realtime!r}")
-        if method is not None and method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
-        scenario = dataclasses.replace(
-            scenario, command=[scen.CommandSegment(0.0, [0.0] * 6)],
-            controller=dataclasses.replace(scenario.controller))
-        scen.check_scenario(scenario)
-        self._meshcat = meshcat
-        self._scenario = scenario
-        self._period = scenario.controller.period
-        config = station.resolve_arm(scenario).config
         meshcat.Delete(visualization.ROOT)
-        self.operator = OperatorInput(meshcat, period=self._period)
-        self.controller = MethodSwitchController(config)
-        self.sim = simulation.make_simulation(scenario, meshcat, log=False,
-                                              command=self.operator,
-                                              controller=self.controller)
-        visualization.add_hand_axes(self.sim)
-        self._q0 = np.clip(np.array(scenario.initial_positions), self.sim.lower,
-                           self.sim.upper)
-
-        for name, key in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
-            meshcat.AddButton(name, key)
-        self._clicks = {name: meshcat.GetButtonClicks(name)
-                        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values())}
-        lo5, hi5 = self.sim.lower[4] / DEG, self.sim.upper[4] / DEG
-        meshcat.AddSlider(MODE_DISPLAY, 0.0, 1.0, 1.0, 0.0)
-        meshcat.AddSlider(METHOD_DISPLAY, 0.0, 1.0, 1.0, 0.0)
-        meshcat.AddSlider(SCALE_DISPLAY, 0.0, 1.0, 0.001, 1.0)
-        meshcat.AddSlider(THETA5_DISPLAY, lo5, hi5, 0.01, 0.0)
+        self.teleop = make_teleop(scenario, meshcat, method=method)
+        self.operator = self.teleop.operator
+        self.controller = self.teleop.controller
+        self.buttons = self.teleop.buttons
+        self._meshcat = meshcat
+        self._period = self.teleop.scenario.controller.period
+        self._displays = TeleopDisplays(
+            meshcat, theta5_limits=(self.teleop.lower[4], self.teleop.upper[4]))
         meshcat.SetCameraPose(camera_in_world=np.array(CAMERA_IN_WORLD),
                               target_in_world=np.array(CAMERA_TARGET))
 
-        self.simulator = Simulator(self.sim.diagram, self.sim.create_context())
+        self.simulator = Simulator(self.teleop.diagram, self.teleop.create_context())
         self.simulator.set_target_realtime_rate(float(realtime))
         root = self.simulator.get_mutable_context()
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
-        self._integrator_context = self.sim.integrator.GetMyMutableContextFromRoot(root)
-        if method is not None:
-            self.controller.set_method(self._controller_context, method)
+        self._integrator_context = self.teleop.integrator.GetMyMutableContextFromRoot(root)
+        self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
-        station_system = self.sim.diagram.GetSubsystemByName("station")
-        self._tip_port = station_system.GetOutputPort("tip_position")
-        self._tip_context = self._tip_port.get_system().GetMyContextFromRoot(root)
         self._lock = threading.Lock()
         self._stopped = False
         self._resets = 0
-        self._last_display = -math.inf
+        self._reset_clicks = 0
         self._snapshot = None
         self.simulator.Initialize()
         self._after_step()
@@ -396,40 +667,40 @@ class TeleopSession:
     @property
     def scenario(self):
         """The scenario in force (its command is zero: the operator commands)."""
-        return self._scenario
+        return self.teleop.scenario
 
     def stop(self):
-        """Stop :meth:`run` before its next step (thread-safe)."""
+        """Stop :meth:`run` before its next step (from any thread)."""
         self._stopped = True
 
     def set_method(self, method):
         """Switch the controller's method ("resolved_rate" or "coordinated")."""
+        self.buttons.set_method(self._buttons_context, method)
         self.controller.set_method(self._controller_context, method)
-        self._update_displays(force=True)
+        self._displays.update(self._snapshot, method, force=True)
 
     def reset(self):
         """Back to the initial pose with a zero command and a fresh controller."""
         self.operator.set_twist(np.zeros(6))
-        self.sim.integrator.set_positions(self._integrator_context, self._q0)
+        self.teleop.integrator.set_positions(self._integrator_context,
+                                             self.teleop.initial_positions)
         self.controller.reset(self._controller_context)
         self._overlay.clear()
         self._resets += 1
         self._after_step(force=True)
 
     def poll_buttons(self):
-        """Handle the Stop, Reset and method buttons pressed since the last poll."""
-        def pressed(name):
-            clicks = self._meshcat.GetButtonClicks(name)
-            new = clicks != self._clicks[name]
-            self._clicks[name] = clicks
-            return new
-
-        for method, (name, _) in METHOD_BUTTONS.items():
-            if pressed(name):
-                self.set_method(method)
-        if pressed(RESET_BUTTON[0]):
+        """Poll the buttons and do what they request: the method, a reset, stop."""
+        context = self._buttons_context
+        self.buttons.poll(context)
+        method = self.buttons.get_method(context)
+        if method != self.controller.get_method(self._controller_context):
+            self.set_method(method)
+        resets = self.buttons.resets(context)
+        if resets != self._reset_clicks:
+            self._reset_clicks = resets
             self.reset()
-        if pressed(STOP_BUTTON[0]):
+        if self.buttons.stops(context):
             self.stop()
 
     def step(self):
@@ -461,7 +732,7 @@ class TeleopSession:
         return self.snapshot()
 
     def snapshot(self):
-        """The latest :class:`Snapshot` (thread-safe)."""
+        """The latest :class:`Snapshot` (from any thread)."""
         with self._lock:
             return self._snapshot
 
@@ -470,39 +741,27 @@ class TeleopSession:
         from wristdrake import visualization
 
         self.operator.delete_controls()
-        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
-            self._meshcat.DeleteButton(name, strict=False)
-        for name in (MODE_DISPLAY, METHOD_DISPLAY, SCALE_DISPLAY, THETA5_DISPLAY):
-            self._meshcat.DeleteSlider(name, strict=False)
+        self.buttons.delete_controls()
+        self._displays.delete()
         self._meshcat.Delete(visualization.ROOT)
 
     def _after_step(self, force=False):
-        ctx = self._controller_context
-        t = self.simulator.get_context().get_time()
-        q = self.sim.integrator.get_output_port().Eval(self._integrator_context).copy()
+        root = self.simulator.get_context()
+        diagram = self.teleop.diagram
+        q = self.teleop.integrator.get_output_port().Eval(self._integrator_context).copy()
+        method = self.controller.get_method(self._controller_context)
         snap = Snapshot(
-            t=t, q=q,
-            rates=self.controller.GetOutputPort("joint_rates").Eval(ctx).copy(),
+            t=root.get_time(), q=q,
+            rates=diagram.GetOutputPort("joint_rates").Eval(root).copy(),
             twist=self.operator.twist(),
-            mode=int(self.controller.GetOutputPort("mode").Eval(ctx)[0]),
-            scale=float(self.controller.GetOutputPort("scale").Eval(ctx)[0]),
-            method=self.controller.get_method(ctx), resets=self._resets)
+            mode=int(diagram.GetOutputPort("mode").Eval(root)[0]),
+            scale=float(diagram.GetOutputPort("scale").Eval(root)[0]),
+            method=method, resets=self._resets)
         with self._lock:
             self._snapshot = snap
-        self._overlay.update(t, self._tip_port.Eval(self._tip_context), snap.mode,
-                             force=force)
-        self._update_displays(force=force)
-
-    def _update_displays(self, force=False):
-        snap = self._snapshot
-        if snap is None or (not force and snap.t < self._last_display + DISPLAY_PERIOD):
-            return
-        self._last_display = snap.t
-        method = self.controller.get_method(self._controller_context)
-        self._meshcat.SetSliderValue(MODE_DISPLAY, float(snap.mode))
-        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(ctl.METHODS.index(method)))
-        self._meshcat.SetSliderValue(SCALE_DISPLAY, snap.scale)
-        self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
+        self._overlay.update(snap.t, diagram.GetOutputPort("tip_position").Eval(root),
+                             snap.mode, force=force)
+        self._displays.update(snap, method, force=force)
 
 
 # Ports teleop may serve Meshcat on: unprivileged TCP ports.

@@ -86,7 +86,8 @@ def add_hand_axes(sim, *, length=HAND_AXES_LENGTH, radius=HAND_AXES_RADIUS):
     the geometry when it initializes).
 
     Args:
-        sim: a :class:`wristdrake.simulation.Simulation`.
+        sim: a :class:`wristdrake.simulation.Simulation` (or any handles with its
+            ``scene_graph`` and ``arm``, as :class:`wristdrake.teleop.Teleop`).
         length, radius: of each axis (in metres).
 
     Returns:
