@@ -325,3 +325,26 @@ def test_cli_teleop_bad_values_exit_2(capsys):
     assert cli.main(["teleop", "--duration", "nan"]) == 2
     assert "--duration" in capsys.readouterr().err
 
+
+def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, monkeypatch):
+    # A prismatic joint 3: outside the arm class (tests/test_reliability_models.py).
+    from wristdrake import arm
+
+    def no_meshcat(**kwargs):
+        raise AssertionError("Meshcat started before the model was checked")
+
+    # (Drake logs Meshcat's URL line through Python's logging, which pytest captures.)
+    monkeypatch.setattr(visualization, "start_meshcat", no_meshcat)
+    text = (arm.models_dir() / "arm.sdf").read_text().replace(
+        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="prismatic">')
+    model = tmp_path / "model.sdf"
+    model.write_text(text)
+    s = tmp_path / "s.yaml"
+    s.write_text(f"model: {model}\n")
+    rc = cli.main(["teleop", "--scenario", str(s), "--duration", "0", "--realtime", "0"])
+    out, err = capfd.readouterr()
+    assert rc == 2
+    assert err.strip().splitlines() == [
+        "wristdrake: error: model: joint 'joint3' is prismatic; the arm must have six "
+        "revolute joints"], err
+    assert "Meshcat" not in out + err

@@ -820,8 +820,11 @@ def run(args):
     if args.port is not None:
         check_port(args.port)
     from wristdrake import examples_index
-    scenario = (scen.load_scenario(examples_index.resolve_scenario(args.scenario))
-                if args.scenario else default_scenario())
+    scenario = teleop_scenario(scen.load_scenario(examples_index.resolve_scenario(
+        args.scenario)) if args.scenario else None)
+    # The model and the station are checked (built once, without Meshcat) before
+    # Meshcat starts, so that a refusal is the only line printed.
+    station.make_station(scenario)
     try:
         meshcat = visualization.start_meshcat(port=args.port)
     except RuntimeError as e:  # Drake could not open the port after all
