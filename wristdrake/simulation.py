@@ -1,6 +1,7 @@
 """Diagram factories and the scenario runner.
 
 - :func:`add_wrist_controller`: the controller alone, wired to a user's plant.
+- :func:`add_closed_loop`: station + command + controller, wired, into a builder.
 - :func:`make_simulation`: command schedule + controller + integrator + plant +
   SceneGraph + probe tip + loggers (and Meshcat when one is passed), from a scenario.
 - :func:`simulate`: runs a scenario and returns a :class:`RunLog`.
@@ -321,10 +322,10 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         ValueError (:class:`wristdrake.scenario.ScenarioError`): the scenario or
             model does not fit (named in the message).
     """
-    period = scenario.controller.period
     builder = DiagramBuilder()
     built, station, command, controller = add_closed_loop(
         builder, scenario, meshcat, controller=controller, command=command)
+    period = scenario.controller.period
 
     logger, slices = None, {}
     if log:

@@ -73,6 +73,8 @@ METHOD_BUTTONS = {
     "resolved_rate": ("Resolved rate [R]", "KeyR"),
     "coordinated": ("Coordinated [C]", "KeyC"),
 }
+# The buttons of :class:`TeleopButtons`, (name, key code), in the panel's order.
+SESSION_BUTTONS = (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values())
 # Read-only displays (sliders the session overwrites).
 MODE_DISPLAY = "mode: coord=1"
 METHOD_DISPLAY = "method: coord=1"
@@ -89,6 +91,11 @@ DEG = math.pi / 180.0
 DEFAULT_POSITIONS_DEG = (0.0, 30.0, 60.0, 0.0, 0.0, 0.0)
 CAMERA_IN_WORLD = (1.5, 0.95, 1.35)
 CAMERA_TARGET = (0.68, 0.15, 0.97)
+
+
+def _check_method(method):
+    if method not in ctl.METHODS:
+        raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
 
 
 def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MAX_LINEAR,
@@ -270,8 +277,7 @@ class MethodSwitchController(ctl.WristRateController):
 
     def set_method(self, context, method):
         """Switch to ``method`` ("resolved_rate" or "coordinated") from the next update."""
-        if method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        _check_method(method)
         context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
             0, float(ctl.METHODS.index(method)))
 
@@ -316,13 +322,12 @@ class TeleopButtons(LeafSystem):
 
     def __init__(self, meshcat, *, method="coordinated", period=1.0 / 32.0):
         super().__init__()
-        if method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        _check_method(method)
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
             raise ValueError(f"period must be a positive number, got {period!r}")
         self._meshcat = meshcat
         self._method_names = [METHOD_BUTTONS[m][0] for m in ctl.METHODS]
-        for name, key in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+        for name, key in SESSION_BUTTONS:
             meshcat.AddButton(name, key)  # (re)added: its click count starts at 0
         self._method_state = self.DeclareDiscreteState(
             BasicVector([float(ctl.METHODS.index(method))]))
@@ -348,8 +353,7 @@ class TeleopButtons(LeafSystem):
 
     def set_method(self, context, method):
         """Make ``method`` the one requested (as its button does)."""
-        if method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        _check_method(method)
         context.SetDiscreteState(self._method_state, [float(ctl.METHODS.index(method))])
 
     def resets(self, context):
@@ -362,7 +366,7 @@ class TeleopButtons(LeafSystem):
 
     def delete_controls(self):
         """Remove the buttons from Meshcat."""
-        for name, _ in (STOP_BUTTON, RESET_BUTTON, *METHOD_BUTTONS.values()):
+        for name, _ in SESSION_BUTTONS:
             self._meshcat.DeleteButton(name, strict=False)
 
     def _poll(self, context, discrete_state):
@@ -515,8 +519,8 @@ def make_teleop(scenario, meshcat, *, method=None):
     """
     from wristdrake import visualization
 
-    if method is not None and method not in ctl.METHODS:
-        raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+    if method is not None:
+        _check_method(method)
     scenario = teleop_scenario(scenario)
     config = station.resolve_arm(scenario).config
     if method is not None:
