@@ -16,6 +16,7 @@ import numpy as np
 
 from wristdrake import analysis
 from wristdrake import resolved_rate as rr
+from wristdrake.params import ControllerConfig
 
 DEG = math.pi / 180.0
 h = 1.0 / 32.0
@@ -23,7 +24,7 @@ segments = [(0.0, [0.3, 0.3, 0.0, 0.0, 0.0, 0.0])]   # tilt about X6 + Y6, rad/s
 duration = 5.0
 
 for method in ("resolved_rate", "coordinated"):
-    p = rr.StepParameters.paper(method=method, integrator="euler")
+    p = ControllerConfig(method=method, integrator="euler")  # the paper's parameters
     q = np.zeros(6)
     memory = rr.StepMemory()
     t_log, q_log, v_log = [], [], []
@@ -35,10 +36,11 @@ for method in ("resolved_rate", "coordinated"):
         t_log.append(t)
         q_log.append(q.copy())
         v_log.append(out.rates)
-        q = np.clip(q + h * out.rates, p.lower, p.upper)  # Euler, hard stops
+        q = np.clip(q + h * out.rates, p.position_lower, p.position_upper)  # Euler, hard stops
 
     m = analysis.analyze_run(t=t_log, q=q_log, v=v_log, segments=segments,
-                             rate_limits=p.rate_limits, lower=p.lower, upper=p.upper,
+                             rate_limits=p.rate_limits, lower=p.position_lower,
+                             upper=p.position_upper,
                              period=h, duration=duration)
     osc = m["oscillation"]
     osc_text = "none" if osc is None else f"at {osc['start_s']:.2f} s"

@@ -371,7 +371,7 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
             position_lower=(-lim,) * 6, position_upper=(lim,) * 6, period=1 / 64,
             integrator="ab2", limit_aware=True, arm=kin)
         segments = [(0.0, np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))]
-        trace = soak.run_loop(np.zeros(6), segments, config.step_parameters(), 128)
+        trace = soak.run_loop(np.zeros(6), segments, config, 128)
         margin = np.minimum(trace.q - (-lim), lim - trace.q)
         assert np.all(margin > 0.0), np.min(margin)
         assert np.min(margin[:, 2]) < 1e-3  # it did close in on joint 3's limit

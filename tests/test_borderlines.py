@@ -63,9 +63,8 @@ def _limits(m4, m5, m6):
 
 
 def _scale_from_solve_step(q, twist, limits):
-    p = rr.StepParameters(
-        method="resolved_rate", dead_band=1e-5, coordination_band=0.01 * DEG,
-        rate_limits=limits, lower=(-math.pi,) * 6, upper=(math.pi,) * 6, period=1 / 32)
+    p = ControllerConfig(method="resolved_rate", rate_limits=limits,
+                         position_lower=(-math.pi,) * 6, position_upper=(math.pi,) * 6)
     return rr.solve_step(np.asarray(q), np.asarray(twist), p, rr.StepMemory()).scale
 
 

@@ -12,7 +12,7 @@ MODULES = sorted(m.name for m in pkgutil.walk_packages(wristdrake.__path__, "wri
                  if not m.name.startswith("wristdrake.examples."))
 # Modules whose docstrings hold worked examples (checked below, so none goes unrun).
 WITH_EXAMPLES = {"wristdrake.baselines", "wristdrake.borderlines", "wristdrake.examples_index",
-                 "wristdrake.kinematics", "wristdrake.resolved_rate"}
+                 "wristdrake.kinematics", "wristdrake.params", "wristdrake.resolved_rate"}
 
 
 def _run(name):

@@ -56,7 +56,7 @@ def random_parameters(rng, kin, lower, upper):
         # below 1e-12 for lambda >= 0.02 m/rad (the default).
         arm_max_damping=float(rng.choice([0.02, 0.0, 0.5, 0.1])),
         limit_aware=bool(rng.integers(2)), arm=kin)
-    return config.step_parameters()
+    return config
 
 
 def random_positions(rng, kin, lower, upper, damped=True):
@@ -161,7 +161,7 @@ def test_kernel_through_a_whole_run_equals_the_reference_memory_chain():
     # 1e-16 differences by sin theta5).
     kin, lower, upper = arm_setup("abb_irb2400")
     p = ctl.ControllerConfig(method="coordinated", integrator="ab2", position_lower=tuple(lower),
-                             position_upper=tuple(upper), arm=kin).step_parameters()
+                             position_upper=tuple(upper), arm=kin)
     packed = fast.pack_parameters(p)
     q = kin.joints(np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0]))
     twist = np.array([0.3, 0.2, 0.1, 0.02, 0.0, 0.01])
@@ -199,9 +199,9 @@ def test_compiled_must_be_a_bool():
 def test_pack_parameters_holds_the_canonical_limits():
     kin, lower, upper = arm_setup("kuka_kr6r900sixx")
     p = ctl.ControllerConfig(position_lower=tuple(lower), position_upper=tuple(upper),
-                             arm=kin).step_parameters()
+                             arm=kin)
     packed = fast.pack_parameters(p)
     lo, hi = kin.canonical_limits(lower, upper)
     np.testing.assert_array_equal(packed[9:15], lo)
     np.testing.assert_array_equal(packed[15:21], hi)
-    assert dataclasses.replace(p).canonical.lower == tuple(lo)
+    assert dataclasses.replace(p).canonical.position_lower == tuple(lo)

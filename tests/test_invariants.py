@@ -171,7 +171,7 @@ def test_invariants_of_the_plain_functions(run):
     p, q0, segments, duration = run
     config = _config(p)
     n = int(math.floor(duration / config.period + 1e-9))
-    trace = mut.run_loop(q0, segments, config.step_parameters(), n)
+    trace = mut.run_loop(q0, segments, config, n)
     _check(trace, config)
 
 
@@ -204,7 +204,7 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     _check(trace, config)
     n = len(trace.t) - 1
     loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments,
-                        config.step_parameters(), n)
+                        config, n)
     # Same equations in the same order: the diagram adds no numerics of its own.
     np.testing.assert_allclose(trace.q, loop.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(trace.v, loop.v, rtol=0, atol=1e-12)
@@ -214,15 +214,15 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
 # --- the checker itself can fail (so the properties above are not vacuous) ------
 
 def _basic_trace():
-    params = rr.StepParameters.paper("coordinated", "ab2")
+    params = ctl.ControllerConfig(method="coordinated", integrator="ab2")
     segments = [(0.0, np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0]))]
     return mut.run_loop(np.zeros(6), segments, params, 200), params
 
 
 def _report(trace, params):
-    return mut.check_invariants(trace, rate_limits=params.rate_limits, lower=params.lower,
-                                upper=params.upper, period=params.period,
-                                coordination_band=params.coordination_band)
+    return mut.check_invariants(trace, rate_limits=params.rate_limits,
+                                lower=params.position_lower, upper=params.position_upper,
+                                period=params.period, coordination_band=params.coordination_band)
 
 
 def test_checker_passes_the_paper_basic_maneuver():
@@ -261,7 +261,7 @@ def test_checker_reports_each_kind_of_violation(corrupt, expected):
 def test_non_finite_command_holds_the_arm_for_that_step_and_recovers():
     """A NaN, then +inf, then a good command: two faulted steps with zero rates and
     the arm still; the good command after them moves the arm with fault 0."""
-    params = rr.StepParameters.paper("resolved_rate", "ab2")
+    params = ctl.ControllerConfig(method="resolved_rate", integrator="ab2")
     h = params.period
     good = np.array([0.1, 0.0, 0.05, 0.01, 0.0, 0.0])
     segments = [(0.0, good), (10 * h, np.array([math.nan, 0, 0, 0, 0, 0])),
@@ -301,7 +301,7 @@ def test_controller_system_faults_on_nan_positions_and_recovers():
 def test_command_far_beyond_the_limits_is_scaled_not_passed(peak):
     """|twist| up to 1e308 (rates would overflow): finite rates, the most loaded joint at
     its limit exactly, J v parallel to the command and, while G is a normal float, J v = G t."""
-    params = rr.StepParameters.paper("resolved_rate", "ab2")
+    params = ctl.ControllerConfig(method="resolved_rate", integrator="ab2")
     q = np.array([0.1, 0.4, 0.8, 0.2, 0.6, 0.3])
     twist = peak * np.array([1.0, -0.5, 0.25, 1.0, 0.3, -0.2])
     out = rr.solve_step(q, twist, params, rr.StepMemory())

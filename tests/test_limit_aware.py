@@ -8,6 +8,7 @@ whole command slows as theta4 nears its limit, so the hand keeps the commanded
 direction and stops.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 from wristdrake import analysis, kinematics, simulation
 from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
+from wristdrake.params import ControllerConfig
 from wristdrake.soak import direction_angle
 
 from conftest import EXAMPLES
@@ -121,15 +123,14 @@ def test_scenario_field_turns_the_option_on():
     s = scen.load_scenario(text="controller: {method: resolved_rate, limit_aware: true}\n")
     sim = simulation.make_simulation(s, log=False)
     assert sim.controller.config.limit_aware is True
-    assert sim.controller.config.step_parameters().limit_aware is True
     assert scen.load_scenario(text="name: x\n").controller.limit_aware is False
 
 
 def _params(integrator="euler"):
-    return mut.StepParameters(
+    return ControllerConfig(
         method="resolved_rate", dead_band=1e-5, coordination_band=1e-4,
-        rate_limits=(1.0,) * 6, lower=(-1.0,) * 6, upper=(1.0,) * 6, period=0.1,
-        integrator=integrator, limit_aware=True)
+        rate_limits=(1.0,) * 6, position_lower=(-1.0,) * 6, position_upper=(1.0,) * 6,
+        period=0.1, integrator=integrator, limit_aware=True)
 
 
 def test_limit_scale_at_far_from_and_near_a_limit():
@@ -171,8 +172,8 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     option the controller would stop joint 4 on its limit this step, so the rates
     to compare with are those of limits too far away to matter.)"""
     p = _params()
-    off = mut.StepParameters(**{**p.__dict__, "limit_aware": False,
-                                "lower": (-10.0,) * 6, "upper": (10.0,) * 6})
+    off = dataclasses.replace(p, limit_aware=False, position_lower=(-10.0,) * 6,
+                              position_upper=(10.0,) * 6)
     q = np.array([0.2, 0.3, 0.5, -0.995, 0.4, -0.1])  # joint 4 moves toward -1 rad
     twist = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.03])
     a = mut.solve_step(q, twist, off, mut.StepMemory())
@@ -183,7 +184,7 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     assert b.status & mut.STATUS_LIMIT_SLOWED and not a.status & mut.STATUS_LIMIT_SLOWED
     # The binding joint covers exactly 1/4 of its remaining distance (Euler).
     steps = p.period * b.rates
-    room = np.where(steps > 0, np.array(p.upper) - q, q - np.array(p.lower))
+    room = np.where(steps > 0, np.array(p.position_upper) - q, q - np.array(p.position_lower))
     assert np.max(np.abs(steps) / room) == pytest.approx(mut.LIMIT_STEP_FRACTION, rel=1e-12)
 
 

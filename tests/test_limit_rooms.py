@@ -31,8 +31,7 @@ def test_a_joint_with_an_offset_approaches_its_limit_without_reaching_it():
         method="resolved_rate", integrator="ab2", limit_aware=True, rate_limits=(1.0,) * 6,
         dead_band=0.1, period=1 / 64, position_lower=(-d,) * 6, position_upper=(d,) * 6,
         arm=kin)
-    p = config.step_parameters()
-    trace = soak.run_loop(np.zeros(6), [(0.0, np.array([0.0, 0, 0, 0.5, 0, 0]))], p, 600)
+    trace = soak.run_loop(np.zeros(6), [(0.0, np.array([0.0, 0, 0, 0.5, 0, 0]))], config, 600)
     margin = trace.q[:, 2] + d  # joint 3 moves toward its lower limit
     # limit_aware: every step stays strictly inside (the docstring of limit_scale) ...
     assert np.all(margin > 0.0), int(np.argmin(margin > 0.0))
@@ -43,12 +42,12 @@ def test_a_joint_with_an_offset_approaches_its_limit_without_reaching_it():
 def test_canonical_rooms_are_the_model_distances_swapped_by_the_sign():
     # Source: theta = sign q - offset, so a joint of sign -1 moves toward its
     # canonical upper limit as q moves toward the model's lower one.
-    kin = rr.StepParameters.paper().arm
-    p = rr.StepParameters.paper()
+    p = ctl.ControllerConfig()
+    kin = p.arm
     q = np.array([0.1, -0.2, 0.3, -0.4, 0.5, -0.6])
     up, down = rr.canonical_rooms(q, p)
-    np.testing.assert_array_equal(up, np.array(p.upper) - q)
-    np.testing.assert_array_equal(down, q - np.array(p.lower))
+    np.testing.assert_array_equal(up, np.array(p.position_upper) - q)
+    np.testing.assert_array_equal(down, q - np.array(p.position_lower))
     import dataclasses
     flipped = dataclasses.replace(kin, signs=(-1.0, 1.0, 1.0, 1.0, 1.0, -1.0))
     pf = dataclasses.replace(p, arm=flipped)

@@ -27,8 +27,8 @@ DEG = math.pi / 180.0
 
 
 def _params(method="coordinated", integrator="ab2", **kw):
-    p = rr.StepParameters.paper(method=method, integrator=integrator)
-    return rr.StepParameters(**{**p.__dict__, **kw})
+    """The paper's parameters (ControllerConfig's defaults) with ``kw`` changed."""
+    return ctl.ControllerConfig(method=method, integrator=integrator, **kw)
 
 
 def _turns(trace):
@@ -38,8 +38,8 @@ def _turns(trace):
 
 
 def _report(trace, p, **kw):
-    return soak.check_invariants(trace, rate_limits=p.rate_limits, lower=p.lower,
-                                 upper=p.upper, period=p.period,
+    return soak.check_invariants(trace, rate_limits=p.rate_limits, lower=p.position_lower,
+                                 upper=p.position_upper, period=p.period,
                                  coordination_band=p.coordination_band, **kw)
 
 
@@ -57,14 +57,14 @@ def test_item01_ab2_memory_after_hard_stop(period):
     segments = [(0.0, np.array([0, 0, 0.5, 0, 0, 0])), (0.5, np.array([0, 0.5, 0, 0, 0, 0]))]
     n = int(round(8.0 / period))
     tr = soak.run_loop(np.radians([0, 30, 60, 0, 0, 265]), segments, p, n)
-    assert tr.q[int(round(0.5 / period)), 5] == p.upper[5]  # joint 6 did stop at +270 deg
+    assert tr.q[int(round(0.5 / period)), 5] == p.position_upper[5]  # joint 6 did stop at +270 deg
     coordinated = np.flatnonzero(tr.mode[:-1] == rr.MODE_COORDINATED)
     assert coordinated.size > 0
     dq = np.diff(tr.q, axis=0)[coordinated]
     np.testing.assert_allclose(dq[:, 3], -dq[:, 5], rtol=0, atol=1e-12)
     assert np.max(_turns(tr)[coordinated]) < 1e-12
     # At the limit the controller itself stops joint 6 (no outward rate) and says so.
-    at_limit = (tr.q[:-1, 5] == p.upper[5]) & (tr.mode[:-1] == rr.MODE_RESOLVED_RATE)
+    at_limit = (tr.q[:-1, 5] == p.position_upper[5]) & (tr.mode[:-1] == rr.MODE_RESOLVED_RATE)
     assert np.all(tr.v[:-1][at_limit, 5] == 0.0)
     assert np.all(tr.status[:-1][at_limit].astype(int) & rr.STATUS_AT_LIMIT)
     assert _report(tr, p)["violations"] == []
@@ -128,7 +128,7 @@ def test_item03_limit_aware_never_lands_on_a_limit():
     p = _params(limit_aware=True)
     segments = [(0.0, np.array([-0.5, 0, 0, 0, 0, 0]))]
     tr = soak.run_loop(np.radians([0, 30, 60, 0, 0, 200]), segments, p, 300)
-    margin = np.minimum(tr.q - np.array(p.lower), np.array(p.upper) - tr.q)
+    margin = np.minimum(tr.q - np.array(p.position_lower), np.array(p.position_upper) - tr.q)
     assert np.min(margin) > 0.0
     landed = tr.q[np.flatnonzero(tr.mode == rr.MODE_COORDINATED)[-1] + 1]
     assert landed[5] == pytest.approx(90 * DEG, abs=1e-9)
@@ -252,7 +252,7 @@ def test_item07_checker_checks_the_step_after_a_landing():
 def test_item07_checker_checks_limit_aware_never_reaches_a_limit():
     p = _params()
     tr = soak.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
-    tr.q[150, 4] = p.upper[4]
+    tr.q[150, 4] = p.position_upper[4]
     assert _report(tr, p)["violations"] == []  # on the limit is allowed without the option
     lines = _report(tr, p, limit_aware=True)["violations"]
     assert any("reached its limit" in line for line in lines), lines
@@ -398,10 +398,10 @@ def test_item16_a_joint_is_never_commanded_past_its_limit(integrator):
     assert out.status & rr.STATUS_AT_LIMIT
     history = memory.clean_rates + memory.pending
     step = rr.predicted_displacement(out.rates[4], history[4], p, True)
-    assert q[4] + step == pytest.approx(p.upper[4], abs=1e-15)
+    assert q[4] + step == pytest.approx(p.position_upper[4], abs=1e-15)
     q1, _ = integ.integrate_step(q, out.rates, history, True, p.period, integrator,
-                                 np.array(p.lower), np.array(p.upper))
-    assert q1[4] == pytest.approx(p.upper[4], abs=1e-15) and q1[4] <= p.upper[4]
-    q1[4] = p.upper[4]
+                                 np.array(p.position_lower), np.array(p.position_upper))
+    assert q1[4] == pytest.approx(p.position_upper[4], abs=1e-15) and q1[4] <= p.position_upper[4]
+    q1[4] = p.position_upper[4]
     again = rr.solve_step(q1, twist, p, out.memory)
     assert again.rates[4] == 0.0 and again.status & rr.STATUS_AT_LIMIT

@@ -7,14 +7,14 @@ import pytest
 
 import wristdrake.resolved_rate as mut
 from wristdrake import arm, kinematics
+from wristdrake.params import ControllerConfig
 
 DEG = math.pi / 180
 
 
 def params(**kw):
-    p = mut.StepParameters.paper(method=kw.pop("method", "resolved_rate"),
-                                 integrator=kw.pop("integrator", "euler"))
-    return mut.StepParameters(**{**p.__dict__, **kw})
+    """The paper's parameters (ControllerConfig's defaults), resolved rate, with ``kw``."""
+    return ControllerConfig(**{"method": "resolved_rate", **kw})
 
 
 def test_wrist_equations_invert_the_plant_jacobian():
@@ -154,7 +154,8 @@ def run_steps(q, twist, p, n):
         out = mut.solve_step(qs[-1], twist, p, memory)
         memory = out.memory
         q_new, history = integrate_step(qs[-1], out.rates, history, started, p.period,
-                                        p.integrator, np.array(p.lower), np.array(p.upper))
+                                        p.integrator, np.array(p.position_lower),
+                                        np.array(p.position_upper))
         started = True
         qs.append(q_new)
         outs.append(out)
@@ -170,7 +171,7 @@ def test_coordinated_move_lands_without_overshoot(integrator, theta6_deg, tilt):
     p = params(method="coordinated", integrator=integrator)
     q0 = np.radians([0, 20, 40, 10, 0, theta6_deg])
     twist = np.array([tilt[0], tilt[1], 0, 0, 0, 0])
-    target, _ = mut.coordination_target(q0[3], 0.0, q0[5], tilt, p.lower, p.upper)
+    target, _ = mut.coordination_target(q0[3], 0.0, q0[5], tilt, p.position_lower, p.position_upper)
     qs, outs = run_steps(q0, twist, p, 200)
     modes = np.array([o.mode for o in outs])
     n_coord = int(np.sum(modes == mut.MODE_COORDINATED))

@@ -74,6 +74,7 @@ import numpy as np
 
 from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
+from wristdrake.params import ControllerConfig
 
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
@@ -830,11 +831,13 @@ SINGULAR_WRIST = 1e-3
 def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins, arm=kinematics.PAPER_ARM):
     """True when the resolved-rate continuation of ``twist`` at ``q`` drives a joint that is
     within ``margins`` (rad, per joint) of a limit outward."""
-    # The equations' own rates: no position limits, so the controller stops no joint.
-    p = rr.StepParameters(
-        method="resolved_rate", dead_band=1e-5, coordination_band=1e-6,
-        rate_limits=(1e9,) * 6, lower=(-math.inf,) * 6, upper=(math.inf,) * 6,
-        period=1.0, arm=arm)
+    # The equations' own rates: no limit binds, so the controller stops no joint (the
+    # widest position limits a config takes, and a step of at most 1e9 rad/s x 1e-9 s =
+    # 1 rad, so no joint within them reaches one).
+    p = ControllerConfig(
+        method="resolved_rate", rate_limits=(1e9,) * 6,
+        position_lower=(-rr.MAX_ABS_LIMIT,) * 6, position_upper=(rr.MAX_ABS_LIMIT,) * 6,
+        period=1e-9, arm=arm)
     rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates
     if not np.any(rates):
         return False

@@ -50,6 +50,7 @@ from pydrake.multibody.inverse_kinematics import (
 )
 from wristdrake import arm
 from wristdrake import controller as ctl
+from wristdrake import params
 from wristdrake import resolved_rate as rr
 
 # Status bits of the baselines (above the paper controller's bits 1-32).
@@ -154,11 +155,11 @@ def achieved_scale(J, rates, V):
 
 def _six_positive(name, values):
     """Six finite positive numbers as an array (the controller's checks, element-wise)."""
-    return np.array([ctl._check_positive(f"{name}[{i}]", v)
-                     for i, v in enumerate(ctl._check_six(name, values))])
+    return np.array([_positive(f"{name}[{i}]", v)
+                     for i, v in enumerate(params.check_six(name, values))])
 
 
-_positive = ctl._check_positive
+_positive = params.check_positive
 
 
 class _BaselineController(ctl.RateControllerSystem):

@@ -158,6 +158,7 @@ def time_breakdown(scenario, repeats):
     from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
 
     from wristdrake import controller as ctl
+    from wristdrake import params
     from wristdrake.integrator import JointRateIntegrator
 
     h = scenario.controller.period
@@ -183,7 +184,7 @@ def time_breakdown(scenario, repeats):
     for key, compiled in (("controller_update", True), ("controller_update_python", False)):
         out[key] = one_update(ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
                               {"commanded_twist": twist, "joint_positions": q})
-    lower, upper = np.array(ctl.DEFAULT_LOWER), np.array(ctl.DEFAULT_UPPER)
+    lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
     out["integrator_update"] = one_update(
         JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
                             initial_positions=q), {"joint_rates": twist})
@@ -216,9 +217,10 @@ def time_first_call():
     if not fast.AVAILABLE:
         return None
     code = ("import time, numpy as np; t = time.perf_counter(); "
-            "from wristdrake import fast, resolved_rate as rr; "
+            "from wristdrake import fast, params, resolved_rate as rr; "
             "fast.solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), "
-            "rr.StepParameters.paper(), rr.StepMemory()); print(time.perf_counter() - t)")
+            "params.ControllerConfig(integrator='ab2'), rr.StepMemory()); "
+            "print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         times = []
@@ -256,11 +258,10 @@ def time_bare_calls(scenario):
     s = copy.deepcopy(scenario)
     lower, upper, rates = compare.scenario_limits(s)
     config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
-    params = config.step_parameters()
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     memory = rr.StepMemory()
-    ours = time_call(lambda: rr.solve_step(q, twist, params, memory))
+    ours = time_call(lambda: rr.solve_step(q, twist, config, memory))
     ik = baselines.DrakeDiffIkController(rate_limits=rates, lower=lower, upper=upper,
                                          period=s.controller.period)
     plant, context = ik._plant, ik._plant_context

@@ -36,11 +36,13 @@ about 0.1 rad/s:
 
 import numpy as np
 
+from wristdrake.params import is_number
+
 AXES = ("wx", "wy")
 
 
 def _sin5(theta5, dead_band):
-    if not (isinstance(dead_band, (int, float)) and 0.0 <= dead_band < 1.0):
+    if not (is_number(dead_band) and 0.0 <= dead_band < 1.0):
         raise ValueError(f"dead_band must be in [0, 1), got {dead_band!r}")
     s5 = np.abs(np.sin(np.asarray(theta5, dtype=float)))
     return np.maximum(s5, dead_band)

@@ -1,171 +1,14 @@
 """WristRateController: the paper's resolved-rate control as a Drake LeafSystem."""
 
 import dataclasses
-import math
 
 import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
-
-METHODS = ("resolved_rate", "coordinated")
-INTEGRATORS = ("ab2", "euler")
-
-DEG = math.pi / 180.0
-DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
-DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
-PAPER_RATE_LIMITS = (0.5,) * 6  # rad/s, the paper's M_i
-
-
-@dataclasses.dataclass(frozen=True)
-class ControllerConfig:
-    """Parameters of :class:`WristRateController` (defaults are the paper's).
-
-    Attributes:
-        method: "resolved_rate" (eqs. 3-6 and rate scaling) or "coordinated"
-            (the same plus the coordinated wrist movement of eq. 14).
-        dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
-        coordination_band: delta5 of eq. 14 (in radians; 0.01 deg by default).
-        rate_limits: M_i for joints 1-6 (in rad/s, positive). Not given (None),
-            the model's: :func:`wristdrake.simulation.add_wrist_controller` takes
-            them from the plant; a controller built alone uses the paper's 0.5.
-            The same holds for the position limits (the paper arm's by default).
-        position_lower: joint lower limits (in radians, finite, within
-            +-:data:`~wristdrake.resolved_rate.MAX_ABS_LIMIT` = 100 rad): the
-            controller never commands a joint past them and uses them to choose
-            the coordinated movement's target.
-        position_upper: joint upper limits (in radians, same bounds).
-        period: control period (in seconds, positive).
-        integrator: "ab2" or "euler": the scheme that integrates the rates
-            downstream, so the coordinated movement lands on its target without
-            overshoot ("euler" also fits any integrator that holds the rate).
-        arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
-        arm_max_damping: the filter's damping at a zero singular value (in m/rad).
-        limit_aware: instead of the hard stop at the joint-angle limits (a
-            joint stops on its limit, the others go on, status ``at_limit``),
-            slow the whole command uniformly as a joint approaches its limit, so
-            the hand keeps the commanded direction and stops before any joint
-            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
-            default (the paper's behaviour).
-        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
-            paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
-            plant. Limits, rates and angles are in that model's joint convention.
-        compiled: compute each update with the compiled kernel
-            (:mod:`wristdrake.fast`, the same numbers to 1e-12) when numba is
-            installed and ``WRISTDRAKE_NO_JIT`` is not set; False: always the
-            pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
-    """
-
-    method: str = "coordinated"
-    dead_band: float = 1e-5
-    coordination_band: float = 0.01 * DEG
-    rate_limits: tuple = None
-    position_lower: tuple = None
-    position_upper: tuple = None
-    period: float = 1.0 / 32.0
-    integrator: str = "euler"
-    arm_singular_threshold: float = 0.02
-    arm_max_damping: float = 0.02
-    limit_aware: bool = False
-    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
-    compiled: bool = True
-
-    def __post_init__(self):
-        _check_choice("method", self.method, METHODS)
-        _check_choice("integrator", self.integrator, INTEGRATORS)
-        _check_open_interval("dead_band", self.dead_band, 0.0, 1.0)
-        _check_positive("coordination_band", self.coordination_band)
-        if self.coordination_band >= math.pi / 2:
-            raise ValueError(
-                f"coordination_band must be below pi/2 rad, got {self.coordination_band!r}")
-        _check_positive("period", self.period)
-        _check_positive("arm_singular_threshold", self.arm_singular_threshold)
-        _check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True)
-        if not isinstance(self.arm, kinematics.ArmKinematics):
-            raise ValueError(f"arm must be an ArmKinematics, got {self.arm!r}")
-        if not isinstance(self.limit_aware, (bool, np.bool_)):
-            raise ValueError(f"limit_aware must be true or false, got {self.limit_aware!r}")
-        if not isinstance(self.compiled, (bool, np.bool_)):
-            raise ValueError(f"compiled must be true or false, got {self.compiled!r}")
-        # Limits not given are the model's: add_wrist_controller takes them from the
-        # plant (limits_from_model says which); here they are the paper arm's.
-        object.__setattr__(self, "limits_from_model", tuple(
-            getattr(self, name) is None
-            for name in ("rate_limits", "position_lower", "position_upper")))
-        for name, default in (("rate_limits", PAPER_RATE_LIMITS),
-                              ("position_lower", DEFAULT_LOWER),
-                              ("position_upper", DEFAULT_UPPER)):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, default)
-        rates = _check_six("rate_limits", self.rate_limits)
-        for i, m in enumerate(rates):
-            if not m > 0.0:
-                raise ValueError(f"rate_limits[{i}] must be positive, got {m!r}")
-        lower = _check_six("position_lower", self.position_lower)
-        upper = _check_six("position_upper", self.position_upper)
-        for name, values in (("position_lower", lower), ("position_upper", upper)):
-            for i, v in enumerate(values):
-                if not abs(v) <= rr.MAX_ABS_LIMIT:
-                    raise ValueError(
-                        f"{name}[{i}] must be finite and within +-{rr.MAX_ABS_LIMIT:g} rad, "
-                        f"got {v!r}")
-        for i in range(6):
-            if not lower[i] < upper[i]:
-                raise ValueError(
-                    f"position limits of joint {i + 1}: lower {lower[i]!r} must be "
-                    f"below upper {upper[i]!r}")
-        object.__setattr__(self, "rate_limits", rates)
-        object.__setattr__(self, "position_lower", lower)
-        object.__setattr__(self, "position_upper", upper)
-
-    def step_parameters(self):
-        """The :class:`~wristdrake.resolved_rate.StepParameters` for one update."""
-        return rr.StepParameters(
-            method=self.method, dead_band=self.dead_band,
-            coordination_band=self.coordination_band, rate_limits=self.rate_limits,
-            lower=self.position_lower, upper=self.position_upper, period=self.period,
-            integrator=self.integrator,
-            arm_singular_threshold=self.arm_singular_threshold,
-            arm_max_damping=self.arm_max_damping,
-            limit_aware=bool(self.limit_aware), arm=self.arm)
-
-
-def _is_number(x):
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
-def _check_choice(name, value, choices):
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
-
-
-def _check_positive(name, value, allow_zero=False):
-    """``value`` as a float; a ValueError naming ``name`` unless finite and > 0 (>= 0)."""
-    if not _is_number(value) or not math.isfinite(value) or value < 0 or (
-            value == 0 and not allow_zero):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"{name} must be a {kind} finite number, got {value!r}")
-    return float(value)
-
-
-def _check_open_interval(name, value, lo, hi):
-    if not _is_number(value) or not lo < value < hi:
-        raise ValueError(f"{name} must be in ({lo:g}, {hi:g}), got {value!r}")
-
-
-def _check_six(name, values):
-    try:
-        values = tuple(values)
-    except TypeError:
-        raise ValueError(f"{name} must be a list of 6 numbers, got {values!r}") from None
-    if len(values) != 6:
-        raise ValueError(f"{name} must have 6 entries, got {len(values)}")
-    for i, v in enumerate(values):
-        if not _is_number(v) or math.isnan(v):
-            raise ValueError(f"{name}[{i}] must be a number, got {v!r}")
-    return tuple(float(v) for v in values)
+# The parameter type lives with its checks (wristdrake.params); these are its public names here.
+from wristdrake.params import INTEGRATORS, METHODS, ControllerConfig  # noqa: F401
 
 
 class RateControllerSystem(LeafSystem):
@@ -283,9 +126,8 @@ class WristRateController(RateControllerSystem):
     def _set_params(self, config):
         from wristdrake import fast
         self._config = config
-        self._params = config.step_parameters()
         # The compiled kernel's packed parameters, or None for the Python reference.
-        self._packed = (fast.pack_parameters(self._params)
+        self._packed = (fast.pack_parameters(config)
                         if config.compiled and fast.AVAILABLE else None)
         self._fast_step = fast.step
 
@@ -300,15 +142,15 @@ class WristRateController(RateControllerSystem):
         return self._config
 
     def step_parameters(self, context):
-        """The :class:`~wristdrake.resolved_rate.StepParameters` of the next update."""
-        return self._params
+        """The :class:`ControllerConfig` the next update in ``context`` uses (:attr:`config`;
+        a subclass may choose another, as the teleop controller does by its method)."""
+        return self._config
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).
 
-        Only the numbers of :class:`~wristdrake.resolved_rate.StepParameters` are
-        replaced; the update event keeps its period, so ``config.period`` must be
-        the built one.
+        The parameters are replaced; the update event keeps its period, so
+        ``config.period`` must be the built one.
 
         Raises:
             ValueError: not a :class:`ControllerConfig`, or another period.

@@ -12,8 +12,8 @@ checks that both agree to 1e-12 on random steps of every shipped arm.
 
 - :data:`AVAILABLE`: True when numba imports and ``WRISTDRAKE_NO_JIT`` is not set
   to a non-empty value other than ``0``.
-- :func:`pack_parameters`: a :class:`~wristdrake.resolved_rate.StepParameters`
-  as the kernel's float vector.
+- :func:`pack_parameters`: a :class:`~wristdrake.params.ControllerConfig` as the
+  kernel's float vector.
 - :func:`step`: one step on packed parameters and a 13-vector memory (clean
   rates, pending, started), as the controller keeps it.
 - :func:`solve_step`: the same with :func:`~wristdrake.resolved_rate.solve_step`'s
@@ -61,7 +61,7 @@ def pack_parameters(p):
     """The kernel's parameter vector (float64, :data:`PARAMETER_SIZE`) of ``p``.
 
     Args:
-        p: :class:`wristdrake.resolved_rate.StepParameters` (model joint convention;
+        p: :class:`wristdrake.params.ControllerConfig` (model joint convention;
             the limits are packed as canonical angles, as the equations use them).
     """
     c = p.canonical
@@ -73,8 +73,8 @@ def pack_parameters(p):
     out[_DEAD_BAND] = p.dead_band
     out[_BAND] = p.coordination_band
     out[_RATES:_RATES + 6] = p.rate_limits
-    out[_LOWER:_LOWER + 6] = c.lower
-    out[_UPPER:_UPPER + 6] = c.upper
+    out[_LOWER:_LOWER + 6] = c.position_lower
+    out[_UPPER:_UPPER + 6] = c.position_upper
     out[_PERIOD] = p.period
     out[_AB2] = 1.0 if p.integrator == "ab2" else 0.0
     out[_THRESHOLD] = p.arm_singular_threshold
@@ -87,8 +87,8 @@ def pack_parameters(p):
     out[_OFFSETS:_OFFSETS + 6] = arm.offsets
     out[_R_FH:_R_FH + 9] = np.asarray(arm.R_FH, dtype=float).reshape(9)
     out[_P_FH:_P_FH + 3] = arm.p_FH
-    out[_LOWER_MODEL:_LOWER_MODEL + 6] = p.lower
-    out[_UPPER_MODEL:_UPPER_MODEL + 6] = p.upper
+    out[_LOWER_MODEL:_LOWER_MODEL + 6] = p.position_lower
+    out[_UPPER_MODEL:_UPPER_MODEL + 6] = p.position_upper
     return out
 
 

@@ -31,6 +31,7 @@ from wristdrake import analysis, borderlines, examples_index, outputs
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake import simulation
+from wristdrake.params import ControllerConfig
 
 DEG = math.pi / 180.0
 ETAS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
@@ -182,10 +183,9 @@ class Progress:
 def largest_unscaled_by_controller(axis, theta5, theta6, rate_limits, *, dead_band=1e-5):
     """Bisection on the controller's step function: the largest |command| about
     ``axis`` it passes with scale G = 1 (rad/s)."""
-    p = rr.StepParameters(
-        method="resolved_rate", dead_band=dead_band, coordination_band=0.01 * DEG,
-        rate_limits=tuple(rate_limits), lower=(-math.pi,) * 6, upper=(math.pi,) * 6,
-        period=1.0 / 32.0)
+    p = ControllerConfig(method="resolved_rate", dead_band=dead_band,
+                         rate_limits=tuple(rate_limits), position_lower=(-math.pi,) * 6,
+                         position_upper=(math.pi,) * 6)
     q = np.array([0.0, 0.0, 0.0, 0.0, theta5, theta6])
     k = 0 if axis == "wx" else 1
 

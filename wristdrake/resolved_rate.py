@@ -17,14 +17,14 @@ Worked example (paper, basic maneuver, first step): at the singular zero pose a
 command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 
 >>> import numpy as np
->>> p = StepParameters.paper()
+>>> from wristdrake.params import ControllerConfig
+>>> p = ControllerConfig(integrator="ab2")  # the paper's parameters and integrator
 >>> out = solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0]), p, StepMemory())
 >>> np.round(out.rates, 6).tolist()
 [0.0, 0.0, 0.0, -0.5, 0.0, 0.5]
 """
 
 import dataclasses
-import functools
 import math
 
 import numpy as np
@@ -263,65 +263,6 @@ def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper, margin=0.0
     return best[1], best[2]
 
 
-@dataclasses.dataclass(frozen=True)
-class StepParameters:
-    """Numbers one control step needs (validated by the controller's constructor).
-
-    Attributes:
-        method: "resolved_rate" or "coordinated".
-        dead_band: eta of eq. 6 (dimensionless, in (0, 1)).
-        coordination_band: delta5 of eq. 14 (rad).
-        rate_limits: M_i, six (rad/s).
-        lower, upper: joint position limits, six each (rad).
-        period: control period h (s).
-        integrator: "ab2" or "euler": the scheme that will integrate the rates,
-            so the coordinated move lands on its target without overshoot.
-            "euler" is exact for any integrator that holds the rate over the period.
-        arm_singular_threshold: elbow-singularity filter threshold (m/rad).
-        arm_max_damping: the filter's damping at a zero singular value (m/rad).
-        limit_aware: slow the whole resolved-rate command uniformly near a
-            joint-angle limit (see :func:`limit_scale`) so that no joint reaches
-            one; False is the paper's hard stop only (made by the controller:
-            a joint stops on its limit, the others go on).
-        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default:
-            the paper's). ``lower`` and ``upper`` are in the model's joint
-            convention; :attr:`canonical` holds them as canonical angles.
-    """
-
-    method: str
-    dead_band: float
-    coordination_band: float
-    rate_limits: tuple
-    lower: tuple
-    upper: tuple
-    period: float
-    integrator: str = "euler"
-    arm_singular_threshold: float = 0.02
-    arm_max_damping: float = 0.02
-    limit_aware: bool = False
-    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
-
-    @functools.cached_property
-    def canonical(self):
-        """These parameters with the limits as canonical angles (what the equations use)."""
-        if self.arm.canonical_is_model:
-            return self
-        lower, upper = self.arm.canonical_limits(self.lower, self.upper)
-        return dataclasses.replace(self, lower=tuple(lower), upper=tuple(upper),
-                                   arm=kinematics.ArmKinematics(lengths=self.arm.lengths))
-
-    @staticmethod
-    def paper(method="coordinated", integrator="ab2"):
-        """The paper's set-up: eta = 1e-5, delta5 = 0.01 deg, M = 0.5 rad/s, h = 1/32 s."""
-        deg = math.pi / 180.0
-        return StepParameters(
-            method=method, dead_band=1e-5, coordination_band=0.01 * deg,
-            rate_limits=(0.5,) * 6,
-            lower=tuple(x * deg for x in (-160, -135, -150, -270, -95, -270)),
-            upper=tuple(x * deg for x in (160, 135, 150, 270, 95, 270)),
-            period=1.0 / 32.0, integrator=integrator)
-
-
 @dataclasses.dataclass
 class StepMemory:
     """What a step remembers of earlier steps (the controller's discrete state).
@@ -376,7 +317,7 @@ def solve_step(q, twist, p, memory):
     Args:
         q: joint positions (rad, six).
         twist: commanded hand twist [wx, wy, wz, vx, vy, vz] in hand axes.
-        p: :class:`StepParameters`.
+        p: :class:`~wristdrake.params.ControllerConfig`.
         memory: :class:`StepMemory` from the previous step.
 
     Returns:
@@ -457,11 +398,11 @@ def canonical_rooms(q, p):
 
     Args:
         q: joint positions (rad, model convention).
-        p: :class:`StepParameters` (limits in the model convention).
+        p: :class:`~wristdrake.params.ControllerConfig` (limits in the model convention).
     """
     q = np.asarray(q, dtype=float)
-    up = np.asarray(p.upper, dtype=float) - q
-    down = q - np.asarray(p.lower, dtype=float)
+    up = np.asarray(p.position_upper, dtype=float) - q
+    down = q - np.asarray(p.position_lower, dtype=float)
     flip = np.asarray(p.arm.signs) < 0.0
     return np.where(flip, down, up), np.where(flip, up, down)
 
@@ -482,8 +423,8 @@ def _solve_step(q, twist, p, memory, rooms=None):
         return _held(FAULT_POSITIONS_OUT_OF_RANGE, memory, 0)
     if not twist.any():
         return _held(FAULT_NONE, memory, STATUS_HOLD)
-    lower = np.asarray(p.lower, dtype=float)
-    upper = np.asarray(p.upper, dtype=float)
+    lower = np.asarray(p.position_lower, dtype=float)
+    upper = np.asarray(p.position_upper, dtype=float)
     if rooms is None:
         rooms = (upper - q, q - lower)
     room_up, room_down = rooms
@@ -517,8 +458,8 @@ def _solve_step(q, twist, p, memory, rooms=None):
     if (p.method == "coordinated" and abs(theta5) < p.coordination_band
             and tilt > TILT_TOLERANCE):
         margin = ALIGN_TOLERANCE if p.limit_aware else 0.0
-        found = coordination_target(theta4, theta5, theta6, w456[:2], p.lower, p.upper,
-                                    margin=margin)
+        found = coordination_target(theta4, theta5, theta6, w456[:2], p.position_lower,
+                                    p.position_upper, margin=margin)
         if found is None:
             return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
         target, _ = found
@@ -564,7 +505,7 @@ def predicted_displacement(rate, history, p, started):
     Args:
         rate: the rate sent (rad/s).
         history: the rate the integrator remembers from the previous step (rad/s).
-        p: :class:`StepParameters`.
+        p: :class:`~wristdrake.params.ControllerConfig`.
         started: whether the integrator has made a step already.
     """
     if rate == 0.0:
@@ -637,7 +578,7 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
         u: the scaled rates of step 5 (rad/s).
         tail: the AB2 cancellation term added to them (rad/s).
         memory: :class:`StepMemory` of the previous step.
-        p: :class:`StepParameters`.
+        p: :class:`~wristdrake.params.ControllerConfig`.
         rooms: (room up, room down) of :func:`canonical_rooms` (default: the
             limits of ``p`` less ``q``).
 
@@ -646,7 +587,8 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
     """
     h = p.period
     if rooms is None:
-        rooms = (np.asarray(p.upper, dtype=float) - q, q - np.asarray(p.lower, dtype=float))
+        rooms = (np.asarray(p.position_upper, dtype=float) - q,
+                 q - np.asarray(p.position_lower, dtype=float))
     room_up = LIMIT_STEP_FRACTION * np.maximum(rooms[0], 0.0)
     room_down = LIMIT_STEP_FRACTION * np.maximum(rooms[1], 0.0)
     G = 1.0

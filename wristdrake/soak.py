@@ -137,17 +137,18 @@ class Trace:
     fault: np.ndarray
 
 
-def run_loop(q0, segments, params, n):
+def run_loop(q0, segments, config, n):
     """Run ``n + 1`` control steps with solve_step and integrate_step (no Drake).
 
     The same numbers as the diagram of :func:`wristdrake.simulation.make_simulation`:
     at t_k the controller computes v_k from q_k and the twist at t_k, then the
-    integrator makes q_{k+1}.
+    integrator makes q_{k+1}. ``config``: the
+    :class:`~wristdrake.params.ControllerConfig` of the step and the integrator.
     """
     from wristdrake.integrator import integrate_step
 
-    h = params.period
-    lower, upper = np.asarray(params.lower), np.asarray(params.upper)
+    h = config.period
+    lower, upper = np.asarray(config.position_lower), np.asarray(config.position_upper)
     q = np.array(q0, dtype=float)
     memory = rr.StepMemory()
     history, started = np.zeros(6), False
@@ -158,17 +159,17 @@ def run_loop(q0, segments, params, n):
         t = k * h
         i = np.searchsorted(starts, t, side="right") - 1
         twist = np.zeros(6) if i < 0 else twists[i]
-        out = rr.solve_step(q, twist, params, memory)
+        out = rr.solve_step(q, twist, config, memory)
         memory = out.memory
         for key, value in (("t", t), ("q", q), ("v", out.rates), ("twist", twist),
                            ("mode", out.mode), ("scale", out.scale),
                            ("status", out.status), ("fault", out.fault)):
             rows[key].append(value)
         q, history = integrate_step(q, out.rates, history, started, h,
-                                    params.integrator, lower, upper)
+                                    config.integrator, lower, upper)
         started = True
     a = {k: np.array(v, dtype=float) for k, v in rows.items()}
-    tip = np.array([params.arm.tip_position(x) for x in a["q"]])
+    tip = np.array([config.arm.tip_position(x) for x in a["q"]])
     return Trace(t=a["t"], q=a["q"], v=a["v"], twist=a["twist"], tip=tip, mode=a["mode"],
                  scale=a["scale"], status=a["status"], fault=a["fault"])
 
@@ -373,12 +374,13 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
 
     from wristdrake import scenario as scen
     from wristdrake import station
+    from wristdrake.params import PAPER_RATE_LIMITS
 
     rng = np.random.default_rng(seed)
     duration = hours * 3600.0
     if base is None:
         s = scen.Scenario()
-        s.controller.rate_limits = [0.5] * 6
+        s.controller.rate_limits = list(PAPER_RATE_LIMITS)
     else:
         s = copy.deepcopy(base)
         s.plant = scen.PlantScenario()  # the invariants are the kinematic arm's: exact
@@ -404,7 +406,7 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
         config = sim.controller.config
     else:
         lower, upper, config = setup.lower, setup.upper, setup.config
-        trace = run_loop(q0, segments, config.step_parameters(), n)
+        trace = run_loop(q0, segments, config, n)
     wall = time.perf_counter() - start
     report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
                               upper=upper, period=config.period,

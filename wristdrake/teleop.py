@@ -46,6 +46,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wristdrake import controller as ctl
+from wristdrake import params
 from wristdrake import scenario as scen
 from wristdrake import simulation, station
 
@@ -154,7 +155,7 @@ class OperatorInput(LeafSystem):
         for name, value in (("period", period), ("max_angular", max_angular),
                             ("max_linear", max_linear), ("angular_step", angular_step),
                             ("linear_step", linear_step)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (params.is_finite_number(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if angular_step > max_angular:
             raise ValueError(f"angular_step {angular_step!r} must not exceed "
@@ -256,26 +257,24 @@ class MethodSwitchController(ctl.WristRateController):
 
     def __init__(self, config):
         super().__init__(config)
-        self._params = [dataclasses.replace(config, method=m).step_parameters()
-                        for m in ctl.METHODS]
+        self._params = [dataclasses.replace(config, method=m) for m in params.METHODS]
         self._method_param = self.DeclareNumericParameter(
-            BasicVector([float(ctl.METHODS.index(config.method))]))
+            BasicVector([float(params.METHODS.index(config.method))]))
 
     def get_method(self, context):
         """The method in force in this system's ``context``."""
-        return ctl.METHODS[int(round(context.get_numeric_parameter(
+        return params.METHODS[int(round(context.get_numeric_parameter(
             self._method_param).GetAtIndex(0)))]
 
     def set_method(self, context, method):
         """Switch to ``method`` ("resolved_rate" or "coordinated") from the next update."""
-        if method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        params.check_choice("method", method, params.METHODS)
         context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
-            0, float(ctl.METHODS.index(method)))
+            0, float(params.METHODS.index(method)))
 
     def step_parameters(self, context):
         """The parameters of the method in force."""
-        return self._params[ctl.METHODS.index(self.get_method(context))]
+        return self._params[params.METHODS.index(self.get_method(context))]
 
 
 def default_scenario():
@@ -333,11 +332,10 @@ class TeleopSession:
 
         if scenario is None:
             scenario = default_scenario()
-        if not (isinstance(realtime, (int, float)) and math.isfinite(realtime)
-                and realtime >= 0):
+        if not (params.is_finite_number(realtime) and realtime >= 0):
             raise ValueError(f"realtime must be a non-negative rate, got {realtime!r}")
-        if method is not None and method not in ctl.METHODS:
-            raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+        if method is not None:
+            params.check_choice("method", method, params.METHODS)
         scenario = dataclasses.replace(
             scenario, command=[scen.CommandSegment(0.0, [0.0] * 6)],
             controller=dataclasses.replace(scenario.controller))
@@ -500,7 +498,7 @@ class TeleopSession:
         self._last_display = snap.t
         method = self.controller.get_method(self._controller_context)
         self._meshcat.SetSliderValue(MODE_DISPLAY, float(snap.mode))
-        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(ctl.METHODS.index(method)))
+        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(params.METHODS.index(method)))
         self._meshcat.SetSliderValue(SCALE_DISPLAY, snap.scale)
         self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
 
@@ -537,7 +535,7 @@ def add_arguments(parser):
                         help="scenario YAML or shipped name (any arm): its model, initial "
                              "pose, limits and controller "
                              "(its command is ignored); default: elbow bent, wrist singular")
-    parser.add_argument("--method", choices=ctl.METHODS, default=None,
+    parser.add_argument("--method", choices=params.METHODS, default=None,
                         help="method at the start (default: the scenario's, coordinated)")
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many seconds of simulated time "

@@ -1,0 +1,251 @@
+"""The method's parameters: one type, :class:`ControllerConfig`, and its checks.
+
+Every entry point builds a :class:`ControllerConfig`, so every parameter is checked
+here and its default is written here: the controller
+(:class:`wristdrake.controller.WristRateController`, which re-exports the type), the
+step functions (:func:`wristdrake.resolved_rate.solve_step`,
+:func:`wristdrake.fast.pack_parameters`), the scenario loader (the file's
+``controller:`` block is a view in the file's units,
+:class:`wristdrake.scenario.ControllerScenario`, whose defaults are these), the
+station, compare, sweep and soak. The baselines check their rate limits and period
+with the same functions (:func:`check_positive`, :func:`check_six`), and every
+"is this a number" question of the package is :func:`is_number`.
+
+A bad value raises :class:`ParameterError` (a ``ValueError``) whose one-line message
+starts with the field's name.
+
+>>> ControllerConfig(dead_band=0.5).dead_band
+0.5
+>>> ControllerConfig(dead_band=1.5)
+Traceback (most recent call last):
+...
+wristdrake.params.ParameterError: dead_band must be in (0, 1), got 1.5
+"""
+
+import copy
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from wristdrake import kinematics
+from wristdrake.resolved_rate import MAX_ABS_LIMIT
+
+METHODS = ("resolved_rate", "coordinated")
+# The schemes of wristdrake.integrator.JointRateIntegrator (its SCHEMES).
+INTEGRATORS = ("ab2", "euler")
+
+DEG = math.pi / 180.0
+# The paper arm's joint limits (rad; models/arm.sdf) and the paper's rate limits M_i
+# (rad/s): a controller built alone, without a model, uses them.
+DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
+DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
+PAPER_RATE_LIMITS = (0.5,) * 6
+
+
+class ParameterError(ValueError):
+    """A controller parameter that is malformed or out of range.
+
+    Attributes:
+        field: the :class:`ControllerConfig` field at fault (``"rate_limits"`` also
+            for one entry of it); the message starts with it.
+    """
+
+    def __init__(self, field, message):
+        super().__init__(message)
+        self.field = field
+
+
+def is_number(x):
+    """True for a real number: a Python or numpy int or float, not a bool, not text."""
+    return (isinstance(x, (int, float, np.integer, np.floating))
+            and not isinstance(x, (bool, np.bool_)))
+
+
+def is_finite_number(x):
+    """True for a finite :func:`is_number` (an int that ``float()`` overflows is not)."""
+    if not is_number(x):
+        return False
+    if isinstance(x, int):
+        return x.bit_length() <= 1024
+    return math.isfinite(x)
+
+
+def _field(name):
+    return name.split("[")[0]
+
+
+def check_choice(name, value, choices):
+    """``value`` if it is one of ``choices``, else a :class:`ParameterError`."""
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(_field(name),
+                             f"{name} must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def check_positive(name, value, allow_zero=False):
+    """``value`` as a float; a :class:`ParameterError` unless finite and > 0 (>= 0)."""
+    if not is_finite_number(value) or value < 0 or (value == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ParameterError(_field(name),
+                             f"{name} must be a {kind} finite number, got {value!r}")
+    return float(value)
+
+
+def check_open_interval(name, value, lo, hi):
+    """``value`` as a float; a :class:`ParameterError` unless in (lo, hi)."""
+    if not is_number(value) or not lo < value < hi:
+        raise ParameterError(_field(name), f"{name} must be in ({lo:g}, {hi:g}), got {value!r}")
+    return float(value)
+
+
+def check_bool(name, value):
+    """``value`` as a bool; a :class:`ParameterError` unless a bool (or numpy's)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(_field(name), f"{name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def check_six(name, values):
+    """Six numbers (not NaN) as a tuple of floats, else a :class:`ParameterError`."""
+    try:
+        values = tuple(values)
+    except TypeError:
+        raise ParameterError(name, f"{name} must be a list of 6 numbers, got {values!r}") from None
+    if len(values) != 6:
+        raise ParameterError(name, f"{name} must have 6 entries, got {len(values)}")
+    for i, v in enumerate(values):
+        if not is_number(v) or math.isnan(v):
+            raise ParameterError(name, f"{name}[{i}] must be a number, got {v!r}")
+    return tuple(float(v) for v in values)
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Parameters of the method (SI units; the defaults are the paper's where it gives them).
+
+    Checked on construction (:class:`ParameterError` naming the field); scalars
+    are stored as floats, flags as bools, the six-vectors as tuples of floats.
+
+    Attributes:
+        method: "resolved_rate" (eqs. 3-6 and rate scaling) or "coordinated"
+            (the same plus the coordinated wrist movement of eq. 14).
+        dead_band: eta of eq. 6 (dimensionless, in (0, 1); the paper's 1e-5).
+        coordination_band: delta5 of eq. 14 (in radians, below pi/2; the paper's
+            0.01 deg).
+        rate_limits: M_i for joints 1-6 (in rad/s, positive). Not given (None),
+            the model's: :func:`wristdrake.simulation.add_wrist_controller` takes
+            them from the plant; a controller built alone uses the paper's 0.5.
+            The same holds for the position limits (the paper arm's by default).
+        position_lower: joint lower limits (in radians, finite, within
+            +-:data:`~wristdrake.resolved_rate.MAX_ABS_LIMIT` = 100 rad): the
+            controller never commands a joint past them and uses them to choose
+            the coordinated movement's target.
+        position_upper: joint upper limits (in radians, same bounds).
+        period: control period (in seconds, positive; the paper's 1/32 s).
+        integrator: "ab2" or "euler": the scheme that integrates the rates
+            downstream, so the coordinated movement lands on its target without
+            overshoot ("euler" also fits any integrator that holds the rate).
+        arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
+        arm_max_damping: the filter's damping at a zero singular value (in m/rad).
+        limit_aware: instead of the hard stop at the joint-angle limits (a
+            joint stops on its limit, the others go on, status ``at_limit``),
+            slow the whole command uniformly as a joint approaches its limit, so
+            the hand keeps the commanded direction and stops before any joint
+            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
+            default (the paper's behaviour).
+        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
+            paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
+            plant. Limits, rates and angles are in that model's joint convention.
+        compiled: compute each update with the compiled kernel
+            (:mod:`wristdrake.fast`, the same numbers to 1e-12) when numba is
+            installed and ``WRISTDRAKE_NO_JIT`` is not set; False: always the
+            pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
+    """
+
+    method: str = "coordinated"
+    dead_band: float = 1e-5
+    coordination_band: float = 0.01 * DEG
+    rate_limits: tuple = None
+    position_lower: tuple = None
+    position_upper: tuple = None
+    period: float = 1.0 / 32.0
+    integrator: str = "euler"
+    arm_singular_threshold: float = 0.02
+    arm_max_damping: float = 0.02
+    limit_aware: bool = False
+    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
+    compiled: bool = True
+
+    def __post_init__(self):
+        def store(name, value):
+            object.__setattr__(self, name, value)
+
+        check_choice("method", self.method, METHODS)
+        check_choice("integrator", self.integrator, INTEGRATORS)
+        store("dead_band", check_open_interval("dead_band", self.dead_band, 0.0, 1.0))
+        band = check_positive("coordination_band", self.coordination_band)
+        if band >= math.pi / 2:
+            raise ParameterError("coordination_band",
+                                 f"coordination_band must be below pi/2 rad, got {band!r}")
+        store("coordination_band", band)
+        store("period", check_positive("period", self.period))
+        store("arm_singular_threshold",
+              check_positive("arm_singular_threshold", self.arm_singular_threshold))
+        store("arm_max_damping",
+              check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True))
+        if not isinstance(self.arm, kinematics.ArmKinematics):
+            raise ParameterError("arm", f"arm must be an ArmKinematics, got {self.arm!r}")
+        store("limit_aware", check_bool("limit_aware", self.limit_aware))
+        store("compiled", check_bool("compiled", self.compiled))
+        # Limits not given are the model's: add_wrist_controller takes them from the
+        # plant (limits_from_model says which); here they are the paper arm's.
+        store("limits_from_model", tuple(
+            getattr(self, name) is None
+            for name in ("rate_limits", "position_lower", "position_upper")))
+        for name, default in (("rate_limits", PAPER_RATE_LIMITS),
+                              ("position_lower", DEFAULT_LOWER),
+                              ("position_upper", DEFAULT_UPPER)):
+            if getattr(self, name) is None:
+                store(name, default)
+        rates = check_six("rate_limits", self.rate_limits)
+        for i, m in enumerate(rates):
+            if not m > 0.0:
+                raise ParameterError("rate_limits",
+                                     f"rate_limits[{i}] must be positive, got {m!r}")
+        lower = check_six("position_lower", self.position_lower)
+        upper = check_six("position_upper", self.position_upper)
+        for name, values in (("position_lower", lower), ("position_upper", upper)):
+            for i, v in enumerate(values):
+                if not abs(v) <= MAX_ABS_LIMIT:
+                    raise ParameterError(
+                        name, f"{name}[{i}] must be finite and within +-{MAX_ABS_LIMIT:g} "
+                              f"rad, got {v!r}")
+        for i in range(6):
+            if not lower[i] < upper[i]:
+                raise ParameterError(
+                    "position_lower", f"position limits of joint {i + 1}: lower {lower[i]!r} "
+                                      f"must be below upper {upper[i]!r}")
+        store("rate_limits", rates)
+        store("position_lower", lower)
+        store("position_upper", upper)
+
+    @functools.cached_property
+    def canonical(self):
+        """These parameters with the limits as canonical angles (what the equations use).
+
+        For an arm whose canonical angles are its joints (the paper's), ``self``;
+        otherwise a copy with the limits mapped by
+        :meth:`~wristdrake.kinematics.ArmKinematics.canonical_limits` and the arm
+        reduced to its canonical lengths (not checked again: the image of checked
+        limits, which may lie up to the joint offsets beyond +-100 rad).
+        """
+        if self.arm.canonical_is_model:
+            return self
+        lower, upper = self.arm.canonical_limits(self.position_lower, self.position_upper)
+        view = copy.copy(self)  # the fields as they are, without __post_init__
+        for name, value in (("position_lower", tuple(lower)), ("position_upper", tuple(upper)),
+                            ("arm", kinematics.ArmKinematics(lengths=self.arm.lengths))):
+            object.__setattr__(view, name, value)
+        return view
