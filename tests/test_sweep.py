@@ -91,6 +91,9 @@ def cluster():
     ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
     ("model: {values: [1.5]}", "", "model"),
     ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
+    # An integer beyond a float's range is refused (not an OverflowError).
+    ("controller.dead_band: {values: [1" + "0" * 400 + "]}", "",
+     "values[0] must be a finite number"),
     ("command.0.twist: {values: [1]}", "", "not a single value"),
 ])
 def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, extra, needle):

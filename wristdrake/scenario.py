@@ -16,8 +16,7 @@ import yaml
 
 from pydrake.common.yaml import yaml_load_typed
 
-from wristdrake import controller as ctl
-from wristdrake.integrator import SCHEMES
+from wristdrake import params
 
 DEG = math.pi / 180.0
 # The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
@@ -97,18 +96,28 @@ class CommandSegment:
         default_factory=lambda: [0.0] * 6)  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
 
 
+_CONFIG = params.ControllerConfig()  # the defaults of the controller block
+
+
 @dataclasses.dataclass
 class ControllerScenario:
-    """The controller block of a scenario (see :class:`wristdrake.controller.ControllerConfig`)."""
+    """The controller block of a scenario: :class:`wristdrake.params.ControllerConfig`
+    as the file spells it.
 
-    method: str = "coordinated"  # resolved_rate | coordinated
-    dead_band: float = 1e-5  # eta of eq. 6, in (0, 1)
-    coordination_band_deg: float = 0.01  # delta5 of eq. 14 (deg)
+    The same parameters under the file's keys and in its units
+    (``coordination_band_deg`` in degrees), with the config's defaults; the
+    position limits and the integrator come from the model and the scenario
+    (:func:`controller_config` builds the config, and so checks the values).
+    """
+
+    method: str = _CONFIG.method  # resolved_rate | coordinated
+    dead_band: float = _CONFIG.dead_band  # eta of eq. 6, in (0, 1)
+    coordination_band_deg: float = _CONFIG.coordination_band / DEG  # delta5 of eq. 14 (deg)
     rate_limits: typing.Optional[list[float]] = None  # rad/s, six; None: the model's
-    period: float = 1.0 / 32.0  # s
-    arm_singular_threshold: float = 0.02  # m/rad, elbow-singularity filter
-    arm_max_damping: float = 0.02  # m/rad
-    limit_aware: bool = False  # slow the whole command near a joint-angle limit
+    period: float = _CONFIG.period  # s
+    arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
+    arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
+    limit_aware: bool = _CONFIG.limit_aware  # slow the whole command near a joint-angle limit
 
 
 @dataclasses.dataclass
@@ -301,8 +310,7 @@ def _check_shapes(raw):
         elif key == "feedback" and value not in FEEDBACKS:
             raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; "
                                 f"got {value!r}")
-        elif key == "time_step" and not (_is_number(value) and math.isfinite(value)
-                                         and value > 0):
+        elif key == "time_step" and not (params.is_finite_number(value) and value > 0):
             raise ScenarioError(f"plant.time_step must be a positive number (s), got "
                                 f"{value!r}")
     if "initial_positions_deg" in raw:
@@ -348,10 +356,6 @@ def _block(raw, name, schema):
     return list(block.items())
 
 
-def _is_number(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
 def _too_large(x):
     """An int beyond the range of a float (``float(x)`` would overflow)."""
     return isinstance(x, int) and x.bit_length() > 1024
@@ -366,7 +370,7 @@ def _show(x):
 
 def _check_scalar(name, x):
     """A number (not a bool, not text); nan and inf are left to the range checks."""
-    if not _is_number(x):
+    if not params.is_number(x):
         raise ScenarioError(f"{name} must be a number, got {x!r}")
     if _too_large(x):
         raise ScenarioError(f"{name} must be a finite number, got {_show(x)}")
@@ -378,7 +382,7 @@ def _check_number_list(name, value, n):
     if len(value) != n:
         raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
     for i, x in enumerate(value):
-        if not _is_number(x) or _too_large(x) or not math.isfinite(x):
+        if not params.is_finite_number(x):
             raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
 
 
@@ -386,18 +390,16 @@ def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
+    # The controller's values (and the integrator's name) are checked by its config.
+    controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
     period = s.controller.period
-    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
-            s.duration < period * (1 - 1e-9)):
+    if s.duration < period * (1 - 1e-9):
         raise ScenarioError(f"duration {s.duration!r} s is shorter than one control period "
                             f"(controller.period = {period!r} s)")
-    if isinstance(period, (int, float)) and math.isfinite(period) and period > 0 and (
-            s.duration / period > MAX_STEPS):
+    if s.duration / period > MAX_STEPS:
         raise ScenarioError(f"duration {s.duration!r} s is {s.duration / period:.3g} control "
                             f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
                             f"(the log is kept in memory)")
-    if s.integrator not in SCHEMES:
-        raise ScenarioError(f"integrator must be one of {', '.join(SCHEMES)}; got {s.integrator!r}")
     if not s.command:
         raise ScenarioError("command must have at least one segment")
     starts = [seg.start for seg in s.command]
@@ -419,14 +421,6 @@ def check_scenario(s):
     if s.plant.feedback not in FEEDBACKS:
         raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got "
                             f"{s.plant.feedback!r}")
-    band = s.controller.coordination_band_deg
-    if not (math.isfinite(band) and band > 0):
-        raise ScenarioError(
-            f"controller.coordination_band_deg must be positive (deg), got {band!r}")
-    try:
-        controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
-    except ValueError as e:
-        raise ScenarioError(f"controller: {e}") from None
     if s.plant.type == "dynamic" and not (
             math.isfinite(s.plant.time_step)
             and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)):
@@ -442,20 +436,31 @@ def check_scenario(s):
 
 
 def controller_config(s, *, lower, upper, rate_limits, arm=None):
-    """The :class:`~wristdrake.controller.ControllerConfig` of scenario ``s``.
+    """The :class:`~wristdrake.params.ControllerConfig` of scenario ``s``.
 
     ``lower``, ``upper`` (rad) and ``rate_limits`` (rad/s) are the model's; the
     scenario's overrides win.
+
+    Raises:
+        ScenarioError: a value the config refuses, named as the file names it.
     """
     c = s.controller
-    return ctl.ControllerConfig(
-        method=c.method, dead_band=c.dead_band,
-        coordination_band=c.coordination_band_deg * DEG,
-        rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
-        position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
-        integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
-        arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware,
-        **({"arm": arm} if arm is not None else {}))
+    try:
+        return params.ControllerConfig(
+            method=c.method, dead_band=c.dead_band,
+            coordination_band=c.coordination_band_deg * DEG,
+            rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
+            position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
+            integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
+            arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware,
+            **({"arm": arm} if arm is not None else {}))
+    except params.ParameterError as e:
+        if e.field == "integrator":  # the scenario's own field
+            raise ScenarioError(str(e)) from None
+        if e.field == "coordination_band":  # in the file: degrees
+            raise ScenarioError(f"controller.coordination_band_deg must be positive and below "
+                                f"90 (deg), got {c.coordination_band_deg!r}") from None
+        raise ScenarioError(f"controller: {e}") from None
 
 
 def apply_limit_overrides(s, lower, upper):

@@ -128,11 +128,8 @@ def _resolve_limits(plant, handles, kin, scenario, *, check_initial=True):
             raise scen.ScenarioError(
                 f"model: joint {i + 1} ({j.name()}) has no velocity limit "
                 f"({float(model_rates[i])!r} rad/s); give controller.rate_limits")
-    try:
-        config = scen.controller_config(scenario, lower=lower, upper=upper,
-                                        rate_limits=model_rates, arm=kin)
-    except ValueError as e:
-        raise scen.ScenarioError(f"controller: {e}") from None
+    config = scen.controller_config(scenario, lower=lower, upper=upper,
+                                    rate_limits=model_rates, arm=kin)
     q0 = np.array(scenario.initial_positions)
     for i, j in enumerate(handles.joints):
         if check_initial and not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:

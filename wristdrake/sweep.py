@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from wristdrake import params
 from wristdrake import scenario as scen
 
 SPEC_KEYS = ("name", "base", "controllers", "samples", "seed", "axes")
@@ -250,10 +251,6 @@ def _check_controllers(value):
     return tuple(value)
 
 
-def _is_number(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
 def _check_axis(path, value, base, *, random):
     """The :class:`Axis` of ``axes[path]``, its path checked against the Scenario schema."""
     where = f"axes.{path}"
@@ -268,8 +265,8 @@ def _check_axis(path, value, base, *, random):
         if not arg:
             raise SpecError(f"{where}.values is empty: give at least one value")
         for i, x in enumerate(arg):
-            ok = (_is_number(x) if leaf is float else isinstance(x, bool) if leaf is bool
-                  else isinstance(x, str))
+            ok = (params.is_finite_number(x) if leaf is float
+                  else isinstance(x, bool) if leaf is bool else isinstance(x, str))
             if not ok:
                 want = {float: "a finite number", bool: "true or false"}.get(leaf, "a string")
                 raise SpecError(f"{where}.values[{i}] must be {want}, got {x!r}")
@@ -283,7 +280,7 @@ def _check_axis(path, value, base, *, random):
             raise SpecError(f"{where}.{kind} must be {shape}, got {arg!r}")
         lo, hi = arg[0], arg[1]
         for i, x in enumerate((lo, hi)):
-            if not _is_number(x):
+            if not params.is_finite_number(x):
                 raise SpecError(f"{where}.{kind}[{i}] must be a finite number, got {x!r}")
         if kind == "uniform":
             if not lo < hi:
