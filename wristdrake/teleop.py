@@ -48,6 +48,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
 from wristdrake import controller as ctl
+from wristdrake import params
 from wristdrake import scenario as scen
 from wristdrake import simulation, station
 
@@ -94,8 +95,7 @@ CAMERA_TARGET = (0.68, 0.15, 0.97)
 
 
 def _check_method(method):
-    if method not in ctl.METHODS:
-        raise ValueError(f"method must be one of {', '.join(ctl.METHODS)}; got {method!r}")
+    params.check_choice("method", method, params.METHODS)
 
 
 def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MAX_LINEAR,
@@ -163,7 +163,7 @@ class OperatorInput(LeafSystem):
         for name, value in (("period", period), ("max_angular", max_angular),
                             ("max_linear", max_linear), ("angular_step", angular_step),
                             ("linear_step", linear_step)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (params.is_finite_number(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if angular_step > max_angular:
             raise ValueError(f"angular_step {angular_step!r} must not exceed "
@@ -265,25 +265,24 @@ class MethodSwitchController(ctl.WristRateController):
 
     def __init__(self, config):
         super().__init__(config)
-        self._params = [dataclasses.replace(config, method=m).step_parameters()
-                        for m in ctl.METHODS]
+        self._params = [dataclasses.replace(config, method=m) for m in params.METHODS]
         self._method_param = self.DeclareNumericParameter(
-            BasicVector([float(ctl.METHODS.index(config.method))]))
+            BasicVector([float(params.METHODS.index(config.method))]))
 
     def get_method(self, context):
         """The method in force in this system's ``context``."""
-        return ctl.METHODS[int(round(context.get_numeric_parameter(
+        return params.METHODS[int(round(context.get_numeric_parameter(
             self._method_param).GetAtIndex(0)))]
 
     def set_method(self, context, method):
         """Switch to ``method`` ("resolved_rate" or "coordinated") from the next update."""
         _check_method(method)
         context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
-            0, float(ctl.METHODS.index(method)))
+            0, float(params.METHODS.index(method)))
 
     def step_parameters(self, context):
         """The parameters of the method in force."""
-        return self._params[ctl.METHODS.index(self.get_method(context))]
+        return self._params[params.METHODS.index(self.get_method(context))]
 
 
 class TeleopButtons(LeafSystem):
@@ -323,18 +322,18 @@ class TeleopButtons(LeafSystem):
     def __init__(self, meshcat, *, method="coordinated", period=1.0 / 32.0):
         super().__init__()
         _check_method(method)
-        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        if not (params.is_finite_number(period) and period > 0):
             raise ValueError(f"period must be a positive number, got {period!r}")
         self._meshcat = meshcat
-        self._method_names = [METHOD_BUTTONS[m][0] for m in ctl.METHODS]
+        self._method_names = [METHOD_BUTTONS[m][0] for m in params.METHODS]
         for name, key in SESSION_BUTTONS:
             meshcat.AddButton(name, key)  # (re)added: its click count starts at 0
         self._method_state = self.DeclareDiscreteState(
-            BasicVector([float(ctl.METHODS.index(method))]))
+            BasicVector([float(params.METHODS.index(method))]))
         self._resets_state = self.DeclareDiscreteState(1)
         self._stops_state = self.DeclareDiscreteState(1)
         # The method buttons' click counts at the last poll (a change is a click).
-        self._method_clicks_state = self.DeclareDiscreteState(len(ctl.METHODS))
+        self._method_clicks_state = self.DeclareDiscreteState(len(params.METHODS))
         self.DeclareStateOutputPort("method", self._method_state)
         self.DeclareStateOutputPort("resets", self._resets_state)
         self.DeclareStateOutputPort("stops", self._stops_state)
@@ -349,12 +348,12 @@ class TeleopButtons(LeafSystem):
 
     def get_method(self, context):
         """The method requested in this system's ``context``."""
-        return ctl.METHODS[int(context.get_discrete_state(self._method_state).GetAtIndex(0))]
+        return params.METHODS[int(context.get_discrete_state(self._method_state).GetAtIndex(0))]
 
     def set_method(self, context, method):
         """Make ``method`` the one requested (as its button does)."""
         _check_method(method)
-        context.SetDiscreteState(self._method_state, [float(ctl.METHODS.index(method))])
+        context.SetDiscreteState(self._method_state, [float(params.METHODS.index(method))])
 
     def resets(self, context):
         """The Reset clicks counted in ``context``."""
@@ -600,7 +599,7 @@ class TeleopDisplays:
             return
         self._last = snap.t
         self._meshcat.SetSliderValue(MODE_DISPLAY, float(snap.mode))
-        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(ctl.METHODS.index(method)))
+        self._meshcat.SetSliderValue(METHOD_DISPLAY, float(params.METHODS.index(method)))
         self._meshcat.SetSliderValue(SCALE_DISPLAY, snap.scale)
         self._meshcat.SetSliderValue(THETA5_DISPLAY, snap.q[4] / DEG)
 
@@ -632,8 +631,7 @@ class TeleopSession:
     def __init__(self, meshcat, scenario=None, *, realtime=1.0, method=None):
         from wristdrake import visualization
 
-        if not (isinstance(realtime, (int, float)) and math.isfinite(realtime)
-                and realtime >= 0):
+        if not (params.is_finite_number(realtime) and realtime >= 0):
             raise ValueError(f"realtime must be a non-negative rate, got {realtime!r}")
         meshcat.Delete(visualization.ROOT)
         self.teleop = make_teleop(scenario, meshcat, method=method)
@@ -800,7 +798,7 @@ def add_arguments(parser):
                         help="scenario YAML or shipped name (any arm): its model, initial "
                              "pose, limits and controller "
                              "(its command is ignored); default: elbow bent, wrist singular")
-    parser.add_argument("--method", choices=ctl.METHODS, default=None,
+    parser.add_argument("--method", choices=params.METHODS, default=None,
                         help="method at the start (default: the scenario's, coordinated)")
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many seconds of simulated time "
