@@ -106,13 +106,17 @@ def screenshot_colours(png):
 
 
 class SessionThread:
-    """A teleop session in its own thread (Meshcat is used from the thread that made it)."""
+    """A teleop session in its own thread (Meshcat is used from the thread that made it).
+
+    Every step's snapshot is kept (:meth:`first_since`), so a check of the motion looks
+    at the first step past a threshold, however late this thread polls under load."""
 
     def __init__(self, scenario):
         self._urls = queue.Queue()
         self._stop = threading.Event()
         self.session = None
         self.error = None
+        self.history = []
         self._thread = threading.Thread(target=self._serve, args=(scenario,), daemon=True)
         self._thread.start()
         self.url = self._urls.get(timeout=WAIT_S)
@@ -129,12 +133,20 @@ class SessionThread:
             return
         self._urls.put(meshcat.web_url())
         try:
-            self.session.run(duration=600.0, stop_event=self._stop)
+            while not self._stop.is_set() and self.session.snapshot().t < 600.0:
+                self.session.step()
+                self.history.append(self.session.snapshot())
         finally:
             self.session.close()
 
     def snapshot(self):
         return self.session.snapshot()
+
+    def first_since(self, start, predicate, what):
+        """The first step's snapshot from ``history[start:]`` for which ``predicate`` holds."""
+        def found():
+            return next((s for s in self.history[start:] if predicate(s)), None)
+        return wait_for(found, what)
 
     def close(self):
         self._stop.set()
@@ -169,9 +181,8 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         box.press("Enter")
         wait_for(lambda: server.snapshot().twist[0] == pytest.approx(0.2), "wx = 0.2")
         R0 = kinematics.hand_rotation(start.q)
-        moved = wait_for(lambda: (lambda s: s if relative_rotation_axis_angle(
-            R0, kinematics.hand_rotation(s.q))[1] > 0.2 else None)(server.snapshot()),
-            "the hand to turn 0.2 rad")
+        moved = server.first_since(0, lambda s: relative_rotation_axis_angle(
+            R0, kinematics.hand_rotation(s.q))[1] > 0.2, "the hand to turn 0.2 rad")
         axis, _ = relative_rotation_axis_angle(R0, kinematics.hand_rotation(moved.q))
         assert axis @ [1.0, 0.0, 0.0] > 0.999, axis
         np.testing.assert_array_equal(moved.q[:3], start.q[:3])
@@ -192,11 +203,11 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
                         lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),  # noqa: B023
                         f"vz = {-0.02 * i:.2f} m/s")
         np.testing.assert_array_equal(server.snapshot().twist[:5], np.zeros(5))
+        since = len(server.history)
         begin = server.snapshot()
         p0 = kinematics.wrist_centre_position(begin.q)
-        moved = wait_for(lambda: (lambda s: s if np.linalg.norm(
-            kinematics.wrist_centre_position(s.q) - p0) > 0.03 else None)(server.snapshot()),
-            "the wrist centre to move 3 cm")
+        moved = server.first_since(since, lambda s: np.linalg.norm(
+            kinematics.wrist_centre_position(s.q) - p0) > 0.03, "the wrist centre to move 3 cm")
         R_held = kinematics.hand_rotation(held.q)
         d = R_held.T @ (kinematics.wrist_centre_position(moved.q) - p0)
         assert -d[2] / np.linalg.norm(d) > 0.999, d
