@@ -4,6 +4,7 @@ Browser messages (button clicks, gamepad) are injected into Meshcat as the page
 would send them (msgpack maps, encoded here).
 """
 
+import time
 import math
 import struct
 
@@ -348,3 +349,22 @@ def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, mon
         "wristdrake: error: model: joint 'joint3' is prismatic; the arm must have six "
         "revolute joints"], err
     assert "Meshcat" not in out + err
+
+
+def test_a_stalled_session_resumes_at_the_wall_clock_not_in_a_burst(meshcat):
+    # Drake's real-time pacing alone would run the steps missed during a stall back to
+    # back (the arm moving through 0.5 s of command at once); the session restarts its
+    # pacing when it is more than MAX_LAG_S behind, so the steps after the stall keep
+    # the wall clock's pace: 8 steps take at least 7 periods of wall time.
+    session = mut.TeleopSession(meshcat, mut.default_scenario(), realtime=1.0)
+    period = session._period
+    for _ in range(3):
+        session.step()
+    assert session.late_resyncs == 0
+    time.sleep(5 * mut.MAX_LAG_S)
+    start = time.monotonic()
+    for _ in range(8):
+        session.step()
+    assert time.monotonic() - start >= 7 * period
+    assert session.late_resyncs == 1
+    session.close()

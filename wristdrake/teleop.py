@@ -84,6 +84,9 @@ THETA5_DISPLAY = "theta5 (deg)"
 
 DISPLAY_PERIOD = 0.125  # s of simulated time between updates of the displays
 TRAIL_PERIOD = 1.0 / 16.0  # s between trail dots
+# A session this far behind the wall clock (s) paces from the present step on
+# (TeleopSession._resync_if_late): no burst of missed steps after a stall.
+MAX_LAG_S = 0.1
 TRAIL_DOTS = 480  # the trail keeps this many latest dots (30 s)
 TRAIL_RADIUS = 0.007  # m, the dots seen from the wider teleop view
 
@@ -647,6 +650,8 @@ class TeleopSession:
 
         self.simulator = Simulator(self.teleop.diagram, self.teleop.create_context())
         self.simulator.set_target_realtime_rate(float(realtime))
+        self._realtime = float(realtime)
+        self._pace_start = None  # (wall clock s, simulated s) the pacing counts from
         root = self.simulator.get_mutable_context()
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
         self._integrator_context = self.teleop.integrator.GetMyMutableContextFromRoot(root)
@@ -655,6 +660,7 @@ class TeleopSession:
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
         self._lock = threading.Lock()
         self._stopped = False
+        self.late_resyncs = 0  # the times pacing restarted after a stall (_resync_if_late)
         self._resets = 0
         self._reset_clicks = 0
         self._snapshot = None
@@ -711,9 +717,26 @@ class TeleopSession:
         if self._stopped:
             return
         t = self.simulator.get_context().get_time()
+        self._resync_if_late(t)
         k = int(math.floor(t / self._period + 1e-9))
         self.simulator.AdvanceTo((k + 1) * self._period)
         self._after_step()
+
+    def _resync_if_late(self, t):
+        """After a stall (a busy machine, a debugger), pace from now: the simulator's
+        real-time pacing would otherwise run the missed steps back to back, moving
+        the arm through seconds of command in a burst. More than :data:`MAX_LAG_S`
+        behind the wall clock, its pacing restarts at the present step."""
+        if self._realtime <= 0:
+            return
+        now = time.monotonic()
+        if self._pace_start is not None:
+            wall0, sim0 = self._pace_start
+            if (now - wall0) * self._realtime - (t - sim0) <= MAX_LAG_S:
+                return
+            self.late_resyncs += 1
+        self.simulator.ResetStatistics()
+        self._pace_start = (now, t)
 
     def run(self, *, duration=None, stop_event=None):
         """Step until Stop, :meth:`stop`, ``stop_event`` or ``duration`` s of simulated time.
