@@ -236,11 +236,11 @@ def _random_arm_singular_tilt(tmp_path, seed):
     expected = abs(d) / 1.0  # the generator's rate limits are 1 rad/s
     assert abs(len(coordinated) * h - expected) <= h  # the counter-rotation's duration
     # The fitted time shift also carries the tilt's own slow-down near joint 5's limit.
-    assert abs(m["lag_s"] - expected) <= 4 * h, (m["lag_s"], expected)
+    assert abs(m.lag_s - expected) <= 4 * h, (m.lag_s, expected)
     if np.any(log.status.astype(int) & rr.STATUS_ARM_DAMPED):
         return 0
-    assert m["completed"], (seed, m)
-    assert m["path_deviation_m"] < 1e-3
+    assert m.completed, (seed, m)
+    assert m.path_deviation_m < 1e-3
     return 1
 
 
@@ -252,8 +252,8 @@ def test_shipped_arm_examples_complete(path):
     sim = simulation.make_simulation(s)
     log = simulation.simulate(s, sim=sim)
     m = analysis.analyze(log)
-    assert m["completed"], m
-    assert m["path_deviation_m"] < 1e-4
+    assert m.completed, m
+    assert m.path_deviation_m < 1e-4
     kin = log.kinematics
     coordinated = np.flatnonzero(log.mode == rr.MODE_COORDINATED)
     assert len(coordinated) > 0
@@ -262,7 +262,7 @@ def test_shipped_arm_examples_complete(path):
     th = np.array([kin.canonical(q) for q in log.q])
     turn = abs(th[coordinated[-1] + 1, 5] - th[0, 5])
     rate = min(log.rate_limits[3], log.rate_limits[5])
-    assert abs(m["lag_s"] - turn / rate) <= s.controller.period
+    assert abs(m.lag_s - turn / rate) <= s.controller.period
 
 
 # --- refused models --------------------------------------------------------------
@@ -371,7 +371,7 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
             position_lower=(-lim,) * 6, position_upper=(lim,) * 6, period=1 / 64,
             integrator="ab2", limit_aware=True, arm=kin)
         segments = [(0.0, np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))]
-        trace = soak.run_loop(np.zeros(6), segments, config.step_parameters(), 128)
+        trace = soak.run_loop(np.zeros(6), segments, config, 128)
         margin = np.minimum(trace.q - (-lim), lim - trace.q)
         assert np.all(margin > 0.0), np.min(margin)
         assert np.min(margin[:, 2]) < 1e-3  # it did close in on joint 3's limit

@@ -8,6 +8,7 @@ whole command slows as theta4 nears its limit, so the hand keeps the commanded
 direction and stops.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 from wristdrake import analysis, kinematics, simulation
 from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
+from wristdrake.params import ControllerConfig
 from wristdrake.soak import direction_angle
 
 from conftest import EXAMPLES
@@ -62,7 +64,7 @@ def test_paper_resolved_rate_rotates_the_hand_about_an_uncommanded_axis(theta4_r
     log = theta4_runs[False]
     assert np.min(log.q[:, 3]) == pytest.approx(-135 * DEG, abs=1e-12)  # the hard stop
     assert _uncommanded_rotation_deg(log) > 45.0
-    assert analysis.analyze(log)["orientation_error_deg"] > 45.0
+    assert analysis.analyze(log).orientation_error_deg > 45.0
 
 
 def test_limit_aware_hand_keeps_the_commanded_axis_and_stops(theta4_runs):
@@ -74,7 +76,7 @@ def test_limit_aware_hand_keeps_the_commanded_axis_and_stops(theta4_runs):
     assert np.all(q4 > -135 * DEG)
     assert np.min(q4) < -134.9 * DEG  # it did go to the limit, slowing down
     assert _uncommanded_rotation_deg(log) < 1e-3
-    assert analysis.analyze(log)["orientation_error_deg"] < 1e-3
+    assert analysis.analyze(log).orientation_error_deg < 1e-3
     last_second = int(round(1.0 / log.scenario.controller.period))
     assert np.linalg.norm(log.tip[-1] - log.tip[-last_second]) < 1e-6
     slowed = (log.status.astype(int) & mut.STATUS_LIMIT_SLOWED) != 0
@@ -109,11 +111,11 @@ def test_limit_aware_keeps_the_coordinated_result():
         metrics[aware] = analysis.analyze(logs[aware])
     log, m = logs[True], metrics[True]
     assert log.q[-1, 3] > -130 * DEG and log.q[-1, 5] < 0.0
-    assert m["path_deviation_m"] < 1e-6  # on the ideal path
-    assert m["orientation_error_deg"] < 1e-4
+    assert m.path_deviation_m < 1e-6  # on the ideal path
+    assert m.orientation_error_deg < 1e-4
     assert -95 * DEG < log.q[-1, 4] < -94.99 * DEG
     assert logs[False].q[-1, 4] == pytest.approx(-95 * DEG, abs=1e-12)
-    assert m["progress"] == pytest.approx(metrics[False]["progress"], abs=1e-4)
+    assert m.progress == pytest.approx(metrics[False].progress, abs=1e-4)
 
 
 def test_scenario_field_turns_the_option_on():
@@ -121,15 +123,14 @@ def test_scenario_field_turns_the_option_on():
     s = scen.load_scenario(text="controller: {method: resolved_rate, limit_aware: true}\n")
     sim = simulation.make_simulation(s, log=False)
     assert sim.controller.config.limit_aware is True
-    assert sim.controller.config.step_parameters().limit_aware is True
     assert scen.load_scenario(text="name: x\n").controller.limit_aware is False
 
 
 def _params(integrator="euler"):
-    return mut.StepParameters(
+    return ControllerConfig(
         method="resolved_rate", dead_band=1e-5, coordination_band=1e-4,
-        rate_limits=(1.0,) * 6, lower=(-1.0,) * 6, upper=(1.0,) * 6, period=0.1,
-        integrator=integrator, limit_aware=True)
+        rate_limits=(1.0,) * 6, position_lower=(-1.0,) * 6, position_upper=(1.0,) * 6,
+        period=0.1, integrator=integrator, limit_aware=True)
 
 
 def test_limit_scale_at_far_from_and_near_a_limit():
@@ -171,8 +172,8 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     option the controller would stop joint 4 on its limit this step, so the rates
     to compare with are those of limits too far away to matter.)"""
     p = _params()
-    off = mut.StepParameters(**{**p.__dict__, "limit_aware": False,
-                                "lower": (-10.0,) * 6, "upper": (10.0,) * 6})
+    off = dataclasses.replace(p, limit_aware=False, position_lower=(-10.0,) * 6,
+                              position_upper=(10.0,) * 6)
     q = np.array([0.2, 0.3, 0.5, -0.995, 0.4, -0.1])  # joint 4 moves toward -1 rad
     twist = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.03])
     a = mut.solve_step(q, twist, off, mut.StepMemory())
@@ -183,7 +184,7 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     assert b.status & mut.STATUS_LIMIT_SLOWED and not a.status & mut.STATUS_LIMIT_SLOWED
     # The binding joint covers exactly 1/4 of its remaining distance (Euler).
     steps = p.period * b.rates
-    room = np.where(steps > 0, np.array(p.upper) - q, q - np.array(p.lower))
+    room = np.where(steps > 0, np.array(p.position_upper) - q, q - np.array(p.position_lower))
     assert np.max(np.abs(steps) / room) == pytest.approx(mut.LIMIT_STEP_FRACTION, rel=1e-12)
 
 
@@ -195,8 +196,8 @@ def test_stopping_short_of_a_limit_is_not_completion():
     s = scen.load_scenario(EXAMPLES / "theta4_limit_resolved_rate.yaml")
     s.controller.limit_aware = True
     m = analysis.analyze(simulation.simulate(s))
-    assert m["progress"] < 1e-6
-    assert m["completed"] is False and m["stopped_by_joint_limit"] is False
+    assert m.progress < 1e-6
+    assert m.completed is False and m.stopped_by_joint_limit is False
 
 
 def test_limit_aware_completes_the_combined_twist_on_the_path():
@@ -206,8 +207,8 @@ def test_limit_aware_completes_the_combined_twist_on_the_path():
     from wristdrake import analysis, scenario as scen, simulation
     s = scen.load_scenario(EXAMPLES / "compare" / "combined_twist.yaml")
     plain = analysis.analyze(simulation.simulate(s))
-    assert plain["path_deviation_m"] > 0.01 and not plain["completed"]
+    assert plain.path_deviation_m > 0.01 and not plain.completed
     s.controller.limit_aware = True
     aware = analysis.analyze(simulation.simulate(s))
-    assert aware["completed"]
-    assert aware["path_deviation_m"] < 1e-4 and aware["orientation_error_deg"] < 0.01
+    assert aware.completed
+    assert aware.path_deviation_m < 1e-4 and aware.orientation_error_deg < 0.01

@@ -11,7 +11,8 @@ Measured in one run, on one machine, without visualization:
   (:func:`wristdrake.simulation.make_simulation`: command, coordinated
   controller, integrator, plant, SceneGraph, probe tip, loggers).
 - ``update_us``: median wall time of the coordinated controller's update
-  callback in that diagram (timed by :func:`wristdrake.compare.timed_controller`);
+  callback in that diagram (timed by the controller's update timer,
+  :meth:`wristdrake.controller.RateControllerSystem.set_update_timer`);
   ``diffik_update_us`` the same for Drake's differential IK baseline; the
   median and p99 of every controller are printed.
 - ``rtf_32hz``, ``rtf_1khz``: real-time factor (simulated s per wall s) of the
@@ -197,6 +198,7 @@ def time_breakdown(scenario, repeats):
     from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
 
     from wristdrake import controller as ctl
+    from wristdrake import params
     from wristdrake.integrator import JointRateIntegrator
 
     h = scenario.controller.period
@@ -222,7 +224,7 @@ def time_breakdown(scenario, repeats):
     for key, compiled in (("controller_update", True), ("controller_update_python", False)):
         out[key] = one_update(ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
                               {"commanded_twist": twist, "joint_positions": q})
-    lower, upper = np.array(ctl.DEFAULT_LOWER), np.array(ctl.DEFAULT_UPPER)
+    lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
     for key, compiled in (("integrator_update", True), ("integrator_update_python", False)):
         out[key] = one_update(
             JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
@@ -258,11 +260,10 @@ def time_breakdown(scenario, repeats):
 def time_kernels(q, twist, lower, upper, h):
     """{"controller_kernel", "integrator_kernel"}: s per call of each compiled kernel
     alone, on the arguments an update gives it (empty without numba)."""
-    from wristdrake import fast
-    from wristdrake import resolved_rate as rr
+    from wristdrake import fast, params
     if not fast.AVAILABLE:
         return {}
-    packed = fast.pack_parameters(rr.StepParameters.paper())
+    packed = fast.pack_parameters(params.ControllerConfig(integrator="ab2"))
     groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
               np.zeros(6), np.zeros(1)]
     positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
@@ -275,11 +276,12 @@ _FIRST_CALL = """
 import time
 import numpy as np
 t = time.perf_counter()
-from wristdrake import fast, resolved_rate as rr
+from wristdrake import fast, params
 q, twist, v = np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), np.zeros(6)
 groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
           np.zeros(6), np.zeros(1)]
-fast.step_into(q, twist, fast.pack_parameters(rr.StepParameters.paper()), *groups)
+fast.step_into(q, twist, fast.pack_parameters(params.ControllerConfig(integrator="ab2")),
+               *groups)
 fast.integrate_into(v, q, np.zeros(6), np.zeros(1), 0.03125, True, q - 1.0, q + 1.0)
 print(time.perf_counter() - t)
 """
@@ -328,11 +330,10 @@ def time_bare_calls(scenario):
     s = copy.deepcopy(scenario)
     lower, upper, rates = compare.scenario_limits(s)
     config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
-    params = config.step_parameters()
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     memory = rr.StepMemory()
-    ours = time_call(lambda: rr.solve_step(q, twist, params, memory))
+    ours = time_call(lambda: rr.solve_step(q, twist, config, memory))
     ik = baselines.DrakeDiffIkController(rate_limits=rates, lower=lower, upper=upper,
                                          period=s.controller.period)
     plant, context = ik._plant, ik._plant_context

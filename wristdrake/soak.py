@@ -56,6 +56,7 @@ import numpy as np
 
 from wristdrake import kinematics
 from wristdrake import resolved_rate as rr
+from wristdrake.schedule import schedule_arrays, twist_in_force
 
 # Relative tolerance of the rate-limit invariant.
 RATE_TOLERANCE = 1e-12
@@ -115,13 +116,6 @@ def random_schedule(rng, duration, limits, *, shortest=0.1, longest=2.0):
     return segments
 
 
-def twist_at(segments, t):
-    """The schedule's twist at ``t`` (as :class:`wristdrake.systems.TwistSchedule`)."""
-    starts = np.array([s for s, _ in segments])
-    i = np.searchsorted(starts, t, side="right") - 1
-    return np.zeros(6) if i < 0 else np.asarray(segments[i][1], dtype=float)
-
-
 @dataclasses.dataclass
 class Trace:
     """One run, one row per control step k (t_k, q_k, and what the controller did at t_k)."""
@@ -137,38 +131,37 @@ class Trace:
     fault: np.ndarray
 
 
-def run_loop(q0, segments, params, n):
+def run_loop(q0, segments, config, n):
     """Run ``n + 1`` control steps with solve_step and integrate_step (no Drake).
 
     The same numbers as the diagram of :func:`wristdrake.simulation.make_simulation`:
     at t_k the controller computes v_k from q_k and the twist at t_k, then the
-    integrator makes q_{k+1}.
+    integrator makes q_{k+1}. ``config``: the
+    :class:`~wristdrake.params.ControllerConfig` of the step and the integrator.
     """
     from wristdrake.integrator import integrate_step
 
-    h = params.period
-    lower, upper = np.asarray(params.lower), np.asarray(params.upper)
+    h = config.period
+    lower, upper = np.asarray(config.position_lower), np.asarray(config.position_upper)
     q = np.array(q0, dtype=float)
     memory = rr.StepMemory()
     history, started = np.zeros(6), False
-    starts = np.array([s for s, _ in segments])
-    twists = np.array([np.asarray(w, dtype=float) for _, w in segments]).reshape(-1, 6)
+    starts, twists = schedule_arrays(segments)
     rows = {k: [] for k in ("t", "q", "v", "twist", "mode", "scale", "status", "fault")}
     for k in range(n + 1):
         t = k * h
-        i = np.searchsorted(starts, t, side="right") - 1
-        twist = np.zeros(6) if i < 0 else twists[i]
-        out = rr.solve_step(q, twist, params, memory)
+        twist = twist_in_force(starts, twists, t)
+        out = rr.solve_step(q, twist, config, memory)
         memory = out.memory
         for key, value in (("t", t), ("q", q), ("v", out.rates), ("twist", twist),
                            ("mode", out.mode), ("scale", out.scale),
                            ("status", out.status), ("fault", out.fault)):
             rows[key].append(value)
         q, history = integrate_step(q, out.rates, history, started, h,
-                                    params.integrator, lower, upper)
+                                    config.integrator, lower, upper)
         started = True
     a = {k: np.array(v, dtype=float) for k, v in rows.items()}
-    tip = np.array([params.arm.tip_position(x) for x in a["q"]])
+    tip = np.array([config.arm.tip_position(x) for x in a["q"]])
     return Trace(t=a["t"], q=a["q"], v=a["v"], twist=a["twist"], tip=tip, mode=a["mode"],
                  scale=a["scale"], status=a["status"], fault=a["fault"])
 
@@ -180,7 +173,7 @@ def run_diagram(scenario, segments):
 
     sim = simulation.make_simulation(scenario, command=TwistSchedule(segments))
     log = simulation.simulate(scenario, sim=sim)
-    twist = np.array([twist_at(segments, t) for t in log.t])
+    twist = twist_in_force(*schedule_arrays(segments), log.t)
     return Trace(t=log.t, q=log.q, v=log.v, twist=twist, tip=log.tip, mode=log.mode,
                  scale=log.scale, status=log.status, fault=log.fault), sim
 
@@ -373,12 +366,13 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
 
     from wristdrake import scenario as scen
     from wristdrake import station
+    from wristdrake.params import PAPER_RATE_LIMITS
 
     rng = np.random.default_rng(seed)
     duration = hours * 3600.0
     if base is None:
         s = scen.Scenario()
-        s.controller.rate_limits = [0.5] * 6
+        s.controller.rate_limits = list(PAPER_RATE_LIMITS)
     else:
         s = copy.deepcopy(base)
         s.plant = scen.PlantScenario()  # the invariants are the kinematic arm's: exact
@@ -404,7 +398,7 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
         config = sim.controller.config
     else:
         lower, upper, config = setup.lower, setup.upper, setup.config
-        trace = run_loop(q0, segments, config.step_parameters(), n)
+        trace = run_loop(q0, segments, config, n)
     wall = time.perf_counter() - start
     report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
                               upper=upper, period=config.period,
