@@ -26,6 +26,7 @@ from wristdrake import simulation, station
 from wristdrake.controller import WristRateController
 
 CONTROLLERS = ("coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo")
+OURS = ("coordinated", "resolved_rate")  # WristRateController, by method
 CONTROLLER_TITLES = {
     "coordinated": "ours, coordinated wrist movement",
     "resolved_rate": "ours, resolved rate (eta = 1e-5)",
@@ -123,19 +124,29 @@ def timed_controller(cls, *args, update_times, **kwargs):
     return _timed_class(cls)(*args, update_times=update_times, **kwargs)
 
 
-def make_controller(name, scenario, *, update_times=None):
+def set_method(name, scenario):
+    """Set ``scenario.controller.method`` to ``name`` when it is one of our two controllers
+    (the baselines leave the scenario as it is)."""
+    if name in OURS:
+        scenario.controller.method = name
+
+
+def make_controller(name, scenario, *, update_times=None, setup=None):
     """Controller ``name`` for ``scenario`` (its limits and period).
 
     With a list ``update_times`` the update callback is timed into it.
-    ``scenario.controller.method`` is set for our two controllers.
+    ``scenario.controller.method`` is set for our two controllers (:func:`set_method`).
+    ``setup``: the scenario's :class:`~wristdrake.station.ArmSetup` when the caller has
+    it (default: :func:`wristdrake.station.resolve_arm`, which parses the model).
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-    setup = station.resolve_arm(scenario)
+    if setup is None:
+        setup = station.resolve_arm(scenario)
     lower, upper, rates = setup.lower, setup.upper, setup.rate_limits
     period = scenario.controller.period
-    if name in ("coordinated", "resolved_rate"):
-        scenario.controller.method = name
+    set_method(name, scenario)
+    if name in OURS:
         cls = WristRateController
         args = (dataclasses.replace(setup.config, method=name),)
         kwargs = {}

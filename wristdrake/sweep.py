@@ -29,6 +29,7 @@ the segment's angular velocity (hand axes) to the angle phi from X6 toward Y6,
 its magnitude kept, and ``command.N.scale`` multiplies the segment's twist.
 """
 
+import collections
 import copy
 import dataclasses
 import hashlib
@@ -419,6 +420,20 @@ def _plain(value):
     return value
 
 
+_DEFAULTS = {}  # repr(base) -> the filled-in base scenario, a few bases per process
+
+
+def _defaults(base):
+    """The ``base`` scenario with every field filled in, as YAML data: loaded once per
+    base, not per run (a copy)."""
+    key = repr(base)
+    if key not in _DEFAULTS:
+        if len(_DEFAULTS) >= 8:
+            _DEFAULTS.clear()
+        _DEFAULTS[key] = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+    return copy.deepcopy(_DEFAULTS[key])
+
+
 def scenario_mapping(base, values):
     """The scenario mapping of one sample: ``base`` with every axis value set.
 
@@ -430,7 +445,7 @@ def scenario_mapping(base, values):
         A new mapping; fields the base file leaves out are filled from the defaults.
     """
     raw = copy.deepcopy(base)
-    defaults = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+    defaults = _defaults(base)
     derived = []
     for path, v in values.items():
         parts = path.split(".")
@@ -488,24 +503,134 @@ def _set(raw, defaults, parts, value):
         node[k] = value
 
 
-def run_unit(base, run, controller, values):
+def metric_values(metrics):
+    """The :data:`METRIC_COLUMNS` of a run's metrics (:func:`wristdrake.analysis.analyze`):
+    {column: value}, ``rate_reversals`` summed over the joints."""
+    row = {}
+    for name, _dtype in METRIC_COLUMNS:
+        v = metrics.get(name)
+        if name == "rate_reversals" and v is not None:
+            v = int(sum(v))
+        row[name] = v
+    return row
+
+
+def build_key(controller, scenario):
+    """What a new simulation of (``controller``, ``scenario``) is built from: every
+    scenario field but :data:`wristdrake.simulation.RERUN_FIELDS`, the control period,
+    and for a baseline (which takes no parameters after it is built) the whole
+    controller block (its rate limits). Text, equal for runs one simulation can run."""
+    from wristdrake import compare, simulation
+    fixed = {f.name: getattr(scenario, f.name) for f in dataclasses.fields(scen.Scenario)
+             if f.name not in simulation.RERUN_FIELDS}
+    block = (scenario.controller if controller not in compare.OURS
+             else scenario.controller.period)
+    return repr((controller, block, sorted(fixed.items())))
+
+
+SIMULATION_CACHE_SIZE = 12  # built simulations a process keeps (6 controllers x 2)
+
+
+class SimulationCache:
+    """Built simulations, reused for runs that differ only in what
+    :func:`wristdrake.simulation.run` changes without a rebuild (the start, the
+    command, the controller's parameters, the duration), and the parsed arms their
+    controllers are set up from.
+
+    Bounded: the least recently used simulation is dropped first. Thread-safe: a
+    simulation is taken out while it runs, so two threads never share one (a second
+    thread builds its own). A run that raises drops its simulation.
+
+    Attributes:
+        builds: simulations built so far; runs: runs made so far.
+    """
+
+    def __init__(self, size=SIMULATION_CACHE_SIZE):
+        import threading
+        self.size = size
+        self.token = None
+        self.builds = 0
+        self.runs = 0
+        self._lock = threading.Lock()
+        self._sims = collections.OrderedDict()  # build key -> Simulation
+        self._arms = {}  # (model, arm block) -> (plant, handles, kinematics)
+
+    def clear(self, token=None):
+        """Drop every simulation and parsed arm; ``token`` names what they are kept for."""
+        with self._lock:
+            self._sims.clear()
+            self._arms.clear()
+            self.token = token
+
+    def _setup(self, scenario):
+        """The scenario's :class:`~wristdrake.station.ArmSetup`, its model parsed once."""
+        from pydrake.multibody.plant import MultibodyPlant
+
+        from wristdrake import station
+        key = repr((scenario.model, scenario.arm))
+        with self._lock:
+            parsed = self._arms.get(key)
+        if parsed is None:
+            plant = MultibodyPlant(0.0)
+            parsed = (plant, *station._add_scenario_arm(plant, scenario))
+            with self._lock:
+                while len(self._arms) >= self.size:
+                    self._arms.pop(next(iter(self._arms)))
+                self._arms[key] = parsed
+        return station._resolve_limits(*parsed, scenario)
+
+    def run(self, controller, scenario):
+        """The :class:`~wristdrake.simulation.RunLog` of ``scenario`` with ``controller``
+        (a name of :data:`wristdrake.compare.CONTROLLERS`): bit for bit the log of a fresh
+        build (:func:`wristdrake.compare.run_pair`); its update times are not taken.
+        ``scenario`` is not changed."""
+        from wristdrake import compare, simulation
+        s = copy.deepcopy(scenario)
+        compare.set_method(controller, s)
+        key = build_key(controller, s)
+        with self._lock:
+            sim = self._sims.pop(key, None)
+        if sim is None:
+            system = compare.make_controller(controller, s, setup=self._setup(s))
+            sim = simulation.make_simulation(s, controller=system)
+            with self._lock:
+                self.builds += 1
+        log = simulation.run(sim, s)
+        with self._lock:
+            self.runs += 1
+            self._sims[key] = sim
+            self._sims.move_to_end(key)
+            while len(self._sims) > self.size:
+                self._sims.popitem(last=False)
+        return log
+
+
+_CACHE = SimulationCache()
+
+
+def process_cache(token=None):
+    """This process's :class:`SimulationCache`, emptied when ``token`` (one per sweep:
+    a model file may change between sweeps on the same workers) is another one's."""
+    if token is not None and token != _CACHE.token:
+        _CACHE.clear(token)
+    return _CACHE
+
+
+def run_unit(base, run, controller, values, *, cache=None):
     """One run: the row of (sample ``run``, ``controller``) with ``values`` set.
 
-    A run that cannot be set up or fails returns its row with the first line
-    of the error in ``error`` and no metrics.
+    The run reuses a simulation of ``cache`` (a :class:`SimulationCache`; default:
+    :func:`process_cache`) when one fits. A run that cannot be set up or fails
+    returns its row with the first line of the error in ``error`` and no metrics.
     """
-    from wristdrake import compare
+    from wristdrake import analysis
+    cache = process_cache() if cache is None else cache
     row = {"run": int(run), "controller": controller}
     row.update(values)
     start = time.perf_counter()
     try:
         scenario = scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base, values)))
-        _, metrics, _ = compare.run_pair(controller, scenario)
-        for name, _dtype in METRIC_COLUMNS:
-            v = metrics.get(name)
-            if name == "rate_reversals" and v is not None:
-                v = int(sum(v))
-            row[name] = v
+        row.update(metric_values(analysis.analyze(cache.run(controller, scenario))))
         row["error"] = ""
     except Exception as e:  # a failed run is a row, not a failed sweep
         for name, _ in METRIC_COLUMNS:
@@ -515,9 +640,11 @@ def run_unit(base, run, controller, values):
     return row
 
 
-def run_batch(base, units):
-    """Rows of ``units`` [(run, controller, values)], run in turn (one Dask task)."""
-    return [run_unit(base, run, c, values) for run, c, values in units]
+def run_batch(base, units, token=None):
+    """Rows of ``units`` [(run, controller, values)], run in turn (one Dask task), with
+    this process's simulations of the sweep ``token`` (:func:`process_cache`)."""
+    cache = process_cache(token)
+    return [run_unit(base, run, c, values, cache=cache) for run, c, values in units]
 
 
 # ----------------------------------------------------------------- tables and files
@@ -689,7 +816,8 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         progress(finished, total, errors)
     if batches:
         [base] = client.scatter([spec.base], broadcast=True)
-        futures = [client.submit(run_batch, base, b, retries=retries, pure=False,
+        token = uuid.uuid4().hex  # the workers' simulations are this sweep's
+        futures = [client.submit(run_batch, base, b, token, retries=retries, pure=False,
                                  key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
         batch_of = {f.key: b for f, b in zip(futures, batches)}
         n_batches = 0
