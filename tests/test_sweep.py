@@ -175,6 +175,56 @@ def test_an_axis_value_lands_in_the_scenario_at_its_path():
     assert spec.base["initial_positions_deg"][5] == 45  # the base is not changed
 
 
+# Samples run in turn through one cache: the start, the command, our parameters and the
+# duration change without a rebuild; rate limits and dead band rebuild a baseline (it takes
+# no parameters once built); plant.type and model rebuild every controller; the last
+# sample starts outside joint 6's +-270 deg limit (an error row, as a fresh build's).
+CACHE_SAMPLES = [
+    {},
+    {"initial_positions_deg.5": 10.0, "initial_positions_deg.4": 3.0},
+    {"command.0.direction_deg": 60.0, "command.0.scale": 0.5},
+    {"controller.dead_band": 1e-3, "controller.coordination_band_deg": 1.0},
+    {"controller.rate_limits.3": 0.3},
+    {"duration": 0.75, "initial_positions_deg.5": -30.0},
+    {"plant.type": "dynamic"},
+    {"plant.type": "dynamic", "initial_positions_deg.5": -20.0,
+     "command.0.direction_deg": 30.0},
+    {"model": str(EXAMPLES.parent / "models" / "arm.sdf"), "initial_positions_deg.4": 2.0},
+    {"initial_positions_deg.5": 30.0},
+    {"initial_positions_deg.5": 400.0},
+]
+
+
+@pytest.mark.parametrize("controller", compare.CONTROLLERS)
+def test_cached_rows_are_a_fresh_builds_rows_bit_for_bit(controller):
+    base = mut.load_spec(text=f"base:\n{BASE}axes: {{}}\n").base
+    cache = mut.SimulationCache()
+    for run, values in enumerate(CACHE_SAMPLES):
+        row = mut.run_unit(base, run, controller, values, cache=cache)
+        # Source: a fresh build of the same scenario (compare.run_pair, as before the cache).
+        try:
+            s = scen.load_scenario(text=mut.yaml.safe_dump(mut.scenario_mapping(base, values)))
+            fresh, error = mut.metric_values(compare.run_pair(controller, s)[1]), ""
+        except ValueError as e:
+            fresh = {name: None for name, _ in mut.METRIC_COLUMNS}
+            error = f"{type(e).__name__}: {mut._first_line(e)}"
+        assert row["error"] == error, (run, values)
+        assert (error != "") == (run == len(CACHE_SAMPLES) - 1), error  # only the last fails
+        assert {k: row[k] for k in fresh} == fresh, (run, values)
+    assert row["error"].startswith("ScenarioError: initial_positions_deg[5] = 400.0 deg")
+    # Builds: ours the base, the dynamic plant and the model file (the rest reran them);
+    # a baseline also one for the dead band's and one for the rate limit's sample.
+    assert cache.builds == (3 if controller in compare.OURS else 5)
+    assert cache.runs == len(CACHE_SAMPLES) - 1
+
+
+def test_a_new_sweep_token_empties_the_process_cache():
+    cache = mut.process_cache("sweep-a")
+    cache._sims["key"] = object()
+    assert mut.process_cache("sweep-a") is cache and "key" in cache._sims
+    assert mut.process_cache("sweep-b") is cache and not cache._sims
+
+
 # --------------------------------------------------------------------- on Dask
 
 

@@ -345,58 +345,85 @@ def report_analysis_scaling(m):
             f"{t1:.2f} s ({a['ratio']:.1f} x for {d1 / d0:g} x the samples; target <= 15 x)")
 
 
-def _warm(base, units):
-    """Run ``units`` once, untimed: imports and first-use caches, in a worker or here."""
+def _warm(base, units, token=None):
+    """Run ``units`` once, untimed: imports, first-use caches and the process's built
+    simulations (of the sweep ``token``, :func:`wristdrake.sweep.process_cache`), in a
+    worker or here."""
     from wristdrake import sweep
-    sweep.run_batch(base, units)
+    sweep.run_batch(base, units, token)
     return True
 
 
+SWEEP_SPEC = "singular_neighbourhood.yaml"  # in examples/sweeps: the shipped 10,002-run sweep
+
 _DIRECT_BATCH = """
-import sys, time
+import statistics, sys, time
 from wristdrake import bench, sweep
 spec = sweep.load_spec(sys.argv[1])
 units = sweep.units_of(spec, int(sys.argv[2]))
-bench._warm(spec.base, units[:len(spec.controllers)])
-start = time.perf_counter()
-sweep.run_batch(spec.base, units)
-print(time.perf_counter() - start)
+bench._warm(spec.base, units[:len(spec.controllers)], "plain")
+walls = []
+for _ in range(int(sys.argv[3])):
+    start = time.perf_counter()
+    rows = sweep.run_batch(spec.base, units, "plain")
+    walls.append((time.perf_counter() - start, statistics.fmean(r["wall_s"] for r in rows)))
+print(*min(walls))
 """
 
 
-def time_plain_processes(spec_path, samples, n):
-    """Wall time (s) of ``n`` plain Python processes each running the same runs at once.
+def time_plain_processes(spec_path, samples, n, rounds=1):
+    """``n`` plain Python processes each running the same runs at once, warm, in the
+    environment of a sweep's worker (:func:`wristdrake.sweep.worker_environ`).
 
-    What the machine gives ``n`` processes without Dask: the floor of a sweep's
-    parallel efficiency on a machine shared with other work.
+    Returns:
+        (wall time s, mean wall time of a run s) of the slowest process's fastest of
+        ``rounds`` rounds.
     """
     import subprocess
-    procs = [subprocess.Popen([sys.executable, "-c", _DIRECT_BATCH, str(spec_path), str(samples)],
-                              stdout=subprocess.PIPE, text=True) for _ in range(n)]
-    times = [float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+
+    from wristdrake import sweep
+    env = dict(os.environ, **{k: str(v) for k, v in sweep.worker_environ().items()})
+    procs = [subprocess.Popen([sys.executable, "-c", _DIRECT_BATCH, str(spec_path), str(samples),
+                               str(rounds)], stdout=subprocess.PIPE, text=True, env=env)
+             for _ in range(n)]
+    times = [tuple(float(x) for x in p.communicate()[0].strip().splitlines()[-1].split())
+             for p in procs]
     return max(times)
 
 
-def time_sweep(*, examples_dir=None, samples=10, progress=None):
-    """The sweep's parallel efficiency and overhead on the quick-start spec.
+def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
+    """The sweep's overhead and parallel efficiency, with warm workers, on the shipped sweep.
 
-    Runs the first ``samples`` samples of ``examples/sweeps/quick.yaml`` (every
-    controller each) three ways: directly in this process, one run after the
-    other (``t0``); on a local Dask cluster of one worker process (``t1``); and
-    of two (``t2``). Cluster start-up and a first, untimed run of each
-    controller (in this process and in every worker: imports and first-use
-    caches) are not timed; each sweep's time is from the first submission to the
-    last result.
+    Runs the first ``samples`` samples of ``examples/sweeps/singular_neighbourhood.yaml``
+    (6 controllers each: 150 runs by default, batched as :func:`wristdrake.sweep.run_sweep`
+    batches them) three ways: directly, one run after the other in a plain process with
+    a worker's environment (``t0``, :func:`time_plain_processes`); on a local Dask
+    cluster of one worker process (``t1``); and of two (``t2``). Each way first runs one
+    sample of every controller untimed in each of its processes (on every worker, in
+    the thread that runs the sweep's tasks): imports, the compiled kernel and the built
+    simulations the runs then reuse (:class:`wristdrake.sweep.SimulationCache`), as a
+    long sweep amortises them. Each way runs ``rounds`` times and its figure is its
+    fastest round (other work on the machine only slows a round down). Cluster start-up
+    is not timed; a sweep's time is from the first submission to the last result.
 
     Returns:
-        {"sweep_runs", "sweep_direct_s", "sweep_1_worker_s", "sweep_2_workers_s",
-        "sweep_parallel_efficiency": t1 / (2 t2), "sweep_overhead_ratio": t1 / t0 - 1,
-        "sweep_machine_parallel_efficiency": the same ratio for plain processes without
-        Dask (:func:`time_plain_processes`: one process running the runs against two
-        running them each at once; below 1 when other work shares the cores)},
+        {"sweep_spec", "sweep_runs", "sweep_rounds", "sweep_direct_s", "sweep_1_worker_s",
+        "sweep_2_workers_s", "sweep_round_walls_s": {1, 2: every round's wall time},
+        "sweep_overhead_ratio": t1 / t0 - 1,
+        "sweep_parallel_efficiency": t1 / (2 t2), and what bounds them:
+        "sweep_worker_busy": {n: the runs' own wall times summed over the workers /
+        (n t_n), the share of the workers' time in runs (the rest: Dask's scheduling,
+        transfers, waiting for the last task)}, "sweep_run_slowdown": {n: a run's mean
+        wall time on n workers / directly (above 1: the run itself is slower there)},
+        "sweep_client_cpu_share": the client process's CPU time (scheduler, Parquet
+        writes) / t2, "sweep_machine_parallel_efficiency": the same ratio as
+        ``sweep_parallel_efficiency`` for plain processes without Dask (one process
+        running the runs against two running them each at once; below 1 when other
+        work shares the cores)},
         or {} without dask and pyarrow (``wristdrake[sweep]``).
     """
     import tempfile
+    import uuid
 
     say = progress or (lambda s: None)
     try:
@@ -405,48 +432,71 @@ def time_sweep(*, examples_dir=None, samples=10, progress=None):
     except ValueError as e:
         say(f"sweep figures skipped: {e}")
         return {}
+    import pyarrow.parquet as pq
     folder = Path(examples_dir) if examples_dir is not None else compare.default_examples_dir()
-    spec = sweep.load_spec(folder / "sweeps" / "quick.yaml")
+    spec_path = folder / "sweeps" / SWEEP_SPEC
+    spec = sweep.load_spec(spec_path)
     units = sweep.units_of(spec, samples)
-    say(f"sweep: {len(units)} runs directly in this process ...")
     warm = units[:len(spec.controllers)]
-    _warm(spec.base, warm)
-    start = time.perf_counter()
-    sweep.run_batch(spec.base, units)
-    direct = time.perf_counter() - start
-    walls = {}
+    say(f"sweep: {len(units)} runs directly in one and in two plain processes, {rounds} "
+        f"rounds ...")
+    direct = time_plain_processes(spec_path, samples, 1, rounds)
+    plain2 = time_plain_processes(spec_path, samples, 2, rounds)
+    # (wall s, mean run wall s, client CPU s) of every round, by number of workers.
+    got = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
         for n in (1, 2):
-            say(f"sweep: the same {len(units)} runs on {n} Dask worker(s) ...")
+            # One cluster at a time: an idle cluster's scheduler (a thread of this process)
+            # and workers took up to 40 % from the runs beside them.
+            say(f"sweep: the same runs on {n} Dask worker(s), {rounds} rounds ...")
             client, cluster = sweep.start_client(workers=n)
             try:
                 client.wait_for_workers(n, timeout=120)
-                client.run(_warm, spec.base, warm)
-                result = sweep.run_sweep(spec, Path(tmp) / f"w{n}", client, limit=samples)
-                walls[n] = result.wall_s
+                token = uuid.uuid4().hex
+                client.gather([client.submit(_warm, spec.base, warm, token, workers=[w],
+                                             allow_other_workers=False, pure=False)
+                               for w in client.scheduler_info()["workers"]])
+                for k in range(rounds):
+                    out = Path(tmp) / f"w{n}-{k}"
+                    cpu = time.process_time()
+                    result = sweep.run_sweep(spec, out, client, limit=samples, token=token)
+                    cpu = time.process_time() - cpu
+                    wall_s = pq.read_table(out / "results.parquet").column("wall_s").to_pylist()
+                    got[n].append((result.wall_s, statistics.fmean(wall_s), cpu))
             finally:
                 client.close()
                 cluster.close()
-    say("sweep: the same runs in one and in two plain processes at once ...")
-    plain1 = time_plain_processes(folder / "sweeps" / "quick.yaml", samples, 1)
-    plain2 = time_plain_processes(folder / "sweeps" / "quick.yaml", samples, 2)
-    return {"sweep_runs": len(units), "sweep_direct_s": direct,
-            "sweep_machine_parallel_efficiency": plain1 / plain2,
-            "sweep_1_worker_s": walls[1], "sweep_2_workers_s": walls[2],
-            "sweep_parallel_efficiency": walls[1] / (2.0 * walls[2]),
-            "sweep_overhead_ratio": walls[1] / direct - 1.0}
+    best = {0: direct + (0.0,), **{n: min(got[n]) for n in got}}
+    t0, t1, t2 = best[0][0], best[1][0], best[2][0]
+    return {"sweep_spec": SWEEP_SPEC, "sweep_runs": len(units), "sweep_rounds": rounds,
+            "sweep_direct_s": t0, "sweep_1_worker_s": t1, "sweep_2_workers_s": t2,
+            "sweep_round_walls_s": {n: [g[0] for g in got[n]] for n in got},
+            "sweep_overhead_ratio": t1 / t0 - 1.0,
+            "sweep_parallel_efficiency": t1 / (2.0 * t2),
+            "sweep_worker_busy": {n: best[n][1] * len(units) / (n * best[n][0])
+                                  for n in (1, 2)},
+            "sweep_run_slowdown": {n: best[n][1] / best[0][1] for n in (1, 2)},
+            "sweep_client_cpu_share": best[2][2] / t2,
+            "sweep_machine_parallel_efficiency": t0 / plain2[0]}
 
 
 def sweep_report(m):
     """The sweep figures of :func:`time_sweep` as text (empty without them)."""
     if "sweep_parallel_efficiency" not in m:
         return ""
-    return (f"sweep ({m['sweep_runs']} runs of examples/sweeps/quick.yaml): parallel efficiency "
-            f"{m['sweep_parallel_efficiency']:.2f} on 2 workers (target >= 0.8), overhead "
-            f"{m['sweep_overhead_ratio']:+.1%} per run against direct calls (target <= 10 %); "
-            f"{m['sweep_direct_s']:.1f} s direct, {m['sweep_1_worker_s']:.1f} s on 1 worker, "
-            f"{m['sweep_2_workers_s']:.1f} s on 2; two plain processes without Dask reach "
-            f"{m['sweep_machine_parallel_efficiency']:.2f} on this machine now")
+    busy, slow = m["sweep_worker_busy"], m["sweep_run_slowdown"]
+    return "\n".join([
+        f"sweep ({m['sweep_runs']} runs of examples/sweeps/{m['sweep_spec']}, warm workers, "
+        f"fastest of {m['sweep_rounds']} rounds): {m['sweep_direct_s']:.1f} s direct, "
+        f"{m['sweep_1_worker_s']:.1f} s on 1 worker, {m['sweep_2_workers_s']:.1f} s on 2",
+        f"  overhead {m['sweep_overhead_ratio']:+.1%} against the same runs direct (target "
+        f"<= 10 %): the worker in runs {busy[1]:.1%} of the time, a run {slow[1]:.3f} x its "
+        f"direct time",
+        f"  parallel efficiency {m['sweep_parallel_efficiency']:.2f} on 2 workers (target "
+        f">= 0.8) = busy {busy[2]:.1%} / {busy[1]:.1%} / run slowdown "
+        f"{slow[2] / slow[1]:.3f}; the client used {m['sweep_client_cpu_share']:.0%} of a "
+        f"core; two plain processes without Dask reach "
+        f"{m['sweep_machine_parallel_efficiency']:.2f} on this machine now"])
 
 
 def measure(*, repeats=5, examples_dir=None, progress=None):

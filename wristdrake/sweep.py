@@ -776,12 +776,14 @@ def units_of(spec, limit=None):
 
 
 def batch_size(n_units, n_workers):
-    """Runs per task: about 8 tasks per worker, 1 to 16 runs each."""
-    return max(1, min(16, math.ceil(n_units / max(1, 8 * n_workers))))
+    """Runs per task: 16, or fewer for a small sweep (about 32 tasks per worker, at least
+    1 run each), so that the workers finish together: the last task of one worker is
+    short beside the whole."""
+    return max(1, min(16, math.ceil(n_units / max(1, 32 * n_workers))))
 
 
 def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_batch=None,
-              retries=3):
+              retries=3, token=None):
     """Run ``spec`` on the Dask ``client``, write the results into ``out``.
 
     Args:
@@ -793,6 +795,10 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         progress: called with (done, total, errors) after each finished batch.
         on_batch: called with the number of finished batches (tests use it).
         retries: times a task that raised is tried again.
+        token: names the simulations the workers keep for this sweep
+            (:func:`process_cache`); default a new one (a model file may have changed
+            since another sweep on the same workers). The bench passes the token of
+            the warm-up task it ran on every worker.
 
     Returns:
         A :class:`SweepResult`.
@@ -816,7 +822,7 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         progress(finished, total, errors)
     if batches:
         [base] = client.scatter([spec.base], broadcast=True)
-        token = uuid.uuid4().hex  # the workers' simulations are this sweep's
+        token = token or uuid.uuid4().hex  # the workers' simulations are this sweep's
         futures = [client.submit(run_batch, base, b, token, retries=retries, pure=False,
                                  key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
         batch_of = {f.key: b for f, b in zip(futures, batches)}
@@ -1054,6 +1060,23 @@ def need_dask():
                         f"missing): pip install 'wristdrake[sweep]'") from None
 
 
+def worker_environ():
+    """The environment variables the local cluster starts its workers with.
+
+    Dask's own (``distributed.nanny.pre-spawn-environ``): one thread for OpenMP and the
+    BLAS libraries, which matters here: numpy's OpenBLAS otherwise keeps a second
+    thread busy beside the run, and a run in a plain process took 1.7 times its time in
+    a worker on 2 cores (measured with ``wristdrake bench``). Without Dask's
+    ``MALLOC_TRIM_THRESHOLD_=65536``, which returns freed memory to the system at once:
+    a run, which allocates many small arrays, was 10-30 % slower with it.
+    """
+    import dask
+    import distributed  # noqa: F401  (its configuration)
+    return {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
+                                             {}).items()
+            if k != "MALLOC_TRIM_THRESHOLD_"}
+
+
 def start_client(*, workers=None, scheduler=None):
     """A ``distributed.Client``: on ``scheduler`` (an address) or on a new LocalCluster.
 
@@ -1073,14 +1096,7 @@ def start_client(*, workers=None, scheduler=None):
                 from None
     import dask
     n = workers if workers is not None else (os.cpu_count() or 1)
-    # Dask's nannies start workers with MALLOC_TRIM_THRESHOLD_=65536, which returns
-    # freed memory to the system at once: a run, which allocates many small arrays, was
-    # 10-30 % slower in such a worker than in a plain process (measured with
-    # ``wristdrake bench``). The one-thread limits for BLAS and OpenMP are kept.
-    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
-                                                {}).items()
-               if k != "MALLOC_TRIM_THRESHOLD_"}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                silence_logs=40)
