@@ -91,6 +91,9 @@ def cluster():
     ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
     ("model: {values: [1.5]}", "", "model"),
     ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
+    # An integer beyond a float's range is refused (not an OverflowError).
+    ("controller.dead_band: {values: [1" + "0" * 400 + "]}", "",
+     "values[0] must be a finite number"),
     ("command.0.twist: {values: [1]}", "", "not a single value"),
 ])
 def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, extra, needle):
@@ -256,11 +259,11 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     _, metrics, _ = compare.run_pair("drake_diffik", s)
     row = [r for r in tables[0].to_pylist() if r["run"] == 2 and r["controller"] ==
            "drake_diffik"][0]
-    assert row["path_deviation_m"] == pytest.approx(metrics["path_deviation_m"], rel=1e-12)
-    assert row["lag_s"] == metrics["lag_s"] or row["lag_s"] == pytest.approx(metrics["lag_s"],
+    assert row["path_deviation_m"] == pytest.approx(metrics.path_deviation_m, rel=1e-12)
+    assert row["lag_s"] == metrics.lag_s or row["lag_s"] == pytest.approx(metrics.lag_s,
                                                                              rel=1e-12)
-    assert row["rate_reversals"] == sum(metrics["rate_reversals"])
-    assert row["completed"] == metrics["completed"]
+    assert row["rate_reversals"] == sum(metrics.rate_reversals)
+    assert row["completed"] == metrics.completed
 
 
 def test_resume_skips_the_runs_already_in_the_folder(tmp_path, cluster, capsys):
