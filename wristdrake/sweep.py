@@ -29,6 +29,7 @@ the segment's angular velocity (hand axes) to the angle phi from X6 toward Y6,
 its magnitude kept, and ``command.N.scale`` multiplies the segment's twist.
 """
 
+import collections
 import copy
 import dataclasses
 import hashlib
@@ -416,6 +417,20 @@ def _plain(value):
     return value
 
 
+_DEFAULTS = {}  # repr(base) -> the filled-in base scenario, a few bases per process
+
+
+def _defaults(base):
+    """The ``base`` scenario with every field filled in, as YAML data: loaded once per
+    base, not per run (a copy)."""
+    key = repr(base)
+    if key not in _DEFAULTS:
+        if len(_DEFAULTS) >= 8:
+            _DEFAULTS.clear()
+        _DEFAULTS[key] = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+    return copy.deepcopy(_DEFAULTS[key])
+
+
 def scenario_mapping(base, values):
     """The scenario mapping of one sample: ``base`` with every axis value set.
 
@@ -427,7 +442,7 @@ def scenario_mapping(base, values):
         A new mapping; fields the base file leaves out are filled from the defaults.
     """
     raw = copy.deepcopy(base)
-    defaults = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+    defaults = _defaults(base)
     derived = []
     for path, v in values.items():
         parts = path.split(".")
@@ -485,24 +500,134 @@ def _set(raw, defaults, parts, value):
         node[k] = value
 
 
-def run_unit(base, run, controller, values):
+def metric_values(metrics):
+    """The :data:`METRIC_COLUMNS` of a run's :class:`~wristdrake.analysis.Metrics`:
+    {column: value}, ``rate_reversals`` summed over the joints."""
+    row = {}
+    for name, _dtype in METRIC_COLUMNS:
+        v = getattr(metrics, name)
+        if name == "rate_reversals" and v is not None:
+            v = int(sum(v))
+        row[name] = v
+    return row
+
+
+def build_key(controller, scenario):
+    """What a new simulation of (``controller``, ``scenario``) is built from: every
+    scenario field but :data:`wristdrake.simulation.RERUN_FIELDS`, the control period,
+    and for a baseline (which takes no parameters after it is built) the whole
+    controller block (its rate limits). Text, equal for runs one simulation can run."""
+    from wristdrake import compare, simulation
+    fixed = {f.name: getattr(scenario, f.name) for f in dataclasses.fields(scen.Scenario)
+             if f.name not in simulation.RERUN_FIELDS}
+    block = (scenario.controller if controller not in compare.OURS
+             else scenario.controller.period)
+    return repr((controller, block, sorted(fixed.items())))
+
+
+SIMULATION_CACHE_SIZE = 12  # built simulations a process keeps (6 controllers x 2)
+
+
+class SimulationCache:
+    """Built simulations, reused for runs that differ only in what
+    :func:`wristdrake.simulation.run` changes without a rebuild (the start, the
+    command, the controller's parameters, the duration), and the parsed arms their
+    controllers are set up from.
+
+    Bounded: the least recently used simulation is dropped first. Thread-safe: a
+    simulation is taken out while it runs, so two threads never share one (a second
+    thread builds its own). A run that raises drops its simulation.
+
+    Attributes:
+        builds: simulations built so far; runs: runs made so far.
+    """
+
+    def __init__(self, size=SIMULATION_CACHE_SIZE):
+        import threading
+        self.size = size
+        self.token = None
+        self.builds = 0
+        self.runs = 0
+        self._lock = threading.Lock()
+        self._sims = collections.OrderedDict()  # build key -> Simulation
+        self._arms = {}  # (model, arm block) -> (plant, handles, kinematics)
+
+    def clear(self, token=None):
+        """Drop every simulation and parsed arm; ``token`` names what they are kept for."""
+        with self._lock:
+            self._sims.clear()
+            self._arms.clear()
+            self.token = token
+
+    def _setup(self, scenario):
+        """The scenario's :class:`~wristdrake.station.ArmSetup`, its model parsed once."""
+        from pydrake.multibody.plant import MultibodyPlant
+
+        from wristdrake import station
+        key = repr((scenario.model, scenario.arm))
+        with self._lock:
+            parsed = self._arms.get(key)
+        if parsed is None:
+            plant = MultibodyPlant(0.0)
+            parsed = (plant, *station._add_scenario_arm(plant, scenario))
+            with self._lock:
+                while len(self._arms) >= self.size:
+                    self._arms.pop(next(iter(self._arms)))
+                self._arms[key] = parsed
+        return station._resolve_limits(*parsed, scenario)
+
+    def run(self, controller, scenario):
+        """The :class:`~wristdrake.simulation.RunLog` of ``scenario`` with ``controller``
+        (a name of :data:`wristdrake.compare.CONTROLLERS`): bit for bit the log of a fresh
+        build (:func:`wristdrake.compare.run_pair`); its update times are not taken.
+        ``scenario`` is not changed."""
+        from wristdrake import compare, simulation
+        s = copy.deepcopy(scenario)
+        compare.set_method(controller, s)
+        key = build_key(controller, s)
+        with self._lock:
+            sim = self._sims.pop(key, None)
+        if sim is None:
+            system = compare.make_controller(controller, s, setup=self._setup(s))
+            sim = simulation.make_simulation(s, controller=system)
+            with self._lock:
+                self.builds += 1
+        log = simulation.run(sim, s)
+        with self._lock:
+            self.runs += 1
+            self._sims[key] = sim
+            self._sims.move_to_end(key)
+            while len(self._sims) > self.size:
+                self._sims.popitem(last=False)
+        return log
+
+
+_CACHE = SimulationCache()
+
+
+def process_cache(token=None):
+    """This process's :class:`SimulationCache`, emptied when ``token`` (one per sweep:
+    a model file may change between sweeps on the same workers) is another one's."""
+    if token is not None and token != _CACHE.token:
+        _CACHE.clear(token)
+    return _CACHE
+
+
+def run_unit(base, run, controller, values, *, cache=None):
     """One run: the row of (sample ``run``, ``controller``) with ``values`` set.
 
-    A run that cannot be set up or fails returns its row with the first line
-    of the error in ``error`` and no metrics.
+    The run reuses a simulation of ``cache`` (a :class:`SimulationCache`; default:
+    :func:`process_cache`) when one fits. A run that cannot be set up or fails
+    returns its row with the first line of the error in ``error`` and no metrics.
     """
-    from wristdrake import compare
+    from wristdrake import analysis
+    cache = process_cache() if cache is None else cache
     row = {"run": int(run), "controller": controller}
     row.update(values)
     start = time.perf_counter()
     try:
         scenario = scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base, values)))
-        _, metrics, _ = compare.run_pair(controller, scenario)
-        for name, _dtype in METRIC_COLUMNS:
-            v = getattr(metrics, name)
-            if name == "rate_reversals" and v is not None:
-                v = int(sum(v))
-            row[name] = v
+        row.update(metric_values(analysis.analyze(cache.run(controller, scenario))))
         row["error"] = ""
     except Exception as e:  # a failed run is a row, not a failed sweep
         for name, _ in METRIC_COLUMNS:
@@ -512,9 +637,11 @@ def run_unit(base, run, controller, values):
     return row
 
 
-def run_batch(base, units):
-    """Rows of ``units`` [(run, controller, values)], run in turn (one Dask task)."""
-    return [run_unit(base, run, c, values) for run, c, values in units]
+def run_batch(base, units, token=None):
+    """Rows of ``units`` [(run, controller, values)], run in turn (one Dask task), with
+    this process's simulations of the sweep ``token`` (:func:`process_cache`)."""
+    cache = process_cache(token)
+    return [run_unit(base, run, c, values, cache=cache) for run, c, values in units]
 
 
 # ----------------------------------------------------------------- tables and files
@@ -646,12 +773,14 @@ def units_of(spec, limit=None):
 
 
 def batch_size(n_units, n_workers):
-    """Runs per task: about 8 tasks per worker, 1 to 16 runs each."""
-    return max(1, min(16, math.ceil(n_units / max(1, 8 * n_workers))))
+    """Runs per task: 16, or fewer for a small sweep (about 32 tasks per worker, at least
+    1 run each), so that the workers finish together: the last task of one worker is
+    short beside the whole."""
+    return max(1, min(16, math.ceil(n_units / max(1, 32 * n_workers))))
 
 
 def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_batch=None,
-              retries=3):
+              retries=3, token=None):
     """Run ``spec`` on the Dask ``client``, write the results into ``out``.
 
     Args:
@@ -663,6 +792,10 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         progress: called with (done, total, errors) after each finished batch.
         on_batch: called with the number of finished batches (tests use it).
         retries: times a task that raised is tried again.
+        token: names the simulations the workers keep for this sweep
+            (:func:`process_cache`); default a new one (a model file may have changed
+            since another sweep on the same workers). The bench passes the token of
+            the warm-up task it ran on every worker.
 
     Returns:
         A :class:`SweepResult`.
@@ -686,7 +819,8 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         progress(finished, total, errors)
     if batches:
         [base] = client.scatter([spec.base], broadcast=True)
-        futures = [client.submit(run_batch, base, b, retries=retries, pure=False,
+        token = token or uuid.uuid4().hex  # the workers' simulations are this sweep's
+        futures = [client.submit(run_batch, base, b, token, retries=retries, pure=False,
                                  key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
         batch_of = {f.key: b for f, b in zip(futures, batches)}
         n_batches = 0
@@ -923,6 +1057,23 @@ def need_dask():
                         f"missing): pip install 'wristdrake[sweep]'") from None
 
 
+def worker_environ():
+    """The environment variables the local cluster starts its workers with.
+
+    Dask's own (``distributed.nanny.pre-spawn-environ``): one thread for OpenMP and the
+    BLAS libraries, which matters here: numpy's OpenBLAS otherwise keeps a second
+    thread busy beside the run, and a run in a plain process took 1.7 times its time in
+    a worker on 2 cores (measured with ``wristdrake bench``). Without Dask's
+    ``MALLOC_TRIM_THRESHOLD_=65536``, which returns freed memory to the system at once:
+    a run, which allocates many small arrays, was 10-30 % slower with it.
+    """
+    import dask
+    import distributed  # noqa: F401  (its configuration)
+    return {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
+                                             {}).items()
+            if k != "MALLOC_TRIM_THRESHOLD_"}
+
+
 def start_client(*, workers=None, scheduler=None):
     """A ``distributed.Client``: on ``scheduler`` (an address) or on a new LocalCluster.
 
@@ -942,14 +1093,7 @@ def start_client(*, workers=None, scheduler=None):
                 from None
     import dask
     n = workers if workers is not None else (os.cpu_count() or 1)
-    # Dask's nannies start workers with MALLOC_TRIM_THRESHOLD_=65536, which returns
-    # freed memory to the system at once: a run, which allocates many small arrays, was
-    # 10-30 % slower in such a worker than in a plain process (measured with
-    # ``wristdrake bench``). The one-thread limits for BLAS and OpenMP are kept.
-    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
-                                                {}).items()
-               if k != "MALLOC_TRIM_THRESHOLD_"}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                silence_logs=40)
