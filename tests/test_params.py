@@ -16,6 +16,7 @@ from wristdrake import scenario as scen
     (1, True, True), (1.5, True, True), (np.float32(0.25), True, True),
     (np.int64(3), True, True), (np.float64("nan"), True, False), (math.inf, True, False),
     (10 ** 400, True, False),  # float() overflows: not finite, and no OverflowError
+    (2 ** 1024 - 1, True, False),  # 1024 bits, still beyond the largest float
     (True, False, False), (np.bool_(True), False, False), ("1.5", False, False),
     (None, False, False),
 ])
@@ -34,7 +35,14 @@ def test_numpy_scalars_are_stored_as_floats_and_bools():
 
 @pytest.mark.parametrize("kwargs, field, pattern", [
     (dict(dead_band=True), "dead_band", r"^dead_band must be in \(0, 1\), got True$"),
-    (dict(period=10 ** 400), "period", r"^period must be a positive finite number"),
+    (dict(period=10 ** 400), "period",
+     r"^period must be a positive finite number, got an integer of 401 digits$"),
+    (dict(period=2 ** 1024 - 1), "period", r"^period must be a positive finite number"),
+    (dict(coordination_band=2 ** 1024 - 1), "coordination_band", r"^coordination_band must"),
+    (dict(rate_limits=(2 ** 1024 - 1,) * 6), "rate_limits", r"^rate_limits\[0\] must be a finite"),
+    (dict(rate_limits=(math.inf,) * 6), "rate_limits",
+     r"^rate_limits\[0\] must be a finite number, got inf$"),
+    (dict(limits_from_model=(True,)), "limits_from_model", r"set by the constructor"),
     (dict(coordination_band=math.pi / 2), "coordination_band", r"below pi/2 rad"),
     (dict(rate_limits=(0.5,) * 5 + (np.nan,)), "rate_limits", r"^rate_limits\[5\] must be"),
     (dict(method=5), "method", r"^method must be one of resolved_rate, coordinated; got 5$"),
@@ -94,3 +102,20 @@ def test_the_canonical_view_keeps_limits_beyond_100_rad():
     assert c.canonical.position_upper == tuple(hi)
     assert c.canonical.arm.canonical_is_model
     assert c.position_lower == tuple(-x for x in wide)  # the config itself is unchanged
+
+
+def test_replace_keeps_the_limits_the_model_gives():
+    # dataclasses.replace() of a config whose limits are the model's keeps them the
+    # model's (add_wrist_controller takes them from the plant); a limit the copy
+    # changes is given.
+    base = mut.ControllerConfig()
+    assert base.limits_from_model == (True, True, True)
+    assert dataclasses.replace(base, method="resolved_rate").limits_from_model == (
+        True, True, True)
+    changed = dataclasses.replace(base, rate_limits=(1.0,) * 6)
+    assert changed.limits_from_model == (False, True, True)
+    assert changed.rate_limits == (1.0,) * 6
+    given = mut.ControllerConfig(rate_limits=(0.5,) * 6)
+    assert given.limits_from_model == (False, True, True)
+    assert dataclasses.replace(given, dead_band=0.1).limits_from_model == (False, True, True)
+    assert given == base  # the flags are not part of the parameters' equality

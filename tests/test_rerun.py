@@ -218,3 +218,30 @@ def test_rerun_rejects_bad_keyword_values():
         mut.run(sim, initial_positions=[0.0, 0.0, 0.0, 0.0, math.nan, 0.0])
     with pytest.raises(scen.ScenarioError, match="command"):
         mut.run(sim, segments=[(0.0, [0.0, 0.0, 0.0, 0.0, math.inf, 0.0])])
+
+
+@pytest.mark.parametrize("change", [
+    lambda s: setattr(s, "integrator", "euler"),
+    lambda s: setattr(s, "position_limits_deg", {"4": [-132.0, 132.0]}),
+    lambda s: setattr(s, "model", "package://wristdrake/abb_irb2400.urdf"),
+])
+def test_a_scenario_changed_in_place_after_the_build_is_checked(change):
+    # The simulation keeps its own copy of the scenario it was built from, so the very
+    # object passed to make_simulation, changed in place, is a new scenario for run()
+    # to check (before, it compared the object with itself and ran the old diagram
+    # with the new controller limits or integrator: a silent wrong motion).
+    s = load("examples/theta4_limit_resolved_rate.yaml")
+    sim = mut.make_simulation(s)
+    change(s)
+    with pytest.raises(scen.ScenarioError, match="differs from the built simulation"):
+        mut.run(sim, s)
+
+
+def test_a_rerun_keeps_its_own_copy_of_the_scenario():
+    s = load("examples/basic_coordinated.yaml")
+    sim = mut.make_simulation(s)
+    other = copy.deepcopy(s)
+    other.initial_positions_deg = [0.0, 30.0, 60.0, 0.0, 10.0, 0.0]
+    mut.run(sim, other)
+    other.initial_positions_deg[4] = 50.0  # the caller's object, after the run
+    assert sim.scenario.initial_positions_deg[4] == 10.0

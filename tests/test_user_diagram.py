@@ -89,3 +89,29 @@ def test_default_positions_come_from_the_plant_state():
         joint.set_angle(plant_context, value)
     ctrl_context = controller.GetMyContextFromRoot(context)
     np.testing.assert_allclose(controller.GetInputPort("joint_positions").Eval(ctrl_context), q)
+
+
+@pytest.mark.parametrize("model", ["package://wristdrake/arm.sdf",
+                                   "package://wristdrake/kuka_kr6r900sixx.urdf"])
+def test_a_replaced_config_takes_the_models_limits(model):
+    # A config copied with dataclasses.replace() still has the model's limits, so
+    # add_wrist_controller uses the plant's (not the paper arm's defaults as if given,
+    # which it would refuse as beyond the model's).
+    import dataclasses
+
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    from wristdrake import arm
+    from wristdrake.params import ControllerConfig
+    from wristdrake.simulation import add_wrist_controller
+
+    b = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(b, time_step=0.0)
+    handles = arm.add_arm(plant, url=model)
+    plant.Finalize()
+    config = dataclasses.replace(ControllerConfig(), method="resolved_rate")
+    controller = add_wrist_controller(b, plant, handles, config=config)
+    lower = plant.GetPositionLowerLimits()
+    assert controller.config.method == "resolved_rate"
+    np.testing.assert_array_equal(controller.config.position_lower, lower)

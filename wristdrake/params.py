@@ -67,9 +67,17 @@ def is_finite_number(x):
     """True for a finite :func:`is_number` (an int that ``float()`` overflows is not)."""
     if not is_number(x):
         return False
-    if isinstance(x, int):
-        return x.bit_length() <= 1024
-    return math.isfinite(x)
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:  # an int beyond the largest float
+        return False
+
+
+def shown(value):
+    """``repr(value)``, an integer of over 30 digits summarised (a one-line message)."""
+    if is_number(value) and isinstance(value, (int, np.integer)) and abs(int(value)) >= 10**30:
+        return f"an integer of {len(str(abs(int(value))))} digits"
+    return repr(value)
 
 
 def _field(name):
@@ -89,14 +97,15 @@ def check_positive(name, value, allow_zero=False):
     if not is_finite_number(value) or value < 0 or (value == 0 and not allow_zero):
         kind = "non-negative" if allow_zero else "positive"
         raise ParameterError(_field(name),
-                             f"{name} must be a {kind} finite number, got {value!r}")
+                             f"{name} must be a {kind} finite number, got {shown(value)}")
     return float(value)
 
 
 def check_open_interval(name, value, lo, hi):
     """``value`` as a float; a :class:`ParameterError` unless in (lo, hi)."""
     if not is_number(value) or not lo < value < hi:
-        raise ParameterError(_field(name), f"{name} must be in ({lo:g}, {hi:g}), got {value!r}")
+        raise ParameterError(_field(name),
+                             f"{name} must be in ({lo:g}, {hi:g}), got {shown(value)}")
     return float(value)
 
 
@@ -107,8 +116,9 @@ def check_bool(name, value):
     return bool(value)
 
 
-def check_six(name, values):
-    """Six numbers (not NaN) as a tuple of floats, else a :class:`ParameterError`."""
+def check_six(name, values, *, finite=True):
+    """Six finite numbers (``finite=False``: not NaN) as a tuple of floats, else a
+    :class:`ParameterError`."""
     try:
         values = tuple(values)
     except TypeError:
@@ -116,8 +126,10 @@ def check_six(name, values):
     if len(values) != 6:
         raise ParameterError(name, f"{name} must have 6 entries, got {len(values)}")
     for i, v in enumerate(values):
-        if not is_number(v) or math.isnan(v):
-            raise ParameterError(name, f"{name}[{i}] must be a number, got {v!r}")
+        infinite = isinstance(v, (float, np.floating)) and math.isinf(v)
+        if not (is_finite_number(v) or (infinite and not finite)):
+            kind = "a finite number" if finite or is_number(v) else "a number"
+            raise ParameterError(name, f"{name}[{i}] must be {kind}, got {shown(v)}")
     return tuple(float(v) for v in values)
 
 
@@ -177,6 +189,9 @@ class ControllerConfig:
     limit_aware: bool = False
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
     compiled: bool = True
+    # Which of rate_limits, position_lower, position_upper are the model's (not given):
+    # set by the constructor; a field so that dataclasses.replace() carries it over.
+    limits_from_model: tuple = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         def store(name, value):
@@ -200,22 +215,36 @@ class ControllerConfig:
         store("limit_aware", check_bool("limit_aware", self.limit_aware))
         store("compiled", check_bool("compiled", self.compiled))
         # Limits not given are the model's: add_wrist_controller takes them from the
-        # plant (limits_from_model says which); here they are the paper arm's.
-        store("limits_from_model", tuple(
-            getattr(self, name) is None
-            for name in ("rate_limits", "position_lower", "position_upper")))
-        for name, default in (("rate_limits", PAPER_RATE_LIMITS),
-                              ("position_lower", DEFAULT_LOWER),
-                              ("position_upper", DEFAULT_UPPER)):
-            if getattr(self, name) is None:
+        # plant (limits_from_model says which); here they are the paper arm's. A copy
+        # made by dataclasses.replace() passes the flags on: a limit still equal to
+        # the default it was given is still the model's.
+        before = self.limits_from_model
+        if before is not None and not (
+                isinstance(before, tuple) and len(before) == 3
+                and all(isinstance(b, (bool, np.bool_)) for b in before)):
+            raise ParameterError("limits_from_model",
+                                 f"limits_from_model is set by the constructor (three "
+                                 f"flags or None), got {before!r}")
+        flags = []
+        for i, (name, default) in enumerate((("rate_limits", PAPER_RATE_LIMITS),
+                                             ("position_lower", DEFAULT_LOWER),
+                                             ("position_upper", DEFAULT_UPPER))):
+            value = getattr(self, name)
+            if value is None:
                 store(name, default)
+                flags.append(True)
+            else:
+                flags.append(bool(before is not None and before[i]
+                                  and check_six(name, value, finite=False) == default))
+        store("limits_from_model", tuple(flags))
         rates = check_six("rate_limits", self.rate_limits)
         for i, m in enumerate(rates):
             if not m > 0.0:
                 raise ParameterError("rate_limits",
                                      f"rate_limits[{i}] must be positive, got {m!r}")
-        lower = check_six("position_lower", self.position_lower)
-        upper = check_six("position_upper", self.position_upper)
+        # (Infinite position limits pass here to be refused with the +-100 rad bound.)
+        lower = check_six("position_lower", self.position_lower, finite=False)
+        upper = check_six("position_upper", self.position_upper, finite=False)
         for name, values in (("position_lower", lower), ("position_upper", upper)):
             for i, v in enumerate(values):
                 if not abs(v) <= MAX_ABS_LIMIT:

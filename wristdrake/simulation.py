@@ -9,6 +9,7 @@
   segments, controller parameters or duration, without rebuilding it.
 """
 
+import copy
 import dataclasses
 import math
 
@@ -354,7 +355,9 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     return Simulation(diagram=diagram, plant=built.plant, arm=built.arm,
                       scene_graph=built.scene_graph, command=command, controller=controller,
                       integrator=built.integrator, logger=logger, log_slices=slices,
-                      scenario=scenario,
+                      # A copy: a later change to the caller's scenario object is a
+                      # new scenario for run() to check, not a silent edit of this one.
+                      scenario=copy.deepcopy(scenario),
                       lower=setup.lower, upper=setup.upper, rate_limits=setup.rate_limits,
                       kinematics=setup.kinematics, meshcat=meshcat,
                       visualizer=built.visualizer, station=built)
@@ -486,7 +489,7 @@ def run(sim, scenario=None, *, initial_positions=None, segments=None, controller
     if dynamic:
         sim.station._initial_positions = q0
         st.set_initial_state(sim.station, context)
-    sim.scenario = s
+    sim.scenario = copy.deepcopy(s)
     sim.rate_limits = np.array(setup.rate_limits)
     h = s.controller.period
     n = num_steps(s)
