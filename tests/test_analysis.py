@@ -185,6 +185,20 @@ controller: {method: coordinated}
     assert m.completed is True and m.stopped_by_joint_limit is True
 
 
+def test_a_period_as_long_as_the_run_does_not_complete_without_moving():
+    # Hostile input: an 8 s period in an 8 s run gives two samples and the hand never
+    # moves; the two-step slack and the joint-limit rule (both for steps short against
+    # the motion) must not call that completed.
+    s = scen.load_scenario(text="""
+duration: 8.0
+controller: {method: coordinated, period: 8.0}
+""")
+    log = simulation.simulate(s)
+    np.testing.assert_array_equal(log.tip[0], log.tip[-1])
+    m = mut.analyze(log)
+    assert m.progress == 0.0 and m.completed is False
+
+
 def test_example_analysis_of_a_log_csv_matches_the_run(tmp_path):
     # examples/analyze_my_run.py reads a log.csv back; the CSV holds floats exactly
     # (repr), so the metrics are those of the run itself.

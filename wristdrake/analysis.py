@@ -134,7 +134,8 @@ class Metrics:
             with the most reversals; ties: the earliest, then the lowest joint), or
             ``None``.
         completed: the hand ends on the ideal path (tip within 5 mm, orientation within
-            2 deg) having reached the ideal motion's end, or having gone as far along it
+            2 deg) having reached the ideal motion's end (within two control steps when
+            the motion lasts at least four; exactly otherwise), or having gone as far along it
             as the joint limits allow: it stops at a joint limit (within two steps of
             motion) that the command pushes against, and two control steps further
             along, the ideal pose has no joint solution within the limits that continues
@@ -1109,13 +1110,19 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     s_end = float(s_near[-1])
     on_path = (deviation[-1] <= COMPLETION_TOLERANCE_M
                and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG)
-    reached = s_end >= ideal_end - 2 * h
+    # Within two control steps of the end (a hand that lags its command by up to two
+    # steps has still arrived). An ideal motion shorter than four control steps gets
+    # no such slack, nor the joint-limit rule below (both assume steps short against
+    # the motion): with a period that long, a run of two samples would count as
+    # arrived without the hand moving.
+    steps_are_short = ideal_end >= 4 * h
+    reached = s_end >= ideal_end - (2 * h if steps_are_short else 0.0)
     # Short of the end, the run still completes when the ideal motion leaves what the
     # arm can reach within its joint limits right there (two control steps further on):
     # then no controller could have followed it further.
     # The hand stops at a joint limit (within two steps of motion) that the command
     # pushes against, and the pose just ahead is out of the arm's reach from there.
-    blocked = bool(on_path and not reached and pushes_a_joint_past_its_limit(
+    blocked = bool(on_path and not reached and steps_are_short and pushes_a_joint_past_its_limit(
         q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits, arm) and out_of_reach(
         ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm))
     completed = bool(on_path and (reached or blocked))
