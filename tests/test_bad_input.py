@@ -76,6 +76,8 @@ SCENARIO_CASES = [
     ("limit_aware_not_bool", "controller: {limit_aware: 1}\n",
      r"controller\.limit_aware must be true or false, got 1"),
     ("integrator_unknown", "integrator: rk4\n", r"integrator must be one of ab2, euler"),
+    ("limits_beyond_100_rad", "position_limits_deg: {4: [-10000, 10000]}\n",
+     r"position_limits_deg\.4: \[-10000\.0, 10000\.0\] deg must lie within \+-5729\.6 deg"),
     ("lower_above_upper", "position_limits_deg: {4: [10, -10]}\n",
      r"position_limits_deg\.4: lower 10\.0 must be below upper -10\.0"),
     ("lower_equals_upper", "position_limits_deg: {2: [5, 5]}\n",

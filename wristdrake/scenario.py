@@ -17,6 +17,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from wristdrake import params
+from wristdrake.resolved_rate import MAX_ABS_LIMIT
 
 DEG = math.pi / 180.0
 # The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
@@ -411,10 +412,15 @@ def check_scenario(s):
     for i, seg in enumerate(s.command):
         if len(seg.twist) != 6 or not all(math.isfinite(x) for x in seg.twist):
             raise ScenarioError(f"command[{i}].twist must be 6 finite numbers, got {seg.twist!r}")
+    most_deg = math.degrees(MAX_ABS_LIMIT)
     for key, (lo, hi) in s.position_limits_deg.items():
         if not lo < hi:
             raise ScenarioError(
                 f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}")
+        if not (abs(lo) <= most_deg and abs(hi) <= most_deg):
+            raise ScenarioError(
+                f"position_limits_deg.{key}: [{lo!r}, {hi!r}] deg must lie within "
+                f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)")
     if s.plant.type not in PLANT_TYPES:
         raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; got "
                             f"{s.plant.type!r}")
