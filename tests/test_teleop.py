@@ -183,6 +183,33 @@ def test_session_moves_the_hand_as_commanded_then_resets(meshcat):
     assert mut.SCALE_DISPLAY not in meshcat.GetSliderNames()
 
 
+def test_reset_puts_the_dynamic_arm_back_as_a_fresh_start(meshcat):
+    # The dynamic arm after 2 s of command: Reset must put the plant back too, so
+    # the station's joint_positions (the pose shown) and the snapshot are q0 at
+    # once and stay there (a zero command from rest), compared with the angles of
+    # a fresh session's first snapshot.
+    scenario = scen.load_scenario(
+        text="initial_positions_deg: [0, 30, 60, 0, 20, 0]\nplant: {type: dynamic}\n")
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
+    q0 = session.snapshot().q.copy()
+    np.testing.assert_allclose(q0, np.array([0, 30, 60, 0, 20, 0]) * DEG, atol=1e-12)
+    session.operator.set_twist([0.3, 0.2, 0, 0.05, 0, 0])
+    for _ in range(64):
+        session.step()
+    root = session.simulator.get_context()
+    measured = session.teleop.diagram.GetOutputPort("joint_positions")
+    assert np.abs(measured.Eval(root) - q0).max() > 0.5  # it moved
+    np.testing.assert_array_equal(session.snapshot().q, measured.Eval(root))
+    click(meshcat, mut.RESET_BUTTON[0])
+    session.step()
+    np.testing.assert_allclose(measured.Eval(root), q0, atol=1e-6)
+    np.testing.assert_array_equal(session.snapshot().q, measured.Eval(root))
+    for _ in range(32):  # no uncommanded pull back over the next second
+        session.step()
+        np.testing.assert_allclose(session.snapshot().q, q0, atol=1e-6)
+    session.close()
+
+
 def test_session_shows_mode_scale_and_theta5(meshcat):
     # Paper's basic pose (singular) with wx = 0.5: the coordinated movement holds
     # the hand (mode 1, G = 0) while joints 4 and 6 counter-rotate.

@@ -481,3 +481,15 @@ def set_initial_state(station, root_context):
     plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
     station.plant.SetPositions(plant_context, arm.arm_positions_to_plant(
         station.plant, station.arm, station._initial_positions))
+
+
+def reset_state(station, root_context):
+    """Put the whole station back at the scenario's start in ``root_context`` (a
+    context of a diagram that holds ``station.diagram``, or of the station itself),
+    time kept: every state and parameter of the station as in its default context
+    (the integrator's angles and history, the dynamic plant's state and sampled
+    outputs, ...), then :func:`set_initial_state`. Its pose and its
+    ``joint_positions`` output are then those of a fresh build's context."""
+    context = station.diagram.GetMyMutableContextFromRoot(root_context)
+    context.SetStateAndParametersFrom(station.diagram.CreateDefaultContext())
+    set_initial_state(station, root_context)

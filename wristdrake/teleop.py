@@ -555,7 +555,9 @@ class Snapshot:
 
     Attributes:
         t: simulated time (s).
-        q: joint positions (rad).
+        q: joint positions (rad): the station's ``joint_positions``, the pose shown
+            (for the dynamic arm the plant's measured angles, not the integrated
+            desired ones).
         rates: the joint rates in force (rad/s).
         twist: the operator's command (rad/s, m/s).
         mode: 0 resolved rate, 1 coordinated.
@@ -654,7 +656,6 @@ class TeleopSession:
         self._pace_start = None  # (wall clock s, simulated s) the pacing counts from
         root = self.simulator.get_mutable_context()
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
-        self._integrator_context = self.teleop.integrator.GetMyMutableContextFromRoot(root)
         self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
         self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
                                                  max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
@@ -688,10 +689,11 @@ class TeleopSession:
         self._displays.update(self._snapshot, method, force=True)
 
     def reset(self):
-        """Back to the initial pose with a zero command and a fresh controller."""
+        """Back to the initial pose with a zero command, a fresh controller and the
+        whole station as at the start (:func:`wristdrake.station.reset_state`: the
+        integrator and, for the dynamic arm, the plant, at rest)."""
         self.operator.set_twist(np.zeros(6))
-        self.teleop.integrator.set_positions(self._integrator_context,
-                                             self.teleop.initial_positions)
+        station.reset_state(self.teleop.station, self.simulator.get_mutable_context())
         self.controller.reset(self._controller_context)
         self._overlay.clear()
         self._resets += 1
@@ -773,7 +775,7 @@ class TeleopSession:
     def _after_step(self, force=False):
         root = self.simulator.get_context()
         diagram = self.teleop.diagram
-        q = self.teleop.integrator.get_output_port().Eval(self._integrator_context).copy()
+        q = diagram.GetOutputPort("joint_positions").Eval(root).copy()
         method = self.controller.get_method(self._controller_context)
         snap = Snapshot(
             t=root.get_time(), q=q,
