@@ -23,18 +23,34 @@ import numpy as np
 from wristdrake import analysis, examples_index, scenario as scen, simulation
 
 
-def analyze_csv(scenario, log_path):
-    """Analyse a log.csv of ``scenario`` (columns as wristdrake.simulation.LOG_COLUMNS)."""
+def log_from_csv(scenario, log_path):
+    """The :class:`wristdrake.simulation.RunLog` of a log.csv of ``scenario`` (columns
+    as wristdrake.simulation.LOG_COLUMNS; a dynamic run's also DYNAMIC_COLUMNS), with
+    the limits, kinematics and effort limits of the scenario's arm as built."""
     columns = simulation.read_csv(log_path)
     sim = simulation.make_simulation(scenario, log=False)  # the limits actually in force
-    return analysis.analyze_run(
-        t=columns["t"],
-        q=np.column_stack([columns[f"q{i}"] for i in range(1, 7)]),
-        v=np.column_stack([columns[f"v{i}"] for i in range(1, 7)]),
+
+    def six(prefix):
+        return np.column_stack([columns[f"{prefix}{i}"] for i in range(1, 7)])
+
+    dynamic = "qd1" in columns
+    n = len(columns["t"])
+    return simulation.RunLog(
+        t=columns["t"], q=six("q"), v=six("v"),
         tip=np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]]),
-        segments=scenario.command_segments(),
-        rate_limits=sim.rate_limits, lower=sim.lower, upper=sim.upper,
-        period=scenario.controller.period, duration=scenario.duration)
+        mode=columns["mode"], scale=columns["scale"],
+        status=columns.get("status", np.zeros(n, dtype=np.int64)),
+        fault=columns.get("fault", np.zeros(n, dtype=np.int64)),
+        scenario=scenario, lower=sim.lower, upper=sim.upper, rate_limits=sim.rate_limits,
+        kinematics=sim.kinematics,
+        qd=six("qd") if dynamic else None, u=six("u") if dynamic else None,
+        effort_limits=sim.station.effort_limits if dynamic else None)
+
+
+def analyze_csv(scenario, log_path):
+    """The :class:`wristdrake.analysis.Metrics` of a log.csv of ``scenario``: those
+    ``wristdrake simulate`` wrote to metrics.json beside it."""
+    return analysis.analyze(log_from_csv(scenario, log_path))
 
 
 def plot_tip(log_t, tip, scenario, q0, path):
@@ -69,16 +85,8 @@ def main():
         scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
     except ValueError as e:  # a missing or malformed scenario: one line, exit status 2
         parser.error(str(e))
-    if args.log:
-        metrics = analyze_csv(scenario, args.log)
-        columns = simulation.read_csv(args.log)
-        t = columns["t"]
-        tip = np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]])
-        q0 = np.array([columns[f"q{i}"][0] for i in range(1, 7)])
-    else:
-        log = simulation.simulate(scenario)
-        metrics = analysis.analyze(log)
-        t, tip, q0 = log.t, log.tip, log.q[0]
+    log = log_from_csv(scenario, args.log) if args.log else simulation.simulate(scenario)
+    metrics = analysis.analyze(log)
 
     print(json.dumps(metrics.to_dict(), indent=2))
     osc = metrics.oscillation
@@ -91,7 +99,7 @@ def main():
              "no oscillation, ")
           + ("completed" if metrics.completed else "did NOT complete"))
     if args.plot:
-        plot_tip(t, tip, scenario, q0, args.plot)
+        plot_tip(log.t, log.tip, scenario, log.q[0], args.plot)
 
 
 if __name__ == "__main__":

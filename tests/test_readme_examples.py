@@ -110,6 +110,25 @@ def test_analyze_my_run_names_a_missing_scenario(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+def test_analyze_my_run_of_a_log_prints_the_metrics_json_beside_it(plant, tmp_path):
+    # The docstring's promise: from a log.csv, the same JSON as the metrics.json that
+    # `wristdrake simulate` wrote beside it (the CSV holds floats exactly), the dynamic
+    # run's tracking error and torque ratios included.
+    import json
+    (tmp_path / "run.yaml").write_text(f"plant: {{type: {plant}}}\nduration: 3\n")
+    made = run_in(tmp_path, sys.executable,
+                  ["-m", "wristdrake.cli", "simulate", "run.yaml", "--out", "m"])
+    assert made.returncode == 0, made.stderr
+    result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.examples.analyze_my_run",
+                                               "run.yaml", "--log", "m/log.csv"])
+    assert result.returncode == 0, result.stderr
+    printed, _ = json.JSONDecoder().raw_decode(result.stdout)
+    written = json.loads((tmp_path / "m" / "metrics.json").read_text())
+    assert printed == written
+    assert ("max_torque_ratio" in written) == (plant == "dynamic")
+
+
 def test_analyze_custom_loop_runs_from_an_empty_folder(tmp_path):
     result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.examples.analyze_custom_loop"])
     assert result.returncode == 0, result.stderr
