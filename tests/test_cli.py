@@ -57,3 +57,41 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path, text, field):
     assert "Traceback" not in proc.stderr
     import re
     assert re.search(field, lines[0]), lines[0]
+
+
+@pytest.mark.parametrize("flag, limit_aware", [([], True), (["--no-limit-aware"], False),
+                                               (["--limit-aware"], True)])
+def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
+        tmp_path, capsys, monkeypatch, flag, limit_aware):
+    # A scenario with a 0.5 s period and limit_aware on: the run and its header take
+    # both from it, and --limit-aware / --no-limit-aware decide only when given.
+    from wristdrake import soak
+    ran = []
+    real_soak = soak.soak
+
+    def recorded(**kwargs):
+        ran.append(kwargs["limit_aware"])
+        return real_soak(**kwargs)
+
+    monkeypatch.setattr(soak, "soak", recorded)
+    (tmp_path / "per.yaml").write_text("controller: {period: 0.5, limit_aware: true}\n")
+    assert cli.main(["soak", "--hours", "0.001", "--scenario", str(tmp_path / "per.yaml"),
+                     "--method", "coordinated", "--integrator", "ab2", *flag]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == ("soak: 0.001 h simulated per run at 1/2 s, arm "
+                        f"package://wristdrake/arm.sdf, engine diagram, seed 0, "
+                        f"limit_aware {limit_aware}")
+    assert ran == [limit_aware]
+    # 3.6 s at 0.5 s: t = 0, 0.5, ... 3.5, 8 steps (at 1/32 s it would be 116).
+    assert lines[1].startswith("coordinated   ab2  : 8 steps,"), lines[1]
+
+
+def test_soak_without_a_scenario_runs_at_1_32_s_without_limit_aware(capsys):
+    from wristdrake import soak
+    assert soak.soak_period() == 1.0 / 32.0 and soak.soak_limit_aware() is False
+    assert cli.main(["soak", "--hours", "0.001", "--method", "resolved_rate",
+                     "--integrator", "euler"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("soak: 0.001 h simulated per run at 1/32 s, ")
+    assert lines[0].endswith("limit_aware False")
+    assert lines[1].startswith("resolved_rate euler: 116 steps,"), lines[1]  # 3.6 s x 32 + 1

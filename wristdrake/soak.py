@@ -354,13 +354,30 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
     }
 
 
-def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=None):
+def soak_limit_aware(base=None, limit_aware=None):
+    """The ``limit_aware`` a soak runs with: ``limit_aware`` when given (True or
+    False), else the scenario ``base``'s ``controller.limit_aware`` (False without one)."""
+    if limit_aware is not None:
+        return bool(limit_aware)
+    return bool(base is not None and base.controller.limit_aware)
+
+
+def soak_period(base=None):
+    """The control period (s) a soak runs at: ``base``'s ``controller.period``, else
+    the default scenario's (1/32 s)."""
+    from wristdrake import scenario as scen
+    return (base if base is not None else scen.Scenario()).controller.period
+
+
+def soak(*, hours, seed, method, integrator, engine, limit_aware=None, base=None):
     """One soak run; returns (report dict, wall time in seconds).
 
-    ``base``: a scenario whose arm (model, ``arm`` block, joint and rate limits) is
-    used (default: the paper's arm with 0.5 rad/s on every joint), always on the
-    kinematic arm (its ``plant`` block is not used); the run starts
+    ``base``: a scenario whose arm (model, ``arm`` block, joint and rate limits) and
+    controller block (its ``period``, ``coordination_band``, ...; ``method`` is the
+    run's) are used (default: the paper's arm with 0.5 rad/s on every joint), always
+    on the kinematic arm (its ``plant`` block is not used); the run starts
     at a random pose within the limits with the wrist singular (canonical theta5 = 0).
+    ``limit_aware``: as :func:`soak_limit_aware` (None: the scenario's).
     """
     import copy
 
@@ -380,6 +397,7 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=False, base=Non
     s.duration = duration
     s.integrator = integrator
     s.controller.method = method
+    limit_aware = soak_limit_aware(base, limit_aware)
     s.controller.limit_aware = limit_aware
     s.command = [scen.CommandSegment(0.0, [0.0] * 6)]
     setup = station.resolve_arm(s, check_initial=False)
@@ -422,8 +440,10 @@ def add_arguments(parser):
     parser.add_argument("--method", choices=("both", "resolved_rate", "coordinated"),
                         default="both")
     parser.add_argument("--integrator", choices=("both", "ab2", "euler"), default="both")
-    parser.add_argument("--limit-aware", action="store_true",
-                        help="turn on the controller's limit_aware option")
+    parser.add_argument("--limit-aware", action=argparse.BooleanOptionalAction,
+                        default=None,
+                        help="turn the controller's limit_aware option on (or off with "
+                             "--no-limit-aware); default: the scenario's, else off")
     parser.add_argument("--scenario", default=None,
                         help="scenario YAML or shipped name whose arm to soak (its model, "
                              "arm block and limits; default: the paper's arm)")
@@ -442,15 +462,16 @@ def run(args):
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True
-    print(f"soak: {args.hours:g} h simulated per run at 1/32 s, "
+    limit_aware = soak_limit_aware(base, args.limit_aware)
+    print(f"soak: {args.hours:g} h simulated per run at {_period_text(soak_period(base))}, "
           f"arm {base.model if base is not None else 'package://wristdrake/arm.sdf'}, "
           f"engine {args.engine}, "
-          f"seed {args.seed}, limit_aware {args.limit_aware}")
+          f"seed {args.seed}, limit_aware {limit_aware}")
     for i, method in enumerate(methods):
         for j, scheme in enumerate(schemes):
             r, wall = soak(hours=args.hours, seed=args.seed + 2 * i + j, method=method,
                            integrator=scheme, engine=args.engine,
-                           limit_aware=args.limit_aware, base=base)
+                           limit_aware=limit_aware, base=base)
             ok = ok and not r["violations"]
             print(f"{method:13s} {scheme:5s}: {r['steps']} steps, {r['segments']} commands, "
                   f"{wall:.1f} s wall; violations {r['violation_count']}; "
@@ -472,6 +493,14 @@ def run(args):
                 print(f"  VIOLATION {line}")
     print("all invariants held" if ok else "INVARIANTS VIOLATED")
     return 0 if ok else 1
+
+
+def _period_text(period):
+    """``1/32 s`` for a period that is one over a whole number, else ``0.3 s``."""
+    per_second = 1.0 / period
+    if abs(per_second - round(per_second)) < 1e-9 * per_second:
+        return f"1/{round(per_second)} s"
+    return f"{period:g} s"
 
 
 def main(argv=None):
