@@ -75,6 +75,10 @@ SCENARIO_CASES = [
     ("method_not_string", "controller: {method: 5}\n", r"controller\.method must be a string"),
     ("limit_aware_not_bool", "controller: {limit_aware: 1}\n",
      r"controller\.limit_aware must be true or false, got 1"),
+    # YAML 1.2 (core schema): yes/no/on/off are words, not YAML 1.1's booleans.
+    *[(f"limit_aware_{word}", f"controller: {{limit_aware: {word}}}\n",
+       rf"controller\.limit_aware must be true or false, got '{word}'")
+      for word in ("yes", "no", "on", "off", "Yes", "OFF")],
     ("integrator_unknown", "integrator: rk4\n", r"integrator must be one of ab2, euler"),
     ("lower_above_upper", "position_limits_deg: {4: [10, -10]}\n",
      r"position_limits_deg\.4: lower 10\.0 must be below upper -10\.0"),

@@ -356,6 +356,22 @@ def test_leading_zero_is_decimal_not_octal():
     assert scen.load_scenario(text="duration: 0x10\n").duration == 16.0
 
 
+@pytest.mark.parametrize("spelling, value", [("true", True), ("True", True), ("TRUE", True),
+                                             ("false", False), ("False", False),
+                                             ("FALSE", False)])
+def test_booleans_are_yaml_1_2_booleans(spelling, value):
+    """The YAML 1.2 core schema's booleans (true/false in three cases) are booleans."""
+    text = f"controller: {{limit_aware: {spelling}}}\n"
+    assert scen.load_scenario(text=text).controller.limit_aware is value
+
+
+@pytest.mark.parametrize("word", ["yes", "no", "on", "off", "Yes", "NO", "On", "OFF"])
+def test_yaml_1_1_boolean_words_are_text(word):
+    """YAML 1.1 reads yes/no/on/off as booleans; YAML 1.2 as the strings they spell."""
+    assert scen.parse_yaml(f"name: {word}\n") == {"name": word}
+    assert scen.load_scenario(text=f"name: {word}\n").name == word
+
+
 # --- a relative model path is taken from the scenario's folder -----------------------------
 
 def test_relative_model_path_is_from_the_scenario_folder(tmp_path, monkeypatch):

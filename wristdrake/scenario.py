@@ -5,6 +5,7 @@ coordinated wrist movement. A malformed or out-of-range file raises
 :class:`ScenarioError` (a ``ValueError``) whose message names the field.
 """
 
+import copy
 import dataclasses
 import math
 import os
@@ -28,22 +29,28 @@ class ScenarioError(ValueError):
 
 
 class _ScenarioYamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader reading numbers as YAML 1.2 (core schema) does.
+    """PyYAML's safe loader reading numbers and booleans as YAML 1.2 (core schema) does.
 
-    YAML 1.1 (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings
-    (a float there needs a dot and a signed exponent), ``010`` as 8 and ``1:30``
-    as 90. Here ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are
-    floats, ``-2``, ``010`` (ten), ``0x1f`` and ``0o17`` ints; ``.inf`` and
-    ``.nan`` stay floats (refused by the range checks); ``nan``, ``inf``,
-    ``1:30``, ``1_000`` and ``abc`` are strings (refused where a number is due).
+    Booleans are ``true`` and ``false`` (also ``True``, ``TRUE``, ``False``,
+    ``FALSE``); YAML 1.1's ``yes``, ``no``, ``on``, ``off`` are strings. YAML 1.1
+    (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings (a float
+    there needs a dot and a signed exponent), ``010`` as 8 and ``1:30`` as 90.
+    Here ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are floats,
+    ``-2``, ``010`` (ten), ``0x1f`` and ``0o17`` ints; ``.inf`` and ``.nan`` stay
+    floats (refused by the range checks); ``nan``, ``inf``, ``1:30``, ``1_000``
+    and ``abc`` are strings (refused where a number is due).
     """
 
 
 _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
+_BOOL_TAG = "tag:yaml.org,2002:bool"
 _ScenarioYamlLoader.yaml_implicit_resolvers = {
-    first: [(tag, regexp) for tag, regexp in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
+    first: [(tag, regexp) for tag, regexp in resolvers
+            if tag not in (_INT_TAG, _FLOAT_TAG, _BOOL_TAG)]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_ScenarioYamlLoader.add_implicit_resolver(
+    _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
 _ScenarioYamlLoader.add_implicit_resolver(
     _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
     list("-+0123456789"))
@@ -71,18 +78,19 @@ def _construct_int(loader, node):
 _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
 
 
-def parse_yaml(text):
-    """The data of scenario text ``text`` (``{}`` for an empty or comment-only file).
+def parse_yaml(text, what="scenario"):
+    """The data of YAML text ``text`` read as YAML 1.2 (``{}`` for an empty or
+    comment-only file): the one reader of scenario files and sweep specs.
 
     Raises:
-        ScenarioError: the text is not valid YAML (the line named).
+        ScenarioError: the text is not valid YAML (``what`` and the line named).
     """
     try:
         raw = yaml.load(text, Loader=_ScenarioYamlLoader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"scenario is not valid YAML{where}: "
+        raise ScenarioError(f"{what} is not valid YAML{where}: "
                             f"{getattr(e, 'problem', None) or e}") from None
     return {} if raw is None else raw
 
@@ -189,21 +197,25 @@ class Scenario:
         return [(seg.start, list(seg.twist)) for seg in self.command]
 
 
-def load_scenario(path=None, *, text=None):
-    """Load and check a scenario from a YAML file (or from ``text``).
+def load_scenario(path=None, *, text=None, data=None):
+    """Load and check a scenario from a YAML file (or from ``text``, or from ``data``).
 
     The file is read once (:func:`parse_yaml`: every decimal spelling of a
-    number is a number; an empty or comment-only file is ``{}``, every field
-    optional), its shape is checked, and the same data, normalised, is handed to
-    ``yaml_load_typed``, so both readings agree. A relative ``model:`` path is
-    taken from the scenario file's folder (from the working directory for
-    ``text``); ``package://`` URLs and absolute paths are kept.
+    number is a number, only ``true``/``false`` are booleans; an empty or
+    comment-only file is ``{}``, every field optional), its shape is checked, and
+    the same data, normalised, is handed to ``yaml_load_typed``, so both readings
+    agree. ``data`` is a mapping already read (by :func:`parse_yaml`; not
+    changed). A relative ``model:`` path is taken from the scenario file's folder
+    (from the working directory for ``text`` and ``data``); ``package://`` URLs
+    and absolute paths are kept (:func:`model_from`).
 
     Raises:
         ScenarioError: naming the field that is missing, unknown, malformed or
             out of range.
     """
-    if text is None:
+    if data is not None:
+        raw = copy.deepcopy(data)
+    elif text is None:
         p = Path(path)
         if p.is_dir():
             raise ScenarioError(f"scenario file {str(path)!r} is a folder")
@@ -214,12 +226,13 @@ def load_scenario(path=None, *, text=None):
         except (OSError, UnicodeDecodeError) as e:
             raise ScenarioError(f"scenario file {str(path)!r} cannot be read: "
                                 f"{getattr(e, 'strerror', None) or e}") from None
-    raw = parse_yaml(text)
+    if data is None:
+        raw = parse_yaml(text)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     _check_shapes(raw)
     if path is not None and isinstance(raw.get("model"), str):
-        raw["model"] = _model_from(Path(path).parent, raw["model"])
+        raw["model"] = model_from(Path(path).parent, raw["model"])
     try:
         normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
         scenario = yaml_load_typed(schema=Scenario, data=normalised)
@@ -229,8 +242,9 @@ def load_scenario(path=None, *, text=None):
     return scenario
 
 
-def _model_from(folder, model):
-    """``model`` (a URL or a file path) with a relative path taken from ``folder``."""
+def model_from(folder, model):
+    """``model`` (a URL or a file path) with a relative path taken from ``folder``
+    (``~`` expanded; URLs kept)."""
     if "://" in model or not model or os.path.isabs(os.path.expanduser(model)):
         return os.path.expanduser(model) if "://" not in model else model
     return os.path.normpath(os.path.join(os.path.abspath(folder), model))
