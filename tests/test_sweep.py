@@ -5,9 +5,11 @@ import copy
 import math
 import os
 import signal
+import shutil
 import socket
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -17,7 +19,7 @@ pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
 import wristdrake.sweep as mut  # noqa: E402
-from wristdrake import cli, compare  # noqa: E402
+from wristdrake import arm, cli, compare  # noqa: E402
 from wristdrake import scenario as scen  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -95,6 +97,9 @@ def cluster():
     ("controller.dead_band: {values: [1" + "0" * 400 + "]}", "",
      "values[0] must be a finite number"),
     ("command.0.twist: {values: [1]}", "", "not a single value"),
+    # YAML 1.2: yes is a word, not YAML 1.1's true.
+    ("controller.limit_aware: {values: [yes]}", "",
+     "values[0] must be true or false, got 'yes'"),
 ])
 def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, extra, needle):
     spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\n{extra}axes:\n  {axes}\n")
@@ -126,6 +131,50 @@ def test_a_base_scenario_that_does_not_load_is_one_line(tmp_path, capsys):
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "base" in err and "duration" in err
+
+
+def test_the_spec_and_the_base_file_are_read_as_simulate_reads_them(tmp_path):
+    """YAML 1.2 in both files: the base's ``010`` is ten (YAML 1.1: octal eight) as in
+    ``simulate``, and the run is set up from the mapping that was checked; the spec's
+    ``1e-3`` is a number (YAML 1.1: a string)."""
+    base = write(tmp_path, textwrap.dedent(BASE).replace("0, 0, 45]", "0, 0, 010]"),
+                 "base.yaml")
+    assert scen.load_scenario(base).initial_positions_deg[5] == 10.0  # what simulate runs
+    spec = mut.load_spec(write(tmp_path, "base: base.yaml\nsamples: 2\naxes:\n"
+                               "  controller.dead_band: {values: [1e-3, 2E-3]}\n"
+                               "  controller.period: {uniform: [1e-3, 2e-3]}\n"))
+    assert spec.base["initial_positions_deg"][5] == 10
+    assert spec.axes[0].values == (1e-3, 2e-3) and spec.axes[1].values == (1e-3, 2e-3)
+    ran = scen.load_scenario(data=mut.scenario_mapping(spec.base, {}))
+    assert ran.initial_positions_deg == scen.load_scenario(base).initial_positions_deg
+
+
+def test_relative_model_paths_are_from_the_base_file_and_the_spec(tmp_path, monkeypatch):
+    """A base file's relative ``model:`` is from its folder (as ``simulate`` takes it),
+    a ``model`` axis value from the spec's folder; the hash is of the files as written,
+    so the same files in another folder have the same hash."""
+    sweeps, sub = tmp_path / "a" / "sweeps", tmp_path / "a" / "sweeps" / "sub"
+    sub.mkdir(parents=True)
+    shutil.copy(arm.models_dir() / "arm.sdf", sub / "my_arm.sdf")
+    write(sub, "model: my_arm.sdf\n" + textwrap.dedent(BASE), "base.yaml")
+    spec_file = write(sweeps, "base: sub/base.yaml\naxes:\n"
+                      "  model: {values: [sub/my_arm.sdf, package://wristdrake/arm.sdf]}\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    spec = mut.load_spec(spec_file)
+    assert spec.base["model"] == str(sub / "my_arm.sdf")
+    assert spec.base["model"] == scen.load_scenario(sub / "base.yaml").model  # as simulate
+    assert spec.axes[0].values == (str(sub / "my_arm.sdf"), "package://wristdrake/arm.sdf")
+    for values in ({}, {"model": spec.axes[0].values[0]}):
+        row = mut.run_unit(spec.base, 0, "coordinated", values)
+        assert row["error"] == "" and row["completed"] is not None, row["error"]
+    shutil.copytree(tmp_path / "a", tmp_path / "b")
+    moved = mut.load_spec(tmp_path / "b" / "sweeps" / "spec.yaml")
+    assert moved.base["model"] == str(tmp_path / "b" / "sweeps" / "sub" / "my_arm.sdf")
+    assert moved.hash == spec.hash
+    write(tmp_path / "b" / "sweeps" / "sub", "model: other.sdf\n", "base.yaml")
+    assert mut.load_spec(tmp_path / "b" / "sweeps" / "spec.yaml").hash != spec.hash
 
 
 def test_the_pending_plant_axis_is_accepted_and_a_failing_run_is_a_row_with_its_error():
@@ -168,7 +217,7 @@ def test_an_axis_value_lands_in_the_scenario_at_its_path():
                                            "controller.dead_band": 1e-3,
                                            "command.0.direction_deg": 30.0,
                                            "command.0.twist.5": 0.01})
-    s = scen.load_scenario(text=mut.yaml.safe_dump(raw))
+    s = scen.load_scenario(data=raw)
     assert s.initial_positions_deg == [0, 30, 60, 0, 0, 90.0]
     assert s.controller.dead_band == 1e-3
     # direction 30 deg from X6 toward Y6, the base's 0.5 rad/s kept; vz set by its path.
@@ -206,7 +255,7 @@ def test_cached_rows_are_a_fresh_builds_rows_bit_for_bit(controller):
         row = mut.run_unit(base, run, controller, values, cache=cache)
         # Source: a fresh build of the same scenario (compare.run_pair, as before the cache).
         try:
-            s = scen.load_scenario(text=mut.yaml.safe_dump(mut.scenario_mapping(base, values)))
+            s = scen.load_scenario(data=mut.scenario_mapping(base, values))
             fresh, error = mut.metric_values(compare.run_pair(controller, s)[1]), ""
         except ValueError as e:
             fresh = {name: None for name, _ in mut.METRIC_COLUMNS}
@@ -252,7 +301,7 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     assert tables[0].equals(tables[1])
     # Each row is the run itself: sample 2 with Drake's differential IK, run directly.
     sample = spec.sample_values()[2]
-    s = copy.deepcopy(scen.load_scenario(text=mut.yaml.safe_dump(spec.base)))
+    s = copy.deepcopy(scen.load_scenario(data=spec.base))
     s.initial_positions_deg[5] = sample["initial_positions_deg.5"]
     phi = math.radians(sample["command.0.direction_deg"])
     s.command[0].twist = [0.5 * math.cos(phi), 0.5 * math.sin(phi), 0, 0, 0, 0]

@@ -44,7 +44,6 @@ import uuid
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from wristdrake import params
 from wristdrake import scenario as scen
@@ -99,13 +98,15 @@ class Spec:
     """A validated sweep spec (see the module docstring).
 
     Attributes:
-        base: the base scenario as a YAML mapping (plain data).
+        base: the base scenario as a mapping (plain data), as it runs: a relative
+            ``model`` taken from the base file's folder (a mapping's: the spec's).
         controllers: controller names, in the spec's order.
         axes: the axes, in the spec's order.
         samples: random samples, or None for the full grid.
         seed: the random generator's seed.
         name: free text.
-        hash: SHA-256 of the spec's content (base mapping included), hex.
+        hash: SHA-256 of the spec's content as written (base mapping included, model
+            paths as spelled), hex.
     """
 
     base: dict
@@ -147,7 +148,8 @@ def load_spec(path=None, *, text=None, base_dir=None):
     """Load and check a sweep spec from a YAML file (or from ``text``).
 
     Args:
-        path: the spec file; a ``base`` file name is relative to its folder.
+        path: the spec file (read as YAML 1.2, as scenario files are); a ``base`` file
+            name and a relative ``model`` axis value are taken from its folder.
         text: the spec as YAML text instead of a file.
         base_dir: folder for a relative ``base`` when ``text`` is given (default: cwd).
 
@@ -160,20 +162,17 @@ def load_spec(path=None, *, text=None, base_dir=None):
             raise SpecError(f"sweep spec file {str(path)!r} does not exist")
         text = p.read_text()
         base_dir = p.resolve().parent
-    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    base_dir = Path(base_dir).resolve() if base_dir is not None else Path.cwd()
     try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"sweep spec is not valid YAML{where}: "
-                        f"{getattr(e, 'problem', None) or e}") from None
+        raw = scen.parse_yaml(text, "sweep spec")  # YAML 1.2, as scenario files are read
+    except scen.ScenarioError as e:
+        raise SpecError(str(e)) from None
     if not isinstance(raw, dict):
         raise SpecError("sweep spec must be a mapping with base, controllers and axes")
     for key in raw:
         if key not in SPEC_KEYS:
             raise SpecError(f"unknown sweep spec field {key!r}; known: {', '.join(SPEC_KEYS)}")
-    base_raw, base = _load_base(raw.get("base"), base_dir)
+    base_written, base_raw, base = _load_base(raw.get("base"), base_dir)
     controllers = _check_controllers(raw.get("controllers"))
     samples = raw.get("samples")
     if samples is not None and not (isinstance(samples, int) and not isinstance(samples, bool)):
@@ -193,22 +192,31 @@ def load_spec(path=None, *, text=None, base_dir=None):
         axes_raw = {}
     if not isinstance(axes_raw, dict):
         raise SpecError("axes must map scenario field paths to {values|uniform|linspace: ...}")
-    axes = tuple(_check_axis(str(p), v, base, random=samples is not None)
+    axes = tuple(_check_axis(str(p), v, base, random=samples is not None, folder=base_dir)
                  for p, v in axes_raw.items())
     if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
         raise SpecError(f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
                         f"than {MAX_SAMPLES}; use samples: N for random sampling")
     for a in axes:
         _check_axis_values(a, base_raw)
-    content = {"base": base_raw, "controllers": list(controllers), "samples": samples,
-               "seed": seed, "axes": [[a.path, a.kind, list(a.values)] for a in axes]}
+    # The content as written (relative model paths as the files spell them), so a
+    # sweep folder moved with its files keeps its hash.
+    written = [list(axes_raw[a.path]["values"]) if a.path == "model" else list(a.values)
+               for a in axes]
+    content = {"base": base_written, "controllers": list(controllers), "samples": samples,
+               "seed": seed, "axes": [[a.path, a.kind, w] for a, w in zip(axes, written)]}
     digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
     return Spec(base=base_raw, controllers=controllers, axes=axes, samples=samples, seed=seed,
                 name=name, hash=digest)
 
 
 def _load_base(value, base_dir):
-    """(plain mapping, Scenario) of the spec's ``base``."""
+    """(mapping as written, mapping to run, Scenario) of the spec's ``base``.
+
+    A base file is read as a scenario file is (:func:`wristdrake.scenario.parse_yaml`)
+    and its relative ``model:`` taken from its folder; a mapping's from the spec's
+    folder ``base_dir``. The mapping to run is the one checked.
+    """
     if value is None:
         raise SpecError("base is missing: name a scenario file or give a scenario mapping")
     if isinstance(value, str):
@@ -217,21 +225,23 @@ def _load_base(value, base_dir):
             path = base_dir / path
         if not path.is_file():
             raise SpecError(f"base: scenario file {str(path)!r} does not exist")
-        text = path.read_text()
+        where, folder = f"base {value!r}", path.parent
         try:
-            scenario = scen.load_scenario(text=text)
-        except ValueError as e:
-            raise SpecError(f"base {value!r}: {_first_line(e)}") from None
-        raw = yaml.safe_load(text) or {}
+            written = scen.parse_yaml(path.read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            raise SpecError(f"{where}: {getattr(e, 'strerror', None) or _first_line(e)}") from None
     elif isinstance(value, dict):
-        raw = copy.deepcopy(value)
-        try:
-            scenario = scen.load_scenario(text=yaml.safe_dump(raw))
-        except ValueError as e:
-            raise SpecError(f"base: {_first_line(e)}") from None
+        where, folder, written = "base", base_dir, copy.deepcopy(value)
     else:
         raise SpecError(f"base must be a scenario file name or a mapping, got {value!r}")
-    return raw, scenario
+    raw = copy.deepcopy(written)
+    if isinstance(raw, dict) and isinstance(raw.get("model"), str):
+        raw["model"] = scen.model_from(folder, raw["model"])
+    try:
+        scenario = scen.load_scenario(data=raw)
+    except ValueError as e:
+        raise SpecError(f"{where}: {_first_line(e)}") from None
+    return written, raw, scenario
 
 
 def _check_controllers(value):
@@ -252,8 +262,9 @@ def _check_controllers(value):
     return tuple(value)
 
 
-def _check_axis(path, value, base, *, random):
-    """The :class:`Axis` of ``axes[path]``, its path checked against the Scenario schema."""
+def _check_axis(path, value, base, *, random, folder):
+    """The :class:`Axis` of ``axes[path]``, its path checked against the Scenario schema;
+    a relative file path of the ``model`` axis is taken from ``folder`` (the spec's)."""
     where = f"axes.{path}"
     leaf = field_type(path, base)
     if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in AXIS_KINDS):
@@ -272,6 +283,8 @@ def _check_axis(path, value, base, *, random):
                 want = {float: "a finite number", bool: "true or false"}.get(leaf, "a string")
                 raise SpecError(f"{where}.values[{i}] must be {want}, got {x!r}")
         values = tuple(float(x) if leaf is float else x for x in arg)
+        if path == "model":
+            values = tuple(scen.model_from(folder, x) for x in values)
     else:
         if leaf is not float:
             raise SpecError(f"{where}: {kind} needs a numeric field; {path} is not a number")
@@ -320,7 +333,7 @@ def _check_axis_values(axis, base_raw, most=200):
         values = [values[int(i)] for i in np.linspace(0, len(values) - 1, most)]
     for v in values:
         try:
-            scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base_raw, {axis.path: v})))
+            scen.load_scenario(data=scenario_mapping(base_raw, {axis.path: v}))
         except ValueError as e:
             raise SpecError(f"axes.{axis.path}: value {v!r}: {_first_line(e)}") from None
 
@@ -427,7 +440,7 @@ def _defaults(base):
     if key not in _DEFAULTS:
         if len(_DEFAULTS) >= 8:
             _DEFAULTS.clear()
-        _DEFAULTS[key] = _plain(scen.load_scenario(text=yaml.safe_dump(base)))
+        _DEFAULTS[key] = _plain(scen.load_scenario(data=base))
     return copy.deepcopy(_DEFAULTS[key])
 
 
@@ -626,7 +639,7 @@ def run_unit(base, run, controller, values, *, cache=None):
     row.update(values)
     start = time.perf_counter()
     try:
-        scenario = scen.load_scenario(text=yaml.safe_dump(scenario_mapping(base, values)))
+        scenario = scen.load_scenario(data=scenario_mapping(base, values))
         row.update(metric_values(analysis.analyze(cache.run(controller, scenario))))
         row["error"] = ""
     except Exception as e:  # a failed run is a row, not a failed sweep
