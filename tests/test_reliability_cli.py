@@ -117,11 +117,13 @@ def test_item10_soak_hours_must_be_finite(capfd, monkeypatch, hours):
 
 # --- item 12: a bool is not a joint number ------------------------------------------
 
-@pytest.mark.parametrize("key", ["true", "false", "yes", "on"])
-def test_item12_bool_joint_key_is_refused(key):
-    """YAML 1.1 reads true/yes/on as True, and True == 1 in Python: refused, named."""
+@pytest.mark.parametrize("key, shown", [("true", "True"), ("false", "False"),
+                                        ("yes", "'yes'"), ("on", "'on'")])
+def test_item12_bool_joint_key_is_refused(key, shown):
+    """true/false are booleans, and True == 1 in Python: refused, named; yes/on are
+    text in YAML 1.2 (booleans in YAML 1.1): refused as text."""
     with pytest.raises(scen.ScenarioError,
-                       match=r"position_limits_deg: joint (True|False) is not a joint number"):
+                       match=rf"position_limits_deg: joint {shown} is not a joint number"):
         scen.load_scenario(text=f"position_limits_deg: {{{key}: [-10, 10]}}\n")
 
 
