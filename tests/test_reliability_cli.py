@@ -117,11 +117,13 @@ def test_item10_soak_hours_must_be_finite(capfd, monkeypatch, hours):
 
 # --- item 12: a bool is not a joint number ------------------------------------------
 
-@pytest.mark.parametrize("key", ["true", "false", "yes", "on"])
-def test_item12_bool_joint_key_is_refused(key):
-    """YAML 1.1 reads true/yes/on as True, and True == 1 in Python: refused, named."""
+@pytest.mark.parametrize("key, shown", [("true", "True"), ("false", "False"),
+                                        ("yes", "'yes'"), ("on", "'on'")])
+def test_item12_bool_joint_key_is_refused(key, shown):
+    """true/false are booleans, and True == 1 in Python: refused, named; yes/on are
+    text in YAML 1.2 (booleans in YAML 1.1): refused as text."""
     with pytest.raises(scen.ScenarioError,
-                       match=r"position_limits_deg: joint (True|False) is not a joint number"):
+                       match=rf"position_limits_deg: joint {shown} is not a joint number"):
         scen.load_scenario(text=f"position_limits_deg: {{{key}: [-10, 10]}}\n")
 
 
@@ -354,6 +356,22 @@ def test_leading_zero_is_decimal_not_octal():
     """``010`` is ten (YAML 1.2), not YAML 1.1's octal eight; ``0x10`` is sixteen."""
     assert scen.load_scenario(text="duration: 010\n").duration == 10.0
     assert scen.load_scenario(text="duration: 0x10\n").duration == 16.0
+
+
+@pytest.mark.parametrize("spelling, value", [("true", True), ("True", True), ("TRUE", True),
+                                             ("false", False), ("False", False),
+                                             ("FALSE", False)])
+def test_booleans_are_yaml_1_2_booleans(spelling, value):
+    """The YAML 1.2 core schema's booleans (true/false in three cases) are booleans."""
+    text = f"controller: {{limit_aware: {spelling}}}\n"
+    assert scen.load_scenario(text=text).controller.limit_aware is value
+
+
+@pytest.mark.parametrize("word", ["yes", "no", "on", "off", "Yes", "NO", "On", "OFF"])
+def test_yaml_1_1_boolean_words_are_text(word):
+    """YAML 1.1 reads yes/no/on/off as booleans; YAML 1.2 as the strings they spell."""
+    assert scen.parse_yaml(f"name: {word}\n") == {"name": word}
+    assert scen.load_scenario(text=f"name: {word}\n").name == word
 
 
 # --- a relative model path is taken from the scenario's folder -----------------------------
