@@ -20,7 +20,7 @@ from wristdrake.params import ControllerConfig
 
 DEG = math.pi / 180.0
 h = 1.0 / 32.0
-segments = [(0.0, [0.3, 0.3, 0.0, 0.0, 0.0, 0.0])]   # tilt about X6 + Y6, rad/s
+segments = [(0.0, [0.3, 0.3, 0.0, 0.0, 0.0, 0.0])]  # tilt about X6 + Y6, rad/s
 duration = 5.0
 
 for method in ("resolved_rate", "coordinated"):
@@ -38,14 +38,23 @@ for method in ("resolved_rate", "coordinated"):
         v_log.append(out.rates)
         q = np.clip(q + h * out.rates, p.position_lower, p.position_upper)  # Euler, hard stops
 
-    m = analysis.analyze_run(t=t_log, q=q_log, v=v_log, segments=segments,
-                             rate_limits=p.rate_limits, lower=p.position_lower,
-                             upper=p.position_upper,
-                             period=h, duration=duration)
+    m = analysis.analyze_run(
+        t=t_log,
+        q=q_log,
+        v=v_log,
+        segments=segments,
+        rate_limits=p.rate_limits,
+        lower=p.position_lower,
+        upper=p.position_upper,
+        period=h,
+        duration=duration,
+    )
     osc_text = "none" if m.oscillation is None else f"at {m.oscillation.start_s:.2f} s"
-    print(f"{method:>13}: lag {m.lag_s:.3f} s, path deviation "
-          f"{m.path_deviation_m * 1000:.3f} mm, orientation error "
-          f"{m.orientation_error_deg:.3f} deg, rate reversals {list(m.rate_reversals)}, "
-          f"oscillation {osc_text}, "
-          f"completed {m.completed} (reached {100 * m.progress:.0f} % of the ideal "
-          f"motion: rate control does not make up the lag)")
+    print(
+        f"{method:>13}: lag {m.lag_s:.3f} s, path deviation "
+        f"{m.path_deviation_m * 1000:.3f} mm, orientation error "
+        f"{m.orientation_error_deg:.3f} deg, rate reversals {list(m.rate_reversals)}, "
+        f"oscillation {osc_text}, "
+        f"completed {m.completed} (reached {100 * m.progress:.0f} % of the ideal "
+        f"motion: rate control does not make up the lag)"
+    )

@@ -20,7 +20,8 @@ import json
 
 import numpy as np
 
-from wristdrake import analysis, examples_index, scenario as scen, simulation
+from wristdrake import analysis, examples_index, simulation
+from wristdrake import scenario as scen
 
 
 def log_from_csv(scenario, log_path):
@@ -36,15 +37,23 @@ def log_from_csv(scenario, log_path):
     dynamic = "qd1" in columns
     n = len(columns["t"])
     return simulation.RunLog(
-        t=columns["t"], q=six("q"), v=six("v"),
+        t=columns["t"],
+        q=six("q"),
+        v=six("v"),
         tip=np.column_stack([columns["tip_x"], columns["tip_y"], columns["tip_z"]]),
-        mode=columns["mode"], scale=columns["scale"],
+        mode=columns["mode"],
+        scale=columns["scale"],
         status=columns.get("status", np.zeros(n, dtype=np.int64)),
         fault=columns.get("fault", np.zeros(n, dtype=np.int64)),
-        scenario=scenario, lower=sim.lower, upper=sim.upper, rate_limits=sim.rate_limits,
+        scenario=scenario,
+        lower=sim.lower,
+        upper=sim.upper,
+        rate_limits=sim.rate_limits,
         kinematics=sim.kinematics,
-        qd=six("qd") if dynamic else None, u=six("u") if dynamic else None,
-        effort_limits=sim.station.effort_limits if dynamic else None)
+        qd=six("qd") if dynamic else None,
+        u=six("u") if dynamic else None,
+        effort_limits=sim.station.effort_limits if dynamic else None,
+    )
 
 
 def analyze_csv(scenario, log_path):
@@ -56,6 +65,7 @@ def analyze_csv(scenario, log_path):
 def plot_tip(log_t, tip, scenario, q0, path):
     """Probe tip x, y, z (mm) against time, actual and ideal, into ``path``."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -75,8 +85,10 @@ def plot_tip(log_t, tip, scenario, q0, path):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", help="scenario YAML (its command is the ideal motion), "
-                        "or a shipped scenario's name")
+    parser.add_argument(
+        "scenario",
+        help="scenario YAML (its command is the ideal motion), or a shipped scenario's name",
+    )
     parser.add_argument("--log", help="a log.csv of that scenario (default: simulate it)")
     parser.add_argument("--plot", help="write the probe tip against the ideal to this PNG")
     args = parser.parse_args()
@@ -91,13 +103,18 @@ def main():
     print(json.dumps(metrics.to_dict(), indent=2))
     osc = metrics.oscillation
     lag = metrics.lag_s
-    print(f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, "
-          f"lag {lag if lag is None else round(lag, 3)} s, "
-          f"orientation error {metrics.orientation_error_deg:.3f} deg, "
-          + (f"oscillation of joint {osc.joint} from {osc.start_s:.2f} s to "
-             f"{osc.end_s:.2f} s at {osc.frequency_hz:.0f} Hz, " if osc else
-             "no oscillation, ")
-          + ("completed" if metrics.completed else "did NOT complete"))
+    print(
+        f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, "
+        f"lag {lag if lag is None else round(lag, 3)} s, "
+        f"orientation error {metrics.orientation_error_deg:.3f} deg, "
+        + (
+            f"oscillation of joint {osc.joint} from {osc.start_s:.2f} s to "
+            f"{osc.end_s:.2f} s at {osc.frequency_hz:.0f} Hz, "
+            if osc
+            else "no oscillation, "
+        )
+        + ("completed" if metrics.completed else "did NOT complete")
+    )
     if args.plot:
         plot_tip(log.t, log.tip, scenario, log.q[0], args.plot)
 

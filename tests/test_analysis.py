@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 import wristdrake.analysis as mut
-from wristdrake import kinematics
+from wristdrake import kinematics, simulation
 from wristdrake import scenario as scen
-from wristdrake import simulation
 
 DEG = math.pi / 180.0
 H = 1.0 / 32.0
@@ -40,8 +39,9 @@ def shifted_rotation(delay, duration, theta5_max=95 * DEG):
 
 def analyze(t, q, v, **kwargs):
     kwargs.setdefault("segments", SEGMENTS)
-    return mut.analyze_run(t=t, q=q, v=v, rate_limits=LIMITS, lower=LOWER, upper=UPPER,
-                           period=H, **kwargs)
+    return mut.analyze_run(
+        t=t, q=q, v=v, rate_limits=LIMITS, lower=LOWER, upper=UPPER, period=H, **kwargs
+    )
 
 
 def test_pure_time_shift_gives_that_lag_and_no_deviation():
@@ -146,8 +146,9 @@ def test_bad_arrays_name_the_argument():
     with pytest.raises(ValueError, match="q must have shape"):
         analyze(t, q[:, :5], v)
     with pytest.raises(ValueError, match="rate_limits"):
-        mut.analyze_run(t=t, q=q, v=v, segments=SEGMENTS, rate_limits=[0.5] * 5,
-                        lower=LOWER, upper=UPPER)
+        mut.analyze_run(
+            t=t, q=q, v=v, segments=SEGMENTS, rate_limits=[0.5] * 5, lower=LOWER, upper=UPPER
+        )
     with pytest.raises(ValueError, match="increasing"):
         analyze(t[::-1], q, v)
     q_bad = q.copy()
@@ -174,10 +175,12 @@ def test_basic_coordinated_run_lags_by_the_counter_rotation():
     # Paper results 4 (figs. 5, 7): the coordinated run follows the ideal path
     # exactly, late by the 90 deg counter-rotation at 0.5 rad/s: pi / 2 / 0.5 s; it
     # ends with joint 5 at its 95 deg limit (3.14 s + 95 deg / 0.5 rad/s = 6.46 s < 8 s).
-    s = scen.load_scenario(text="""
+    s = scen.load_scenario(
+        text="""
 duration: 8.0
 controller: {method: coordinated}
-""")
+"""
+    )
     m = mut.analyze(simulation.simulate(s))
     assert m.path_deviation_m < 1e-6 and m.orientation_error_deg < 1e-4
     assert math.pi - H / 4 <= m.lag_s <= math.pi + 2 * H
@@ -189,10 +192,12 @@ def test_a_period_as_long_as_the_run_does_not_complete_without_moving():
     # Hostile input: an 8 s period in an 8 s run gives two samples and the hand never
     # moves; the two-step slack and the joint-limit rule (both for steps short against
     # the motion) must not call that completed.
-    s = scen.load_scenario(text="""
+    s = scen.load_scenario(
+        text="""
 duration: 8.0
 controller: {method: coordinated, period: 8.0}
-""")
+"""
+    )
     log = simulation.simulate(s)
     np.testing.assert_array_equal(log.tip[0], log.tip[-1])
     m = mut.analyze(log)
@@ -204,21 +209,25 @@ def test_example_analysis_of_a_log_csv_matches_the_run(tmp_path):
     # (repr), so the metrics are those of the run itself.
     import importlib.util
     from pathlib import Path
+
     path = Path(__file__).resolve().parents[1] / "examples" / "analyze_my_run.py"
     spec = importlib.util.spec_from_file_location("analyze_my_run", path)
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
-    s = scen.load_scenario(text="""
+    s = scen.load_scenario(
+        text="""
 duration: 5.0
 controller: {method: resolved_rate, dead_band: 1.0e-2}
-""")
+"""
+    )
     log = simulation.simulate(s)
     log.write_csv(tmp_path / "log.csv")
     from_csv = example.analyze_csv(s, tmp_path / "log.csv")
     direct = mut.analyze(log)
     for key in ("path_deviation_m", "lag_s", "orientation_error_deg", "max_error_m"):
-        np.testing.assert_allclose(getattr(from_csv, key), getattr(direct, key), rtol=1e-12,
-                                   err_msg=key)
+        np.testing.assert_allclose(
+            getattr(from_csv, key), getattr(direct, key), rtol=1e-12, err_msg=key
+        )
     for key in ("rate_reversals", "completed", "oscillation"):
         assert getattr(from_csv, key) == getattr(direct, key), key
 
@@ -228,7 +237,8 @@ def _metrics_from_json(d):
     dynamic = None
     if "max_torque_ratio" in d:
         dynamic = mut.DynamicMetrics(
-            **{f.name: tuple(d[f.name]) for f in dataclasses.fields(mut.DynamicMetrics)})
+            **{f.name: tuple(d[f.name]) for f in dataclasses.fields(mut.DynamicMetrics)}
+        )
     fields = {}
     for f in dataclasses.fields(mut.Metrics):
         if f.name == "dynamic":
@@ -248,6 +258,7 @@ def test_to_dict_is_the_metrics_json_of_the_shipped_runs():
     # back in a Metrics give the same JSON text, key order included (reproduce adds
     # tip_vs_kinematic_m to the dynamic runs' last).
     from pathlib import Path
+
     summary = Path(__file__).resolve().parents[1] / "docs" / "paper" / "summary.json"
     runs = json.loads(summary.read_text())["runs"]
     assert any("max_torque_ratio" in d for d in runs.values())

@@ -41,123 +41,134 @@ RECORDED = {
     # and a diagonal at 0.15 rad/s, each undone by the next segment).
     "varied_60s": None,
 }
-METRICS = ("path_deviation_m", "final_deviation_m", "lag_s", "max_error_m",
-           "orientation_error_deg", "completed", "stopped_by_joint_limit", "progress",
-           "max_rate_ratio", "max_motion_ratio", "rate_reversals", "oscillation_time_s")
+METRICS = (
+    "path_deviation_m",
+    "final_deviation_m",
+    "lag_s",
+    "max_error_m",
+    "orientation_error_deg",
+    "completed",
+    "stopped_by_joint_limit",
+    "progress",
+    "max_rate_ratio",
+    "max_motion_ratio",
+    "rate_reversals",
+    "oscillation_time_s",
+)
 
 # Printed by --pin at commit e7e18e2 (the brute-force analysis).
 PINNED = {
-    'basic_coordinated': {
-        'path_deviation_m': 2.3913493166164838e-08,
-        'final_deviation_m': 2.3913493166164838e-08,
-        'lag_s': 3.140883170172879,
-        'max_error_m': 0.3463441538480854,
-        'orientation_error_deg': 1.2074182697257333e-06,
-        'completed': True,
-        'stopped_by_joint_limit': True,
-        'progress': 0.41451569734802457,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.5,
-        'rate_reversals': [0, 0, 0, 0, 0, 0],
-        'oscillation_time_s': None,
+    "basic_coordinated": {
+        "path_deviation_m": 2.3913493166164838e-08,
+        "final_deviation_m": 2.3913493166164838e-08,
+        "lag_s": 3.140883170172879,
+        "max_error_m": 0.3463441538480854,
+        "orientation_error_deg": 1.2074182697257333e-06,
+        "completed": True,
+        "stopped_by_joint_limit": True,
+        "progress": 0.41451569734802457,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.5,
+        "rate_reversals": [0, 0, 0, 0, 0, 0],
+        "oscillation_time_s": None,
     },
-    'basic_resolved_rate': {
-        'path_deviation_m': 0.00010170814288903746,
-        'final_deviation_m': 2.203108534854999e-05,
-        'lag_s': 3.2030630494033963,
-        'max_error_m': 0.3463441533157666,
-        'orientation_error_deg': 0.030998852607924246,
-        'completed': True,
-        'stopped_by_joint_limit': True,
-        'progress': 0.41451569952254763,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 2.0,
-        'rate_reversals': [0, 0, 0, 6, 0, 6],
-        'oscillation_time_s': 3.15625,
+    "basic_resolved_rate": {
+        "path_deviation_m": 0.00010170814288903746,
+        "final_deviation_m": 2.203108534854999e-05,
+        "lag_s": 3.2030630494033963,
+        "max_error_m": 0.3463441533157666,
+        "orientation_error_deg": 0.030998852607924246,
+        "completed": True,
+        "stopped_by_joint_limit": True,
+        "progress": 0.41451569952254763,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 2.0,
+        "rate_reversals": [0, 0, 0, 6, 0, 6],
+        "oscillation_time_s": 3.15625,
     },
-    'dead_band_1e-1': {
-        'path_deviation_m': 0.008861107190930662,
-        'final_deviation_m': 0.008861107190930662,
-        'lag_s': 2.3738351404984677,
-        'max_error_m': 0.3462580282361769,
-        'orientation_error_deg': 3.423900247726158,
-        'completed': False,
-        'stopped_by_joint_limit': False,
-        'progress': 0.41475658519555825,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.013520150656504,
-        'rate_reversals': [0, 0, 0, 0, 0, 1],
-        'oscillation_time_s': None,
+    "dead_band_1e-1": {
+        "path_deviation_m": 0.008861107190930662,
+        "final_deviation_m": 0.008861107190930662,
+        "lag_s": 2.3738351404984677,
+        "max_error_m": 0.3462580282361769,
+        "orientation_error_deg": 3.423900247726158,
+        "completed": False,
+        "stopped_by_joint_limit": False,
+        "progress": 0.41475658519555825,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.013520150656504,
+        "rate_reversals": [0, 0, 0, 0, 0, 1],
+        "oscillation_time_s": None,
     },
-    'theta4_limit_resolved_rate': {
-        'path_deviation_m': 0.2540217570170808,
-        'final_deviation_m': 0.24898143166316897,
-        'lag_s': 3.2033140347314015,
-        'max_error_m': 0.32268880964470137,
-        'orientation_error_deg': 85.41990184384782,
-        'completed': False,
-        'stopped_by_joint_limit': False,
-        'progress': 0.4144818535397032,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.999999459626764,
-        'rate_reversals': [0, 0, 0, 6, 0, 6],
-        'oscillation_time_s': 3.15625,
+    "theta4_limit_resolved_rate": {
+        "path_deviation_m": 0.2540217570170808,
+        "final_deviation_m": 0.24898143166316897,
+        "lag_s": 3.2033140347314015,
+        "max_error_m": 0.32268880964470137,
+        "orientation_error_deg": 85.41990184384782,
+        "completed": False,
+        "stopped_by_joint_limit": False,
+        "progress": 0.4144818535397032,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.999999459626764,
+        "rate_reversals": [0, 0, 0, 6, 0, 6],
+        "oscillation_time_s": 3.15625,
     },
-    'combined_twist': {
-        'path_deviation_m': 0.029841271643996286,
-        'final_deviation_m': 0.029841271643996286,
-        'lag_s': 3.339846877057596,
-        'max_error_m': 0.18132659814819976,
-        'orientation_error_deg': 14.556836908922438,
-        'completed': False,
-        'stopped_by_joint_limit': False,
-        'progress': 0.5302709679073703,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.0,
-        'rate_reversals': [0, 1, 1, 0, 0, 4],
-        'oscillation_time_s': 3.125,
+    "combined_twist": {
+        "path_deviation_m": 0.029841271643996286,
+        "final_deviation_m": 0.029841271643996286,
+        "lag_s": 3.339846877057596,
+        "max_error_m": 0.18132659814819976,
+        "orientation_error_deg": 14.556836908922438,
+        "completed": False,
+        "stopped_by_joint_limit": False,
+        "progress": 0.5302709679073703,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.0,
+        "rate_reversals": [0, 1, 1, 0, 0, 4],
+        "oscillation_time_s": 3.125,
     },
-    'oblique_theta6_45': {
-        'path_deviation_m': 2.3912638662656004e-08,
-        'final_deviation_m': 2.3912638662656004e-08,
-        'lag_s': 0.5158831697892603,
-        'max_error_m': 0.3463441528887084,
-        'orientation_error_deg': 1.2074182697257333e-06,
-        'completed': True,
-        'stopped_by_joint_limit': True,
-        'progress': 0.41451569870677185,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.49999999508387,
-        'rate_reversals': [0, 0, 0, 0, 0, 0],
-        'oscillation_time_s': None,
+    "oblique_theta6_45": {
+        "path_deviation_m": 2.3912638662656004e-08,
+        "final_deviation_m": 2.3912638662656004e-08,
+        "lag_s": 0.5158831697892603,
+        "max_error_m": 0.3463441528887084,
+        "orientation_error_deg": 1.2074182697257333e-06,
+        "completed": True,
+        "stopped_by_joint_limit": True,
+        "progress": 0.41451569870677185,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.49999999508387,
+        "rate_reversals": [0, 0, 0, 0, 0, 0],
+        "oscillation_time_s": None,
     },
-    'pass_through': {
-        'path_deviation_m': 8.541807207400691e-08,
-        'final_deviation_m': 8.541807207400691e-08,
-        'lag_s': 8.340622881753482e-05,
-        'max_error_m': 0.33963030626931623,
-        'orientation_error_deg': 1.2074182697257333e-06,
-        'completed': True,
-        'stopped_by_joint_limit': True,
-        'progress': 0.436332312999709,
-        'max_rate_ratio': 1.0,
-        'max_motion_ratio': 1.000000000000007,
-        'rate_reversals': [0, 0, 0, 0, 0, 0],
-        'oscillation_time_s': None,
+    "pass_through": {
+        "path_deviation_m": 8.541807207400691e-08,
+        "final_deviation_m": 8.541807207400691e-08,
+        "lag_s": 8.340622881753482e-05,
+        "max_error_m": 0.33963030626931623,
+        "orientation_error_deg": 1.2074182697257333e-06,
+        "completed": True,
+        "stopped_by_joint_limit": True,
+        "progress": 0.436332312999709,
+        "max_rate_ratio": 1.0,
+        "max_motion_ratio": 1.000000000000007,
+        "rate_reversals": [0, 0, 0, 0, 0, 0],
+        "oscillation_time_s": None,
     },
-    'varied_60s': {
-        'path_deviation_m': 0.001281126570541409,
-        'final_deviation_m': 0.0010865546717136127,
-        'lag_s': -0.015283015268900604,
-        'max_error_m': 0.001281126570541409,
-        'orientation_error_deg': 0.2771221721726307,
-        'completed': True,
-        'stopped_by_joint_limit': False,
-        'progress': 1.0,
-        'max_rate_ratio': 0.7111030810294953,
-        'max_motion_ratio': 1.2077043165123253,
-        'rate_reversals': [6, 13, 13, 12, 18, 16],
-        'oscillation_time_s': None,
+    "varied_60s": {
+        "path_deviation_m": 0.001281126570541409,
+        "final_deviation_m": 0.0010865546717136127,
+        "lag_s": -0.015283015268900604,
+        "max_error_m": 0.001281126570541409,
+        "orientation_error_deg": 0.2771221721726307,
+        "completed": True,
+        "stopped_by_joint_limit": False,
+        "progress": 1.0,
+        "max_rate_ratio": 0.7111030810294953,
+        "max_motion_ratio": 1.2077043165123253,
+        "rate_reversals": [6, 13, 13, 12, 18, 16],
+        "oscillation_time_s": None,
     },
 }
 
@@ -167,11 +178,17 @@ def load_runs():
     runs = {}
     for name in RECORDED:
         runs[name] = dict(
-            t=data[f"{name}/t"], q=data[f"{name}/q"], v=data[f"{name}/v"],
-            tip=data[f"{name}/tip"], rate_limits=data[f"{name}/rate_limits"],
-            lower=data[f"{name}/lower"], upper=data[f"{name}/upper"],
-            period=float(data[f"{name}/period"]), duration=float(data[f"{name}/duration"]),
-            segments=json.loads(str(data[f"{name}/segments"])))
+            t=data[f"{name}/t"],
+            q=data[f"{name}/q"],
+            v=data[f"{name}/v"],
+            tip=data[f"{name}/tip"],
+            rate_limits=data[f"{name}/rate_limits"],
+            lower=data[f"{name}/lower"],
+            upper=data[f"{name}/upper"],
+            period=float(data[f"{name}/period"]),
+            duration=float(data[f"{name}/duration"]),
+            segments=json.loads(str(data[f"{name}/segments"])),
+        )
     return runs
 
 
@@ -180,11 +197,12 @@ def analyze_recorded(run):
 
 
 def _record():
-    from wristdrake import bench, scenario as scen, simulation
+    from wristdrake import bench, simulation
+    from wristdrake import scenario as scen
+
     arrays = {}
     for name, path in RECORDED.items():
-        s = bench.varied_maneuver(60.0) if path is None else scen.load_scenario(
-            EXAMPLES / path)
+        s = bench.varied_maneuver(60.0) if path is None else scen.load_scenario(EXAMPLES / path)
         log = simulation.simulate(s)
         for key in ("t", "q", "v", "tip", "rate_limits", "lower", "upper"):
             arrays[f"{name}/{key}"] = getattr(log, key)
@@ -223,7 +241,7 @@ def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
     # cost is flat to rounding, so a last-bit change of the cost may move the result
     # by up to that bracket.
     m = recorded_metrics[name]
-    lag_accuracy = load_runs()[name]["period"] / 2 * mut.GOLDEN ** 40
+    lag_accuracy = load_runs()[name]["period"] / 2 * mut.GOLDEN**40
     for key, expected in PINNED[name].items():
         actual = getattr(m, key)
         if key == "lag_s" and expected is not None:
@@ -237,8 +255,9 @@ def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
 def first_part(run, duration):
     """The recorded ``run`` cut at ``duration`` (s): its samples and command up to then."""
     n = int(np.searchsorted(run["t"], duration, side="right"))
-    out = dict(run, duration=duration,
-               segments=[seg for seg in run["segments"] if seg[0] < duration])
+    out = dict(
+        run, duration=duration, segments=[seg for seg in run["segments"] if seg[0] < duration]
+    )
     for key in ("t", "q", "v", "tip"):
         out[key] = run[key][:n]
     return out
@@ -297,10 +316,10 @@ def brute_nearest_samples(points, reference):
 def wandering_path(rng, n, *, step=1e-3):
     """A random walk that stops (repeated samples), jumps back onto itself and retraces."""
     path = np.cumsum(rng.normal(size=(n, 3)) * step, axis=0)
-    path[n // 4:n // 4 + n // 50] = path[n // 4]  # standing still: exact ties
+    path[n // 4 : n // 4 + n // 50] = path[n // 4]  # standing still: exact ties
     k = n // 2
-    path[k:k + n // 10] = path[k - 1:k - 1 - n // 10:-1]  # back along itself
-    path[-n // 20:] = path[-n // 20]  # standing still at the end
+    path[k : k + n // 10] = path[k - 1 : k - 1 - n // 10 : -1]  # back along itself
+    path[-n // 20 :] = path[-n // 20]  # standing still at the end
     return path
 
 
@@ -313,8 +332,12 @@ def test_distance_to_polyline_equals_brute_force_on_a_long_random_path(seed):
     points[:20] = path[rng.integers(0, len(path), 20)]
     points[20:40] = rng.normal(size=(20, 3))
     points[40] = path[len(path) // 4]
-    np.testing.assert_allclose(mut.distance_to_polyline(points, path),
-                               brute_distance_to_polyline(points, path), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(
+        mut.distance_to_polyline(points, path),
+        brute_distance_to_polyline(points, path),
+        rtol=1e-12,
+        atol=0,
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -322,8 +345,7 @@ def test_nearest_samples_equal_brute_force_with_ties_to_the_first(seed):
     rng = np.random.default_rng(seed)
     path = wandering_path(rng, 20000)
     reference = np.stack([path, path + [0.0, 0.188, 0.0], 2.0 * path], axis=1)
-    points = (reference[rng.integers(0, len(path), 1500)]
-              + rng.normal(size=(1500, 3, 3)) * 2e-3)
+    points = reference[rng.integers(0, len(path), 1500)] + rng.normal(size=(1500, 3, 3)) * 2e-3
     points[:20] = reference[len(path) // 4 + 3]  # on a still stretch: the first sample wins
     points[20:40] = rng.normal(size=(20, 3, 3))
     expected = brute_nearest_samples(points, reference)
@@ -332,9 +354,10 @@ def test_nearest_samples_equal_brute_force_with_ties_to_the_first(seed):
 
 
 def random_ideal(rng, duration, segment=2.0):
-    segments = [(i * segment, list(np.concatenate([rng.normal(size=3) * 0.3,
-                                                   rng.normal(size=3) * 0.03])))
-                for i in range(int(duration // segment))]
+    segments = [
+        (i * segment, list(np.concatenate([rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.03])))
+        for i in range(int(duration // segment))
+    ]
     q0 = np.radians([0.0, 30.0, 60.0, 10.0, 40.0, -20.0])
     return mut.IdealMotion(segments, q0)
 
@@ -404,7 +427,7 @@ def test_golden_section_finds_the_minimum_of_a_parabola_per_element():
     # Minima at 0.3 and -1.2 (s); the bracket shrinks to 0.618^40 of its width.
     centre = np.array([0.3, -1.2])
     lo, hi = mut.golden_section(lambda x: (x - centre) ** 2, [0.0, -2.0], [1.0, 0.0])
-    np.testing.assert_allclose(hi - lo, np.array([1.0, 2.0]) * mut.GOLDEN ** 40, rtol=1e-6)
+    np.testing.assert_allclose(hi - lo, np.array([1.0, 2.0]) * mut.GOLDEN**40, rtol=1e-6)
     np.testing.assert_allclose(0.5 * (lo + hi), centre, atol=1e-8)
 
 

@@ -21,8 +21,10 @@ from wristdrake import resolved_rate as rr
 SHIPPED = {
     "paper": ("package://wristdrake/arm.sdf", arm.ArmSpec()),
     "abb_irb2400": ("package://wristdrake/abb_irb2400.urdf", arm.ArmSpec(hand_frame="tool0")),
-    "kuka_kr6r900sixx": ("package://wristdrake/kuka_kr6r900sixx.urdf",
-                         arm.ArmSpec(hand_frame="tool0")),
+    "kuka_kr6r900sixx": (
+        "package://wristdrake/kuka_kr6r900sixx.urdf",
+        arm.ArmSpec(hand_frame="tool0"),
+    ),
 }
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "arms"
 
@@ -100,16 +102,22 @@ def test_inverse_kinematics_returns_the_pose(name):
 
 # --- arms generated at random within the class ---------------------------------------
 
+
 def _rotation(axis, angle):
-    return RotationMatrix.MakeZRotation(angle) if axis == "z" else (
-        RotationMatrix.MakeYRotation(angle))
+    return (
+        RotationMatrix.MakeZRotation(angle)
+        if axis == "z"
+        else (RotationMatrix.MakeYRotation(angle))
+    )
 
 
 def _origin(X):
     rpy = RollPitchYaw(X.rotation())
     xyz = " ".join(f"{v:.17g}" for v in X.translation())
-    return f'<origin xyz="{xyz}" rpy="{rpy.roll_angle():.17g} {rpy.pitch_angle():.17g} ' \
-           f'{rpy.yaw_angle():.17g}"/>'
+    return (
+        f'<origin xyz="{xyz}" rpy="{rpy.roll_angle():.17g} {rpy.pitch_angle():.17g} '
+        f'{rpy.yaw_angle():.17g}"/>'
+    )
 
 
 def random_arm_urdf(seed, *, joint5_tilt=0.0, wrist_gap=0.0, prismatic=False, seventh=False):
@@ -120,48 +128,74 @@ def random_arm_urdf(seed, *, joint5_tilt=0.0, wrist_gap=0.0, prismatic=False, se
     rng = np.random.default_rng(seed)
     a1, a2, b = rng.uniform(-0.15, 0.15, 3)
     c1, c2, c3 = rng.uniform(0.3, 0.8, 3)
-    theta_ref = np.concatenate([rng.uniform(-1.0, 1.0, 4), rng.uniform(-0.8, 0.8, 1),
-                                rng.uniform(-1.0, 1.0, 1)])
+    theta_ref = np.concatenate(
+        [rng.uniform(-1.0, 1.0, 4), rng.uniform(-0.8, 0.8, 1), rng.uniform(-1.0, 1.0, 1)]
+    )
     signs = rng.choice([-1.0, 1.0], 6)
     axes = ["z", "y", "y", "z", "y", "z"]
-    fixed = [RigidTransform(), RigidTransform([a1, b, c1]), RigidTransform([0, 0, c2]),
-             RigidTransform([a2, 0, c3]), RigidTransform([wrist_gap, 0.0, 0.0]),
-             RigidTransform()]
-    G = [RigidTransform(RotationMatrix(RollPitchYaw(rng.uniform(-math.pi, math.pi, 3))))
-         for _ in range(6)]
-    X_BO = RigidTransform(RotationMatrix(RollPitchYaw(rng.uniform(-0.5, 0.5, 3))),
-                          rng.uniform(-0.2, 0.2, 3))
+    fixed = [
+        RigidTransform(),
+        RigidTransform([a1, b, c1]),
+        RigidTransform([0, 0, c2]),
+        RigidTransform([a2, 0, c3]),
+        RigidTransform([wrist_gap, 0.0, 0.0]),
+        RigidTransform(),
+    ]
+    G = [
+        RigidTransform(RotationMatrix(RollPitchYaw(rng.uniform(-math.pi, math.pi, 3))))
+        for _ in range(6)
+    ]
+    X_BO = RigidTransform(
+        RotationMatrix(RollPitchYaw(rng.uniform(-0.5, 0.5, 3))), rng.uniform(-0.2, 0.2, 3)
+    )
     names = [f"{w}_{i}" for i, w in enumerate(rng.choice(["ax", "rot", "j", "gelenk"], 6))]
     links = ["foot"] + [f"seg{i}" for i in range(1, 7)]
     out = ['<?xml version="1.0"?>', '<robot name="random_arm">']
     for link in links + ["flange"] + (["extra"] if seventh else []):
-        out.append(f'<link name="{link}"><inertial><mass value="1"/>'
-                   f'<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
-                   f'</inertial></link>')
+        out.append(
+            f'<link name="{link}"><inertial><mass value="1"/>'
+            f'<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+            f"</inertial></link>"
+        )
     previous = X_BO.inverse() if False else None  # noqa: F841 (documentation only)
     for i in range(6):
         rot = RigidTransform(_rotation(axes[i], theta_ref[i]))
-        tilt = RigidTransform(RotationMatrix.MakeXRotation(joint5_tilt)) if i == 4 else (
-            RigidTransform())
+        tilt = (
+            RigidTransform(RotationMatrix.MakeXRotation(joint5_tilt))
+            if i == 4
+            else (RigidTransform())
+        )
         parent_G = RigidTransform() if i == 0 else G[i - 1]
         base = X_BO if i == 0 else RigidTransform()
         origin = base @ parent_G.inverse() @ fixed[i] @ tilt @ rot @ G[i]
-        axis = G[i].rotation().inverse().multiply(
-            np.array([0, 0, 1.0]) if axes[i] == "z" else np.array([0, 1.0, 0])) * signs[i]
+        axis = (
+            G[i]
+            .rotation()
+            .inverse()
+            .multiply(np.array([0, 0, 1.0]) if axes[i] == "z" else np.array([0, 1.0, 0]))
+            * signs[i]
+        )
         kind = "prismatic" if prismatic and i == 2 else "revolute"
         lo, hi = (-2.0, 2.0) if i == 4 else (-3.0, 3.0)
-        out.append(f'<joint name="{names[i]}" type="{kind}"><parent link="{links[i]}"/>'
-                   f'<child link="{links[i + 1]}"/>{_origin(origin)}'
-                   f'<axis xyz="{axis[0]:.17g} {axis[1]:.17g} {axis[2]:.17g}"/>'
-                   f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="1.0"/></joint>')
-    X_6H = RigidTransform(RotationMatrix(RollPitchYaw(rng.uniform(-math.pi, math.pi, 3))),
-                          rng.uniform(-0.1, 0.1, 3))
-    out.append(f'<joint name="to_flange" type="fixed"><parent link="seg6"/>'
-               f'<child link="flange"/>{_origin(X_6H)}</joint>')
+        out.append(
+            f'<joint name="{names[i]}" type="{kind}"><parent link="{links[i]}"/>'
+            f'<child link="{links[i + 1]}"/>{_origin(origin)}'
+            f'<axis xyz="{axis[0]:.17g} {axis[1]:.17g} {axis[2]:.17g}"/>'
+            f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="1.0"/></joint>'
+        )
+    X_6H = RigidTransform(
+        RotationMatrix(RollPitchYaw(rng.uniform(-math.pi, math.pi, 3))), rng.uniform(-0.1, 0.1, 3)
+    )
+    out.append(
+        f'<joint name="to_flange" type="fixed"><parent link="seg6"/>'
+        f'<child link="flange"/>{_origin(X_6H)}</joint>'
+    )
     if seventh:
-        out.append('<joint name="extra_joint" type="revolute"><parent link="flange"/>'
-                   '<child link="extra"/><axis xyz="0 0 1"/>'
-                   '<limit lower="-1" upper="1" effort="0" velocity="1"/></joint>')
+        out.append(
+            '<joint name="extra_joint" type="revolute"><parent link="flange"/>'
+            '<child link="extra"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1" upper="1" effort="0" velocity="1"/></joint>'
+        )
     out.append("</robot>")
     offsets = -theta_ref
     return "\n".join(out), names, signs, offsets
@@ -187,7 +221,8 @@ def test_random_arms_fit_and_match_the_plant(tmp_path, seed):
 def _singular_tilt_scenario(path, kin, q0, *, duration=4.0):
     """A tilt command about the canonical wrist X axis, in hand axes (rad/s)."""
     w_H = [float(x) for x in kin.R_FH.T @ np.array([0.4, 0.0, 0.0])]
-    return scenario.load_scenario(text=f"""
+    return scenario.load_scenario(
+        text=f"""
 model: {path}
 arm: {{hand_frame: flange}}
 duration: {duration}
@@ -195,7 +230,8 @@ initial_positions_deg: {[float(x) for x in np.degrees(q0)]}
 command:
   - {{start: 0.0, twist: [{w_H[0]!r}, {w_H[1]!r}, {w_H[2]!r}, 0.0, 0.0, 0.0]}}
 controller: {{limit_aware: true}}
-""")
+"""
+    )
 
 
 def test_random_arms_singular_tilt_is_carried_through(tmp_path):
@@ -269,12 +305,22 @@ def test_shipped_arm_examples_complete(path):
 
 REFUSED = [
     ("seven_joints", dict(seventh=True), r"has 7 moving joints .* must have exactly 6"),
-    ("prismatic", dict(prismatic=True), r"joint '.*' is prismatic; the arm must have six "
-                                        r"revolute joints"),
-    ("wrist_not_spherical", dict(wrist_gap=0.0032),
-     r"axes of joints 4 and 5 are 3\.2 mm apart; the wrist is not spherical"),
-    ("joint5_not_perpendicular", dict(joint5_tilt=0.05),
-     r"axis of joint 5 is not perpendicular to axis (4|6)"),
+    (
+        "prismatic",
+        dict(prismatic=True),
+        r"joint '.*' is prismatic; the arm must have six "
+        r"revolute joints",
+    ),
+    (
+        "wrist_not_spherical",
+        dict(wrist_gap=0.0032),
+        r"axes of joints 4 and 5 are 3\.2 mm apart; the wrist is not spherical",
+    ),
+    (
+        "joint5_not_perpendicular",
+        dict(joint5_tilt=0.05),
+        r"axis of joint 5 is not perpendicular to axis (4|6)",
+    ),
 ]
 
 
@@ -290,13 +336,16 @@ def test_models_outside_the_class_are_refused_in_one_line(tmp_path, capsys, kwar
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("wristdrake: error: model: "), err
     import re
+
     assert re.search(pattern, err), err
 
 
 def test_a_joint_name_not_in_the_model_is_refused(tmp_path, capsys):
     s = tmp_path / "s.yaml"
-    s.write_text("model: package://wristdrake/abb_irb2400.urdf\n"
-                 "arm: {joints: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_7]}\n")
+    s.write_text(
+        "model: package://wristdrake/abb_irb2400.urdf\n"
+        "arm: {joints: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_7]}\n"
+    )
     code = cli.main(["simulate", str(s), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert code == 2
@@ -305,13 +354,16 @@ def test_a_joint_name_not_in_the_model_is_refused(tmp_path, capsys):
 
 def test_a_free_body_is_refused_and_a_welded_base_accepted(tmp_path):
     sdf = (Path(arm.models_dir()) / "arm.sdf").read_text()
-    free = sdf.replace("</model>", '<link name="loose"><inertial><mass>1</mass></inertial>'
-                                   '</link></model>')
+    free = sdf.replace(
+        "</model>", '<link name="loose"><inertial><mass>1</mass></inertial></link></model>'
+    )
     (tmp_path / "free.sdf").write_text(free)
     with pytest.raises(ValueError, match="body 'loose' is not attached to the arm"):
         arm.make_arm_plant(url=str(tmp_path / "free.sdf"))
-    welded = sdf.replace("</model>", '<joint name="fix" type="fixed"><parent>world</parent>'
-                                     '<child>base</child></joint></model>')
+    welded = sdf.replace(
+        "</model>",
+        '<joint name="fix" type="fixed"><parent>world</parent><child>base</child></joint></model>',
+    )
     (tmp_path / "welded.sdf").write_text(welded)
     plant, handles = arm.make_arm_plant(url=str(tmp_path / "welded.sdf"))
     assert plant.num_positions() == 6
@@ -324,33 +376,47 @@ def test_user_plant_with_more_than_the_arm(tmp_path):
     second arm: the controller's first rates match the ABB model's own Jacobian."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
+
     from wristdrake.controller import ControllerConfig
+
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(0.0))
     arm.add_arm(plant, model_name="other")  # the paper's arm, at the origin
-    handles = arm.add_arm(plant, url="package://wristdrake/abb_irb2400.urdf",
-                          spec=arm.ArmSpec(hand_frame="tool0"),
-                          X_WB=RigidTransform([2.0, 0.0, 0.0]))
+    handles = arm.add_arm(
+        plant,
+        url="package://wristdrake/abb_irb2400.urdf",
+        spec=arm.ArmSpec(hand_frame="tool0"),
+        X_WB=RigidTransform([2.0, 0.0, 0.0]),
+    )
     plant.Finalize()
     lower, upper, rates = arm.joint_limits(plant, handles)
     twist = np.array([0.0, 0.1, 0.0, 0.05, 0.0, 0.02])
     src = builder.AddSystem(ConstantVectorSource(twist))
     controller = simulation.add_wrist_controller(
-        builder, plant, handles, twist_source=src.get_output_port(),
-        config=ControllerConfig(rate_limits=tuple(rates), position_lower=tuple(lower),
-                                position_upper=tuple(upper)))
+        builder,
+        plant,
+        handles,
+        twist_source=src.get_output_port(),
+        config=ControllerConfig(
+            rate_limits=tuple(rates), position_lower=tuple(lower), position_upper=tuple(upper)
+        ),
+    )
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     diagram = builder.Build()
     from pydrake.systems.analysis import Simulator
+
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     q = np.radians([10, 20, 10, 30, 40, 50])
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, arm.arm_positions_to_plant(
-        plant, handles, q, plant.GetPositions(plant_context)))
+    plant.SetPositions(
+        plant_context,
+        arm.arm_positions_to_plant(plant, handles, q, plant.GetPositions(plant_context)),
+    )
     simulator.AdvanceTo(1e-9)  # the update at t = 0 has run; the arm has not moved
     rates_out = controller.GetOutputPort("joint_rates").Eval(
-        controller.GetMyContextFromRoot(context))
+        controller.GetMyContextFromRoot(context)
+    )
     # The rates produce the commanded twist on the model's own (Drake's) Jacobian.
     J = arm.PlantKinematics(plant, handles).hand_jacobian(q)
     np.testing.assert_allclose(J @ rates_out, twist, atol=1e-12)
@@ -363,13 +429,21 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
     limit logic now leaves the last ulps alone: every joint stays strictly inside."""
     from wristdrake import soak
     from wristdrake.controller import ControllerConfig
+
     _, _, kin = _fitted(*SHIPPED["abb_irb2400"])
     lim = math.radians(3.0)
     for method in ("resolved_rate", "coordinated"):
         config = ControllerConfig(
-            method=method, dead_band=0.1, rate_limits=(1.0,) * 6,
-            position_lower=(-lim,) * 6, position_upper=(lim,) * 6, period=1 / 64,
-            integrator="ab2", limit_aware=True, arm=kin)
+            method=method,
+            dead_band=0.1,
+            rate_limits=(1.0,) * 6,
+            position_lower=(-lim,) * 6,
+            position_upper=(lim,) * 6,
+            period=1 / 64,
+            integrator="ab2",
+            limit_aware=True,
+            arm=kin,
+        )
         segments = [(0.0, np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))]
         trace = soak.run_loop(np.zeros(6), segments, config, 128)
         margin = np.minimum(trace.q - (-lim), lim - trace.q)
@@ -382,30 +456,67 @@ def test_compare_on_a_shipped_arm_and_on_a_scenario_of_ones_own(tmp_path, capsys
     seen): at the singular tilt ours completes on the path, the servo ramp halts, and
     Drake's differential IK does not complete (ARMS.md: kStuck at the singularity)."""
     import json
+
     out = tmp_path / "kuka"
-    assert cli.main(["compare", "--out", str(out), "--arm", "kuka_kr6r900sixx", "--quiet",
-                     "--maneuvers", "singular_tilt",
-                     "--controllers", "coordinated,drake_diffik,servo"]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "--out",
+                str(out),
+                "--arm",
+                "kuka_kr6r900sixx",
+                "--quiet",
+                "--maneuvers",
+                "singular_tilt",
+                "--controllers",
+                "coordinated,drake_diffik,servo",
+            ]
+        )
+        == 0
+    )
     rows = {r["controller"]: r for r in json.loads((out / "compare.json").read_text())["rows"]}
     assert rows["coordinated"]["completed"] and rows["coordinated"]["path_deviation_mm"] < 0.1
     assert not rows["servo"]["completed"] and rows["servo"]["lag_s"] is None  # never moves
     assert not rows["drake_diffik"]["completed"]
     text, _, _, _ = random_arm_urdf(3)
     (tmp_path / "arm.urdf").write_text(text)
-    plant, handles = arm.make_arm_plant(url=str(tmp_path / "arm.urdf"),
-                                        spec=arm.ArmSpec(hand_frame="flange"))
+    plant, handles = arm.make_arm_plant(
+        url=str(tmp_path / "arm.urdf"), spec=arm.ArmSpec(hand_frame="flange")
+    )
     kin = arm.fit_arm_kinematics(plant, handles)
     theta0 = kin.canonical(np.array([0.3, 0.4, 0.9, 0.5, 0.0, -0.7]))
     theta0[4] = 0.0
     s = _singular_tilt_scenario(tmp_path / "arm.urdf", kin, kin.joints(theta0), duration=2.0)
     import yaml
-    (tmp_path / "mine.yaml").write_text(yaml.safe_dump({
-        "model": str(tmp_path / "arm.urdf"), "arm": {"hand_frame": "flange"},
-        "duration": 2.0, "initial_positions_deg": s.initial_positions_deg,
-        "command": [{"start": 0.0, "twist": list(s.command[0].twist)}]}))
+
+    (tmp_path / "mine.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "model": str(tmp_path / "arm.urdf"),
+                "arm": {"hand_frame": "flange"},
+                "duration": 2.0,
+                "initial_positions_deg": s.initial_positions_deg,
+                "command": [{"start": 0.0, "twist": list(s.command[0].twist)}],
+            }
+        )
+    )
     out2 = tmp_path / "mine"
-    assert cli.main(["compare", "--out", str(out2), "--scenario", str(tmp_path / "mine.yaml"),
-                     "--controllers", "coordinated,dls", "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "--out",
+                str(out2),
+                "--scenario",
+                str(tmp_path / "mine.yaml"),
+                "--controllers",
+                "coordinated,dls",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rows = json.loads((out2 / "compare.json").read_text())["rows"]
     assert [r["maneuver"] for r in rows] == ["mine", "mine"]
     assert rows[0]["controller"] == "coordinated" and rows[0]["path_deviation_mm"] < 1.0

@@ -11,15 +11,13 @@ import re
 
 import numpy as np
 import pytest
-
+from conftest import EXAMPLES
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from wristdrake import arm, cli, simulation
 from wristdrake import controller as ctl
 from wristdrake import scenario as mut
-
-from conftest import EXAMPLES
 
 ARM_SDF = (arm.models_dir() / "arm.sdf").read_text()
 
@@ -43,24 +41,47 @@ SCENARIO_CASES = [
     ("malformed_yaml", "duration: [1, 2\n", r"not valid YAML at line 2"),
     ("not_a_mapping", "[1, 2]\n", r"must be a mapping"),
     ("unknown_field", "durations: 8\n", r"unknown scenario field 'durations'"),
-    ("unknown_controller_field", "controller: {eta: 0.1}\n",
-     r"unknown controller field 'eta'"),
-    ("unknown_segment_field", "command: [{start: 0, omega: [1, 0, 0]}]\n",
-     r"command\[0\] has unknown field 'omega'"),
-    ("short_initial_positions", "initial_positions_deg: [0, 0, 0, 0, 0]\n",
-     r"initial_positions_deg must have 6 entries, got 5"),
-    ("short_twist", "command: [{start: 0, twist: [1, 0, 0, 0, 0]}]\n",
-     r"command\[0\]\.twist must have 6 entries, got 5"),
-    ("long_rate_limits", "controller: {rate_limits: [1, 1, 1, 1, 1, 1, 1]}\n",
-     r"controller\.rate_limits must have 6 entries, got 7"),
-    ("limit_pair_length", "position_limits_deg: {4: [-10, 0, 10]}\n",
-     r"position_limits_deg\.4 must have 2 entries, got 3"),
-    ("negative_rate_limit", "controller: {rate_limits: [0.5, 0.5, -0.5, 0.5, 0.5, 0.5]}\n",
-     r"rate_limits\[2\] must be positive, got -0\.5"),
-    ("zero_rate_limit", "controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0]}\n",
-     r"rate_limits\[5\] must be positive, got 0"),
-    ("infinite_rate_limit", "controller: {rate_limits: [1, 1, 1, 1, 1, .inf]}\n",
-     r"controller\.rate_limits\[5\] must be a finite number, got inf"),
+    ("unknown_controller_field", "controller: {eta: 0.1}\n", r"unknown controller field 'eta'"),
+    (
+        "unknown_segment_field",
+        "command: [{start: 0, omega: [1, 0, 0]}]\n",
+        r"command\[0\] has unknown field 'omega'",
+    ),
+    (
+        "short_initial_positions",
+        "initial_positions_deg: [0, 0, 0, 0, 0]\n",
+        r"initial_positions_deg must have 6 entries, got 5",
+    ),
+    (
+        "short_twist",
+        "command: [{start: 0, twist: [1, 0, 0, 0, 0]}]\n",
+        r"command\[0\]\.twist must have 6 entries, got 5",
+    ),
+    (
+        "long_rate_limits",
+        "controller: {rate_limits: [1, 1, 1, 1, 1, 1, 1]}\n",
+        r"controller\.rate_limits must have 6 entries, got 7",
+    ),
+    (
+        "limit_pair_length",
+        "position_limits_deg: {4: [-10, 0, 10]}\n",
+        r"position_limits_deg\.4 must have 2 entries, got 3",
+    ),
+    (
+        "negative_rate_limit",
+        "controller: {rate_limits: [0.5, 0.5, -0.5, 0.5, 0.5, 0.5]}\n",
+        r"rate_limits\[2\] must be positive, got -0\.5",
+    ),
+    (
+        "zero_rate_limit",
+        "controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0]}\n",
+        r"rate_limits\[5\] must be positive, got 0",
+    ),
+    (
+        "infinite_rate_limit",
+        "controller: {rate_limits: [1, 1, 1, 1, 1, .inf]}\n",
+        r"controller\.rate_limits\[5\] must be a finite number, got inf",
+    ),
     ("eta_zero", "controller: {dead_band: 0}\n", r"dead_band must be in \(0, 1\), got 0"),
     ("eta_one", "controller: {dead_band: 1}\n", r"dead_band must be in \(0, 1\), got 1"),
     ("eta_negative", "controller: {dead_band: -0.1}\n", r"dead_band must be in \(0, 1\)"),
@@ -68,52 +89,89 @@ SCENARIO_CASES = [
     ("period_zero", "controller: {period: 0}\n", r"period must be a positive"),
     ("period_negative", "controller: {period: -0.03125}\n", r"period must be a positive"),
     ("period_nan", "controller: {period: .nan}\n", r"period must be a positive .* nan"),
-    ("band_negative", "controller: {coordination_band_deg: -1}\n",
-     r"coordination_band_deg must be positive"),
-    ("method_unknown", "controller: {method: pseudo_inverse}\n",
-     r"method must be one of resolved_rate, coordinated; got 'pseudo_inverse'"),
+    (
+        "band_negative",
+        "controller: {coordination_band_deg: -1}\n",
+        r"coordination_band_deg must be positive",
+    ),
+    (
+        "method_unknown",
+        "controller: {method: pseudo_inverse}\n",
+        r"method must be one of resolved_rate, coordinated; got 'pseudo_inverse'",
+    ),
     ("method_not_string", "controller: {method: 5}\n", r"controller\.method must be a string"),
-    ("limit_aware_not_bool", "controller: {limit_aware: 1}\n",
-     r"controller\.limit_aware must be true or false, got 1"),
+    (
+        "limit_aware_not_bool",
+        "controller: {limit_aware: 1}\n",
+        r"controller\.limit_aware must be true or false, got 1",
+    ),
     # YAML 1.2 (core schema): yes/no/on/off are words, not YAML 1.1's booleans.
-    *[(f"limit_aware_{word}", f"controller: {{limit_aware: {word}}}\n",
-       rf"controller\.limit_aware must be true or false, got '{word}'")
-      for word in ("yes", "no", "on", "off", "Yes", "OFF")],
+    *[
+        (
+            f"limit_aware_{word}",
+            f"controller: {{limit_aware: {word}}}\n",
+            rf"controller\.limit_aware must be true or false, got '{word}'",
+        )
+        for word in ("yes", "no", "on", "off", "Yes", "OFF")
+    ],
     ("integrator_unknown", "integrator: rk4\n", r"integrator must be one of ab2, euler"),
-    ("limits_beyond_100_rad", "position_limits_deg: {4: [-10000, 10000]}\n",
-     r"position_limits_deg\.4: \[-10000\.0, 10000\.0\] deg must lie within \+-5729\.6 deg"),
-    ("lower_above_upper", "position_limits_deg: {4: [10, -10]}\n",
-     r"position_limits_deg\.4: lower 10\.0 must be below upper -10\.0"),
-    ("lower_equals_upper", "position_limits_deg: {2: [5, 5]}\n",
-     r"position_limits_deg\.2: lower 5\.0 must be below upper 5\.0"),
-    ("joint_number", "position_limits_deg: {7: [-10, 10]}\n",
-     r"joint 7 is not a joint number 1-6"),
+    (
+        "limits_beyond_100_rad",
+        "position_limits_deg: {4: [-10000, 10000]}\n",
+        r"position_limits_deg\.4: \[-10000\.0, 10000\.0\] deg must lie within \+-5729\.6 deg",
+    ),
+    (
+        "lower_above_upper",
+        "position_limits_deg: {4: [10, -10]}\n",
+        r"position_limits_deg\.4: lower 10\.0 must be below upper -10\.0",
+    ),
+    (
+        "lower_equals_upper",
+        "position_limits_deg: {2: [5, 5]}\n",
+        r"position_limits_deg\.2: lower 5\.0 must be below upper 5\.0",
+    ),
+    ("joint_number", "position_limits_deg: {7: [-10, 10]}\n", r"joint 7 is not a joint number 1-6"),
     ("duration_zero", "duration: 0\n", r"duration must be positive"),
     ("duration_string", "duration: soon\n", r"duration must be a number, got 'soon'"),
-    ("twist_nan", "command: [{start: 0, twist: [.nan, 0, 0, 0, 0, 0]}]\n",
-     r"command\[0\]\.twist\[0\] must be a finite number, got nan"),
-    ("start_negative", "command: [{start: -1, twist: [1, 0, 0, 0, 0, 0]}]\n",
-     r"command\[0\]\.start must be >= 0 s, got -1"),
-    ("starts_decrease", "command: [{start: 2, twist: [1, 0, 0, 0, 0, 0]}, "
-     "{start: 1, twist: [0, 0, 0, 0, 0, 0]}]\n",
-     r"command\[1\]\.start 1\.0 is before command\[0\]\.start"),
+    (
+        "twist_nan",
+        "command: [{start: 0, twist: [.nan, 0, 0, 0, 0, 0]}]\n",
+        r"command\[0\]\.twist\[0\] must be a finite number, got nan",
+    ),
+    (
+        "start_negative",
+        "command: [{start: -1, twist: [1, 0, 0, 0, 0, 0]}]\n",
+        r"command\[0\]\.start must be >= 0 s, got -1",
+    ),
+    (
+        "starts_decrease",
+        "command: [{start: 2, twist: [1, 0, 0, 0, 0, 0]}, {start: 1, twist: [0, 0, 0, 0, 0, 0]}]\n",
+        r"command\[1\]\.start 1\.0 is before command\[0\]\.start",
+    ),
     ("name_not_string", "name: 5\n", r"name must be a string, got 5"),
 ]
 
 # Cases found when the diagram is built (the model and the limits it brings).
 BUILD_CASES = [
-    ("initial_outside_limits", "initial_positions_deg: [0, 0, 0, 0, 100, 0]\n",
-     r"initial_positions_deg\[4\] = 100\.0 deg is outside the limits \[-95, 95\] deg of joint 5"),
+    (
+        "initial_outside_limits",
+        "initial_positions_deg: [0, 0, 0, 0, 100, 0]\n",
+        r"initial_positions_deg\[4\] = 100\.0 deg is outside the limits \[-95, 95\] deg of joint 5",
+    ),
     ("model_missing", "model: {dir}/missing.sdf\n", r"model file '.*missing\.sdf' does not exist"),
-    ("model_malformed_xml", "model: {dir}/broken.sdf\n",
-     r"model '.*broken\.sdf' could not be parsed: .*XML"),
+    (
+        "model_malformed_xml",
+        "model: {dir}/broken.sdf\n",
+        r"model '.*broken\.sdf' could not be parsed: .*XML",
+    ),
     ("model_not_xml", "model: {dir}/garbage.sdf\n", r"model '.*garbage\.sdf' could not be parsed"),
     ("model_unknown_type", "model: {dir}/notamodel.txt\n", r"not a recognized type"),
 ]
 
 
-@pytest.mark.parametrize("text, pattern", [c[1:] for c in SCENARIO_CASES],
-                         ids=[c[0] for c in SCENARIO_CASES])
+@pytest.mark.parametrize(
+    "text, pattern", [c[1:] for c in SCENARIO_CASES], ids=[c[0] for c in SCENARIO_CASES]
+)
 def test_load_scenario_names_the_field(text, pattern):
     """load_scenario raises ScenarioError (a ValueError), one line, naming the field."""
     with pytest.raises(ValueError) as info:
@@ -124,8 +182,9 @@ def test_load_scenario_names_the_field(text, pattern):
     assert re.search(pattern, message), message
 
 
-@pytest.mark.parametrize("text, pattern", [c[1:] for c in BUILD_CASES],
-                         ids=[c[0] for c in BUILD_CASES])
+@pytest.mark.parametrize(
+    "text, pattern", [c[1:] for c in BUILD_CASES], ids=[c[0] for c in BUILD_CASES]
+)
 def test_make_simulation_names_the_field(tmp_path, text, pattern):
     """The scenario loads; building its diagram raises a one-line ValueError."""
     s = mut.load_scenario(text=text.replace("{dir}", str(_models(tmp_path))))
@@ -136,8 +195,11 @@ def test_make_simulation_names_the_field(tmp_path, text, pattern):
     assert re.search(pattern, message), message
 
 
-@pytest.mark.parametrize("text, pattern", [c[1:] for c in SCENARIO_CASES + BUILD_CASES],
-                         ids=[c[0] for c in SCENARIO_CASES + BUILD_CASES])
+@pytest.mark.parametrize(
+    "text, pattern",
+    [c[1:] for c in SCENARIO_CASES + BUILD_CASES],
+    ids=[c[0] for c in SCENARIO_CASES + BUILD_CASES],
+)
 def test_cli_prints_one_line_and_exits_2(tmp_path, capfd, text, pattern):
     """``wristdrake simulate BAD.yaml``: exit 2, one line on stderr (Drake's own log
     output included, read at the file-descriptor level), nothing written."""
@@ -172,21 +234,27 @@ def test_cli_missing_argument(capfd):
 
 # --- Python API: ControllerConfig and the controller's ports ---------------------
 
-@pytest.mark.parametrize("kwargs, pattern", [
-    (dict(rate_limits=(0.5,) * 5), r"rate_limits must have 6 entries, got 5"),
-    (dict(rate_limits=(0.5, 0.5, 0.5, -1.0, 0.5, 0.5)), r"rate_limits\[3\] must be positive"),
-    (dict(rate_limits=(0.5, 0.5, 0.5, 0.5, 0.0, 0.5)), r"rate_limits\[4\] must be positive"),
-    (dict(dead_band=0.0), r"dead_band must be in \(0, 1\), got 0\.0"),
-    (dict(dead_band=1.0), r"dead_band must be in \(0, 1\), got 1\.0"),
-    (dict(period=0.0), r"period must be a positive finite number, got 0\.0"),
-    (dict(period=-1.0), r"period must be a positive finite number, got -1\.0"),
-    (dict(position_lower=(0.0,) * 6, position_upper=(1.0, 1.0, -1.0, 1.0, 1.0, 1.0)),
-     r"position limits of joint 3: lower 0\.0 must be below upper -1\.0"),
-    (dict(position_lower=(0.0,) * 7), r"position_lower must have 6 entries, got 7"),
-    (dict(method="jacobian_transpose"), r"method must be one of"),
-    (dict(integrator="rk4"), r"integrator must be one of ab2, euler; got 'rk4'"),
-    (dict(limit_aware="yes"), r"limit_aware must be true or false, got 'yes'"),
-])
+
+@pytest.mark.parametrize(
+    "kwargs, pattern",
+    [
+        (dict(rate_limits=(0.5,) * 5), r"rate_limits must have 6 entries, got 5"),
+        (dict(rate_limits=(0.5, 0.5, 0.5, -1.0, 0.5, 0.5)), r"rate_limits\[3\] must be positive"),
+        (dict(rate_limits=(0.5, 0.5, 0.5, 0.5, 0.0, 0.5)), r"rate_limits\[4\] must be positive"),
+        (dict(dead_band=0.0), r"dead_band must be in \(0, 1\), got 0\.0"),
+        (dict(dead_band=1.0), r"dead_band must be in \(0, 1\), got 1\.0"),
+        (dict(period=0.0), r"period must be a positive finite number, got 0\.0"),
+        (dict(period=-1.0), r"period must be a positive finite number, got -1\.0"),
+        (
+            dict(position_lower=(0.0,) * 6, position_upper=(1.0, 1.0, -1.0, 1.0, 1.0, 1.0)),
+            r"position limits of joint 3: lower 0\.0 must be below upper -1\.0",
+        ),
+        (dict(position_lower=(0.0,) * 7), r"position_lower must have 6 entries, got 7"),
+        (dict(method="jacobian_transpose"), r"method must be one of"),
+        (dict(integrator="rk4"), r"integrator must be one of ab2, euler; got 'rk4'"),
+        (dict(limit_aware="yes"), r"limit_aware must be true or false, got 'yes'"),
+    ],
+)
 def test_controller_config_names_the_field(kwargs, pattern):
     """ControllerConfig validates every field (one-line ValueError naming it)."""
     with pytest.raises(ValueError, match=pattern) as info:
@@ -197,6 +265,7 @@ def test_controller_config_names_the_field(kwargs, pattern):
 def _user_diagram():
     builder = DiagramBuilder()
     from pydrake.multibody.plant import MultibodyPlant
+
     plant = builder.AddSystem(MultibodyPlant(0.0))
     handles = arm.add_arm(plant)
     plant.Finalize()
@@ -209,8 +278,9 @@ def test_add_wrist_controller_checks_port_sizes(source, size):
     builder, plant, handles = _user_diagram()
     port = builder.AddSystem(ConstantVectorSource(np.zeros(size))).get_output_port()
     with pytest.raises(ValueError, match=rf"{source} must be a port of size 6, got size {size}"):
-        simulation.add_wrist_controller(builder, plant, handles,
-                                        config=ctl.ControllerConfig(), **{source: port})
+        simulation.add_wrist_controller(
+            builder, plant, handles, config=ctl.ControllerConfig(), **{source: port}
+        )
 
 
 @pytest.mark.parametrize("port_name", ["commanded_twist", "joint_positions"])
@@ -224,13 +294,17 @@ def test_direct_connect_with_wrong_size_is_a_one_line_drake_error(port_name):
         builder.Connect(source.get_output_port(), controller.GetInputPort(port_name))
     message = str(info.value)
     assert "\n" not in message
-    assert re.search(rf"Mismatched vector sizes .*\(size 3\) to input port {port_name} "
-                     r"of System .*WristRateController.*\(size 6\)", message), message
+    assert re.search(
+        rf"Mismatched vector sizes .*\(size 3\) to input port {port_name} "
+        r"of System .*WristRateController.*\(size 6\)",
+        message,
+    ), message
 
 
 def test_add_arm_missing_file_names_it(tmp_path):
     """arm.add_arm with a path that does not exist: ValueError naming the path."""
     from pydrake.multibody.plant import MultibodyPlant
+
     missing = str(tmp_path / "arm_v2.sdf")
     with pytest.raises(ValueError, match=re.escape(f"model file {missing!r} does not exist")):
         arm.add_arm(MultibodyPlant(0.0), url=missing)
@@ -239,10 +313,22 @@ def test_add_arm_missing_file_names_it(tmp_path):
 def test_integrator_rejects_initial_positions_outside_limits():
     """JointRateIntegrator names the joint and the value (rad)."""
     from wristdrake.integrator import JointRateIntegrator
-    with pytest.raises(ValueError,
-                       match=r"initial_positions\[4\] = .*2\.0.* rad is outside .* of joint 5"):
-        JointRateIntegrator(period=1 / 32, scheme="ab2", lower=[-1.0] * 6, upper=[1.0] * 6,
-                            initial_positions=[0, 0, 0, 0, 2.0, 0])
+
+    with pytest.raises(
+        ValueError, match=r"initial_positions\[4\] = .*2\.0.* rad is outside .* of joint 5"
+    ):
+        JointRateIntegrator(
+            period=1 / 32,
+            scheme="ab2",
+            lower=[-1.0] * 6,
+            upper=[1.0] * 6,
+            initial_positions=[0, 0, 0, 0, 2.0, 0],
+        )
     with pytest.raises(ValueError, match=r"period must be a positive number of seconds"):
-        JointRateIntegrator(period=math.inf, scheme="ab2", lower=[-1.0] * 6,
-                            upper=[1.0] * 6, initial_positions=[0.0] * 6)
+        JointRateIntegrator(
+            period=math.inf,
+            scheme="ab2",
+            lower=[-1.0] * 6,
+            upper=[1.0] * 6,
+            initial_positions=[0.0] * 6,
+        )

@@ -38,8 +38,9 @@ def update(system, twist, q):
 
 
 ALL = [
-    lambda rates: mut.DrakeDiffIkController(rate_limits=rates, lower=LOWER, upper=UPPER,
-                                            period=PERIOD),
+    lambda rates: mut.DrakeDiffIkController(
+        rate_limits=rates, lower=LOWER, upper=UPPER, period=PERIOD
+    ),
     lambda rates: mut.DlsController(rate_limits=rates, period=PERIOD),
     lambda rates: mut.PinvController(rate_limits=rates, period=PERIOD),
     lambda rates: mut.ServoController(rate_limits=rates, period=PERIOD),
@@ -50,9 +51,16 @@ ALL = [
 def test_same_ports_as_the_paper_controller_and_exact_far_from_singularities(make):
     system = make(WIDE)
     assert [system.get_input_port(i).get_name() for i in range(2)] == [
-        "commanded_twist", "joint_positions"]
+        "commanded_twist",
+        "joint_positions",
+    ]
     assert [system.get_output_port(i).get_name() for i in range(5)] == [
-        "joint_rates", "mode", "scale", "status", "fault"]
+        "joint_rates",
+        "mode",
+        "scale",
+        "status",
+        "fault",
+    ]
     twist = np.array([0.1, -0.2, 0.15, 0.02, 0.01, -0.03])
     out = update(system, twist, FAR)
     # Far from every singularity each baseline is the exact inverse of the closed-form
@@ -108,9 +116,8 @@ def test_dls_equals_the_inverse_far_from_singularities_and_damps_near_them():
     assert damped
     # KDL wdls: the smallest singular direction gets gain s / (s^2 + lambda^2) with
     # lambda^2 = (1 - (s / eps)^2) lambda_max^2; the directions above eps stay exact.
-    lam2 = (1 - (s / 0.1) ** 2) * 0.1 ** 2
-    np.testing.assert_allclose(Vt[-1] @ rates, s / (s * s + lam2) * (U[:, -1] @ V),
-                               rtol=1e-9)
+    lam2 = (1 - (s / 0.1) ** 2) * 0.1**2
+    np.testing.assert_allclose(Vt[-1] @ rates, s / (s * s + lam2) * (U[:, -1] @ V), rtol=1e-9)
     for i in range(5):
         if S[i] >= 0.1:
             np.testing.assert_allclose(Vt[i] @ rates, (U[:, i] @ V) / S[i], rtol=1e-9)
@@ -199,8 +206,7 @@ def test_servo_halts_at_the_exact_singularity():
 
 
 def test_drake_diffik_reports_a_stall_at_the_exact_wrist_singularity():
-    system = mut.DrakeDiffIkController(rate_limits=LIMITS, lower=LOWER, upper=UPPER,
-                                       period=PERIOD)
+    system = mut.DrakeDiffIkController(rate_limits=LIMITS, lower=LOWER, upper=UPPER, period=PERIOD)
     # The paper's basic maneuver, first step: at theta = 0 no joint rotates the hand about
     # X6, so J qdot = alpha V admits only alpha = 0 (Drake reports kStuck).
     out = update(system, [0.5, 0, 0, 0, 0, 0], np.zeros(6))
@@ -216,8 +222,7 @@ def test_drake_diffik_reports_a_stall_at_the_exact_wrist_singularity():
 def test_drake_diffik_keeps_the_next_step_within_the_position_limits():
     q = np.array(FAR)
     q[4] = UPPER[4] - 0.005  # joint 5 5 mrad below its 95 deg limit
-    system = mut.DrakeDiffIkController(rate_limits=LIMITS, lower=LOWER, upper=UPPER,
-                                       period=PERIOD)
+    system = mut.DrakeDiffIkController(rate_limits=LIMITS, lower=LOWER, upper=UPPER, period=PERIOD)
     V = kinematics.hand_jacobian(q) @ np.array([0, 0, 0, 0, 0.4, 0])  # joint 5 outward
     out = update(system, V, q)
     # q5 + h qdot5 <= upper: qdot5 <= 0.005 / (1/32) = 0.16 rad/s; direction kept.
@@ -235,7 +240,8 @@ def test_bad_parameters_are_named():
     with pytest.raises(ValueError, match="period"):
         mut.ServoController(rate_limits=LIMITS, period=0.0)
     with pytest.raises(ValueError, match="hard_stop_threshold"):
-        mut.ServoController(rate_limits=LIMITS, period=PERIOD, lower_threshold=30,
-                            hard_stop_threshold=17)
+        mut.ServoController(
+            rate_limits=LIMITS, period=PERIOD, lower_threshold=30, hard_stop_threshold=17
+        )
     with pytest.raises(ValueError, match="lower"):
         mut.DrakeDiffIkController(rate_limits=LIMITS, lower=UPPER, upper=LOWER, period=PERIOD)

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
 import wristdrake.borderlines as mut
@@ -24,8 +24,9 @@ def test_paper_examples():
     np.testing.assert_allclose(mut.wx_joint6(10 * DEG, 0.0), math.tan(10 * DEG), rtol=1e-12)
     assert abs(100 * mut.wx_joint6(10 * DEG, 0.0) - 17) < 1
     # Paper p. 4, fig. 3d: M6 = 0.5 rad/s, theta6 = 90, theta5 = 12 deg -> |wy| < ~0.1 rad/s.
-    np.testing.assert_allclose(0.5 * mut.wy_joint6(12 * DEG, 90 * DEG),
-                               0.5 * math.tan(12 * DEG), rtol=1e-12)
+    np.testing.assert_allclose(
+        0.5 * mut.wy_joint6(12 * DEG, 90 * DEG), 0.5 * math.tan(12 * DEG), rtol=1e-12
+    )
     assert abs(0.5 * mut.wy_joint6(12 * DEG, 90 * DEG) - 0.1) < 0.01
 
 
@@ -46,8 +47,9 @@ def test_formulas_and_no_coupling():
 
 def test_dead_band_matches_eq6():
     # Eq. 6: |sin theta5| < eta counts as eta, so theta5 = 0 gives eta / |cos theta6|.
-    np.testing.assert_allclose(mut.wx_joint4(0.0, 30 * DEG, dead_band=1e-2),
-                               1e-2 / math.cos(30 * DEG))
+    np.testing.assert_allclose(
+        mut.wx_joint4(0.0, 30 * DEG, dead_band=1e-2), 1e-2 / math.cos(30 * DEG)
+    )
     with pytest.raises(ValueError, match="dead_band"):
         mut.wx_joint4(0.1, 0.1, dead_band=1.5)
     with pytest.raises(ValueError, match="axis"):
@@ -63,16 +65,25 @@ def _limits(m4, m5, m6):
 
 
 def _scale_from_solve_step(q, twist, limits):
-    p = ControllerConfig(method="resolved_rate", rate_limits=limits,
-                         position_lower=(-math.pi,) * 6, position_upper=(math.pi,) * 6)
+    p = ControllerConfig(
+        method="resolved_rate",
+        rate_limits=limits,
+        position_lower=(-math.pi,) * 6,
+        position_upper=(math.pi,) * 6,
+    )
     return rr.solve_step(np.asarray(q), np.asarray(twist), p, rr.StepMemory()).scale
 
 
 def _scale_from_controller(q, twist, limits):
     """The `scale` output of a WristRateController after its first update."""
-    controller = WristRateController(ControllerConfig(
-        method="resolved_rate", rate_limits=limits,
-        position_lower=(-math.pi,) * 6, position_upper=(math.pi,) * 6))
+    controller = WristRateController(
+        ControllerConfig(
+            method="resolved_rate",
+            rate_limits=limits,
+            position_lower=(-math.pi,) * 6,
+            position_upper=(math.pi,) * 6,
+        )
+    )
     context = controller.CreateDefaultContext()
     controller.GetInputPort("commanded_twist").FixValue(context, twist)
     controller.GetInputPort("joint_positions").FixValue(context, q)
@@ -82,8 +93,16 @@ def _scale_from_controller(q, twist, limits):
 
 
 # (panel, theta5 deg, theta6 deg): each paper eq. with the other joints' limits lifted.
-CASES = [("a", 10.0, 0.0), ("a", 30.0, 50.0), ("b", 10.0, 0.0), ("b", 40.0, -20.0),
-         ("c", 12.0, 90.0), ("c", 20.0, 35.0), ("d", 12.0, 90.0), ("d", 45.0, 120.0)]
+CASES = [
+    ("a", 10.0, 0.0),
+    ("a", 30.0, 50.0),
+    ("b", 10.0, 0.0),
+    ("b", 40.0, -20.0),
+    ("c", 12.0, 90.0),
+    ("c", 20.0, 35.0),
+    ("d", 12.0, 90.0),
+    ("d", 45.0, 120.0),
+]
 
 
 @pytest.mark.parametrize("panel,theta5_deg,theta6_deg", CASES)
@@ -100,16 +119,19 @@ def test_controller_scales_just_over_the_line(panel, theta5_deg, theta6_deg):
     for factor, expected in ((0.999, 1.0), (1.001, 1.0 / 1.001)):
         twist = np.zeros(6)
         twist[k] = -factor * line if panel in "bd" else factor * line  # either sign
-        np.testing.assert_allclose(_scale_from_controller(q, twist, limits), expected,
-                                   rtol=1e-9)
+        np.testing.assert_allclose(_scale_from_controller(q, twist, limits), expected, rtol=1e-9)
 
 
 @settings(max_examples=60, deadline=None)
-@given(theta5_deg=st.floats(0.5, 89.0), theta6_deg=st.floats(-179.0, 179.0),
-       axis=st.sampled_from(["wx", "wy"]), m4=st.floats(0.1, 2.0), m5=st.floats(0.1, 2.0),
-       m6=st.floats(0.1, 2.0))
-def test_largest_unscaled_command_matches_solve_step(theta5_deg, theta6_deg, axis, m4, m5,
-                                                     m6):
+@given(
+    theta5_deg=st.floats(0.5, 89.0),
+    theta6_deg=st.floats(-179.0, 179.0),
+    axis=st.sampled_from(["wx", "wy"]),
+    m4=st.floats(0.1, 2.0),
+    m5=st.floats(0.1, 2.0),
+    m6=st.floats(0.1, 2.0),
+)
+def test_largest_unscaled_command_matches_solve_step(theta5_deg, theta6_deg, axis, m4, m5, m6):
     # With every wrist limit in play, the combined line (eqs. 3, 9-12) is where eq. 13
     # starts scaling: 0.01 % under it G = 1, 0.01 % over it G = 1 / 1.0001.
     limits = _limits(m4, m5, m6)
@@ -120,5 +142,4 @@ def test_largest_unscaled_command_matches_solve_step(theta5_deg, theta6_deg, axi
     for factor, expected in ((0.9999, 1.0), (1.0001, 1.0 / 1.0001)):
         twist = np.zeros(6)
         twist[k] = factor * line
-        np.testing.assert_allclose(_scale_from_solve_step(q, twist, limits), expected,
-                                   rtol=1e-9)
+        np.testing.assert_allclose(_scale_from_solve_step(q, twist, limits), expected, rtol=1e-9)

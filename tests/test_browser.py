@@ -18,12 +18,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import kinematics, scenario as scen, teleop, visualization
+from wristdrake import kinematics, teleop, visualization
+from wristdrake import scenario as scen
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 WAIT_S = 30.0  # upper bound of every wait for the page or the simulation
 
 
@@ -74,7 +82,8 @@ def gui_row(page, name):
 def open_controls(page, control):
     page.wait_for_function(
         "window.viewer && viewer.connection && viewer.connection.readyState === 1",
-        timeout=WAIT_S * 1000)
+        timeout=WAIT_S * 1000,
+    )
     page.wait_for_function(f"{control!r} in viewer.gui_controllers", timeout=WAIT_S * 1000)
     if page.locator(".dg.main > ul.closed").count():
         page.locator(".dg.main > .close-button").click()
@@ -144,8 +153,10 @@ class SessionThread:
 
     def first_since(self, start, predicate, what):
         """The first step's snapshot from ``history[start:]`` for which ``predicate`` holds."""
+
         def found():
             return next((s for s in self.history[start:] if predicate(s)), None)
+
         return wait_for(found, what)
 
     def close(self):
@@ -181,8 +192,11 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         box.press("Enter")
         wait_for(lambda: server.snapshot().twist[0] == pytest.approx(0.2), "wx = 0.2")
         R0 = kinematics.hand_rotation(start.q)
-        moved = server.first_since(0, lambda s: relative_rotation_axis_angle(
-            R0, kinematics.hand_rotation(s.q))[1] > 0.2, "the hand to turn 0.2 rad")
+        moved = server.first_since(
+            0,
+            lambda s: relative_rotation_axis_angle(R0, kinematics.hand_rotation(s.q))[1] > 0.2,
+            "the hand to turn 0.2 rad",
+        )
         axis, _ = relative_rotation_axis_angle(R0, kinematics.hand_rotation(moved.q))
         assert axis @ [1.0, 0.0, 0.0] > 0.999, axis
         np.testing.assert_array_equal(moved.q[:3], start.q[:3])
@@ -191,23 +205,30 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         # Space zeroes the twist; the arm then holds still.
         press(page, "Space")
         wait_for(lambda: not np.any(server.snapshot().twist), "the zero twist")
-        held = wait_for(lambda: (lambda s: s if not np.any(s.rates) else None)(
-            server.snapshot()), "zero rates")
+        held = wait_for(
+            lambda: (lambda s: s if not np.any(s.rates) else None)(server.snapshot()), "zero rates"
+        )
 
         # Keys: L five times = vz - 5 x 0.02 m/s (towards the base, away from the
         # elbow's reach limit). The wrist centre must move along -Z6 (back along
         # the probe), the hand keeping its orientation (w = 0 commanded).
         # (One press at a time: the page takes the server's echo of each value.)
         for i in range(1, 6):
-            press_until(page, "l",
-                        lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),  # noqa: B023
-                        f"vz = {-0.02 * i:.2f} m/s")
+            press_until(
+                page,
+                "l",
+                lambda: server.snapshot().twist[5] == pytest.approx(-0.02 * i),  # noqa: B023
+                f"vz = {-0.02 * i:.2f} m/s",
+            )
         np.testing.assert_array_equal(server.snapshot().twist[:5], np.zeros(5))
         since = len(server.history)
         begin = server.snapshot()
         p0 = kinematics.wrist_centre_position(begin.q)
-        moved = server.first_since(since, lambda s: np.linalg.norm(
-            kinematics.wrist_centre_position(s.q) - p0) > 0.03, "the wrist centre to move 3 cm")
+        moved = server.first_since(
+            since,
+            lambda s: np.linalg.norm(kinematics.wrist_centre_position(s.q) - p0) > 0.03,
+            "the wrist centre to move 3 cm",
+        )
         R_held = kinematics.hand_rotation(held.q)
         d = R_held.T @ (kinematics.wrist_centre_position(moved.q) - p0)
         assert -d[2] / np.linalg.norm(d) > 0.999, d
@@ -234,8 +255,10 @@ def test_recorded_page_replays_offline_with_the_trail(browser, tmp_path):
     log = visualization.simulate_with_meshcat(scenario, meshcat, html=html)
     page = browser.new_page(viewport={"width": 1000, "height": 700})
     outside = []
-    page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:"))
-            else outside.append(r.url))
+    page.on(
+        "request",
+        lambda r: None if r.url.startswith(("file:", "data:", "blob:")) else outside.append(r.url),
+    )
     try:
         page.goto(html.as_uri(), wait_until="load")
         page.wait_for_function("window.viewer && viewer.animator", timeout=WAIT_S * 1000)

@@ -6,66 +6,92 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from wristdrake import cli, simulation
 
-from conftest import EXAMPLES
-
 
 def test_simulate_writes_log_and_metrics(tmp_path, capsys):
-    rc = cli.main(["simulate", str(EXAMPLES / "basic_coordinated.yaml"), "--out",
-                   str(tmp_path / "run")])
+    rc = cli.main(
+        ["simulate", str(EXAMPLES / "basic_coordinated.yaml"), "--out", str(tmp_path / "run")]
+    )
     assert rc == 0
     header = (tmp_path / "run" / "log.csv").read_text().splitlines()[0]
-    assert header == ("t,q1,q2,q3,q4,q5,q6,v1,v2,v3,v4,v5,v6,tip_x,tip_y,tip_z,mode,scale,"
-                      "status,fault")
+    assert header == (
+        "t,q1,q2,q3,q4,q5,q6,v1,v2,v3,v4,v5,v6,tip_x,tip_y,tip_z,mode,scale,status,fault"
+    )
     log = simulation.read_csv(tmp_path / "run" / "log.csv")
     # One row per control step including t = 0: 8 s at 1/32 s is 257 rows.
     assert len(log["t"]) == 257
     np.testing.assert_allclose(log["t"], np.arange(257) / 32)
     # Row 0: the zero pose and the first rates (eq. 14: coordinated, 4 and 6 at -/+ M).
-    np.testing.assert_allclose([log["tip_x"][0], log["tip_y"][0], log["tip_z"][0]],
-                               [0, 0.152, 1.712])
+    np.testing.assert_allclose(
+        [log["tip_x"][0], log["tip_y"][0], log["tip_z"][0]], [0, 0.152, 1.712]
+    )
     assert log["mode"][0] == 1 and log["v4"][0] == -0.5 and log["v6"][0] == 0.5
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    for key in ("path_deviation_m", "lag_s", "max_error_m", "orientation_error_deg",
-                "rate_reversals", "completed"):
+    for key in (
+        "path_deviation_m",
+        "lag_s",
+        "max_error_m",
+        "orientation_error_deg",
+        "rate_reversals",
+        "completed",
+    ):
         assert key in metrics
     assert metrics["path_deviation_m"] < 1e-6 and metrics["completed"] is True
 
 
-@pytest.mark.parametrize("text, field", [
-    ("duration: -1\n", "duration"),
-    ("controller: {dead_band: 2}\n", "dead_band"),
-    ("controller: {method: fast}\n", "method"),
-    ("command: [{start: 0, twist: [1, 2]}]\n", r"command\[0\]\.twist"),
-    ("durration: 8\n", "durration"),
-    ("duration: [8\n", "YAML"),
-    ("initial_positions_deg: [0, 0, 0, 0, 120, 0]\n", r"initial_positions_deg\[4\]"),
-    ("position_limits_deg: {7: [-1, 1]}\n", "position_limits_deg"),
-    ("position_limits_deg: {4: [10, -10]}\n", "position_limits_deg.4"),
-    ("model: /nonexistent/arm.sdf\n", "model"),
-])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("duration: -1\n", "duration"),
+        ("controller: {dead_band: 2}\n", "dead_band"),
+        ("controller: {method: fast}\n", "method"),
+        ("command: [{start: 0, twist: [1, 2]}]\n", r"command\[0\]\.twist"),
+        ("durration: 8\n", "durration"),
+        ("duration: [8\n", "YAML"),
+        ("initial_positions_deg: [0, 0, 0, 0, 120, 0]\n", r"initial_positions_deg\[4\]"),
+        ("position_limits_deg: {7: [-1, 1]}\n", "position_limits_deg"),
+        ("position_limits_deg: {4: [10, -10]}\n", "position_limits_deg.4"),
+        ("model: /nonexistent/arm.sdf\n", "model"),
+    ],
+)
 def test_bad_scenario_exits_2_with_one_line(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
     path.write_text(text)
-    proc = subprocess.run([sys.executable, "-m", "wristdrake.cli", "simulate", str(path),
-                           "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wristdrake.cli",
+            "simulate",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     import re
+
     assert re.search(field, lines[0]), lines[0]
 
 
-@pytest.mark.parametrize("flag, limit_aware", [([], True), (["--no-limit-aware"], False),
-                                               (["--limit-aware"], True)])
+@pytest.mark.parametrize(
+    "flag, limit_aware", [([], True), (["--no-limit-aware"], False), (["--limit-aware"], True)]
+)
 def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
-        tmp_path, capsys, monkeypatch, flag, limit_aware):
+    tmp_path, capsys, monkeypatch, flag, limit_aware
+):
     # A scenario with a 0.5 s period and limit_aware on: the run and its header take
     # both from it, and --limit-aware / --no-limit-aware decide only when given.
     from wristdrake import soak
+
     ran = []
     real_soak = soak.soak
 
@@ -75,12 +101,29 @@ def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
 
     monkeypatch.setattr(soak, "soak", recorded)
     (tmp_path / "per.yaml").write_text("controller: {period: 0.5, limit_aware: true}\n")
-    assert cli.main(["soak", "--hours", "0.001", "--scenario", str(tmp_path / "per.yaml"),
-                     "--method", "coordinated", "--integrator", "ab2", *flag]) == 0
+    assert (
+        cli.main(
+            [
+                "soak",
+                "--hours",
+                "0.001",
+                "--scenario",
+                str(tmp_path / "per.yaml"),
+                "--method",
+                "coordinated",
+                "--integrator",
+                "ab2",
+                *flag,
+            ]
+        )
+        == 0
+    )
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0] == ("soak: 0.001 h simulated per run at 1/2 s, arm "
-                        f"package://wristdrake/arm.sdf, engine diagram, seed 0, "
-                        f"limit_aware {limit_aware}")
+    assert lines[0] == (
+        "soak: 0.001 h simulated per run at 1/2 s, arm "
+        f"package://wristdrake/arm.sdf, engine diagram, seed 0, "
+        f"limit_aware {limit_aware}"
+    )
     assert ran == [limit_aware]
     # 3.6 s at 0.5 s: t = 0, 0.5, ... 3.5, 8 steps (at 1/32 s it would be 116).
     assert lines[1].startswith("coordinated   ab2  : 8 steps,"), lines[1]
@@ -88,9 +131,12 @@ def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
 
 def test_soak_without_a_scenario_runs_at_1_32_s_without_limit_aware(capsys):
     from wristdrake import soak
+
     assert soak.soak_period() == 1.0 / 32.0 and soak.soak_limit_aware() is False
-    assert cli.main(["soak", "--hours", "0.001", "--method", "resolved_rate",
-                     "--integrator", "euler"]) == 0
+    assert (
+        cli.main(["soak", "--hours", "0.001", "--method", "resolved_rate", "--integrator", "euler"])
+        == 0
+    )
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("soak: 0.001 h simulated per run at 1/32 s, ")
     assert lines[0].endswith("limit_aware False")

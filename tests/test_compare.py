@@ -8,16 +8,33 @@ import pytest
 import wristdrake.compare as mut
 from wristdrake import cli
 
-ROW_KEYS = {"controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
-            "orientation_error_deg", "oscillations", "update_us"}
+ROW_KEYS = {
+    "controller",
+    "maneuver",
+    "completed",
+    "lag_s",
+    "path_deviation_mm",
+    "orientation_error_deg",
+    "oscillations",
+    "update_us",
+}
 
 
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    rc = cli.main(["compare", "--out", str(out), "--quiet",
-                   "--controllers", "coordinated,drake_diffik,pinv",
-                   "--maneuvers", "basic,pass_through"])
+    rc = cli.main(
+        [
+            "compare",
+            "--out",
+            str(out),
+            "--quiet",
+            "--controllers",
+            "coordinated,drake_diffik,pinv",
+            "--maneuvers",
+            "basic,pass_through",
+        ]
+    )
     assert rc == 0
     rows = json.loads((out / "compare.json").read_text())["rows"]
     return out, {(r["controller"], r["maneuver"]): r for r in rows}
@@ -25,8 +42,9 @@ def small_run(tmp_path_factory):
 
 def test_writes_every_pair_with_the_documented_keys(small_run):
     out, rows = small_run
-    assert set(rows) == {(c, m) for c in ("coordinated", "drake_diffik", "pinv")
-                         for m in ("basic", "pass_through")}
+    assert set(rows) == {
+        (c, m) for c in ("coordinated", "drake_diffik", "pinv") for m in ("basic", "pass_through")
+    }
     for row in rows.values():
         assert set(row) == ROW_KEYS
         assert row["update_us"] > 0
@@ -77,12 +95,26 @@ def test_drake_diffik_progress_is_zero_on_the_basic_maneuver():
 
 def test_markdown_marks_the_best_completed_value_only():
     rows = [
-        {"controller": "a", "maneuver": "m", "completed": True, "lag_s": 1.0,
-         "path_deviation_mm": 2.0, "orientation_error_deg": 0.5, "oscillations": 3,
-         "update_us": 50.0},
-        {"controller": "b", "maneuver": "m", "completed": False, "lag_s": None,
-         "path_deviation_mm": 0.0, "orientation_error_deg": 0.0, "oscillations": 0,
-         "update_us": 20.0},
+        {
+            "controller": "a",
+            "maneuver": "m",
+            "completed": True,
+            "lag_s": 1.0,
+            "path_deviation_mm": 2.0,
+            "orientation_error_deg": 0.5,
+            "oscillations": 3,
+            "update_us": 50.0,
+        },
+        {
+            "controller": "b",
+            "maneuver": "m",
+            "completed": False,
+            "lag_s": None,
+            "path_deviation_mm": 0.0,
+            "orientation_error_deg": 0.0,
+            "oscillations": 0,
+            "update_us": 20.0,
+        },
     ]
     md = mut.markdown(rows, {("a", "m"): {"progress": 1.0}, ("b", "m"): {"progress": 0.0}})
     lines = [s for s in md.splitlines() if s.startswith("| a |") or s.startswith("| b |")]

@@ -13,9 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from test_readme_examples import (expected_prints, python_blocks, run_block_from_an_empty_folder,
-                                  run_in)
+from test_readme_examples import (
+    expected_prints,
+    python_blocks,
+    run_block_from_an_empty_folder,
+    run_in,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -50,8 +53,9 @@ def heading_ids(text):
 
 def relative_links(text):
     """The link targets of a markdown ``text`` that are not URLs (outside code blocks)."""
-    return [t for t in _LINK.findall(_FENCE.sub("", text))
-            if not re.match(r"^[a-z][a-z0-9+.-]*:", t)]
+    return [
+        t for t in _LINK.findall(_FENCE.sub("", text)) if not re.match(r"^[a-z][a-z0-9+.-]*:", t)
+    ]
 
 
 def broken_links(page, pending=frozenset()):
@@ -73,23 +77,34 @@ def broken_links(page, pending=frozenset()):
 def test_heading_ids_are_githubs():
     # GitHub's ids: lower case, punctuation dropped (not - or _), spaces to hyphens,
     # a repeated heading numbered; a '#' line in a code block is not a heading.
-    text = ("# How it compares\n## Driving the arm by hand (teleop)\n"
-            "## Joint-angle limits: `limit_aware`\n## Soak\n## Soak\n"
-            "```bash\n# set up and run\n```\n")
-    assert heading_ids(text) == {"how-it-compares", "driving-the-arm-by-hand-teleop",
-                                 "joint-angle-limits-limit_aware", "soak", "soak-1"}
+    text = (
+        "# How it compares\n## Driving the arm by hand (teleop)\n"
+        "## Joint-angle limits: `limit_aware`\n## Soak\n## Soak\n"
+        "```bash\n# set up and run\n```\n"
+    )
+    assert heading_ids(text) == {
+        "how-it-compares",
+        "driving-the-arm-by-hand-teleop",
+        "joint-angle-limits-limit_aware",
+        "soak",
+        "soak-1",
+    }
 
 
 def test_broken_links_finds_a_missing_file_and_a_missing_heading(tmp_path):
     (tmp_path / "other.md").write_text("# Present\n")
     page = tmp_path / "page.md"
-    page.write_text("[a](other.md#present) [b](other.md#absent) [c](missing.md) "
-                    "![d](missing.png) [e](#here) [f](#nowhere) [g](https://x.org/y)\n"
-                    "[h](pending.md)\n```\n[i](in_code.md)\n```\n# Here\n")
+    page.write_text(
+        "[a](other.md#present) [b](other.md#absent) [c](missing.md) "
+        "![d](missing.png) [e](#here) [f](#nowhere) [g](https://x.org/y)\n"
+        "[h](pending.md)\n```\n[i](in_code.md)\n```\n# Here\n"
+    )
     assert broken_links(page, pending={tmp_path / "pending.md"}) == [
         ("other.md#absent", "no heading #absent in other.md"),
-        ("missing.md", "no such file"), ("missing.png", "no such file"),
-        ("#nowhere", "no heading #nowhere in page.md")]
+        ("missing.md", "no such file"),
+        ("missing.png", "no such file"),
+        ("#nowhere", "no heading #nowhere in page.md"),
+    ]
 
 
 @pytest.mark.parametrize("page", pages(), ids=lambda p: str(p.relative_to(ROOT)))
@@ -110,8 +125,11 @@ def test_readme_stays_short():
 
 def docs_python_blocks():
     """``[(page name, index, source)]`` of every ```python block of docs/*.md."""
-    return [(p.name, i, b) for p in sorted(DOCS.glob("*.md"))
-            for i, b in enumerate(python_blocks(p.read_text()))]
+    return [
+        (p.name, i, b)
+        for p in sorted(DOCS.glob("*.md"))
+        for i, b in enumerate(python_blocks(p.read_text()))
+    ]
 
 
 def test_docs_have_python_examples():
@@ -119,8 +137,11 @@ def test_docs_have_python_examples():
     assert any(name == "arms.md" for name, _, _ in docs_python_blocks())
 
 
-@pytest.mark.parametrize("name,index,block", docs_python_blocks(),
-                         ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None)
+@pytest.mark.parametrize(
+    "name,index,block",
+    docs_python_blocks(),
+    ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None,
+)
 def test_docs_python_block_runs_from_an_empty_folder(name, index, block, tmp_path):
     assert expected_prints(block), f"{name} block {index} prints nothing to check"
     run_block_from_an_empty_folder(block, tmp_path)
@@ -173,8 +194,11 @@ def test_the_quoted_runs_are_found():
     assert {name for name, _, _ in quoted_runs()} >= {"README.md", "arms.md"}
 
 
-@pytest.mark.parametrize("name,command,quoted", quoted_runs(),
-                         ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None)
+@pytest.mark.parametrize(
+    "name,command,quoted",
+    quoted_runs(),
+    ids=lambda x: x if isinstance(x, str) and x.endswith(".md") else None,
+)
 def test_a_quoted_run_prints_what_the_page_says(name, command, quoted, tmp_path):
     # The line the page quotes is the command's own first line (the numbers are the
     # run's analysis: steps, path deviation, lag, completed).
@@ -189,17 +213,23 @@ def test_readme_quick_start_prints_what_the_readme_says(tmp_path):
     # start of the one line it prints.
     quoted = re.search(r"The first prints `([^`]+)`", README.read_text()).group(1)
     quoted = " ".join(quoted.split()).removesuffix(" ...").removesuffix(";")
-    result = run_in(tmp_path, sys.executable,
-                    ["-m", "wristdrake.cli", "simulate", "basic_coordinated", "--out", "out/basic"])
+    result = run_in(
+        tmp_path,
+        sys.executable,
+        ["-m", "wristdrake.cli", "simulate", "basic_coordinated", "--out", "out/basic"],
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(quoted), (quoted, result.stdout)
     assert (tmp_path / "out" / "basic" / "metrics.json").is_file()
 
 
-@pytest.mark.parametrize("arm,folder,maneuvers", [
-    ("paper", "paper", "basic,theta4_limit"),
-    ("abb_irb2400", "abb_irb2400", "singular_tilt"),
-])
+@pytest.mark.parametrize(
+    "arm,folder,maneuvers",
+    [
+        ("paper", "paper", "basic,theta4_limit"),
+        ("abb_irb2400", "abb_irb2400", "singular_tilt"),
+    ],
+)
 def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuvers, tmp_path):
     # docs/compare/FOLDER was written by `wristdrake compare [--arm ARM] --out
     # docs/compare/FOLDER`; a fresh run of some of its maneuvers gives the same rows
@@ -207,14 +237,29 @@ def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuve
     # measures today.
     import json
 
-    result = run_in(tmp_path, sys.executable,
-                    ["-m", "wristdrake.cli", "compare", "--arm", arm, "--out", "fresh",
-                     "--maneuvers", maneuvers, "--quiet"])
+    result = run_in(
+        tmp_path,
+        sys.executable,
+        [
+            "-m",
+            "wristdrake.cli",
+            "compare",
+            "--arm",
+            arm,
+            "--out",
+            "fresh",
+            "--maneuvers",
+            maneuvers,
+            "--quiet",
+        ],
+    )
     assert result.returncode == 0, result.stderr
 
     def rows(path):
-        return {(r["controller"], r["maneuver"]): {k: v for k, v in r.items() if k != "update_us"}
-                for r in json.loads(path.read_text())["rows"]}
+        return {
+            (r["controller"], r["maneuver"]): {k: v for k, v in r.items() if k != "update_us"}
+            for r in json.loads(path.read_text())["rows"]
+        }
 
     fresh = rows(tmp_path / "fresh" / "compare.json")
     shipped = rows(DOCS / "compare" / folder / "compare.json")

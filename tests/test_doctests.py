@@ -8,18 +8,28 @@ import pytest
 
 import wristdrake
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(wristdrake.__path__, "wristdrake.")
-                 if not m.name.startswith("wristdrake.examples."))
+MODULES = sorted(
+    m.name
+    for m in pkgutil.walk_packages(wristdrake.__path__, "wristdrake.")
+    if not m.name.startswith("wristdrake.examples.")
+)
 # Modules whose docstrings hold worked examples (checked below, so none goes unrun).
-WITH_EXAMPLES = {"wristdrake.baselines", "wristdrake.borderlines", "wristdrake.examples_index",
-                 "wristdrake.kinematics", "wristdrake.params", "wristdrake.resolved_rate",
-                 "wristdrake.schedule"}
+WITH_EXAMPLES = {
+    "wristdrake.baselines",
+    "wristdrake.borderlines",
+    "wristdrake.examples_index",
+    "wristdrake.kinematics",
+    "wristdrake.params",
+    "wristdrake.resolved_rate",
+    "wristdrake.schedule",
+}
 
 
 def _run(name):
     module = importlib.import_module(name)
-    return doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
-                           report=False)
+    return doctest.testmod(
+        module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, report=False
+    )
 
 
 @pytest.mark.parametrize("name", MODULES)

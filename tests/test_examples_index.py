@@ -14,22 +14,35 @@ SOURCE_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def test_names_are_the_yaml_files_of_the_examples_folder():
     # Independent listing: the source tree's examples/ folder, walked here.
-    files = {p.relative_to(SOURCE_EXAMPLES).with_suffix("").as_posix()
-             for p in SOURCE_EXAMPLES.rglob("*.yaml")}
+    files = {
+        p.relative_to(SOURCE_EXAMPLES).with_suffix("").as_posix()
+        for p in SOURCE_EXAMPLES.rglob("*.yaml")
+    }
     files = {f for f in files if not f.startswith("sweeps/")}  # sweep specs, not scenarios
     assert set(mut.scenario_names()) == files
     assert {"basic_coordinated", "theta4_limit_coordinated", "compare/lost_axis"} <= files
 
 
 def test_path_of_a_name_with_or_without_suffix():
-    assert mut.scenario_path("basic_coordinated").read_text() == (
-        SOURCE_EXAMPLES / "basic_coordinated.yaml").read_text()
+    assert (
+        mut.scenario_path("basic_coordinated").read_text()
+        == (SOURCE_EXAMPLES / "basic_coordinated.yaml").read_text()
+    )
     assert mut.scenario_path("compare/lost_axis.yaml") == mut.scenario_path("compare/lost_axis")
 
 
-@pytest.mark.parametrize("name", ["nope", "../examples/basic_coordinated",
-                                  "compare/../basic_coordinated", str(SOURCE_EXAMPLES / "missing"),
-                                  "", "compare", "__init__"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "nope",
+        "../examples/basic_coordinated",
+        "compare/../basic_coordinated",
+        str(SOURCE_EXAMPLES / "missing"),
+        "",
+        "compare",
+        "__init__",
+    ],
+)
 def test_only_shipped_names_are_found(name):
     with pytest.raises(ValueError, match="is not a shipped scenario"):
         mut.scenario_path(name)
@@ -71,7 +84,8 @@ def test_an_unknown_name_is_one_line_and_status_2(tmp_path, monkeypatch, capsys)
 
 def test_load_example_is_load_scenario_of_the_file():
     assert mut.load_example("compare/lost_axis") == scen.load_scenario(
-        SOURCE_EXAMPLES / "compare" / "lost_axis.yaml")
+        SOURCE_EXAMPLES / "compare" / "lost_axis.yaml"
+    )
 
 
 def test_reproduce_extended_range_variant_is_the_limit_maneuver_with_joint4_widened():

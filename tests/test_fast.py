@@ -18,8 +18,10 @@ from wristdrake import resolved_rate as rr
 
 fast = pytest.importorskip("wristdrake.fast")
 if not fast.AVAILABLE:
-    pytest.skip("numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set",
-                allow_module_level=True)
+    pytest.skip(
+        "numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set",
+        allow_module_level=True,
+    )
 
 ARM_MODELS = {
     "paper": ("package://wristdrake/arm.sdf", None),
@@ -47,7 +49,8 @@ def random_parameters(rng, kin, lower, upper):
         dead_band=float(rng.choice([1e-5, 1e-3, 0.1, 1e-12])),
         coordination_band=float(rng.choice([0.01, 1.0, 10.0])) * math.pi / 180,
         rate_limits=tuple(rng.uniform(0.05, 2.0, 6)),
-        position_lower=tuple(lower), position_upper=tuple(upper),
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
         period=float(rng.choice([1 / 32, 1e-3, 0.1])),
         integrator=str(rng.choice(["ab2", "euler"])),
         arm_singular_threshold=float(rng.choice([0.02, 0.2, 1e-4])),
@@ -55,7 +58,9 @@ def random_parameters(rng, kin, lower, upper):
         # paths' rounding of s_i (eps s_1) shows as eps s_1 / lambda^2 in the rates:
         # below 1e-12 for lambda >= 0.02 m/rad (the default).
         arm_max_damping=float(rng.choice([0.02, 0.0, 0.5, 0.1])),
-        limit_aware=bool(rng.integers(2)), arm=kin)
+        limit_aware=bool(rng.integers(2)),
+        arm=kin,
+    )
     return config
 
 
@@ -117,14 +122,14 @@ def assert_same_result(fast_out, ref, where, tol=1e-12):
     assert fast_out.fault == ref.fault, where
     assert fast_out.mode == ref.mode, where
     assert fast_out.status == ref.status, where
-    np.testing.assert_allclose(fast_out.rates, ref.rates, rtol=tol, atol=tol,
-                               err_msg=where)
-    np.testing.assert_allclose(fast_out.scale, ref.scale, rtol=tol, atol=tol,
-                               err_msg=where)
-    np.testing.assert_allclose(fast_out.memory.clean_rates, ref.memory.clean_rates,
-                               rtol=tol, atol=tol, err_msg=where)
-    np.testing.assert_allclose(fast_out.memory.pending, ref.memory.pending,
-                               rtol=tol, atol=tol, err_msg=where)
+    np.testing.assert_allclose(fast_out.rates, ref.rates, rtol=tol, atol=tol, err_msg=where)
+    np.testing.assert_allclose(fast_out.scale, ref.scale, rtol=tol, atol=tol, err_msg=where)
+    np.testing.assert_allclose(
+        fast_out.memory.clean_rates, ref.memory.clean_rates, rtol=tol, atol=tol, err_msg=where
+    )
+    np.testing.assert_allclose(
+        fast_out.memory.pending, ref.memory.pending, rtol=tol, atol=tol, err_msg=where
+    )
     assert fast_out.memory.started == ref.memory.started, where
 
 
@@ -143,8 +148,9 @@ def test_kernel_equals_reference_on_random_steps(name):
         with np.errstate(all="ignore"):
             ref = rr.solve_step(q, twist, p, memory)
         out = fast.solve_step(q, twist, p, memory, packed=packed)
-        assert_same_result(out, ref, f"{name} step {i}: q={q!r} twist={twist!r} p={p!r} "
-                                     f"memory={memory!r}")
+        assert_same_result(
+            out, ref, f"{name} step {i}: q={q!r} twist={twist!r} p={p!r} memory={memory!r}"
+        )
         counts["faults"] += ref.fault != 0
         counts["coordinated"] += ref.mode == rr.MODE_COORDINATED
         counts["at_limit"] += bool(ref.status & rr.STATUS_AT_LIMIT)
@@ -160,8 +166,13 @@ def test_kernel_through_a_whole_run_equals_the_reference_memory_chain():
     # every step; the rates to 1e-9, as near theta5 = 0 eq. 4 divides the memory's
     # 1e-16 differences by sin theta5).
     kin, lower, upper = arm_setup("abb_irb2400")
-    p = ctl.ControllerConfig(method="coordinated", integrator="ab2", position_lower=tuple(lower),
-                             position_upper=tuple(upper), arm=kin)
+    p = ctl.ControllerConfig(
+        method="coordinated",
+        integrator="ab2",
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
+        arm=kin,
+    )
     packed = fast.pack_parameters(p)
     q = kin.joints(np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0]))
     twist = np.array([0.3, 0.2, 0.1, 0.02, 0.0, 0.01])
@@ -184,8 +195,9 @@ def test_the_controller_uses_the_kernel_and_can_be_switched_off():
         system.GetInputPort("commanded_twist").FixValue(context, [0.5, 0, 0, 0, 0, 0])
         system.GetInputPort("joint_positions").FixValue(context, np.zeros(6))
         state = system.EvalUniquePeriodicDiscreteUpdate(context)
-        outputs.append(np.concatenate([state.get_vector(i).value()
-                                       for i in range(state.num_groups())]))
+        outputs.append(
+            np.concatenate([state.get_vector(i).value() for i in range(state.num_groups())])
+        )
     # Paper, basic maneuver, first step: joints 4 and 6 counter-rotate at 0.5 rad/s.
     np.testing.assert_array_equal(outputs[0], outputs[1])
     np.testing.assert_array_equal(outputs[0][:6], [0, 0, 0, -0.5, 0, 0.5])
@@ -198,8 +210,7 @@ def test_compiled_must_be_a_bool():
 
 def test_pack_parameters_holds_the_canonical_limits():
     kin, lower, upper = arm_setup("kuka_kr6r900sixx")
-    p = ctl.ControllerConfig(position_lower=tuple(lower), position_upper=tuple(upper),
-                             arm=kin)
+    p = ctl.ControllerConfig(position_lower=tuple(lower), position_upper=tuple(upper), arm=kin)
     packed = fast.pack_parameters(p)
     lo, hi = kin.canonical_limits(lower, upper)
     np.testing.assert_array_equal(packed[9:15], lo)
@@ -219,6 +230,7 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
     # and huge values, both schemes, started or not: the kernel gives the same
     # positions and history to the bit (so within 1e-12 a fortiori).
     from wristdrake import integrator as integ
+
     rng = np.random.default_rng(2024)
     counts = {"held": 0, "clamped": 0, "not_finite": 0, "predicted": 0}
     for i in range(5000):
@@ -227,8 +239,9 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
             continue
         q = rng.uniform(lower, upper)
         j = rng.integers(6)
-        q[j] = float(rng.choice([lower[j], upper[j], math.nextafter(upper[j], lower[j]),
-                                 upper[j] - 1e-9]))
+        q[j] = float(
+            rng.choice([lower[j], upper[j], math.nextafter(upper[j], lower[j]), upper[j] - 1e-9])
+        )
         with np.errstate(over="ignore"):
             rates = rng.normal(size=6) * float(rng.choice([1e-12, 1e-3, 0.5, 5.0, 1e3]))
         rates[rng.random(6) < 0.2] = 0.0
@@ -240,10 +253,10 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
         started = bool(rng.integers(2))
         period = float(rng.choice([1 / 32, 1e-3, 0.1, 2.0]))
         scheme = str(rng.choice(["ab2", "euler"]))
-        ref_q, ref_h = integ.integrate_step(q, rates, history, started, period, scheme,
-                                            lower, upper)
-        out_q, out_h = fast.integrate_step(q, rates, history, started, period, scheme,
-                                           lower, upper)
+        ref_q, ref_h = integ.integrate_step(
+            q, rates, history, started, period, scheme, lower, upper
+        )
+        out_q, out_h = fast.integrate_step(q, rates, history, started, period, scheme, lower, upper)
         where = f"step {i}: q={q!r} rates={rates!r} history={history!r} {started} {scheme}"
         np.testing.assert_array_equal(out_q, ref_q, err_msg=where)
         np.testing.assert_array_equal(out_h, ref_h, err_msg=where)
@@ -272,5 +285,6 @@ def test_the_integrator_kernel_logs_every_shipped_run_bit_for_bit(name, monkeypa
         assert sim.integrator.compiled == compiled
         logs.append(simulation.run(sim))
     for field in ("t", "q", "v", "tip", "mode", "scale", "status", "fault"):
-        np.testing.assert_array_equal(getattr(logs[0], field), getattr(logs[1], field),
-                                      err_msg=field)
+        np.testing.assert_array_equal(
+            getattr(logs[0], field), getattr(logs[1], field), err_msg=field
+        )

@@ -44,23 +44,28 @@ def test_zero_rate_holds_the_joint():
 
 def test_non_finite_rates_hold_every_joint():
     q = np.full(6, 0.2)
-    q1, _ = mut.integrate_step(q, [np.nan, 0, 0, 0, 0, 0.1], np.zeros(6), True, H, "ab2",
-                               LOWER, UPPER)
+    q1, _ = mut.integrate_step(
+        q, [np.nan, 0, 0, 0, 0, 0.1], np.zeros(6), True, H, "ab2", LOWER, UPPER
+    )
     np.testing.assert_array_equal(q1, q)
 
 
 def test_system_validates_and_integrates():
     with pytest.raises(ValueError, match="initial_positions"):
-        mut.JointRateIntegrator(period=H, scheme="ab2", lower=LOWER, upper=UPPER,
-                                initial_positions=[2, 0, 0, 0, 0, 0])
+        mut.JointRateIntegrator(
+            period=H, scheme="ab2", lower=LOWER, upper=UPPER, initial_positions=[2, 0, 0, 0, 0, 0]
+        )
     with pytest.raises(ValueError, match="integrator"):
-        mut.JointRateIntegrator(period=H, scheme="rk4", lower=LOWER, upper=UPPER,
-                                initial_positions=np.zeros(6))
+        mut.JointRateIntegrator(
+            period=H, scheme="rk4", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6)
+        )
     with pytest.raises(ValueError, match="period"):
-        mut.JointRateIntegrator(period=0, scheme="ab2", lower=LOWER, upper=UPPER,
-                                initial_positions=np.zeros(6))
-    system = mut.JointRateIntegrator(period=H, scheme="ab2", lower=LOWER, upper=UPPER,
-                                     initial_positions=np.zeros(6))
+        mut.JointRateIntegrator(
+            period=0, scheme="ab2", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6)
+        )
+    system = mut.JointRateIntegrator(
+        period=H, scheme="ab2", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6)
+    )
     context = system.CreateDefaultContext()
     system.get_input_port().FixValue(context, np.full(6, 0.5))
     for _ in range(3):
@@ -72,8 +77,9 @@ def test_system_validates_and_integrates():
 
 
 def test_named_state_and_set_positions_restarts_the_predictor():
-    system = mut.JointRateIntegrator(period=H, scheme="ab2", lower=LOWER, upper=UPPER,
-                                     initial_positions=np.zeros(6))
+    system = mut.JointRateIntegrator(
+        period=H, scheme="ab2", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6)
+    )
     context = system.CreateDefaultContext()
     assert system.history(context)[1] is False  # the default: not started
     system.get_input_port().FixValue(context, np.full(6, 0.5))
@@ -82,8 +88,7 @@ def test_named_state_and_set_positions_restarts_the_predictor():
     history, started = system.history(context)
     np.testing.assert_array_equal(history, np.full(6, 0.5))
     assert started is True
-    np.testing.assert_array_equal(
-        context.get_discrete_state(system.history_state).value(), history)
+    np.testing.assert_array_equal(context.get_discrete_state(system.history_state).value(), history)
     system.set_positions(context, np.full(6, 0.1))
     history, started = system.history(context)
     np.testing.assert_array_equal(history, np.zeros(6))  # the default context's
@@ -91,13 +96,13 @@ def test_named_state_and_set_positions_restarts_the_predictor():
     context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
     # Restarted: the first step is Euler, q = 0.1 + h v (AB2 would add 1.5 h v).
     np.testing.assert_array_equal(
-        context.get_discrete_state(system.positions_state).value(), np.full(6, 0.1 + H * 0.5))
+        context.get_discrete_state(system.positions_state).value(), np.full(6, 0.1 + H * 0.5)
+    )
     assert context.get_discrete_state(system.started_state).value()[0] == 1.0
 
 
 def test_compiled_switch():
-    kwargs = dict(period=H, scheme="euler", lower=LOWER, upper=UPPER,
-                  initial_positions=np.zeros(6))
+    kwargs = dict(period=H, scheme="euler", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6))
     assert not mut.JointRateIntegrator(compiled=False, **kwargs).compiled
     with pytest.raises(ValueError, match="compiled"):
         mut.JointRateIntegrator(compiled="no", **kwargs)

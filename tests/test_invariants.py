@@ -22,8 +22,7 @@ from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 
 from wristdrake import controller as ctl
-from wristdrake import fast
-from wristdrake import kinematics
+from wristdrake import fast, kinematics
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake import soak as mut
@@ -31,11 +30,19 @@ from wristdrake import soak as mut
 DEG = math.pi / 180.0
 
 settings.register_profile(
-    "wristdrake-default", max_examples=500, deadline=None, print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    "wristdrake-default",
+    max_examples=500,
+    deadline=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 settings.register_profile(
-    "wristdrake-long", max_examples=10000, deadline=None, print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    "wristdrake-long",
+    max_examples=10000,
+    deadline=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 _PROFILE = os.environ.get("WRISTDRAKE_HYPOTHESIS_PROFILE", "default")
 if _PROFILE not in ("default", "long"):
     raise ValueError(f"WRISTDRAKE_HYPOTHESIS_PROFILE must be default or long, got {_PROFILE!r}")
@@ -58,7 +65,9 @@ def parameters(draw):
         dead_band=10.0 ** draw(st.floats(-6.0, -0.5)),
         coordination_band=10.0 ** draw(st.floats(-5.0, -1.3)),
         period=draw(st.sampled_from(PERIODS)),
-        lower=lower, upper=upper)
+        lower=lower,
+        upper=upper,
+    )
 
 
 def _angle(draw, lo, hi, special):
@@ -85,8 +94,7 @@ def twists(draw, limits):
     m = min(limits)
     mag = m * 10.0 ** draw(st.floats(-2.0, 1.0))
     sign = draw(st.sampled_from([-1.0, 1.0]))
-    kind = draw(st.sampled_from(["zero", "wz", "linear", "axis", "all", "huge",
-                                 "not_finite"]))
+    kind = draw(st.sampled_from(["zero", "wz", "linear", "axis", "all", "huge", "not_finite"]))
     t = np.zeros(6)
     if kind == "wz":
         t[2] = sign * mag
@@ -122,6 +130,7 @@ def arm_kinematics(name):
     """The fitted :class:`wristdrake.kinematics.ArmKinematics` of shipped arm ``name``."""
     if name not in _FITTED:
         from wristdrake import arm
+
         url, hand = ARM_MODELS[name]
         plant, handles = arm.make_arm_plant(url=url, spec=arm.ArmSpec(hand_frame=hand))
         _FITTED[name] = arm.fit_arm_kinematics(plant, handles)
@@ -144,19 +153,30 @@ def runs(draw, max_segments=6):
 
 def _config(p):
     return ctl.ControllerConfig(
-        method=p["method"], dead_band=p["dead_band"],
-        coordination_band=p["coordination_band"], rate_limits=tuple(p["rate_limits"]),
-        position_lower=tuple(p["lower"]), position_upper=tuple(p["upper"]),
-        period=p["period"], integrator=p["integrator"], limit_aware=p["limit_aware"],
-        arm=arm_kinematics(p.get("arm", "paper")))
+        method=p["method"],
+        dead_band=p["dead_band"],
+        coordination_band=p["coordination_band"],
+        rate_limits=tuple(p["rate_limits"]),
+        position_lower=tuple(p["lower"]),
+        position_upper=tuple(p["upper"]),
+        period=p["period"],
+        integrator=p["integrator"],
+        limit_aware=p["limit_aware"],
+        arm=arm_kinematics(p.get("arm", "paper")),
+    )
 
 
 def _check(trace, config):
     report = mut.check_invariants(
-        trace, rate_limits=config.rate_limits, lower=config.position_lower,
-        upper=config.position_upper, period=config.period,
-        coordination_band=config.coordination_band, limit_aware=config.limit_aware,
-        arm=config.arm)
+        trace,
+        rate_limits=config.rate_limits,
+        lower=config.position_lower,
+        upper=config.position_upper,
+        period=config.period,
+        coordination_band=config.coordination_band,
+        limit_aware=config.limit_aware,
+        arm=config.arm,
+    )
     assert report["violations"] == []
     # Steer the search toward the worst cases seen so far.
     target(report["max_direction_error_rad"] * 1e9, label="direction error (nrad)")
@@ -177,16 +197,22 @@ def test_invariants_of_the_plain_functions(run):
 
 def _scenario(p, q0, duration):
     url, hand = ARM_MODELS[p.get("arm", "paper")]
-    s = scen.Scenario(duration=duration, integrator=p["integrator"],
-                      initial_positions_deg=[x / DEG for x in q0], model=url,
-                      arm=scen.ArmScenario(hand_frame=hand))
+    s = scen.Scenario(
+        duration=duration,
+        integrator=p["integrator"],
+        initial_positions_deg=[x / DEG for x in q0],
+        model=url,
+        arm=scen.ArmScenario(hand_frame=hand),
+    )
     s.controller = scen.ControllerScenario(
-        method=p["method"], dead_band=p["dead_band"],
+        method=p["method"],
+        dead_band=p["dead_band"],
         coordination_band_deg=p["coordination_band"] / DEG,
-        rate_limits=list(p["rate_limits"]), period=p["period"],
-        limit_aware=p["limit_aware"])
-    s.position_limits_deg = {i + 1: [p["lower"][i] / DEG, p["upper"][i] / DEG]
-                             for i in range(6)}
+        rate_limits=list(p["rate_limits"]),
+        period=p["period"],
+        limit_aware=p["limit_aware"],
+    )
+    s.position_limits_deg = {i + 1: [p["lower"][i] / DEG, p["upper"][i] / DEG] for i in range(6)}
     return s
 
 
@@ -203,8 +229,7 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     config = sim.controller.config
     _check(trace, config)
     n = len(trace.t) - 1
-    loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments,
-                        config, n)
+    loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments, config, n)
     # Same equations in the same order: the diagram adds no numerics of its own.
     np.testing.assert_allclose(trace.q, loop.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(trace.v, loop.v, rtol=0, atol=1e-12)
@@ -213,6 +238,7 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
 
 # --- the checker itself can fail (so the properties above are not vacuous) ------
 
+
 def _basic_trace():
     params = ctl.ControllerConfig(method="coordinated", integrator="ab2")
     segments = [(0.0, np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0]))]
@@ -220,9 +246,14 @@ def _basic_trace():
 
 
 def _report(trace, params):
-    return mut.check_invariants(trace, rate_limits=params.rate_limits,
-                                lower=params.position_lower, upper=params.position_upper,
-                                period=params.period, coordination_band=params.coordination_band)
+    return mut.check_invariants(
+        trace,
+        rate_limits=params.rate_limits,
+        lower=params.position_lower,
+        upper=params.position_upper,
+        period=params.period,
+        coordination_band=params.coordination_band,
+    )
 
 
 def test_checker_passes_the_paper_basic_maneuver():
@@ -240,14 +271,17 @@ def test_checker_passes_the_paper_basic_maneuver():
     assert r["max_rate_ratio"] == pytest.approx(1.0, abs=1e-12)
 
 
-@pytest.mark.parametrize("corrupt, expected", [
-    (lambda tr: tr.v.__setitem__((150, 4), 0.5 * (1 + 1e-9)), "rate ratio"),
-    (lambda tr: tr.q.__setitem__((150, 4), 96 * DEG), "outside the limits"),
-    (lambda tr: tr.v.__setitem__((150, 3), tr.v[150, 3] + 0.01), "off the command"),
-    (lambda tr: tr.q.__setitem__((50, 4), 1e-3), "moved"),
-    (lambda tr: tr.tip.__setitem__((30, 1), math.nan), "not finite"),
-    (lambda tr: tr.fault.__setitem__(120, 1.0), "no recovery"),
-])
+@pytest.mark.parametrize(
+    "corrupt, expected",
+    [
+        (lambda tr: tr.v.__setitem__((150, 4), 0.5 * (1 + 1e-9)), "rate ratio"),
+        (lambda tr: tr.q.__setitem__((150, 4), 96 * DEG), "outside the limits"),
+        (lambda tr: tr.v.__setitem__((150, 3), tr.v[150, 3] + 0.01), "off the command"),
+        (lambda tr: tr.q.__setitem__((50, 4), 1e-3), "moved"),
+        (lambda tr: tr.tip.__setitem__((30, 1), math.nan), "not finite"),
+        (lambda tr: tr.fault.__setitem__(120, 1.0), "no recovery"),
+    ],
+)
 def test_checker_reports_each_kind_of_violation(corrupt, expected):
     """Each invariant, broken on purpose in a good trace, is reported."""
     trace, params = _basic_trace()
@@ -258,14 +292,19 @@ def test_checker_reports_each_kind_of_violation(corrupt, expected):
 
 # --- command hygiene (issue: NaN/inf commands, commands far beyond the limits) ---
 
+
 def test_non_finite_command_holds_the_arm_for_that_step_and_recovers():
     """A NaN, then +inf, then a good command: two faulted steps with zero rates and
     the arm still; the good command after them moves the arm with fault 0."""
     params = ctl.ControllerConfig(method="resolved_rate", integrator="ab2")
     h = params.period
     good = np.array([0.1, 0.0, 0.05, 0.01, 0.0, 0.0])
-    segments = [(0.0, good), (10 * h, np.array([math.nan, 0, 0, 0, 0, 0])),
-                (11 * h, np.array([0, 0, 0, math.inf, 0, 0])), (12 * h, good)]
+    segments = [
+        (0.0, good),
+        (10 * h, np.array([math.nan, 0, 0, 0, 0, 0])),
+        (11 * h, np.array([0, 0, 0, math.inf, 0, 0])),
+        (12 * h, good),
+    ]
     q0 = np.array([0.1, 0.4, 0.8, 0.2, 0.6, 0.3])
     tr = mut.run_loop(q0, segments, params, 20)
     assert tr.fault[10] == rr.FAULT_TWIST_NOT_FINITE
@@ -293,8 +332,9 @@ def test_controller_system_faults_on_nan_positions_and_recovers():
     context.SetDiscreteState(c.EvalUniquePeriodicDiscreteUpdate(context))
     assert c.GetOutputPort("fault").Eval(context)[0] == rr.FAULT_NONE
     # eq. 4 at theta6 = 0: theta4_dot = -wx / sin(theta5) = -0.2 / sin(0.5) = -0.417 rad/s.
-    np.testing.assert_allclose(c.GetOutputPort("joint_rates").Eval(context)[3],
-                               -0.2 / math.sin(0.5), rtol=1e-12)
+    np.testing.assert_allclose(
+        c.GetOutputPort("joint_rates").Eval(context)[3], -0.2 / math.sin(0.5), rtol=1e-12
+    )
 
 
 @pytest.mark.parametrize("peak", [1e6, 1e100, 1e300, 1e308])

@@ -14,8 +14,10 @@ def plant_kinematics():
 
 
 def random_configurations(n, seed=0):
-    lower, upper = np.radians([-160, -135, -150, -270, -95, -270]), np.radians(
-        [160, 135, 150, 270, 95, 270])
+    lower, upper = (
+        np.radians([-160, -135, -150, -270, -95, -270]),
+        np.radians([160, 135, 150, 270, 95, 270]),
+    )
     rng = np.random.default_rng(seed)
     return lower + (upper - lower) * rng.random((n, 6))
 
@@ -32,8 +34,9 @@ def test_zero_pose_matches_paper():
 def test_probe_tip_closed_form_matches_plant(plant_kinematics):
     # Appendix eq. A1, q0 = P06 + L q6, against Drake's CalcPointsPositions at 200 poses.
     for q in random_configurations(200):
-        np.testing.assert_allclose(plant_kinematics.probe_tip_position(q),
-                                   mut.probe_tip_position(q), atol=1e-12)
+        np.testing.assert_allclose(
+            plant_kinematics.probe_tip_position(q), mut.probe_tip_position(q), atol=1e-12
+        )
 
 
 def test_hand_pose_matches_plant(plant_kinematics):
@@ -46,8 +49,9 @@ def test_hand_pose_matches_plant(plant_kinematics):
 def test_hand_jacobian_matches_plant(plant_kinematics):
     # The closed-form 6x6 hand Jacobian (hand axes) against CalcJacobianSpatialVelocity.
     for q in random_configurations(100, seed=2):
-        np.testing.assert_allclose(plant_kinematics.hand_jacobian(q), mut.hand_jacobian(q),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            plant_kinematics.hand_jacobian(q), mut.hand_jacobian(q), atol=1e-12
+        )
 
 
 def test_wrist_jacobian_by_finite_differences():

@@ -13,14 +13,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from wristdrake import analysis, kinematics, simulation
 from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
 from wristdrake.params import ControllerConfig
 from wristdrake.soak import direction_angle
-
-from conftest import EXAMPLES
 
 DEG = math.pi / 180.0
 EXAMPLE = str(EXAMPLES / "theta4_limit_resolved_rate.yaml")
@@ -43,8 +42,9 @@ def _uncommanded_rotation_deg(log):
     rotation vector of R_0^T R(t) are rotation nobody commanded.
     """
     R0 = kinematics.hand_rotation(log.q[0])
-    off_axis = [np.linalg.norm(_rotation_vector(R0.T @ kinematics.hand_rotation(q))[1:])
-                for q in log.q]
+    off_axis = [
+        np.linalg.norm(_rotation_vector(R0.T @ kinematics.hand_rotation(q))[1:]) for q in log.q
+    ]
     return math.degrees(max(off_axis))
 
 
@@ -128,9 +128,16 @@ def test_scenario_field_turns_the_option_on():
 
 def _params(integrator="euler"):
     return ControllerConfig(
-        method="resolved_rate", dead_band=1e-5, coordination_band=1e-4,
-        rate_limits=(1.0,) * 6, position_lower=(-1.0,) * 6, position_upper=(1.0,) * 6,
-        period=0.1, integrator=integrator, limit_aware=True)
+        method="resolved_rate",
+        dead_band=1e-5,
+        coordination_band=1e-4,
+        rate_limits=(1.0,) * 6,
+        position_lower=(-1.0,) * 6,
+        position_upper=(1.0,) * 6,
+        period=0.1,
+        integrator=integrator,
+        limit_aware=True,
+    )
 
 
 def test_limit_scale_at_far_from_and_near_a_limit():
@@ -172,8 +179,9 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     option the controller would stop joint 4 on its limit this step, so the rates
     to compare with are those of limits too far away to matter.)"""
     p = _params()
-    off = dataclasses.replace(p, limit_aware=False, position_lower=(-10.0,) * 6,
-                              position_upper=(10.0,) * 6)
+    off = dataclasses.replace(
+        p, limit_aware=False, position_lower=(-10.0,) * 6, position_upper=(10.0,) * 6
+    )
     q = np.array([0.2, 0.3, 0.5, -0.995, 0.4, -0.1])  # joint 4 moves toward -1 rad
     twist = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.03])
     a = mut.solve_step(q, twist, off, mut.StepMemory())
@@ -192,7 +200,9 @@ def test_stopping_short_of_a_limit_is_not_completion():
     # With limit_aware the resolved-rate run of figs. 8-9 holds the hand still in front of
     # the theta4 limit: it never moves along the path (progress 0), and the coordinated
     # movement shows the arm could have done it, so the analysis must not call it completed.
-    from wristdrake import analysis, scenario as scen, simulation
+    from wristdrake import analysis, simulation
+    from wristdrake import scenario as scen
+
     s = scen.load_scenario(EXAMPLES / "theta4_limit_resolved_rate.yaml")
     s.controller.limit_aware = True
     m = analysis.analyze(simulation.simulate(s))
@@ -204,7 +214,9 @@ def test_limit_aware_completes_the_combined_twist_on_the_path():
     # examples/compare/combined_twist.yaml: with the paper's hard stop joint 5 is clamped at
     # its limit while joints 1-3 go on translating, and the tip leaves the path (by about
     # 30 mm, see the comparison); with limit_aware the whole command slows to a stop on it.
-    from wristdrake import analysis, scenario as scen, simulation
+    from wristdrake import analysis, simulation
+    from wristdrake import scenario as scen
+
     s = scen.load_scenario(EXAMPLES / "compare" / "combined_twist.yaml")
     plain = analysis.analyze(simulation.simulate(s))
     assert plain.path_deviation_m > 0.01 and not plain.completed

@@ -11,15 +11,15 @@ import math
 
 import numpy as np
 
-from wristdrake import arm
+from wristdrake import arm, soak
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
-from wristdrake import soak
 
 
 def abb_kinematics():
-    plant, handles = arm.make_arm_plant(url="package://wristdrake/abb_irb2400.urdf",
-                                        spec=arm.ArmSpec(hand_frame="tool0"))
+    plant, handles = arm.make_arm_plant(
+        url="package://wristdrake/abb_irb2400.urdf", spec=arm.ArmSpec(hand_frame="tool0")
+    )
     return arm.fit_arm_kinematics(plant, handles)
 
 
@@ -28,9 +28,16 @@ def test_a_joint_with_an_offset_approaches_its_limit_without_reaching_it():
     assert kin.offsets[2] != 0.0  # joint 3 has a canonical offset (-pi/2)
     d = math.radians(3.0)
     config = ctl.ControllerConfig(
-        method="resolved_rate", integrator="ab2", limit_aware=True, rate_limits=(1.0,) * 6,
-        dead_band=0.1, period=1 / 64, position_lower=(-d,) * 6, position_upper=(d,) * 6,
-        arm=kin)
+        method="resolved_rate",
+        integrator="ab2",
+        limit_aware=True,
+        rate_limits=(1.0,) * 6,
+        dead_band=0.1,
+        period=1 / 64,
+        position_lower=(-d,) * 6,
+        position_upper=(d,) * 6,
+        arm=kin,
+    )
     trace = soak.run_loop(np.zeros(6), [(0.0, np.array([0.0, 0, 0, 0.5, 0, 0]))], config, 600)
     margin = trace.q[:, 2] + d  # joint 3 moves toward its lower limit
     # limit_aware: every step stays strictly inside (the docstring of limit_scale) ...
@@ -49,6 +56,7 @@ def test_canonical_rooms_are_the_model_distances_swapped_by_the_sign():
     np.testing.assert_array_equal(up, np.array(p.position_upper) - q)
     np.testing.assert_array_equal(down, q - np.array(p.position_lower))
     import dataclasses
+
     flipped = dataclasses.replace(kin, signs=(-1.0, 1.0, 1.0, 1.0, 1.0, -1.0))
     pf = dataclasses.replace(p, arm=flipped)
     up_f, down_f = rr.canonical_rooms(q, pf)

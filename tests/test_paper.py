@@ -4,11 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from wristdrake import analysis, kinematics
 from wristdrake.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
-
-from conftest import EXAMPLES
 
 H = 1 / 32
 M = 0.5  # rad/s, the paper's wrist rate limit
@@ -121,5 +120,6 @@ def test_limits_hold_in_every_run(run_example, name):
     assert np.all(log.q >= log.lower - 1e-12) and np.all(log.q <= log.upper + 1e-12)
     assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.v))
     # The tip logged from the plant equals the closed form of eq. A1.
-    np.testing.assert_allclose(log.tip, [kinematics.probe_tip_position(q) for q in log.q],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        log.tip, [kinematics.probe_tip_position(q) for q in log.q], atol=1e-12
+    )

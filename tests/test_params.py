@@ -12,42 +12,65 @@ from wristdrake import arm, controller, resolved_rate
 from wristdrake import scenario as scen
 
 
-@pytest.mark.parametrize("x, number, finite", [
-    (1, True, True), (1.5, True, True), (np.float32(0.25), True, True),
-    (np.int64(3), True, True), (np.float64("nan"), True, False), (math.inf, True, False),
-    (10 ** 400, True, False),  # float() overflows: not finite, and no OverflowError
-    (2 ** 1024 - 1, True, False),  # 1024 bits, still beyond the largest float
-    (True, False, False), (np.bool_(True), False, False), ("1.5", False, False),
-    (None, False, False),
-])
+@pytest.mark.parametrize(
+    "x, number, finite",
+    [
+        (1, True, True),
+        (1.5, True, True),
+        (np.float32(0.25), True, True),
+        (np.int64(3), True, True),
+        (np.float64("nan"), True, False),
+        (math.inf, True, False),
+        (10**400, True, False),  # float() overflows: not finite, and no OverflowError
+        (2**1024 - 1, True, False),  # 1024 bits, still beyond the largest float
+        (True, False, False),
+        (np.bool_(True), False, False),
+        ("1.5", False, False),
+        (None, False, False),
+    ],
+)
 def test_is_number_takes_numpy_scalars_and_refuses_bools(x, number, finite):
     assert mut.is_number(x) is number
     assert mut.is_finite_number(x) is finite
 
 
 def test_numpy_scalars_are_stored_as_floats_and_bools():
-    c = mut.ControllerConfig(dead_band=np.float32(0.5), period=np.int64(1),
-                             limit_aware=np.bool_(True))
+    c = mut.ControllerConfig(
+        dead_band=np.float32(0.5), period=np.int64(1), limit_aware=np.bool_(True)
+    )
     assert type(c.dead_band) is float and c.dead_band == 0.5
     assert type(c.period) is float and c.period == 1.0
     assert c.limit_aware is True
 
 
-@pytest.mark.parametrize("kwargs, field, pattern", [
-    (dict(dead_band=True), "dead_band", r"^dead_band must be in \(0, 1\), got True$"),
-    (dict(period=10 ** 400), "period",
-     r"^period must be a positive finite number, got an integer of 401 digits$"),
-    (dict(period=2 ** 1024 - 1), "period", r"^period must be a positive finite number"),
-    (dict(coordination_band=2 ** 1024 - 1), "coordination_band", r"^coordination_band must"),
-    (dict(rate_limits=(2 ** 1024 - 1,) * 6), "rate_limits", r"^rate_limits\[0\] must be a finite"),
-    (dict(rate_limits=(math.inf,) * 6), "rate_limits",
-     r"^rate_limits\[0\] must be a finite number, got inf$"),
-    (dict(limits_from_model=(True,)), "limits_from_model", r"set by the constructor"),
-    (dict(coordination_band=math.pi / 2), "coordination_band", r"below pi/2 rad"),
-    (dict(rate_limits=(0.5,) * 5 + (np.nan,)), "rate_limits", r"^rate_limits\[5\] must be"),
-    (dict(method=5), "method", r"^method must be one of resolved_rate, coordinated; got 5$"),
-    (dict(compiled=1), "compiled", r"^compiled must be true or false, got 1$"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field, pattern",
+    [
+        (dict(dead_band=True), "dead_band", r"^dead_band must be in \(0, 1\), got True$"),
+        (
+            dict(period=10**400),
+            "period",
+            r"^period must be a positive finite number, got an integer of 401 digits$",
+        ),
+        (dict(period=2**1024 - 1), "period", r"^period must be a positive finite number"),
+        (dict(coordination_band=2**1024 - 1), "coordination_band", r"^coordination_band must"),
+        (
+            dict(rate_limits=(2**1024 - 1,) * 6),
+            "rate_limits",
+            r"^rate_limits\[0\] must be a finite",
+        ),
+        (
+            dict(rate_limits=(math.inf,) * 6),
+            "rate_limits",
+            r"^rate_limits\[0\] must be a finite number, got inf$",
+        ),
+        (dict(limits_from_model=(True,)), "limits_from_model", r"set by the constructor"),
+        (dict(coordination_band=math.pi / 2), "coordination_band", r"below pi/2 rad"),
+        (dict(rate_limits=(0.5,) * 5 + (np.nan,)), "rate_limits", r"^rate_limits\[5\] must be"),
+        (dict(method=5), "method", r"^method must be one of resolved_rate, coordinated; got 5$"),
+        (dict(compiled=1), "compiled", r"^compiled must be true or false, got 1$"),
+    ],
+)
 def test_a_bad_value_is_a_parameter_error_naming_the_field(kwargs, field, pattern):
     with pytest.raises(mut.ParameterError, match=pattern) as info:
         mut.ControllerConfig(**kwargs)
@@ -62,8 +85,9 @@ def test_the_controller_module_exports_the_one_type():
 def test_the_scenario_block_defaults_are_the_configs():
     """The file's defaults are the config's (written once): the default scenario gives
     exactly ControllerConfig() with the scenario's AB2 integrator and given limits."""
-    limits = dict(lower=mut.DEFAULT_LOWER, upper=mut.DEFAULT_UPPER,
-                  rate_limits=mut.PAPER_RATE_LIMITS)
+    limits = dict(
+        lower=mut.DEFAULT_LOWER, upper=mut.DEFAULT_UPPER, rate_limits=mut.PAPER_RATE_LIMITS
+    )
     got = scen.controller_config(scen.Scenario(), **limits)
     assert got == dataclasses.replace(mut.ControllerConfig(), integrator="ab2")
     # 0.01 deg in the file is the config's band to the last bit.
@@ -71,14 +95,24 @@ def test_the_scenario_block_defaults_are_the_configs():
     assert got.coordination_band == mut.ControllerConfig().coordination_band
 
 
-@pytest.mark.parametrize("text, pattern", [
-    ("controller: {coordination_band_deg: 90}\n",
-     r"^controller\.coordination_band_deg must be positive and below 90 \(deg\), got 90\.0$"),
-    ("controller: {coordination_band_deg: .nan}\n",
-     r"^controller\.coordination_band_deg must be positive .*, got nan$"),
-    ("integrator: rk4\n", r"^integrator must be one of ab2, euler; got 'rk4'$"),
-    ("controller: {dead_band: 2.0}\n", r"^controller: dead_band must be in \(0, 1\), got 2\.0$"),
-])
+@pytest.mark.parametrize(
+    "text, pattern",
+    [
+        (
+            "controller: {coordination_band_deg: 90}\n",
+            r"^controller\.coordination_band_deg must be positive and below 90 \(deg\), got 90\.0$",
+        ),
+        (
+            "controller: {coordination_band_deg: .nan}\n",
+            r"^controller\.coordination_band_deg must be positive .*, got nan$",
+        ),
+        ("integrator: rk4\n", r"^integrator must be one of ab2, euler; got 'rk4'$"),
+        (
+            "controller: {dead_band: 2.0}\n",
+            r"^controller: dead_band must be in \(0, 1\), got 2\.0$",
+        ),
+    ],
+)
 def test_the_scenario_names_the_files_field(text, pattern):
     """The config's check, named as the file spells the field (degrees for the band,
     the integrator as the scenario's own field)."""
@@ -90,12 +124,12 @@ def test_the_canonical_view_keeps_limits_beyond_100_rad():
     """ABB IRB 2400: joint 3's canonical offset (pi/2) maps a model limit of +-100 rad
     (the widest a config takes) beyond 100 rad; the view holds
     ArmKinematics.canonical_limits of them as they are, not checked again."""
-    plant, handles = arm.make_arm_plant(url="package://wristdrake/abb_irb2400.urdf",
-                                        spec=arm.ArmSpec(hand_frame="tool0"))
+    plant, handles = arm.make_arm_plant(
+        url="package://wristdrake/abb_irb2400.urdf", spec=arm.ArmSpec(hand_frame="tool0")
+    )
     kin = arm.fit_arm_kinematics(plant, handles)
     wide = (resolved_rate.MAX_ABS_LIMIT,) * 6
-    c = mut.ControllerConfig(position_lower=tuple(-x for x in wide), position_upper=wide,
-                             arm=kin)
+    c = mut.ControllerConfig(position_lower=tuple(-x for x in wide), position_upper=wide, arm=kin)
     lo, hi = kin.canonical_limits(c.position_lower, c.position_upper)
     assert max(np.max(np.abs(lo)), np.max(np.abs(hi))) > resolved_rate.MAX_ABS_LIMIT
     assert c.canonical.position_lower == tuple(lo)
@@ -110,8 +144,7 @@ def test_replace_keeps_the_limits_the_model_gives():
     # changes is given.
     base = mut.ControllerConfig()
     assert base.limits_from_model == (True, True, True)
-    assert dataclasses.replace(base, method="resolved_rate").limits_from_model == (
-        True, True, True)
+    assert dataclasses.replace(base, method="resolved_rate").limits_from_model == (True, True, True)
     changed = dataclasses.replace(base, rate_limits=(1.0,) * 6)
     assert changed.limits_from_model == (False, True, True)
     assert changed.rate_limits == (1.0,) * 6

@@ -43,14 +43,17 @@ def check_prints(expected, stdout):
         for w, g in zip(want_numbers, got_numbers, strict=True):
             # Written to the last digit shown: "52.8" means within 0.05.
             places = len(w.split(".")[1]) if "." in w else 0
-            assert math.isclose(float(g), float(w), abs_tol=0.5 * 10.0 ** -places + 1e-12), (
-                want, got)
+            assert math.isclose(float(g), float(w), abs_tol=0.5 * 10.0**-places + 1e-12), (
+                want,
+                got,
+            )
 
 
 def run_in(folder, python, args):
     """Run ``python args`` in ``folder`` (nothing else on its path); return the result."""
-    return subprocess.run([str(python), *args], cwd=folder, capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(
+        [str(python), *args], cwd=folder, capture_output=True, text=True, timeout=300
+    )
 
 
 def test_readme_has_the_two_api_examples():
@@ -95,16 +98,18 @@ def run_block_from_an_empty_folder(block, tmp_path, python=sys.executable):
 def test_analyze_my_run_runs_a_shipped_scenario_from_an_empty_folder(tmp_path):
     # The basic coordinated maneuver: the hand waits for the 90 deg counter-rotation of
     # joints 4 and 6 at 0.5 rad/s (paper fig. 7: pi/2 / 0.5 = 3.14 s), then completes.
-    result = run_in(tmp_path, sys.executable,
-                    ["-m", "wristdrake.examples.analyze_my_run", "basic_coordinated"])
+    result = run_in(
+        tmp_path, sys.executable, ["-m", "wristdrake.examples.analyze_my_run", "basic_coordinated"]
+    )
     assert result.returncode == 0, result.stderr
     last = result.stdout.strip().splitlines()[-1]
     assert "lag 3.141 s" in last and last.endswith("completed"), last
 
 
 def test_analyze_my_run_names_a_missing_scenario(tmp_path):
-    result = run_in(tmp_path, sys.executable,
-                    ["-m", "wristdrake.examples.analyze_my_run", "no_such_maneuver"])
+    result = run_in(
+        tmp_path, sys.executable, ["-m", "wristdrake.examples.analyze_my_run", "no_such_maneuver"]
+    )
     assert result.returncode == 2
     assert "'no_such_maneuver' does not exist" in result.stderr
     assert "Traceback" not in result.stderr
@@ -116,12 +121,17 @@ def test_analyze_my_run_of_a_log_prints_the_metrics_json_beside_it(plant, tmp_pa
     # `wristdrake simulate` wrote beside it (the CSV holds floats exactly), the dynamic
     # run's tracking error and torque ratios included.
     import json
+
     (tmp_path / "run.yaml").write_text(f"plant: {{type: {plant}}}\nduration: 3\n")
-    made = run_in(tmp_path, sys.executable,
-                  ["-m", "wristdrake.cli", "simulate", "run.yaml", "--out", "m"])
+    made = run_in(
+        tmp_path, sys.executable, ["-m", "wristdrake.cli", "simulate", "run.yaml", "--out", "m"]
+    )
     assert made.returncode == 0, made.stderr
-    result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.examples.analyze_my_run",
-                                               "run.yaml", "--log", "m/log.csv"])
+    result = run_in(
+        tmp_path,
+        sys.executable,
+        ["-m", "wristdrake.examples.analyze_my_run", "run.yaml", "--log", "m/log.csv"],
+    )
     assert result.returncode == 0, result.stderr
     printed, _ = json.JSONDecoder().raw_decode(result.stdout)
     written = json.loads((tmp_path / "m" / "metrics.json").read_text())

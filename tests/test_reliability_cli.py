@@ -13,11 +13,10 @@ import socket
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from wristdrake import analysis, arm, bench, cli, simulation, soak
 from wristdrake import scenario as scen
-
-from conftest import EXAMPLES
 
 BASIC = str(EXAMPLES / "basic_coordinated.yaml")
 
@@ -35,15 +34,20 @@ def _bad_places(tmp_path):
     """An existing regular file, a path under it, and a place no one can create."""
     a_file = tmp_path / "a_file"
     a_file.write_text("not a folder\n")
-    return {"existing_file": a_file, "under_a_file": a_file / "out",
-            "uncreatable": "/proc/wristdrake-no-such-dir/out"}
+    return {
+        "existing_file": a_file,
+        "under_a_file": a_file / "out",
+        "uncreatable": "/proc/wristdrake-no-such-dir/out",
+    }
 
 
 # --- item 8: --out, --json and --html naming a place that cannot be used ---------
 
+
 @pytest.mark.parametrize("kind", ["existing_file", "under_a_file", "uncreatable"])
-@pytest.mark.parametrize("command", [["simulate", BASIC], ["reproduce", "--quiet"],
-                                     ["compare", "--quiet"]])
+@pytest.mark.parametrize(
+    "command", [["simulate", BASIC], ["reproduce", "--quiet"], ["compare", "--quiet"]]
+)
 def test_item08_out_is_a_file(tmp_path, capfd, monkeypatch, command, kind):
     """``--out`` that is a file, under a file or uncreatable: one line naming it, exit 2,
     before any run (a run would take minutes: it is made to fail the test)."""
@@ -61,6 +65,7 @@ def test_item08_out_is_a_file(tmp_path, capfd, monkeypatch, command, kind):
 
 def test_item08_bench_json_names_a_directory(tmp_path, capfd, monkeypatch):
     """``bench --json DIR``: one line naming DIR, before the minutes of measuring."""
+
     def no_measure(**kwargs):
         raise AssertionError("bench measured before checking --json")
 
@@ -75,18 +80,19 @@ def test_item08_bench_json_names_a_directory(tmp_path, capfd, monkeypatch):
 def test_item08_html_names_a_directory(tmp_path, capfd):
     """``simulate --html DIR``: one line naming DIR; nothing written to --out."""
     out = tmp_path / "out"
-    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out),
-                                            "--html", str(tmp_path)]))
+    line = _one_error_line(
+        capfd, cli.main(["simulate", BASIC, "--out", str(out), "--html", str(tmp_path)])
+    )
     assert f"--html {str(tmp_path)!r} is a folder" in line, line
     assert not (out / "log.csv").exists()
 
 
 # --- item 9: teleop --port ----------------------------------------------------------
 
+
 @pytest.mark.parametrize("port", [22, 0, 1023, 65536, -1])
 def test_item09_teleop_port_outside_1024_65535(capfd, port):
-    line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port),
-                                            "--duration", "0"]))
+    line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port), "--duration", "0"]))
     assert f"--port must be a TCP port in 1024-65535, got {port}" in line, line
 
 
@@ -96,16 +102,17 @@ def test_item09_teleop_port_in_use(capfd):
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port),
-                                                "--duration", "0"]))
+        line = _one_error_line(capfd, cli.main(["teleop", "--port", str(port), "--duration", "0"]))
     assert f"--port {port} is not free" in line, line
 
 
 # --- item 10: soak --hours ----------------------------------------------------------
 
+
 @pytest.mark.parametrize("hours", ["inf", "-inf", "nan", "1e9", "0", "-1"])
 def test_item10_soak_hours_must_be_finite(capfd, monkeypatch, hours):
     """Non-finite or absurd hours are refused before any run (a run fails the test)."""
+
     def no_run(**kwargs):
         raise AssertionError(f"soak started with --hours {hours}")
 
@@ -117,13 +124,16 @@ def test_item10_soak_hours_must_be_finite(capfd, monkeypatch, hours):
 
 # --- item 12: a bool is not a joint number ------------------------------------------
 
-@pytest.mark.parametrize("key, shown", [("true", "True"), ("false", "False"),
-                                        ("yes", "'yes'"), ("on", "'on'")])
+
+@pytest.mark.parametrize(
+    "key, shown", [("true", "True"), ("false", "False"), ("yes", "'yes'"), ("on", "'on'")]
+)
 def test_item12_bool_joint_key_is_refused(key, shown):
     """true/false are booleans, and True == 1 in Python: refused, named; yes/on are
     text in YAML 1.2 (booleans in YAML 1.1): refused as text."""
-    with pytest.raises(scen.ScenarioError,
-                       match=rf"position_limits_deg: joint {shown} is not a joint number"):
+    with pytest.raises(
+        scen.ScenarioError, match=rf"position_limits_deg: joint {shown} is not a joint number"
+    ):
         scen.load_scenario(text=f"position_limits_deg: {{{key}: [-10, 10]}}\n")
 
 
@@ -140,6 +150,7 @@ def test_item12_joint_keys_as_numbers_or_digit_strings():
 
 
 # --- item 14: a failed or interrupted run leaves nothing misleading ------------------
+
 
 def _good_run(out):
     assert cli.main(["simulate", BASIC, "--out", str(out)]) == 0
@@ -196,6 +207,7 @@ def test_item14_failed_analysis_leaves_no_file_of_either_run(tmp_path, monkeypat
 
 # --- item 15: empty scenario files ----------------------------------------------------
 
+
 @pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n", "# a\n# b\n"])
 def test_item15_empty_or_comment_only_scenario_is_the_defaults(tmp_path, capfd, text):
     """Every field is optional: an empty file is the default scenario (the basic
@@ -210,6 +222,7 @@ def test_item15_empty_or_comment_only_scenario_is_the_defaults(tmp_path, capfd, 
 
 
 # --- item 17 (command line): --no-metrics and progress ---------------------------------
+
 
 def test_item17_no_metrics_skips_the_analysis(tmp_path, capsys, monkeypatch):
     """``--no-metrics``: log.csv only, no metrics.json (an earlier one removed), the line
@@ -247,11 +260,11 @@ def test_item17_progress_on_a_long_run(tmp_path, capfd, monkeypatch):
     expected = simulation.simulate(scen.load_scenario(text=text))
     got = simulation.read_csv(tmp_path / "long" / "log.csv")
     np.testing.assert_array_equal(got["t"], expected.t)
-    np.testing.assert_array_equal(np.column_stack([got[f"q{i}"] for i in range(1, 7)]),
-                                  expected.q)
+    np.testing.assert_array_equal(np.column_stack([got[f"q{i}"] for i in range(1, 7)]), expected.q)
 
 
 # --- log.csv: status and fault columns -------------------------------------------------
+
 
 def test_log_csv_has_status_and_fault_columns(tmp_path):
     """The last two columns are the controller's status bits and fault code, integers,
@@ -275,8 +288,9 @@ def test_read_csv_reads_logs_without_status_and_fault(tmp_path):
     """A log.csv written before the two columns existed (ending at ``scale``) reads."""
     log = simulation.simulate(scen.load_scenario(text="duration: 1.0\n"))
     log.write_csv(tmp_path / "new.csv")
-    old = [",".join(line.split(",")[:-2]) for line in
-           (tmp_path / "new.csv").read_text().splitlines()]
+    old = [
+        ",".join(line.split(",")[:-2]) for line in (tmp_path / "new.csv").read_text().splitlines()
+    ]
     (tmp_path / "old.csv").write_text("\n".join(old) + "\n")
     back = simulation.read_csv(tmp_path / "old.csv")
     assert "status" not in back and "fault" not in back
@@ -291,24 +305,40 @@ def test_read_csv_reads_logs_without_status_and_fault(tmp_path):
 # Each field with a template; the value is placed where {v} is.
 NUMBER_FIELDS = {
     "duration": ("duration: {v}", lambda s: s.duration),
-    "initial_positions_deg": ("initial_positions_deg: [0, 0, 0, {v}, 0, 0]",
-                              lambda s: s.initial_positions_deg[3]),
-    "command.start": ("command: [{{start: {v}, twist: [0.5, 0, 0, 0, 0, 0]}}]",
-                      lambda s: s.command[0].start),
-    "command.twist": ("command: [{{start: 0, twist: [0, 0, 0, 0, {v}, 0]}}]",
-                      lambda s: s.command[0].twist[4]),
+    "initial_positions_deg": (
+        "initial_positions_deg: [0, 0, 0, {v}, 0, 0]",
+        lambda s: s.initial_positions_deg[3],
+    ),
+    "command.start": (
+        "command: [{{start: {v}, twist: [0.5, 0, 0, 0, 0, 0]}}]",
+        lambda s: s.command[0].start,
+    ),
+    "command.twist": (
+        "command: [{{start: 0, twist: [0, 0, 0, 0, {v}, 0]}}]",
+        lambda s: s.command[0].twist[4],
+    ),
     "controller.dead_band": ("controller: {{dead_band: {v}}}", lambda s: s.controller.dead_band),
-    "controller.coordination_band_deg": ("controller: {{coordination_band_deg: {v}}}",
-                                         lambda s: s.controller.coordination_band_deg),
-    "controller.rate_limits": ("controller: {{rate_limits: [1, {v}, 1, 1, 1, 1]}}",
-                               lambda s: s.controller.rate_limits[1]),
+    "controller.coordination_band_deg": (
+        "controller: {{coordination_band_deg: {v}}}",
+        lambda s: s.controller.coordination_band_deg,
+    ),
+    "controller.rate_limits": (
+        "controller: {{rate_limits: [1, {v}, 1, 1, 1, 1]}}",
+        lambda s: s.controller.rate_limits[1],
+    ),
     "controller.period": ("controller: {{period: {v}}}", lambda s: s.controller.period),
-    "controller.arm_singular_threshold": ("controller: {{arm_singular_threshold: {v}}}",
-                                          lambda s: s.controller.arm_singular_threshold),
-    "controller.arm_max_damping": ("controller: {{arm_max_damping: {v}}}",
-                                   lambda s: s.controller.arm_max_damping),
-    "position_limits_deg": ("position_limits_deg: {{4: [-300, {v}]}}",
-                            lambda s: s.position_limits_deg[4][1]),
+    "controller.arm_singular_threshold": (
+        "controller: {{arm_singular_threshold: {v}}}",
+        lambda s: s.controller.arm_singular_threshold,
+    ),
+    "controller.arm_max_damping": (
+        "controller: {{arm_max_damping: {v}}}",
+        lambda s: s.controller.arm_max_damping,
+    ),
+    "position_limits_deg": (
+        "position_limits_deg: {{4: [-300, {v}]}}",
+        lambda s: s.position_limits_deg[4][1],
+    ),
 }
 # Spellings of a number (each valid in every field: a value in (0, 1) for the dead
 # band, small ones for the period); the expected value is Python's float() of it.
@@ -338,8 +368,10 @@ def test_every_spelling_of_a_number_is_that_number(field, spelling):
 
 
 @pytest.mark.parametrize("field", list(NUMBER_FIELDS))
-@pytest.mark.parametrize("spelling", ["abc", "true", "nan", "inf", ".inf", "-.inf", ".nan",
-                                      "'1.5'", "1:30", "1_000", "null"])
+@pytest.mark.parametrize(
+    "spelling",
+    ["abc", "true", "nan", "inf", ".inf", "-.inf", ".nan", "'1.5'", "1:30", "1_000", "null"],
+)
 def test_only_numbers_are_numbers(field, spelling):
     """Text, bools, nan/inf in any spelling, sexagesimal and quoted numbers are refused
     with one line naming the field (no field allows nan or inf)."""
@@ -358,9 +390,17 @@ def test_leading_zero_is_decimal_not_octal():
     assert scen.load_scenario(text="duration: 0x10\n").duration == 16.0
 
 
-@pytest.mark.parametrize("spelling, value", [("true", True), ("True", True), ("TRUE", True),
-                                             ("false", False), ("False", False),
-                                             ("FALSE", False)])
+@pytest.mark.parametrize(
+    "spelling, value",
+    [
+        ("true", True),
+        ("True", True),
+        ("TRUE", True),
+        ("false", False),
+        ("False", False),
+        ("FALSE", False),
+    ],
+)
 def test_booleans_are_yaml_1_2_booleans(spelling, value):
     """The YAML 1.2 core schema's booleans (true/false in three cases) are booleans."""
     text = f"controller: {{limit_aware: {spelling}}}\n"
@@ -375,6 +415,7 @@ def test_yaml_1_1_boolean_words_are_text(word):
 
 
 # --- a relative model path is taken from the scenario's folder -----------------------------
+
 
 def test_relative_model_path_is_from_the_scenario_folder(tmp_path, monkeypatch):
     models = tmp_path / "models"
@@ -397,11 +438,11 @@ def test_relative_model_path_is_from_the_scenario_folder(tmp_path, monkeypatch):
 
 # --- --wait, --html, bench -----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("wait", ["5", "0"])
 def test_wait_without_meshcat_is_an_error(tmp_path, capfd, wait):
     out = tmp_path / "out"
-    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out),
-                                            "--wait", wait]))
+    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out), "--wait", wait]))
     assert "--wait needs --meshcat" in line, line
     assert not out.exists()
 
@@ -410,8 +451,7 @@ def test_html_alone_prints_the_url_once_and_ends_with_the_page(tmp_path, capfd):
     """``--html`` without ``--meshcat``: one Meshcat URL in all the output (Drake's own
     log line included, read at the file-descriptor level); the last line names the page."""
     page = tmp_path / "out" / "run.html"
-    assert cli.main(["simulate", BASIC, "--out", str(tmp_path / "out"),
-                     "--html", str(page)]) == 0
+    assert cli.main(["simulate", BASIC, "--out", str(tmp_path / "out"), "--html", str(page)]) == 0
     captured = capfd.readouterr()
     assert (captured.out + captured.err).count("http://") == 1, captured
     assert captured.out.strip().splitlines()[-1].endswith(str(page))
@@ -421,12 +461,24 @@ def test_html_alone_prints_the_url_once_and_ends_with_the_page(tmp_path, capfd):
 def test_bench_report_prints_figures_without_goals():
     """Each figure with what it is measured against; no goal printed as if failing."""
     c = {"median_us": 40.0, "p99_us": 90.0, "mean_us": 45.0, "step_us": 120.0}
-    m = {"duration_s": 8.0, "period_s": 1 / 32, "repeats": 1, "floor_step_us": 3.0,
-         "controllers": {"coordinated": c}, "step_us": 120.0, "update_us": 40.0,
-         "diffik_update_us": 125.0, "update_ratio_to_diffik": 0.32,
-         "step_ratio_to_floor": 40.0, "rtf_32hz": 260.4, "step_1khz_us": 130.0,
-         "rtf_1khz": 7.7, "floor_1khz_step_us": 3.1, "solve_step_us": 20.0,
-         "diffik_call_us": 90.0}
+    m = {
+        "duration_s": 8.0,
+        "period_s": 1 / 32,
+        "repeats": 1,
+        "floor_step_us": 3.0,
+        "controllers": {"coordinated": c},
+        "step_us": 120.0,
+        "update_us": 40.0,
+        "diffik_update_us": 125.0,
+        "update_ratio_to_diffik": 0.32,
+        "step_ratio_to_floor": 40.0,
+        "rtf_32hz": 260.4,
+        "step_1khz_us": 130.0,
+        "rtf_1khz": 7.7,
+        "floor_1khz_step_us": 3.1,
+        "solve_step_us": 20.0,
+        "diffik_call_us": 90.0,
+    }
     text = bench.report(m)
     assert "target" not in text
     assert "(40.00 x floor)" in text
@@ -435,11 +487,13 @@ def test_bench_report_prints_figures_without_goals():
 
 # --- more hostile places and values ---------------------------------------------------------
 
+
 def test_item08_a_device_or_fifo_is_never_replaced(tmp_path, capfd, monkeypatch):
     """``--json /dev/null`` or a FIFO where log.csv goes: refused in one line, and the
     special file is still there (it is not removed to make room)."""
     import os
     import stat
+
     monkeypatch.setattr(bench, "measure", lambda **kw: pytest.fail("measured"))
     line = _one_error_line(capfd, cli.main(["bench", "--json", "/dev/null"]))
     assert "'/dev/null' exists and is not a regular file" in line, line
@@ -452,10 +506,13 @@ def test_item08_a_device_or_fifo_is_never_replaced(tmp_path, capfd, monkeypatch)
     assert stat.S_ISFIFO(os.stat(out / "log.csv").st_mode)
 
 
-@pytest.mark.parametrize("args, pattern", [
-    (["--out", ""], "--out must name a folder, got ''"),
-    (["--out", "{tmp}/o", "--html", ""], "--html must name a file, got ''"),
-])
+@pytest.mark.parametrize(
+    "args, pattern",
+    [
+        (["--out", ""], "--out must name a folder, got ''"),
+        (["--out", "{tmp}/o", "--html", ""], "--html must name a file, got ''"),
+    ],
+)
 def test_item08_empty_paths_are_refused(tmp_path, capfd, args, pattern):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     line = _one_error_line(capfd, cli.main(["simulate", BASIC] + args))
@@ -467,6 +524,7 @@ def test_item08_a_write_that_fails_is_one_line(tmp_path, capfd, monkeypatch):
     exit 2, and no file of the run left."""
     import errno
     import os
+
     from wristdrake import outputs
 
     def full(src, dst):
@@ -482,17 +540,20 @@ def test_item08_a_write_that_fails_is_one_line(tmp_path, capfd, monkeypatch):
 def test_duration_of_more_steps_than_a_log_holds_is_refused():
     """``duration: 1.0e9`` reads as a number now; 3.2e10 steps at 1/32 s are refused,
     named, instead of filling the memory."""
-    with pytest.raises(scen.ScenarioError,
-                       match=r"duration 1000000000\.0 s is 3\.2e\+10 control steps .* at most "
-                             rf"{scen.MAX_STEPS}"):
+    with pytest.raises(
+        scen.ScenarioError,
+        match=r"duration 1000000000\.0 s is 3\.2e\+10 control steps .* at most "
+        rf"{scen.MAX_STEPS}",
+    ):
         scen.load_scenario(text="duration: 1.0e9\n")
     # The longest soak (100 h at 1/32 s, 11.52e6 steps) is within the bound.
     assert 100 * 3600 * 32 <= scen.MAX_STEPS
 
 
 def test_scenario_path_that_is_a_folder(tmp_path, capfd):
-    line = _one_error_line(capfd, cli.main(["simulate", str(tmp_path), "--out",
-                                            str(tmp_path / "out")]))
+    line = _one_error_line(
+        capfd, cli.main(["simulate", str(tmp_path), "--out", str(tmp_path / "out")])
+    )
     assert f"scenario file {str(tmp_path)!r} is a folder" in line, line
 
 
@@ -513,19 +574,30 @@ def test_item14_failed_run_leaves_no_replay_page(tmp_path, monkeypatch):
 BIG = "1" + "0" * 400  # an integer beyond a float's range (1e400)
 
 
-@pytest.mark.parametrize("text, pattern", [
-    (f"duration: {BIG}\n", r"^duration must be a finite number, got an integer of 1329 bits$"),
-    (f"controller: {{dead_band: {BIG}}}\n", r"^controller\.dead_band must be a finite number"),
-    (f"command: [{{start: {BIG}}}]\n", r"^command\[0\]\.start must be a finite number"),
-    (f"initial_positions_deg: [{BIG}, 0, 0, 0, 0, 0]\n",
-     r"^initial_positions_deg\[0\] must be a finite number, got an integer of 1329 bits$"),
-    (f"position_limits_deg: {{4: [-{BIG}, 10]}}\n",
-     r"^position_limits_deg\.4\[0\] must be a finite number"),
-    (f"position_limits_deg: {{{BIG}: [-10, 10]}}\n",
-     r"^position_limits_deg: joint an integer of 1329 bits is not a joint number 1-6$"),
-    ("duration: " + "9" * 5000 + "\n",
-     r"^scenario is not valid YAML at line 1: an integer of 5000 digits is too long$"),
-])
+@pytest.mark.parametrize(
+    "text, pattern",
+    [
+        (f"duration: {BIG}\n", r"^duration must be a finite number, got an integer of 1329 bits$"),
+        (f"controller: {{dead_band: {BIG}}}\n", r"^controller\.dead_band must be a finite number"),
+        (f"command: [{{start: {BIG}}}]\n", r"^command\[0\]\.start must be a finite number"),
+        (
+            f"initial_positions_deg: [{BIG}, 0, 0, 0, 0, 0]\n",
+            r"^initial_positions_deg\[0\] must be a finite number, got an integer of 1329 bits$",
+        ),
+        (
+            f"position_limits_deg: {{4: [-{BIG}, 10]}}\n",
+            r"^position_limits_deg\.4\[0\] must be a finite number",
+        ),
+        (
+            f"position_limits_deg: {{{BIG}: [-10, 10]}}\n",
+            r"^position_limits_deg: joint an integer of 1329 bits is not a joint number 1-6$",
+        ),
+        (
+            "duration: " + "9" * 5000 + "\n",
+            r"^scenario is not valid YAML at line 1: an integer of 5000 digits is too long$",
+        ),
+    ],
+)
 def test_integers_beyond_a_float_are_refused_naming_the_field(text, pattern):
     """1 followed by 400 zeros overflows float(): one line naming the field, never an
     OverflowError (the bit count is 400 log2(10) = 1328.8, so 1329 bits)."""
@@ -539,7 +611,7 @@ def test_reproduce_dpi_out_of_range(tmp_path, capfd, monkeypatch, dpi):
     """An absurd --dpi is refused before any run (a figure at 1e5 dpi would not fit in
     memory); the run is made to fail the test."""
     from wristdrake import reproduce
+
     monkeypatch.setattr(reproduce, "run_maneuvers", lambda *a, **k: pytest.fail("ran"))
-    line = _one_error_line(capfd, cli.main(["reproduce", "--out", str(tmp_path),
-                                            f"--dpi={dpi}"]))
+    line = _one_error_line(capfd, cli.main(["reproduce", "--out", str(tmp_path), f"--dpi={dpi}"]))
     assert f"--dpi must be positive and at most 600, got {dpi}" in line, line

@@ -8,19 +8,21 @@ import math
 
 import numpy as np
 import pytest
-
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Integrator, LogVectorOutput,
-                                        Multiplexer)
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Integrator,
+    LogVectorOutput,
+    Multiplexer,
+)
 
-from wristdrake import arm, kinematics
+from wristdrake import arm, kinematics, soak
 from wristdrake import controller as ctl
 from wristdrake import integrator as integ
 from wristdrake import resolved_rate as rr
-from wristdrake import soak
 from wristdrake.simulation import add_wrist_controller
 
 DEG = math.pi / 180.0
@@ -38,12 +40,19 @@ def _turns(trace):
 
 
 def _report(trace, p, **kw):
-    return soak.check_invariants(trace, rate_limits=p.rate_limits, lower=p.position_lower,
-                                 upper=p.position_upper, period=p.period,
-                                 coordination_band=p.coordination_band, **kw)
+    return soak.check_invariants(
+        trace,
+        rate_limits=p.rate_limits,
+        lower=p.position_lower,
+        upper=p.position_upper,
+        period=p.period,
+        coordination_band=p.coordination_band,
+        **kw,
+    )
 
 
 # --- item 1 ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("period", [1.0 / 32.0, 0.25])
 def test_item01_ab2_memory_after_hard_stop(period):
@@ -83,12 +92,21 @@ def test_item01_a_joint_on_a_limit_has_no_ab2_history():
     fresh = rr.solve_step(q, twist, p, rr.StepMemory(started=True))
     np.testing.assert_array_equal(out.rates, fresh.rates)
     # integrate_step: a joint reaching its limit exactly is clamped, history cleared.
-    q1, hist = integ.integrate_step([0.0] * 6, [0, 0, 0, 0, 0, 1.0], np.zeros(6), False,
-                                    1.0, "ab2", np.full(6, -1.0), np.full(6, 1.0))
+    q1, hist = integ.integrate_step(
+        [0.0] * 6,
+        [0, 0, 0, 0, 0, 1.0],
+        np.zeros(6),
+        False,
+        1.0,
+        "ab2",
+        np.full(6, -1.0),
+        np.full(6, 1.0),
+    )
     assert q1[5] == 1.0 and hist[5] == 0.0
 
 
 # --- item 2 ---------------------------------------------------------------------
+
 
 def test_item02_landing_overshoot_after_zero_command():
     """Start [0, 30, 60, 0, 0, 89.5] deg, zero command 0.25 s, then wx = 0.5: joint 5's
@@ -121,6 +139,7 @@ def test_item02_near_a_joint4_limit_the_hand_stays_still():
 
 # --- item 3 ---------------------------------------------------------------------
 
+
 def test_item03_limit_aware_never_lands_on_a_limit():
     """Limits +-270 deg, theta6 = 200 deg, wx = -0.5, limit_aware: the nearest target
     atan2(-0.5, 0) + 2 pi = 270 deg lies on the limit (joint 6 sat there 18 steps);
@@ -141,12 +160,14 @@ def test_item03_target_keeps_a_margin():
     lower, upper = [-270 * DEG] * 6, [270 * DEG] * 6
     target, _ = rr.coordination_target(0.0, 0.0, 200 * DEG, (-0.5, 0.0), lower, upper)
     assert target == pytest.approx(270 * DEG, abs=1e-12)
-    target, _ = rr.coordination_target(0.0, 0.0, 200 * DEG, (-0.5, 0.0), lower, upper,
-                                       margin=rr.ALIGN_TOLERANCE)
+    target, _ = rr.coordination_target(
+        0.0, 0.0, 200 * DEG, (-0.5, 0.0), lower, upper, margin=rr.ALIGN_TOLERANCE
+    )
     assert target == pytest.approx(90 * DEG, abs=1e-12)
 
 
 # --- items 4-6 ------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("speed", [1e-15, 1e-16, 1e-300])
 def test_item04_tiny_linear_command_near_the_elbow_singularity(speed):
@@ -207,6 +228,7 @@ def test_item06_denormal_scale():
 
 # --- item 7 ---------------------------------------------------------------------
 
+
 def test_item07_direction_angle_is_scale_invariant():
     """The same step scaled by 1e-160 has the same angle (it reported 3.2e-3 rad: the
     norm of a 1e-160 vector underflows)."""
@@ -218,8 +240,7 @@ def test_item07_direction_angle_is_scale_invariant():
     reference = soak.direction_angle(J, v, twist)
     assert reference < 1e-12
     for s in (1e-160, 1e-300, 1e150):
-        assert soak.direction_angle(J, v * s, twist * s) == pytest.approx(reference,
-                                                                          abs=1e-12)
+        assert soak.direction_angle(J, v * s, twist * s) == pytest.approx(reference, abs=1e-12)
 
 
 def test_item07_checker_checks_the_hand_orientation():
@@ -244,7 +265,7 @@ def test_item07_checker_checks_the_step_after_a_landing():
     tr = soak.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
     k = int(np.flatnonzero(tr.mode == rr.MODE_COORDINATED)[-1]) + 1
     assert _report(tr, p)["landing_steps"] == 1
-    tr.q[k + 1:, 5] += 0.05
+    tr.q[k + 1 :, 5] += 0.05
     lines = _report(tr, p)["violations"]
     assert any("after the coordinated movement" in line for line in lines), lines
 
@@ -259,6 +280,7 @@ def test_item07_checker_checks_limit_aware_never_reaches_a_limit():
 
 
 # --- item 13 --------------------------------------------------------------------
+
 
 def test_item13_huge_finite_positions_fault():
     """q2 = q3 = 1e308 with a linear command: a fault code and zero rates, through the
@@ -275,14 +297,21 @@ def test_item13_huge_finite_positions_fault():
     context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
     assert system.GetOutputPort("fault").Eval(context)[0] == rr.FAULT_POSITIONS_OUT_OF_RANGE
     # 1000 rad is still a position (beyond every limit: the controller holds the joint).
-    out = rr.solve_step(np.array([0, 0.4, 0.8, 0, 0.5, 1000.0]),
-                        np.array([0, 0, 0.1, 0, 0, 0]), p, rr.StepMemory())
+    out = rr.solve_step(
+        np.array([0, 0.4, 0.8, 0, 0.5, 1000.0]), np.array([0, 0, 0.1, 0, 0, 0]), p, rr.StepMemory()
+    )
     assert out.fault == rr.FAULT_NONE
 
 
-@pytest.mark.parametrize("name, value", [
-    ("position_upper", math.inf), ("position_lower", -math.inf),
-    ("position_upper", 1e6), ("position_lower", -100.5)])
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("position_upper", math.inf),
+        ("position_lower", -math.inf),
+        ("position_upper", 1e6),
+        ("position_lower", -100.5),
+    ],
+)
 def test_item13_infinite_or_huge_limits_are_refused(name, value):
     kw = {name: tuple([value] + list(getattr(ctl.ControllerConfig(), name)[1:]))}
     with pytest.raises(ValueError, match=rf"{name}\[0\] must be finite and within \+-100 rad"):
@@ -291,11 +320,21 @@ def test_item13_infinite_or_huge_limits_are_refused(name, value):
 
 def test_item13_integrator_refuses_them_too():
     with pytest.raises(ValueError, match="upper"):
-        integ.JointRateIntegrator(period=0.1, scheme="ab2", lower=[-1] * 6,
-                                  upper=[math.inf] + [1] * 5, initial_positions=[0] * 6)
+        integ.JointRateIntegrator(
+            period=0.1,
+            scheme="ab2",
+            lower=[-1] * 6,
+            upper=[math.inf] + [1] * 5,
+            initial_positions=[0] * 6,
+        )
     with pytest.raises(ValueError, match="lower limits must lie within"):
-        integ.JointRateIntegrator(period=0.1, scheme="ab2", lower=[-1e6] + [-1] * 5,
-                                  upper=[1] * 6, initial_positions=[0] * 6)
+        integ.JointRateIntegrator(
+            period=0.1,
+            scheme="ab2",
+            lower=[-1e6] + [-1] * 5,
+            upper=[1] * 6,
+            initial_positions=[0] * 6,
+        )
 
 
 def test_item13_widest_limits_still_find_the_nearest_target():
@@ -327,9 +366,13 @@ def test_item16_controller_with_drakes_integrator_keeps_the_limits():
     twist = builder.AddSystem(ConstantVectorSource([0.5, 0, 0, 0, 0, 0]))
     q = builder.AddSystem(Integrator(6))
     controller = add_wrist_controller(
-        builder, plant, handles,
+        builder,
+        plant,
+        handles,
         config=ctl.ControllerConfig(method="coordinated", integrator="euler"),
-        twist_source=twist.get_output_port(), positions_source=q.get_output_port())
+        twist_source=twist.get_output_port(),
+        positions_source=q.get_output_port(),
+    )
     builder.Connect(controller.GetOutputPort("joint_rates"), q.get_input_port())
     q_log = LogVectorOutput(q.get_output_port(), builder, 1.0 / 128.0)
     status_log = LogVectorOutput(controller.GetOutputPort("status"), builder, 1.0 / 32.0)
@@ -352,7 +395,8 @@ def test_item16_controller_with_a_discrete_servoed_plant_keeps_the_limits():
     h = 1.0 / 32.0
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=h, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=h, discrete_contact_approximation="sap"), builder
+    )
     handles = arm.add_arm(plant)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
     for i in plant.GetJointActuatorIndices():
@@ -361,18 +405,29 @@ def test_item16_controller_with_a_discrete_servoed_plant_keeps_the_limits():
     lower, upper, rates = arm.joint_limits(plant, handles)
     twist = builder.AddSystem(ConstantVectorSource([0.5, 0, 0, 0, 0, 0]))
     q_desired = builder.AddSystem(Integrator(6))
-    config = ctl.ControllerConfig(method="coordinated", integrator="euler", period=h,
-                                  position_lower=tuple(lower), position_upper=tuple(upper),
-                                  rate_limits=tuple(rates))
-    controller = add_wrist_controller(builder, plant, handles, config=config,
-                                      twist_source=twist.get_output_port(),
-                                      positions_source=q_desired.get_output_port())
+    config = ctl.ControllerConfig(
+        method="coordinated",
+        integrator="euler",
+        period=h,
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
+        rate_limits=tuple(rates),
+    )
+    controller = add_wrist_controller(
+        builder,
+        plant,
+        handles,
+        config=config,
+        twist_source=twist.get_output_port(),
+        positions_source=q_desired.get_output_port(),
+    )
     builder.Connect(controller.GetOutputPort("joint_rates"), q_desired.get_input_port())
     desired = builder.AddSystem(Multiplexer([6, 6]))
     builder.Connect(q_desired.get_output_port(), desired.get_input_port(0))
     builder.Connect(controller.GetOutputPort("joint_rates"), desired.get_input_port(1))
-    builder.Connect(desired.get_output_port(),
-                    plant.get_desired_state_input_port(handles.model_instance))
+    builder.Connect(
+        desired.get_output_port(), plant.get_desired_state_input_port(handles.model_instance)
+    )
     qd_log = LogVectorOutput(q_desired.get_output_port(), builder, h / 4.0)
     x_log = LogVectorOutput(plant.get_state_output_port(), builder, h)
     simulator = Simulator(builder.Build())
@@ -399,8 +454,16 @@ def test_item16_a_joint_is_never_commanded_past_its_limit(integrator):
     history = memory.clean_rates + memory.pending
     step = rr.predicted_displacement(out.rates[4], history[4], p, True)
     assert q[4] + step == pytest.approx(p.position_upper[4], abs=1e-15)
-    q1, _ = integ.integrate_step(q, out.rates, history, True, p.period, integrator,
-                                 np.array(p.position_lower), np.array(p.position_upper))
+    q1, _ = integ.integrate_step(
+        q,
+        out.rates,
+        history,
+        True,
+        p.period,
+        integrator,
+        np.array(p.position_lower),
+        np.array(p.position_upper),
+    )
     assert q1[4] == pytest.approx(p.position_upper[4], abs=1e-15) and q1[4] <= p.position_upper[4]
     q1[4] = p.position_upper[4]
     again = rr.solve_step(q1, twist, p, out.memory)

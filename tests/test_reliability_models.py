@@ -33,24 +33,35 @@ def _refused(tmp_path, capsys, model_text, pattern, suffix="sdf"):
 
 
 def test_item11_seventh_joint_is_refused(tmp_path, capsys):
-    extra = ('<link name="link7"><pose relative_to="joint7"/><inertial><mass>0.1</mass>'
-             '</inertial></link><joint name="joint7" type="revolute"><parent>link6</parent>'
-             '<child>link7</child><pose relative_to="link6">0 0 0.1 0 0 0</pose><axis>'
-             '<xyz>0 0 1</xyz><limit><lower>-1</lower><upper>1</upper><velocity>0.5</velocity>'
-             '</limit></axis></joint></model>')
-    _refused(tmp_path, capsys, ARM_SDF.replace("</model>", extra),
-             r"the model has 7 moving joints .*; the arm must have exactly 6")
+    extra = (
+        '<link name="link7"><pose relative_to="joint7"/><inertial><mass>0.1</mass>'
+        '</inertial></link><joint name="joint7" type="revolute"><parent>link6</parent>'
+        '<child>link7</child><pose relative_to="link6">0 0 0.1 0 0 0</pose><axis>'
+        "<xyz>0 0 1</xyz><limit><lower>-1</lower><upper>1</upper><velocity>0.5</velocity>"
+        "</limit></axis></joint></model>"
+    )
+    _refused(
+        tmp_path,
+        capsys,
+        ARM_SDF.replace("</model>", extra),
+        r"the model has 7 moving joints .*; the arm must have exactly 6",
+    )
 
 
 def test_item11_extra_free_body_is_refused(tmp_path, capsys):
     free = '<link name="loose"><inertial><mass>1</mass></inertial></link></model>'
-    _refused(tmp_path, capsys, ARM_SDF.replace("</model>", free),
-             r"body 'loose' is not attached to the arm \(it would be a free body\)")
+    _refused(
+        tmp_path,
+        capsys,
+        ARM_SDF.replace("</model>", free),
+        r"body 'loose' is not attached to the arm \(it would be a free body\)",
+    )
 
 
 def test_item11_prismatic_joint_is_refused(tmp_path, capsys):
-    text = ARM_SDF.replace('<joint name="joint3" type="revolute">',
-                           '<joint name="joint3" type="prismatic">')
+    text = ARM_SDF.replace(
+        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="prismatic">'
+    )
     _refused(tmp_path, capsys, text, r"joint 'joint3' is prismatic")
 
 
@@ -59,13 +70,19 @@ def test_item11_other_joint_axes_are_refused(tmp_path, capsys):
     start = ARM_SDF.index('<joint name="joint3"')
     head, tail = ARM_SDF[:start], ARM_SDF[start:]
     tail = tail.replace("<xyz>0 1 0</xyz>", "<xyz>1 0 0</xyz>", 1)
-    _refused(tmp_path, capsys, head + tail,
-             r"axes of joints 2 and 3 are 90 deg from parallel; the arm is not ortho-parallel")
+    _refused(
+        tmp_path,
+        capsys,
+        head + tail,
+        r"axes of joints 2 and 3 are 90 deg from parallel; the arm is not ortho-parallel",
+    )
 
 
 def test_item11_base_already_welded_runs(tmp_path):
-    welded = ARM_SDF.replace("</model>", '<joint name="fix" type="fixed"><parent>world</parent>'
-                                         '<child>base</child></joint></model>')
+    welded = ARM_SDF.replace(
+        "</model>",
+        '<joint name="fix" type="fixed"><parent>world</parent><child>base</child></joint></model>',
+    )
     model = _write(tmp_path, "welded.sdf", welded)
     log = simulation.simulate(scenario.load_scenario(text=f"model: {model}\n"))
     m = analysis.analyze(log)
@@ -77,13 +94,16 @@ def test_item11_longer_forearm_runs_on_its_own_kinematics(tmp_path):
     paper's closed form left the path by 380-770 mm): the logged tip is Drake's, the
     hand follows the commanded twist on the plant's Jacobian, the basic maneuver
     completes on the path."""
-    text = ARM_SDF.replace('<pose relative_to="link3">0 0 0.432 0 0 0</pose>',
-                           '<pose relative_to="link3">0 0 0.6 0 0 0</pose>')
+    text = ARM_SDF.replace(
+        '<pose relative_to="link3">0 0 0.432 0 0 0</pose>',
+        '<pose relative_to="link3">0 0 0.6 0 0 0</pose>',
+    )
     assert text != ARM_SDF
     model = _write(tmp_path, "long.sdf", text)
     s = scenario.load_scenario(
         text=f"model: {model}\ninitial_positions_deg: [0, 20, 40, 0, 0, 0]\n"
-             f"command:\n  - {{start: 0, twist: [0.2, 0.1, 0, 0.05, 0, 0.02]}}\nduration: 3\n")
+        f"command:\n  - {{start: 0, twist: [0.2, 0.1, 0, 0.05, 0, 0.02]}}\nduration: 3\n"
+    )
     log = simulation.simulate(s)
     assert log.kinematics.lengths.c3 == pytest.approx(0.6)
     plant, handles = arm.make_arm_plant(url=str(model))

@@ -6,12 +6,11 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import EXAMPLES
 
 import wristdrake.reproduce as mut
 from wristdrake import cli, plots
 from wristdrake import scenario as scen
-
-from conftest import EXAMPLES
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +29,11 @@ def reproduced(runs, tmp_path_factory):
 
     def recording_save(fig, path, *, dpi=90):
         # Axes with neither label are the zoom insets of figs. 4 and 8.
-        labels[Path(path).name] = [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes
-                                   if ax.get_xlabel() or ax.get_ylabel()]
+        labels[Path(path).name] = [
+            (ax.get_xlabel(), ax.get_ylabel())
+            for ax in fig.axes
+            if ax.get_xlabel() or ax.get_ylabel()
+        ]
         original(fig, path, dpi=dpi)
 
     def precomputed(progress=None, names=None):
@@ -61,11 +63,9 @@ def test_every_paper_result_holds(reproduced):
 
 def test_measured_numbers_are_the_papers(reproduced):
     out, _, _ = reproduced
-    rows = {r["id"]: r["values"] for r in json.loads((out / "summary.json").read_text())[
-        "results"]}
+    rows = {r["id"]: r["values"] for r in json.loads((out / "summary.json").read_text())["results"]}
     # Fig. 3a: sin 10 deg = 17.36 %; fig. 3d: 0.5 tan 12 deg = 0.1063 rad/s (eqs. 9, 12).
-    assert rows[1]["fig3a_percent"] == pytest.approx(100 * math.sin(math.radians(10)),
-                                                     abs=1e-6)
+    assert rows[1]["fig3a_percent"] == pytest.approx(100 * math.sin(math.radians(10)), abs=1e-6)
     assert rows[1]["fig3d_rad_s"] == pytest.approx(0.5 * math.tan(math.radians(12)), abs=1e-6)
     # Fig. 4: the oscillation starts slightly beyond 3 s (pi/2 / 0.5 = 3.14 s of
     # counter-rotation, then the next control step) and flips every step (16 Hz).

@@ -17,12 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 
 import wristdrake.simulation as mut
-from wristdrake import scenario as scen
 from wristdrake import fast, systems
+from wristdrake import scenario as scen
 
 ROOT = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((Path(__file__).parent / "data" / "runlog_digests.json").read_text())
@@ -33,6 +32,7 @@ RECORDED_DRAKE = "1.51.1"
 
 def _drake_version():
     from importlib.metadata import version
+
     return version("drake")
 
 
@@ -69,8 +69,10 @@ def test_every_shipped_run_is_bitwise_the_recorded_one(key, monkeypatch):
     monkeypatch.setattr(fast, "AVAILABLE", False)
     dynamic = key.startswith("dynamic:")
     if dynamic and _drake_version() != RECORDED_DRAKE:
-        pytest.skip(f"the dynamic plant's digests are drake {RECORDED_DRAKE}'s; drake "
-                    f"{_drake_version()}'s contact solver rounds differently")
+        pytest.skip(
+            f"the dynamic plant's digests are drake {RECORDED_DRAKE}'s; drake "
+            f"{_drake_version()}'s contact solver rounds differently"
+        )
     s = load(key.split(":", 1)[1] if dynamic else key)
     if dynamic:
         s.plant = scen.PlantScenario(type="dynamic")
@@ -94,12 +96,17 @@ def test_schedule_trajectory_is_twist_at_everywhere():
     segments = [(t, rng.normal(size=6)) for t in starts]
     reference = systems.TwistSchedule(segments)
     trajectory = systems.schedule_trajectory(segments)
-    times = list(starts) + [math.nextafter(t, -math.inf) for t in starts] + [
-        math.nextafter(t, math.inf) for t in starts] + list(rng.uniform(-1, 5, 200)) + [
-        -1e9, 1e12]
+    times = (
+        list(starts)
+        + [math.nextafter(t, -math.inf) for t in starts]
+        + [math.nextafter(t, math.inf) for t in starts]
+        + list(rng.uniform(-1, 5, 200))
+        + [-1e9, 1e12]
+    )
     for t in times:
-        np.testing.assert_array_equal(trajectory.value(t).ravel(), reference.twist_at(t),
-                                      err_msg=f"t = {t!r}")
+        np.testing.assert_array_equal(
+            trajectory.value(t).ravel(), reference.twist_at(t), err_msg=f"t = {t!r}"
+        )
 
 
 def test_schedule_trajectory_rejects_bad_starts():
@@ -118,8 +125,10 @@ def test_rerun_equals_fresh_build_after_a_limit_stop():
     assert_same_log(first, mut.simulate(s))
     s2 = copy.deepcopy(s)
     s2.initial_positions_deg = [10.0, 20.0, 30.0, 40.0, 0.001, 60.0]
-    s2.command = [scen.CommandSegment(start=0.0, twist=[0.1, 0.4, 0.0, 0.0, 0.05, 0.0]),
-                  scen.CommandSegment(start=1.0, twist=[0.0, 0.0, 0.3, 0.02, 0.0, 0.0])]
+    s2.command = [
+        scen.CommandSegment(start=0.0, twist=[0.1, 0.4, 0.0, 0.0, 0.05, 0.0]),
+        scen.CommandSegment(start=1.0, twist=[0.0, 0.0, 0.3, 0.02, 0.0, 0.0]),
+    ]
     s2.controller.dead_band = 1e-3
     s2.controller.method = "resolved_rate"
     s2.controller.limit_aware = True
@@ -134,10 +143,8 @@ def test_rerun_keywords_equal_the_scenario_form():
     sim = mut.make_simulation(s)
     q0 = np.radians([5.0, 10.0, 20.0, 30.0, 0.0, -40.0])
     segments = [(0.0, [0.5, 0.2, 0.0, 0.0, 0.0, 0.0])]
-    controller = dataclasses_replace(s.controller, coordination_band_deg=0.5,
-                                     rate_limits=[0.4] * 6)
-    log = mut.run(sim, initial_positions=q0, segments=segments, controller=controller,
-                  duration=2.0)
+    controller = dataclasses_replace(s.controller, coordination_band_deg=0.5, rate_limits=[0.4] * 6)
+    log = mut.run(sim, initial_positions=q0, segments=segments, controller=controller, duration=2.0)
     s2 = copy.deepcopy(s)
     s2.initial_positions_deg = [math.degrees(x) for x in q0]
     s2.command = [scen.CommandSegment(start=0.0, twist=[0.5, 0.2, 0.0, 0.0, 0.0, 0.0])]
@@ -150,6 +157,7 @@ def test_rerun_keywords_equal_the_scenario_form():
 
 def dataclasses_replace(obj, **changes):
     import dataclasses
+
     return dataclasses.replace(obj, **changes)
 
 
@@ -164,8 +172,7 @@ def test_rerun_resets_a_poisoned_context():
     for i in range(c.num_discrete_state_groups()):
         n = c.get_discrete_state(i).size()
         c.SetDiscreteState(i, np.full(n, np.nan if i == 0 else 3.0))
-    sim.integrator.set_positions(sim.integrator.GetMyMutableContextFromRoot(context),
-                                 sim.upper)
+    sim.integrator.set_positions(sim.integrator.GetMyMutableContextFromRoot(context), sim.upper)
     assert_same_log(mut.run(sim), mut.simulate(s))
 
 
@@ -193,14 +200,19 @@ def test_rerun_on_the_dynamic_arm():
     assert_same_log(mut.run(sim, s2), mut.simulate(s2))
 
 
-@pytest.mark.parametrize("change, match", [
-    (lambda s: setattr(s, "integrator", "euler"), "integrator differs"),
-    (lambda s: setattr(s, "model", "package://wristdrake/abb_irb2400.urdf"), "model differs"),
-    (lambda s: setattr(s.controller, "period", 0.01), "controller.period"),
-    (lambda s: setattr(s, "initial_positions_deg", [0, 0, 0, 0, 200.0, 0]),
-     r"initial_positions_deg\[4\]"),
-    (lambda s: setattr(s, "duration", -1.0), "duration"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda s: setattr(s, "integrator", "euler"), "integrator differs"),
+        (lambda s: setattr(s, "model", "package://wristdrake/abb_irb2400.urdf"), "model differs"),
+        (lambda s: setattr(s.controller, "period", 0.01), "controller.period"),
+        (
+            lambda s: setattr(s, "initial_positions_deg", [0, 0, 0, 0, 200.0, 0]),
+            r"initial_positions_deg\[4\]",
+        ),
+        (lambda s: setattr(s, "duration", -1.0), "duration"),
+    ],
+)
 def test_rerun_rejects_what_needs_a_rebuild_or_does_not_fit(change, match):
     s = load("examples/basic_coordinated.yaml")
     sim = mut.make_simulation(s)
@@ -220,11 +232,14 @@ def test_rerun_rejects_bad_keyword_values():
         mut.run(sim, segments=[(0.0, [0.0, 0.0, 0.0, 0.0, math.inf, 0.0])])
 
 
-@pytest.mark.parametrize("change", [
-    lambda s: setattr(s, "integrator", "euler"),
-    lambda s: setattr(s, "position_limits_deg", {"4": [-132.0, 132.0]}),
-    lambda s: setattr(s, "model", "package://wristdrake/abb_irb2400.urdf"),
-])
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda s: setattr(s, "integrator", "euler"),
+        lambda s: setattr(s, "position_limits_deg", {"4": [-132.0, 132.0]}),
+        lambda s: setattr(s, "model", "package://wristdrake/abb_irb2400.urdf"),
+    ],
+)
 def test_a_scenario_changed_in_place_after_the_build_is_checked(change):
     # The simulation keeps its own copy of the scenario it was built from, so the very
     # object passed to make_simulation, changed in place, is a new scenario for run()

@@ -52,16 +52,18 @@ def test_scaling_keeps_direction_and_hits_the_limit():
     assert G == 1.0
 
 
-@pytest.mark.parametrize("theta6_deg, theta5_deg, axis, fraction, limited_joint", [
-    # Fig. 3a / eq. 9: theta6 = 0, theta5 = 10 deg: joint 4 limits at |wx| = sin(10 deg) M4,
-    # "about 17 percent".
-    (0.0, 10.0, 0, math.sin(10 * DEG), 3),
-    # Fig. 3d / eq. 12: theta6 = 90, theta5 = 12 deg, M6 = 0.5: |wy| < tan(12 deg) M6
-    # = 0.106 rad/s, "approximately 5.7 deg/sec (0.1 rad/sec)".
-    (90.0, 12.0, 1, math.tan(12 * DEG), 5),
-])
-def test_rate_limiting_borderlines_of_fig_3(theta6_deg, theta5_deg, axis, fraction,
-                                            limited_joint):
+@pytest.mark.parametrize(
+    "theta6_deg, theta5_deg, axis, fraction, limited_joint",
+    [
+        # Fig. 3a / eq. 9: theta6 = 0, theta5 = 10 deg: joint 4 limits at |wx| = sin(10 deg) M4,
+        # "about 17 percent".
+        (0.0, 10.0, 0, math.sin(10 * DEG), 3),
+        # Fig. 3d / eq. 12: theta6 = 90, theta5 = 12 deg, M6 = 0.5: |wy| < tan(12 deg) M6
+        # = 0.106 rad/s, "approximately 5.7 deg/sec (0.1 rad/sec)".
+        (90.0, 12.0, 1, math.tan(12 * DEG), 5),
+    ],
+)
+def test_rate_limiting_borderlines_of_fig_3(theta6_deg, theta5_deg, axis, fraction, limited_joint):
     q = np.radians([0, 30, 60, 0, theta5_deg, theta6_deg])
     limit = 0.5
     # Only the joint under test is limited (eq. 11 puts joint 4's own line for fig. 3d at
@@ -89,14 +91,23 @@ def test_full_arm_step_gives_the_commanded_twist():
     rng = np.random.default_rng(5)
     p = params()
     for _ in range(50):
-        q = np.radians([rng.uniform(-90, 90), rng.uniform(10, 60), rng.uniform(30, 120),
-                        rng.uniform(-90, 90), rng.uniform(20, 80), rng.uniform(-90, 90)])
+        q = np.radians(
+            [
+                rng.uniform(-90, 90),
+                rng.uniform(10, 60),
+                rng.uniform(30, 120),
+                rng.uniform(-90, 90),
+                rng.uniform(20, 80),
+                rng.uniform(-90, 90),
+            ]
+        )
         twist = rng.normal(size=6) * [0.3, 0.3, 0.3, 0.05, 0.05, 0.05]
         out = mut.solve_step(q, twist, p, mut.StepMemory())
         assert out.status == 0
         assert np.max(np.abs(out.rates)) <= 0.5 + 1e-12
-        np.testing.assert_allclose(kinematics.hand_twist(q, out.rates), out.scale * twist,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            kinematics.hand_twist(q, out.rates), out.scale * twist, atol=1e-12
+        )
 
 
 def test_linear_command_at_the_elbow_singularity_is_bounded():
@@ -117,8 +128,7 @@ def test_linear_command_at_the_elbow_singularity_is_bounded():
     across = U[:, 0]
     twist = np.concatenate([np.zeros(3), R.T @ (0.05 * across)])
     out = mut.solve_step(q, twist, p, mut.StepMemory())
-    np.testing.assert_allclose(kinematics.hand_twist(q, out.rates), out.scale * twist,
-                               atol=1e-9)
+    np.testing.assert_allclose(kinematics.hand_twist(q, out.rates), out.scale * twist, atol=1e-9)
 
 
 def test_coordination_target_least_rotation():
@@ -146,6 +156,7 @@ def test_coordination_target_least_rotation():
 def run_steps(q, twist, p, n):
     """Controller + integrator loop of the paper (plain functions)."""
     from wristdrake.integrator import integrate_step
+
     memory = mut.StepMemory()
     history = np.zeros(6)
     started = False
@@ -153,9 +164,16 @@ def run_steps(q, twist, p, n):
     for _ in range(n):
         out = mut.solve_step(qs[-1], twist, p, memory)
         memory = out.memory
-        q_new, history = integrate_step(qs[-1], out.rates, history, started, p.period,
-                                        p.integrator, np.array(p.position_lower),
-                                        np.array(p.position_upper))
+        q_new, history = integrate_step(
+            qs[-1],
+            out.rates,
+            history,
+            started,
+            p.period,
+            p.integrator,
+            np.array(p.position_lower),
+            np.array(p.position_upper),
+        )
         started = True
         qs.append(q_new)
         outs.append(out)
@@ -163,8 +181,10 @@ def run_steps(q, twist, p, n):
 
 
 @pytest.mark.parametrize("integrator", ["ab2", "euler"])
-@pytest.mark.parametrize("theta6_deg, tilt", [(0, (0.5, 0.0)), (30, (0.2, -0.3)),
-                                               (-100, (0.0, 0.4)), (170, (-0.3, -0.1))])
+@pytest.mark.parametrize(
+    "theta6_deg, tilt",
+    [(0, (0.5, 0.0)), (30, (0.2, -0.3)), (-100, (0.0, 0.4)), (170, (-0.3, -0.1))],
+)
 def test_coordinated_move_lands_without_overshoot(integrator, theta6_deg, tilt):
     # Eq. 14 region: joints 4 and 6 at the maximum rate, equal and opposite, the hand still,
     # until joint 5's axis (sin theta6, cos theta6, 0) lies along the commanded tilt.
@@ -178,16 +198,17 @@ def test_coordinated_move_lands_without_overshoot(integrator, theta6_deg, tilt):
     # It takes |d| / M steps (rounded up), M = 0.5 rad/s, h = 1/32 s.
     d = target - q0[5]
     assert n_coord == math.ceil(abs(d) / (0.5 * p.period) - 1e-9)
-    theta6 = qs[:n_coord + 1, 5]
+    theta6 = qs[: n_coord + 1, 5]
     # Monotone approach, never past the target.
     assert np.all(np.sign(np.diff(theta6)) * np.sign(d) >= 0)
     assert np.all((target - theta6) * np.sign(d) >= -1e-12)
     np.testing.assert_allclose(qs[n_coord, 5], target, atol=1e-12)
     # Joint 6 stays on target afterwards while joint 5 moves the hand (no AB2 drift back).
-    np.testing.assert_allclose(qs[n_coord:n_coord + 10, 5], target, atol=1e-9)
+    np.testing.assert_allclose(qs[n_coord : n_coord + 10, 5], target, atol=1e-9)
     # theta4 + theta6 constant: at theta5 = 0 the hand does not move.
-    np.testing.assert_allclose(qs[:n_coord + 1, 3] + qs[:n_coord + 1, 5], q0[3] + q0[5],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        qs[: n_coord + 1, 3] + qs[: n_coord + 1, 5], q0[3] + q0[5], atol=1e-12
+    )
     R0 = kinematics.hand_rotation(q0)
     np.testing.assert_allclose(kinematics.hand_rotation(qs[n_coord]), R0, atol=1e-12)
     # Then the hand rotates about the commanded tilt axis.
@@ -212,8 +233,7 @@ def test_non_finite_input_faults_and_recovers():
     q = np.radians([0, 20, 40, 0, 30, 0])
     bad = mut.solve_step(q, [np.nan, 0, 0, 0, 0, 0], p, mut.StepMemory())
     assert bad.fault == mut.FAULT_TWIST_NOT_FINITE and not np.any(bad.rates)
-    bad = mut.solve_step(q * np.array([1, 1, 1, 1, np.inf, 1]), [0.1, 0, 0, 0, 0, 0], p,
-                         bad.memory)
+    bad = mut.solve_step(q * np.array([1, 1, 1, 1, np.inf, 1]), [0.1, 0, 0, 0, 0, 0], p, bad.memory)
     assert bad.fault == mut.FAULT_POSITIONS_NOT_FINITE and not np.any(bad.rates)
     good = mut.solve_step(q, [0.1, 0, 0, 0, 0, 0], p, bad.memory)
     assert good.fault == mut.FAULT_NONE and np.any(good.rates)

@@ -36,23 +36,26 @@ def test_every_pose_is_the_arms_pose(plant):
     """joint_positions, tip_position, hand_pose and the geometry agree with Drake's
     kinematics of the arm's angles at the end of a run (no stale pose anywhere)."""
     rates = [0.1, -0.2, 0.15, 0.3, -0.25, 0.2]
-    st, station, context = _station_run(f"plant: {{type: {plant}}}\n"
-                                        f"initial_positions_deg: [0, 10, 20, 30, 40, 50]\n",
-                                        rates, 1.0)
+    st, station, context = _station_run(
+        f"plant: {{type: {plant}}}\ninitial_positions_deg: [0, 10, 20, 30, 40, 50]\n", rates, 1.0
+    )
     sc = station.GetMyContextFromRoot(context)
     q = station.GetOutputPort("joint_positions").Eval(sc)
     assert np.linalg.norm(q - np.radians([0, 10, 20, 30, 40, 50])) > 0.3  # it moved
     drake = arm.PlantKinematics(st.plant, st.arm)
     X = station.GetOutputPort("hand_pose").Eval(sc)
     np.testing.assert_allclose(X.GetAsMatrix4(), drake.hand_pose(q).GetAsMatrix4(), atol=1e-9)
-    np.testing.assert_allclose(station.GetOutputPort("tip_position").Eval(sc),
-                               drake.probe_tip_position(q), atol=1e-9)
+    np.testing.assert_allclose(
+        station.GetOutputPort("tip_position").Eval(sc), drake.probe_tip_position(q), atol=1e-9
+    )
     # The scene graph draws the hand where the arm is.
-    query = st.scene_graph.get_query_output_port().Eval(st.scene_graph.GetMyContextFromRoot(
-        context))
+    query = st.scene_graph.get_query_output_port().Eval(
+        st.scene_graph.GetMyContextFromRoot(context)
+    )
     frame = st.plant.GetBodyFrameIdOrThrow(st.arm.hand_frame.body().index())
-    np.testing.assert_allclose(query.GetPoseInWorld(frame).GetAsMatrix4(),
-                               drake.hand_pose(q).GetAsMatrix4(), atol=1e-9)
+    np.testing.assert_allclose(
+        query.GetPoseInWorld(frame).GetAsMatrix4(), drake.hand_pose(q).GetAsMatrix4(), atol=1e-9
+    )
     if plant == "dynamic":
         plant_q = st.plant.GetPositions(st.plant.GetMyContextFromRoot(context))
         np.testing.assert_array_equal(plant_q, q)  # the plant's state is the arm
@@ -63,8 +66,8 @@ def test_dynamic_station_tracks_a_slow_joint_command():
     rates within one plant step of motion (v dt = 0.1 mrad) plus 0.01 mrad (measured:
     0.100-0.104 mrad with the default gains)."""
     st, station, context = _station_run(
-        "plant: {type: dynamic}\ninitial_positions_deg: [0, 10, 20, 30, 40, 50]\n",
-        [0.1] * 6, 1.5)
+        "plant: {type: dynamic}\ninitial_positions_deg: [0, 10, 20, 30, 40, 50]\n", [0.1] * 6, 1.5
+    )
     sc = station.GetMyContextFromRoot(context)
     q = station.GetOutputPort("joint_positions").Eval(sc)
     qd = station.GetOutputPort("desired_positions").Eval(sc)
@@ -106,10 +109,12 @@ def test_dynamic_basic_maneuver_stays_near_the_kinematic_one():
 def test_measured_feedback_runs_and_differs():
     """feedback: measured reads the plant's angles: the controller sees the servo lag
     (a different log), feedback: desired reads the integrated angles."""
-    a = simulation.simulate(scenario.load_scenario(
-        text="plant: {type: dynamic, feedback: measured}\nduration: 5\n"))
-    b = simulation.simulate(scenario.load_scenario(
-        text="plant: {type: dynamic, feedback: desired}\nduration: 5\n"))
+    a = simulation.simulate(
+        scenario.load_scenario(text="plant: {type: dynamic, feedback: measured}\nduration: 5\n")
+    )
+    b = simulation.simulate(
+        scenario.load_scenario(text="plant: {type: dynamic, feedback: desired}\nduration: 5\n")
+    )
     assert np.max(np.abs(a.v - b.v)) > 1e-6
 
 
@@ -119,11 +124,14 @@ def test_effort_limits_saturate_and_are_counted(tmp_path):
     metrics count the steps at the limit."""
     sdf = (arm.models_dir() / "arm.sdf").read_text()
     sdf = sdf.replace("<effort>24.2</effort>", "<effort>0.5</effort>").replace(
-        "<effort>21.3</effort>", "<effort>0.5</effort>")
+        "<effort>21.3</effort>", "<effort>0.5</effort>"
+    )
     (tmp_path / "weak.sdf").write_text(sdf)
-    s = scenario.load_scenario(text=f"model: {tmp_path / 'weak.sdf'}\nduration: 4\n"
-                                    f"controller: {{method: resolved_rate}}\n"
-                                    f"plant: {{type: dynamic}}\n")
+    s = scenario.load_scenario(
+        text=f"model: {tmp_path / 'weak.sdf'}\nduration: 4\n"
+        f"controller: {{method: resolved_rate}}\n"
+        f"plant: {{type: dynamic}}\n"
+    )
     sim = simulation.make_simulation(s)
     st = sim.station
     np.testing.assert_allclose(st.effort_limits, [97.6, 186.4, 89.4, 0.5, 20.1, 0.5])
@@ -137,22 +145,29 @@ def test_effort_limits_saturate_and_are_counted(tmp_path):
 def test_effort_limits_hold_between_control_steps(tmp_path):
     """The station's joint_torques sampled at every plant step (1 ms) of a saturating
     run: never above the effort limits."""
-    sdf = (arm.models_dir() / "arm.sdf").read_text().replace(
-        "<effort>24.2</effort>", "<effort>0.5</effort>")
+    sdf = (
+        (arm.models_dir() / "arm.sdf")
+        .read_text()
+        .replace("<effort>24.2</effort>", "<effort>0.5</effort>")
+    )
     (tmp_path / "weak.sdf").write_text(sdf)
-    s = scenario.load_scenario(text=f"model: {tmp_path / 'weak.sdf'}\n"
-                                    f"controller: {{method: resolved_rate}}\n"
-                                    f"plant: {{type: dynamic}}\n")
+    s = scenario.load_scenario(
+        text=f"model: {tmp_path / 'weak.sdf'}\n"
+        f"controller: {{method: resolved_rate}}\n"
+        f"plant: {{type: dynamic}}\n"
+    )
     st = mut.make_station(s)
     builder = DiagramBuilder()
     station = builder.AddSystem(st.diagram)
     from wristdrake.controller import WristRateController
     from wristdrake.systems import TwistSchedule
+
     ctrl = builder.AddSystem(WristRateController(st.setup.config))
     cmd = builder.AddSystem(TwistSchedule(s.command_segments()))
     builder.Connect(cmd.get_output_port(), ctrl.GetInputPort("commanded_twist"))
-    builder.Connect(station.GetOutputPort("desired_positions"),
-                    ctrl.GetInputPort("joint_positions"))
+    builder.Connect(
+        station.GetOutputPort("desired_positions"), ctrl.GetInputPort("joint_positions")
+    )
     builder.Connect(ctrl.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
     sink = LogVectorOutput(station.GetOutputPort("joint_torques"), builder, s.plant.time_step)
     diagram = builder.Build()
@@ -167,20 +182,29 @@ def test_effort_limits_hold_between_control_steps(tmp_path):
 
 BAD_PLANT = [
     ("unknown_type", "plant: {type: rigid}\n", r"plant\.type must be one of kinematic, dynamic"),
-    ("negative_gain", "plant: {type: dynamic, kp: [1, 1, 1, -1, 1, 1]}\n",
-     r"plant\.kp\[3\] must be positive"),
-    ("time_step_too_long", "plant: {type: dynamic, time_step: 0.05}\n",
-     r"plant\.time_step must be in \[1e-05, controller\.period = 0\.03125\] s, got 0\.05"),
+    (
+        "negative_gain",
+        "plant: {type: dynamic, kp: [1, 1, 1, -1, 1, 1]}\n",
+        r"plant\.kp\[3\] must be positive",
+    ),
+    (
+        "time_step_too_long",
+        "plant: {type: dynamic, time_step: 0.05}\n",
+        r"plant\.time_step must be in \[1e-05, controller\.period = 0\.03125\] s, got 0\.05",
+    ),
     ("unknown_field", "plant: {type: dynamic, stiffness: 3}\n", r"unknown plant field 'stiffness'"),
-    ("bad_feedback", "plant: {type: dynamic, feedback: both}\n",
-     r"plant\.feedback must be one of desired, measured"),
+    (
+        "bad_feedback",
+        "plant: {type: dynamic, feedback: both}\n",
+        r"plant\.feedback must be one of desired, measured",
+    ),
 ]
 
 
-@pytest.mark.parametrize("text, pattern", [c[1:] for c in BAD_PLANT],
-                         ids=[c[0] for c in BAD_PLANT])
+@pytest.mark.parametrize("text, pattern", [c[1:] for c in BAD_PLANT], ids=[c[0] for c in BAD_PLANT])
 def test_bad_plant_block_is_one_line(tmp_path, capsys, text, pattern):
     import re
+
     (tmp_path / "s.yaml").write_text(text)
     assert cli.main(["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
@@ -189,8 +213,9 @@ def test_bad_plant_block_is_one_line(tmp_path, capsys, text, pattern):
 
 def test_model_without_inertias_is_refused_for_dynamic(tmp_path, capsys):
     sdf = (arm.models_dir() / "arm.sdf").read_text().replace("<mass>4.8</mass>", "<mass>0</mass>")
-    sdf = sdf.replace("<ixx>0.066</ixx><iyy>0.0735</iyy><izz>0.0125</izz>",
-                      "<ixx>0</ixx><iyy>0</iyy><izz>0</izz>")
+    sdf = sdf.replace(
+        "<ixx>0.066</ixx><iyy>0.0735</iyy><izz>0.0125</izz>", "<ixx>0</ixx><iyy>0</iyy><izz>0</izz>"
+    )
     (tmp_path / "massless.sdf").write_text(sdf)
     (tmp_path / "s.yaml").write_text("model: massless.sdf\nplant: {type: dynamic}\n")
     assert cli.main(["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 2
@@ -206,8 +231,9 @@ def test_model_without_actuators_is_refused_for_dynamic(tmp_path, capsys):
     start = urdf.index("  <transmission")
     end = urdf.rindex("</transmission>") + len("</transmission>\n")
     (tmp_path / "bare.urdf").write_text(urdf[:start] + urdf[end:])
-    (tmp_path / "s.yaml").write_text("model: bare.urdf\nplant: {type: dynamic}\n"
-                                     "initial_positions_deg: [0, 20, 10, 0, 0, 0]\n")
+    (tmp_path / "s.yaml").write_text(
+        "model: bare.urdf\nplant: {type: dynamic}\ninitial_positions_deg: [0, 20, 10, 0, 0, 0]\n"
+    )
     assert cli.main(["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "joint 'joint_1' has no actuator with a finite effort limit" in err
@@ -217,6 +243,7 @@ def test_dynamic_log_csv_and_metrics(tmp_path):
     """log.csv of a dynamic run ends with qd1..qd6, u1..u6; metrics.json adds the
     tracking, torque-ratio and limit-step figures (six each)."""
     import json
+
     (tmp_path / "s.yaml").write_text("plant: {type: dynamic}\nduration: 1\n")
     assert cli.main(["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 0
     header = (tmp_path / "o" / "log.csv").read_text().splitlines()[0].split(",")
@@ -227,4 +254,5 @@ def test_dynamic_log_csv_and_metrics(tmp_path):
         assert len(m[key]) == 6
     data = simulation.read_csv(tmp_path / "o" / "log.csv")
     assert np.max(np.abs(data["q4"] - data["qd4"])) == pytest.approx(
-        m["max_tracking_error_rad"][3], rel=1e-12)
+        m["max_tracking_error_rad"][3], rel=1e-12
+    )

@@ -4,8 +4,8 @@ worker, a real multi-process cluster on localhost, grid and random row counts.""
 import copy
 import math
 import os
-import signal
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -79,28 +79,40 @@ def cluster():
 # --------------------------------------------------------------------- validation
 
 
-@pytest.mark.parametrize("axes, extra, needle", [
-    ("initial_positions_deg.9: {values: [1]}", "", "initial_positions_deg.9"),
-    ("controller.nonsense: {values: [1]}", "", "controller.nonsense"),
-    ("command.3.twist.0: {values: [1]}", "", "command.3"),
-    ("initial_positions_deg.5: {values: []}", "", "values is empty"),
-    ("initial_positions_deg.5: {uniform: [10, 10]}", "samples: 5\n", "empty range"),
-    ("initial_positions_deg.5: {linspace: [0, 10, -3]}", "", "count must be positive"),
-    ("initial_positions_deg.5: {values: [1]}", "samples: -1\n", "samples must be positive"),
-    ("initial_positions_deg.5: {values: [1]}", "samples: 0\n", "samples must be positive"),
-    ("initial_positions_deg.5: {values: [1]}", "controllers: [coordinated, jacobian]\n",
-     "unknown controller 'jacobian'"),
-    ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
-    ("model: {values: [1.5]}", "", "model"),
-    ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
-    # An integer beyond a float's range is refused (not an OverflowError).
-    ("controller.dead_band: {values: [1" + "0" * 400 + "]}", "",
-     "values[0] must be a finite number"),
-    ("command.0.twist: {values: [1]}", "", "not a single value"),
-    # YAML 1.2: yes is a word, not YAML 1.1's true.
-    ("controller.limit_aware: {values: [yes]}", "",
-     "values[0] must be true or false, got 'yes'"),
-])
+@pytest.mark.parametrize(
+    "axes, extra, needle",
+    [
+        ("initial_positions_deg.9: {values: [1]}", "", "initial_positions_deg.9"),
+        ("controller.nonsense: {values: [1]}", "", "controller.nonsense"),
+        ("command.3.twist.0: {values: [1]}", "", "command.3"),
+        ("initial_positions_deg.5: {values: []}", "", "values is empty"),
+        ("initial_positions_deg.5: {uniform: [10, 10]}", "samples: 5\n", "empty range"),
+        ("initial_positions_deg.5: {linspace: [0, 10, -3]}", "", "count must be positive"),
+        ("initial_positions_deg.5: {values: [1]}", "samples: -1\n", "samples must be positive"),
+        ("initial_positions_deg.5: {values: [1]}", "samples: 0\n", "samples must be positive"),
+        (
+            "initial_positions_deg.5: {values: [1]}",
+            "controllers: [coordinated, jacobian]\n",
+            "unknown controller 'jacobian'",
+        ),
+        ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
+        ("model: {values: [1.5]}", "", "model"),
+        ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
+        # An integer beyond a float's range is refused (not an OverflowError).
+        (
+            "controller.dead_band: {values: [1" + "0" * 400 + "]}",
+            "",
+            "values[0] must be a finite number",
+        ),
+        ("command.0.twist: {values: [1]}", "", "not a single value"),
+        # YAML 1.2: yes is a word, not YAML 1.1's true.
+        (
+            "controller.limit_aware: {values: [yes]}",
+            "",
+            "values[0] must be true or false, got 'yes'",
+        ),
+    ],
+)
 def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, extra, needle):
     spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\n{extra}axes:\n  {axes}\n")
     rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
@@ -111,12 +123,15 @@ def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, 
     assert not (tmp_path / "out").exists()  # nothing written for a bad spec
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--workers", "0"], "--workers must be at least 1"),
-    (["--workers", "100000"], "more than 4 x"),
-    (["--limit", "0"], "--limit must be at least 1"),
-    (["--workers", "1", "--scheduler", "tcp://127.0.0.1:1"], "with --scheduler"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--workers", "0"], "--workers must be at least 1"),
+        (["--workers", "100000"], "more than 4 x"),
+        (["--limit", "0"], "--limit must be at least 1"),
+        (["--workers", "1", "--scheduler", "tcp://127.0.0.1:1"], "with --scheduler"),
+    ],
+)
 def test_bad_options_are_one_line_before_any_cluster(tmp_path, capsys, args, needle):
     spec = write(tmp_path, GRID_SPEC)
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")] + args) == 2
@@ -137,12 +152,16 @@ def test_the_spec_and_the_base_file_are_read_as_simulate_reads_them(tmp_path):
     """YAML 1.2 in both files: the base's ``010`` is ten (YAML 1.1: octal eight) as in
     ``simulate``, and the run is set up from the mapping that was checked; the spec's
     ``1e-3`` is a number (YAML 1.1: a string)."""
-    base = write(tmp_path, textwrap.dedent(BASE).replace("0, 0, 45]", "0, 0, 010]"),
-                 "base.yaml")
+    base = write(tmp_path, textwrap.dedent(BASE).replace("0, 0, 45]", "0, 0, 010]"), "base.yaml")
     assert scen.load_scenario(base).initial_positions_deg[5] == 10.0  # what simulate runs
-    spec = mut.load_spec(write(tmp_path, "base: base.yaml\nsamples: 2\naxes:\n"
-                               "  controller.dead_band: {values: [1e-3, 2E-3]}\n"
-                               "  controller.period: {uniform: [1e-3, 2e-3]}\n"))
+    spec = mut.load_spec(
+        write(
+            tmp_path,
+            "base: base.yaml\nsamples: 2\naxes:\n"
+            "  controller.dead_band: {values: [1e-3, 2E-3]}\n"
+            "  controller.period: {uniform: [1e-3, 2e-3]}\n",
+        )
+    )
     assert spec.base["initial_positions_deg"][5] == 10
     assert spec.axes[0].values == (1e-3, 2e-3) and spec.axes[1].values == (1e-3, 2e-3)
     ran = scen.load_scenario(data=mut.scenario_mapping(spec.base, {}))
@@ -157,8 +176,11 @@ def test_relative_model_paths_are_from_the_base_file_and_the_spec(tmp_path, monk
     sub.mkdir(parents=True)
     shutil.copy(arm.models_dir() / "arm.sdf", sub / "my_arm.sdf")
     write(sub, "model: my_arm.sdf\n" + textwrap.dedent(BASE), "base.yaml")
-    spec_file = write(sweeps, "base: sub/base.yaml\naxes:\n"
-                      "  model: {values: [sub/my_arm.sdf, package://wristdrake/arm.sdf]}\n")
+    spec_file = write(
+        sweeps,
+        "base: sub/base.yaml\naxes:\n"
+        "  model: {values: [sub/my_arm.sdf, package://wristdrake/arm.sdf]}\n",
+    )
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
@@ -203,6 +225,7 @@ def test_grid_and_random_sampling_give_the_documented_number_of_runs():
     assert len(units) == 4 * 2 and len(mut.units_of(rand, limit=3)) == 3 * 2
     # The samples are those of numpy's Generator seeded with 3, axis after axis.
     import numpy as np
+
     rng = np.random.default_rng(3)
     theta6 = rng.uniform(-90, 90, size=4)
     direction = np.array([0.0, 45.0, 90.0])[rng.integers(0, 3, size=4)]
@@ -213,17 +236,23 @@ def test_grid_and_random_sampling_give_the_documented_number_of_runs():
 
 def test_an_axis_value_lands_in_the_scenario_at_its_path():
     spec = mut.load_spec(text=GRID_SPEC)
-    raw = mut.scenario_mapping(spec.base, {"initial_positions_deg.5": 90.0,
-                                           "controller.dead_band": 1e-3,
-                                           "command.0.direction_deg": 30.0,
-                                           "command.0.twist.5": 0.01})
+    raw = mut.scenario_mapping(
+        spec.base,
+        {
+            "initial_positions_deg.5": 90.0,
+            "controller.dead_band": 1e-3,
+            "command.0.direction_deg": 30.0,
+            "command.0.twist.5": 0.01,
+        },
+    )
     s = scen.load_scenario(data=raw)
     assert s.initial_positions_deg == [0, 30, 60, 0, 0, 90.0]
     assert s.controller.dead_band == 1e-3
     # direction 30 deg from X6 toward Y6, the base's 0.5 rad/s kept; vz set by its path.
     assert s.command[0].twist == pytest.approx(
         [0.5 * math.cos(math.radians(30)), 0.5 * math.sin(math.radians(30)), 0, 0, 0, 0.01],
-        abs=1e-15)
+        abs=1e-15,
+    )
     assert spec.base["initial_positions_deg"][5] == 45  # the base is not changed
 
 
@@ -239,8 +268,7 @@ CACHE_SAMPLES = [
     {"controller.rate_limits.3": 0.3},
     {"duration": 0.75, "initial_positions_deg.5": -30.0},
     {"plant.type": "dynamic"},
-    {"plant.type": "dynamic", "initial_positions_deg.5": -20.0,
-     "command.0.direction_deg": 30.0},
+    {"plant.type": "dynamic", "initial_positions_deg.5": -20.0, "command.0.direction_deg": 30.0},
     {"model": str(EXAMPLES.parent / "models" / "arm.sdf"), "initial_positions_deg.4": 2.0},
     {"initial_positions_deg.5": 30.0},
     {"initial_positions_deg.5": 400.0},
@@ -306,11 +334,11 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     phi = math.radians(sample["command.0.direction_deg"])
     s.command[0].twist = [0.5 * math.cos(phi), 0.5 * math.sin(phi), 0, 0, 0, 0]
     _, metrics, _ = compare.run_pair("drake_diffik", s)
-    row = [r for r in tables[0].to_pylist() if r["run"] == 2 and r["controller"] ==
-           "drake_diffik"][0]
+    row = [r for r in tables[0].to_pylist() if r["run"] == 2 and r["controller"] == "drake_diffik"][
+        0
+    ]
     assert row["path_deviation_m"] == pytest.approx(metrics.path_deviation_m, rel=1e-12)
-    assert row["lag_s"] == metrics.lag_s or row["lag_s"] == pytest.approx(metrics.lag_s,
-                                                                             rel=1e-12)
+    assert row["lag_s"] == metrics.lag_s or row["lag_s"] == pytest.approx(metrics.lag_s, rel=1e-12)
     assert row["rate_reversals"] == sum(metrics.rate_reversals)
     assert row["completed"] == metrics.completed
 
@@ -333,12 +361,13 @@ def test_resume_skips_the_runs_already_in_the_folder(tmp_path, cluster, capsys):
     assert parts <= set((out / "parts").iterdir())  # the first runs' files are kept
     table = pq.read_table(out / "results.parquet")
     assert table.num_rows == 8
-    assert sorted(set(zip(table.column("run").to_pylist(),
-                          table.column("controller").to_pylist()))) == sorted(
-        (r, c) for r in range(4) for c in ("coordinated", "drake_diffik"))
+    assert sorted(
+        set(zip(table.column("run").to_pylist(), table.column("controller").to_pylist()))
+    ) == sorted((r, c) for r in range(4) for c in ("coordinated", "drake_diffik"))
     third = mut.run_sweep(spec, out, cluster, resume=True)
     assert third.executed == 0 and table_without_wall(out / "results.parquet").equals(
-        table_without_wall(out / "results.parquet"))
+        table_without_wall(out / "results.parquet")
+    )
 
 
 def test_a_killed_worker_loses_no_finished_run(tmp_path, cluster):
@@ -375,26 +404,67 @@ def _free_port():
 
 def test_a_sweep_through_scheduler_on_a_real_multi_process_cluster(tmp_path):
     from distributed import Client
+
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    procs = [subprocess.Popen(
-        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-         "--port", str(port), "--dashboard-address", "127.0.0.1:0"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--dashboard-address",
+                "127.0.0.1:0",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+        )
+    ]
     try:
         for _ in range(2):
-            procs.append(subprocess.Popen(
-                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads",
-                 "1", "--host", "127.0.0.1", "--no-dashboard"],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
+            procs.append(
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "distributed.cli.dask_worker",
+                        address,
+                        "--nthreads",
+                        "1",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                    ],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    env=env,
+                )
+            )
         with Client(address, timeout="30s") as client:
             client.wait_for_workers(2, timeout=60)
         spec = write(tmp_path, GRID_SPEC)
         done = subprocess.run(
-            [sys.executable, "-m", "wristdrake.cli", "sweep", str(spec), "--out",
-             str(tmp_path / "out"), "--scheduler", address],
-            capture_output=True, text=True, timeout=240)
+            [
+                sys.executable,
+                "-m",
+                "wristdrake.cli",
+                "sweep",
+                str(spec),
+                "--out",
+                str(tmp_path / "out"),
+                "--scheduler",
+                address,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
         assert done.returncode == 0, done.stderr[-2000:]
         assert "Dask dashboard: http://127.0.0.1:" in done.stdout
         assert "8/8 runs" in done.stderr  # the progress bar

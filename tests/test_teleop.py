@@ -4,18 +4,19 @@ Browser messages (button clicks, gamepad) are injected into Meshcat as the page
 would send them (msgpack maps, encoded here).
 """
 
-import time
 import math
 import struct
+import time
 
 import numpy as np
 import pytest
-
 from pydrake.systems.analysis import Simulator
 
 import wristdrake.teleop as mut
-from wristdrake import cli, controller as ctl, resolved_rate as rr
-from wristdrake import scenario as scen, simulation, visualization
+from wristdrake import cli, simulation, visualization
+from wristdrake import controller as ctl
+from wristdrake import resolved_rate as rr
+from wristdrake import scenario as scen
 
 DEG = math.pi / 180.0
 
@@ -38,8 +39,11 @@ def _packb(obj):
     if isinstance(obj, (list, tuple)):
         return b"\xdd" + struct.pack(">I", len(obj)) + b"".join(_packb(x) for x in obj)
     if isinstance(obj, dict):
-        return b"\xdf" + struct.pack(">I", len(obj)) + b"".join(
-            _packb(k) + _packb(v) for k, v in obj.items())
+        return (
+            b"\xdf"
+            + struct.pack(">I", len(obj))
+            + b"".join(_packb(k) + _packb(v) for k, v in obj.items())
+        )
     raise TypeError(obj)
 
 
@@ -48,10 +52,19 @@ def click(meshcat, name):
 
 
 def send_gamepad(meshcat, axes, buttons):
-    meshcat._InjectWebsocketMessage(message=_packb({
-        "type": "gamepad", "name": "",
-        "gamepad": {"index": 0, "button_values": [float(b) for b in buttons],
-                    "axes": [float(a) for a in axes]}}))
+    meshcat._InjectWebsocketMessage(
+        message=_packb(
+            {
+                "type": "gamepad",
+                "name": "",
+                "gamepad": {
+                    "index": 0,
+                    "button_values": [float(b) for b in buttons],
+                    "axes": [float(a) for a in axes],
+                },
+            }
+        )
+    )
 
 
 SLIDER = {axis: name for axis, (name, _, _) in enumerate(mut.TWIST_SLIDERS)}
@@ -67,8 +80,9 @@ def meshcat():
 def test_gamepad_mapping_and_dead_zone():
     # Full right stick right = +wx at its limit, left stick up = +vy, right
     # trigger half pressed = +wz / 2; a 0.05 deflection is inside the dead zone.
-    twist = mut.gamepad_twist([0.05, -1.0, 1.0, 0.0], [0, 0, 0, 0, 0, 1.0, 0, 0.5],
-                              max_angular=0.5, max_linear=0.2)
+    twist = mut.gamepad_twist(
+        [0.05, -1.0, 1.0, 0.0], [0, 0, 0, 0, 0, 1.0, 0, 0.5], max_angular=0.5, max_linear=0.2
+    )
     np.testing.assert_allclose(twist, [0.5, 0.0, 0.25, 0.0, 0.2, 0.2])
     np.testing.assert_allclose(mut.gamepad_twist([], []), np.zeros(6))
 
@@ -79,13 +93,15 @@ def test_operator_output_is_the_sliders_plus_the_gamepad(meshcat):
     np.testing.assert_array_equal(op.get_output_port().Eval(context), np.zeros(6))
     op.set_twist([0.1, -0.2, 0.3, 0.04, -0.06, 0.1])
     context.SetTime(1.0)  # a new time invalidates the cached output, as in a run
-    np.testing.assert_allclose(op.get_output_port().Eval(context),
-                               [0.1, -0.2, 0.3, 0.04, -0.06, 0.1], atol=1e-12)
+    np.testing.assert_allclose(
+        op.get_output_port().Eval(context), [0.1, -0.2, 0.3, 0.04, -0.06, 0.1], atol=1e-12
+    )
     # Gamepad: left stick right (vx + 0.2 * 0.5) adds to the slider's 0.04.
     send_gamepad(meshcat, [0.5, 0.0, 0.0, 0.0], [0.0] * 8)
     context.SetTime(2.0)
-    np.testing.assert_allclose(op.get_output_port().Eval(context),
-                               [0.1, -0.2, 0.3, 0.14, -0.06, 0.1], atol=1e-12)
+    np.testing.assert_allclose(
+        op.get_output_port().Eval(context), [0.1, -0.2, 0.3, 0.14, -0.06, 0.1], atol=1e-12
+    )
     # Slider values are clamped to the limits (0.5 rad/s, 0.2 m/s).
     op.set_twist([9.0, 0, 0, 0, 0, -9.0])
     np.testing.assert_allclose(op.slider_twist()[[0, 5]], [0.5, -0.2])
@@ -132,8 +148,9 @@ def test_method_switch_takes_effect_at_the_next_update():
     # singular zero pose the coordinated movement counter-rotates 4 and 6.
     state = c.EvalUniquePeriodicDiscreteUpdate(context)
     context.SetDiscreteState(state)
-    np.testing.assert_allclose(c.GetOutputPort("joint_rates").Eval(context),
-                               [0, 0, 0, -0.5, 0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(
+        c.GetOutputPort("joint_rates").Eval(context), [0, 0, 0, -0.5, 0, 0.5], atol=1e-12
+    )
     assert c.GetOutputPort("mode").Eval(context)[0] == rr.MODE_COORDINATED
     c.set_method(context, "resolved_rate")
     c.reset(context)
@@ -143,8 +160,9 @@ def test_method_switch_takes_effect_at_the_next_update():
     assert c.GetOutputPort("mode").Eval(context)[0] == rr.MODE_RESOLVED_RATE
     # Eqs. 4 with the dead band (eta = 1e-5) and eq. 13: theta4_dot = -0.5 / 1e-5
     # is scaled to the 0.5 rad/s limit, so G = 1e-5 and theta6_dot = +0.5.
-    np.testing.assert_allclose(c.GetOutputPort("joint_rates").Eval(context),
-                               [0, 0, 0, -0.5, 0, 0.5], atol=1e-9)
+    np.testing.assert_allclose(
+        c.GetOutputPort("joint_rates").Eval(context), [0, 0, 0, -0.5, 0, 0.5], atol=1e-9
+    )
     assert c.GetOutputPort("scale").Eval(context)[0] == pytest.approx(1e-5, rel=1e-9)
     with pytest.raises(ValueError, match="method"):
         c.set_method(context, "damped")
@@ -160,8 +178,7 @@ def test_session_moves_the_hand_as_commanded_then_resets(meshcat):
     session.operator.set_twist([0.2, 0, 0, 0, 0, 0])
     session.step()  # the update at t = 0 sees q0 and the command
     snap = session.snapshot()
-    np.testing.assert_allclose(snap.rates, [0, 0, 0, -0.4, 0, 0.4 * math.cos(30 * DEG)],
-                               atol=1e-12)
+    np.testing.assert_allclose(snap.rates, [0, 0, 0, -0.4, 0, 0.4 * math.cos(30 * DEG)], atol=1e-12)
     assert snap.mode == rr.MODE_RESOLVED_RATE and snap.scale == 1.0
     snap = session.run(duration=1.0)
     assert snap.t == pytest.approx(1.0)
@@ -189,7 +206,8 @@ def test_reset_puts_the_dynamic_arm_back_as_a_fresh_start(meshcat):
     # once and stay there (a zero command from rest), compared with the angles of
     # a fresh session's first snapshot.
     scenario = scen.load_scenario(
-        text="initial_positions_deg: [0, 30, 60, 0, 20, 0]\nplant: {type: dynamic}\n")
+        text="initial_positions_deg: [0, 30, 60, 0, 20, 0]\nplant: {type: dynamic}\n"
+    )
     session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
     q0 = session.snapshot().q.copy()
     np.testing.assert_allclose(q0, np.array([0, 30, 60, 0, 20, 0]) * DEG, atol=1e-12)
@@ -224,15 +242,15 @@ def test_session_shows_mode_scale_and_theta5(meshcat):
     # After the 90 deg counter-rotation (pi/2 / 0.5 = 3.14 s) joint 5 tilts the hand.
     snap = session.run(duration=4.0)
     assert snap.mode == rr.MODE_RESOLVED_RATE
-    assert meshcat.GetSliderValue(mut.THETA5_DISPLAY) == pytest.approx(
-        snap.q[4] / DEG, abs=0.01)
+    assert meshcat.GetSliderValue(mut.THETA5_DISPLAY) == pytest.approx(snap.q[4] / DEG, abs=0.01)
     assert abs(snap.q[4]) > 10 * DEG
     session.close()
 
 
 def _buttons_outputs(buttons, context):
-    return tuple(buttons.GetOutputPort(name).Eval(context)[0]
-                 for name in ("method", "resets", "stops"))
+    return tuple(
+        buttons.GetOutputPort(name).Eval(context)[0] for name in ("method", "resets", "stops")
+    )
 
 
 def test_buttons_count_clicks_in_the_context_state(meshcat):
@@ -314,21 +332,28 @@ def test_teleop_diagram_exports_named_ports(meshcat):
     teleop = mut.make_teleop(None, meshcat, method="resolved_rate")
     diagram = teleop.diagram
     assert diagram.get_name() == "teleop"
-    assert [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())
-            ] == [name for name, _, _ in mut.TELEOP_OUTPUTS]
+    assert [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())] == [
+        name for name, _, _ in mut.TELEOP_OUTPUTS
+    ]
     assert diagram.num_input_ports() == 0
     context = teleop.create_context()
     # The default start (0, 30, 60, 0, 0, 0 deg), resolved rate, nothing clicked.
-    np.testing.assert_allclose(diagram.GetOutputPort("joint_positions").Eval(context),
-                               np.radians(mut.DEFAULT_POSITIONS_DEG), atol=1e-15)
+    np.testing.assert_allclose(
+        diagram.GetOutputPort("joint_positions").Eval(context),
+        np.radians(mut.DEFAULT_POSITIONS_DEG),
+        atol=1e-15,
+    )
     assert diagram.GetOutputPort("method").Eval(context)[0] == 0.0
-    assert teleop.controller.get_method(
-        teleop.controller.GetMyContextFromRoot(context)) == "resolved_rate"
+    assert (
+        teleop.controller.get_method(teleop.controller.GetMyContextFromRoot(context))
+        == "resolved_rate"
+    )
     # tip_position is the station's: the arm's own kinematics at those angles.
     np.testing.assert_allclose(
         diagram.GetOutputPort("tip_position").Eval(context),
         teleop.station.setup.kinematics.tip_position(np.radians(mut.DEFAULT_POSITIONS_DEG)),
-        atol=1e-12)
+        atol=1e-12,
+    )
 
 
 def test_session_rejects_bad_arguments(meshcat):
@@ -339,8 +364,7 @@ def test_session_rejects_bad_arguments(meshcat):
 
 
 def test_cli_teleop_runs_for_a_bounded_time(capsys):
-    rc = cli.main(["teleop", "--duration", "0.5", "--realtime", "0", "--method",
-                   "resolved_rate"])
+    rc = cli.main(["teleop", "--duration", "0.5", "--realtime", "0", "--method", "resolved_rate"])
     out = capsys.readouterr().out
     assert rc == 0
     assert "Meshcat: http://" in out
@@ -363,8 +387,11 @@ def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, mon
 
     # (Drake logs Meshcat's URL line through Python's logging, which pytest captures.)
     monkeypatch.setattr(visualization, "start_meshcat", no_meshcat)
-    text = (arm.models_dir() / "arm.sdf").read_text().replace(
-        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="prismatic">')
+    text = (
+        (arm.models_dir() / "arm.sdf")
+        .read_text()
+        .replace('<joint name="joint3" type="revolute">', '<joint name="joint3" type="prismatic">')
+    )
     model = tmp_path / "model.sdf"
     model.write_text(text)
     s = tmp_path / "s.yaml"
@@ -374,7 +401,8 @@ def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, mon
     assert rc == 2
     assert err.strip().splitlines() == [
         "wristdrake: error: model: joint 'joint3' is prismatic; the arm must have six "
-        "revolute joints"], err
+        "revolute joints"
+    ], err
     assert "Meshcat" not in out + err
 
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.analysis import Simulator
@@ -24,12 +23,22 @@ def build(twist, q0, *, period=1 / 32):
     source = builder.AddSystem(ConstantVectorSource(twist))
     integrator = builder.AddSystem(Integrator(6))  # continuous: holds the rates exactly
     lower, upper, rates = arm.joint_limits(plant, handles)
-    config = ControllerConfig(method="coordinated", period=period, integrator="euler",
-                              position_lower=tuple(lower), position_upper=tuple(upper),
-                              rate_limits=tuple(rates))
-    controller = add_wrist_controller(builder, plant, handles, config=config,
-                                      twist_source=source.get_output_port(),
-                                      positions_source=integrator.get_output_port())
+    config = ControllerConfig(
+        method="coordinated",
+        period=period,
+        integrator="euler",
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
+        rate_limits=tuple(rates),
+    )
+    controller = add_wrist_controller(
+        builder,
+        plant,
+        handles,
+        config=config,
+        twist_source=source.get_output_port(),
+        positions_source=integrator.get_output_port(),
+    )
     builder.Connect(controller.GetOutputPort("joint_rates"), integrator.get_input_port())
     q_log = LogVectorOutput(integrator.get_output_port(), builder, period)
     diagram = builder.Build()
@@ -55,8 +64,12 @@ def test_constant_command_in_a_user_diagram():
     assert angle < 5e-3  # rad
     np.testing.assert_allclose(kinematics.wrist_centre_position(q_end), p_ideal, atol=1e-3)
     # ... and it did move: 2 s at |w| = 0.27 rad/s is half a radian.
-    assert analysis.rotation_angle(kinematics.hand_rotation(q0)[None],
-                                   kinematics.hand_rotation(q_end)[None])[0] > 0.4
+    assert (
+        analysis.rotation_angle(
+            kinematics.hand_rotation(q0)[None], kinematics.hand_rotation(q_end)[None]
+        )[0]
+        > 0.4
+    )
 
 
 def test_wrong_port_size_is_named():
@@ -66,8 +79,13 @@ def test_wrong_port_size_is_named():
     plant.Finalize()
     source = builder.AddSystem(ConstantVectorSource(np.zeros(3)))
     with pytest.raises(ValueError, match="twist_source must be a port of size 6, got size 3"):
-        add_wrist_controller(builder, plant, handles, config=ControllerConfig(),
-                             twist_source=source.get_output_port())
+        add_wrist_controller(
+            builder,
+            plant,
+            handles,
+            config=ControllerConfig(),
+            twist_source=source.get_output_port(),
+        )
 
 
 def test_default_positions_come_from_the_plant_state():
@@ -79,8 +97,9 @@ def test_default_positions_come_from_the_plant_state():
     handles = arm.add_arm(plant, model_name="right")
     plant.Finalize()
     source = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 0.2, 0, 0, 0]))
-    controller = add_wrist_controller(builder, plant, handles, config=ControllerConfig(),
-                                      twist_source=source.get_output_port())
+    controller = add_wrist_controller(
+        builder, plant, handles, config=ControllerConfig(), twist_source=source.get_output_port()
+    )
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -91,8 +110,9 @@ def test_default_positions_come_from_the_plant_state():
     np.testing.assert_allclose(controller.GetInputPort("joint_positions").Eval(ctrl_context), q)
 
 
-@pytest.mark.parametrize("model", ["package://wristdrake/arm.sdf",
-                                   "package://wristdrake/kuka_kr6r900sixx.urdf"])
+@pytest.mark.parametrize(
+    "model", ["package://wristdrake/arm.sdf", "package://wristdrake/kuka_kr6r900sixx.urdf"]
+)
 def test_a_replaced_config_takes_the_models_limits(model):
     # A config copied with dataclasses.replace() still has the model's limits, so
     # add_wrist_controller uses the plant's (not the paper arm's defaults as if given,

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from pydrake.geometry import Role
 
 import wristdrake.visualization as mut
-from wristdrake import analysis, cli, kinematics, scenario as scen, simulation
+from wristdrake import analysis, cli, kinematics, simulation
+from wristdrake import scenario as scen
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -37,7 +37,7 @@ def test_simulate_with_meshcat_returns_the_plain_simulation_log(meshcat, tmp_pat
     # The replay page: standalone (the meshcat viewer inlined), with the run in it.
     text = html.read_text()
     assert text.lstrip().lower().startswith("<!doctype html") or "<html" in text[:200].lower()
-    assert "src=\"http" not in text and "src='http" not in text
+    assert 'src="http' not in text and "src='http" not in text
     assert len(text) > 500_000  # meshcat.js and the recorded frames are inlined
 
 
@@ -61,8 +61,7 @@ def test_draw_ideal_path_starts_at_the_probe_tip_and_sweeps_the_yz_circle(meshca
     scenario = _basic()
     ideal = mut.draw_ideal_path(meshcat, scenario)
     q0 = np.array(scenario.initial_positions)
-    np.testing.assert_allclose(ideal.tip([0.0])[0], kinematics.probe_tip_position(q0),
-                               atol=1e-12)
+    np.testing.assert_allclose(ideal.tip([0.0])[0], kinematics.probe_tip_position(q0), atol=1e-12)
     tips = ideal.tip(np.linspace(0, 8, 65))
     np.testing.assert_allclose(tips[:, 0], 0.0, atol=1e-12)
     radius = np.linalg.norm(tips - kinematics.wrist_centre_position(q0), axis=1)
@@ -115,25 +114,37 @@ def test_bad_port_and_realtime_are_named(meshcat):
 
 def test_cli_simulate_html_writes_the_page_and_the_usual_outputs(tmp_path, capsys):
     out = tmp_path / "out"
-    rc = cli.main(["simulate", str(EXAMPLES / "basic_resolved_rate.yaml"), "--out", str(out),
-                   "--html", str(out / "run.html")])
+    rc = cli.main(
+        [
+            "simulate",
+            str(EXAMPLES / "basic_resolved_rate.yaml"),
+            "--out",
+            str(out),
+            "--html",
+            str(out / "run.html"),
+        ]
+    )
     assert rc == 0
     assert "Meshcat: http://" in capsys.readouterr().out
     assert (out / "run.html").stat().st_size > 500_000
     metrics = json.loads((out / "metrics.json").read_text())
     # The same metrics as the run without Meshcat (independent computation).
-    ref = analysis.analyze(simulation.simulate(
-        scen.load_scenario(EXAMPLES / "basic_resolved_rate.yaml")))
+    ref = analysis.analyze(
+        simulation.simulate(scen.load_scenario(EXAMPLES / "basic_resolved_rate.yaml"))
+    )
     assert metrics["path_deviation_m"] == pytest.approx(ref.path_deviation_m, abs=0)
     assert metrics["lag_s"] == pytest.approx(ref.lag_s, abs=0)
 
 
 def test_core_simulation_does_not_load_meshcat_views():
     # Visualization is optional: simulating must not import this module.
-    code = ("import sys; from pathlib import Path; "
-            "from wristdrake import scenario, simulation; "
-            f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
-            "print('wristdrake.visualization' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip()
+    code = (
+        "import sys; from pathlib import Path; "
+        "from wristdrake import scenario, simulation; "
+        f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
+        "print('wristdrake.visualization' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
     assert out == "False"

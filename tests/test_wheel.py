@@ -17,17 +17,26 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from test_readme_examples import check_prints, expected_prints, python_blocks
 
 ROOT = Path(__file__).resolve().parents[1]
-_SKIP_COPY = shutil.ignore_patterns(".venv*", ".git", "build", "dist", "*.egg-info",
-                                    "__pycache__", ".pytest_cache", ".hypothesis", "out")
+_SKIP_COPY = shutil.ignore_patterns(
+    ".venv*",
+    ".git",
+    "build",
+    "dist",
+    "*.egg-info",
+    "__pycache__",
+    ".pytest_cache",
+    ".hypothesis",
+    "out",
+)
 
 
 def _run(args, *, cwd, env, timeout=300):
-    result = subprocess.run([str(a) for a in args], cwd=cwd, env=env, capture_output=True,
-                            text=True, timeout=timeout)
+    result = subprocess.run(
+        [str(a) for a in args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+    )
     assert result.returncode == 0, f"{args}: exit {result.returncode}\n{result.stderr[-3000:]}"
     return result
 
@@ -36,21 +45,30 @@ def _run(args, *, cwd, env, timeout=300):
 def installed(tmp_path_factory):
     """(venv python, wristdrake script, empty folder, env, wheel path) of a fresh install."""
     import pydrake
+
     base = tmp_path_factory.mktemp("wheel")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     src = base / "src"
     shutil.copytree(ROOT, src, ignore=_SKIP_COPY)
     dist = base / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(src), "-w", dist],
-         cwd=base, env=env)
+    _run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(src), "-w", dist],
+        cwd=base,
+        env=env,
+    )
     (wheel,) = dist.glob("wristdrake-*.whl")
 
     venv = base / "venv"
     _run([sys.executable, "-m", "venv", venv], cwd=base, env=env)
     python = venv / "bin" / "python"
-    site = Path(_run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                     cwd=base, env=env).stdout.strip())
+    site = Path(
+        _run(
+            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            cwd=base,
+            env=env,
+        ).stdout.strip()
+    )
     _run([python, "-m", "pip", "install", "--no-deps", "-q", wheel], cwd=base, env=env)
     # The dependencies: the folder that holds pydrake (and, in a venv, numpy and the rest),
     # added after the install so that pip never sees this interpreter's own wristdrake.
@@ -63,21 +81,35 @@ def installed(tmp_path_factory):
 def test_wheel_carries_the_models_the_scenarios_and_the_licence(installed):
     *_, wheel = installed
     names = set(zipfile.ZipFile(wheel).namelist())
-    assert {"wristdrake/models/arm.sdf", "wristdrake/models/package.xml",
-            "wristdrake/examples/basic_coordinated.yaml",
-            "wristdrake/examples/compare/lost_axis.yaml",
-            "wristdrake/examples/analyze_my_run.py"} <= names
+    assert {
+        "wristdrake/models/arm.sdf",
+        "wristdrake/models/package.xml",
+        "wristdrake/examples/basic_coordinated.yaml",
+        "wristdrake/examples/compare/lost_axis.yaml",
+        "wristdrake/examples/analyze_my_run.py",
+    } <= names
     licences = {n.rsplit("/", 1)[-1] for n in names if ".dist-info/" in n and "licen" in n.lower()}
     assert {"LICENSE", "NOTICE"} <= licences
-    metadata = zipfile.ZipFile(wheel).read(
-        next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+    metadata = (
+        zipfile.ZipFile(wheel)
+        .read(next(n for n in names if n.endswith(".dist-info/METADATA")))
+        .decode()
+    )
     assert "BSD-3-Clause" in metadata
 
 
 def test_installed_package_is_the_wheel_not_the_source_tree(installed):
     python, _, empty, env, _ = installed
-    out = _run([python, "-c", "import wristdrake, wristdrake.examples_index as e; "
-                "print(wristdrake.__file__); print(e.examples_dir())"], cwd=empty, env=env)
+    out = _run(
+        [
+            python,
+            "-c",
+            "import wristdrake, wristdrake.examples_index as e; "
+            "print(wristdrake.__file__); print(e.examples_dir())",
+        ],
+        cwd=empty,
+        env=env,
+    )
     package, examples = out.stdout.split()
     venv = python.parents[1]
     assert Path(package).is_relative_to(venv) and Path(examples).is_relative_to(venv)
@@ -94,8 +126,9 @@ def test_simulate_a_shipped_scenario(installed):
 
 def test_reproduce(installed):
     _, wristdrake, empty, env, _ = installed
-    out = _run([wristdrake, "reproduce", "--out", "o2", "--quiet", "--dpi", "30"],
-               cwd=empty, env=env)
+    out = _run(
+        [wristdrake, "reproduce", "--out", "o2", "--quiet", "--dpi", "30"], cwd=empty, env=env
+    )
     assert "6 of 6 paper results hold" in out.stdout
     summary = json.loads((empty / "o2" / "summary.json").read_text())
     assert [r["holds"] for r in summary["results"]] == [True] * 6
@@ -104,8 +137,11 @@ def test_reproduce(installed):
 
 def test_compare_every_maneuver(installed):
     _, wristdrake, empty, env, _ = installed
-    out = _run([wristdrake, "compare", "--out", "o3", "--quiet",
-                "--controllers", "coordinated,pinv"], cwd=empty, env=env)
+    out = _run(
+        [wristdrake, "compare", "--out", "o3", "--quiet", "--controllers", "coordinated,pinv"],
+        cwd=empty,
+        env=env,
+    )
     rows = json.loads((empty / "o3" / "compare.json").read_text())["rows"]
     # Every shipped maneuver ran (8 of them, 2 controllers).
     assert len(rows) == 16 and "16 runs" in out.stdout
@@ -134,8 +170,14 @@ def test_teleop_help(installed):
 
 def test_bad_name_is_one_line_and_status_2(installed):
     _, wristdrake, empty, env, _ = installed
-    result = subprocess.run([str(wristdrake), "simulate", "basic", "--out", "o4"], cwd=empty,
-                            env=env, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [str(wristdrake), "simulate", "basic", "--out", "o4"],
+        cwd=empty,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2
     assert result.stderr.startswith("wristdrake: error: scenario file 'basic' does not exist")
     assert len(result.stderr.strip().splitlines()) == 1
@@ -154,8 +196,11 @@ def test_readme_python_block(installed, index, tmp_path):
 
 def test_example_scripts(installed):
     python, _, empty, env, _ = installed
-    out = _run([python, "-m", "wristdrake.examples.analyze_my_run", "theta4_limit_coordinated"],
-               cwd=empty, env=env)
+    out = _run(
+        [python, "-m", "wristdrake.examples.analyze_my_run", "theta4_limit_coordinated"],
+        cwd=empty,
+        env=env,
+    )
     assert out.stdout.strip().endswith("completed")  # paper fig. 9: completes
     out = _run([python, "-m", "wristdrake.examples.analyze_custom_loop"], cwd=empty, env=env)
     assert len(out.stdout.strip().splitlines()) == 2

@@ -216,10 +216,12 @@ def twist_exp(twist, tau):
         R = np.eye(3) + W + 0.5 * W @ W
         V = np.eye(3) + 0.5 * W + W @ W / 6.0
     else:
-        R = (np.eye(3) + math.sin(theta) / theta * W
-             + (1.0 - math.cos(theta)) / theta ** 2 * W @ W)
-        V = (np.eye(3) + (1.0 - math.cos(theta)) / theta ** 2 * W
-             + (theta - math.sin(theta)) / theta ** 3 * W @ W)
+        R = np.eye(3) + math.sin(theta) / theta * W + (1.0 - math.cos(theta)) / theta**2 * W @ W
+        V = (
+            np.eye(3)
+            + (1.0 - math.cos(theta)) / theta**2 * W
+            + (theta - math.sin(theta)) / theta**3 * W @ W
+        )
     return R, V @ v
 
 
@@ -231,8 +233,8 @@ def _exp_coefficients(theta, tau):
         small = theta < 1e-6
         safe = np.where(small, 1.0, theta)
         a = np.where(small, tau, np.sin(safe) / safe * tau)  # coefficient of W
-        b = np.where(small, tau ** 2 / 2, (1 - np.cos(safe)) / safe ** 2 * tau ** 2)
-        c = np.where(small, tau ** 3 / 6, (safe - np.sin(safe)) / safe ** 3 * tau ** 3)
+        b = np.where(small, tau**2 / 2, (1 - np.cos(safe)) / safe**2 * tau**2)
+        c = np.where(small, tau**3 / 6, (safe - np.sin(safe)) / safe**3 * tau**3)
     return a, b, c
 
 
@@ -247,8 +249,9 @@ def twist_exp_many(twist, taus):
     a, b, c = _exp_coefficients(speed * taus, taus)
     eye = np.eye(3)
     R = eye[None] + a[:, None, None] * W[None] + b[:, None, None] * W2[None]
-    V_tau = (taus[:, None, None] * eye[None] + b[:, None, None] * W[None]
-             + c[:, None, None] * W2[None])
+    V_tau = (
+        taus[:, None, None] * eye[None] + b[:, None, None] * W[None] + c[:, None, None] * W2[None]
+    )
     return R, V_tau @ v
 
 
@@ -265,8 +268,9 @@ class IdealMotion:
         probe_length: the probe along Z6 (m).
     """
 
-    def __init__(self, segments, q0, probe_length=kinematics.PROBE_LENGTH, *,
-                 arm=kinematics.PAPER_ARM):
+    def __init__(
+        self, segments, q0, probe_length=kinematics.PROBE_LENGTH, *, arm=kinematics.PAPER_ARM
+    ):
         self.probe_length = probe_length
         self.p_HT = arm.p_HT
         self._starts = [0.0] + [float(s) for s, _ in segments]
@@ -312,10 +316,11 @@ class IdealMotion:
         """Arrays (N, 3, 3) and (N, 3) at ``times`` (s); before 0 the initial pose."""
         times = np.maximum(np.asarray(times, dtype=float).reshape(-1), 0.0)
         if len(times) > _POSES_CHUNK:  # bounded temporaries
-            parts = [self._poses_of(times[i:i + _POSES_CHUNK])
-                     for i in range(0, len(times), _POSES_CHUNK)]
-            return (np.concatenate([R for R, _ in parts]),
-                    np.concatenate([p for _, p in parts]))
+            parts = [
+                self._poses_of(times[i : i + _POSES_CHUNK])
+                for i in range(0, len(times), _POSES_CHUNK)
+            ]
+            return (np.concatenate([R for R, _ in parts]), np.concatenate([p for _, p in parts]))
         return self._poses_of(times)
 
     def _poses_of(self, times):
@@ -353,8 +358,7 @@ def hand_points(Rs, ps, probe_length=kinematics.PROBE_LENGTH, p_HT=None):
     paper's probe).
     """
     tip = ps + Rs[:, :, 2] * probe_length if p_HT is None else ps + Rs @ p_HT
-    return np.stack([tip, ps + Rs[:, :, 0] * probe_length,
-                     ps + Rs[:, :, 1] * probe_length], axis=1)
+    return np.stack([tip, ps + Rs[:, :, 0] * probe_length, ps + Rs[:, :, 1] * probe_length], axis=1)
 
 
 def actual_poses(q, arm=kinematics.PAPER_ARM):
@@ -428,8 +432,7 @@ class _BoxTree:
         # Vertices padded (with the last one) to whole leaves; a segments' leaf also
         # holds the vertex after its last item.
         n_pad = n_leaves * TREE_LEAF + 1
-        padded = np.concatenate([vertices, np.repeat(vertices[-1:], n_pad - len(vertices),
-                                                     axis=0)])
+        padded = np.concatenate([vertices, np.repeat(vertices[-1:], n_pad - len(vertices), axis=0)])
         body = padded[:-1].reshape(n_leaves, TREE_LEAF, -1)
         lo, hi = body.min(axis=1), body.max(axis=1)
         if segments:
@@ -444,8 +447,9 @@ class _BoxTree:
             slots = order.reshape(1 << level, -1)
             c = centre[slots]  # (nodes, per, D)
             real = slots >= 0
-            spread = (np.max(np.where(real[..., None], c, -np.inf), axis=1)
-                      - np.min(np.where(real[..., None], c, np.inf), axis=1))
+            spread = np.max(np.where(real[..., None], c, -np.inf), axis=1) - np.min(
+                np.where(real[..., None], c, np.inf), axis=1
+            )
             axis = np.argmax(np.where(np.isfinite(spread), spread, -1.0), axis=1)
             key = np.take_along_axis(c, axis[:, None, None], axis=2)[..., 0]
             slots = np.take_along_axis(slots, np.argsort(key, axis=1, kind="stable"), axis=1)
@@ -572,6 +576,7 @@ def _nearest_items(tree, x, leaf_best, guesses):
     Returns:
         (N,) squared distances and (N,) item indices (the lowest on ties).
     """
+
     def search(idx, first_leaves):
         first = np.full(len(idx), np.inf)
         for leaves in first_leaves:
@@ -594,8 +599,10 @@ def _nearest_items(tree, x, leaf_best, guesses):
         anchors = np.arange(0, n, _ANCHOR_STRIDE)
         _, anchor_item = search(anchors, [g[anchors] for g in guesses])
         k = np.arange(n) // _ANCHOR_STRIDE
-        guesses = list(guesses) + [anchor_item[k] // TREE_LEAF,
-                                   anchor_item[np.minimum(k + 1, len(anchors) - 1)] // TREE_LEAF]
+        guesses = list(guesses) + [
+            anchor_item[k] // TREE_LEAF,
+            anchor_item[np.minimum(k + 1, len(anchors) - 1)] // TREE_LEAF,
+        ]
     return search(np.arange(n), guesses)
 
 
@@ -614,8 +621,7 @@ def _distance_to_polyline(points, path, hints=()):
     tree = _BoxTree(path, segments=True)
 
     # The squared distance of each point to the segments of its leaf.
-    leaf_best = _leaf_best(tree, lambda p, k: _segment_distances2(points[p], a[k], ab[k],
-                                                                  denom[k]))
+    leaf_best = _leaf_best(tree, lambda p, k: _segment_distances2(points[p], a[k], ab[k], denom[k]))
     best, _ = _nearest_items(tree, points, leaf_best, _leaf_guesses(tree, points, hints, kept))
     return np.sqrt(best)
 
@@ -628,18 +634,19 @@ def _leaf_best(tree, distances2):
     function maps (points, their leaves) to (the smallest squared distance in each
     point's leaf, the item that has it; ties to the first item).
     """
+
     def leaf_best(point, leaves):
         d2_out = np.empty(len(point))
         i_out = np.empty(len(point), dtype=int)
         step = _CHUNK // TREE_LEAF
         for i in range(0, len(point), step):
-            p, lv = point[i:i + step], leaves[i:i + step]
+            p, lv = point[i : i + step], leaves[i : i + step]
             items, real = tree.leaf_items(lv)
             d2 = distances2(np.repeat(p, TREE_LEAF), items.reshape(-1)).reshape(items.shape)
             d2 = np.where(real, d2, np.inf)
             j = np.argmin(d2, axis=1)
-            d2_out[i:i + len(p)] = d2[np.arange(len(p)), j]
-            i_out[i:i + len(p)] = items[np.arange(len(p)), j]
+            d2_out[i : i + len(p)] = d2[np.arange(len(p)), j]
+            i_out[i : i + len(p)] = items[np.arange(len(p)), j]
         return d2_out, i_out
 
     return leaf_best
@@ -683,8 +690,9 @@ def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
     def cost(tt):
         return np.sum((ideal_points_at(tt).reshape(len(tt), -1) - a) ** 2, axis=1)
 
-    lo, hi = golden_section(cost, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float),
-                            iterations)
+    lo, hi = golden_section(
+        cost, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), iterations
+    )
     best = 0.5 * (lo + hi)
     # Never worse than the sample it started from.
     start = np.asarray(times, dtype=float)
@@ -743,10 +751,10 @@ def _lag_costs(taus, t_m, a_m, ideal_points_at):
     costs = np.empty(len(taus))
     chunk = max(1, 20000 // len(t_m))
     for i in range(0, len(taus), chunk):
-        shifts = taus[i:i + chunk]
+        shifts = taus[i : i + chunk]
         shifted = (t_m[None, :] - shifts[:, None]).reshape(-1)
         ideal = ideal_points_at(shifted).reshape(len(shifts), len(t_m), -1)
-        costs[i:i + chunk] = np.mean(np.sum((a_m[None] - ideal) ** 2, axis=2), axis=1)
+        costs[i : i + chunk] = np.mean(np.sum((a_m[None] - ideal) ** 2, axis=2), axis=1)
     return costs
 
 
@@ -782,8 +790,7 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     lattice = np.rint(u).astype(int)
     # s from each t_k - tau_j to its lattice time (with the rounding of the times).
     eps = np.finfo(float).eps
-    residual = (np.abs(u - lattice) * step
-                + 8.0 * eps * (np.max(np.abs(t_m)) + np.max(np.abs(grid))))
+    residual = np.abs(u - lattice) * step + 8.0 * eps * (np.max(np.abs(t_m)) + np.max(np.abs(grid)))
     # Ideal points at T_l = t_m[0] - grid[0] + (l - (n_grid - 1)) step, l = 0 .. L - 1:
     # the shifted time t_k - tau_j is (about) T at l = lattice_k - j + n_grid - 1.
     n_a = int(lattice[-1]) + 1
@@ -793,22 +800,26 @@ def _lag_grid_argmin(grid, t_m, a_m, ideal_points_at, step):
     A = np.zeros((n_a, a_m.shape[1]))
     np.add.at(A, lattice, a_m)
     W = np.bincount(lattice, minlength=n_a).astype(float)
-    Q = np.sum(ideal ** 2, axis=1)
+    Q = np.sum(ideal**2, axis=1)
     size = 1 << int(math.ceil(math.log2(n_a + n_i)))
     # corr[c] = sum_n A[n] . ideal[n + c]: the convolution of A reversed with ideal.
     spec = np.zeros(size // 2 + 1, dtype=complex)
     for d in range(A.shape[1]):  # one coordinate at a time: a tenth of the memory
         spec += np.fft.rfft(A[::-1, d], size) * np.fft.rfft(ideal[:, d], size)
-    cross = np.fft.irfft(spec, size)[n_a - 1:n_a - 1 + n_grid]
+    cross = np.fft.irfft(spec, size)[n_a - 1 : n_a - 1 + n_grid]
     square = np.fft.irfft(np.fft.rfft(W[::-1], size) * np.fft.rfft(Q, size), size)[
-        n_a - 1:n_a - 1 + n_grid]
+        n_a - 1 : n_a - 1 + n_grid
+    ]
     # Grid point j pairs with c = n_grid - 1 - j.
-    approx = (np.sum(a_m ** 2) - 2.0 * cross[::-1] + square[::-1]) / n
+    approx = (np.sum(a_m**2) - 2.0 * cross[::-1] + square[::-1]) / n
     # The bound: the FFT's rounding (norm-wise, generous), and the ideal's motion over
     # the residuals: a change e_k of the ideal point changes |a - ideal|^2 by at most
     # e_k (2 |a - ideal| + e_k), so the mean by at most 2 sqrt(E2 approx) + E2.
-    norms = (2.0 * np.linalg.norm(A) * np.linalg.norm(ideal)
-             + np.linalg.norm(W) * np.linalg.norm(Q) + np.sum(a_m ** 2))
+    norms = (
+        2.0 * np.linalg.norm(A) * np.linalg.norm(ideal)
+        + np.linalg.norm(W) * np.linalg.norm(Q)
+        + np.sum(a_m**2)
+    )
     fft_error = 64.0 * eps * math.log2(size) * norms / n
     speed = np.max(np.linalg.norm(np.diff(ideal, axis=0), axis=1)) / step if n_i > 1 else 0.0
     # Twice the chord speed between lattice points bounds the ideal's speed while it
@@ -845,8 +856,7 @@ def rate_reversals(v, limits, tolerance=REVERSAL_TOLERANCE):
     """Per joint, the number of sign changes of the rate (rates below
     ``tolerance`` times the joint's limit skipped)."""
     v = np.asarray(v, dtype=float)
-    return [int(len(reversal_indices(v[:, j], limits[j], tolerance)))
-            for j in range(v.shape[1])]
+    return [int(len(reversal_indices(v[:, j], limits[j], tolerance))) for j in range(v.shape[1])]
 
 
 def rate_roughness(v, limits):
@@ -881,8 +891,15 @@ def rate_high_frequency(v, limits):
     return [float(x) for x in np.max(swings, axis=0)] if len(swings) else [0.0] * 6
 
 
-def oscillation_episodes(t, v, limits, *, min_reversals=OSCILLATION_MIN_REVERSALS,
-                         max_gap=OSCILLATION_MAX_GAP_S, tolerance=REVERSAL_TOLERANCE):
+def oscillation_episodes(
+    t,
+    v,
+    limits,
+    *,
+    min_reversals=OSCILLATION_MIN_REVERSALS,
+    max_gap=OSCILLATION_MAX_GAP_S,
+    tolerance=REVERSAL_TOLERANCE,
+):
     """The oscillation episodes of every joint's rate, in time order.
 
     An episode is a run of at least ``min_reversals`` sign reversals of one joint's
@@ -910,12 +927,18 @@ def oscillation_episodes(t, v, limits, *, min_reversals=OSCILLATION_MIN_REVERSAL
             # reversal to the last reversal.
             before = significant[significant < g[0]]
             first = int(before[-1]) if len(before) else g[0]
-            window = v[first:g[-1] + 1, j]
+            window = v[first : g[-1] + 1, j]
             start, end = float(t[g[0]]), float(t[g[-1]])
-            episodes.append(OscillationEpisode(
-                joint=j + 1, start_s=start, end_s=end, reversals=len(g),
-                frequency_hz=float((len(g) - 1) / (2.0 * (end - start))),
-                peak_to_peak_rad_s=float(np.ptp(window))))
+            episodes.append(
+                OscillationEpisode(
+                    joint=j + 1,
+                    start_s=start,
+                    end_s=end,
+                    reversals=len(g),
+                    frequency_hz=float((len(g) - 1) / (2.0 * (end - start))),
+                    peak_to_peak_rad_s=float(np.ptp(window)),
+                )
+            )
     episodes.sort(key=lambda e: (e.start_s, e.joint))
     return episodes
 
@@ -942,9 +965,13 @@ def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins, arm=kinematic
     # widest position limits a config takes, and a step of at most 1e9 rad/s x 1e-9 s =
     # 1 rad, so no joint within them reaches one).
     p = ControllerConfig(
-        method="resolved_rate", rate_limits=(1e9,) * 6,
-        position_lower=(-rr.MAX_ABS_LIMIT,) * 6, position_upper=(rr.MAX_ABS_LIMIT,) * 6,
-        period=1e-9, arm=arm)
+        method="resolved_rate",
+        rate_limits=(1e9,) * 6,
+        position_lower=(-rr.MAX_ABS_LIMIT,) * 6,
+        position_upper=(rr.MAX_ABS_LIMIT,) * 6,
+        period=1e-9,
+        arm=arm,
+    )
     rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates
     if not np.any(rates):
         return False
@@ -970,7 +997,8 @@ def out_of_reach(ideal, s, q_final, lower, upper, arm=kinematics.PAPER_ARM):
     for sol in arm.inverse_kinematics(R, p, lower, upper):
         d = np.abs(sol - q_final)
         if np.all(d[:3] <= CONTINUATION_TOLERANCE) and (
-                singular or np.all(d[3:] <= CONTINUATION_TOLERANCE)):
+            singular or np.all(d[3:] <= CONTINUATION_TOLERANCE)
+        ):
             return False
     return True
 
@@ -993,7 +1021,8 @@ def dynamic_metrics(q, qd, u, effort_limits):
     return DynamicMetrics(
         max_tracking_error_rad=tuple(float(x) for x in np.max(np.abs(q - qd), axis=0)),
         max_torque_ratio=tuple(float(x) for x in np.max(ratio, axis=0)),
-        torque_limit_steps=tuple(int(x) for x in np.sum(ratio >= 1.0 - 1e-9, axis=0)))
+        torque_limit_steps=tuple(int(x) for x in np.sum(ratio >= 1.0 - 1e-9, axis=0)),
+    )
 
 
 def analyze(log):
@@ -1005,22 +1034,43 @@ def analyze(log):
     metrics = _analyze_log(log)
     if log.qd is not None:
         metrics = dataclasses.replace(
-            metrics, dynamic=dynamic_metrics(log.q, log.qd, log.u, log.effort_limits))
+            metrics, dynamic=dynamic_metrics(log.q, log.qd, log.u, log.effort_limits)
+        )
     return metrics
 
 
 def _analyze_log(log):
     scenario = log.scenario
     return analyze_run(
-        t=log.t, q=log.q, v=log.v, tip=log.tip, segments=scenario.command_segments(),
-        rate_limits=log.rate_limits, lower=log.lower, upper=log.upper,
-        period=scenario.controller.period, duration=scenario.duration,
-        arm=log.kinematics if log.kinematics is not None else kinematics.PAPER_ARM)
+        t=log.t,
+        q=log.q,
+        v=log.v,
+        tip=log.tip,
+        segments=scenario.command_segments(),
+        rate_limits=log.rate_limits,
+        lower=log.lower,
+        upper=log.upper,
+        period=scenario.controller.period,
+        duration=scenario.duration,
+        arm=log.kinematics if log.kinematics is not None else kinematics.PAPER_ARM,
+    )
 
 
-def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, period=None,
-                duration=None, probe_length=kinematics.PROBE_LENGTH,
-                arm=kinematics.PAPER_ARM):
+def analyze_run(
+    *,
+    t,
+    q,
+    v,
+    segments,
+    rate_limits,
+    lower,
+    upper,
+    tip=None,
+    period=None,
+    duration=None,
+    probe_length=kinematics.PROBE_LENGTH,
+    arm=kinematics.PAPER_ARM,
+):
     """The :class:`Metrics` of a run given as arrays.
 
     Args:
@@ -1108,8 +1158,10 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     # Completion: where the run ends along the ideal motion.
     ideal_end = ideal.end_time(duration)
     s_end = float(s_near[-1])
-    on_path = (deviation[-1] <= COMPLETION_TOLERANCE_M
-               and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG)
+    on_path = (
+        deviation[-1] <= COMPLETION_TOLERANCE_M
+        and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
+    )
     # Within two control steps of the end (a hand that lags its command by up to two
     # steps has still arrived). An ideal motion shorter than four control steps gets
     # no such slack, nor the joint-limit rule below (both assume steps short against
@@ -1122,9 +1174,15 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
     # then no controller could have followed it further.
     # The hand stops at a joint limit (within two steps of motion) that the command
     # pushes against, and the pose just ahead is out of the arm's reach from there.
-    blocked = bool(on_path and not reached and steps_are_short and pushes_a_joint_past_its_limit(
-        q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits, arm) and out_of_reach(
-        ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm))
+    blocked = bool(
+        on_path
+        and not reached
+        and steps_are_short
+        and pushes_a_joint_past_its_limit(
+            q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits, arm
+        )
+        and out_of_reach(ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm)
+    )
     completed = bool(on_path and (reached or blocked))
 
     return Metrics(
@@ -1141,9 +1199,9 @@ def analyze_run(*, t, q, v, segments, rate_limits, lower, upper, tip=None, perio
         stopped_by_joint_limit=blocked,
         progress=float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
         max_rate_ratio=float(np.max(np.abs(v) / limits)),
-        max_motion_ratio=float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
-                                      / limits)),
-        final_positions_deg=tuple(float(x) for x in np.degrees(q[-1])))
+        max_motion_ratio=float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / limits)),
+        final_positions_deg=tuple(float(x) for x in np.degrees(q[-1])),
+    )
 
 
 def _check_array(name, value, shape):

@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -124,19 +123,25 @@ def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=N
         plant.RenameModelInstance(instance, model_name)
     handles = find_arm(plant, instance, spec=spec)
     base_body = handles.base_frame.body()
-    welded = any(plant.get_joint(j).child_body().index() == base_body.index()
-                 for j in plant.GetJointIndices(instance))
+    welded = any(
+        plant.get_joint(j).child_body().index() == base_body.index()
+        for j in plant.GetJointIndices(instance)
+    )
     world = plant.world_body().index()
     for j in plant.GetJointIndices(instance):
         joint = plant.get_joint(j)
         if joint.parent_body().index() == world and joint.child_body().index() != (
-                base_body.index()):
-            raise ValueError(f"joint {joint.name()!r} attaches {joint.child_body().name()!r} "
-                             f"to the world; only the arm's base "
-                             f"({base_body.name()!r}) may be")
+            base_body.index()
+        ):
+            raise ValueError(
+                f"joint {joint.name()!r} attaches {joint.child_body().name()!r} "
+                f"to the world; only the arm's base "
+                f"({base_body.name()!r}) may be"
+            )
     if weld and not welded:
-        plant.WeldFrames(plant.world_frame(), handles.base_frame,
-                         X_WB if X_WB is not None else RigidTransform())
+        plant.WeldFrames(
+            plant.world_frame(), handles.base_frame, X_WB if X_WB is not None else RigidTransform()
+        )
     _check_no_free_bodies(plant, instance, handles)
     return handles
 
@@ -163,28 +168,35 @@ def find_arm(plant, model_instance, *, spec=None):
         chosen = []
         for n in names:
             if not plant.HasJointNamed(n, instance):
-                raise ValueError(f"arm.joints names {n!r}, which is not a joint of the model "
-                                 f"(its moving joints: {', '.join(known) or 'none'})")
+                raise ValueError(
+                    f"arm.joints names {n!r}, which is not a joint of the model "
+                    f"(its moving joints: {', '.join(known) or 'none'})"
+                )
             chosen.append(plant.GetJointByName(n, instance))
         ordered = _chain_order(plant, chosen)
         if [j.name() for j in ordered] != names:
-            raise ValueError(f"arm.joints {names!r} are not in order from base to hand "
-                             f"(the chain is {[j.name() for j in ordered]!r})")
+            raise ValueError(
+                f"arm.joints {names!r} are not in order from base to hand "
+                f"(the chain is {[j.name() for j in ordered]!r})"
+            )
         extra = [j.name() for j in moving if j.name() not in names]
         if extra:
-            raise ValueError(f"the model has moving joints besides the arm's six: "
-                             f"{', '.join(extra)}")
+            raise ValueError(
+                f"the model has moving joints besides the arm's six: {', '.join(extra)}"
+            )
     else:
         if len(moving) != 6:
             raise ValueError(
                 f"the model has {len(moving)} moving joints "
                 f"({', '.join(j.name() for j in moving) or 'none'}); the arm must have "
-                f"exactly 6")
+                f"exactly 6"
+            )
         chosen = moving
     for j in chosen:
         if j.type_name() != "revolute":
-            raise ValueError(f"joint {j.name()!r} is {j.type_name()}; the arm must have six "
-                             f"revolute joints")
+            raise ValueError(
+                f"joint {j.name()!r} is {j.type_name()}; the arm must have six revolute joints"
+            )
     ordered = _chain_order(plant, chosen)
     if spec.base_frame is not None:
         base_frame = _frame(plant, instance, spec.base_frame, "arm.base_frame")
@@ -194,16 +206,26 @@ def find_arm(plant, model_instance, *, spec=None):
         hand_frame = _frame(plant, instance, spec.hand_frame, "arm.hand_frame")
     else:
         hand_frame = ordered[5].child_body().body_frame()
-    probe = (plant.GetFrameByName(PROBE_FRAME, instance)
-             if plant.HasFrameNamed(PROBE_FRAME, instance) else None)
+    probe = (
+        plant.GetFrameByName(PROBE_FRAME, instance)
+        if plant.HasFrameNamed(PROBE_FRAME, instance)
+        else None
+    )
     tip = None
     if spec.tip_offset is not None:
         tip = tuple(float(x) for x in spec.tip_offset)
         if len(tip) != 3 or not np.all(np.isfinite(tip)):
-            raise ValueError(f"arm.tip_offset must be 3 finite numbers (m), got "
-                             f"{spec.tip_offset!r}")
-    return ArmHandles(model_instance=instance, joints=tuple(ordered), hand_frame=hand_frame,
-                      probe_frame=probe, base_frame=base_frame, tip_offset=tip)
+            raise ValueError(
+                f"arm.tip_offset must be 3 finite numbers (m), got {spec.tip_offset!r}"
+            )
+    return ArmHandles(
+        model_instance=instance,
+        joints=tuple(ordered),
+        hand_frame=hand_frame,
+        probe_frame=probe,
+        base_frame=base_frame,
+        tip_offset=tip,
+    )
 
 
 def _frame(plant, instance, name, field):
@@ -236,14 +258,17 @@ def _chain_order(plant, joints):
     children = {link_of(j.child_body().index()) for j in joints}
     roots = [j for j in joints if link_of(j.parent_body().index()) not in children]
     if len(roots) != 1 or any(len(v) > 1 for v in by_parent.values()):
-        raise ValueError(f"joints {', '.join(j.name() for j in joints)} do not form one "
-                         f"chain from base to hand")
+        raise ValueError(
+            f"joints {', '.join(j.name() for j in joints)} do not form one chain from base to hand"
+        )
     ordered = [roots[0]]
     while len(ordered) < len(joints):
         nxt = by_parent.get(link_of(ordered[-1].child_body().index()))
         if not nxt:
-            raise ValueError(f"joints {', '.join(j.name() for j in joints)} do not form one "
-                             f"chain from base to hand")
+            raise ValueError(
+                f"joints {', '.join(j.name() for j in joints)} do not form one "
+                f"chain from base to hand"
+            )
         ordered.append(nxt[0])
     return ordered
 
@@ -262,8 +287,10 @@ def _check_no_free_bodies(plant, instance, handles):
                 changed = True
     for b in plant.GetBodyIndices(instance):
         if b not in attached:
-            raise ValueError(f"body {plant.get_body(b).name()!r} is not attached to the arm "
-                             f"(it would be a free body); weld it or remove it")
+            raise ValueError(
+                f"body {plant.get_body(b).name()!r} is not attached to the arm "
+                f"(it would be a free body); weld it or remove it"
+            )
 
 
 def make_arm_plant(*, time_step=0.0, url=ARM_URL, spec=None):
@@ -289,8 +316,7 @@ def joint_limits(plant, handles):
 
 def arm_positions_to_plant(plant, handles, q_arm, plant_q=None):
     """The plant's generalized positions with the arm's six joints set to ``q_arm``."""
-    out = np.array(plant_q if plant_q is not None else plant.GetDefaultPositions(),
-                   dtype=float)
+    out = np.array(plant_q if plant_q is not None else plant.GetDefaultPositions(), dtype=float)
     for joint, value in zip(handles.joints, q_arm):
         out[joint.position_start()] = value
     return out
@@ -303,7 +329,8 @@ def tip_offset(plant, handles, context):
         return np.array(handles.tip_offset, dtype=float)
     if handles.probe_frame is not None:
         return plant.CalcRelativeTransform(
-            context, handles.hand_frame, handles.probe_frame).translation()
+            context, handles.hand_frame, handles.probe_frame
+        ).translation()
     return np.zeros(3)
 
 
@@ -323,29 +350,31 @@ class PlantKinematics:
 
     def _set(self, q):
         self._plant.SetPositions(
-            self._context, arm_positions_to_plant(self._plant, self._handles, q))
+            self._context, arm_positions_to_plant(self._plant, self._handles, q)
+        )
 
     def probe_tip_position(self, q):
         """p_BT, the tracked tip (m)."""
         self._set(q)
         p = self._plant.CalcPointsPositions(
-            self._context, self._handles.hand_frame, self._p_HT,
-            self._handles.base_frame)
+            self._context, self._handles.hand_frame, self._p_HT, self._handles.base_frame
+        )
         return p[:, 0]
 
     def hand_pose(self, q):
         """X_BH as a RigidTransform."""
         self._set(q)
         return self._plant.CalcRelativeTransform(
-            self._context, self._handles.base_frame, self._handles.hand_frame)
+            self._context, self._handles.base_frame, self._handles.hand_frame
+        )
 
     def hand_jacobian(self, q):
         """(6x6) [w_H; v_H] in hand axes from the arm's six joint rates."""
         self._set(q)
         H = self._handles.hand_frame
         J = self._plant.CalcJacobianSpatialVelocity(
-            self._context, JacobianWrtVariable.kV, H, np.zeros(3),
-            self._handles.base_frame, H)
+            self._context, JacobianWrtVariable.kV, H, np.zeros(3), self._handles.base_frame, H
+        )
         return J[:, self._v_index]
 
 
@@ -392,28 +421,38 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
             raise ValueError(
                 f"axes of joints {i} and {j} are {math.degrees(math.acos(min(c, 1.0))):.6g} "
                 f"deg apart, not perpendicular; the arm is not ortho-parallel with a "
-                f"spherical wrist")
+                f"spherical wrist"
+            )
 
     perpendicular(u1, u2, 1, 2)
     if np.linalg.norm(np.cross(u2, u3)) > tolerance:
         angle = math.degrees(math.asin(min(1.0, np.linalg.norm(np.cross(u2, u3)))))
-        raise ValueError(f"axes of joints 2 and 3 are {angle:.6g} deg from parallel; the arm "
-                         f"is not ortho-parallel")
+        raise ValueError(
+            f"axes of joints 2 and 3 are {angle:.6g} deg from parallel; the arm "
+            f"is not ortho-parallel"
+        )
     perpendicular(u3, u4, 3, 4)
     W, gap45 = _closest_point(p4, u4, p5, u5)
     if gap45 > tolerance:
-        raise ValueError(f"axes of joints 4 and 5 are {gap45 * 1000:.6g} mm apart; the wrist "
-                         f"is not spherical")
+        raise ValueError(
+            f"axes of joints 4 and 5 are {gap45 * 1000:.6g} mm apart; the wrist is not spherical"
+        )
     gap6 = _line_distance(W, p6, u6)
     if gap6 > tolerance:
-        raise ValueError(f"axis of joint 6 passes {gap6 * 1000:.6g} mm from the point where "
-                         f"axes 4 and 5 meet; the wrist is not spherical")
+        raise ValueError(
+            f"axis of joint 6 passes {gap6 * 1000:.6g} mm from the point where "
+            f"axes 4 and 5 meet; the wrist is not spherical"
+        )
     if abs(float(u4 @ u5)) > tolerance:
-        raise ValueError(f"axis of joint 5 is not perpendicular to axis 4 (cosine "
-                         f"{float(u4 @ u5):.3g}); the wrist is not spherical")
+        raise ValueError(
+            f"axis of joint 5 is not perpendicular to axis 4 (cosine "
+            f"{float(u4 @ u5):.3g}); the wrist is not spherical"
+        )
     if abs(float(u5 @ u6)) > tolerance:
-        raise ValueError(f"axis of joint 5 is not perpendicular to axis 6 (cosine "
-                         f"{float(u5 @ u6):.3g}); the wrist is not spherical")
+        raise ValueError(
+            f"axis of joint 5 is not perpendicular to axis 6 (cosine "
+            f"{float(u5 @ u6):.3g}); the wrist is not spherical"
+        )
 
     # Canonical base O: Z along axis 1 (pointed so that axis 2 lies above O, as in
     # the OPW paper), Y along axis 2 at q = 0, origin on axis 1 nearest B's origin.
@@ -435,8 +474,10 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
     d = elbow - shoulder
     c2 = math.hypot(d[0], d[2])
     if c2 < 1e-6:
-        raise ValueError("axes of joints 2 and 3 coincide (upper arm of zero length); the "
-                         "arm is not ortho-parallel")
+        raise ValueError(
+            "axes of joints 2 and 3 coincide (upper arm of zero length); the "
+            "arm is not ortho-parallel"
+        )
     theta2_0 = math.atan2(d[0], d[2])
     u4_O = R_BO.T @ u4
     e = W_O - elbow
@@ -471,8 +512,16 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
     R_FH = _snap(R_OF0.T @ R_OH)
     p_FH = np.round(R_OF0.T @ (p_OH - p_OW0), 12) + 0.0
     p_HT = np.round(tip_offset(plant, handles, context), 12) + 0.0
-    arm_kin = kin.ArmKinematics(lengths=lengths, signs=tuple(signs), offsets=tuple(offsets),
-                                R_BO=R_BO, p_BO=p_BO, R_FH=R_FH, p_FH=p_FH, p_HT=p_HT)
+    arm_kin = kin.ArmKinematics(
+        lengths=lengths,
+        signs=tuple(signs),
+        offsets=tuple(offsets),
+        R_BO=R_BO,
+        p_BO=p_BO,
+        R_FH=R_FH,
+        p_FH=p_FH,
+        p_HT=p_HT,
+    )
     _check_fit(plant, handles, arm_kin, tolerance, seed)
     return arm_kin
 
@@ -532,4 +581,5 @@ def _check_fit(plant, handles, arm_kin, tolerance, seed):
         raise ValueError(
             f"the arm's kinematics fitted from its joint axes differ from the plant's by "
             f"{worst[0] * 1000:.3g} mm / {worst[1]:.3g} rad at q = {q_deg} deg; the arm is "
-            f"not ortho-parallel with a spherical wrist")
+            f"not ortho-parallel with a spherical wrist"
+        )

@@ -42,15 +42,14 @@ Outputs:
 import math
 
 import numpy as np
-
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsParameters,
     DifferentialInverseKinematicsStatus,
     DoDifferentialInverseKinematics,
 )
-from wristdrake import arm
+
+from wristdrake import arm, params
 from wristdrake import controller as ctl
-from wristdrake import params
 from wristdrake import resolved_rate as rr
 
 # Status bits of the baselines (above the paper controller's bits 1-32).
@@ -95,7 +94,7 @@ def dls_rates(J, V, *, threshold, damping):
     U, S, Vt = np.linalg.svd(J)
     coeff = U.T @ np.asarray(V, dtype=float)
     s_min = S[-1]
-    lam2 = (1.0 - (s_min / threshold) ** 2) * damping ** 2 if s_min < threshold else 0.0
+    lam2 = (1.0 - (s_min / threshold) ** 2) * damping**2 if s_min < threshold else 0.0
     gains = np.empty(len(S))
     damped = False
     for i, s in enumerate(S):
@@ -155,8 +154,9 @@ def achieved_scale(J, rates, V):
 
 def _six_positive(name, values):
     """Six finite positive numbers as an array (the controller's checks, element-wise)."""
-    return np.array([_positive(f"{name}[{i}]", v)
-                     for i, v in enumerate(params.check_six(name, values))])
+    return np.array(
+        [_positive(f"{name}[{i}]", v) for i, v in enumerate(params.check_six(name, values))]
+    )
 
 
 _positive = params.check_positive
@@ -248,8 +248,9 @@ class DrakeDiffIkController(_BaselineController):
         lower = np.asarray(lower, dtype=float).reshape(-1)
         upper = np.asarray(upper, dtype=float).reshape(-1)
         if lower.shape != (6,) or upper.shape != (6,) or not np.all(lower < upper):
-            raise ValueError(f"lower {lower.tolist()!r} must be six values below upper "
-                             f"{upper.tolist()!r}")
+            raise ValueError(
+                f"lower {lower.tolist()!r} must be six values below upper {upper.tolist()!r}"
+            )
         # The plant orders its positions and velocities as it parsed the joints.
         self._q_index = np.array([j.position_start() for j in self._handles.joints])
         self._v_index = np.array([j.velocity_start() for j in self._handles.joints])
@@ -272,16 +273,22 @@ class DrakeDiffIkController(_BaselineController):
         return self._params
 
     def solve(self, q, twist):
-        self._plant.SetPositions(self._plant_context,
-                                 arm.arm_positions_to_plant(self._plant, self._handles, q))
-        R_WH = self._plant.CalcRelativeTransform(
-            self._plant_context, self._world, self._hand).rotation().matrix()
+        self._plant.SetPositions(
+            self._plant_context, arm.arm_positions_to_plant(self._plant, self._handles, q)
+        )
+        R_WH = (
+            self._plant.CalcRelativeTransform(self._plant_context, self._world, self._hand)
+            .rotation()
+            .matrix()
+        )
         V_WE = np.concatenate([R_WH @ twist[:3], R_WH @ twist[3:]])
         result = DoDifferentialInverseKinematics(
-            self._plant, self._plant_context, V_WE, self._hand, self._params)
+            self._plant, self._plant_context, V_WE, self._hand, self._params
+        )
         status = 0
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or (
-                result.joint_velocities is None):
+            result.joint_velocities is None
+        ):
             return np.zeros(6), 0.0, STATUS_NO_SOLUTION | STATUS_STALLED
         rates = np.asarray(result.joint_velocities, dtype=float).reshape(6)[self._v_index]
         scale = achieved_scale(self.hand_jacobian(q), rates, twist)
@@ -402,14 +409,23 @@ class ServoController(_BaselineController):
         hard_stop_threshold: condition number where the command halts (30 in MoveIt).
     """
 
-    def __init__(self, *, rate_limits, period, lower_threshold=SERVO_LOWER_THRESHOLD,
-                 hard_stop_threshold=SERVO_HARD_STOP_THRESHOLD, **model):
+    def __init__(
+        self,
+        *,
+        rate_limits,
+        period,
+        lower_threshold=SERVO_LOWER_THRESHOLD,
+        hard_stop_threshold=SERVO_HARD_STOP_THRESHOLD,
+        **model,
+    ):
         super().__init__(rate_limits=rate_limits, period=period, **model)
         self._lower = _positive("lower_threshold", lower_threshold)
         self._hard_stop = _positive("hard_stop_threshold", hard_stop_threshold)
         if not self._hard_stop > self._lower:
-            raise ValueError(f"hard_stop_threshold {hard_stop_threshold!r} must be above "
-                             f"lower_threshold {lower_threshold!r}")
+            raise ValueError(
+                f"hard_stop_threshold {hard_stop_threshold!r} must be above "
+                f"lower_threshold {lower_threshold!r}"
+            )
 
     def singularity_scale(self, q, J, twist):
         """The ramp factor at ``q`` for ``twist`` (1 when moving away or far from it)."""
@@ -431,8 +447,7 @@ class ServoController(_BaselineController):
 
     def solve(self, q, twist):
         J = self.hand_jacobian(q)
-        rates, _ = truncated_pinv_rates(
-            J, twist, tolerance=1e-9 * np.linalg.norm(J, 2))
+        rates, _ = truncated_pinv_rates(J, twist, tolerance=1e-9 * np.linalg.norm(J, 2))
         ramp = self.singularity_scale(q, J, twist)
         status = STATUS_SLOWED if ramp < 1.0 else 0
         return self._scaled(J, rates * ramp, twist, status)

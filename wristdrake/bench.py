@@ -54,17 +54,16 @@ untimed run of the basic maneuver (the kernels' first calls are ``first_call_s``
 import copy
 import dataclasses
 import json
-import os
-import subprocess
-import tempfile
 import math
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
@@ -95,7 +94,8 @@ class EmptyDiscreteSystem(LeafSystem):
         state = self.DeclareDiscreteState(6)
         self.DeclareStateOutputPort("y", state)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=period, offset_sec=offset, update=self._update)
+            period_sec=period, offset_sec=offset, update=self._update
+        )
 
     def _update(self, context, discrete_state):
         pass
@@ -210,11 +210,12 @@ def time_breakdown(scenario, repeats):
         context = system.CreateDefaultContext()
         for name, value in inputs.items():
             system.GetInputPort(name).FixValue(context, value)
-        ticks = iter(range(10 ** 9))
+        ticks = iter(range(10**9))
 
         def once():
             context.SetTime(next(ticks) * h)
             system.EvalUniquePeriodicDiscreteUpdate(context)
+
         return time_call(once, 4000)
 
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
@@ -222,16 +223,29 @@ def time_breakdown(scenario, repeats):
     empty = one_update(EmptyDiscreteSystem(period=h, offset=0.0), {"u": np.zeros(6)})
     out["empty_python_update"] = empty
     for key, compiled in (("controller_update", True), ("controller_update_python", False)):
-        out[key] = one_update(ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
-                              {"commanded_twist": twist, "joint_positions": q})
+        out[key] = one_update(
+            ctl.WristRateController(ctl.ControllerConfig(compiled=compiled)),
+            {"commanded_twist": twist, "joint_positions": q},
+        )
     lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
     for key, compiled in (("integrator_update", True), ("integrator_update_python", False)):
         out[key] = one_update(
-            JointRateIntegrator(period=h, scheme="ab2", lower=lower, upper=upper,
-                                initial_positions=q, compiled=compiled), {"joint_rates": twist})
+            JointRateIntegrator(
+                period=h,
+                scheme="ab2",
+                lower=lower,
+                upper=upper,
+                initial_positions=q,
+                compiled=compiled,
+            ),
+            {"joint_rates": twist},
+        )
     calls = 8
-    for kind, key in (("eval", "port_eval_call"), ("view", "state_view_call"),
-                      ("set", "state_set_call")):
+    for kind, key in (
+        ("eval", "port_eval_call"),
+        ("view", "state_view_call"),
+        ("set", "state_set_call"),
+    ):
         probe = CallProbe(period=h, kind=kind, calls=calls)
         out[key] = (one_update(probe, {"u": np.zeros(6)}) - empty) / calls
     out.update(time_kernels(q, twist, lower, upper, h))
@@ -250,9 +264,11 @@ def time_breakdown(scenario, repeats):
         builder.Connect(a.get_output_port(), mux.get_input_port(1))
         LogVectorOutput(mux.get_output_port(), builder, h)
 
-    for key, extra in (("one_more_python_system_step", one_more_python),
-                       ("one_more_cxx_primitive_step", one_more_cxx),
-                       ("logger_step", logger)):
+    for key, extra in (
+        ("one_more_python_system_step", one_more_python),
+        ("one_more_cxx_primitive_step", one_more_cxx),
+        ("logger_step", logger),
+    ):
         out[key] = _time_diagram_step(_floor_plus(h, extra), n, h, repeats) - floor
     return out
 
@@ -261,15 +277,27 @@ def time_kernels(q, twist, lower, upper, h):
     """{"controller_kernel", "integrator_kernel"}: s per call of each compiled kernel
     alone, on the arguments an update gives it (empty without numba)."""
     from wristdrake import fast, params
+
     if not fast.AVAILABLE:
         return {}
     packed = fast.pack_parameters(params.ControllerConfig(integrator="ab2"))
-    groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
-              np.zeros(6), np.zeros(1)]
+    groups = [
+        np.zeros(6),
+        np.zeros(1),
+        np.ones(1),
+        np.zeros(1),
+        np.zeros(1),
+        np.zeros(6),
+        np.zeros(6),
+        np.zeros(1),
+    ]
     positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
-    return {"controller_kernel": time_call(lambda: fast.step_into(q, twist, packed, *groups)),
-            "integrator_kernel": time_call(lambda: fast.integrate_into(
-                twist, positions, history, started, h, True, lower, upper))}
+    return {
+        "controller_kernel": time_call(lambda: fast.step_into(q, twist, packed, *groups)),
+        "integrator_kernel": time_call(
+            lambda: fast.integrate_into(twist, positions, history, started, h, True, lower, upper)
+        ),
+    }
 
 
 _FIRST_CALL = """
@@ -291,14 +319,20 @@ def time_first_call():
     """(compile s, cached load s): the compiled kernels' first calls in a new process,
     with an empty numba cache and then with that cache filled."""
     from wristdrake import fast
+
     if not fast.AVAILABLE:
         return None
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         times = []
         for _ in range(2):
-            done = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
-                                  capture_output=True, text=True)
+            done = subprocess.run(
+                [sys.executable, "-c", _FIRST_CALL],
+                env=env,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             times.append(float(done.stdout.strip().splitlines()[-1]))
     return {"compile": times[0], "cached": times[1]}
 
@@ -334,15 +368,17 @@ def time_bare_calls(scenario):
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     memory = rr.StepMemory()
     ours = time_call(lambda: rr.solve_step(q, twist, config, memory))
-    ik = baselines.DrakeDiffIkController(rate_limits=rates, lower=lower, upper=upper,
-                                         period=s.controller.period)
+    ik = baselines.DrakeDiffIkController(
+        rate_limits=rates, lower=lower, upper=upper, period=s.controller.period
+    )
     plant, context = ik._plant, ik._plant_context
     plant.SetPositions(context, q)
     frame, params_ik = ik._hand, ik.parameters
     R_WH = plant.CalcRelativeTransform(context, plant.world_frame(), frame).rotation().matrix()
     V_WE = np.concatenate([R_WH @ twist[:3], R_WH @ twist[3:]])
-    theirs = time_call(lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame,
-                                                               params_ik))
+    theirs = time_call(
+        lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame, params_ik)
+    )
     return ours, theirs
 
 
@@ -377,9 +413,15 @@ def varied_maneuver(duration, *, segment=3.0, angular=0.1, linear=0.02):
         w = (angular * (1.0 if i % 2 == 0 else -1.0) / np.linalg.norm(axis)) * axis
         v = [linear * x for x in VARIED_TRANSLATIONS[i % len(VARIED_TRANSLATIONS)]]
         command.append({"start": i * segment, "twist": [float(x) for x in w] + v})
-    text = json.dumps({"name": f"varied maneuver, {duration:g} s", "duration": float(duration),
-                       "initial_positions_deg": [0, 30, 60, 0, 30, 0], "command": command,
-                       "controller": {"method": "coordinated"}})
+    text = json.dumps(
+        {
+            "name": f"varied maneuver, {duration:g} s",
+            "duration": float(duration),
+            "initial_positions_deg": [0, 30, 60, 0, 30, 0],
+            "command": command,
+            "controller": {"method": "coordinated"},
+        }
+    )
     return scen.load_scenario(text=text)  # JSON is YAML
 
 
@@ -406,16 +448,22 @@ def time_analysis_scaling(repeats, durations=(60.0, 600.0)):
             walls.append(time.perf_counter() - start)
         times.append(statistics.median(walls))
         samples.append(len(log.t))
-    return {"durations_s": list(durations), "samples": samples, "analyze_s": times,
-            "ratio": times[-1] / times[0]}
+    return {
+        "durations_s": list(durations),
+        "samples": samples,
+        "analyze_s": times,
+        "ratio": times[-1] / times[0],
+    }
 
 
 def report_analysis_scaling(m):
     """The ``analysis_scaling`` figure as text."""
     a = m["analysis_scaling"]
     (d0, d1), (t0, t1) = a["durations_s"], a["analyze_s"]
-    return (f"analysis of a varied run:               {d0:g} s in {t0:.2f} s, {d1:g} s in "
-            f"{t1:.2f} s ({a['ratio']:.1f} x for {d1 / d0:g} x the samples; target <= 15 x)")
+    return (
+        f"analysis of a varied run:               {d0:g} s in {t0:.2f} s, {d1:g} s in "
+        f"{t1:.2f} s ({a['ratio']:.1f} x for {d1 / d0:g} x the samples; target <= 15 x)"
+    )
 
 
 def _warm(base, units, token=None):
@@ -423,6 +471,7 @@ def _warm(base, units, token=None):
     simulations (of the sweep ``token``, :func:`wristdrake.sweep.process_cache`), in a
     worker or here."""
     from wristdrake import sweep
+
     sweep.run_batch(base, units, token)
     return True
 
@@ -455,12 +504,20 @@ def time_plain_processes(spec_path, samples, n, rounds=1):
     import subprocess
 
     from wristdrake import sweep
+
     env = dict(os.environ, **{k: str(v) for k, v in sweep.worker_environ().items()})
-    procs = [subprocess.Popen([sys.executable, "-c", _DIRECT_BATCH, str(spec_path), str(samples),
-                               str(rounds)], stdout=subprocess.PIPE, text=True, env=env)
-             for _ in range(n)]
-    times = [tuple(float(x) for x in p.communicate()[0].strip().splitlines()[-1].split())
-             for p in procs]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _DIRECT_BATCH, str(spec_path), str(samples), str(rounds)],
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for _ in range(n)
+    ]
+    times = [
+        tuple(float(x) for x in p.communicate()[0].strip().splitlines()[-1].split()) for p in procs
+    ]
     return max(times)
 
 
@@ -501,18 +558,19 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
     say = progress or (lambda s: None)
     try:
         from wristdrake import sweep
+
         sweep.need_dask()
     except ValueError as e:
         say(f"sweep figures skipped: {e}")
         return {}
     import pyarrow.parquet as pq
+
     folder = Path(examples_dir) if examples_dir is not None else compare.default_examples_dir()
     spec_path = folder / "sweeps" / SWEEP_SPEC
     spec = sweep.load_spec(spec_path)
     units = sweep.units_of(spec, samples)
-    warm = units[:len(spec.controllers)]
-    say(f"sweep: {len(units)} runs directly in one and in two plain processes, {rounds} "
-        f"rounds ...")
+    warm = units[: len(spec.controllers)]
+    say(f"sweep: {len(units)} runs directly in one and in two plain processes, {rounds} rounds ...")
     direct = time_plain_processes(spec_path, samples, 1, rounds)
     plain2 = time_plain_processes(spec_path, samples, 2, rounds)
     # (wall s, mean run wall s, client CPU s) of every round, by number of workers.
@@ -526,9 +584,20 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
             try:
                 client.wait_for_workers(n, timeout=120)
                 token = uuid.uuid4().hex
-                client.gather([client.submit(_warm, spec.base, warm, token, workers=[w],
-                                             allow_other_workers=False, pure=False)
-                               for w in client.scheduler_info()["workers"]])
+                client.gather(
+                    [
+                        client.submit(
+                            _warm,
+                            spec.base,
+                            warm,
+                            token,
+                            workers=[w],
+                            allow_other_workers=False,
+                            pure=False,
+                        )
+                        for w in client.scheduler_info()["workers"]
+                    ]
+                )
                 for k in range(rounds):
                     out = Path(tmp) / f"w{n}-{k}"
                     cpu = time.process_time()
@@ -541,16 +610,21 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
                 cluster.close()
     best = {0: direct + (0.0,), **{n: min(got[n]) for n in got}}
     t0, t1, t2 = best[0][0], best[1][0], best[2][0]
-    return {"sweep_spec": SWEEP_SPEC, "sweep_runs": len(units), "sweep_rounds": rounds,
-            "sweep_direct_s": t0, "sweep_1_worker_s": t1, "sweep_2_workers_s": t2,
-            "sweep_round_walls_s": {n: [g[0] for g in got[n]] for n in got},
-            "sweep_overhead_ratio": t1 / t0 - 1.0,
-            "sweep_parallel_efficiency": t1 / (2.0 * t2),
-            "sweep_worker_busy": {n: best[n][1] * len(units) / (n * best[n][0])
-                                  for n in (1, 2)},
-            "sweep_run_slowdown": {n: best[n][1] / best[0][1] for n in (1, 2)},
-            "sweep_client_cpu_share": best[2][2] / t2,
-            "sweep_machine_parallel_efficiency": t0 / plain2[0]}
+    return {
+        "sweep_spec": SWEEP_SPEC,
+        "sweep_runs": len(units),
+        "sweep_rounds": rounds,
+        "sweep_direct_s": t0,
+        "sweep_1_worker_s": t1,
+        "sweep_2_workers_s": t2,
+        "sweep_round_walls_s": {n: [g[0] for g in got[n]] for n in got},
+        "sweep_overhead_ratio": t1 / t0 - 1.0,
+        "sweep_parallel_efficiency": t1 / (2.0 * t2),
+        "sweep_worker_busy": {n: best[n][1] * len(units) / (n * best[n][0]) for n in (1, 2)},
+        "sweep_run_slowdown": {n: best[n][1] / best[0][1] for n in (1, 2)},
+        "sweep_client_cpu_share": best[2][2] / t2,
+        "sweep_machine_parallel_efficiency": t0 / plain2[0],
+    }
 
 
 def sweep_report(m):
@@ -558,26 +632,28 @@ def sweep_report(m):
     if "sweep_parallel_efficiency" not in m:
         return ""
     busy, slow = m["sweep_worker_busy"], m["sweep_run_slowdown"]
-    return "\n".join([
-        f"sweep ({m['sweep_runs']} runs of examples/sweeps/{m['sweep_spec']}, warm workers, "
-        f"fastest of {m['sweep_rounds']} rounds): {m['sweep_direct_s']:.1f} s direct, "
-        f"{m['sweep_1_worker_s']:.1f} s on 1 worker, {m['sweep_2_workers_s']:.1f} s on 2",
-        f"  overhead {m['sweep_overhead_ratio']:+.1%} against the same runs direct (target "
-        f"<= 10 %): the worker in runs {busy[1]:.1%} of the time, a run {slow[1]:.3f} x its "
-        f"direct time",
-        f"  parallel efficiency {m['sweep_parallel_efficiency']:.2f} on 2 workers (target "
-        f">= 0.8) = busy {busy[2]:.1%} / {busy[1]:.1%} / run slowdown "
-        f"{slow[2] / slow[1]:.3f}; the client used {m['sweep_client_cpu_share']:.0%} of a "
-        f"core; two plain processes without Dask reach "
-        f"{m['sweep_machine_parallel_efficiency']:.2f} on this machine now"])
+    return "\n".join(
+        [
+            f"sweep ({m['sweep_runs']} runs of examples/sweeps/{m['sweep_spec']}, warm workers, "
+            f"fastest of {m['sweep_rounds']} rounds): {m['sweep_direct_s']:.1f} s direct, "
+            f"{m['sweep_1_worker_s']:.1f} s on 1 worker, {m['sweep_2_workers_s']:.1f} s on 2",
+            f"  overhead {m['sweep_overhead_ratio']:+.1%} against the same runs direct (target "
+            f"<= 10 %): the worker in runs {busy[1]:.1%} of the time, a run {slow[1]:.3f} x its "
+            f"direct time",
+            f"  parallel efficiency {m['sweep_parallel_efficiency']:.2f} on 2 workers (target "
+            f">= 0.8) = busy {busy[2]:.1%} / {busy[1]:.1%} / run slowdown "
+            f"{slow[2] / slow[1]:.3f}; the client used {m['sweep_client_cpu_share']:.0%} of a "
+            f"core; two plain processes without Dask reach "
+            f"{m['sweep_machine_parallel_efficiency']:.2f} on this machine now",
+        ]
+    )
 
 
 def measure(*, repeats=5, examples_dir=None, progress=None):
     """Every figure of the benchmark (a dict; times in us)."""
     say = progress or (lambda s: None)
     basic = compare.load_maneuver("basic", examples_dir)
-    out = {"duration_s": basic.duration, "period_s": basic.controller.period,
-           "repeats": repeats}
+    out = {"duration_s": basic.duration, "period_s": basic.controller.period, "repeats": repeats}
     say("warm-up: one untimed run (the kernels' first calls, first-use caches) ...")
     time_simulation(basic, 1)
     say("floor: two empty Python LeafSystems ...")
@@ -603,13 +679,12 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["step_ratio_to_floor"] = out["step_us"] / out["floor_step_us"]
     out["rtf_32hz"] = basic.controller.period / step
     from wristdrake import fast
+
     out["compiled"] = bool(fast.AVAILABLE)
     say("basic maneuver with the pure-Python step ...")
     py_wall, py_times = time_simulation(basic, repeats, "coordinated", compiled=False)
-    out["python"] = {"step_us": py_wall * 1e6,
-                     "update_us": float(np.median(py_times)) * 1e6}
-    out["python"]["update_ratio_to_diffik"] = (out["python"]["update_us"]
-                                               / out["diffik_update_us"])
+    out["python"] = {"step_us": py_wall * 1e6, "update_us": float(np.median(py_times)) * 1e6}
+    out["python"]["update_ratio_to_diffik"] = out["python"]["update_us"] / out["diffik_update_us"]
     out["python"]["step_ratio_to_floor"] = out["python"]["step_us"] / out["floor_step_us"]
     say("basic maneuver at a 1 kHz control rate ...")
     fast_rate = copy.deepcopy(basic)
@@ -629,28 +704,39 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
         say(f"{arm_name} ...")
         if arm_name == "paper":
             maneuver = basic
-            figures = {"maneuver": "basic", "update_us": out["update_us"],
-                       "step_us": out["step_us"], "diffik_update_us": out["diffik_update_us"],
-                       "update_python_us": out["python"]["update_us"],
-                       "step_python_us": out["python"]["step_us"]}
+            figures = {
+                "maneuver": "basic",
+                "update_us": out["update_us"],
+                "step_us": out["step_us"],
+                "diffik_update_us": out["diffik_update_us"],
+                "update_python_us": out["python"]["update_us"],
+                "step_python_us": out["python"]["step_us"],
+            }
         else:
             maneuver = compare.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
             r = max(1, repeats // 2)
             wall, times = time_simulation(maneuver, r)
             py_wall, py_times = time_simulation(maneuver, r, compiled=False)
             _, ik_times = time_simulation(maneuver, r, "drake_diffik")
-            figures = {"maneuver": "singular_tilt", "update_us": float(np.median(times)) * 1e6,
-                       "step_us": wall * 1e6,
-                       "diffik_update_us": float(np.median(ik_times)) * 1e6,
-                       "update_python_us": float(np.median(py_times)) * 1e6,
-                       "step_python_us": py_wall * 1e6}
+            figures = {
+                "maneuver": "singular_tilt",
+                "update_us": float(np.median(times)) * 1e6,
+                "step_us": wall * 1e6,
+                "diffik_update_us": float(np.median(ik_times)) * 1e6,
+                "update_python_us": float(np.median(py_times)) * 1e6,
+                "step_python_us": py_wall * 1e6,
+            }
         floor_us = out["floor_step_us"]
-        figures.update({
-            "update_ratio_to_diffik": figures["update_us"] / figures["diffik_update_us"],
-            "step_ratio_to_floor": figures["step_us"] / floor_us,
-            "update_python_ratio_to_diffik": (figures["update_python_us"]
-                                              / figures["diffik_update_us"]),
-            "step_python_ratio_to_floor": figures["step_python_us"] / floor_us})
+        figures.update(
+            {
+                "update_ratio_to_diffik": figures["update_us"] / figures["diffik_update_us"],
+                "step_ratio_to_floor": figures["step_us"] / floor_us,
+                "update_python_ratio_to_diffik": (
+                    figures["update_python_us"] / figures["diffik_update_us"]
+                ),
+                "step_python_ratio_to_floor": figures["step_python_us"] / floor_us,
+            }
+        )
         out["arms"][arm_name] = figures
     say("where a step's time goes ...")
     out["breakdown"] = {k: v * 1e6 for k, v in time_breakdown(basic, repeats).items()}
@@ -676,8 +762,7 @@ def report(m):
         f"  {'controller':<14} {'median':>8} {'p99':>8}   step (us)",
     ]
     for name, c in m["controllers"].items():
-        lines.append(f"  {name:<14} {c['median_us']:8.1f} {c['p99_us']:8.1f}   "
-                     f"{c['step_us']:8.1f}")
+        lines.append(f"  {name:<14} {c['median_us']:8.1f} {c['p99_us']:8.1f}   {c['step_us']:8.1f}")
     lines += [
         "",
         f"floor (two empty Python LeafSystems):  {m['floor_step_us']:8.1f} us per step",
@@ -696,7 +781,8 @@ def report(m):
         lines += [
             f"  with the pure-Python step:            update {p['update_us']:.1f} us "
             f"({p['update_ratio_to_diffik']:.2f} x diff IK), step {p['step_us']:.1f} us "
-            f"({p['step_ratio_to_floor']:.2f} x floor)"]
+            f"({p['step_ratio_to_floor']:.2f} x floor)"
+        ]
     lines += [
         f"bare calls outside the diagram:         solve_step {m['solve_step_us']:.1f} us, "
         f"DoDifferentialInverseKinematics {m['diffik_call_us']:.1f} us",
@@ -706,13 +792,17 @@ def report(m):
         lines += breakdown_report(m)
     first = m.get("first_call_s")
     if first:
-        lines.append(f"compiled kernels' first calls:          {first['compile']:.1f} s with an "
-                     f"empty cache (compiling), {first['cached']:.2f} s from the cache "
-                     f"(every later process)")
+        lines.append(
+            f"compiled kernels' first calls:          {first['compile']:.1f} s with an "
+            f"empty cache (compiling), {first['cached']:.2f} s from the cache "
+            f"(every later process)"
+        )
     if "dynamic_step_us" in m:
-        lines.append(f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us "
-                     f"per control step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the "
-                     f"kinematic step)")
+        lines.append(
+            f"dynamic arm step (1 ms plant, one run): {m['dynamic_step_us']:8.1f} us "
+            f"per control step ({m['dynamic_step_ratio_to_kinematic']:.1f} x the "
+            f"kinematic step)"
+        )
     for name, a in m.get("arms", {}).items():
         if "diffik_update_us" not in a:
             continue
@@ -721,7 +811,8 @@ def report(m):
             f"({a['update_ratio_to_diffik']:.2f} x diff IK {a['diffik_update_us']:.1f} us), "
             f"step {a['step_us']:.1f} us ({a['step_ratio_to_floor']:.2f} x floor); "
             f"pure Python {a['update_python_ratio_to_diffik']:.2f} x, "
-            f"{a['step_python_ratio_to_floor']:.2f} x")
+            f"{a['step_python_ratio_to_floor']:.2f} x"
+        )
     return "\n".join(lines)
 
 
@@ -749,7 +840,8 @@ def breakdown_report(m):
             f"{b['integrator_kernel']:.1f}; empty update + port reads + state groups + "
             f"kernel: controller {empty:.1f} + 2 x {ev:.2f} + 8 x {view:.2f} + "
             f"{b['controller_kernel']:.1f} = {controller:.1f}, integrator {empty:.1f} + "
-            f"{ev:.2f} + 3 x {view:.2f} + {b['integrator_kernel']:.1f} = {integrator:.1f}")
+            f"{ev:.2f} + 3 x {view:.2f} + {b['integrator_kernel']:.1f} = {integrator:.1f}"
+        )
     added = b["controller_update"] + b["integrator_update"] - 2.0 * empty
     lines += [
         f"  per step added to the floor diagram: one more empty Python system "
@@ -767,11 +859,14 @@ def breakdown_report(m):
 def add_arguments(parser):
     """Arguments of ``wristdrake bench``."""
     parser.add_argument("--json", default=None, help="also write the figures to FILE")
-    parser.add_argument("--repeats", type=int, default=5,
-                        help="runs per figure; the median is reported (default 5)")
-    parser.add_argument("--examples", default=None,
-                        help="folder holding the scenario files (default: the shipped "
-                             "wristdrake.examples)")
+    parser.add_argument(
+        "--repeats", type=int, default=5, help="runs per figure; the median is reported (default 5)"
+    )
+    parser.add_argument(
+        "--examples",
+        default=None,
+        help="folder holding the scenario files (default: the shipped wristdrake.examples)",
+    )
 
 
 def run(args):
@@ -781,8 +876,11 @@ def run(args):
     path = None
     if args.json:  # checked before the minutes of measuring
         path = outputs.check_output_file(args.json, option="--json")
-    m = measure(repeats=args.repeats, examples_dir=args.examples,
-                progress=lambda s: print(s, file=sys.stderr, flush=True))
+    m = measure(
+        repeats=args.repeats,
+        examples_dir=args.examples,
+        progress=lambda s: print(s, file=sys.stderr, flush=True),
+    )
     print(report(m))
     print(report_analysis_scaling(m))
     if sweep_report(m):
@@ -796,6 +894,7 @@ def run(args):
 def main(argv=None):
     """``python -m wristdrake.bench``."""
     from wristdrake import cli
+
     return cli.main(["bench"] + list(sys.argv[1:] if argv is None else argv))
 
 

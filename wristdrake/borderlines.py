@@ -50,8 +50,9 @@ def _sin5(theta5, dead_band):
 
 def _ratio(numerator, denominator):
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(denominator > 0.0, numerator / np.where(denominator > 0.0,
-                                                                denominator, 1.0), np.inf)
+        out = np.where(
+            denominator > 0.0, numerator / np.where(denominator > 0.0, denominator, 1.0), np.inf
+        )
     return float(out) if out.ndim == 0 else out
 
 
@@ -123,12 +124,15 @@ def largest_unscaled_command(axis, theta5, theta6, rate_limits, *, dead_band=0.0
         raise ValueError(f"rate_limits must be six positive numbers, got {rate_limits!r}")
     m4, m5, m6 = limits[3], limits[4], limits[5]
     j5 = _ratio(1.0, float(_abs_sin(theta6) if axis == "wx" else _abs_cos(theta6)))
-    return float(min(m4 * borderline(axis, 4, theta5, theta6, dead_band=dead_band),
-                     m6 * borderline(axis, 6, theta5, theta6, dead_band=dead_band),
-                     m5 * j5))
+    return float(
+        min(
+            m4 * borderline(axis, 4, theta5, theta6, dead_band=dead_band),
+            m6 * borderline(axis, 6, theta5, theta6, dead_band=dead_band),
+            m5 * j5,
+        )
+    )
 
 
 def percent(fraction):
     """A borderline as the paper plots it (percent of the joint's limit)."""
     return 100.0 * np.asarray(fraction, dtype=float)
-

@@ -16,13 +16,18 @@ from pathlib import Path
 # name -> (module, help); modules are imported only when their command runs.
 COMMANDS = {
     "simulate": ("wristdrake.cli", "run a scenario; write log.csv and metrics.json"),
-    "reproduce": ("wristdrake.reproduce", "run every maneuver of the paper; write figures and a report"),  # noqa: E501
+    "reproduce": (
+        "wristdrake.reproduce",
+        "run every maneuver of the paper; write figures and a report",
+    ),  # noqa: E501
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
     "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),
-    "sweep": ("wristdrake.sweep",
-              "many runs over the workspace on Dask: results.parquet, summary, maps"),
+    "sweep": (
+        "wristdrake.sweep",
+        "many runs over the workspace on Dask: results.parquet, summary, maps",
+    ),
 }
 
 
@@ -45,37 +50,54 @@ PROGRESS_INTERVAL_S = 5.0
 
 def add_arguments(parser):
     """Arguments of ``wristdrake simulate``."""
-    parser.add_argument("scenario", help="scenario YAML file, or a shipped scenario's name "
-                        "(basic_coordinated, compare/lost_axis, ...)")
+    parser.add_argument(
+        "scenario",
+        help="scenario YAML file, or a shipped scenario's name "
+        "(basic_coordinated, compare/lost_axis, ...)",
+    )
     parser.add_argument("--out", required=True, help="output folder (created)")
-    parser.add_argument("--meshcat", action="store_true",
-                        help="show the run in Meshcat while it runs (URL printed)")
-    parser.add_argument("--html", default=None,
-                        help="write a standalone replay page (e.g. DIR/run.html)")
-    parser.add_argument("--realtime", type=float, default=None,
-                        help="target real-time rate (default with --meshcat: 1.0, "
-                             "otherwise as fast as possible)")
-    parser.add_argument("--wait", type=float, default=None, metavar="SECONDS",
-                        help="with --meshcat: wait up to SECONDS for a browser to connect "
-                             "before the run starts, and as long for Enter after it (the "
-                             "replay stays served until then)")
-    parser.add_argument("--no-metrics", action="store_true",
-                        help="skip the analysis: write log.csv only (no metrics.json)")
+    parser.add_argument(
+        "--meshcat", action="store_true", help="show the run in Meshcat while it runs (URL printed)"
+    )
+    parser.add_argument(
+        "--html", default=None, help="write a standalone replay page (e.g. DIR/run.html)"
+    )
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=None,
+        help="target real-time rate (default with --meshcat: 1.0, otherwise as fast as possible)",
+    )
+    parser.add_argument(
+        "--wait",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with --meshcat: wait up to SECONDS for a browser to connect "
+        "before the run starts, and as long for Enter after it (the "
+        "replay stays served until then)",
+    )
+    parser.add_argument(
+        "--no-metrics",
+        action="store_true",
+        help="skip the analysis: write log.csv only (no metrics.json)",
+    )
 
 
 def run(args):
     """``wristdrake simulate``: run the scenario, write log.csv and metrics.json."""
     import math
 
-    from wristdrake import analysis, examples_index, outputs, scenario as scen
+    from wristdrake import analysis, examples_index, outputs
+    from wristdrake import scenario as scen
 
     if args.wait is not None:
         if not args.meshcat:
-            raise UsageError("--wait needs --meshcat (it waits for a browser to open "
-                             "the live view)")
+            raise UsageError(
+                "--wait needs --meshcat (it waits for a browser to open the live view)"
+            )
         if not (math.isfinite(args.wait) and args.wait >= 0):
-            raise UsageError(f"--wait must be a non-negative number of seconds, "
-                             f"got {args.wait!r}")
+            raise UsageError(f"--wait must be a non-negative number of seconds, got {args.wait!r}")
     wait = args.wait or 0.0
     if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime >= 0):
         raise UsageError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
@@ -96,13 +118,15 @@ def run(args):
     try:
         if args.meshcat or html is not None:
             from wristdrake import visualization
+
             # The URL is printed once, here (Drake's own "listening" line is held back).
             meshcat = _quiet_meshcat(visualization)
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
             if args.meshcat:
                 _wait_for_browser(meshcat, wait)
             log = visualization.simulate_with_meshcat(
-                scenario, meshcat, html=html, realtime=realtime)
+                scenario, meshcat, html=html, realtime=realtime
+            )
             if args.meshcat and wait > 0:
                 _wait_for_enter(wait)
         else:
@@ -110,8 +134,7 @@ def run(args):
         metrics = None
         if not args.no_metrics:
             if long_run:
-                print(f"simulate: analysing {len(log.t)} steps ...", file=sys.stderr,
-                      flush=True)
+                print(f"simulate: analysing {len(log.t)} steps ...", file=sys.stderr, flush=True)
             metrics = analysis.analyze(log)
         log.write_csv(out / "log.csv")
         out.mark_written("log.csv")
@@ -126,15 +149,20 @@ def run(args):
     written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])
     if html is not None:
         written.append(html)
-    wrote = "wrote " + (" and ".join(map(str, written)) if len(written) < 3 else
-                        ", ".join(map(str, written[:-1])) + f" and {written[-1]}")
+    wrote = "wrote " + (
+        " and ".join(map(str, written))
+        if len(written) < 3
+        else ", ".join(map(str, written[:-1])) + f" and {written[-1]}"
+    )
     if metrics is None:
         print(f"{name}: {len(log.t)} steps; metrics skipped (--no-metrics); {wrote}")
     else:
         lag = "none" if metrics.lag_s is None else f"{metrics.lag_s:.3f} s"
-        print(f"{name}: {len(log.t)} steps, "
-              f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
-              f"completed {metrics.completed}; {wrote}")
+        print(
+            f"{name}: {len(log.t)} steps, "
+            f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
+            f"completed {metrics.completed}; {wrote}"
+        )
     return 0
 
 
@@ -163,8 +191,11 @@ def _simulate(scenario, *, progress=False, stream=None):
         if now >= next_report[0]:
             next_report[0] = now + PROGRESS_INTERVAL_S
             t = min(context.get_time(), n * h)
-            print(f"simulate: {100 * t / (n * h or 1):.0f}% (t = {t:.1f} of "
-                  f"{n * h:g} s simulated)", file=stream, flush=True)
+            print(
+                f"simulate: {100 * t / (n * h or 1):.0f}% (t = {t:.1f} of {n * h:g} s simulated)",
+                file=stream,
+                flush=True,
+            )
         return EventStatus.Succeeded()
 
     return simulation.simulate(scenario, monitor=monitor)
@@ -173,6 +204,7 @@ def _simulate(scenario, *, progress=False, stream=None):
 def _quiet_meshcat(visualization):
     """A Meshcat server started without Drake's own "listening at URL" log line."""
     import logging
+
     logger = logging.getLogger("drake")
     level = logger.level
     logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
@@ -185,6 +217,7 @@ def _quiet_meshcat(visualization):
 def _wait_for_browser(meshcat, seconds):
     """Wait until a browser shows ``meshcat`` (at most ``seconds``)."""
     import time
+
     if seconds <= 0:
         return
     print(f"waiting up to {seconds:g} s for a browser to open it ...", flush=True)
@@ -196,6 +229,7 @@ def _wait_for_browser(meshcat, seconds):
 def _wait_for_enter(seconds):
     """Keep the replay served until Enter (or ``seconds``) when a terminal is attached."""
     import select
+
     if not sys.stdin or not sys.stdin.isatty():
         return
     print(f"replay published; press Enter to exit (or wait {seconds:g} s)", flush=True)
@@ -203,8 +237,11 @@ def _wait_for_enter(seconds):
 
 
 def build_parser():
-    parser = _Parser(prog="wristdrake", description="wristdrake: command a robot hand by "
-                     "velocity through the wrist singularity (Drake systems).")
+    parser = _Parser(
+        prog="wristdrake",
+        description="wristdrake: command a robot hand by "
+        "velocity through the wrist singularity (Drake systems).",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -225,8 +262,11 @@ def main(argv=None):
         if args.command is None:
             parser.print_help()
             return 2
-        module = sys.modules[args._module] if args._module in sys.modules else (
-            importlib.import_module(args._module))
+        module = (
+            sys.modules[args._module]
+            if args._module in sys.modules
+            else (importlib.import_module(args._module))
+        )
         return module.run(args)
     except UsageError as e:
         print(f"wristdrake: error: {str(e).strip().splitlines()[0]}", file=sys.stderr)

@@ -19,9 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, baselines, examples_index, outputs
+from wristdrake import analysis, baselines, examples_index, outputs, simulation, station
 from wristdrake import scenario as scen
-from wristdrake import simulation, station
 from wristdrake.controller import WristRateController
 
 CONTROLLERS = ("coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo")
@@ -51,15 +50,27 @@ MANEUVERS = {
 # industrial arms their singular tilt, combined twist and joint-4 limit cases.
 ARM_MANEUVERS = {
     "paper": MANEUVERS,
-    **{arm_name: {"singular_tilt": f"arms/{arm_name}_singular_tilt.yaml",
-                  "combined_twist": f"arms/{arm_name}_combined.yaml",
-                  "theta4_limit": f"arms/{arm_name}_theta4_limit.yaml"}
-       for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")},
+    **{
+        arm_name: {
+            "singular_tilt": f"arms/{arm_name}_singular_tilt.yaml",
+            "combined_twist": f"arms/{arm_name}_combined.yaml",
+            "theta4_limit": f"arms/{arm_name}_theta4_limit.yaml",
+        }
+        for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
+    },
 }
 PLANTS = ("kinematic", "dynamic")
 
-ROW_KEYS = ("controller", "maneuver", "completed", "lag_s", "path_deviation_mm",
-            "orientation_error_deg", "oscillations", "update_us")
+ROW_KEYS = (
+    "controller",
+    "maneuver",
+    "completed",
+    "lag_s",
+    "path_deviation_mm",
+    "orientation_error_deg",
+    "oscillations",
+    "update_us",
+)
 
 
 def default_examples_dir():
@@ -72,13 +83,15 @@ def load_maneuver(name, examples_dir=None, *, arm="paper", plant=None):
     (:data:`ARM_MANEUVERS`), on the ``plant`` type given (default: the scenario's)."""
     maneuvers = ARM_MANEUVERS[arm]
     if name not in maneuvers:
-        raise ValueError(f"unknown maneuver {name!r} for arm {arm!r}; known: "
-                         f"{', '.join(maneuvers)}")
+        raise ValueError(
+            f"unknown maneuver {name!r} for arm {arm!r}; known: {', '.join(maneuvers)}"
+        )
     folder = Path(examples_dir) if examples_dir is not None else default_examples_dir()
     path = folder / maneuvers[name]
     if not path.is_file():
-        raise ValueError(f"maneuver {name!r}: scenario file {str(path)!r} does not exist "
-                         f"(pass --examples DIR)")
+        raise ValueError(
+            f"maneuver {name!r}: scenario file {str(path)!r} does not exist (pass --examples DIR)"
+        )
     scenario = scen.load_scenario(path)
     if plant is not None:
         scenario.plant = scen.PlantScenario(type=plant)
@@ -120,11 +133,16 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
         args = (dataclasses.replace(setup.config, method=name),)
         kwargs = {}
     else:
-        cls = {"drake_diffik": baselines.DrakeDiffIkController, "dls": baselines.DlsController,
-               "pinv": baselines.PinvController, "servo": baselines.ServoController}[name]
+        cls = {
+            "drake_diffik": baselines.DrakeDiffIkController,
+            "dls": baselines.DlsController,
+            "pinv": baselines.PinvController,
+            "servo": baselines.ServoController,
+        }[name]
         args = ()
-        kwargs = dict(rate_limits=rates, period=period, model=scenario.model,
-                      spec=scenario.arm.spec())
+        kwargs = dict(
+            rate_limits=rates, period=period, model=scenario.model, spec=scenario.arm.spec()
+        )
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)
     system = cls(*args, **kwargs)
@@ -162,8 +180,16 @@ def row_of(controller, maneuver, metrics, times):
     }
 
 
-def compare(*, controllers=CONTROLLERS, maneuvers=None, examples_dir=None,
-            progress=None, arm="paper", plant=None, scenarios=None):
+def compare(
+    *,
+    controllers=CONTROLLERS,
+    maneuvers=None,
+    examples_dir=None,
+    progress=None,
+    arm="paper",
+    plant=None,
+    scenarios=None,
+):
     """Run every pair; returns (rows, extras, basic logs by controller).
 
     ``maneuvers`` are names of ``arm``'s set (:data:`ARM_MANEUVERS`; default: all);
@@ -188,20 +214,25 @@ def compare(*, controllers=CONTROLLERS, maneuvers=None, examples_dir=None,
             log, metrics, times = run_pair(c, scenario)
             row = row_of(c, m, metrics, times)
             rows.append(row)
-            extras[(c, m)] = {"progress": metrics.progress,
-                              "stopped_by_joint_limit": metrics.stopped_by_joint_limit}
+            extras[(c, m)] = {
+                "progress": metrics.progress,
+                "stopped_by_joint_limit": metrics.stopped_by_joint_limit,
+            }
             if m == "basic":
                 basic_logs[c] = log
             if progress is not None:
-                progress(f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
-                         f"progress {metrics.progress:.2f} "
-                         f"deviation {row['path_deviation_mm']:.2f} mm")
+                progress(
+                    f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
+                    f"progress {metrics.progress:.2f} "
+                    f"deviation {row['path_deviation_mm']:.2f} mm"
+                )
     return rows, extras, basic_logs
 
 
 def _best(rows, key, among_completed=True):
-    values = [r[key] for r in rows
-              if r[key] is not None and (r["completed"] or not among_completed)]
+    values = [
+        r[key] for r in rows if r[key] is not None and (r["completed"] or not among_completed)
+    ]
     return min(values) if values else None
 
 
@@ -256,44 +287,66 @@ def markdown(rows, extras):
             mark = "yes" if r["completed"] else "no"
             cells.append(f"{mark} ({p:.2f})" if p is not None else mark)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    columns = (("lag_s", "lag (s)", "{:.2f}"), ("path_deviation_mm", "deviation (mm)", "{:.2f}"),
-               ("orientation_error_deg", "orientation (deg)", "{:.2f}"),
-               ("oscillations", "oscillations", "{:d}"), ("update_us", "update (us)", "{:.0f}"))
+    columns = (
+        ("lag_s", "lag (s)", "{:.2f}"),
+        ("path_deviation_mm", "deviation (mm)", "{:.2f}"),
+        ("orientation_error_deg", "orientation (deg)", "{:.2f}"),
+        ("oscillations", "oscillations", "{:d}"),
+        ("update_us", "update (us)", "{:.0f}"),
+    )
     for m in maneuvers:
         mrows = [by[(c, m)] for c in controllers if (c, m) in by]
         best = {k: _best(mrows, k, among_completed=(k != "update_us")) for k, _, _ in columns}
-        lines += ["", f"## {m}", "",
-                  "| controller | completed | " + " | ".join(t for _, t, _ in columns) + " |",
-                  "|---|---|" + "---|" * len(columns)]
+        lines += [
+            "",
+            f"## {m}",
+            "",
+            "| controller | completed | " + " | ".join(t for _, t, _ in columns) + " |",
+            "|---|---|" + "---|" * len(columns),
+        ]
         for r in mrows:
             done = "**yes**" if r["completed"] else "no"
-            cells = [_cell(r[k], best[k] if (r["completed"] or k == "update_us") else None, f)
-                     for k, _, f in columns]
-            lines.append(f"| {r['controller']} | {done} | "
-                         + " | ".join(cells) + " |")
-    lines += ["", "Controllers: " + "; ".join(
-        f"`{c}` {CONTROLLER_TITLES.get(c, c)}" for c in controllers) + ".", ""]
+            cells = [
+                _cell(r[k], best[k] if (r["completed"] or k == "update_us") else None, f)
+                for k, _, f in columns
+            ]
+            lines.append(f"| {r['controller']} | {done} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Controllers: "
+        + "; ".join(f"`{c}` {CONTROLLER_TITLES.get(c, c)}" for c in controllers)
+        + ".",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def plot_paths(logs, path):
     """The probe-tip paths of the basic maneuver (Y-Z plane and x), every controller."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     any_log = next(iter(logs.values()))
-    ideal = analysis.IdealMotion(any_log.scenario.command_segments(), any_log.q[0],
-                                 arm=any_log.kinematics)
+    ideal = analysis.IdealMotion(
+        any_log.scenario.command_segments(), any_log.q[0], arm=any_log.kinematics
+    )
     t = np.linspace(0.0, float(any_log.t[-1]), 1024)
     tip_i = ideal.tip(t)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.1, 1]})
-    ax.plot(tip_i[:, 1] * 1000, tip_i[:, 2] * 1000, color="0.6", lw=6, alpha=0.5,
-            label="ideal path")
+    ax.plot(
+        tip_i[:, 1] * 1000, tip_i[:, 2] * 1000, color="0.6", lw=6, alpha=0.5, label="ideal path"
+    )
     # (colour, line style, width): ours drawn wide underneath, so both stay visible.
-    styles = {"coordinated": ("#1f77b4", "-", 3.5), "resolved_rate": ("#ff7f0e", "-", 1.3),
-              "drake_diffik": ("#2ca02c", "-", 1.6), "dls": ("#d62728", "--", 1.6),
-              "pinv": ("#9467bd", ":", 1.6), "servo": ("#8c564b", "-.", 1.6)}
+    styles = {
+        "coordinated": ("#1f77b4", "-", 3.5),
+        "resolved_rate": ("#ff7f0e", "-", 1.3),
+        "drake_diffik": ("#2ca02c", "-", 1.6),
+        "dls": ("#d62728", "--", 1.6),
+        "pinv": ("#9467bd", ":", 1.6),
+        "servo": ("#8c564b", "-.", 1.6),
+    }
     for name, log in logs.items():
         color, ls, lw = styles.get(name, ("k", "-", 1.6))
         tip = log.tip * 1000
@@ -302,14 +355,26 @@ def plot_paths(logs, path):
         if moved:
             ax.plot(tip[:, 1], tip[:, 2], color=color, ls=ls, lw=lw, label=label)
         else:
-            ax.plot(tip[-1, 1], tip[-1, 2], marker="o", ms=9, mfc="none", color=color,
-                    ls="none", label=label)
+            ax.plot(
+                tip[-1, 1],
+                tip[-1, 2],
+                marker="o",
+                ms=9,
+                mfc="none",
+                color=color,
+                ls="none",
+                label=label,
+            )
         bx.plot(log.t, tip[:, 0], color=color, ls=ls, lw=lw, label=name)
     if "coordinated" in logs:
         end = logs["coordinated"].tip[-1] * 1000
-        ax.annotate("ours stop at joint 5's limit", xy=(end[1], end[2]),
-                    xytext=(end[1] + 40, end[2] - 40), fontsize=8,
-                    arrowprops={"arrowstyle": "->", "color": "0.3"})
+        ax.annotate(
+            "ours stop at joint 5's limit",
+            xy=(end[1], end[2]),
+            xytext=(end[1] + 40, end[2] - 40),
+            fontsize=8,
+            arrowprops={"arrowstyle": "->", "color": "0.3"},
+        )
     ax.set_xlabel("probe tip y (mm)")
     ax.set_ylabel("probe tip z (mm)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -344,22 +409,41 @@ OUTPUT_FILES = ("compare.md", "compare.json", "compare_paths.png")
 def add_arguments(parser):
     """Arguments of ``wristdrake compare``."""
     parser.add_argument("--out", required=True, help="output folder (created)")
-    parser.add_argument("--controllers", default=",".join(CONTROLLERS),
-                        help=f"comma-separated subset of {','.join(CONTROLLERS)}")
-    parser.add_argument("--arm", default="paper", choices=tuple(ARM_MANEUVERS),
-                        help="the shipped arm whose maneuvers to run (default: the paper's)")
-    parser.add_argument("--plant", default=None, choices=PLANTS,
-                        help="run every maneuver on this plant type (default: the "
-                             "scenario's, kinematic)")
-    parser.add_argument("--maneuvers", default=None,
-                        help="comma-separated subset of the arm's maneuvers (paper: "
-                             f"{','.join(MANEUVERS)})")
-    parser.add_argument("--examples", default=None,
-                        help="folder holding the scenario files (default: the shipped "
-                             "wristdrake.examples)")
-    parser.add_argument("--scenario", action="append", default=None, metavar="SCENARIO",
-                        help="compare on this scenario (YAML file or shipped name, any "
-                             "arm) instead of the arm's maneuvers; repeatable")
+    parser.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLERS),
+        help=f"comma-separated subset of {','.join(CONTROLLERS)}",
+    )
+    parser.add_argument(
+        "--arm",
+        default="paper",
+        choices=tuple(ARM_MANEUVERS),
+        help="the shipped arm whose maneuvers to run (default: the paper's)",
+    )
+    parser.add_argument(
+        "--plant",
+        default=None,
+        choices=PLANTS,
+        help="run every maneuver on this plant type (default: the scenario's, kinematic)",
+    )
+    parser.add_argument(
+        "--maneuvers",
+        default=None,
+        help=f"comma-separated subset of the arm's maneuvers (paper: {','.join(MANEUVERS)})",
+    )
+    parser.add_argument(
+        "--examples",
+        default=None,
+        help="folder holding the scenario files (default: the shipped wristdrake.examples)",
+    )
+    parser.add_argument(
+        "--scenario",
+        action="append",
+        default=None,
+        metavar="SCENARIO",
+        help="compare on this scenario (YAML file or shipped name, any "
+        "arm) instead of the arm's maneuvers; repeatable",
+    )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
 
 
@@ -383,14 +467,14 @@ def run(args):
     scenarios = None
     if args.scenario:
         if args.maneuvers or args.arm != "paper":
-            raise ValueError("--scenario replaces the maneuvers: give it without "
-                             "--maneuvers and --arm")
+            raise ValueError(
+                "--scenario replaces the maneuvers: give it without --maneuvers and --arm"
+            )
         scenarios = {}
         for text in args.scenario:
             name = Path(text).stem
             if name in scenarios:
-                raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given "
-                                 f"twice")
+                raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given twice")
             try:
                 scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
                 station.resolve_arm(scenarios[name])
@@ -400,9 +484,14 @@ def run(args):
     out = folder.path
     try:
         rows, extras, basic_logs = compare(
-            controllers=controllers, maneuvers=maneuvers, examples_dir=args.examples,
-            arm=args.arm, plant=args.plant, scenarios=scenarios,
-            progress=None if args.quiet else (lambda s: print(s, flush=True)))
+            controllers=controllers,
+            maneuvers=maneuvers,
+            examples_dir=args.examples,
+            arm=args.arm,
+            plant=args.plant,
+            scenarios=scenarios,
+            progress=None if args.quiet else (lambda s: print(s, flush=True)),
+        )
         folder.write_text("compare.json", json.dumps({"rows": rows}, indent=2) + "\n")
         folder.write_text("compare.md", markdown(rows, extras))
         written = [out / "compare.md", out / "compare.json"]

@@ -4,10 +4,10 @@ import dataclasses
 import time
 
 import numpy as np
-
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wristdrake import resolved_rate as rr
+
 # The parameter type lives with its checks (wristdrake.params); these are its public names here.
 from wristdrake.params import INTEGRATORS, METHODS, ControllerConfig  # noqa: F401
 
@@ -49,7 +49,8 @@ class RateControllerSystem(LeafSystem):
         self.DeclareStateOutputPort("status", self._status_state)
         self.DeclareStateOutputPort("fault", self._fault_state)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=period, offset_sec=0.0, update=self._timed_update)
+            period_sec=period, offset_sec=0.0, update=self._timed_update
+        )
 
     # The update timer: None, or a function given each update's wall time (s).
     _update_timer = None
@@ -73,8 +74,9 @@ class RateControllerSystem(LeafSystem):
     def memory_state(self, name):
         """The discrete state group (index) of memory group ``name``."""
         if name not in self._memory_states:
-            raise ValueError(f"no memory group {name!r}; the groups: "
-                             f"{', '.join(self._memory_states) or 'none'}")
+            raise ValueError(
+                f"no memory group {name!r}; the groups: {', '.join(self._memory_states) or 'none'}"
+            )
         return self._memory_states[name]
 
     def compute(self, context, twist, q, memory):
@@ -93,10 +95,8 @@ class RateControllerSystem(LeafSystem):
     def _update(self, context, discrete_state):
         twist = self._twist_input.Eval(context)
         q = self._positions_input.Eval(context)
-        memory = tuple(context.get_discrete_state(i).value()
-                       for i in self._memory_states.values())
-        rates, mode, scale, status, fault, new_memory = self.compute(
-            context, twist, q, memory)
+        memory = tuple(context.get_discrete_state(i).value() for i in self._memory_states.values())
+        rates, mode, scale, status, fault, new_memory = self.compute(context, twist, q, memory)
         discrete_state.set_value(self._rates_state, rates)
         discrete_state.set_value(self._mode_state, [float(mode)])
         discrete_state.set_value(self._scale_state, [float(scale)])
@@ -158,10 +158,10 @@ class WristRateController(RateControllerSystem):
 
     def _set_params(self, config):
         from wristdrake import fast
+
         self._config = config
         # The compiled kernel's packed parameters, or None for the Python reference.
-        self._packed = (fast.pack_parameters(config)
-                        if config.compiled and fast.AVAILABLE else None)
+        self._packed = fast.pack_parameters(config) if config.compiled and fast.AVAILABLE else None
         self._fast_step = fast.step_into
 
     @property
@@ -191,17 +191,21 @@ class WristRateController(RateControllerSystem):
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
         if config.period != self._config.period:
-            raise ValueError(f"period {config.period!r} s differs from the built controller's "
-                             f"{self._config.period!r} s; build a new simulation")
+            raise ValueError(
+                f"period {config.period!r} s differs from the built controller's "
+                f"{self._config.period!r} s; build a new simulation"
+            )
         self._set_params(config)
 
     def get_memory(self, context):
         """The :class:`~wristdrake.resolved_rate.StepMemory` in this system's ``context``
         (groups ``clean_rates``, ``pending``, ``started``)."""
-        clean, pending, started = (context.get_discrete_state(i).value()
-                                   for i in self._memory_groups)
-        return rr.StepMemory(clean_rates=clean.copy(), pending=pending.copy(),
-                             started=bool(started[0]))
+        clean, pending, started = (
+            context.get_discrete_state(i).value() for i in self._memory_groups
+        )
+        return rr.StepMemory(
+            clean_rates=clean.copy(), pending=pending.copy(), started=bool(started[0])
+        )
 
     def set_memory(self, context, memory):
         """Write a :class:`~wristdrake.resolved_rate.StepMemory` into ``context``."""
@@ -215,21 +219,32 @@ class WristRateController(RateControllerSystem):
         memory groups and writes every group in place (Drake fills
         ``discrete_state`` with the current state before the update)."""
         if self._packed is None or type(self).step_parameters is not (
-                WristRateController.step_parameters):
+            WristRateController.step_parameters
+        ):
             return super()._update(context, discrete_state)
         view = discrete_state.get_mutable_value
         clean, pending, started = self._memory_groups
-        self._fast_step(self._positions_input.Eval(context), self._twist_input.Eval(context),
-                        self._packed, view(self._rates_state), view(self._mode_state),
-                        view(self._scale_state), view(self._status_state),
-                        view(self._fault_state), view(clean), view(pending), view(started))
+        self._fast_step(
+            self._positions_input.Eval(context),
+            self._twist_input.Eval(context),
+            self._packed,
+            view(self._rates_state),
+            view(self._mode_state),
+            view(self._scale_state),
+            view(self._status_state),
+            view(self._fault_state),
+            view(clean),
+            view(pending),
+            view(started),
+        )
 
     def compute(self, context, twist, q, memory):
         """:func:`wristdrake.resolved_rate.solve_step` (the pure-Python reference),
         with its memory as the groups ``clean_rates``, ``pending``, ``started``."""
         clean, pending, started = memory
-        step_memory = rr.StepMemory(clean_rates=np.array(clean), pending=np.array(pending),
-                                    started=bool(started[0]))
+        step_memory = rr.StepMemory(
+            clean_rates=np.array(clean), pending=np.array(pending), started=bool(started[0])
+        )
         out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)
         mem = out.memory
         new_memory = (mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0])

@@ -26,8 +26,10 @@ def scenario_names():
     sweep specs of ``sweeps/`` are not scenarios)."""
     root = examples_dir()
     names = (p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))
-    return sorted((n for n in names if not n.startswith("sweeps/")),  # sweep specs
-                  key=lambda name: (name.count("/"), name))
+    return sorted(
+        (n for n in names if not n.startswith("sweeps/")),  # sweep specs
+        key=lambda name: (name.count("/"), name),
+    )
 
 
 def scenario_path(name):
@@ -40,7 +42,7 @@ def scenario_path(name):
         ValueError: ``name`` is not a shipped scenario (the message lists them).
     """
     text = str(name)
-    key = text[:-len(".yaml")] if text.endswith(".yaml") else text
+    key = text[: -len(".yaml")] if text.endswith(".yaml") else text
     names = scenario_names()
     if key not in names:
         raise ValueError(f"{text!r} is not a shipped scenario; shipped: {', '.join(names)}")
@@ -66,11 +68,14 @@ def resolve_scenario(arg):
     try:
         return scenario_path(arg)
     except ValueError:
-        raise ValueError(f"scenario file {str(arg)!r} does not exist, and it is not a shipped "
-                         f"scenario ({', '.join(scenario_names())})") from None
+        raise ValueError(
+            f"scenario file {str(arg)!r} does not exist, and it is not a shipped "
+            f"scenario ({', '.join(scenario_names())})"
+        ) from None
 
 
 def load_example(name):
     """The :class:`~wristdrake.scenario.Scenario` of the shipped scenario ``name``."""
     from wristdrake import scenario as scen
+
     return scen.load_scenario(scenario_path(name))

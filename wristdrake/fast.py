@@ -55,7 +55,18 @@ AVAILABLE = numba is not None
 _METHOD, _DEAD_BAND, _BAND, _RATES, _LOWER, _UPPER = 0, 1, 2, 3, 9, 15
 _PERIOD, _AB2, _THRESHOLD, _DAMPING, _LIMIT_AWARE = 21, 22, 23, 24, 25
 _A1, _B, _C1, _C2, _K, _PSI3, _IDENTITY, _SIGNS, _OFFSETS, _R_FH, _P_FH = (
-    26, 27, 28, 29, 30, 31, 32, 33, 39, 45, 54)
+    26,
+    27,
+    28,
+    29,
+    30,
+    31,
+    32,
+    33,
+    39,
+    45,
+    54,
+)
 _LOWER_MODEL, _UPPER_MODEL = 57, 63  # the limits in the model's joints
 PARAMETER_SIZE = 69
 # Layout of the result vector.
@@ -79,9 +90,9 @@ def pack_parameters(p):
     out[_METHOD] = 1.0 if p.method == "coordinated" else 0.0
     out[_DEAD_BAND] = p.dead_band
     out[_BAND] = p.coordination_band
-    out[_RATES:_RATES + 6] = p.rate_limits
-    out[_LOWER:_LOWER + 6] = c.position_lower
-    out[_UPPER:_UPPER + 6] = c.position_upper
+    out[_RATES : _RATES + 6] = p.rate_limits
+    out[_LOWER : _LOWER + 6] = c.position_lower
+    out[_UPPER : _UPPER + 6] = c.position_upper
     out[_PERIOD] = p.period
     out[_AB2] = 1.0 if p.integrator == "ab2" else 0.0
     out[_THRESHOLD] = p.arm_singular_threshold
@@ -90,12 +101,12 @@ def pack_parameters(p):
     out[_A1], out[_B], out[_C1], out[_C2] = lengths.a1, lengths.b, lengths.c1, lengths.c2
     out[_K], out[_PSI3] = k, psi3
     out[_IDENTITY] = 1.0 if arm.canonical_is_model else 0.0
-    out[_SIGNS:_SIGNS + 6] = arm.signs
-    out[_OFFSETS:_OFFSETS + 6] = arm.offsets
-    out[_R_FH:_R_FH + 9] = np.asarray(arm.R_FH, dtype=float).reshape(9)
-    out[_P_FH:_P_FH + 3] = arm.p_FH
-    out[_LOWER_MODEL:_LOWER_MODEL + 6] = p.position_lower
-    out[_UPPER_MODEL:_UPPER_MODEL + 6] = p.position_upper
+    out[_SIGNS : _SIGNS + 6] = arm.signs
+    out[_OFFSETS : _OFFSETS + 6] = arm.offsets
+    out[_R_FH : _R_FH + 9] = np.asarray(arm.R_FH, dtype=float).reshape(9)
+    out[_P_FH : _P_FH + 3] = arm.p_FH
+    out[_LOWER_MODEL : _LOWER_MODEL + 6] = p.position_lower
+    out[_UPPER_MODEL : _UPPER_MODEL + 6] = p.position_upper
     return out
 
 
@@ -111,14 +122,20 @@ def solve_step(q, twist, p, memory, packed=None):
     """
     if packed is None:
         packed = pack_parameters(p)
-    mem = np.concatenate([memory.clean_rates, memory.pending,
-                          [1.0 if memory.started else 0.0]]).astype(float)
+    mem = np.concatenate(
+        [memory.clean_rates, memory.pending, [1.0 if memory.started else 0.0]]
+    ).astype(float)
     out = step(np.asarray(q, dtype=float), np.asarray(twist, dtype=float), packed, mem)
     return rr.StepResult(
-        rates=out[0:6].copy(), mode=int(out[_OUT_MODE]), scale=float(out[_OUT_SCALE]),
-        status=int(out[_OUT_STATUS]), fault=int(out[_OUT_FAULT]),
-        memory=rr.StepMemory(clean_rates=out[10:16].copy(), pending=out[16:22].copy(),
-                             started=bool(out[22])))
+        rates=out[0:6].copy(),
+        mode=int(out[_OUT_MODE]),
+        scale=float(out[_OUT_SCALE]),
+        status=int(out[_OUT_STATUS]),
+        fault=int(out[_OUT_FAULT]),
+        memory=rr.StepMemory(
+            clean_rates=out[10:16].copy(), pending=out[16:22].copy(), started=bool(out[22])
+        ),
+    )
 
 
 def _jit(fn):
@@ -315,9 +332,11 @@ def _arm_rates(v_B, q, P, u):
     J[0, 0], J[0, 1], J[0, 2] = -s1 * reach - c1 * b, c1 * d2, c1 * d3
     J[1, 0], J[1, 1], J[1, 2] = c1 * reach - s1 * b, s1 * d2, s1 * d3
     J[2, 0], J[2, 1], J[2, 2] = 0.0, h2, h3
-    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
-           - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    det = (
+        J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+        - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+        + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0])
+    )
     # numpy's pairwise sum of the nine squares (eight accumulators, then the ninth).
     f = J.ravel()
     sq = f * f
@@ -348,7 +367,7 @@ def _arm_rates(v_B, q, P, u):
             lost = abs(coeff[i]) / size if size > 0.0 else 0.0
             damped = damped or lost > ARM_DAMPED_TOLERANCE
         elif s < threshold:
-            lam2 = (1.0 - (s / threshold) ** 2) * max_damping ** 2
+            lam2 = (1.0 - (s / threshold) ** 2) * max_damping**2
             g[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
             lost = (1.0 - s * g[i]) * (abs(coeff[i]) / size) if size > 0.0 else 0.0
             damped = damped or lost > ARM_DAMPED_TOLERANCE
@@ -405,8 +424,7 @@ def _coordination_target(theta4, theta5, theta6, wx, wy, lower, upper, margin):
         if direction < 0 and theta5 <= lower[4]:
             continue
         key_d = round(abs(d), 9)
-        if (not found or key_d < best_key_d
-                or (key_d == best_key_d and -direction < best_key_dir)):
+        if not found or key_d < best_key_d or (key_d == best_key_d and -direction < best_key_dir):
             found = True
             best_key_d, best_key_dir, best_target = key_d, -direction, target
     return found, best_target
@@ -442,8 +460,17 @@ def _clip(x, lo, hi):
 @_jit
 def _coordinated(d, clean, pending, started, tail, limits, h, ab2, status, out):
     """resolved_rate._coordinated into out."""
-    entering = ab2 and started and (clean[0] != 0.0 or clean[1] != 0.0 or clean[2] != 0.0
-                                    or clean[4] != 0.0 or clean[3] != -clean[5])
+    entering = (
+        ab2
+        and started
+        and (
+            clean[0] != 0.0
+            or clean[1] != 0.0
+            or clean[2] != 0.0
+            or clean[4] != 0.0
+            or clean[3] != -clean[5]
+        )
+    )
     clean_prev6 = clean[5]
     if entering:
         for i in range(6):
@@ -483,9 +510,9 @@ def _coordinated(d, clean, pending, started, tail, limits, h, ab2, status, out):
 def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
     """resolved_rate._solve_step (canonical angles and wrist twist) into out; the rooms
     are resolved_rate.canonical_rooms."""
-    limits = P[_RATES:_RATES + 6]
-    lower = P[_LOWER:_LOWER + 6]
-    upper = P[_UPPER:_UPPER + 6]
+    limits = P[_RATES : _RATES + 6]
+    lower = P[_LOWER : _LOWER + 6]
+    upper = P[_UPPER : _UPPER + 6]
     h = P[_PERIOD]
     ab2 = P[_AB2] != 0.0
     for i in range(6):
@@ -552,8 +579,9 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
     tilt = math.hypot(w456[0], w456[1])
     if P[_METHOD] != 0.0 and abs(theta5) < P[_BAND] and tilt > TILT_TOLERANCE:
         margin = ALIGN_TOLERANCE if P[_LIMIT_AWARE] != 0.0 else 0.0
-        found, target = _coordination_target(theta4, theta5, theta6, w456[0], w456[1],
-                                             lower, upper, margin)
+        found, target = _coordination_target(
+            theta4, theta5, theta6, w456[0], w456[1], lower, upper, margin
+        )
         if not found:
             _held(out, 0, STATUS_BLOCKED, 1)
             return
@@ -683,11 +711,17 @@ def _solve_model(q, twist, P, memory, out):
         theta[i] = P[_SIGNS + i] * q[i] - P[_OFFSETS + i]
     wt = np.empty(6)
     for r in range(3):
-        wt[r] = (P[_R_FH + 3 * r] * twist[0] + P[_R_FH + 3 * r + 1] * twist[1]
-                 + P[_R_FH + 3 * r + 2] * twist[2])
+        wt[r] = (
+            P[_R_FH + 3 * r] * twist[0]
+            + P[_R_FH + 3 * r + 1] * twist[1]
+            + P[_R_FH + 3 * r + 2] * twist[2]
+        )
     for r in range(3):
-        wt[3 + r] = (P[_R_FH + 3 * r] * twist[3] + P[_R_FH + 3 * r + 1] * twist[4]
-                     + P[_R_FH + 3 * r + 2] * twist[5])
+        wt[3 + r] = (
+            P[_R_FH + 3 * r] * twist[3]
+            + P[_R_FH + 3 * r + 1] * twist[4]
+            + P[_R_FH + 3 * r + 2] * twist[5]
+        )
     px, py, pz = P[_P_FH], P[_P_FH + 1], P[_P_FH + 2]
     wt[3] += py * wt[2] - pz * wt[1]
     wt[4] += pz * wt[0] - px * wt[2]
@@ -825,7 +859,14 @@ def integrate_step(q, rates, history, started, period, scheme, lower, upper):
     q_new = np.array(q, dtype=float)
     new_history = np.array(history, dtype=float)
     flag = np.array([1.0 if started else 0.0])
-    integrate_into(np.asarray(rates, dtype=float), q_new, new_history, flag, float(period),
-                   scheme == "ab2", np.asarray(lower, dtype=float),
-                   np.asarray(upper, dtype=float))
+    integrate_into(
+        np.asarray(rates, dtype=float),
+        q_new,
+        new_history,
+        flag,
+        float(period),
+        scheme == "ab2",
+        np.asarray(lower, dtype=float),
+        np.asarray(upper, dtype=float),
+    )
     return q_new, new_history

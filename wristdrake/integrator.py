@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-
 from pydrake.systems.framework import LeafSystem
 
 from wristdrake.resolved_rate import MAX_ABS_LIMIT
@@ -101,23 +100,28 @@ class JointRateIntegrator(LeafSystem):
         q0 = _six("initial_positions", initial_positions)
         for name, values in (("lower", self._lower), ("upper", self._upper)):
             if np.any(np.abs(values) > MAX_ABS_LIMIT):
-                raise ValueError(f"{name} limits must lie within +-{MAX_ABS_LIMIT:g} rad, "
-                                 f"got {values.tolist()!r}")
+                raise ValueError(
+                    f"{name} limits must lie within +-{MAX_ABS_LIMIT:g} rad, "
+                    f"got {values.tolist()!r}"
+                )
         for i in range(6):
             if not self._lower[i] < self._upper[i]:
-                raise ValueError(f"joint {i + 1}: lower limit {float(self._lower[i])!r} must "
-                                 f"be below upper limit {float(self._upper[i])!r}")
+                raise ValueError(
+                    f"joint {i + 1}: lower limit {float(self._lower[i])!r} must "
+                    f"be below upper limit {float(self._upper[i])!r}"
+                )
             if not self._lower[i] <= q0[i] <= self._upper[i]:
                 raise ValueError(
                     f"initial_positions[{i}] = {float(q0[i])!r} rad is outside the limits "
-                    f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}")
+                    f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}"
+                )
         if not isinstance(compiled, (bool, np.bool_)):
             raise ValueError(f"compiled must be true or false, got {compiled!r}")
         self._period = float(period)
         self._ab2 = scheme == "ab2"
         from wristdrake import fast
-        self._kernel = (fast.integrate_into if compiled and fast.AVAILABLE
-                        else _integrate_into)
+
+        self._kernel = fast.integrate_into if compiled and fast.AVAILABLE else _integrate_into
         self._rates_input = self.DeclareVectorInputPort("joint_rates", 6)
         self._q_state = self.DeclareDiscreteState(q0)
         self._history_state = self.DeclareDiscreteState(6)
@@ -125,7 +129,8 @@ class JointRateIntegrator(LeafSystem):
         self._default_state = None  # the default context's, made on first use
         self.DeclareStateOutputPort("joint_positions", self._q_state)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=self._period / 2.0, update=self._update)
+            period_sec=self._period, offset_sec=self._period / 2.0, update=self._update
+        )
 
     @property
     def lower(self):
@@ -159,8 +164,10 @@ class JointRateIntegrator(LeafSystem):
 
     def history(self, context):
         """(history (6, rad/s), started) in this system's ``context``."""
-        return (context.get_discrete_state(self._history_state).value().copy(),
-                bool(context.get_discrete_state(self._started_state).value()[0]))
+        return (
+            context.get_discrete_state(self._history_state).value().copy(),
+            bool(context.get_discrete_state(self._started_state).value()[0]),
+        )
 
     def set_positions(self, context, q):
         """Set q in this system's ``context`` and restart the predictor (Euler next):
@@ -174,17 +181,23 @@ class JointRateIntegrator(LeafSystem):
     def _update(self, context, discrete_state):
         # Drake fills discrete_state with the current state before the update, so the
         # kernel reads and overwrites the groups in place (one call each).
-        self._kernel(self._rates_input.Eval(context),
-                     discrete_state.get_mutable_value(self._q_state),
-                     discrete_state.get_mutable_value(self._history_state),
-                     discrete_state.get_mutable_value(self._started_state),
-                     self._period, self._ab2, self._lower, self._upper)
+        self._kernel(
+            self._rates_input.Eval(context),
+            discrete_state.get_mutable_value(self._q_state),
+            discrete_state.get_mutable_value(self._history_state),
+            discrete_state.get_mutable_value(self._started_state),
+            self._period,
+            self._ab2,
+            self._lower,
+            self._upper,
+        )
 
 
 def _integrate_into(rates, q, history, started, period, ab2, lower, upper):
     """:func:`integrate_step` on the state groups in place (the kernel's Python form)."""
-    q[:], history[:] = integrate_step(q, rates, history, started[0] != 0.0, period,
-                                      "ab2" if ab2 else "euler", lower, upper)
+    q[:], history[:] = integrate_step(
+        q, rates, history, started[0] != 0.0, period, "ab2" if ab2 else "euler", lower, upper
+    )
     started[0] = 1.0
 
 

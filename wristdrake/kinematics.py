@@ -101,13 +101,21 @@ def hand_rotation(q):
     a00, a01, a02 = c1 * c23, -s1, c1 * s23
     a10, a11, a12 = s1 * c23, c1, s1 * s23
     a20, a22 = -s23, c23
-    return np.array([
-        [a00 * w00 + a01 * w10 + a02 * w20, a00 * w01 + a01 * w11 + a02 * w21,
-         a00 * w02 + a01 * w12 + a02 * w22],
-        [a10 * w00 + a11 * w10 + a12 * w20, a10 * w01 + a11 * w11 + a12 * w21,
-         a10 * w02 + a11 * w12 + a12 * w22],
-        [a20 * w00 + a22 * w20, a20 * w01 + a22 * w21, a20 * w02 + a22 * w22],
-    ])
+    return np.array(
+        [
+            [
+                a00 * w00 + a01 * w10 + a02 * w20,
+                a00 * w01 + a01 * w11 + a02 * w21,
+                a00 * w02 + a01 * w12 + a02 * w22,
+            ],
+            [
+                a10 * w00 + a11 * w10 + a12 * w20,
+                a10 * w01 + a11 * w11 + a12 * w21,
+                a10 * w02 + a11 * w12 + a12 * w22,
+            ],
+            [a20 * w00 + a22 * w20, a20 * w01 + a22 * w21, a20 * w02 + a22 * w22],
+        ]
+    )
 
 
 def wrist_centre_position(q, lengths=PAPER_LENGTHS):
@@ -128,8 +136,7 @@ def wrist_centre_position(q, lengths=PAPER_LENGTHS):
 
 def probe_tip_position(q, probe_length=PROBE_LENGTH):
     """p_BT = P06 + L q6 (eq. A1), the paper's probe tip in base coordinates (m)."""
-    return (wrist_centre_position(q)
-            + hand_rotation(q) @ np.array([0.0, 0.0, probe_length]))
+    return wrist_centre_position(q) + hand_rotation(q) @ np.array([0.0, 0.0, probe_length])
 
 
 def wrist_centre_jacobian(q, lengths=PAPER_LENGTHS):
@@ -147,11 +154,13 @@ def wrist_centre_jacobian(q, lengths=PAPER_LENGTHS):
     h2 = -lengths.c2 * s2 - k * s23
     h3 = -k * s23
     b = lengths.b
-    return np.array([
-        [-s1 * reach - c1 * b, c1 * d2, c1 * d3],
-        [c1 * reach - s1 * b, s1 * d2, s1 * d3],
-        [0.0, h2, h3],
-    ])
+    return np.array(
+        [
+            [-s1 * reach - c1 * b, c1 * d2, c1 * d3],
+            [c1 * reach - s1 * b, s1 * d2, s1 * d3],
+            [0.0, h2, h3],
+        ]
+    )
 
 
 def arm_angular_jacobian_hand(q, R_BH=None):
@@ -173,11 +182,13 @@ def wrist_angular_jacobian_hand(q):
     """(3x3) w456 = J q_dot[3:6] in hand axes: the inverse of eqs. 3-5 (Z-Y-Z wrist)."""
     s5, c5 = np.sin(q[4]), np.cos(q[4])
     s6, c6 = np.sin(q[5]), np.cos(q[5])
-    return np.array([
-        [-s5 * c6, s6, 0.0],
-        [s5 * s6, c6, 0.0],
-        [c5, 0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [-s5 * c6, s6, 0.0],
+            [s5 * s6, c6, 0.0],
+            [c5, 0.0, 1.0],
+        ]
+    )
 
 
 def hand_jacobian(q, lengths=PAPER_LENGTHS):
@@ -249,7 +260,7 @@ def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9, lengths=PAPER_L
         denom = 2.0 * c2 * k
         if denom == 0.0:
             continue
-        cphi = (x * x + z * z - c2 ** 2 - k ** 2) / denom
+        cphi = (x * x + z * z - c2**2 - k**2) / denom
         if abs(cphi) > 1.0 + tolerance:
             continue
         cphi = min(1.0, max(-1.0, cphi))
@@ -258,10 +269,12 @@ def inverse_kinematics(R_BH, p_BW, lower, upper, tolerance=1e-9, lengths=PAPER_L
             theta2 = (theta2 + np.pi) % (2.0 * np.pi) - np.pi
             theta3 = phi - psi3
             R_w = (rot_z(theta1) @ rot_y(theta2 + theta3)).T @ R_BH
-            for arm_q in ((a, bb, c) for a in _angle_variants(
-                    theta1, lower[0], upper[0], tolerance) for bb in _angle_variants(
-                    theta2, lower[1], upper[1], tolerance) for c in _angle_variants(
-                    theta3, lower[2], upper[2], tolerance)):
+            for arm_q in (
+                (a, bb, c)
+                for a in _angle_variants(theta1, lower[0], upper[0], tolerance)
+                for bb in _angle_variants(theta2, lower[1], upper[1], tolerance)
+                for c in _angle_variants(theta3, lower[2], upper[2], tolerance)
+            ):
                 for wrist in _wrist_solutions(R_w, lower, upper, tolerance):
                     solutions.append(np.array([*arm_q, *wrist]))
     return solutions
@@ -275,8 +288,7 @@ def _wrist_solutions(R_w, lower, upper, tolerance):
         # Singular wrist: Rz(theta4 + theta6) (theta5 = 0) or theta5 = pi.
         if R_w[2, 2] > 0:
             phi = np.arctan2(R_w[1, 0], R_w[0, 0])
-            for total in _angle_variants(phi, lower[3] + lower[5], upper[3] + upper[5],
-                                         tolerance):
+            for total in _angle_variants(phi, lower[3] + lower[5], upper[3] + upper[5], tolerance):
                 theta4 = min(upper[3], max(lower[3], total - upper[5]))
                 if lower[4] - tolerance <= 0.0 <= upper[4] + tolerance:
                     out.append((theta4, 0.0, total - theta4))
@@ -329,8 +341,7 @@ class ArmKinematics:
     p_BO: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     R_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
     p_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
-    p_HT: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.array([0.0, 0.0, PROBE_LENGTH]))
+    p_HT: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, PROBE_LENGTH]))
 
     def __post_init__(self):
         for name in ("R_BO", "R_FH"):
@@ -341,9 +352,14 @@ class ArmKinematics:
         object.__setattr__(self, "offsets", tuple(float(o) for o in self.offsets))
         object.__setattr__(self, "_sign_array", np.array(self.signs))
         object.__setattr__(self, "_offset_array", np.array(self.offsets))
-        identity = (self.signs == (1.0,) * 6 and self.offsets == (0.0,) * 6
-                    and np.array_equal(self.R_BO, np.eye(3)) and not self.p_BO.any()
-                    and np.array_equal(self.R_FH, np.eye(3)) and not self.p_FH.any())
+        identity = (
+            self.signs == (1.0,) * 6
+            and self.offsets == (0.0,) * 6
+            and np.array_equal(self.R_BO, np.eye(3))
+            and not self.p_BO.any()
+            and np.array_equal(self.R_FH, np.eye(3))
+            and not self.p_FH.any()
+        )
         object.__setattr__(self, "canonical_is_model", bool(identity))
 
     # --- joint angles ---------------------------------------------------------
@@ -418,8 +434,10 @@ class ArmKinematics:
         R_OF = self.R_BO.T @ R_BH @ self.R_FH.T
         p_OW = self.R_BO.T @ (p_BH - self.p_BO) - R_OF @ self.p_FH
         lo, hi = self.canonical_limits(lower, upper)
-        return [self.joints(theta) for theta in inverse_kinematics(
-            R_OF, p_OW, lo, hi, tolerance, self.lengths)]
+        return [
+            self.joints(theta)
+            for theta in inverse_kinematics(R_OF, p_OW, lo, hi, tolerance, self.lengths)
+        ]
 
 
 def _skew(v):

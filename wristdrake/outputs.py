@@ -43,18 +43,21 @@ def _ensure_dir(path, option):
         raise OutputError(f"{option} {str(path)!r} is an existing file, not a folder")
     base = _first_existing(path)
     if not base.is_dir():
-        raise OutputError(f"{option} {str(path)!r} is under {str(base)!r}, which is a file, "
-                          f"not a folder")
+        raise OutputError(
+            f"{option} {str(path)!r} is under {str(base)!r}, which is a file, not a folder"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise OutputError(f"{option} {str(path)!r}: cannot create the folder "
-                          f"({e.strerror or e})") from None
+        raise OutputError(
+            f"{option} {str(path)!r}: cannot create the folder ({e.strerror or e})"
+        ) from None
     try:
         fd, probe = tempfile.mkstemp(dir=path, prefix=".wristdrake-write-test-")
     except OSError as e:
-        raise OutputError(f"{option} {str(path)!r}: cannot write in the folder "
-                          f"({e.strerror or e})") from None
+        raise OutputError(
+            f"{option} {str(path)!r}: cannot write in the folder ({e.strerror or e})"
+        ) from None
     os.close(fd)
     os.unlink(probe)
     return path
@@ -76,8 +79,9 @@ def _remove(path, option):
     try:
         path.unlink(missing_ok=True)
     except OSError as e:
-        raise OutputError(f"{option}: cannot remove the earlier {str(path)!r} "
-                          f"({e.strerror or e})") from None
+        raise OutputError(
+            f"{option}: cannot remove the earlier {str(path)!r} ({e.strerror or e})"
+        ) from None
 
 
 def check_output_file(path, *, option, remove=True):
@@ -93,14 +97,17 @@ def check_output_file(path, *, option, remove=True):
         raise OutputError(f"{option} must name a file, got {str(path)!r}")
     path = Path(path)
     if path.is_dir():
-        raise OutputError(f"{option} {str(path)!r} is a folder; name a file in it "
-                          f"(e.g. {str(path / _example_name(option))!r})")
+        raise OutputError(
+            f"{option} {str(path)!r} is a folder; name a file in it "
+            f"(e.g. {str(path / _example_name(option))!r})"
+        )
     if str(path).endswith(os.sep) or not path.name:
         raise OutputError(f"{option} {str(path)!r} must name a file")
     base = _first_existing(path.parent)
     if not base.is_dir():
-        raise OutputError(f"{option} {str(path)!r} is under {str(base)!r}, which is a file, "
-                          f"not a folder")
+        raise OutputError(
+            f"{option} {str(path)!r} is under {str(base)!r}, which is a file, not a folder"
+        )
     _ensure_dir(path.parent, option)
     _check_replaceable(path, option)
     if remove:

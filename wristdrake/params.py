@@ -59,8 +59,9 @@ class ParameterError(ValueError):
 
 def is_number(x):
     """True for a real number: a Python or numpy int or float, not a bool, not text."""
-    return (isinstance(x, (int, float, np.integer, np.floating))
-            and not isinstance(x, (bool, np.bool_)))
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_)
+    )
 
 
 def is_finite_number(x):
@@ -87,8 +88,9 @@ def _field(name):
 def check_choice(name, value, choices):
     """``value`` if it is one of ``choices``, else a :class:`ParameterError`."""
     if not isinstance(value, str) or value not in choices:
-        raise ParameterError(_field(name),
-                             f"{name} must be one of {', '.join(choices)}; got {value!r}")
+        raise ParameterError(
+            _field(name), f"{name} must be one of {', '.join(choices)}; got {value!r}"
+        )
     return value
 
 
@@ -96,16 +98,18 @@ def check_positive(name, value, allow_zero=False):
     """``value`` as a float; a :class:`ParameterError` unless finite and > 0 (>= 0)."""
     if not is_finite_number(value) or value < 0 or (value == 0 and not allow_zero):
         kind = "non-negative" if allow_zero else "positive"
-        raise ParameterError(_field(name),
-                             f"{name} must be a {kind} finite number, got {shown(value)}")
+        raise ParameterError(
+            _field(name), f"{name} must be a {kind} finite number, got {shown(value)}"
+        )
     return float(value)
 
 
 def check_open_interval(name, value, lo, hi):
     """``value`` as a float; a :class:`ParameterError` unless in (lo, hi)."""
     if not is_number(value) or not lo < value < hi:
-        raise ParameterError(_field(name),
-                             f"{name} must be in ({lo:g}, {hi:g}), got {shown(value)}")
+        raise ParameterError(
+            _field(name), f"{name} must be in ({lo:g}, {hi:g}), got {shown(value)}"
+        )
     return float(value)
 
 
@@ -202,14 +206,19 @@ class ControllerConfig:
         store("dead_band", check_open_interval("dead_band", self.dead_band, 0.0, 1.0))
         band = check_positive("coordination_band", self.coordination_band)
         if band >= math.pi / 2:
-            raise ParameterError("coordination_band",
-                                 f"coordination_band must be below pi/2 rad, got {band!r}")
+            raise ParameterError(
+                "coordination_band", f"coordination_band must be below pi/2 rad, got {band!r}"
+            )
         store("coordination_band", band)
         store("period", check_positive("period", self.period))
-        store("arm_singular_threshold",
-              check_positive("arm_singular_threshold", self.arm_singular_threshold))
-        store("arm_max_damping",
-              check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True))
+        store(
+            "arm_singular_threshold",
+            check_positive("arm_singular_threshold", self.arm_singular_threshold),
+        )
+        store(
+            "arm_max_damping",
+            check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True),
+        )
         if not isinstance(self.arm, kinematics.ArmKinematics):
             raise ParameterError("arm", f"arm must be an ArmKinematics, got {self.arm!r}")
         store("limit_aware", check_bool("limit_aware", self.limit_aware))
@@ -220,28 +229,40 @@ class ControllerConfig:
         # the default it was given is still the model's.
         before = self.limits_from_model
         if before is not None and not (
-                isinstance(before, tuple) and len(before) == 3
-                and all(isinstance(b, (bool, np.bool_)) for b in before)):
-            raise ParameterError("limits_from_model",
-                                 f"limits_from_model is set by the constructor (three "
-                                 f"flags or None), got {before!r}")
+            isinstance(before, tuple)
+            and len(before) == 3
+            and all(isinstance(b, (bool, np.bool_)) for b in before)
+        ):
+            raise ParameterError(
+                "limits_from_model",
+                f"limits_from_model is set by the constructor (three "
+                f"flags or None), got {before!r}",
+            )
         flags = []
-        for i, (name, default) in enumerate((("rate_limits", PAPER_RATE_LIMITS),
-                                             ("position_lower", DEFAULT_LOWER),
-                                             ("position_upper", DEFAULT_UPPER))):
+        for i, (name, default) in enumerate(
+            (
+                ("rate_limits", PAPER_RATE_LIMITS),
+                ("position_lower", DEFAULT_LOWER),
+                ("position_upper", DEFAULT_UPPER),
+            )
+        ):
             value = getattr(self, name)
             if value is None:
                 store(name, default)
                 flags.append(True)
             else:
-                flags.append(bool(before is not None and before[i]
-                                  and check_six(name, value, finite=False) == default))
+                flags.append(
+                    bool(
+                        before is not None
+                        and before[i]
+                        and check_six(name, value, finite=False) == default
+                    )
+                )
         store("limits_from_model", tuple(flags))
         rates = check_six("rate_limits", self.rate_limits)
         for i, m in enumerate(rates):
             if not m > 0.0:
-                raise ParameterError("rate_limits",
-                                     f"rate_limits[{i}] must be positive, got {m!r}")
+                raise ParameterError("rate_limits", f"rate_limits[{i}] must be positive, got {m!r}")
         # (Infinite position limits pass here to be refused with the +-100 rad bound.)
         lower = check_six("position_lower", self.position_lower, finite=False)
         upper = check_six("position_upper", self.position_upper, finite=False)
@@ -249,13 +270,16 @@ class ControllerConfig:
             for i, v in enumerate(values):
                 if not abs(v) <= MAX_ABS_LIMIT:
                     raise ParameterError(
-                        name, f"{name}[{i}] must be finite and within +-{MAX_ABS_LIMIT:g} "
-                              f"rad, got {v!r}")
+                        name,
+                        f"{name}[{i}] must be finite and within +-{MAX_ABS_LIMIT:g} rad, got {v!r}",
+                    )
         for i in range(6):
             if not lower[i] < upper[i]:
                 raise ParameterError(
-                    "position_lower", f"position limits of joint {i + 1}: lower {lower[i]!r} "
-                                      f"must be below upper {upper[i]!r}")
+                    "position_lower",
+                    f"position limits of joint {i + 1}: lower {lower[i]!r} "
+                    f"must be below upper {upper[i]!r}",
+                )
         store("rate_limits", rates)
         store("position_lower", lower)
         store("position_upper", upper)
@@ -274,7 +298,10 @@ class ControllerConfig:
             return self
         lower, upper = self.arm.canonical_limits(self.position_lower, self.position_upper)
         view = copy.copy(self)  # the fields as they are, without __post_init__
-        for name, value in (("position_lower", tuple(lower)), ("position_upper", tuple(upper)),
-                            ("arm", kinematics.ArmKinematics(lengths=self.arm.lengths))):
+        for name, value in (
+            ("position_lower", tuple(lower)),
+            ("position_upper", tuple(upper)),
+            ("arm", kinematics.ArmKinematics(lengths=self.arm.lengths)),
+        ):
             object.__setattr__(view, name, value)
         return view

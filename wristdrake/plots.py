@@ -9,9 +9,8 @@ millimetres and seconds (the paper's units for plots; the logs are SI).
 import io
 import math
 
-import numpy as np
-
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
@@ -51,8 +50,13 @@ def ideal_tip(log):
 
 def _shade(ax, window):
     if window is not None:
-        ax.axvspan(window[0], window[1], color="0.85", zorder=0,
-                   label=f"oscillation {window[0]:.2f}-{window[1]:.2f} s")
+        ax.axvspan(
+            window[0],
+            window[1],
+            color="0.85",
+            zorder=0,
+            label=f"oscillation {window[0]:.2f}-{window[1]:.2f} s",
+        )
 
 
 def fig_joints(log, title, *, oscillation=None):
@@ -62,10 +66,10 @@ def fig_joints(log, title, *, oscillation=None):
     for ax in (ax_rate, ax_angle):
         _shade(ax, window)
     for j, colour in zip(WRIST, WRIST_COLOURS):
-        ax_rate.step(log.t, np.degrees(log.v[:, j]), where="post", color=colour,
-                     label=f"joint {j + 1}")
-        ax_angle.plot(log.t, np.degrees(log.q[:, j]), color=colour,
-                      label=f"theta{j + 1}")
+        ax_rate.step(
+            log.t, np.degrees(log.v[:, j]), where="post", color=colour, label=f"joint {j + 1}"
+        )
+        ax_angle.plot(log.t, np.degrees(log.q[:, j]), color=colour, label=f"theta{j + 1}")
     if window is not None:
         # A zoom on the oscillation, where the rates flip every step.
         inset = ax_rate.inset_axes([0.62, 0.52, 0.36, 0.4])
@@ -92,8 +96,12 @@ def fig3_borderlines(theta6_deg_ab=(0, 30, 45, 60, 75), theta6_deg_cd=(90, 60, 4
     """Fig. 3 (a-d): eqs. 9-12 in percent of the joint's limit against |theta5|."""
     theta5 = np.radians(np.linspace(0.0, 30.0, 301))
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 7.0), sharex=True)
-    panels = [("a", theta6_deg_ab, "|wx_c| / M4"), ("b", theta6_deg_ab, "|wx_c| / M6"),
-              ("c", theta6_deg_cd, "|wy_c| / M4"), ("d", theta6_deg_cd, "|wy_c| / M6")]
+    panels = [
+        ("a", theta6_deg_ab, "|wx_c| / M4"),
+        ("b", theta6_deg_ab, "|wx_c| / M6"),
+        ("c", theta6_deg_cd, "|wy_c| / M4"),
+        ("d", theta6_deg_cd, "|wy_c| / M6"),
+    ]
     for ax, (panel, theta6s, ylabel) in zip(axes.flat, panels):
         function, axis, joint, eq = borderlines.PANELS[panel]
         for theta6 in theta6s:
@@ -107,17 +115,27 @@ def fig3_borderlines(theta6_deg_ab=(0, 30, 45, 60, 75), theta6_deg_cd=(90, 60, 4
         ax.legend(fontsize=7, loc="upper left")
     a, d = axes[0, 0], axes[1, 1]
     a.plot([10.0], [100 * borderlines.wx_joint4(math.radians(10), 0.0)], "ko")
-    a.annotate("17 % at theta5 = 10 deg", (10.0, 17.4), (12.0, 8.0), fontsize=8,
-               arrowprops=dict(arrowstyle="->"))
+    a.annotate(
+        "17 % at theta5 = 10 deg",
+        (10.0, 17.4),
+        (12.0, 8.0),
+        fontsize=8,
+        arrowprops=dict(arrowstyle="->"),
+    )
     y_d = 100 * borderlines.wy_joint6(math.radians(12), math.radians(90))
     d.plot([12.0], [y_d], "ko")
-    d.annotate(f"{y_d:.0f} % at theta5 = 12 deg: {y_d / 200:.3f} rad/s for M6 = 0.5",
-               (12.0, y_d), (9.0, 6.0),
-               fontsize=8, arrowprops=dict(arrowstyle="->"))
+    d.annotate(
+        f"{y_d:.0f} % at theta5 = 12 deg: {y_d / 200:.3f} rad/s for M6 = 0.5",
+        (12.0, y_d),
+        (9.0, 6.0),
+        fontsize=8,
+        arrowprops=dict(arrowstyle="->"),
+    )
     for ax in axes[1]:
         ax.set_xlabel("|theta5| (deg)")
-    fig.suptitle("Fig. 3: largest command without rate limiting (rate-limiting borderlines)",
-                 fontsize=11)
+    fig.suptitle(
+        "Fig. 3: largest command without rate limiting (rate-limiting borderlines)", fontsize=11
+    )
     fig.tight_layout()
     return fig
 
@@ -159,8 +177,9 @@ def fig6_dead_band_x(logs_by_eta):
     for ax, eta, letter in zip(axes, etas, "abcdefgh"):
         log = logs_by_eta[eta]
         ax.plot(log.t, 1000.0 * ideal_tip(log)[:, 0], **IDEAL_STYLE)
-        ax.plot(log.t, 1000.0 * log.tip[:, 0], color="tab:red", linewidth=1.2,
-                label="resolved rate")
+        ax.plot(
+            log.t, 1000.0 * log.tip[:, 0], color="tab:red", linewidth=1.2, label="resolved rate"
+        )
         ax.set_ylabel("x_tip (mm)")
         ax.set_title(f"({letter}) eta = {eta:.0e}", fontsize=9)
         ax.grid(True, alpha=0.3)
@@ -174,8 +193,12 @@ def fig6_dead_band_x(logs_by_eta):
 def fig_dynamic_joint4(logs):
     """Joint 4 on the dynamic arm: torque (N m) and tracking error q - q_d (deg) against
     time, for the runs in ``logs`` ({label: RunLog}, the basic maneuver's methods)."""
-    styles = [RR_STYLE, COORD_STYLE, dict(color="tab:orange", linewidth=1.0),
-              dict(color="tab:purple", linewidth=1.0)]
+    styles = [
+        RR_STYLE,
+        COORD_STYLE,
+        dict(color="tab:orange", linewidth=1.0),
+        dict(color="tab:purple", linewidth=1.0),
+    ]
     fig, axes = plt.subplots(2, 1, figsize=(9.0, 6.0), sharex=True)
     for (label, log), style in zip(logs.items(), styles):
         style = dict(style, label=label)

@@ -156,9 +156,11 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
     J = kinematics.wrist_centre_jacobian(q, lengths)
     # Fast path: s_min >= |det J| / (s_1 s_2) >= 2 |det J| / |J|_F^2; when that bound
     # clears the threshold no singular value is filtered and the inverse is exact.
-    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
-           - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    det = (
+        J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+        - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+        + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0])
+    )
     if 2.0 * abs(det) >= threshold * float(np.sum(J * J)):
         return np.linalg.solve(J, v_B), False
     U, S, Vt = np.linalg.svd(J)
@@ -174,9 +176,10 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
         if s <= lost_below:
             gains[i] = 0.0
             damped = damped or (abs(coeff[i]) / size if size > 0.0 else 0.0) > (
-                ARM_DAMPED_TOLERANCE)
+                ARM_DAMPED_TOLERANCE
+            )
         elif s < threshold:
-            lam2 = (1.0 - (s / threshold) ** 2) * max_damping ** 2
+            lam2 = (1.0 - (s / threshold) ** 2) * max_damping**2
             gains[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
             # J u differs from v_B along U_i by (1 - s_i g_i) coeff_i.
             lost = (1.0 - s * gains[i]) * (abs(coeff[i]) / size) if size > 0.0 else 0.0
@@ -382,8 +385,9 @@ def _solve_model(q, twist, p, memory):
     arm = p.arm
     if arm.canonical_is_model:
         return _solve_step(q, twist, p, memory)
-    out = _solve_step(arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory,
-                      rooms=canonical_rooms(q, p))
+    out = _solve_step(
+        arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory, rooms=canonical_rooms(q, p)
+    )
     out.rates = arm.joint_rates(out.rates)
     return out
 
@@ -431,17 +435,20 @@ def _solve_step(q, twist, p, memory, rooms=None):
     at_limit = (room_up <= 0.0) | (room_down <= 0.0)
     if at_limit.any():
         # The integrator cleared the history of every joint it left on a limit.
-        memory = StepMemory(clean_rates=np.where(at_limit, 0.0, memory.clean_rates),
-                            pending=np.where(at_limit, 0.0, memory.pending),
-                            started=memory.started)
+        memory = StepMemory(
+            clean_rates=np.where(at_limit, 0.0, memory.clean_rates),
+            pending=np.where(at_limit, 0.0, memory.pending),
+            started=memory.started,
+        )
 
     status = 0
     w_c, v_H = twist[:3], twist[3:]
     u = np.zeros(6)
     if v_H.any():
         R_BH = kinematics.hand_rotation(q)
-        u[:3], damped = arm_rates(R_BH @ v_H, q, p.arm_singular_threshold,
-                                  p.arm_max_damping, p.arm.lengths)
+        u[:3], damped = arm_rates(
+            R_BH @ v_H, q, p.arm_singular_threshold, p.arm_max_damping, p.arm.lengths
+        )
         if damped:
             status |= STATUS_ARM_DAMPED
     if u[:3].any():
@@ -455,11 +462,11 @@ def _solve_step(q, twist, p, memory, rooms=None):
 
     theta4, theta5, theta6 = q[3], q[4], q[5]
     tilt = math.hypot(w456[0], w456[1])
-    if (p.method == "coordinated" and abs(theta5) < p.coordination_band
-            and tilt > TILT_TOLERANCE):
+    if p.method == "coordinated" and abs(theta5) < p.coordination_band and tilt > TILT_TOLERANCE:
         margin = ALIGN_TOLERANCE if p.limit_aware else 0.0
-        found = coordination_target(theta4, theta5, theta6, w456[:2], p.position_lower,
-                                    p.position_upper, margin=margin)
+        found = coordination_target(
+            theta4, theta5, theta6, w456[:2], p.position_lower, p.position_upper, margin=margin
+        )
         if found is None:
             return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
         target, _ = found
@@ -552,12 +559,12 @@ def _stop_at_limits(q, u, tail, memory, p, rooms):
         else:
             continue
         stopped = True
-        if allowed == 0.0 and (history[i] == 0.0 or not memory.started
-                               or p.integrator != "ab2"):
+        if allowed == 0.0 and (history[i] == 0.0 or not memory.started or p.integrator != "ab2"):
             new_rate = 0.0  # held: the integrator does not move it at all
         else:
-            new_rate = _rate_for_step(allowed, history[i], p.period,
-                                      p.integrator == "ab2", memory.started)
+            new_rate = _rate_for_step(
+                allowed, history[i], p.period, p.integrator == "ab2", memory.started
+            )
         u[i] = float(np.clip(new_rate, -limits[i], limits[i])) - tail[i]
     return u, stopped
 
@@ -587,8 +594,10 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
     """
     h = p.period
     if rooms is None:
-        rooms = (np.asarray(p.position_upper, dtype=float) - q,
-                 q - np.asarray(p.position_lower, dtype=float))
+        rooms = (
+            np.asarray(p.position_upper, dtype=float) - q,
+            q - np.asarray(p.position_lower, dtype=float),
+        )
     room_up = LIMIT_STEP_FRACTION * np.maximum(rooms[0], 0.0)
     room_down = LIMIT_STEP_FRACTION * np.maximum(rooms[1], 0.0)
     G = 1.0
@@ -619,15 +628,22 @@ def _held(fault, memory, status, mode=MODE_RESOLVED_RATE):
     flag is set afterwards, and so is the memory's.
     """
     new_memory = StepMemory(started=True)
-    return StepResult(np.zeros(6), mode, 0.0 if status != STATUS_HOLD else 1.0,
-                      status, fault, new_memory)
+    return StepResult(
+        np.zeros(6), mode, 0.0 if status != STATUS_HOLD else 1.0, status, fault, new_memory
+    )
 
 
 def _coordinated(d, memory, tail, limits, h, ab2, status):
     """Joints 4 and 6 equal and opposite toward joint 6's target, others held."""
     started = memory.started
-    entering = ab2 and started and (np.any(memory.clean_rates[[0, 1, 2, 4]])
-                                    or memory.clean_rates[3] != -memory.clean_rates[5])
+    entering = (
+        ab2
+        and started
+        and (
+            np.any(memory.clean_rates[[0, 1, 2, 4]])
+            or memory.clean_rates[3] != -memory.clean_rates[5]
+        )
+    )
     clean_prev6 = memory.clean_rates[5]
     if entering:
         # Start the counter-rotation from a clean history: cancel what came before.
@@ -655,8 +671,7 @@ def _coordinated(d, memory, tail, limits, h, ab2, status):
         # cancelled move h M, as M with AB2's memory does); leaving it without a
         # landing, the counter-rotation's memory can no longer turn the hand
         # (it would when the next step holds joint 4 and not joint 6).
-        new_memory = StepMemory(clean_rates=np.zeros(6), pending=rates.copy(),
-                                started=True)
+        new_memory = StepMemory(clean_rates=np.zeros(6), pending=rates.copy(), started=True)
     else:
         new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_COORDINATED, 0.0, status, FAULT_NONE, new_memory)

@@ -10,11 +10,9 @@ import dataclasses
 import math
 import os
 import re
-import typing
 from pathlib import Path
 
 import yaml
-
 from pydrake.common.yaml import yaml_load_typed
 
 from wristdrake import params
@@ -47,21 +45,28 @@ _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 _BOOL_TAG = "tag:yaml.org,2002:bool"
 _ScenarioYamlLoader.yaml_implicit_resolvers = {
-    first: [(tag, regexp) for tag, regexp in resolvers
-            if tag not in (_INT_TAG, _FLOAT_TAG, _BOOL_TAG)]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    first: [
+        (tag, regexp) for tag, regexp in resolvers if tag not in (_INT_TAG, _FLOAT_TAG, _BOOL_TAG)
+    ]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 _ScenarioYamlLoader.add_implicit_resolver(
-    _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+    _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
 _ScenarioYamlLoader.add_implicit_resolver(
-    _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
-    list("-+0123456789"))
+    _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"), list("-+0123456789")
+)
 _ScenarioYamlLoader.add_implicit_resolver(
     _FLOAT_TAG,
-    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
                   |[-+]?[0-9]+[eE][-+]?[0-9]+
                   |[-+]?\.(?:inf|Inf|INF)
-                  |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
+                  |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
 
 
 def _construct_int(loader, node):
@@ -72,8 +77,8 @@ def _construct_int(loader, node):
         return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
     except ValueError:  # beyond Python's limit on the digits of an int
         raise yaml.constructor.ConstructorError(
-            None, None, f"an integer of {len(text)} digits is too long",
-            node.start_mark) from None
+            None, None, f"an integer of {len(text)} digits is too long", node.start_mark
+        ) from None
 
 
 _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
@@ -91,8 +96,9 @@ def parse_yaml(text, what="scenario"):
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"{what} is not valid YAML{where}: "
-                            f"{getattr(e, 'problem', None) or e}") from None
+        raise ScenarioError(
+            f"{what} is not valid YAML{where}: {getattr(e, 'problem', None) or e}"
+        ) from None
     return {} if raw is None else raw
 
 
@@ -102,7 +108,8 @@ class CommandSegment:
 
     start: float = 0.0  # s
     twist: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0] * 6)  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
+        default_factory=lambda: [0.0] * 6
+    )  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
 
 
 _CONFIG = params.ControllerConfig()  # the defaults of the controller block
@@ -122,7 +129,7 @@ class ControllerScenario:
     method: str = _CONFIG.method  # resolved_rate | coordinated
     dead_band: float = _CONFIG.dead_band  # eta of eq. 6, in (0, 1)
     coordination_band_deg: float = _CONFIG.coordination_band / DEG  # delta5 of eq. 14 (deg)
-    rate_limits: typing.Optional[list[float]] = None  # rad/s, six; None: the model's
+    rate_limits: list[float] | None = None  # rad/s, six; None: the model's
     period: float = _CONFIG.period  # s
     arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
     arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
@@ -133,18 +140,21 @@ class ControllerScenario:
 class ArmScenario:
     """Which parts of the model are the arm (see :class:`wristdrake.arm.ArmSpec`)."""
 
-    joints: typing.Optional[list[str]] = None  # six joint names, base to hand; None: found
-    base_frame: typing.Optional[str] = None  # None: the parent body of the first joint
-    hand_frame: typing.Optional[str] = None  # commanded frame; None: child body of joint 6
-    tip_offset: typing.Optional[list[float]] = None  # m, hand axes; None: probe_tip or origin
+    joints: list[str] | None = None  # six joint names, base to hand; None: found
+    base_frame: str | None = None  # None: the parent body of the first joint
+    hand_frame: str | None = None  # commanded frame; None: child body of joint 6
+    tip_offset: list[float] | None = None  # m, hand axes; None: probe_tip or origin
 
     def spec(self):
         """The :class:`wristdrake.arm.ArmSpec` of this block."""
         from wristdrake.arm import ArmSpec
+
         return ArmSpec(
             joints=tuple(self.joints) if self.joints is not None else None,
-            base_frame=self.base_frame, hand_frame=self.hand_frame,
-            tip_offset=tuple(self.tip_offset) if self.tip_offset is not None else None)
+            base_frame=self.base_frame,
+            hand_frame=self.hand_frame,
+            tip_offset=tuple(self.tip_offset) if self.tip_offset is not None else None,
+        )
 
 
 PLANT_TYPES = ("kinematic", "dynamic")
@@ -165,8 +175,8 @@ class PlantScenario:
 
     type: str = "kinematic"  # kinematic | dynamic
     time_step: float = 0.001  # s, the dynamic plant's step (at most the control period)
-    kp: typing.Optional[list[float]] = None  # N m/rad, six; None: from the arm's inertia
-    kd: typing.Optional[list[float]] = None  # N m s/rad, six; None: from the arm's inertia
+    kp: list[float] | None = None  # N m/rad, six; None: from the arm's inertia
+    kd: list[float] | None = None  # N m s/rad, six; None: from the arm's inertia
     feedback: str = "desired"  # desired | measured: the angles the controller reads
 
 
@@ -177,13 +187,16 @@ class Scenario:
     name: str = ""  # free text, shown in reports
     duration: float = 8.0  # s
     initial_positions_deg: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0] * 6)  # deg, joints 1-6
+        default_factory=lambda: [0.0] * 6
+    )  # deg, joints 1-6
     command: list[CommandSegment] = dataclasses.field(
-        default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])])
+        default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])]
+    )
     controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
     integrator: str = "ab2"  # ab2 | euler
     position_limits_deg: dict[str, list[float]] = dataclasses.field(
-        default_factory=dict)  # joint number (1-6) -> [lower, upper] deg; overrides the model
+        default_factory=dict
+    )  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path, URDF or SDFormat
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
@@ -225,8 +238,9 @@ def load_scenario(path=None, *, text=None, data=None):
         try:
             text = p.read_text()
         except (OSError, UnicodeDecodeError) as e:
-            raise ScenarioError(f"scenario file {str(path)!r} cannot be read: "
-                                f"{getattr(e, 'strerror', None) or e}") from None
+            raise ScenarioError(
+                f"scenario file {str(path)!r} cannot be read: {getattr(e, 'strerror', None) or e}"
+            ) from None
     if data is None:
         raw = parse_yaml(text)
     if not isinstance(raw, dict):
@@ -261,7 +275,9 @@ def _check_shapes(raw):
     known = {f.name for f in dataclasses.fields(Scenario)}
     for key in raw:
         if key not in known:
-            raise ScenarioError(f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}")  # noqa: E501
+            raise ScenarioError(
+                f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}"
+            )  # noqa: E501
     for key in ("command", "controller", "arm", "plant", "position_limits_deg"):
         if key in raw and raw[key] is None:
             raise ScenarioError(f"{key} is empty (null); leave the field out for its defaults")
@@ -287,7 +303,8 @@ def _check_shapes(raw):
         for key, value in c.items():
             if key not in cknown:
                 raise ScenarioError(
-                    f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}")
+                    f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}"
+                )
             if key == "rate_limits" and value is not None:
                 _check_number_list("controller.rate_limits", value, 6)
             elif key == "method":
@@ -296,17 +313,20 @@ def _check_shapes(raw):
             elif key == "limit_aware":
                 if not isinstance(value, bool):
                     raise ScenarioError(
-                        f"controller.limit_aware must be true or false, got {value!r}")
+                        f"controller.limit_aware must be true or false, got {value!r}"
+                    )
             elif key not in ("method", "rate_limits"):
                 _check_scalar(f"controller.{key}", value)
     for key, value in _block(raw, "arm", ArmScenario):
         if value is None:
             continue
         if key == "joints":
-            if not (isinstance(value, list) and len(value) == 6
-                    and all(isinstance(x, str) for x in value)):
-                raise ScenarioError(f"arm.joints must be a list of 6 joint names, "
-                                    f"got {value!r}")
+            if not (
+                isinstance(value, list)
+                and len(value) == 6
+                and all(isinstance(x, str) for x in value)
+            ):
+                raise ScenarioError(f"arm.joints must be a list of 6 joint names, got {value!r}")
             if len(set(value)) != 6:
                 raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
         elif key == "tip_offset":
@@ -320,14 +340,15 @@ def _check_shapes(raw):
                 if not x > 0:
                     raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
         elif key == "type" and value not in PLANT_TYPES:
-            raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; "
-                                f"got {value!r}")
+            raise ScenarioError(
+                f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {value!r}"
+            )
         elif key == "feedback" and value not in FEEDBACKS:
-            raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; "
-                                f"got {value!r}")
+            raise ScenarioError(
+                f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {value!r}"
+            )
         elif key == "time_step" and not (params.is_finite_number(value) and value > 0):
-            raise ScenarioError(f"plant.time_step must be a positive number (s), got "
-                                f"{value!r}")
+            raise ScenarioError(f"plant.time_step must be a positive number (s), got {value!r}")
     if "initial_positions_deg" in raw:
         _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
     for key in ("duration",):
@@ -343,11 +364,15 @@ def _check_shapes(raw):
         joints = {}
         for key, value in limits.items():
             # A bool is an int in Python (true == 1): refuse it before the range test.
-            number = (int(key) if isinstance(key, str) and key.strip().isdecimal()
-                      and key.strip().isascii() else key)
+            number = (
+                int(key)
+                if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
+                else key
+            )
             if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
                 raise ScenarioError(
-                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6")
+                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
+                )
             if number in joints:
                 raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
             _check_number_list(f"position_limits_deg.{number}", value, 2)
@@ -366,8 +391,7 @@ def _block(raw, name, schema):
         raise ScenarioError(f"{name} must be a mapping of fields ({', '.join(known)})")
     for key in block:
         if key not in known:
-            raise ScenarioError(f"unknown {name} field {key!r}; known: "
-                                f"{', '.join(sorted(known))}")
+            raise ScenarioError(f"unknown {name} field {key!r}; known: {', '.join(sorted(known))}")
     return list(block.items())
 
 
@@ -409,12 +433,16 @@ def check_scenario(s):
     controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
     period = s.controller.period
     if s.duration < period * (1 - 1e-9):
-        raise ScenarioError(f"duration {s.duration!r} s is shorter than one control period "
-                            f"(controller.period = {period!r} s)")
+        raise ScenarioError(
+            f"duration {s.duration!r} s is shorter than one control period "
+            f"(controller.period = {period!r} s)"
+        )
     if s.duration / period > MAX_STEPS:
-        raise ScenarioError(f"duration {s.duration!r} s is {s.duration / period:.3g} control "
-                            f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
-                            f"(the log is kept in memory)")
+        raise ScenarioError(
+            f"duration {s.duration!r} s is {s.duration / period:.3g} control "
+            f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
+            f"(the log is kept in memory)"
+        )
     if not s.command:
         raise ScenarioError("command must have at least one segment")
     starts = [seg.start for seg in s.command]
@@ -430,29 +458,37 @@ def check_scenario(s):
     for key, (lo, hi) in s.position_limits_deg.items():
         if not lo < hi:
             raise ScenarioError(
-                f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}")
+                f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}"
+            )
         if not (abs(lo) <= most_deg and abs(hi) <= most_deg):
             raise ScenarioError(
                 f"position_limits_deg.{key}: [{lo!r}, {hi!r}] deg must lie within "
-                f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)")
+                f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)"
+            )
     if s.plant.type not in PLANT_TYPES:
-        raise ScenarioError(f"plant.type must be one of {', '.join(PLANT_TYPES)}; got "
-                            f"{s.plant.type!r}")
+        raise ScenarioError(
+            f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {s.plant.type!r}"
+        )
     if s.plant.feedback not in FEEDBACKS:
-        raise ScenarioError(f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got "
-                            f"{s.plant.feedback!r}")
+        raise ScenarioError(
+            f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {s.plant.feedback!r}"
+        )
     if s.plant.type == "dynamic" and not (
-            math.isfinite(s.plant.time_step)
-            and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)):
-        raise ScenarioError(f"plant.time_step must be in [{MIN_PLANT_TIME_STEP:g}, "
-                            f"controller.period = {s.controller.period!r}] s, got "
-                            f"{s.plant.time_step!r}")
+        math.isfinite(s.plant.time_step)
+        and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)
+    ):
+        raise ScenarioError(
+            f"plant.time_step must be in [{MIN_PLANT_TIME_STEP:g}, "
+            f"controller.period = {s.controller.period!r}] s, got "
+            f"{s.plant.time_step!r}"
+        )
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
         for field in ("time_step", "kp", "kd", "feedback"):
             if getattr(s.plant, field) != getattr(defaults, field):
-                raise ScenarioError(f"plant.{field} applies only to plant type dynamic "
-                                    f"(this plant is kinematic)")
+                raise ScenarioError(
+                    f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"
+                )
 
 
 def controller_config(s, *, lower, upper, rate_limits, arm=None):
@@ -467,19 +503,27 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
     c = s.controller
     try:
         return params.ControllerConfig(
-            method=c.method, dead_band=c.dead_band,
+            method=c.method,
+            dead_band=c.dead_band,
             coordination_band=c.coordination_band_deg * DEG,
             rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
-            position_lower=tuple(lower), position_upper=tuple(upper), period=c.period,
-            integrator=s.integrator, arm_singular_threshold=c.arm_singular_threshold,
-            arm_max_damping=c.arm_max_damping, limit_aware=c.limit_aware,
-            **({"arm": arm} if arm is not None else {}))
+            position_lower=tuple(lower),
+            position_upper=tuple(upper),
+            period=c.period,
+            integrator=s.integrator,
+            arm_singular_threshold=c.arm_singular_threshold,
+            arm_max_damping=c.arm_max_damping,
+            limit_aware=c.limit_aware,
+            **({"arm": arm} if arm is not None else {}),
+        )
     except params.ParameterError as e:
         if e.field == "integrator":  # the scenario's own field
             raise ScenarioError(str(e)) from None
         if e.field == "coordination_band":  # in the file: degrees
-            raise ScenarioError(f"controller.coordination_band_deg must be positive and below "
-                                f"90 (deg), got {c.coordination_band_deg!r}") from None
+            raise ScenarioError(
+                f"controller.coordination_band_deg must be positive and below "
+                f"90 (deg), got {c.coordination_band_deg!r}"
+            ) from None
         raise ScenarioError(f"controller: {e}") from None
 
 

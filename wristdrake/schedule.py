@@ -27,8 +27,7 @@ def schedule_arrays(segments):
     starts = [float(s) for s, _ in segments]
     if any(b < a for a, b in zip(starts, starts[1:])):
         raise ValueError(f"command segment starts must not decrease, got {starts!r}")
-    twists = np.array([np.asarray(t, dtype=float).reshape(6) for _, t in segments]
-                      ).reshape(-1, 6)
+    twists = np.array([np.asarray(t, dtype=float).reshape(6) for _, t in segments]).reshape(-1, 6)
     return np.array(starts), twists
 
 

@@ -14,20 +14,38 @@ import dataclasses
 import math
 
 import numpy as np
-
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
-from wristdrake import arm
+from wristdrake import arm, systems
 from wristdrake import scenario as scen
 from wristdrake.controller import WristRateController
 from wristdrake.integrator import JointRateIntegrator
 from wristdrake.resolved_rate import MODE_NAMES
-from wristdrake import systems
 
-LOG_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "v1", "v2", "v3", "v4", "v5",
-               "v6", "tip_x", "tip_y", "tip_z", "mode", "scale", "status", "fault")
+LOG_COLUMNS = (
+    "t",
+    "q1",
+    "q2",
+    "q3",
+    "q4",
+    "q5",
+    "q6",
+    "v1",
+    "v2",
+    "v3",
+    "v4",
+    "v5",
+    "v6",
+    "tip_x",
+    "tip_y",
+    "tip_z",
+    "mode",
+    "scale",
+    "status",
+    "fault",
+)
 # Columns a dynamic run adds after LOG_COLUMNS: the servo's desired angles (rad) and
 # the joint torques applied (N m); q1..q6 are then the plant's measured angles.
 DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
@@ -61,6 +79,7 @@ class Simulation:
     def create_context(self):
         """A context of the diagram with the arm at the scenario's initial state."""
         from wristdrake import station as st
+
         context = self.diagram.CreateDefaultContext()
         st.set_initial_state(self.station, context)
         return context
@@ -116,6 +135,7 @@ class RunLog:
         when complete, so an interrupted write leaves no truncated ``path``.
         """
         from wristdrake import outputs
+
         rows = self.table()
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
@@ -152,19 +172,21 @@ def read_csv(path):
     """
     with open(path) as f:
         header = f.readline().strip().split(",")
-    old = list(LOG_COLUMNS[:LOG_COLUMNS.index("scale") + 1])
+    old = list(LOG_COLUMNS[: LOG_COLUMNS.index("scale") + 1])
     if header not in (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS)):
-        raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header "
-                         f"{','.join(header)!r}")
+        raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header {','.join(header)!r}")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     if data.size == 0:
         data = np.zeros((0, len(header)))
-    return {name: (data[:, i].astype(np.int64) if name in _INT_COLUMNS else data[:, i])
-            for i, name in enumerate(header)}
+    return {
+        name: (data[:, i].astype(np.int64) if name in _INT_COLUMNS else data[:, i])
+        for i, name in enumerate(header)
+    }
 
 
-def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
-                         positions_source=None, name="controller"):
+def add_wrist_controller(
+    builder, plant, handles, *, config, twist_source=None, positions_source=None, name="controller"
+):
     """Add a :class:`WristRateController` for the arm ``handles`` in a user's diagram.
 
     The controller reads the arm's six joint angles; by default they are taken
@@ -200,6 +222,7 @@ def add_wrist_controller(builder, plant, handles, *, config, twist_source=None,
         builder.Connect(twist_source, controller.get_input_port(0))
     if positions_source is None:
         from pydrake.systems.primitives import MatrixGain
+
         nx = plant.num_multibody_states()
         selector = np.zeros((6, nx))
         for i, joint in enumerate(handles.joints):
@@ -223,35 +246,49 @@ def model_limits_config(config, plant, handles):
             the config gives none, or a config limit beyond the model's (named).
     """
     import math as _m
+
     lower_m, upper_m, rates_m = arm.joint_limits(plant, handles)
     names = [j.name() for j in handles.joints]
     rates_given, lower_given, upper_given = (
-        not flag for flag in getattr(config, "limits_from_model", (False, False, False)))
+        not flag for flag in getattr(config, "limits_from_model", (False, False, False))
+    )
     values = {}
-    for field, given, model in (("position_lower", lower_given, lower_m),
-                                ("position_upper", upper_given, upper_m),
-                                ("rate_limits", rates_given, rates_m)):
+    for field, given, model in (
+        ("position_lower", lower_given, lower_m),
+        ("position_upper", upper_given, upper_m),
+        ("rate_limits", rates_given, rates_m),
+    ):
         ours = np.array(getattr(config, field), dtype=float)
         for i, name in enumerate(names):
             m = float(model[i])
             if not given:
                 if not _m.isfinite(m) or (field == "rate_limits" and not m > 0):
-                    raise ValueError(f"joint {i + 1} ({name}) has no finite {field} in the "
-                                     f"model ({m!r}); give {field} in the ControllerConfig")
+                    raise ValueError(
+                        f"joint {i + 1} ({name}) has no finite {field} in the "
+                        f"model ({m!r}); give {field} in the ControllerConfig"
+                    )
                 continue
-            beyond = (ours[i] > m if field == "rate_limits"
-                      else ours[i] < m if field == "position_lower" else ours[i] > m)
+            beyond = (
+                ours[i] > m
+                if field == "rate_limits"
+                else ours[i] < m
+                if field == "position_lower"
+                else ours[i] > m
+            )
             if beyond:
-                raise ValueError(f"{field}[{i}] = {float(ours[i])!r} is beyond the model's "
-                                 f"{m!r} for joint {i + 1} ({name})")
+                raise ValueError(
+                    f"{field}[{i}] = {float(ours[i])!r} is beyond the model's "
+                    f"{m!r} for joint {i + 1} ({name})"
+                )
         values[field] = tuple(float(x) for x in (ours if given else model))
     return dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles), **values)
 
 
 def _check_port_size(name, port, size):
     if port.size() != size:
-        raise ValueError(f"{name} must be a port of size {size}, got size {port.size()} "
-                         f"({port.get_name()!r})")
+        raise ValueError(
+            f"{name} must be a port of size {size}, got size {port.size()} ({port.get_name()!r})"
+        )
 
 
 def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command=None):
@@ -279,10 +316,12 @@ def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command
     if controller is None:
         controller = WristRateController(built.setup.config)
     controller = builder.AddNamedSystem("controller", controller)
-    feedback = ("desired_positions" if built.dynamic and scenario.plant.feedback == "desired"
-                else "joint_positions")
-    builder.Connect(systems.command_output(command),
-                    controller.GetInputPort("commanded_twist"))
+    feedback = (
+        "desired_positions"
+        if built.dynamic and scenario.plant.feedback == "desired"
+        else "joint_positions"
+    )
+    builder.Connect(systems.command_output(command), controller.GetInputPort("commanded_twist"))
     builder.Connect(station.GetOutputPort(feedback), controller.GetInputPort("joint_positions"))
     builder.Connect(controller.GetOutputPort("joint_rates"), station.GetInputPort("joint_rates"))
     return built, station, command, controller
@@ -325,20 +364,25 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     """
     builder = DiagramBuilder()
     built, station, command, controller = add_closed_loop(
-        builder, scenario, meshcat, controller=controller, command=command)
+        builder, scenario, meshcat, controller=controller, command=command
+    )
     period = scenario.controller.period
 
     logger, slices = None, {}
     if log:
-        ports = [("q", station.GetOutputPort("joint_positions")),
-                 ("rates", controller.GetOutputPort("joint_rates")),
-                 ("mode", controller.GetOutputPort("mode")),
-                 ("scale", controller.GetOutputPort("scale")),
-                 ("status", controller.GetOutputPort("status")),
-                 ("fault", controller.GetOutputPort("fault"))]
+        ports = [
+            ("q", station.GetOutputPort("joint_positions")),
+            ("rates", controller.GetOutputPort("joint_rates")),
+            ("mode", controller.GetOutputPort("mode")),
+            ("scale", controller.GetOutputPort("scale")),
+            ("status", controller.GetOutputPort("status")),
+            ("fault", controller.GetOutputPort("fault")),
+        ]
         if built.dynamic:
-            ports += [("qd", station.GetOutputPort("desired_positions")),
-                      ("u", station.GetOutputPort("joint_torques"))]
+            ports += [
+                ("qd", station.GetOutputPort("desired_positions")),
+                ("u", station.GetOutputPort("joint_torques")),
+            ]
         sizes = [port.size() for _, port in ports]
         mux = builder.AddNamedSystem("log_columns", Multiplexer(sizes))
         start = 0
@@ -352,15 +396,27 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
     diagram = builder.Build()
     diagram.set_name("wristdrake_simulation")
     setup = built.setup
-    return Simulation(diagram=diagram, plant=built.plant, arm=built.arm,
-                      scene_graph=built.scene_graph, command=command, controller=controller,
-                      integrator=built.integrator, logger=logger, log_slices=slices,
-                      # A copy: a later change to the caller's scenario object is a
-                      # new scenario for run() to check, not a silent edit of this one.
-                      scenario=copy.deepcopy(scenario),
-                      lower=setup.lower, upper=setup.upper, rate_limits=setup.rate_limits,
-                      kinematics=setup.kinematics, meshcat=meshcat,
-                      visualizer=built.visualizer, station=built)
+    return Simulation(
+        diagram=diagram,
+        plant=built.plant,
+        arm=built.arm,
+        scene_graph=built.scene_graph,
+        command=command,
+        controller=controller,
+        integrator=built.integrator,
+        logger=logger,
+        log_slices=slices,
+        # A copy: a later change to the caller's scenario object is a
+        # new scenario for run() to check, not a silent edit of this one.
+        scenario=copy.deepcopy(scenario),
+        lower=setup.lower,
+        upper=setup.upper,
+        rate_limits=setup.rate_limits,
+        kinematics=setup.kinematics,
+        meshcat=meshcat,
+        visualizer=built.visualizer,
+        station=built,
+    )
 
 
 def num_steps(scenario):
@@ -397,8 +453,9 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
 RERUN_FIELDS = ("name", "duration", "initial_positions_deg", "command", "controller")
 
 
-def run(sim, scenario=None, *, initial_positions=None, segments=None, controller=None,
-        duration=None):
+def run(
+    sim, scenario=None, *, initial_positions=None, segments=None, controller=None, duration=None
+):
     """Run the built simulation ``sim`` again and return its :class:`RunLog`.
 
     The diagram is not rebuilt: its simulator (kept in ``sim``) gets a new default
@@ -442,26 +499,29 @@ def run(sim, scenario=None, *, initial_positions=None, segments=None, controller
         q0 = np.asarray(initial_positions, dtype=float).reshape(-1)
         if q0.shape != (6,) or not np.all(np.isfinite(q0)):
             raise scen.ScenarioError(
-                f"initial_positions must be 6 finite angles (rad), got {initial_positions!r}")
+                f"initial_positions must be 6 finite angles (rad), got {initial_positions!r}"
+            )
         s.initial_positions_deg = [math.degrees(x) for x in q0]
     if segments is not None:
-        s.command = [scen.CommandSegment(start=float(t), twist=[float(x) for x in w])
-                     for t, w in segments]
+        s.command = [
+            scen.CommandSegment(start=float(t), twist=[float(x) for x in w]) for t, w in segments
+        ]
     if controller is not None:
         s.controller = controller
     if duration is not None:
         s.duration = duration
     built = sim.scenario
     for field in dataclasses.fields(scen.Scenario):
-        if field.name not in RERUN_FIELDS and getattr(s, field.name) != getattr(
-                built, field.name):
+        if field.name not in RERUN_FIELDS and getattr(s, field.name) != getattr(built, field.name):
             raise scen.ScenarioError(
                 f"{field.name} differs from the built simulation's; build a new one "
-                f"(make_simulation) for it")
+                f"(make_simulation) for it"
+            )
     if s.controller.period != built.controller.period:
         raise scen.ScenarioError(
             f"controller.period {s.controller.period!r} s differs from the built "
-            f"simulation's {built.controller.period!r} s; build a new one for it")
+            f"simulation's {built.controller.period!r} s; build a new one for it"
+        )
     scen.check_scenario(s)
     setup = st._resolve_limits(sim.plant, sim.arm, sim.kinematics, s)
     q0 = np.clip(np.array(s.initial_positions), setup.lower, setup.upper)
@@ -469,7 +529,8 @@ def run(sim, scenario=None, *, initial_positions=None, segments=None, controller
         sim.controller.set_config(setup.config)
     elif s.controller != built.controller:
         raise scen.ScenarioError(
-            f"the controller {sim.controller.get_name()!r} takes no controller parameters")
+            f"the controller {sim.controller.get_name()!r} takes no controller parameters"
+        )
     if s.command != built.command:
         systems.set_command_segments(sim.command, s.command_segments())
 
@@ -528,14 +589,14 @@ def read_logs(sim, root_context, n):
     if len(times) < n + 2:
         raise RuntimeError(f"expected {n + 2} log samples, got {len(times)}")
     data = {k: table[cols] for k, cols in sim.log_slices.items()}
-    q = data["q"][:, :n + 1].T.copy()
+    q = data["q"][:, : n + 1].T.copy()
     tip = np.array([sim.kinematics.tip_position(row) for row in q]).reshape(-1, 3)
 
     def ctrl(key):
-        return data[key][:, 1:n + 2].T
+        return data[key][:, 1 : n + 2].T
 
     return RunLog(
-        t=times[:n + 1].copy(),
+        t=times[: n + 1].copy(),
         q=q,
         v=ctrl("rates").copy(),
         tip=tip,
@@ -543,9 +604,16 @@ def read_logs(sim, root_context, n):
         scale=ctrl("scale")[:, 0].copy(),
         status=ctrl("status")[:, 0].copy(),
         fault=ctrl("fault")[:, 0].copy(),
-        scenario=sim.scenario, lower=sim.lower.copy(), upper=sim.upper.copy(),
-        rate_limits=sim.rate_limits.copy(), kinematics=sim.kinematics,
-        qd=data["qd"][:, :n + 1].T.copy() if "qd" in data else None,
-        u=data["u"][:, :n + 1].T.copy() if "u" in data else None,
-        effort_limits=(sim.station.effort_limits.copy()
-                       if sim.station is not None and sim.station.dynamic else None))
+        scenario=sim.scenario,
+        lower=sim.lower.copy(),
+        upper=sim.upper.copy(),
+        rate_limits=sim.rate_limits.copy(),
+        kinematics=sim.kinematics,
+        qd=data["qd"][:, : n + 1].T.copy() if "qd" in data else None,
+        u=data["u"][:, : n + 1].T.copy() if "u" in data else None,
+        effort_limits=(
+            sim.station.effort_limits.copy()
+            if sim.station is not None and sim.station.dynamic
+            else None
+        ),
+    )

@@ -65,8 +65,9 @@ DIRECTION_TOLERANCE_RAD = 1e-7
 # Absolute slack of the coordinated-movement tip bound (m): rounding.
 TIP_SLACK_M = 1e-12
 # Status bits under which the paper's method deliberately changes the direction.
-DIRECTION_EXEMPT = (rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING
-                    | rr.STATUS_AT_LIMIT)
+DIRECTION_EXEMPT = (
+    rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING | rr.STATUS_AT_LIMIT
+)
 # Status bits under which the step after a coordinated landing may turn the hand
 # other than as commanded.
 TURN_EXEMPT = rr.STATUS_ARM_DAMPED | rr.STATUS_AT_LIMIT
@@ -84,8 +85,10 @@ def random_twist(rng, limits):
     the limits (1e3 to 1e300 times), and, rarely, a NaN or an infinity.
     """
     m = float(np.min(limits))
-    kind = rng.choice(["zero", "wz", "linear", "axis", "all", "huge", "not_finite"],
-                      p=[0.08, 0.12, 0.15, 0.2, 0.33, 0.1, 0.02])
+    kind = rng.choice(
+        ["zero", "wz", "linear", "axis", "all", "huge", "not_finite"],
+        p=[0.08, 0.12, 0.15, 0.2, 0.33, 0.1, 0.02],
+    )
     mag = m * 10.0 ** rng.uniform(-2.0, 1.0)  # 1 % to 10 times the smallest limit
     t = np.zeros(6)
     if kind == "wz":
@@ -153,17 +156,34 @@ def run_loop(q0, segments, config, n):
         twist = twist_in_force(starts, twists, t)
         out = rr.solve_step(q, twist, config, memory)
         memory = out.memory
-        for key, value in (("t", t), ("q", q), ("v", out.rates), ("twist", twist),
-                           ("mode", out.mode), ("scale", out.scale),
-                           ("status", out.status), ("fault", out.fault)):
+        for key, value in (
+            ("t", t),
+            ("q", q),
+            ("v", out.rates),
+            ("twist", twist),
+            ("mode", out.mode),
+            ("scale", out.scale),
+            ("status", out.status),
+            ("fault", out.fault),
+        ):
             rows[key].append(value)
-        q, history = integrate_step(q, out.rates, history, started, h,
-                                    config.integrator, lower, upper)
+        q, history = integrate_step(
+            q, out.rates, history, started, h, config.integrator, lower, upper
+        )
         started = True
     a = {k: np.array(v, dtype=float) for k, v in rows.items()}
     tip = np.array([config.arm.tip_position(x) for x in a["q"]])
-    return Trace(t=a["t"], q=a["q"], v=a["v"], twist=a["twist"], tip=tip, mode=a["mode"],
-                 scale=a["scale"], status=a["status"], fault=a["fault"])
+    return Trace(
+        t=a["t"],
+        q=a["q"],
+        v=a["v"],
+        twist=a["twist"],
+        tip=tip,
+        mode=a["mode"],
+        scale=a["scale"],
+        status=a["status"],
+        fault=a["fault"],
+    )
 
 
 def run_diagram(scenario, segments):
@@ -174,8 +194,17 @@ def run_diagram(scenario, segments):
     sim = simulation.make_simulation(scenario, command=TwistSchedule(segments))
     log = simulation.simulate(scenario, sim=sim)
     twist = twist_in_force(*schedule_arrays(segments), log.t)
-    return Trace(t=log.t, q=log.q, v=log.v, twist=twist, tip=log.tip, mode=log.mode,
-                 scale=log.scale, status=log.status, fault=log.fault), sim
+    return Trace(
+        t=log.t,
+        q=log.q,
+        v=log.v,
+        twist=twist,
+        tip=log.tip,
+        mode=log.mode,
+        scale=log.scale,
+        status=log.status,
+        fault=log.fault,
+    ), sim
 
 
 def direction_angle(J, v, twist):
@@ -208,8 +237,17 @@ def rotation_angle(R_a, R_b):
     return 2.0 * math.asin(min(1.0, x))
 
 
-def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_band,
-                     limit_aware=False, arm=kinematics.PAPER_ARM):
+def check_invariants(
+    trace,
+    *,
+    rate_limits,
+    lower,
+    upper,
+    period,
+    coordination_band,
+    limit_aware=False,
+    arm=kinematics.PAPER_ARM,
+):
     """Check every invariant of the module docstring over ``trace``.
 
     Returns:
@@ -256,16 +294,17 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
     if limit_aware and len(q) > 1:
         reached = (margin[1:] <= 0.0) & (margin[:-1] > 0.0)
         for k in np.flatnonzero(np.any(reached, axis=1)):
-            fail(f"step {k + 1}: joint {int(np.argmax(reached[k])) + 1} reached its limit "
-                 f"with limit_aware")
+            fail(
+                f"step {k + 1}: joint {int(np.argmax(reached[k])) + 1} reached its limit "
+                f"with limit_aware"
+            )
 
     max_dir, n_dir = 0.0, 0
     max_tip, n_coord = 0.0, 0
     # The tip's distance from the wrist centre (the paper's probe length on its arm).
     L = float(np.linalg.norm(arm.p_FH + arm.R_FH @ arm.p_HT))
     theta5 = np.array([arm.canonical(x)[4] for x in q]) if len(q) else np.zeros(0)
-    tip_bound = (L * math.sin(coordination_band)
-                 * 2.0 * M[3] * period + TIP_SLACK_M)
+    tip_bound = L * math.sin(coordination_band) * 2.0 * M[3] * period + TIP_SLACK_M
     turn_bound = 2.0 * math.sin(coordination_band / 2.0) * 2.0 * M[3] * period + TURN_SLACK_RAD
     max_turn, n_landing, max_excess = 0.0, 0, -math.inf
     fault_steps = 0
@@ -295,8 +334,10 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
             angle = direction_angle(arm.hand_jacobian(q[k]), v[k], twist)
             max_dir = max(max_dir, angle)
             if angle > DIRECTION_TOLERANCE_RAD:
-                fail(f"step {k}: achieved twist {angle!r} rad off the command "
-                     f"(status {status}, scale {trace.scale[k]!r})")
+                fail(
+                    f"step {k}: achieved twist {angle!r} rad off the command "
+                    f"(status {status}, scale {trace.scale[k]!r})"
+                )
         if mode == rr.MODE_COORDINATED and k < last:
             n_coord += 1
             dq = q[k + 1] - q[k]
@@ -304,19 +345,26 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
                 fail(f"step {k}: joints 1-3 or 5 moved in the coordinated movement")
             step = float(np.linalg.norm(trace.tip[k + 1] - trace.tip[k]))
             max_tip = max(max_tip, step)
-            bound = (L * abs(math.sin(theta5[k])) * abs(dq[3])
-                     + TIP_SLACK_M)
+            bound = L * abs(math.sin(theta5[k])) * abs(dq[3]) + TIP_SLACK_M
             if step > min(bound, tip_bound) + 1e-15:
-                fail(f"step {k}: probe tip moved {step!r} m in the coordinated movement "
-                     f"(bound {float(min(bound, tip_bound))!r})")
+                fail(
+                    f"step {k}: probe tip moved {step!r} m in the coordinated movement "
+                    f"(bound {float(min(bound, tip_bound))!r})"
+                )
             turn = rotation_angle(hand(k), hand(k + 1))
             max_turn = max(max_turn, turn)
             bound = 2.0 * abs(math.sin(theta5[k] / 2.0)) * abs(dq[3]) + TURN_SLACK_RAD
             if turn > min(bound, turn_bound):
-                fail(f"step {k}: the hand turned {turn!r} rad in the coordinated movement "
-                     f"(bound {float(min(bound, turn_bound))!r})")
-        if (mode == rr.MODE_RESOLVED_RATE and 0 < k < last and not status & TURN_EXEMPT
-                and int(trace.mode[k - 1]) == rr.MODE_COORDINATED):
+                fail(
+                    f"step {k}: the hand turned {turn!r} rad in the coordinated movement "
+                    f"(bound {float(min(bound, turn_bound))!r})"
+                )
+        if (
+            mode == rr.MODE_RESOLVED_RATE
+            and 0 < k < last
+            and not status & TURN_EXEMPT
+            and int(trace.mode[k - 1]) == rr.MODE_COORDINATED
+        ):
             n_landing += 1
             dq = q[k + 1] - q[k]
             w = twist[:3] * trace.scale[k]
@@ -324,14 +372,19 @@ def check_invariants(trace, *, rate_limits, lower, upper, period, coordination_b
             # |w_tilt| <= |w|: the hand then turns at most twice as fast.
             banded = 2.0 if status & rr.STATUS_DEAD_BAND else 1.0
             s5 = max(abs(math.sin(theta5[k] / 2.0)), abs(math.sin(theta5[k + 1] / 2.0)))
-            bound = (1.5 * period * banded * float(np.linalg.norm(w))
-                     + 2.0 * s5 * 2.0 * M[5] * period
-                     + 0.5 * float(np.sum(np.abs(dq))) ** 2 + TURN_SLACK_RAD)
+            bound = (
+                1.5 * period * banded * float(np.linalg.norm(w))
+                + 2.0 * s5 * 2.0 * M[5] * period
+                + 0.5 * float(np.sum(np.abs(dq))) ** 2
+                + TURN_SLACK_RAD
+            )
             turn = rotation_angle(hand(k), hand(k + 1))
             max_excess = max(max_excess, turn - bound)
             if turn > bound:
-                fail(f"step {k}: the hand turned {turn!r} rad on the step after the "
-                     f"coordinated movement (bound {bound!r})")
+                fail(
+                    f"step {k}: the hand turned {turn!r} rad on the step after the "
+                    f"coordinated movement (bound {bound!r})"
+                )
     return {
         "steps": int(len(trace.t)),
         "violations": violations,
@@ -366,6 +419,7 @@ def soak_period(base=None):
     """The control period (s) a soak runs at: ``base``'s ``controller.period``, else
     the default scenario's (1/32 s)."""
     from wristdrake import scenario as scen
+
     return (base if base is not None else scen.Scenario()).controller.period
 
 
@@ -418,10 +472,16 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=None, base=None
         lower, upper, config = setup.lower, setup.upper, setup.config
         trace = run_loop(q0, segments, config, n)
     wall = time.perf_counter() - start
-    report = check_invariants(trace, rate_limits=config.rate_limits, lower=lower,
-                              upper=upper, period=config.period,
-                              coordination_band=config.coordination_band,
-                              limit_aware=limit_aware, arm=kin)
+    report = check_invariants(
+        trace,
+        rate_limits=config.rate_limits,
+        lower=lower,
+        upper=upper,
+        period=config.period,
+        coordination_band=config.coordination_band,
+        limit_aware=limit_aware,
+        arm=kin,
+    )
     report["segments"] = len(segments)
     return report, wall
 
@@ -432,63 +492,87 @@ MAX_HOURS = 100.0
 
 def add_arguments(parser):
     """Arguments of the soak test."""
-    parser.add_argument("--hours", type=float, default=1.0,
-                        help="simulated time of each run (h, default 1)")
+    parser.add_argument(
+        "--hours", type=float, default=1.0, help="simulated time of each run (h, default 1)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--engine", choices=("diagram", "loop"), default="diagram",
-                        help="the Drake diagram (default) or the plain functions")
-    parser.add_argument("--method", choices=("both", "resolved_rate", "coordinated"),
-                        default="both")
+    parser.add_argument(
+        "--engine",
+        choices=("diagram", "loop"),
+        default="diagram",
+        help="the Drake diagram (default) or the plain functions",
+    )
+    parser.add_argument(
+        "--method", choices=("both", "resolved_rate", "coordinated"), default="both"
+    )
     parser.add_argument("--integrator", choices=("both", "ab2", "euler"), default="both")
-    parser.add_argument("--limit-aware", action=argparse.BooleanOptionalAction,
-                        default=None,
-                        help="turn the controller's limit_aware option on (or off with "
-                             "--no-limit-aware); default: the scenario's, else off")
-    parser.add_argument("--scenario", default=None,
-                        help="scenario YAML or shipped name whose arm to soak (its model, "
-                             "arm block and limits; default: the paper's arm)")
+    parser.add_argument(
+        "--limit-aware",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="turn the controller's limit_aware option on (or off with "
+        "--no-limit-aware); default: the scenario's, else off",
+    )
+    parser.add_argument(
+        "--scenario",
+        default=None,
+        help="scenario YAML or shipped name whose arm to soak (its model, "
+        "arm block and limits; default: the paper's arm)",
+    )
 
 
 def run(args):
     """Run the soak and print the report; 0 when every invariant held."""
     if not (math.isfinite(args.hours) and 0 < args.hours <= MAX_HOURS):  # inf would never end
-        raise ValueError(f"--hours must be a finite number in (0, {MAX_HOURS:g}], "
-                         f"got {args.hours!r}")
+        raise ValueError(
+            f"--hours must be a finite number in (0, {MAX_HOURS:g}], got {args.hours!r}"
+        )
     base = None
     if args.scenario is not None:
         from wristdrake import examples_index
         from wristdrake import scenario as scen
+
         base = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True
     limit_aware = soak_limit_aware(base, args.limit_aware)
-    print(f"soak: {args.hours:g} h simulated per run at {_period_text(soak_period(base))}, "
-          f"arm {base.model if base is not None else 'package://wristdrake/arm.sdf'}, "
-          f"engine {args.engine}, "
-          f"seed {args.seed}, limit_aware {limit_aware}")
+    print(
+        f"soak: {args.hours:g} h simulated per run at {_period_text(soak_period(base))}, "
+        f"arm {base.model if base is not None else 'package://wristdrake/arm.sdf'}, "
+        f"engine {args.engine}, "
+        f"seed {args.seed}, limit_aware {limit_aware}"
+    )
     for i, method in enumerate(methods):
         for j, scheme in enumerate(schemes):
-            r, wall = soak(hours=args.hours, seed=args.seed + 2 * i + j, method=method,
-                           integrator=scheme, engine=args.engine,
-                           limit_aware=limit_aware, base=base)
+            r, wall = soak(
+                hours=args.hours,
+                seed=args.seed + 2 * i + j,
+                method=method,
+                integrator=scheme,
+                engine=args.engine,
+                limit_aware=limit_aware,
+                base=base,
+            )
             ok = ok and not r["violations"]
-            print(f"{method:13s} {scheme:5s}: {r['steps']} steps, {r['segments']} commands, "
-                  f"{wall:.1f} s wall; violations {r['violation_count']}; "
-                  f"max rate/limit {r['max_rate_ratio']:.15f}; "
-                  f"min limit margin {r['min_limit_margin_rad']:.3g} rad "
-                  f"({r['steps_at_limit']} steps at a limit); "
-                  f"direction checked on {r['direction_steps']} steps, max error "
-                  f"{r['max_direction_error_rad']:.2e} rad; coordinated "
-                  f"{r['coordinated_steps']} steps, max tip step "
-                  f"{r['max_coordinated_tip_step_m']:.2e} m (bound "
-                  f"{r['tip_step_bound_m']:.2e}), max hand turn "
-                  f"{r['max_coordinated_turn_rad']:.2e} rad (bound "
-                  f"{r['turn_bound_rad']:.2e}); after a landing {r['landing_steps']} steps, "
-                  f"turn - bound at most {r['max_landing_turn_excess_rad']:.2e} rad; "
-                  f"faulted commands {r['fault_steps']} steps; "
-                  f"limit-slowed {r['limit_slowed_steps']} steps; "
-                  f"at a limit (status) {r['at_limit_steps']} steps")
+            print(
+                f"{method:13s} {scheme:5s}: {r['steps']} steps, {r['segments']} commands, "
+                f"{wall:.1f} s wall; violations {r['violation_count']}; "
+                f"max rate/limit {r['max_rate_ratio']:.15f}; "
+                f"min limit margin {r['min_limit_margin_rad']:.3g} rad "
+                f"({r['steps_at_limit']} steps at a limit); "
+                f"direction checked on {r['direction_steps']} steps, max error "
+                f"{r['max_direction_error_rad']:.2e} rad; coordinated "
+                f"{r['coordinated_steps']} steps, max tip step "
+                f"{r['max_coordinated_tip_step_m']:.2e} m (bound "
+                f"{r['tip_step_bound_m']:.2e}), max hand turn "
+                f"{r['max_coordinated_turn_rad']:.2e} rad (bound "
+                f"{r['turn_bound_rad']:.2e}); after a landing {r['landing_steps']} steps, "
+                f"turn - bound at most {r['max_landing_turn_excess_rad']:.2e} rad; "
+                f"faulted commands {r['fault_steps']} steps; "
+                f"limit-slowed {r['limit_slowed_steps']} steps; "
+                f"at a limit (status) {r['at_limit_steps']} steps"
+            )
             for line in r["violations"]:
                 print(f"  VIOLATION {line}")
     print("all invariants held" if ok else "INVARIANTS VIOLATED")
@@ -505,8 +589,9 @@ def _period_text(period):
 
 def main(argv=None):
     """``python -m wristdrake.soak``."""
-    parser = argparse.ArgumentParser(prog="python -m wristdrake.soak",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m wristdrake.soak", description=__doc__.splitlines()[0]
+    )
     add_arguments(parser)
     args = parser.parse_args(argv)
     try:

@@ -35,7 +35,6 @@ import dataclasses
 import math
 
 import numpy as np
-
 from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
@@ -122,24 +121,34 @@ def _resolve_limits(plant, handles, kin, scenario, *, check_initial=True):
         if not (math.isfinite(lower[i]) and math.isfinite(upper[i])):
             raise scen.ScenarioError(
                 f"model: joint {i + 1} ({j.name()}) has no finite position limits; give "
-                f"them in position_limits_deg")
+                f"them in position_limits_deg"
+            )
         if scenario.controller.rate_limits is None and not (
-                math.isfinite(model_rates[i]) and model_rates[i] > 0):
+            math.isfinite(model_rates[i]) and model_rates[i] > 0
+        ):
             raise scen.ScenarioError(
                 f"model: joint {i + 1} ({j.name()}) has no velocity limit "
-                f"({float(model_rates[i])!r} rad/s); give controller.rate_limits")
-    config = scen.controller_config(scenario, lower=lower, upper=upper,
-                                    rate_limits=model_rates, arm=kin)
+                f"({float(model_rates[i])!r} rad/s); give controller.rate_limits"
+            )
+    config = scen.controller_config(
+        scenario, lower=lower, upper=upper, rate_limits=model_rates, arm=kin
+    )
     q0 = np.array(scenario.initial_positions)
     for i, j in enumerate(handles.joints):
         if check_initial and not lower[i] - 1e-12 <= q0[i] <= upper[i] + 1e-12:
             raise scen.ScenarioError(
                 f"initial_positions_deg[{i}] = {scenario.initial_positions_deg[i]!r} deg is "
                 f"outside the limits [{math.degrees(lower[i]):g}, {math.degrees(upper[i]):g}] "
-                f"deg of joint {i + 1} ({j.name()})")
-    return ArmSetup(kinematics=kin, joint_names=tuple(j.name() for j in handles.joints),
-                    lower=lower, upper=upper, rate_limits=np.array(config.rate_limits),
-                    config=config)
+                f"deg of joint {i + 1} ({j.name()})"
+            )
+    return ArmSetup(
+        kinematics=kin,
+        joint_names=tuple(j.name() for j in handles.joints),
+        lower=lower,
+        upper=upper,
+        rate_limits=np.array(config.rate_limits),
+        config=config,
+    )
 
 
 class ArmPoses(LeafSystem):
@@ -164,7 +173,8 @@ class ArmPoses(LeafSystem):
         self._q_input = self.DeclareVectorInputPort("joint_positions", 6)
         self.DeclareVectorOutputPort("tip_position", 3, self._calc_tip)
         self.DeclareAbstractOutputPort(
-            "hand_pose", lambda: _abstract(RigidTransform()), self._calc_pose)
+            "hand_pose", lambda: _abstract(RigidTransform()), self._calc_pose
+        )
 
     def _calc_tip(self, context, output):
         output.SetFromVector(self._kin.tip_position(self._q_input.Eval(context)))
@@ -172,11 +182,13 @@ class ArmPoses(LeafSystem):
     def _calc_pose(self, context, output):
         R, p = self._kin.hand_pose(self._q_input.Eval(context))
         from pydrake.math import RotationMatrix
+
         output.set_value(RigidTransform(RotationMatrix(R), p))
 
 
 def _abstract(value):
     from pydrake.common.value import AbstractValue
+
     return AbstractValue.Make(value)
 
 
@@ -235,7 +247,7 @@ class GravityFeedForward(LeafSystem):
 
     def _calc(self, context, output):
         x = self._state_input.Eval(context)
-        self._plant.SetPositions(self._context, x[:self._nq])
+        self._plant.SetPositions(self._context, x[: self._nq])
         tau_g = self._plant.CalcGravityGeneralizedForces(self._context)
         output.SetFromVector(-tau_g[self._v_index])
 
@@ -294,8 +306,8 @@ def make_station(scenario, meshcat=None):
         station = _build_kinematic(builder, scenario)
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
-        station.visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, station.scene_graph, meshcat)
+
+        station.visualizer = MeshcatVisualizer.AddToBuilder(builder, station.scene_graph, meshcat)
     station.diagram = builder.Build()
     station.diagram.set_name("station")
     return station
@@ -303,9 +315,16 @@ def make_station(scenario, meshcat=None):
 
 def _integrator(builder, scenario, setup):
     q0 = np.clip(np.array(scenario.initial_positions), setup.lower, setup.upper)
-    return builder.AddNamedSystem("integrator", JointRateIntegrator(
-        period=scenario.controller.period, scheme=scenario.integrator, lower=setup.lower,
-        upper=setup.upper, initial_positions=q0))
+    return builder.AddNamedSystem(
+        "integrator",
+        JointRateIntegrator(
+            period=scenario.controller.period,
+            scheme=scenario.integrator,
+            lower=setup.lower,
+            upper=setup.upper,
+            initial_positions=q0,
+        ),
+    )
 
 
 def _build_kinematic(builder, scenario):
@@ -319,16 +338,23 @@ def _build_kinematic(builder, scenario):
     q_port = integrator.get_output_port()
     to_pose = builder.AddNamedSystem("to_pose", MultibodyPositionToGeometryPose(plant))
     builder.Connect(_to_plant_order(builder, handles, q_port), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(),
-                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    builder.Connect(
+        to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id())
+    )
     poses = builder.AddNamedSystem("probe_tip", ArmPoses(kin))
     builder.Connect(q_port, poses.get_input_port())
     builder.ExportOutput(q_port, "joint_positions")
     builder.ExportOutput(q_port, "desired_positions")
     builder.ExportOutput(poses.GetOutputPort("tip_position"), "tip_position")
     builder.ExportOutput(poses.GetOutputPort("hand_pose"), "hand_pose")
-    station = Station(diagram=None, plant=plant, arm=handles, scene_graph=scene_graph,
-                      integrator=integrator, setup=setup)
+    station = Station(
+        diagram=None,
+        plant=plant,
+        arm=handles,
+        scene_graph=scene_graph,
+        integrator=integrator,
+        setup=setup,
+    )
     station._keep_alive = plant  # the plant outlives the diagram that references it
     return station
 
@@ -339,6 +365,7 @@ def _to_plant_order(builder, handles, port):
     if starts == list(range(6)):
         return port
     from pydrake.systems.primitives import MatrixGain
+
     order = np.zeros((6, 6))
     for i, k in enumerate(starts):
         order[k, i] = 1.0
@@ -358,8 +385,7 @@ def _build_dynamic(builder, scenario):
     found = {}
 
     def servos(handles):
-        lower, upper = scen.apply_limit_overrides(
-            scenario, *arm.joint_limits(plant, handles)[:2])
+        lower, upper = scen.apply_limit_overrides(scenario, *arm.joint_limits(plant, handles)[:2])
         for i, j in enumerate(handles.joints):
             j.set_position_limits([lower[i]], [upper[i]])
         found["actuators"] = _arm_actuators(plant, handles)
@@ -376,13 +402,16 @@ def _build_dynamic(builder, scenario):
     setpoint = builder.AddNamedSystem("servo_setpoint", ServoSetpoint(h))
     builder.Connect(integrator.get_output_port(), setpoint.GetInputPort("integrated_positions"))
     builder.Connect(rates_in.get_output_port(), setpoint.GetInputPort("joint_rates"))
-    builder.Connect(setpoint.get_output_port(),
-                    plant.get_desired_state_input_port(handles.model_instance))
-    gravity = builder.AddNamedSystem("gravity_feed_forward",
-                                     GravityFeedForward(plant, handles, actuators))
+    builder.Connect(
+        setpoint.get_output_port(), plant.get_desired_state_input_port(handles.model_instance)
+    )
+    gravity = builder.AddNamedSystem(
+        "gravity_feed_forward", GravityFeedForward(plant, handles, actuators)
+    )
     builder.Connect(plant.get_state_output_port(), gravity.get_input_port())
-    builder.Connect(gravity.get_output_port(),
-                    plant.get_actuation_input_port(handles.model_instance))
+    builder.Connect(
+        gravity.get_output_port(), plant.get_actuation_input_port(handles.model_instance)
+    )
     selector = _selector(builder, plant, handles)
     poses = builder.AddNamedSystem("probe_tip", ArmPoses(kin))
     builder.Connect(selector, poses.get_input_port())
@@ -390,14 +419,25 @@ def _build_dynamic(builder, scenario):
     builder.ExportOutput(integrator.get_output_port(), "desired_positions")
     builder.ExportOutput(poses.GetOutputPort("tip_position"), "tip_position")
     builder.ExportOutput(poses.GetOutputPort("hand_pose"), "hand_pose")
-    builder.ExportOutput(plant.get_net_actuation_output_port(handles.model_instance),
-                         "joint_torques")
+    builder.ExportOutput(
+        plant.get_net_actuation_output_port(handles.model_instance), "joint_torques"
+    )
     effort = np.array([a.effort_limit() for a in actuators])
-    station = Station(diagram=None, plant=plant, arm=handles, scene_graph=scene_graph,
-                      integrator=integrator, setup=setup, dynamic=True, effort_limits=effort,
-                      kp=np.array(kp), kd=np.array(kd))
-    station._initial_positions = np.clip(np.array(scenario.initial_positions), setup.lower,
-                                         setup.upper)
+    station = Station(
+        diagram=None,
+        plant=plant,
+        arm=handles,
+        scene_graph=scene_graph,
+        integrator=integrator,
+        setup=setup,
+        dynamic=True,
+        effort_limits=effort,
+        kp=np.array(kp),
+        kd=np.array(kd),
+    )
+    station._initial_positions = np.clip(
+        np.array(scenario.initial_positions), setup.lower, setup.upper
+    )
     return station
 
 
@@ -413,6 +453,7 @@ class _PassThrough(LeafSystem):
 def _selector(builder, plant, handles):
     """The arm's six angles (chain order) from the plant's state output."""
     from pydrake.systems.primitives import MatrixGain
+
     S = np.zeros((6, plant.num_multibody_states()))
     for i, j in enumerate(handles.joints):
         S[i, j.position_start()] = 1.0
@@ -435,11 +476,13 @@ def _arm_actuators(plant, handles):
             limit = "none" if a is None else f"{a.effort_limit()!r} N m"
             raise ValueError(
                 f"joint {j.name()!r} has no actuator with a finite effort limit ({limit}); "
-                f"plant: dynamic needs one per joint (SDFormat <effort>, URDF <transmission>)")
+                f"plant: dynamic needs one per joint (SDFormat <effort>, URDF <transmission>)"
+            )
         out.append(a)
     if len(by_joint) != 6:
-        raise ValueError(f"the model has {len(by_joint)} actuators; plant: dynamic needs "
-                         f"exactly the arm's six")
+        raise ValueError(
+            f"the model has {len(by_joint)} actuators; plant: dynamic needs exactly the arm's six"
+        )
     return out
 
 
@@ -450,7 +493,8 @@ def _check_masses(plant, handles):
         if not body.get_mass(context) > 0:
             raise scen.ScenarioError(
                 f"model: link {body.name()!r} has no mass; plant: dynamic needs the model's "
-                f"inertias")
+                f"inertias"
+            )
 
 
 def _servo_gains(scenario):
@@ -461,14 +505,14 @@ def _servo_gains(scenario):
     handles, _ = _add_scenario_arm(plant, scenario)
     _check_masses(plant, handles)
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, arm.arm_positions_to_plant(
-        plant, handles, np.array(scenario.initial_positions)))
+    plant.SetPositions(
+        context, arm.arm_positions_to_plant(plant, handles, np.array(scenario.initial_positions))
+    )
     M = plant.CalcMassMatrix(context)
     v = [j.velocity_start() for j in handles.joints]
     inertia = np.maximum(np.diag(M)[v], MIN_JOINT_INERTIA)
-    kp = ps.kp if ps.kp is not None else list(inertia * SERVO_FREQUENCY ** 2)
-    kd = ps.kd if ps.kd is not None else list(
-        inertia * 2.0 * SERVO_DAMPING * SERVO_FREQUENCY)
+    kp = ps.kp if ps.kp is not None else list(inertia * SERVO_FREQUENCY**2)
+    kd = ps.kd if ps.kd is not None else list(inertia * 2.0 * SERVO_DAMPING * SERVO_FREQUENCY)
     return [float(x) for x in kp], [float(x) for x in kd]
 
 
@@ -479,8 +523,10 @@ def set_initial_state(station, root_context):
     if not station.dynamic:
         return
     plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
-    station.plant.SetPositions(plant_context, arm.arm_positions_to_plant(
-        station.plant, station.arm, station._initial_positions))
+    station.plant.SetPositions(
+        plant_context,
+        arm.arm_positions_to_plant(station.plant, station.arm, station._initial_positions),
+    )
 
 
 def reset_state(station, root_context):

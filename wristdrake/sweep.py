@@ -58,14 +58,24 @@ MAX_SAMPLES = 10_000_000  # samples (grid points or random draws) in one sweep
 
 # Scalar metrics of analysis.analyze() kept as columns (rate_reversals is summed).
 METRIC_COLUMNS = (
-    ("completed", "bool"), ("stopped_by_joint_limit", "bool"), ("progress", "float64"),
-    ("lag_s", "float64"), ("path_deviation_m", "float64"), ("final_deviation_m", "float64"),
-    ("max_error_m", "float64"), ("orientation_error_deg", "float64"),
-    ("oscillation_time_s", "float64"), ("rate_reversals", "int64"),
-    ("max_rate_ratio", "float64"), ("max_motion_ratio", "float64"),
+    ("completed", "bool"),
+    ("stopped_by_joint_limit", "bool"),
+    ("progress", "float64"),
+    ("lag_s", "float64"),
+    ("path_deviation_m", "float64"),
+    ("final_deviation_m", "float64"),
+    ("max_error_m", "float64"),
+    ("orientation_error_deg", "float64"),
+    ("oscillation_time_s", "float64"),
+    ("rate_reversals", "int64"),
+    ("max_rate_ratio", "float64"),
+    ("max_motion_ratio", "float64"),
 )
-MAP_METRICS = (("completed", "completion", "{:.0%}"), ("lag_s", "lag (s)", "{:.2f}"),
-               ("path_deviation_m", "path deviation (mm)", "{:.1f}"))
+MAP_METRICS = (
+    ("completed", "completion", "{:.0%}"),
+    ("lag_s", "lag (s)", "{:.2f}"),
+    ("path_deviation_m", "path deviation (mm)", "{:.1f}"),
+)
 
 
 class SpecError(ValueError):
@@ -112,7 +122,7 @@ class Spec:
     base: dict
     controllers: tuple
     axes: tuple
-    samples: typing.Optional[int]
+    samples: int | None
     seed: int
     name: str
     hash: str
@@ -133,8 +143,9 @@ class Spec:
         columns = {}
         for a in self.axes:
             if a.kind == "uniform":
-                columns[a.path] = [float(x) for x in rng.uniform(a.values[0], a.values[1],
-                                                                 size=self.samples)]
+                columns[a.path] = [
+                    float(x) for x in rng.uniform(a.values[0], a.values[1], size=self.samples)
+                ]
             else:
                 idx = rng.integers(0, len(a.values), size=self.samples)
                 columns[a.path] = [a.values[int(i)] for i in idx]
@@ -192,22 +203,39 @@ def load_spec(path=None, *, text=None, base_dir=None):
         axes_raw = {}
     if not isinstance(axes_raw, dict):
         raise SpecError("axes must map scenario field paths to {values|uniform|linspace: ...}")
-    axes = tuple(_check_axis(str(p), v, base, random=samples is not None, folder=base_dir)
-                 for p, v in axes_raw.items())
+    axes = tuple(
+        _check_axis(str(p), v, base, random=samples is not None, folder=base_dir)
+        for p, v in axes_raw.items()
+    )
     if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
-        raise SpecError(f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
-                        f"than {MAX_SAMPLES}; use samples: N for random sampling")
+        raise SpecError(
+            f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
+            f"than {MAX_SAMPLES}; use samples: N for random sampling"
+        )
     for a in axes:
         _check_axis_values(a, base_raw)
     # The content as written (relative model paths as the files spell them), so a
     # sweep folder moved with its files keeps its hash.
-    written = [list(axes_raw[a.path]["values"]) if a.path == "model" else list(a.values)
-               for a in axes]
-    content = {"base": base_written, "controllers": list(controllers), "samples": samples,
-               "seed": seed, "axes": [[a.path, a.kind, w] for a, w in zip(axes, written)]}
+    written = [
+        list(axes_raw[a.path]["values"]) if a.path == "model" else list(a.values) for a in axes
+    ]
+    content = {
+        "base": base_written,
+        "controllers": list(controllers),
+        "samples": samples,
+        "seed": seed,
+        "axes": [[a.path, a.kind, w] for a, w in zip(axes, written)],
+    }
     digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
-    return Spec(base=base_raw, controllers=controllers, axes=axes, samples=samples, seed=seed,
-                name=name, hash=digest)
+    return Spec(
+        base=base_raw,
+        controllers=controllers,
+        axes=axes,
+        samples=samples,
+        seed=seed,
+        name=name,
+        hash=digest,
+    )
 
 
 def _load_base(value, base_dir):
@@ -246,17 +274,20 @@ def _load_base(value, base_dir):
 
 def _check_controllers(value):
     from wristdrake.compare import CONTROLLERS
+
     if value is None:
         value = ["coordinated"]
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise SpecError(f"controllers must be a list of at least one of "
-                        f"{', '.join(CONTROLLERS)}, got {value!r}")
+        raise SpecError(
+            f"controllers must be a list of at least one of {', '.join(CONTROLLERS)}, got {value!r}"
+        )
     for c in value:
         if c not in CONTROLLERS:
-            raise SpecError(f"controllers: unknown controller {c!r}; known: "
-                            f"{', '.join(CONTROLLERS)}")
+            raise SpecError(
+                f"controllers: unknown controller {c!r}; known: {', '.join(CONTROLLERS)}"
+            )
     if len(set(value)) != len(value):
         raise SpecError(f"controllers names a controller twice: {value!r}")
     return tuple(value)
@@ -268,8 +299,10 @@ def _check_axis(path, value, base, *, random, folder):
     where = f"axes.{path}"
     leaf = field_type(path, base)
     if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in AXIS_KINDS):
-        raise SpecError(f"{where} must be one of {{values: [...]}}, {{uniform: [low, high]}}, "
-                        f"{{linspace: [low, high, count]}}; got {value!r}")
+        raise SpecError(
+            f"{where} must be one of {{values: [...]}}, {{uniform: [low, high]}}, "
+            f"{{linspace: [low, high, count]}}; got {value!r}"
+        )
     kind, arg = next(iter(value.items()))
     if kind == "values":
         if not isinstance(arg, list):
@@ -277,8 +310,13 @@ def _check_axis(path, value, base, *, random, folder):
         if not arg:
             raise SpecError(f"{where}.values is empty: give at least one value")
         for i, x in enumerate(arg):
-            ok = (params.is_finite_number(x) if leaf is float
-                  else isinstance(x, bool) if leaf is bool else isinstance(x, str))
+            ok = (
+                params.is_finite_number(x)
+                if leaf is float
+                else isinstance(x, bool)
+                if leaf is bool
+                else isinstance(x, str)
+            )
             if not ok:
                 want = {float: "a finite number", bool: "true or false"}.get(leaf, "a string")
                 raise SpecError(f"{where}.values[{i}] must be {want}, got {x!r}")
@@ -298,11 +336,14 @@ def _check_axis(path, value, base, *, random, folder):
                 raise SpecError(f"{where}.{kind}[{i}] must be a finite number, got {x!r}")
         if kind == "uniform":
             if not lo < hi:
-                raise SpecError(f"{where}.uniform: empty range [{lo!r}, {hi!r}]: low must be "
-                                f"below high")
+                raise SpecError(
+                    f"{where}.uniform: empty range [{lo!r}, {hi!r}]: low must be below high"
+                )
             if not random:
-                raise SpecError(f"{where}.uniform needs random sampling: set samples: N (or "
-                                f"use linspace for a grid)")
+                raise SpecError(
+                    f"{where}.uniform needs random sampling: set samples: N (or "
+                    f"use linspace for a grid)"
+                )
             values = (float(lo), float(hi))
         else:
             count = arg[2]
@@ -311,8 +352,9 @@ def _check_axis(path, value, base, *, random, folder):
             if count <= 0:
                 raise SpecError(f"{where}.linspace count must be positive, got {count!r}")
             if count > 1 and not lo < hi:
-                raise SpecError(f"{where}.linspace: empty range [{lo!r}, {hi!r}]: low must be "
-                                f"below high")
+                raise SpecError(
+                    f"{where}.linspace: empty range [{lo!r}, {hi!r}]: low must be below high"
+                )
             if count > MAX_SAMPLES:
                 raise SpecError(f"{where}.linspace count must be at most {MAX_SAMPLES}")
             values = tuple(float(x) for x in np.linspace(lo, hi, count))
@@ -365,48 +407,58 @@ def field_type(path, base):
         return PENDING_AXES[path]
     typ, value = scen.Scenario, base
     for k, part in enumerate(parts):
-        here = ".".join(parts[:k + 1])
+        here = ".".join(parts[: k + 1])
         typ = _unwrap_optional(typ)
         if dataclasses.is_dataclass(typ):
-            if (typ is scen.CommandSegment and part in DERIVED_COMMAND_AXES
-                    and k == len(parts) - 1):
+            if typ is scen.CommandSegment and part in DERIVED_COMMAND_AXES and k == len(parts) - 1:
                 if part == "direction_deg" and math.hypot(*value.twist[:2]) == 0.0:
-                    raise SpecError(f"{where}: the base command segment has no rotation about "
-                                    f"X6 or Y6 to turn (twist {value.twist!r})")
+                    raise SpecError(
+                        f"{where}: the base command segment has no rotation about "
+                        f"X6 or Y6 to turn (twist {value.twist!r})"
+                    )
                 return float
             names = [f.name for f in dataclasses.fields(typ)]
             if part not in names:
                 extra = list(DERIVED_COMMAND_AXES) if typ is scen.CommandSegment else []
-                raise SpecError(f"{where}: unknown field {here!r}; known: "
-                                f"{', '.join(names + extra)}")
+                raise SpecError(
+                    f"{where}: unknown field {here!r}; known: {', '.join(names + extra)}"
+                )
             typ = typing.get_type_hints(typ)[part]
             value = getattr(value, part)
             continue
         origin = typing.get_origin(typ)
         if origin is list:
             if value is None:
-                raise SpecError(f"{where}: {'.'.join(parts[:k])} is not set in the base "
-                                f"scenario; set it there to vary one entry")
+                raise SpecError(
+                    f"{where}: {'.'.join(parts[:k])} is not set in the base "
+                    f"scenario; set it there to vary one entry"
+                )
             if not part.isdigit() or int(part) >= len(value):
-                raise SpecError(f"{where}: {here!r} is not an entry of "
-                                f"{'.'.join(parts[:k])} (indices 0-{len(value) - 1})")
+                raise SpecError(
+                    f"{where}: {here!r} is not an entry of "
+                    f"{'.'.join(parts[:k])} (indices 0-{len(value) - 1})"
+                )
             typ, value = typing.get_args(typ)[0], value[int(part)]
             continue
         if origin is dict:
             keys = {str(key): key for key in value}
             if part not in keys:
-                raise SpecError(f"{where}: {'.'.join(parts[:k])} has no entry {part!r} in the "
-                                f"base scenario; set it there to vary it")
+                raise SpecError(
+                    f"{where}: {'.'.join(parts[:k])} has no entry {part!r} in the "
+                    f"base scenario; set it there to vary it"
+                )
             typ, value = typing.get_args(typ)[1], value[keys[part]]
             continue
-        raise SpecError(f"{where}: {'.'.join(parts[:k])} is a single value, it has no "
-                        f"field {part!r}")
+        raise SpecError(
+            f"{where}: {'.'.join(parts[:k])} is a single value, it has no field {part!r}"
+        )
     typ = _unwrap_optional(typ)
     if typ is int:
         typ = float
     if typ not in (float, str, bool):
-        raise SpecError(f"{where}: {path} is not a single value; name one entry of it "
-                        f"(e.g. {path}.0)")
+        raise SpecError(
+            f"{where}: {path} is not a single value; name one entry of it (e.g. {path}.0)"
+        )
     return typ
 
 
@@ -423,8 +475,10 @@ def _plain(value):
     if dataclasses.is_dataclass(value):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
-        return {(int(k) if isinstance(k, str) and k.isdigit() else k): _plain(v)
-                for k, v in value.items()}
+        return {
+            (int(k) if isinstance(k, str) and k.isdigit() else k): _plain(v)
+            for k, v in value.items()
+        }
     if isinstance(value, list):
         return [_plain(v) for v in value]
     return value
@@ -531,10 +585,13 @@ def build_key(controller, scenario):
     and for a baseline (which takes no parameters after it is built) the whole
     controller block (its rate limits). Text, equal for runs one simulation can run."""
     from wristdrake import compare, simulation
-    fixed = {f.name: getattr(scenario, f.name) for f in dataclasses.fields(scen.Scenario)
-             if f.name not in simulation.RERUN_FIELDS}
-    block = (scenario.controller if controller not in compare.OURS
-             else scenario.controller.period)
+
+    fixed = {
+        f.name: getattr(scenario, f.name)
+        for f in dataclasses.fields(scen.Scenario)
+        if f.name not in simulation.RERUN_FIELDS
+    }
+    block = scenario.controller if controller not in compare.OURS else scenario.controller.period
     return repr((controller, block, sorted(fixed.items())))
 
 
@@ -557,6 +614,7 @@ class SimulationCache:
 
     def __init__(self, size=SIMULATION_CACHE_SIZE):
         import threading
+
         self.size = size
         self.token = None
         self.builds = 0
@@ -577,6 +635,7 @@ class SimulationCache:
         from pydrake.multibody.plant import MultibodyPlant
 
         from wristdrake import station
+
         key = repr((scenario.model, scenario.arm))
         with self._lock:
             parsed = self._arms.get(key)
@@ -595,6 +654,7 @@ class SimulationCache:
         build (:func:`wristdrake.compare.run_pair`); its update times are not taken.
         ``scenario`` is not changed."""
         from wristdrake import compare, simulation
+
         s = copy.deepcopy(scenario)
         compare.set_method(controller, s)
         key = build_key(controller, s)
@@ -634,6 +694,7 @@ def run_unit(base, run, controller, values, *, cache=None):
     returns its row with the first line of the error in ``error`` and no metrics.
     """
     from wristdrake import analysis
+
     cache = process_cache() if cache is None else cache
     row = {"run": int(run), "controller": controller}
     row.update(values)
@@ -663,8 +724,13 @@ def run_batch(base, units, token=None):
 def schema(spec):
     """The pyarrow schema of ``results.parquet`` for ``spec``."""
     import pyarrow as pa
-    types = {"float64": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
-             "int64": pa.int64()}
+
+    types = {
+        "float64": pa.float64(),
+        "bool": pa.bool_(),
+        "string": pa.string(),
+        "int64": pa.int64(),
+    }
     fields = [pa.field("run", pa.int64()), pa.field("controller", pa.string())]
     fields += [pa.field(a.path, types[a.dtype]) for a in spec.axes]
     fields += [pa.field(n, types[t]) for n, t in METRIC_COLUMNS]
@@ -674,12 +740,14 @@ def schema(spec):
 
 def _table(spec, rows):
     import pyarrow as pa
+
     sch = schema(spec)
     return pa.Table.from_pylist(rows, schema=sch)
 
 
 def _write_atomic(table, path):
     import pyarrow.parquet as pq
+
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, path)
@@ -689,6 +757,7 @@ def read_parts(spec, out):
     """Every finished row in ``out/parts`` (a pyarrow Table)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
+
     parts = sorted((Path(out) / "parts").glob("part-*.parquet"))
     tables = [pq.read_table(p, schema=schema(spec)) for p in parts]
     if not tables:
@@ -699,6 +768,7 @@ def read_parts(spec, out):
 def sorted_results(spec, table):
     """``table`` sorted by run, then controller in the spec's order, one row per run."""
     import pyarrow as pa
+
     order = {c: i for i, c in enumerate(spec.controllers)}
     runs = table.column("run").to_pylist()
     ctrls = table.column("controller").to_pylist()
@@ -725,27 +795,41 @@ def prepare_out(spec, out, *, resume, create=True):
         raise SpecError(f"--out {str(out)!r} is a file, not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not stamp.is_file():
-            raise SpecError(f"--out {str(out)!r} is not empty and holds no sweep; choose an "
-                            f"empty or new folder")
+            raise SpecError(
+                f"--out {str(out)!r} is not empty and holds no sweep; choose an empty or new folder"
+            )
         try:
             held = json.loads(stamp.read_text()).get("hash")
         except (ValueError, AttributeError):
             held = None
         if held != spec.hash:
-            raise SpecError(f"--out {str(out)!r} holds the results of another sweep spec; "
-                            f"choose another folder")
+            raise SpecError(
+                f"--out {str(out)!r} holds the results of another sweep spec; choose another folder"
+            )
         if not resume and any((out / "parts").glob("part-*.parquet")):
-            raise SpecError(f"--out {str(out)!r} holds results of this spec; pass --resume to "
-                            f"continue it or choose another folder")
+            raise SpecError(
+                f"--out {str(out)!r} holds results of this spec; pass --resume to "
+                f"continue it or choose another folder"
+            )
     if not create:
         return out
     (out / "parts").mkdir(parents=True, exist_ok=True)
     if not stamp.is_file():
         tmp = out / ".spec.json.tmp"
-        tmp.write_text(json.dumps({"hash": spec.hash, "name": spec.name,
-                                   "controllers": list(spec.controllers),
-                                   "samples": spec.samples, "seed": spec.seed,
-                                   "axes": [a.path for a in spec.axes]}, indent=2) + "\n")
+        tmp.write_text(
+            json.dumps(
+                {
+                    "hash": spec.hash,
+                    "name": spec.name,
+                    "controllers": list(spec.controllers),
+                    "samples": spec.samples,
+                    "seed": spec.seed,
+                    "axes": [a.path for a in spec.axes],
+                },
+                indent=2,
+            )
+            + "\n"
+        )
         os.replace(tmp, stamp)
     return out
 
@@ -792,8 +876,18 @@ def batch_size(n_units, n_workers):
     return max(1, min(16, math.ceil(n_units / max(1, 32 * n_workers))))
 
 
-def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_batch=None,
-              retries=3, token=None):
+def run_sweep(
+    spec,
+    out,
+    client,
+    *,
+    resume=False,
+    limit=None,
+    progress=None,
+    on_batch=None,
+    retries=3,
+    token=None,
+):
     """Run ``spec`` on the Dask ``client``, write the results into ``out``.
 
     Args:
@@ -814,6 +908,7 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
         A :class:`SweepResult`.
     """
     from distributed import as_completed
+
     out = prepare_out(spec, out, resume=resume)
     units = units_of(spec, limit)
     held = read_parts(spec, out)
@@ -826,15 +921,25 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
     failure = ""
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     size = batch_size(len(todo), workers)
-    batches = [todo[i:i + size] for i in range(0, len(todo), size)]
+    batches = [todo[i : i + size] for i in range(0, len(todo), size)]
     start = time.perf_counter()
     if progress is not None:
         progress(finished, total, errors)
     if batches:
         [base] = client.scatter([spec.base], broadcast=True)
         token = token or uuid.uuid4().hex  # the workers' simulations are this sweep's
-        futures = [client.submit(run_batch, base, b, token, retries=retries, pure=False,
-                                 key=f"wristdrake-sweep-{uuid.uuid4().hex}") for b in batches]
+        futures = [
+            client.submit(
+                run_batch,
+                base,
+                b,
+                token,
+                retries=retries,
+                pure=False,
+                key=f"wristdrake-sweep-{uuid.uuid4().hex}",
+            )
+            for b in batches
+        ]
         batch_of = {f.key: b for f, b in zip(futures, batches)}
         n_batches = 0
         for future in as_completed(futures):
@@ -858,8 +963,15 @@ def run_sweep(spec, out, client, *, resume=False, limit=None, progress=None, on_
     _write_atomic(table, out / "results.parquet")
     files = [out / "results.parquet"] + write_summary(spec, table, out)
     n_err = sum(1 for e in table.column("error").to_pylist() if e)
-    return SweepResult(total=total, executed=len(todo) - lost, errors=n_err, wall_s=wall,
-                       files=tuple(files), unfinished=lost, failure=failure)
+    return SweepResult(
+        total=total,
+        executed=len(todo) - lost,
+        errors=n_err,
+        wall_s=wall,
+        files=tuple(files),
+        unfinished=lost,
+        failure=failure,
+    )
 
 
 # ---------------------------------------------------------------- summary and maps
@@ -881,7 +993,8 @@ def controller_summary(table, controller):
     osc = col("oscillation_time_s")
     done = col("completed")
     return {
-        "runs": len(sel), "errors": len(sel) - len(ok),
+        "runs": len(sel),
+        "errors": len(sel) - len(ok),
         "completion": (sum(bool(x) for x in done) / len(ok)) if ok else None,
         "lag_median_s": float(np.median(lag)) if lag else None,
         "lag_worst_s": float(np.max(lag)) if lag else None,
@@ -903,22 +1016,33 @@ def summary_markdown(spec, table, maps):
     """``summary.md``: the spec, a table of every controller and the maps."""
     n = table.num_rows
     samples = len(set(table.column("run").to_pylist()))
-    how = (f"{spec.samples} random samples, seed {spec.seed}" if spec.samples is not None
-           else "the full grid")
-    lines = [f"# Sweep{': ' + spec.name if spec.name else ''}", "",
-             f"{n} runs: {samples} samples ({how}) x {len(spec.controllers)} controllers. "
-             f"Spec hash `{spec.hash[:12]}`.", "", "Axes:", ""]
+    how = (
+        f"{spec.samples} random samples, seed {spec.seed}"
+        if spec.samples is not None
+        else "the full grid"
+    )
+    lines = [
+        f"# Sweep{': ' + spec.name if spec.name else ''}",
+        "",
+        f"{n} runs: {samples} samples ({how}) x {len(spec.controllers)} controllers. "
+        f"Spec hash `{spec.hash[:12]}`.",
+        "",
+        "Axes:",
+        "",
+    ]
     for a in spec.axes:
         if a.kind == "uniform":
             rng = f"uniform in [{a.values[0]:g}, {a.values[1]:g}]"
         else:
-            shown = ", ".join(f"{v:g}" if isinstance(v, float) else str(v)
-                              for v in a.values[:8])
+            shown = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in a.values[:8])
             rng = f"{len(a.values)} values: {shown}{', ...' if len(a.values) > 8 else ''}"
         lines.append(f"- `{a.path}`: {rng}")
-    lines += ["", "| controller | runs | errors | completed | median lag (s) | worst lag (s) | "
-              "median deviation (mm) | worst deviation (mm) | oscillation |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "| controller | runs | errors | completed | median lag (s) | worst lag (s) | "
+        "median deviation (mm) | worst deviation (mm) | oscillation |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for c in spec.controllers:
         s = controller_summary(table, c)
         mm = 1000.0
@@ -927,14 +1051,18 @@ def summary_markdown(spec, table, maps):
             f"{_fmt(s['lag_median_s'], '{:.3f}')} | {_fmt(s['lag_worst_s'], '{:.3f}')} | "
             f"{_fmt(_scaled(s['deviation_median_m'], mm), '{:.2f}')} | "
             f"{_fmt(_scaled(s['deviation_worst_m'], mm), '{:.2f}')} | "
-            f"{_fmt(s['oscillation_share'], '{:.1%}')} |")
-    lines += ["", "Completed: the share of runs (without an error) that end on the ideal path "
-              "having reached its end or as far as the joint limits allow; lag: the time shift "
-              "that best aligns the hand with the ideal motion; deviation: the largest "
-              "distance of the probe tip from the ideal tip path; oscillation: the share of "
-              "runs with an oscillation episode (rate reversals on a joint). Errors: runs "
-              "that could not be set up or failed (the `error` column of "
-              "`results.parquet`)."]
+            f"{_fmt(s['oscillation_share'], '{:.1%}')} |"
+        )
+    lines += [
+        "",
+        "Completed: the share of runs (without an error) that end on the ideal path "
+        "having reached its end or as far as the joint limits allow; lag: the time shift "
+        "that best aligns the hand with the ideal motion; deviation: the largest "
+        "distance of the probe tip from the ideal tip path; oscillation: the share of "
+        "runs with an oscillation episode (rate reversals on a joint). Errors: runs "
+        "that could not be set up or failed (the `error` column of "
+        "`results.parquet`).",
+    ]
     if maps:
         lines += ["", "## Maps", ""]
         for path, caption in maps:
@@ -942,8 +1070,9 @@ def summary_markdown(spec, table, maps):
     errs = [e for e in table.column("error").to_pylist() if e]
     if errs:
         lines += ["", "## Errors", ""]
-        for e, count in sorted({e: errs.count(e) for e in set(errs)}.items(),
-                               key=lambda kv: -kv[1])[:10]:
+        for e, count in sorted(
+            {e: errs.count(e) for e in set(errs)}.items(), key=lambda kv: -kv[1]
+        )[:10]:
             lines.append(f"- {count} x `{e}`")
     return "\n".join(lines) + "\n"
 
@@ -958,11 +1087,15 @@ def _bins(axis, values, n_bins=12):
     if axis.kind != "uniform" and len(axis.values) <= 24:
         index = {v: i for i, v in enumerate(axis.values)}
         return [index[v] for v in values], [f"{v:g}" for v in axis.values]
-    lo, hi = (axis.values[0], axis.values[1]) if axis.kind == "uniform" else (
-        min(axis.values), max(axis.values))
+    lo, hi = (
+        (axis.values[0], axis.values[1])
+        if axis.kind == "uniform"
+        else (min(axis.values), max(axis.values))
+    )
     edges = np.linspace(lo, hi, n_bins + 1)
-    idx = [min(n_bins - 1, max(0, int(np.searchsorted(edges, v, side="right")) - 1))
-           for v in values]
+    idx = [
+        min(n_bins - 1, max(0, int(np.searchsorted(edges, v, side="right")) - 1)) for v in values
+    ]
     centres = 0.5 * (edges[:-1] + edges[1:])
     return idx, [f"{c:.3g}" for c in centres]
 
@@ -971,6 +1104,7 @@ def write_maps(spec, table, out):
     """One PNG per metric of :data:`MAP_METRICS`: a heat map over the two map axes per
     controller, side by side. Returns [(path, caption)]."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -1000,8 +1134,14 @@ def write_maps(spec, table, out):
     for metric, title, _ in MAP_METRICS:
         values = table.column(metric).to_pylist()
         ncol = len(spec.controllers)
-        fig, axs = plt.subplots(1, ncol, figsize=(2.2 * ncol + 1.0, 2.8), squeeze=False,
-                                sharey=True, layout="constrained")
+        fig, axs = plt.subplots(
+            1,
+            ncol,
+            figsize=(2.2 * ncol + 1.0, 2.8),
+            squeeze=False,
+            sharey=True,
+            layout="constrained",
+        )
         grids = []
         for c in spec.controllers:
             total = np.zeros((len(ylabels), len(xlabels)))
@@ -1010,8 +1150,7 @@ def write_maps(spec, table, out):
                 v = values[i]
                 if ctrls[i] != c or v is None:
                     continue
-                total[yi[k], xi[k]] += float(v) * (1000.0 if metric == "path_deviation_m"
-                                                   else 1.0)
+                total[yi[k], xi[k]] += float(v) * (1000.0 if metric == "path_deviation_m" else 1.0)
                 count[yi[k], xi[k]] += 1
             with np.errstate(invalid="ignore", divide="ignore"):
                 grids.append(np.where(count > 0, total / np.maximum(count, 1), np.nan))
@@ -1025,8 +1164,15 @@ def write_maps(spec, table, out):
             cmap = "viridis"
         image = None
         for ax, c, g in zip(axs[0], spec.controllers, grids):
-            image = ax.imshow(g, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap=cmap,
-                              interpolation="nearest")
+            image = ax.imshow(
+                g,
+                origin="lower",
+                aspect="auto",
+                vmin=vmin,
+                vmax=vmax,
+                cmap=cmap,
+                interpolation="nearest",
+            )
             ax.set_title(c, fontsize=8)
             step = max(1, len(xlabels) // 4)
             ax.set_xticks(range(0, len(xlabels), step), xlabels[::step], fontsize=6)
@@ -1036,13 +1182,20 @@ def write_maps(spec, table, out):
         if ya is not None:
             axs[0][0].set_ylabel(ya.path, fontsize=7)
         fig.colorbar(image, ax=list(axs[0]), shrink=0.85).ax.tick_params(labelsize=6)
-        fig.suptitle(title + ("" if metric == "completed" else " (colours capped at the "
-                                                                "98th percentile)"), fontsize=9)
+        fig.suptitle(
+            title + ("" if metric == "completed" else " (colours capped at the 98th percentile)"),
+            fontsize=9,
+        )
         path = Path(out) / f"map_{metric}.png"
         save(fig, path)
         over = f"{xa.path}" + (f" and {ya.path}" if ya is not None else "")
-        maps.append((path, f"{title} over {over}, per controller (mean of the runs in each "
-                           f"cell; blank: no run)"))
+        maps.append(
+            (
+                path,
+                f"{title} over {over}, per controller (mean of the runs in each "
+                f"cell; blank: no run)",
+            )
+        )
     return maps
 
 
@@ -1066,8 +1219,10 @@ def need_dask():
         import pyarrow  # noqa: F401
         import pyarrow.parquet  # noqa: F401
     except ImportError as e:
-        raise SpecError(f"wristdrake sweep needs dask[distributed] and pyarrow ({e.name} is "
-                        f"missing): pip install 'wristdrake[sweep]'") from None
+        raise SpecError(
+            f"wristdrake sweep needs dask[distributed] and pyarrow ({e.name} is "
+            f"missing): pip install 'wristdrake[sweep]'"
+        ) from None
 
 
 def worker_environ():
@@ -1082,9 +1237,12 @@ def worker_environ():
     """
     import dask
     import distributed  # noqa: F401  (its configuration)
-    return {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ",
-                                             {}).items()
-            if k != "MALLOC_TRIM_THRESHOLD_"}
+
+    return {
+        k: v
+        for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+        if k != "MALLOC_TRIM_THRESHOLD_"
+    }
 
 
 def start_client(*, workers=None, scheduler=None):
@@ -1098,18 +1256,26 @@ def start_client(*, workers=None, scheduler=None):
         (client, cluster or None).
     """
     from distributed import Client, LocalCluster
+
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as e:
-            raise SpecError(f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})") \
-                from None
+            raise SpecError(
+                f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})"
+            ) from None
     import dask
+
     n = workers if workers is not None else (os.cpu_count() or 1)
     with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                               silence_logs=40)
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=40,
+        )
     return Client(cluster), cluster
 
 
@@ -1140,16 +1306,35 @@ class ProgressBar:
 def add_arguments(parser):
     """Arguments of ``wristdrake sweep``."""
     parser.add_argument("spec", help="sweep spec YAML file")
-    parser.add_argument("--out", required=True, help="output folder (new, empty or, with "
-                        "--resume, holding this spec's results)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes of the local cluster (default: the cores)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="run on an existing Dask cluster (tcp://host:port)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the sweep in --out, skipping the runs it holds")
-    parser.add_argument("--limit", type=int, default=None, metavar="N",
-                        help="run only the first N samples (every controller each)")
+    parser.add_argument(
+        "--out",
+        required=True,
+        help="output folder (new, empty or, with --resume, holding this spec's results)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes of the local cluster (default: the cores)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster (tcp://host:port)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the sweep in --out, skipping the runs it holds",
+    )
+    parser.add_argument(
+        "--limit",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only the first N samples (every controller each)",
+    )
 
 
 def run(args):
@@ -1159,11 +1344,15 @@ def run(args):
         raise SpecError(f"--workers must be at least 1, got {args.workers!r}")
     cores = os.cpu_count() or 1
     if args.workers is not None and args.workers > 4 * cores:
-        raise SpecError(f"--workers {args.workers} is more than 4 x this machine's {cores} "
-                        f"cores; for more workers start a cluster and pass --scheduler")
+        raise SpecError(
+            f"--workers {args.workers} is more than 4 x this machine's {cores} "
+            f"cores; for more workers start a cluster and pass --scheduler"
+        )
     if args.workers is not None and args.scheduler is not None:
-        raise SpecError("--workers is for the local cluster; with --scheduler the cluster's "
-                        "workers run the sweep")
+        raise SpecError(
+            "--workers is for the local cluster; with --scheduler the cluster's "
+            "workers run the sweep"
+        )
     if args.limit is not None and args.limit < 1:
         raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
     spec = load_spec(args.spec)
@@ -1171,18 +1360,24 @@ def run(args):
     client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
     try:
         print(f"Dask dashboard: {client.dashboard_link}", flush=True)
-        result = run_sweep(spec, args.out, client, resume=True, limit=args.limit,
-                           progress=ProgressBar())
+        result = run_sweep(
+            spec, args.out, client, resume=True, limit=args.limit, progress=ProgressBar()
+        )
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     skipped = result.total - result.executed - result.unfinished
-    print(f"{result.total} runs ({result.executed} run now, {skipped} already in "
-          f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
-          + ", ".join(str(p) for p in result.files))
+    print(
+        f"{result.total} runs ({result.executed} run now, {skipped} already in "
+        f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
+        + ", ".join(str(p) for p in result.files)
+    )
     if result.unfinished:
-        print(f"wristdrake: {result.unfinished} runs did not finish ({result.failure}); "
-              f"run the same command with --resume to retry them", file=sys.stderr)
+        print(
+            f"wristdrake: {result.unfinished} runs did not finish ({result.failure}); "
+            f"run the same command with --resume to retry them",
+            file=sys.stderr,
+        )
         return 1
     return 0

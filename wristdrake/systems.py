@@ -3,7 +3,6 @@ zero-order hold, and the equivalent LeafSystem :class:`TwistSchedule` (the segme
 in force looked up by :mod:`wristdrake.schedule`)."""
 
 import numpy as np
-
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial

@@ -43,14 +43,12 @@ import threading
 import time
 
 import numpy as np
-
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
 from wristdrake import controller as ctl
-from wristdrake import params
+from wristdrake import params, simulation, station
 from wristdrake import scenario as scen
-from wristdrake import simulation, station
 
 MAX_ANGULAR = 0.5  # rad/s, slider limit of wx, wy, wz (the wrist rate limits)
 MAX_LINEAR = 0.2  # m/s, slider limit of vx, vy, vz
@@ -101,8 +99,14 @@ def _check_method(method):
     params.check_choice("method", method, params.METHODS)
 
 
-def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MAX_LINEAR,
-                  dead_zone=GAMEPAD_DEAD_ZONE):
+def gamepad_twist(
+    axes,
+    button_values,
+    *,
+    max_angular=MAX_ANGULAR,
+    max_linear=MAX_LINEAR,
+    dead_zone=GAMEPAD_DEAD_ZONE,
+):
     """The hand twist a gamepad (standard mapping) commands.
 
     Args:
@@ -117,6 +121,7 @@ def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MA
     Returns:
         [wx, wy, wz, vx, vy, vz] (rad/s, m/s).
     """
+
     def axis(i):
         x = float(axes[i]) if i < len(axes) else 0.0
         return 0.0 if abs(x) < dead_zone or not math.isfinite(x) else max(-1.0, min(1.0, x))
@@ -125,14 +130,16 @@ def gamepad_twist(axes, button_values, *, max_angular=MAX_ANGULAR, max_linear=MA
         x = float(button_values[i]) if i < len(button_values) else 0.0
         return 0.0 if x < dead_zone or not math.isfinite(x) else min(1.0, x)
 
-    return np.array([
-        max_angular * axis(2),
-        -max_angular * axis(3),
-        max_angular * (button(7) - button(6)),
-        max_linear * axis(0),
-        -max_linear * axis(1),
-        max_linear * (button(5) - button(4)),
-    ])
+    return np.array(
+        [
+            max_angular * axis(2),
+            -max_angular * axis(3),
+            max_angular * (button(7) - button(6)),
+            max_linear * axis(0),
+            -max_linear * axis(1),
+            max_linear * (button(5) - button(4)),
+        ]
+    )
 
 
 class OperatorInput(LeafSystem):
@@ -160,31 +167,45 @@ class OperatorInput(LeafSystem):
         linear_step: one key press on a linear slider (in m/s).
     """
 
-    def __init__(self, meshcat, *, period=1.0 / 32.0, max_angular=MAX_ANGULAR,
-                 max_linear=MAX_LINEAR, angular_step=ANGULAR_STEP, linear_step=LINEAR_STEP):
+    def __init__(
+        self,
+        meshcat,
+        *,
+        period=1.0 / 32.0,
+        max_angular=MAX_ANGULAR,
+        max_linear=MAX_LINEAR,
+        angular_step=ANGULAR_STEP,
+        linear_step=LINEAR_STEP,
+    ):
         super().__init__()
-        for name, value in (("period", period), ("max_angular", max_angular),
-                            ("max_linear", max_linear), ("angular_step", angular_step),
-                            ("linear_step", linear_step)):
+        for name, value in (
+            ("period", period),
+            ("max_angular", max_angular),
+            ("max_linear", max_linear),
+            ("angular_step", angular_step),
+            ("linear_step", linear_step),
+        ):
             if not (params.is_finite_number(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if angular_step > max_angular:
-            raise ValueError(f"angular_step {angular_step!r} must not exceed "
-                             f"max_angular {max_angular!r}")
+            raise ValueError(
+                f"angular_step {angular_step!r} must not exceed max_angular {max_angular!r}"
+            )
         if linear_step > max_linear:
-            raise ValueError(f"linear_step {linear_step!r} must not exceed "
-                             f"max_linear {max_linear!r}")
+            raise ValueError(
+                f"linear_step {linear_step!r} must not exceed max_linear {max_linear!r}"
+            )
         self._meshcat = meshcat
         self._limits = np.array([max_angular] * 3 + [max_linear] * 3, dtype=float)
         steps = [angular_step] * 3 + [linear_step] * 3
         for (name, dec, inc), limit, step in zip(TWIST_SLIDERS, self._limits, steps):
-            meshcat.AddSlider(name, -limit, limit, step, 0.0, decrement_keycode=dec,
-                              increment_keycode=inc)
+            meshcat.AddSlider(
+                name, -limit, limit, step, 0.0, decrement_keycode=dec, increment_keycode=inc
+            )
         meshcat.AddButton(*ZERO_BUTTON)
         self._zero_clicks = meshcat.GetButtonClicks(ZERO_BUTTON[0])
         self.DeclareVectorOutputPort("commanded_twist", 6, self._calc_twist)
-        self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0,
-                                         publish=self._poll)
+        self.DeclarePeriodicPublishEvent(period_sec=period, offset_sec=0.0, publish=self._poll)
 
     @property
     def limits(self):
@@ -208,13 +229,13 @@ class OperatorInput(LeafSystem):
         pad = self._meshcat.GetGamepad()
         if pad.index is None:
             return np.zeros(6)
-        return gamepad_twist(pad.axes, pad.button_values, max_angular=self._limits[0],
-                             max_linear=self._limits[3])
+        return gamepad_twist(
+            pad.axes, pad.button_values, max_angular=self._limits[0], max_linear=self._limits[3]
+        )
 
     def twist(self):
         """Sliders plus gamepad, clamped to the limits (rad/s, m/s)."""
-        return np.clip(self.slider_twist() + self.gamepad_twist(), -self._limits,
-                       self._limits)
+        return np.clip(self.slider_twist() + self.gamepad_twist(), -self._limits, self._limits)
 
     def poll(self):
         """Handle the zero button: returns True when it was pressed since the last poll."""
@@ -270,18 +291,21 @@ class MethodSwitchController(ctl.WristRateController):
         super().__init__(config)
         self._params = [dataclasses.replace(config, method=m) for m in params.METHODS]
         self._method_param = self.DeclareNumericParameter(
-            BasicVector([float(params.METHODS.index(config.method))]))
+            BasicVector([float(params.METHODS.index(config.method))])
+        )
 
     def get_method(self, context):
         """The method in force in this system's ``context``."""
-        return params.METHODS[int(round(context.get_numeric_parameter(
-            self._method_param).GetAtIndex(0)))]
+        return params.METHODS[
+            int(round(context.get_numeric_parameter(self._method_param).GetAtIndex(0)))
+        ]
 
     def set_method(self, context, method):
         """Switch to ``method`` ("resolved_rate" or "coordinated") from the next update."""
         _check_method(method)
         context.get_mutable_numeric_parameter(self._method_param).SetAtIndex(
-            0, float(params.METHODS.index(method)))
+            0, float(params.METHODS.index(method))
+        )
 
     def step_parameters(self, context):
         """The parameters of the method in force."""
@@ -332,7 +356,8 @@ class TeleopButtons(LeafSystem):
         for name, key in SESSION_BUTTONS:
             meshcat.AddButton(name, key)  # (re)added: its click count starts at 0
         self._method_state = self.DeclareDiscreteState(
-            BasicVector([float(params.METHODS.index(method))]))
+            BasicVector([float(params.METHODS.index(method))])
+        )
         self._resets_state = self.DeclareDiscreteState(1)
         self._stops_state = self.DeclareDiscreteState(1)
         # The method buttons' click counts at the last poll (a change is a click).
@@ -340,8 +365,9 @@ class TeleopButtons(LeafSystem):
         self.DeclareStateOutputPort("method", self._method_state)
         self.DeclareStateOutputPort("resets", self._resets_state)
         self.DeclareStateOutputPort("stops", self._stops_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0,
-                                                update=self._poll)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=period, offset_sec=0.0, update=self._poll
+        )
 
     def poll(self, context):
         """Poll the buttons now into this system's ``context``, as the periodic update does."""
@@ -381,8 +407,9 @@ class TeleopButtons(LeafSystem):
         stops = float(self._meshcat.GetButtonClicks(STOP_BUTTON[0]))
         discrete_state.set_value(self._method_clicks_state, clicks)
         discrete_state.set_value(self._method_state, [method])
-        discrete_state.set_value(self._resets_state,
-                                 [float(self._meshcat.GetButtonClicks(RESET_BUTTON[0]))])
+        discrete_state.set_value(
+            self._resets_state, [float(self._meshcat.GetButtonClicks(RESET_BUTTON[0]))]
+        )
         discrete_state.set_value(self._stops_state, [stops])
         if stops > 0:
             return EventStatus.ReachedTermination(self, "Stop was clicked")
@@ -391,9 +418,12 @@ class TeleopButtons(LeafSystem):
 
 def default_scenario():
     """The teleop start: elbow bent, forearm horizontal, wrist singular; coordinated."""
-    return scen.Scenario(name="teleop", duration=1.0,
-                         initial_positions_deg=list(DEFAULT_POSITIONS_DEG),
-                         command=[scen.CommandSegment(0.0, [0.0] * 6)])
+    return scen.Scenario(
+        name="teleop",
+        duration=1.0,
+        initial_positions_deg=list(DEFAULT_POSITIONS_DEG),
+        command=[scen.CommandSegment(0.0, [0.0] * 6)],
+    )
 
 
 def teleop_scenario(scenario=None):
@@ -407,8 +437,10 @@ def teleop_scenario(scenario=None):
     if scenario is None:
         scenario = default_scenario()
     scenario = dataclasses.replace(
-        scenario, command=[scen.CommandSegment(0.0, [0.0] * 6)],
-        controller=dataclasses.replace(scenario.controller))
+        scenario,
+        command=[scen.CommandSegment(0.0, [0.0] * 6)],
+        controller=dataclasses.replace(scenario.controller),
+    )
     scen.check_scenario(scenario)
     return scenario
 
@@ -531,20 +563,31 @@ def make_teleop(scenario, meshcat, *, method=None):
     builder = DiagramBuilder()
     operator = OperatorInput(meshcat, period=period)
     built, station_system, _, controller = simulation.add_closed_loop(
-        builder, scenario, meshcat, command=operator,
-        controller=MethodSwitchController(config))
+        builder, scenario, meshcat, command=operator, controller=MethodSwitchController(config)
+    )
     buttons = builder.AddNamedSystem(
-        "buttons", TeleopButtons(meshcat, method=config.method, period=period))
-    systems = {"command": operator, "station": station_system, "controller": controller,
-               "buttons": buttons}
+        "buttons", TeleopButtons(meshcat, method=config.method, period=period)
+    )
+    systems = {
+        "command": operator,
+        "station": station_system,
+        "controller": controller,
+        "buttons": buttons,
+    }
     for name, system, port in TELEOP_OUTPUTS:
         builder.ExportOutput(systems[system].GetOutputPort(port), name)
     diagram = builder.Build()
     diagram.set_name("teleop")
     q0 = np.clip(np.array(scenario.initial_positions), built.setup.lower, built.setup.upper)
-    teleop = Teleop(diagram=diagram, scenario=scenario, operator=operator,
-                    controller=controller, buttons=buttons, station=built,
-                    initial_positions=q0)
+    teleop = Teleop(
+        diagram=diagram,
+        scenario=scenario,
+        operator=operator,
+        controller=controller,
+        buttons=buttons,
+        station=built,
+        initial_positions=q0,
+    )
     visualization.add_hand_axes(teleop)
     return teleop
 
@@ -646,9 +689,11 @@ class TeleopSession:
         self._meshcat = meshcat
         self._period = self.teleop.scenario.controller.period
         self._displays = TeleopDisplays(
-            meshcat, theta5_limits=(self.teleop.lower[4], self.teleop.upper[4]))
-        meshcat.SetCameraPose(camera_in_world=np.array(CAMERA_IN_WORLD),
-                              target_in_world=np.array(CAMERA_TARGET))
+            meshcat, theta5_limits=(self.teleop.lower[4], self.teleop.upper[4])
+        )
+        meshcat.SetCameraPose(
+            camera_in_world=np.array(CAMERA_IN_WORLD), target_in_world=np.array(CAMERA_TARGET)
+        )
 
         self.simulator = Simulator(self.teleop.diagram, self.teleop.create_context())
         self.simulator.set_target_realtime_rate(float(realtime))
@@ -657,8 +702,9 @@ class TeleopSession:
         root = self.simulator.get_mutable_context()
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
         self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
-        self._overlay = visualization.TipOverlay(meshcat, period=TRAIL_PERIOD,
-                                                 max_points=TRAIL_DOTS, radius=TRAIL_RADIUS)
+        self._overlay = visualization.TipOverlay(
+            meshcat, period=TRAIL_PERIOD, max_points=TRAIL_DOTS, radius=TRAIL_RADIUS
+        )
         self._lock = threading.Lock()
         self._stopped = False
         self.late_resyncs = 0  # the times pacing restarted after a stall (_resync_if_late)
@@ -747,13 +793,13 @@ class TeleopSession:
             The last :class:`Snapshot`.
         """
         if duration is not None and not (math.isfinite(duration) and duration >= 0):
-            raise ValueError(f"duration must be a non-negative number of seconds, "
-                             f"got {duration!r}")
+            raise ValueError(f"duration must be a non-negative number of seconds, got {duration!r}")
         while not self._stopped:
             if stop_event is not None and stop_event.is_set():
                 break
-            if duration is not None and (self.simulator.get_context().get_time()
-                                         >= duration - 1e-9):
+            if duration is not None and (
+                self.simulator.get_context().get_time() >= duration - 1e-9
+            ):
                 break
             self.step()
         return self.snapshot()
@@ -778,16 +824,20 @@ class TeleopSession:
         q = diagram.GetOutputPort("joint_positions").Eval(root).copy()
         method = self.controller.get_method(self._controller_context)
         snap = Snapshot(
-            t=root.get_time(), q=q,
+            t=root.get_time(),
+            q=q,
             rates=diagram.GetOutputPort("joint_rates").Eval(root).copy(),
             twist=self.operator.twist(),
             mode=int(diagram.GetOutputPort("mode").Eval(root)[0]),
             scale=float(diagram.GetOutputPort("scale").Eval(root)[0]),
-            method=method, resets=self._resets)
+            method=method,
+            resets=self._resets,
+        )
         with self._lock:
             self._snapshot = snap
-        self._overlay.update(snap.t, diagram.GetOutputPort("tip_position").Eval(root),
-                             snap.mode, force=force)
+        self._overlay.update(
+            snap.t, diagram.GetOutputPort("tip_position").Eval(root), snap.mode, force=force
+        )
         self._displays.update(snap, method, force=force)
 
 
@@ -806,6 +856,7 @@ def check_port(port):
     """
     import errno
     import socket
+
     lo, hi = PORT_RANGE
     if isinstance(port, bool) or not isinstance(port, int) or not lo <= port <= hi:
         raise ValueError(f"--port must be a TCP port in {lo}-{hi}, got {port!r}")
@@ -819,20 +870,37 @@ def check_port(port):
 
 def add_arguments(parser):
     """Arguments of ``wristdrake teleop``."""
-    parser.add_argument("--scenario", default=None,
-                        help="scenario YAML or shipped name (any arm): its model, initial "
-                             "pose, limits and controller "
-                             "(its command is ignored); default: elbow bent, wrist singular")
-    parser.add_argument("--method", choices=params.METHODS, default=None,
-                        help="method at the start (default: the scenario's, coordinated)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="stop after this many seconds of simulated time "
-                             "(default: run until Stop or Ctrl-C)")
-    parser.add_argument("--realtime", type=float, default=1.0,
-                        help="real-time rate (default 1; 0: as fast as possible)")
-    parser.add_argument("--port", type=int, default=None,
-                        help="Meshcat port, 1024-65535 and free (default: the first free "
-                             "one from 7000)")
+    parser.add_argument(
+        "--scenario",
+        default=None,
+        help="scenario YAML or shipped name (any arm): its model, initial "
+        "pose, limits and controller "
+        "(its command is ignored); default: elbow bent, wrist singular",
+    )
+    parser.add_argument(
+        "--method",
+        choices=params.METHODS,
+        default=None,
+        help="method at the start (default: the scenario's, coordinated)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="stop after this many seconds of simulated time (default: run until Stop or Ctrl-C)",
+    )
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=1.0,
+        help="real-time rate (default 1; 0: as fast as possible)",
+    )
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help="Meshcat port, 1024-65535 and free (default: the first free one from 7000)",
+    )
 
 
 def run(args):
@@ -840,28 +908,37 @@ def run(args):
     from wristdrake import visualization
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
-        raise ValueError(f"--duration must be a non-negative number of seconds, "
-                         f"got {args.duration!r}")
+        raise ValueError(
+            f"--duration must be a non-negative number of seconds, got {args.duration!r}"
+        )
     if not (math.isfinite(args.realtime) and args.realtime >= 0):
         raise ValueError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     if args.port is not None:
         check_port(args.port)
     from wristdrake import examples_index
-    scenario = teleop_scenario(scen.load_scenario(examples_index.resolve_scenario(
-        args.scenario)) if args.scenario else None)
+
+    scenario = teleop_scenario(
+        scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+        if args.scenario
+        else None
+    )
     # The model and the station are checked (built once, without Meshcat) before
     # Meshcat starts, so that a refusal is the only line printed.
     station.make_station(scenario)
     try:
         meshcat = visualization.start_meshcat(port=args.port)
     except RuntimeError as e:  # Drake could not open the port after all
-        raise ValueError(f"--port {args.port}: Meshcat could not start: "
-                         f"{str(e).strip().splitlines()[0] if str(e).strip() else e!r}") from None
+        raise ValueError(
+            f"--port {args.port}: Meshcat could not start: "
+            f"{str(e).strip().splitlines()[0] if str(e).strip() else e!r}"
+        ) from None
     session = TeleopSession(meshcat, scenario, realtime=args.realtime, method=args.method)
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    print("Keys: Q/A W/S E/D = wx wy wz +/-, U/J I/K O/L = vx vy vz +/-, Space = zero, "
-          "R = resolved rate, C = coordinated, H = reset, Esc = stop (or Ctrl-C)",
-          flush=True)
+    print(
+        "Keys: Q/A W/S E/D = wx wy wz +/-, U/J I/K O/L = vx vy vz +/-, Space = zero, "
+        "R = resolved rate, C = coordinated, H = reset, Esc = stop (or Ctrl-C)",
+        flush=True,
+    )
     started = time.monotonic()
     try:
         snap = session.run(duration=args.duration)
@@ -872,6 +949,9 @@ def run(args):
     finally:
         session.close()
     q_deg = ", ".join(f"{x / DEG:.1f}" for x in snap.q)
-    print(f"teleop {how} at t = {snap.t:.2f} s ({time.monotonic() - started:.1f} s wall); "
-          f"method {snap.method}; q = [{q_deg}] deg", flush=True)
+    print(
+        f"teleop {how} at t = {snap.t:.2f} s ({time.monotonic() - started:.1f} s wall); "
+        f"method {snap.method}; q = [{q_deg}] deg",
+        flush=True,
+    )
     return 0

@@ -24,13 +24,11 @@ it records the run into a Meshcat animation (the replay slider under
 import math
 
 import numpy as np
-
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus
 
-from wristdrake import analysis
-from wristdrake import simulation
+from wristdrake import analysis, simulation
 from wristdrake.resolved_rate import MODE_COORDINATED
 
 ROOT = "/wristdrake"
@@ -75,8 +73,9 @@ def start_meshcat(*, port=None):
 
 def set_default_camera(meshcat):
     """Point the camera at the wrist from the +X side (the paper's Y-Z view)."""
-    meshcat.SetCameraPose(camera_in_world=np.array(CAMERA_IN_WORLD),
-                          target_in_world=np.array(CAMERA_TARGET))
+    meshcat.SetCameraPose(
+        camera_in_world=np.array(CAMERA_IN_WORLD), target_in_world=np.array(CAMERA_TARGET)
+    )
 
 
 def add_hand_axes(sim, *, length=HAND_AXES_LENGTH, radius=HAND_AXES_RADIUS):
@@ -96,8 +95,13 @@ def add_hand_axes(sim, *, length=HAND_AXES_LENGTH, radius=HAND_AXES_RADIUS):
     from pydrake.visualization import AddFrameTriadIllustration
 
     return AddFrameTriadIllustration(
-        scene_graph=sim.scene_graph, body=sim.arm.hand_frame.body(), name="hand_axes",
-        length=length, radius=radius, opacity=1.0)
+        scene_graph=sim.scene_graph,
+        body=sim.arm.hand_frame.body(),
+        name="hand_axes",
+        length=length,
+        radius=radius,
+        opacity=1.0,
+    )
 
 
 def _translation(p):
@@ -150,8 +154,9 @@ class TipOverlay:
         radius: of the dots (in metres).
     """
 
-    def __init__(self, meshcat, *, ideal=None, period=1.0 / 32.0, max_points=4096,
-                 radius=TRAIL_RADIUS):
+    def __init__(
+        self, meshcat, *, ideal=None, period=1.0 / 32.0, max_points=4096, radius=TRAIL_RADIUS
+    ):
         if not period > 0:
             raise ValueError(f"period must be positive (s), got {period!r}")
         if not (isinstance(max_points, int) and max_points >= 1):
@@ -187,9 +192,9 @@ class TipOverlay:
         self._count += 1
         self._points.append((path, p.copy()))
         if len(self._points) > self._max_points:
-            for old, _ in self._points[:len(self._points) - self._max_points]:
+            for old, _ in self._points[: len(self._points) - self._max_points]:
                 self._meshcat.Delete(old)
-            del self._points[:len(self._points) - self._max_points]
+            del self._points[: len(self._points) - self._max_points]
         self._meshcat.SetObject(path, Sphere(self._radius), _mode_color(mode))
         self._meshcat.SetTransform(path, _translation(p))
         self._meshcat.SetTransform(TIP, _translation(p), t)
@@ -246,6 +251,7 @@ def write_html(meshcat, path):
             is under a regular file, or cannot be written (named in the message).
     """
     from wristdrake import outputs
+
     path = outputs.check_output_file(path, option="html")
     return outputs.write_text(path, meshcat.StaticHtml())
 
