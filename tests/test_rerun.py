@@ -230,6 +230,8 @@ def test_rerun_rejects_bad_keyword_values():
         mut.run(sim, initial_positions=[0.0, 0.0, 0.0, 0.0, math.nan, 0.0])
     with pytest.raises(scen.ScenarioError, match="command"):
         mut.run(sim, segments=[(0.0, [0.0, 0.0, 0.0, 0.0, math.inf, 0.0])])
+    with pytest.raises(ValueError, match="scenario must be a Scenario, got 'x'"):
+        mut.run(sim, "x")  # (was a TypeError from dataclasses.replace)
 
 
 @pytest.mark.parametrize(

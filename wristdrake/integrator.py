@@ -5,9 +5,10 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from wristdrake.params import INTEGRATORS
 from wristdrake.resolved_rate import MAX_ABS_LIMIT
 
-SCHEMES = ("ab2", "euler")
+SCHEMES = INTEGRATORS  # the schemes a ControllerConfig names (wristdrake.params)
 
 
 def integrate_step(q, rates, history, started, period, scheme, lower, upper):

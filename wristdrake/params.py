@@ -33,7 +33,7 @@ from wristdrake import kinematics
 from wristdrake.resolved_rate import MAX_ABS_LIMIT
 
 METHODS = ("resolved_rate", "coordinated")
-# The schemes of wristdrake.integrator.JointRateIntegrator (its SCHEMES).
+# The schemes of wristdrake.integrator.JointRateIntegrator (its SCHEMES are these).
 INTEGRATORS = ("ab2", "euler")
 
 DEG = math.pi / 180.0

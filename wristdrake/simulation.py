@@ -492,7 +492,8 @@ def run(
 
     if sim.logger is None:
         raise ValueError("this simulation was built with log=False: it has no log to run")
-    s = dataclasses.replace(sim.scenario if scenario is None else scenario)
+    # The run's own copy (a change to the caller's object later is not this run's).
+    s = copy.deepcopy(sim.scenario if scenario is None else scenario)
     if not isinstance(s, scen.Scenario):
         raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
     if initial_positions is not None:
@@ -550,7 +551,7 @@ def run(
     if dynamic:
         sim.station._initial_positions = q0
         st.set_initial_state(sim.station, context)
-    sim.scenario = copy.deepcopy(s)
+    sim.scenario = s
     sim.rate_limits = np.array(setup.rate_limits)
     h = s.controller.period
     n = num_steps(s)
