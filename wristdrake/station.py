@@ -65,18 +65,27 @@ class ArmSetup:
     Attributes:
         kinematics: the :class:`wristdrake.kinematics.ArmKinematics` fitted from the model.
         joint_names: the six joints, base to hand.
-        lower, upper: joint position limits in force (rad, the model's with the
-            scenario's overrides).
-        rate_limits: joint rate limits in force (rad/s).
-        config: the :class:`wristdrake.controller.ControllerConfig` of the scenario.
+        config: the :class:`wristdrake.controller.ControllerConfig` of the scenario,
+            with the limits in force (the model's with the scenario's overrides).
+        lower, upper: those joint position limits (rad), read from ``config``.
+        rate_limits: those joint rate limits (rad/s), read from ``config``.
     """
 
     kinematics: object
     joint_names: tuple
-    lower: np.ndarray
-    upper: np.ndarray
-    rate_limits: np.ndarray
     config: object
+
+    @property
+    def lower(self):
+        return np.array(self.config.position_lower)
+
+    @property
+    def upper(self):
+        return np.array(self.config.position_upper)
+
+    @property
+    def rate_limits(self):
+        return np.array(self.config.rate_limits)
 
 
 def resolve_arm(scenario, *, check_initial=True):
@@ -144,9 +153,6 @@ def _resolve_limits(plant, handles, kin, scenario, *, check_initial=True):
     return ArmSetup(
         kinematics=kin,
         joint_names=tuple(j.name() for j in handles.joints),
-        lower=lower,
-        upper=upper,
-        rate_limits=np.array(config.rate_limits),
         config=config,
     )
 
