@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import analysis, kinematics, simulation
+from wristdrake import analysis, examples_index, kinematics, reproduce, simulation
 from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
 from wristdrake.params import ControllerConfig
@@ -118,12 +118,18 @@ def test_limit_aware_keeps_the_coordinated_result():
     assert m.progress == pytest.approx(metrics[False].progress, abs=1e-4)
 
 
-def test_scenario_field_turns_the_option_on():
-    """``controller.limit_aware: true`` in a scenario reaches the controller."""
-    s = scen.load_scenario(text="controller: {method: resolved_rate, limit_aware: true}\n")
+def test_scenario_field_turns_the_option_off_and_on_is_the_default():
+    """``controller.limit_aware`` in a scenario reaches the controller; without it the
+    controller is limit-aware (the library's default), and the paper's scenarios say
+    ``false`` (the paper's hard stop)."""
+    s = scen.load_scenario(text="controller: {method: resolved_rate, limit_aware: false}\n")
     sim = simulation.make_simulation(s, log=False)
-    assert sim.controller.config.limit_aware is True
-    assert scen.load_scenario(text="name: x\n").controller.limit_aware is False
+    assert sim.controller.config.limit_aware is False
+    default = simulation.make_simulation(scen.load_scenario(text="name: x\n"), log=False)
+    assert default.controller.config.limit_aware is True
+    assert ControllerConfig().limit_aware is True
+    for name in reproduce.PAPER_MANEUVERS:
+        assert examples_index.load_example(name).controller.limit_aware is False, name
 
 
 def _params(integrator="euler"):

@@ -29,8 +29,11 @@ DEG = math.pi / 180.0
 
 
 def _params(method="coordinated", integrator="ab2", **kw):
-    """The paper's parameters (ControllerConfig's defaults) with ``kw`` changed."""
-    return ctl.ControllerConfig(method=method, integrator=integrator, **kw)
+    """The paper's parameters (ControllerConfig's defaults with the paper's hard stop at
+    a joint limit, ``limit_aware=False``) with ``kw`` changed."""
+    return ctl.ControllerConfig(
+        method=method, integrator=integrator, **{"limit_aware": False, **kw}
+    )
 
 
 def _turns(trace):
@@ -369,7 +372,7 @@ def test_item16_controller_with_drakes_integrator_keeps_the_limits():
         builder,
         plant,
         handles,
-        config=ctl.ControllerConfig(method="coordinated", integrator="euler"),
+        config=ctl.ControllerConfig(method="coordinated", integrator="euler", limit_aware=False),
         twist_source=twist.get_output_port(),
         positions_source=q.get_output_port(),
     )

@@ -970,6 +970,7 @@ def pushes_a_joint_past_its_limit(q, twist, lower, upper, margins, arm=kinematic
         position_lower=(-rr.MAX_ABS_LIMIT,) * 6,
         position_upper=(rr.MAX_ABS_LIMIT,) * 6,
         period=1e-9,
+        limit_aware=False,
         arm=arm,
     )
     rates = rr.solve_step(q, twist, p, rr.StepMemory()).rates

@@ -169,8 +169,8 @@ class ControllerConfig:
             joint stops on its limit, the others go on, status ``at_limit``),
             slow the whole command uniformly as a joint approaches its limit, so
             the hand keeps the commanded direction and stops before any joint
-            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
-            default (the paper's behaviour).
+            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). On by
+            default; False is the paper's hard stop (its scenarios say so).
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
@@ -190,7 +190,7 @@ class ControllerConfig:
     integrator: str = "euler"
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
-    limit_aware: bool = False
+    limit_aware: bool = True
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
     compiled: bool = True
     # Which of rate_limits, position_lower, position_upper are the model's (not given):

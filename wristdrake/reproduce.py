@@ -225,6 +225,7 @@ def largest_unscaled_by_controller(axis, theta5, theta6, rate_limits, *, dead_ba
         rate_limits=tuple(rate_limits),
         position_lower=(-math.pi,) * 6,
         position_upper=(math.pi,) * 6,
+        limit_aware=False,
     )
     q = np.array([0.0, 0.0, 0.0, 0.0, theta5, theta6])
     k = 0 if axis == "wx" else 1

@@ -18,7 +18,7 @@ command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 
 >>> import numpy as np
 >>> from wristdrake.params import ControllerConfig
->>> p = ControllerConfig(integrator="ab2")  # the paper's parameters and integrator
+>>> p = ControllerConfig(integrator="ab2", limit_aware=False)  # the paper's
 >>> out = solve_step(np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0]), p, StepMemory())
 >>> np.round(out.rates, 6).tolist()
 [0.0, 0.0, 0.0, -0.5, 0.0, 0.5]

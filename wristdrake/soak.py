@@ -409,10 +409,13 @@ def check_invariants(
 
 def soak_limit_aware(base=None, limit_aware=None):
     """The ``limit_aware`` a soak runs with: ``limit_aware`` when given (True or
-    False), else the scenario ``base``'s ``controller.limit_aware`` (False without one)."""
+    False), else the scenario ``base``'s ``controller.limit_aware`` (without one, the
+    default scenario's: on)."""
+    from wristdrake import scenario as scen
+
     if limit_aware is not None:
         return bool(limit_aware)
-    return bool(base is not None and base.controller.limit_aware)
+    return bool((base if base is not None else scen.Scenario()).controller.limit_aware)
 
 
 def soak_period(base=None):
@@ -511,7 +514,7 @@ def add_arguments(parser):
         action=argparse.BooleanOptionalAction,
         default=None,
         help="turn the controller's limit_aware option on (or off with "
-        "--no-limit-aware); default: the scenario's, else off",
+        "--no-limit-aware); default: the scenario's, else on",
     )
     parser.add_argument(
         "--scenario",

@@ -12,4 +12,5 @@ controller:
   coordination_band_deg: 0.01        # delta5
   rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]   # rad/s
   period: 0.03125                    # s
+  limit_aware: false                 # the paper's hard stop at a joint limit (the default: true)
 integrator: ab2                      # ab2 | euler
