@@ -129,15 +129,16 @@ def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
     assert lines[1].startswith("coordinated   ab2  : 8 steps,"), lines[1]
 
 
-def test_soak_without_a_scenario_runs_at_1_32_s_without_limit_aware(capsys):
+def test_soak_without_a_scenario_runs_at_1_32_s_limit_aware(capsys):
+    # Without a scenario the soak runs the default scenario's controller: limit_aware on.
     from wristdrake import soak
 
-    assert soak.soak_period() == 1.0 / 32.0 and soak.soak_limit_aware() is False
+    assert soak.soak_period() == 1.0 / 32.0 and soak.soak_limit_aware() is True
     assert (
         cli.main(["soak", "--hours", "0.001", "--method", "resolved_rate", "--integrator", "euler"])
         == 0
     )
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("soak: 0.001 h simulated per run at 1/32 s, ")
-    assert lines[0].endswith("limit_aware False")
+    assert lines[0].endswith("limit_aware True")
     assert lines[1].startswith("resolved_rate euler: 116 steps,"), lines[1]  # 3.6 s x 32 + 1
