@@ -155,6 +155,21 @@ class Metrics:
             rate is within its limit: the Adams-Bashforth predictor moves
             h (1.5 v_k - 0.5 v_{k-1}), 1.5 h M when a rate jumps from 0 to M.
         final_positions_deg: the joint angles at the end (degrees, at the edge).
+        lag_at_ideal_s, lag_bound_s, lag_at_s, lag_excess_s, on_path, late_s,
+        bound_completed: how far the run is from the fastest controller on its exact
+            path (:class:`LagBound`, :func:`lag_bound`): the exact path is the ideal
+            motion's joint path from the start (closed-form inverse kinematics, ending
+            where it leaves the joint limits), T(s) its time-optimal traversal within
+            the rate limits (:func:`exact_path`); at the ideal time ``lag_at_ideal_s``
+            = s* (by default where the fastest controller gets in the window, less two
+            control steps), ``lag_bound_s`` = T(s*) - s* is the least lag any
+            controller can have, ``lag_at_s`` the run's (when it first reaches s* on
+            the path, less s*; ``None`` when it does not) and ``lag_excess_s`` their
+            difference. ``on_path``: the hand never leaves the path (5 mm, 2 deg);
+            ``late_s``: a run on the path that does not reach s* ends that long behind
+            the fastest controller (0 when it reaches s*; ``None`` off the path).
+            ``bound_completed``: the fastest controller completes (reaches the path's
+            end within the window).
         dynamic: a dynamic arm's :class:`DynamicMetrics` (:func:`analyze` of a dynamic
             run), else ``None``.
     """
@@ -174,6 +189,13 @@ class Metrics:
     max_rate_ratio: float
     max_motion_ratio: float
     final_positions_deg: tuple[float, ...]
+    lag_at_ideal_s: float | None = None
+    lag_bound_s: float | None = None
+    lag_at_s: float | None = None
+    lag_excess_s: float | None = None
+    on_path: bool | None = None
+    late_s: float | None = None
+    bound_completed: bool | None = None
     dynamic: DynamicMetrics | None = None
 
     @property
@@ -1004,6 +1026,236 @@ def out_of_reach(ideal, s, q_final, lower, upper, arm=kinematics.PAPER_ARM):
     return True
 
 
+# The exact joint path: no joint moves more than this between two of its points (rad;
+# a longer step is halved, down to EXACT_PATH_MIN_STEP_S of ideal time, where a jump
+# that remains is the wrist's self-motion at theta5 = 0 and costs its own time).
+EXACT_PATH_MAX_JUMP = 0.02
+EXACT_PATH_MIN_STEP_S = 1e-7
+# Where the path leaves the joint limits or the reach: located to this ideal time (s).
+EXACT_PATH_END_RESOLUTION_S = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class ExactPath:
+    """The ideal motion's joint path from the start and its fastest traversal within
+    the rate limits (:func:`exact_path`).
+
+    Attributes:
+        s: ideal times of the path's points (s), increasing from 0 to ``end_s``.
+        q: the joint angles there (rad), (N, 6).
+        t: the least time in which any controller within the rate limits brings the
+            arm along the path to each point (s), (N,); at least ``s`` (no controller
+            runs ahead of its command).
+        end_s: where the path ends (s): the ideal motion's end, or where it leaves the
+            joint limits or the arm's reach.
+        leaves_limits: the path ends because it leaves the joint limits (or the reach)
+            before the ideal motion ends.
+    """
+
+    s: np.ndarray
+    q: np.ndarray
+    t: np.ndarray
+    end_s: float
+    leaves_limits: bool
+
+    def time_at(self, s):
+        """The least time (s) to reach ideal time ``s`` on the path (``s`` <= ``end_s``)."""
+        return float(np.interp(s, self.s, self.t))
+
+    def ideal_time_at(self, t):
+        """The farthest ideal time (s) the fastest controller reaches by time ``t`` (s)."""
+        return float(np.interp(t, self.t, self.s))
+
+
+def _continuation(R, p, q_prev, arm):
+    """The joint solution of pose (R, p) nearest ``q_prev`` (largest joint difference),
+    among one 2 pi window of each joint around it, or None out of reach."""
+    sols = arm.inverse_kinematics(R, p, q_prev - math.pi, q_prev + math.pi)
+    if not sols:
+        return None
+    sols = np.array(sols)
+    return sols[int(np.argmin(np.max(np.abs(sols - q_prev), axis=1)))]
+
+
+def exact_path(ideal, q0, end_s, lower, upper, rate_limits, *, step_s, arm=kinematics.PAPER_ARM):
+    """The exact path of a run and the fastest traversal of it within the rate limits.
+
+    The path: the ideal motion's joint angles from ``q0`` on, by the closed-form inverse
+    kinematics (:meth:`wristdrake.kinematics.ArmKinematics.inverse_kinematics`), each
+    point the solution that continues the previous one (the same arm and wrist branch),
+    points no more than :data:`EXACT_PATH_MAX_JUMP` apart; it ends at ``end_s`` or where
+    it leaves the joint limits (or the reach). The traversal: with only velocity limits
+    the time-optimal parameterization is explicit: the path speed ds/dt is at most
+    min(1, min_i M_i / |dq_i/ds|), so the time is the integral of ds / (ds/dt), here
+    the sum over the path's segments of max(ds, max_i |dq_i| / M_i).
+
+    Args:
+        ideal: the run's :class:`IdealMotion`.
+        q0: the start (rad), six.
+        end_s: the last ideal time to follow (s).
+        lower, upper: joint limits (rad), six each.
+        rate_limits: M_i (rad/s), six.
+        step_s: the spacing of the path's first points (s); refined where joints move fast.
+        arm: the arm's :class:`wristdrake.kinematics.ArmKinematics`.
+
+    Returns:
+        The :class:`ExactPath`.
+    """
+    q0 = np.asarray(q0, dtype=float)
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    limits = np.asarray(rate_limits, dtype=float)
+    slack = 1e-9  # rad, the limits' rounding
+
+    def point(s, q_prev):
+        R, p = ideal.pose(s)
+        q = _continuation(R, p, q_prev, arm)
+        if q is None or np.any(q < lower - slack) or np.any(q > upper + slack):
+            return None
+        return q
+
+    s_pts, q_pts = [0.0], [q0]
+    grid = np.linspace(0.0, end_s, max(int(math.ceil(end_s / step_s)), 1) + 1)
+    leaves = False
+    for s_next in grid[1:]:
+        pending = [float(s_next)]
+        while pending:
+            s_a, q_a, s_b = s_pts[-1], q_pts[-1], pending[-1]
+            q_b = point(s_b, q_a)
+            if q_b is None:
+                # The path leaves the limits or the reach in (s_a, s_b]: locate it.
+                while s_b - s_a > EXACT_PATH_END_RESOLUTION_S:
+                    mid = 0.5 * (s_a + s_b)
+                    q_mid = point(mid, q_a)
+                    if q_mid is None:
+                        s_b = mid
+                    else:
+                        s_a, q_a = mid, q_mid
+                        s_pts.append(mid)
+                        q_pts.append(q_mid)
+                leaves = True
+                break
+            if np.max(np.abs(q_b - q_a)) > EXACT_PATH_MAX_JUMP and (
+                s_b - s_a > EXACT_PATH_MIN_STEP_S
+            ):
+                pending.append(0.5 * (s_a + s_b))
+                continue
+            s_pts.append(s_b)
+            q_pts.append(q_b)
+            pending.pop()
+        if leaves:
+            break
+    s_arr = np.array(s_pts)
+    q_arr = np.array(q_pts)
+    dt = np.maximum(np.diff(s_arr), np.max(np.abs(np.diff(q_arr, axis=0)) / limits, axis=1))
+    t_arr = np.concatenate([[0.0], np.cumsum(dt)])
+    return ExactPath(s=s_arr, q=q_arr, t=t_arr, end_s=float(s_arr[-1]), leaves_limits=bool(leaves))
+
+
+def arrival_time(t, s_near, on_path, s):
+    """When a run first reaches ideal time ``s`` on the path (s), or None.
+
+    Args:
+        t: sample times (s), (N,).
+        s_near: the ideal time each sample is nearest to (s), (N,).
+        on_path: per sample, whether the hand is on the path, (N,).
+        s: the ideal time (s).
+
+    Returns:
+        The time, interpolated linearly between the two samples around the crossing.
+    """
+    ok = np.flatnonzero(on_path & (s_near >= s))
+    if not len(ok):
+        return None
+    k = int(ok[0])
+    if k == 0 or s_near[k - 1] >= s or not on_path[k - 1]:
+        return float(t[k])
+    f = (s - s_near[k - 1]) / (s_near[k] - s_near[k - 1])
+    return float(t[k - 1] + f * (t[k] - t[k - 1]))
+
+
+@dataclasses.dataclass(frozen=True)
+class LagBound:
+    """How far a run is from the fastest controller on its exact path (:func:`lag_bound`).
+
+    Attributes:
+        lag_at_ideal_s: the ideal time s* the lags are measured at (s).
+        lag_bound_s: the least lag any controller within the rate limits has at s* on
+            the exact path: T(s*) - s*, T the time-optimal traversal (s); ``None`` when
+            the path ends before s*.
+        lag_at_s: the run's lag at s*: when it first reaches s* on the path, less s*
+            (s); ``None`` when it does not reach s* on the path.
+        lag_excess_s: ``lag_at_s`` - ``lag_bound_s`` (s; 0 for a time-optimal run, up
+            to the control step).
+        on_path: the hand never leaves the path (tip within 5 mm of the ideal tip
+            path, orientation within 2 deg of the nearest ideal orientation).
+        late_s: for a run on the path that does not reach s*: the time the run ends
+            behind the fastest controller, t_end - T(s_end) (s_end the ideal time
+            where it ends); 0 when it reaches s*; ``None`` off the path.
+        bound_completed: the fastest controller reaches the end of the exact path
+            (the ideal end, or where the path leaves the joint limits), less the two
+            control steps of slack that ``completed`` allows, within the window.
+    """
+
+    lag_at_ideal_s: float
+    lag_bound_s: float | None
+    lag_at_s: float | None
+    lag_excess_s: float | None
+    on_path: bool
+    late_s: float | None
+    bound_completed: bool
+
+
+def lag_bound(path, t, s_near, on_path_samples, on_path, period, lag_at=None):
+    """The :class:`LagBound` of a run.
+
+    Args:
+        path: the run's :class:`ExactPath` (to the ideal end or the window's end).
+        t: sample times (s), (N,).
+        s_near: per sample, the ideal time the hand is nearest to (s).
+        on_path_samples: per sample, the hand on the path.
+        on_path: the hand on the path throughout.
+        period: the control period h (s).
+        lag_at: the ideal time s* (s); by default the farthest ideal time the fastest
+            controller reaches in the window, less the two control steps of slack that
+            completion allows: min(end_s, T^-1(t_end)) - 2 h (not below 0).
+    """
+    t_end = float(t[-1])
+    s_bound = min(path.end_s, path.ideal_time_at(t_end))
+    s_star = max(0.0, s_bound - 2.0 * period) if lag_at is None else float(lag_at)
+    bound = path.time_at(s_star) - s_star if s_star <= path.end_s else None
+    arrived = arrival_time(t, s_near, on_path_samples, s_star)
+    lag = None if arrived is None else arrived - s_star
+    late = None
+    if on_path:
+        s_end = float(s_near[-1])
+        late = (
+            0.0 if arrived is not None else max(0.0, t_end - path.time_at(min(s_end, path.end_s)))
+        )
+    return LagBound(
+        lag_at_ideal_s=s_star,
+        lag_bound_s=bound,
+        lag_at_s=lag,
+        lag_excess_s=None if (lag is None or bound is None) else lag - bound,
+        on_path=bool(on_path),
+        late_s=late,
+        bound_completed=bool(path.time_at(max(0.0, path.end_s - 2.0 * period)) <= t_end + 1e-9),
+    )
+
+
+def not_completed_note(metrics):
+    """What a run that does not complete did, for a printed line: ``" (on the path,
+    late by 1.234 s)"`` when it never leaves the path but ends behind the fastest
+    controller within the rate limits, ``" (on the path, as far as the fastest
+    controller)"`` when it is where that controller is (which does not complete
+    either); empty otherwise (completed, off the path, or no bound)."""
+    if metrics.completed or not metrics.on_path or metrics.late_s is None:
+        return ""
+    if metrics.late_s > 0.0:
+        return f" (on the path, late by {metrics.late_s:.3f} s)"
+    return " (on the path, as far as the fastest controller)"
+
+
 def dynamic_metrics(q, qd, u, effort_limits):
     """What a dynamic arm's servos did.
 
@@ -1071,6 +1323,7 @@ def analyze_run(
     duration=None,
     probe_length=kinematics.PROBE_LENGTH,
     arm=kinematics.PAPER_ARM,
+    lag_at=None,
 ):
     """The :class:`Metrics` of a run given as arrays.
 
@@ -1089,6 +1342,8 @@ def analyze_run(
             orientation (along its X and Y axes; the paper's probe length).
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's), whose ``p_HT`` is the tracked tip.
+        lag_at: the ideal time s* (s) of ``lag_at_s`` and ``lag_bound_s`` (default:
+            as :func:`lag_bound`).
 
     Returns:
         The :class:`Metrics` (``dynamic`` is ``None``).
@@ -1186,6 +1441,13 @@ def analyze_run(
     )
     completed = bool(on_path and (reached or blocked))
 
+    # The bound: the fastest controller on the exact path, and where the run is against it.
+    on_path_samples = (deviation <= COMPLETION_TOLERANCE_M) & (
+        np.degrees(orientation) <= COMPLETION_TOLERANCE_DEG
+    )
+    path = exact_path(ideal, q[0], min(ideal_end, t_end), lower, upper, limits, step_s=h, arm=arm)
+    bound = lag_bound(path, t, s_near, on_path_samples, bool(np.all(on_path_samples)), h, lag_at)
+
     return Metrics(
         path_deviation_m=float(np.max(deviation)),
         final_deviation_m=float(deviation[-1]),
@@ -1202,6 +1464,7 @@ def analyze_run(
         max_rate_ratio=float(np.max(np.abs(v) / limits)),
         max_motion_ratio=float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / limits)),
         final_positions_deg=tuple(float(x) for x in np.degrees(q[-1])),
+        **_fields_dict(bound),
     )
 
 

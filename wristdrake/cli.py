@@ -161,7 +161,7 @@ def run(args):
         print(
             f"{name}: {len(log.t)} steps, "
             f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
-            f"completed {metrics.completed}; {wrote}"
+            f"completed {metrics.completed}{analysis.not_completed_note(metrics)}; {wrote}"
         )
     return 0
 

@@ -217,6 +217,7 @@ def compare(
             extras[(c, m)] = {
                 "progress": metrics.progress,
                 "stopped_by_joint_limit": metrics.stopped_by_joint_limit,
+                "note": analysis.not_completed_note(metrics),
             }
             if m == "basic":
                 basic_logs[c] = log
@@ -225,6 +226,7 @@ def compare(
                     f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
                     f"progress {metrics.progress:.2f} "
                     f"deviation {row['path_deviation_mm']:.2f} mm"
+                    f"{extras[(c, m)]['note']}"
                 )
     return rows, extras, basic_logs
 
@@ -257,7 +259,11 @@ def markdown(rows, extras):
         "as far along it as the joint limits allow (tip within 5 mm, orientation "
         "within 2 deg); **progress**: the fraction of the ideal motion's duration "
         "reached (below 1 for a completed run when a joint limit ends the motion "
-        "early, as joint 5's limit does in most maneuvers here).",
+        "early, as joint 5's limit does in most maneuvers here). A run that does not "
+        "complete but never leaves the path (5 mm, 2 deg) says so: *on the path, late "
+        "by* the time it ends behind the fastest controller within the rate limits on "
+        "the exact path, or *as far as the fastest controller* when no controller "
+        "completes it.",
         "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
         "(none when the hand never moves).",
         "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
@@ -284,7 +290,7 @@ def markdown(rows, extras):
                 cells.append("-")
                 continue
             p = extras.get((c, m), {}).get("progress")
-            mark = "yes" if r["completed"] else "no"
+            mark = "yes" if r["completed"] else "no" + extras.get((c, m), {}).get("note", "")
             cells.append(f"{mark} ({p:.2f})" if p is not None else mark)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     columns = (

@@ -70,6 +70,13 @@ METRIC_COLUMNS = (
     ("rate_reversals", "int64"),
     ("max_rate_ratio", "float64"),
     ("max_motion_ratio", "float64"),
+    ("on_path", "bool"),
+    ("late_s", "float64"),
+    ("lag_at_ideal_s", "float64"),
+    ("lag_bound_s", "float64"),
+    ("lag_at_s", "float64"),
+    ("lag_excess_s", "float64"),
+    ("bound_completed", "bool"),
 )
 MAP_METRICS = (
     ("completed", "completion", "{:.0%}"),
@@ -978,7 +985,9 @@ def run_sweep(
 
 
 def controller_summary(table, controller):
-    """{runs, errors, completion, lag and deviation medians and worst, oscillation share}."""
+    """{runs, errors, completion, lag and deviation medians and worst, oscillation share,
+    the bound's completion, the shares late on the path and off it, the median and worst
+    lag excess over the bound}."""
     ctrls = table.column("controller").to_pylist()
     sel = [i for i, c in enumerate(ctrls) if c == controller]
     errs = table.column("error").to_pylist()
@@ -992,6 +1001,10 @@ def controller_summary(table, controller):
     dev = [x for x in col("path_deviation_m") if x is not None]
     osc = col("oscillation_time_s")
     done = col("completed")
+    on_path = col("on_path")
+    bound_done = [x for x in col("bound_completed") if x is not None]
+    excess = [x for x in col("lag_excess_s") if x is not None]
+    late = sum(bool(p) and not bool(d) for p, d in zip(on_path, done, strict=True))
     return {
         "runs": len(sel),
         "errors": len(sel) - len(ok),
@@ -1001,6 +1014,11 @@ def controller_summary(table, controller):
         "deviation_median_m": float(np.median(dev)) if dev else None,
         "deviation_worst_m": float(np.max(dev)) if dev else None,
         "oscillation_share": (sum(x is not None for x in osc) / len(ok)) if ok else None,
+        "bound_completion": (sum(bound_done) / len(bound_done)) if bound_done else None,
+        "late_on_path_share": (late / len(ok)) if ok else None,
+        "off_path_share": (sum(p is False for p in on_path) / len(ok)) if ok else None,
+        "lag_excess_median_s": float(np.median(excess)) if excess else None,
+        "lag_excess_worst_s": float(np.max(excess)) if excess else None,
     }
 
 
@@ -1040,8 +1058,9 @@ def summary_markdown(spec, table, maps):
     lines += [
         "",
         "| controller | runs | errors | completed | median lag (s) | worst lag (s) | "
-        "median deviation (mm) | worst deviation (mm) | oscillation |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "median deviation (mm) | worst deviation (mm) | oscillation | bound completes | "
+        "late on the path | off the path | median lag excess (s) | worst lag excess (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in spec.controllers:
         s = controller_summary(table, c)
@@ -1051,7 +1070,12 @@ def summary_markdown(spec, table, maps):
             f"{_fmt(s['lag_median_s'], '{:.3f}')} | {_fmt(s['lag_worst_s'], '{:.3f}')} | "
             f"{_fmt(_scaled(s['deviation_median_m'], mm), '{:.2f}')} | "
             f"{_fmt(_scaled(s['deviation_worst_m'], mm), '{:.2f}')} | "
-            f"{_fmt(s['oscillation_share'], '{:.1%}')} |"
+            f"{_fmt(s['oscillation_share'], '{:.1%}')} | "
+            f"{_fmt(s['bound_completion'], '{:.1%}')} | "
+            f"{_fmt(s['late_on_path_share'], '{:.1%}')} | "
+            f"{_fmt(s['off_path_share'], '{:.1%}')} | "
+            f"{_fmt(s['lag_excess_median_s'], '{:.3f}')} | "
+            f"{_fmt(s['lag_excess_worst_s'], '{:.3f}')} |"
         )
     lines += [
         "",
@@ -1059,7 +1083,13 @@ def summary_markdown(spec, table, maps):
         "having reached its end or as far as the joint limits allow; lag: the time shift "
         "that best aligns the hand with the ideal motion; deviation: the largest "
         "distance of the probe tip from the ideal tip path; oscillation: the share of "
-        "runs with an oscillation episode (rate reversals on a joint). Errors: runs "
+        "runs with an oscillation episode (rate reversals on a joint). Bound completes: "
+        "the share of samples where the fastest controller within the rate limits on "
+        "the exact path (the ideal motion's joint path, to where it leaves the joint "
+        "limits) reaches its end in the window; late on the path: runs that never leave "
+        "the path (5 mm, 2 deg) but do not complete; off the path: runs that leave it; "
+        "lag excess: the run's lag over that fastest controller's, at the farthest "
+        "ideal time it reaches less two steps (runs that get there). Errors: runs "
         "that could not be set up or failed (the `error` column of "
         "`results.parquet`).",
     ]

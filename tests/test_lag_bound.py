@@ -1,0 +1,208 @@
+"""The lag bound: the fastest controller within the rate limits on a run's exact path.
+
+``analysis.exact_path`` follows the ideal motion's joint path (closed-form inverse
+kinematics) and traverses it time-optimally: ds/dt = min(1, min_i M_i / |dq_i/ds|).
+Checked against closed forms worked out by hand:
+
+- a pure joint-6 rotation (regular wrist, a rotation about Z6 at w): only joint 6 moves,
+  dq6/ds = w, so T(s) = s max(1, w / M6);
+- the crossing of the singular neighbourhood (a rotation at |w| in the X6-Y6 plane, the
+  arm still): the hand's Z6 runs along a great circle at |w| that passes delta =
+  asin(|sin theta5_0 cos(phi + theta6_0)|) from the forearm axis; with sigma the arc from
+  the closest point, cos theta5 = cos delta cos sigma and theta4 = atan(tan sigma /
+  sin delta) + const, so d theta4 / d sigma = sin delta / (sin^2 delta cos^2 sigma +
+  sin^2 sigma) (1 / sin delta at the closest point), joint 6 turns at cos theta5 times
+  that, joint 5 at most at |w|. With M = |w| joint 4 binds where that derivative exceeds
+  1, |sin sigma| < sqrt(sin delta / (1 + sin delta)), and there T grows by d theta4 / M.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import wristdrake.analysis as mut
+from wristdrake import scenario as scen
+from wristdrake import simulation
+
+DEG = math.pi / 180.0
+H = 1.0 / 32.0
+PAPER_LOWER = np.array([-160, -135, -150, -270, -95, -270]) * DEG
+PAPER_UPPER = -PAPER_LOWER
+
+
+def _path(twist, q0, end_s, rate_limits=(0.5,) * 6, lower=PAPER_LOWER, upper=PAPER_UPPER):
+    ideal = mut.IdealMotion([(0.0, twist)], np.asarray(q0, dtype=float))
+    return mut.exact_path(ideal, q0, end_s, lower, upper, rate_limits, step_s=H)
+
+
+@pytest.mark.parametrize("w", [0.3, 0.5, 1.0, 2.0])
+def test_a_joint6_rotation_costs_w_over_m6(w):
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    path = _path([0, 0, w, 0, 0, 0], q0, 2.0)
+    # Only joint 6 moves, at w per second of ideal time.
+    np.testing.assert_allclose(path.q[:, :5], np.tile(q0[:5], (len(path.s), 1)), atol=1e-9)
+    np.testing.assert_allclose(path.q[:, 5], w * path.s, atol=1e-9)
+    # Closed form: T(s) = s max(1, w / M6), M6 = 0.5 rad/s.
+    np.testing.assert_allclose(path.t, path.s * max(1.0, w / 0.5), rtol=1e-9, atol=1e-12)
+    assert not path.leaves_limits and path.end_s == pytest.approx(2.0)
+
+
+def test_a_joint6_rotation_leaves_the_limit_where_theta6_reaches_it():
+    # Joint 6 limited to [-270, 60] deg: at w = 1 rad/s the path leaves it at s = pi/3 s.
+    upper = PAPER_UPPER.copy()
+    upper[5] = 60 * DEG
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    path = _path([0, 0, 1.0, 0, 0, 0], q0, 2.0, upper=upper)
+    assert path.leaves_limits
+    assert path.end_s == pytest.approx(math.pi / 3, abs=2 * mut.EXACT_PATH_END_RESOLUTION_S)
+    assert path.t[-1] == pytest.approx(2 * math.pi / 3, abs=1e-5)  # at M6 = 0.5 rad/s
+
+
+def _joint6_run(w, duration):
+    s = scen.load_scenario(
+        text=(
+            "name: joint 6\n"
+            f"duration: {duration}\n"
+            "initial_positions_deg: [0, 30, 60, 20, 45, 0]\n"
+            f"command: [{{start: 0.0, twist: [0, 0, {w}, 0, 0, 0]}}]\n"
+            "controller: {method: resolved_rate, rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]}\n"
+        )
+    )
+    return mut.analyze(simulation.simulate(s))
+
+
+def test_a_rate_scaled_joint6_rotation_is_at_the_bound():
+    # w = 1 rad/s against M6 = 0.5: rate scaling runs joint 6 at its limit, which is the
+    # time-optimal traversal, so its lag equals the bound (T(s*) - s* = s*) within a step.
+    m = _joint6_run(1.0, 4.0)
+    # The fastest controller reaches ideal time 2 s by t = 4 s: s* = 2 s - 2 h.
+    assert m.lag_at_ideal_s == pytest.approx(2.0 - 2 * H, abs=1e-6)
+    assert m.lag_bound_s == pytest.approx(m.lag_at_ideal_s, rel=1e-6)
+    assert m.lag_at_s == pytest.approx(m.lag_bound_s, abs=H)
+    assert abs(m.lag_excess_s) <= H
+    assert m.on_path and m.late_s == 0.0 and m.bound_completed is False
+    assert m.completed is False  # the hand lags: on the path, never at the ideal end
+
+
+def test_a_joint6_rotation_within_the_limit_has_no_lag():
+    m = _joint6_run(0.3, 3.0)
+    assert m.lag_bound_s == pytest.approx(0.0, abs=1e-12)
+    assert abs(m.lag_at_s) <= H and m.bound_completed and m.completed
+
+
+def _crossing_closed_form(theta5_0, theta6_0, phi, w, m, s):
+    """T(s) - s by the great-circle geometry of the module docstring (M = m for the
+    wrist joints, w the rotation speed), for a start approaching the closest point."""
+    delta = math.asin(abs(math.sin(theta5_0) * math.cos(phi + theta6_0)))
+    sigma0 = -math.acos(min(1.0, math.cos(theta5_0) / math.cos(delta)))
+    sigma1 = sigma0 + w * s
+    assert sigma1 < math.pi / 2
+    # Where joint 4's rate w d theta4 / d sigma exceeds m: f(sigma) > m / w.
+    r = m / w
+    sd = math.sin(delta)
+    # f > r  <=>  sin^2 sigma (1 - sd^2 ... ) : solve sd / (sd^2 cos^2 + sin^2) = r.
+    x2 = (sd / r - sd**2) / (1.0 - sd**2)  # sin^2 sigma at the border
+    sigma_c = math.asin(math.sqrt(max(0.0, min(1.0, x2))))
+    a, b = max(sigma0, -sigma_c), min(sigma1, sigma_c)
+    if b <= a:
+        return 0.0
+
+    def theta4(sig):
+        return math.atan(math.tan(sig) / sd)
+
+    # Inside [a, b] the time is d theta4 / m, outside d sigma / w.
+    return (theta4(b) - theta4(a)) / m - (b - a) / w
+
+
+@pytest.mark.parametrize(
+    ("theta5_0_deg", "theta6_0_deg", "phi_deg"),
+    [(8.0, 20.0, 40.0), (5.0, -100.0, 150.0), (9.0, 170.0, -95.0), (3.0, 45.0, 30.0)],
+)
+def test_the_crossing_costs_what_the_great_circle_says(theta5_0_deg, theta6_0_deg, phi_deg):
+    theta5_0, theta6_0, phi = theta5_0_deg * DEG, theta6_0_deg * DEG, phi_deg * DEG
+    w = 0.5
+    twist = [w * math.cos(phi), w * math.sin(phi), 0, 0, 0, 0]
+    # Approaching: theta5_dot = wx sin theta6 + wy cos theta6 = w sin(phi + theta6) < 0.
+    if math.sin(phi + theta6_0) * math.sin(theta5_0) > 0:
+        twist = [-x for x in twist]
+        phi += math.pi
+    q0 = np.array([0.0, 30 * DEG, 60 * DEG, 0.0, theta5_0, theta6_0])
+    path = _path(twist, q0, 2.0)
+    assert not path.leaves_limits
+    assert path.time_at(2.0) - 2.0 > 0.5  # the pass is slowed
+    for s in (0.5, 1.0, 1.5, 2.0):
+        expected = _crossing_closed_form(theta5_0, theta6_0, phi, w, 0.5, s)
+        # The path's polyline has chords of at most 0.02 rad: the time to 1e-3 s.
+        assert path.time_at(s) - s == pytest.approx(expected, abs=2e-3), s
+
+
+def test_no_controller_run_beats_the_bound_and_limit_aware_reaches_it():
+    # A crossing delta = asin(sin 8 deg |cos 330 deg|) = 6.9 deg from the singularity that
+    # then leaves joint 5's limit, the default limit_aware: the hand stays on the path
+    # and, rate scaled, runs at the bound within a few steps.
+    s = scen.load_scenario(
+        text=(
+            "name: crossing\n"
+            "duration: 6.0\n"
+            "initial_positions_deg: [0, 30, 60, 0, 8, 30]\n"
+            "command: [{start: 0.0, twist: [0.25, -0.4330127, 0, 0, 0, 0]}]\n"
+            "controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]}\n"
+        )
+    )
+    runs = {}
+    for method in ("resolved_rate", "coordinated"):
+        s.controller.method = method
+        runs[method] = mut.analyze(simulation.simulate(s))
+    for method, m in runs.items():
+        assert m.on_path, method
+        assert m.lag_bound_s > 1.0, method  # the crossing is slowed
+        assert m.lag_excess_s >= -H, method  # nobody beats the bound (a step of sampling)
+        assert m.lag_excess_s <= 4 * H, method
+
+
+def test_off_the_path_there_is_no_lateness():
+    # The paper's theta4-limit maneuver with the hard stop leaves the path by 94 deg.
+    from wristdrake import examples_index
+
+    m = mut.analyze(simulation.simulate(examples_index.load_example("theta4_limit_resolved_rate")))
+    assert m.on_path is False and m.late_s is None and m.completed is False
+    assert m.lag_bound_s > 3.0  # the exact path still costs the counter-rotation
+
+
+def test_a_run_on_the_path_at_half_the_fastest_speed_is_late():
+    # A hand turned about Z6 at 0.15 rad/s for a 0.3 rad/s command (within M6 = 0.5, so
+    # the bound is no lag): on the path, at t = 2 s at ideal time 1 s; the fastest
+    # controller is at 2 s, so the run is late by t_end - T(1 s) = 1 s, and the lag at
+    # s* = 2 s - 2 h is unknown (never reached).
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    t = np.arange(0.0, 2.0 + H / 2, H)
+    q = np.tile(q0, (len(t), 1))
+    q[:, 5] = 0.15 * t
+    v = np.zeros_like(q)
+    v[:, 5] = 0.15
+    m = mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=[(0.0, [0, 0, 0.3, 0, 0, 0])],
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+    )
+    assert m.on_path and not m.completed and m.lag_at_s is None and m.lag_excess_s is None
+    assert m.lag_bound_s == pytest.approx(0.0, abs=1e-12) and m.bound_completed
+    assert m.late_s == pytest.approx(1.0, abs=1e-6)
+    # At a stated ideal time it reaches, its lag is the time it took, less that time.
+    m = mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=[(0.0, [0, 0, 0.3, 0, 0, 0])],
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+        lag_at=0.5,
+    )
+    assert m.lag_at_ideal_s == 0.5 and m.lag_at_s == pytest.approx(0.5, abs=1e-6)
+    assert m.lag_excess_s == pytest.approx(0.5, abs=1e-6) and m.late_s == 0.0
