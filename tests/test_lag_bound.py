@@ -206,3 +206,97 @@ def test_a_run_on_the_path_at_half_the_fastest_speed_is_late():
     )
     assert m.lag_at_ideal_s == 0.5 and m.lag_at_s == pytest.approx(0.5, abs=1e-6)
     assert m.lag_excess_s == pytest.approx(0.5, abs=1e-6) and m.late_s == 0.0
+
+
+def test_the_exact_path_is_the_ideal_hand_and_continuous():
+    # Independent of the inverse kinematics: the forward kinematics of every point of
+    # the path is the ideal hand pose at its ideal time, the points are within the
+    # joint limits and at most EXACT_PATH_MAX_JUMP apart, and T grows at least as s.
+    rng = np.random.default_rng(7)
+    arm_kin = mut.kinematics.PAPER_ARM
+    for _ in range(6):
+        q0 = np.array(
+            [
+                rng.uniform(-1, 1),
+                0.5,
+                1.0,
+                rng.uniform(-2, 2),
+                rng.uniform(-0.3, 0.3),
+                rng.uniform(-3, 3),
+            ]
+        )
+        twist = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.05, 0.05, 3)])
+        ideal = mut.IdealMotion([(0.0, twist)], q0)
+        path = mut.exact_path(ideal, q0, 3.0, PAPER_LOWER, PAPER_UPPER, (0.5,) * 6, step_s=H)
+        for s, q in zip(path.s[::7], path.q[::7], strict=True):
+            R, p = arm_kin.hand_pose(q)
+            R_i, p_i = ideal.pose(s)
+            np.testing.assert_allclose(R, R_i, atol=1e-8)
+            np.testing.assert_allclose(p, p_i, atol=1e-8)
+        assert np.all(path.q >= PAPER_LOWER - 1e-9) and np.all(path.q <= PAPER_UPPER + 1e-9)
+        jumps = np.max(np.abs(np.diff(path.q, axis=0)), axis=1)
+        short = np.diff(path.s) <= mut.EXACT_PATH_MIN_STEP_S
+        assert np.all((jumps <= mut.EXACT_PATH_MAX_JUMP) | short)
+        assert np.all(np.diff(path.t) >= np.diff(path.s) - 1e-15)
+
+
+def test_the_printed_note_names_a_late_run_and_no_other():
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    t = np.arange(0.0, 2.0 + H / 2, H)
+    q = np.tile(q0, (len(t), 1))
+    q[:, 5] = 0.15 * t
+    v = np.zeros_like(q)
+    v[:, 5] = 0.15
+    late = mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=[(0.0, [0, 0, 0.3, 0, 0, 0])],
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+    )
+    assert mut.not_completed_note(late) == " (on the path, late by 1.000 s)"
+    # At the bound but not complete (the bound does not complete either).
+    assert mut.not_completed_note(_joint6_run(2.0, 2.0)) == (
+        " (on the path, as far as the fastest controller)"
+    )
+    assert mut.not_completed_note(_joint6_run(0.3, 3.0)) == ""  # completed
+
+
+def test_simulate_prints_that_a_run_is_on_the_path_as_far_as_the_bound(tmp_path, capsys):
+    from wristdrake import cli
+
+    path = tmp_path / "j6.yaml"
+    path.write_text(
+        "name: joint 6 fast\n"
+        "duration: 2.0\n"
+        "initial_positions_deg: [0, 30, 60, 20, 45, 0]\n"
+        "command: [{start: 0.0, twist: [0, 0, 2.0, 0, 0, 0]}]\n"
+        "controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]}\n"
+    )
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 0
+    line = capsys.readouterr().out.splitlines()[-1]
+    assert "completed False (on the path, as far as the fastest controller); wrote" in line
+
+
+def test_the_sweep_summary_counts_late_and_off_path_runs_and_the_bound():
+    import pyarrow as pa
+
+    from wristdrake import sweep
+
+    # Four runs of one controller, counted by hand: completed / late on the path / off
+    # the path / late; the bound completes on two of the four samples.
+    cols = {name: [None] * 4 for name, _ in sweep.METRIC_COLUMNS}
+    cols["completed"] = [True, False, False, False]
+    cols["on_path"] = [True, True, False, True]
+    cols["bound_completed"] = [True, True, False, False]
+    cols["lag_excess_s"] = [0.01, 0.03, None, None]
+    cols["lag_s"] = [1.0, 2.0, 0.5, 3.0]
+    cols["path_deviation_m"] = [1e-5, 2e-5, 0.02, 1e-5]
+    table = pa.table({"run": [0, 1, 2, 3], "controller": ["c"] * 4, **cols, "error": [""] * 4})
+    s = sweep.controller_summary(table, "c")
+    assert s["completion"] == 0.25 and s["bound_completion"] == 0.5
+    assert s["late_on_path_share"] == 0.5 and s["off_path_share"] == 0.25
+    assert s["lag_excess_median_s"] == pytest.approx(0.02)
+    assert s["lag_excess_worst_s"] == pytest.approx(0.03)

@@ -1123,16 +1123,11 @@ def exact_path(ideal, q0, end_s, lower, upper, rate_limits, *, step_s, arm=kinem
             s_a, q_a, s_b = s_pts[-1], q_pts[-1], pending[-1]
             q_b = point(s_b, q_a)
             if q_b is None:
-                # The path leaves the limits or the reach in (s_a, s_b]: locate it.
-                while s_b - s_a > EXACT_PATH_END_RESOLUTION_S:
-                    mid = 0.5 * (s_a + s_b)
-                    q_mid = point(mid, q_a)
-                    if q_mid is None:
-                        s_b = mid
-                    else:
-                        s_a, q_a = mid, q_mid
-                        s_pts.append(mid)
-                        q_pts.append(q_mid)
+                # The path leaves the limits or the reach in (s_a, s_b]: halve toward
+                # it (the points kept as close as anywhere else) to the resolution.
+                if s_b - s_a > EXACT_PATH_END_RESOLUTION_S:
+                    pending.append(0.5 * (s_a + s_b))
+                    continue
                 leaves = True
                 break
             if np.max(np.abs(q_b - q_a)) > EXACT_PATH_MAX_JUMP and (
