@@ -1107,15 +1107,17 @@ def exact_path(ideal, q0, end_s, lower, upper, rate_limits, *, step_s, arm=kinem
     limits = np.asarray(rate_limits, dtype=float)
     slack = 1e-9  # rad, the limits' rounding
 
+    grid = np.linspace(0.0, end_s, max(int(math.ceil(end_s / step_s)), 1) + 1)
+    grid_poses = dict(zip(grid.tolist(), zip(*ideal.poses(grid), strict=True), strict=True))
+
     def point(s, q_prev):
-        R, p = ideal.pose(s)
+        R, p = grid_poses[s] if s in grid_poses else ideal.pose(s)
         q = _continuation(R, p, q_prev, arm)
         if q is None or np.any(q < lower - slack) or np.any(q > upper + slack):
             return None
         return q
 
     s_pts, q_pts = [0.0], [q0]
-    grid = np.linspace(0.0, end_s, max(int(math.ceil(end_s / step_s)), 1) + 1)
     leaves = False
     for s_next in grid[1:]:
         pending = [float(s_next)]
