@@ -300,3 +300,37 @@ def test_the_sweep_summary_counts_late_and_off_path_runs_and_the_bound():
     assert s["late_on_path_share"] == 0.5 and s["off_path_share"] == 0.25
     assert s["lag_excess_median_s"] == pytest.approx(0.02)
     assert s["lag_excess_worst_s"] == pytest.approx(0.03)
+
+
+def test_the_compare_table_says_late_on_the_path():
+    from wristdrake import compare
+
+    # A run on the path, 1 s behind the fastest controller (the half-speed run above),
+    # and a completed one: the table marks the first "no (on the path, late by 1.000 s)".
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    t = np.arange(0.0, 2.0 + H / 2, H)
+    q = np.tile(q0, (len(t), 1))
+    q[:, 5] = 0.15 * t
+    v = np.zeros_like(q)
+    v[:, 5] = 0.15
+    late = mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=[(0.0, [0, 0, 0.3, 0, 0, 0])],
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+    )
+    done = _joint6_run(0.3, 3.0)
+    rows = [compare.row_of(c, "j6", m, [1e-6]) for c, m in (("slow", late), ("ours", done))]
+    extras = {
+        (c, "j6"): {
+            "progress": m.progress,
+            "stopped_by_joint_limit": m.stopped_by_joint_limit,
+            "note": mut.not_completed_note(m),
+        }
+        for c, m in (("slow", late), ("ours", done))
+    }
+    md = compare.markdown(rows, extras)
+    assert "| j6 | no (on the path, late by 1.000 s) (0.50) | yes (1.00) |" in md

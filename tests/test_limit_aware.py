@@ -130,6 +130,11 @@ def test_scenario_field_turns_the_option_off_and_on_is_the_default():
     assert ControllerConfig().limit_aware is True
     for name in reproduce.PAPER_MANEUVERS:
         assert examples_index.load_example(name).controller.limit_aware is False, name
+    # The comparison's maneuvers on the paper's arm (examples/compare/) too.
+    compare_files = sorted((EXAMPLES / "compare").glob("*.yaml"))
+    assert len(compare_files) == 6
+    for path in compare_files:
+        assert scen.load_scenario(path).controller.limit_aware is False, path.name
 
 
 def _params(integrator="euler"):
