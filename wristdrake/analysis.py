@@ -144,7 +144,9 @@ class Metrics:
             split of theta4 + theta6 counts, since the coordinated movement reaches it
             with the hand still), so no controller could follow it further. ``False``
             when it stalls (even against a limit some other joint solution would avoid)
-            or ends off the path.
+            or ends off the path. A hand that still lags when the window ends is on the
+            path but not completed (``on_path`` true, ``late_s`` how far behind the
+            fastest controller it ends).
         stopped_by_joint_limit: on the path, short of the end, where the ideal motion
             leaves the joint limits' reach.
         progress: the ideal time reached by the end, over the ideal motion's end time.
