@@ -102,6 +102,24 @@ def resolve_arm(scenario, *, check_initial=True):
     return _resolve_limits(plant, handles, kin, scenario, check_initial=check_initial)
 
 
+def load_arm(scenario):
+    """The scenario's model in a new finalized plant (gravity off), its arm found and fitted.
+
+    The same loading as every run (:func:`make_station`, :func:`resolve_arm`), for
+    callers that read the plant itself (:mod:`wristdrake.arm_report`).
+
+    Returns:
+        (plant, :class:`wristdrake.arm.ArmHandles`,
+        :class:`wristdrake.kinematics.ArmKinematics`).
+
+    Raises:
+        ScenarioError: the model does not load or fit (named in the message).
+    """
+    plant = MultibodyPlant(0.0)
+    handles, kin = _add_scenario_arm(plant, scenario)
+    return plant, handles, kin
+
+
 def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
     """Parse the scenario's model into ``plant``, finalize, fit the arm.
 

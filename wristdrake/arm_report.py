@@ -1,0 +1,561 @@
+"""What the library made of a model: joints, frames, OPW parameters, limits, a singular crossing.
+
+:func:`report_arm` takes a finalized plant whose arm was found
+(:func:`wristdrake.arm.add_arm` / :func:`~wristdrake.arm.find_arm`) and fitted
+(:func:`wristdrake.arm.fit_arm_kinematics`) and returns an :class:`ArmReport`:
+
+- the six joints (base to hand) and the base and hand frames;
+- the OPW parameters in the convention of ROS-Industrial's ``opw_kinematics``
+  parameter files (:class:`OpwParameters`): lengths a1, a2, b, c1, c2, c3, c4 (m),
+  joint offsets and sign corrections with theta_opw = sign_correction * q - offset,
+  where theta_opw are the angles of opw_kinematics' forward kinematics (the arm
+  straight up at zero, in the model's base frame, the flange frame c4 along axis 6
+  from the wrist centre);
+- the two fixed transforms that opw_kinematics does not carry (identity on a model
+  whose base frame has Z along axis 1 and its origin on it, and whose hand frame is
+  the flange frame): the opw base frame in the model's base frame, and the hand
+  frame in opw's flange frame;
+- the residual: the largest hand position and orientation difference between the
+  kinematics of the reported numbers and Drake's, over the fit's check poses;
+- the joint limits (deg) and rate limits (deg/s) in force;
+- a pose at the wrist singularity (canonical theta5 = 0) away from the other limits,
+  and a hand-frame twist that carries the hand through the singularity from there:
+  a rotation about the wrist's lost axis (perpendicular to axes 4 and 5), which no
+  joint rates produce at that pose (the paper's basic maneuver on this arm).
+  :func:`starter_scenario` writes both as a scenario that ``wristdrake simulate``
+  runs as it is.
+
+The opw angles differ from the library's canonical angles
+(:class:`wristdrake.kinematics.ArmKinematics`) by at most three exact
+equivalences of the OPW forward kinematics, applied here so that the numbers read
+as published ones do: the base rotation about axis 1 goes into offset 1; a
+negative a1 (the arm reaching along -X at theta1 = 0) is turned by 180 deg about
+axis 1 (a1, a2, b and the signs of joints 2 and 3 change sign, offsets 1 and 4
+move by 180 deg); of the two equal Z-Y-Z wrists the one with offset 4 nearest 0
+is taken (sign 5 and offsets 5 and 6 follow); a hand frame whose Z axis is axis 6
+has its turn about it in offset 6.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from wristdrake import arm
+from wristdrake import kinematics as kin
+
+# Angles and lengths closer than this to an exact value are that value (the fit snaps
+# at 1e-12; the report prints what a parameter file would hold).
+_SNAP = 1e-9
+# Command of the singular crossing: at most this hand rotation rate (rad/s) ...
+CROSSING_RATE = 0.5
+# ... and at most this fraction of the slowest joint's rate limit.
+CROSSING_RATE_FRACTION = 0.5
+# The singular pose keeps joints 1-3 this far inside their limits (rad) ...
+ARM_MARGIN = math.radians(10.0)
+# ... and joints 4 and 6 this far beyond the coordinated movement's quarter turn.
+WRIST_ROOM = math.radians(90.0 + 15.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class OpwParameters:
+    """One ``opw_kinematics`` parameter set (lengths in m, offsets in rad).
+
+    opw_kinematics' forward kinematics (``opw_kinematics_impl.h``) takes
+    theta = q * sign_corrections - offsets and puts the flange frame at
+    p = c + c4 R_0e z, R_0e = Rz(theta1) Ry(theta2 + theta3) Rz(theta4) Ry(theta5)
+    Rz(theta6), c the wrist centre of :func:`wristdrake.kinematics.wrist_centre_position`.
+    """
+
+    a1: float
+    a2: float
+    b: float
+    c1: float
+    c2: float
+    c3: float
+    c4: float
+    offsets: tuple
+    sign_corrections: tuple
+
+    @property
+    def lengths(self):
+        """The six lengths as :class:`wristdrake.kinematics.OpwLengths` (c4 aside)."""
+        return kin.OpwLengths(self.a1, self.a2, self.b, self.c1, self.c2, self.c3)
+
+    def theta(self, q):
+        """theta_opw = sign_correction * q - offset (rad)."""
+        return np.asarray(self.sign_corrections, float) * np.asarray(q, float) - np.asarray(
+            self.offsets, float
+        )
+
+    def flange_pose(self, q):
+        """(R, p): opw_kinematics' flange frame in its base frame at joint angles ``q``."""
+        theta = self.theta(q)
+        R = kin.hand_rotation(theta)
+        return R, kin.wrist_centre_position(theta, self.lengths) + self.c4 * R[:, 2]
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmReport:
+    """What the library made of a model (:func:`report_arm`); SI units, radians.
+
+    Attributes:
+        joints: the six joint names, base to hand.
+        base_frame, hand_frame: the frames' names.
+        opw: :class:`OpwParameters`.
+        X_B_opw: (R, p) opw's base frame in the model's base frame.
+        X_flange_H: (R, p) the hand frame in opw's flange frame.
+        residual_position: largest hand position difference, reported numbers vs
+            Drake (m), over ``residual_poses`` poses.
+        residual_orientation: largest hand orientation difference (rad, the angle of
+            R_drake^T R_opw).
+        residual_poses: how many poses were compared (q = 0 and the fit's random ones).
+        lower, upper: joint position limits in force (rad; inf where the model has none).
+        rate_limits: joint rate limits in force (rad/s).
+        singular_pose: joint angles at the wrist singularity (rad, model convention).
+        crossing_twist: hand twist [w; v] in hand axes (rad/s, m/s).
+        crossing_duration: how long to command it (s): the coordinated movement's
+            quarter turn and a tilt to joint 5's limit.
+    """
+
+    joints: tuple
+    base_frame: str
+    hand_frame: str
+    opw: OpwParameters
+    X_B_opw: tuple
+    X_flange_H: tuple
+    residual_position: float
+    residual_orientation: float
+    residual_poses: int
+    lower: np.ndarray
+    upper: np.ndarray
+    rate_limits: np.ndarray
+    singular_pose: np.ndarray
+    crossing_twist: np.ndarray
+    crossing_duration: float
+
+    @property
+    def opw_exact(self):
+        """True when the opw parameters alone give the hand pose in the model's base
+        frame (both fixed transforms are the identity)."""
+        return _is_identity(self.X_B_opw) and _is_identity(self.X_flange_H)
+
+    def to_dict(self):
+        """The JSON interface of ``wristdrake arm --json`` (keys in docs/arms.md)."""
+        o = self.opw
+        return {
+            "joints": list(self.joints),
+            "base_frame": self.base_frame,
+            "hand_frame": self.hand_frame,
+            "opw": {k: _num(getattr(o, k)) for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4")},
+            "offsets_deg": [_num(math.degrees(x)) for x in o.offsets],
+            "sign_corrections": [int(s) for s in o.sign_corrections],
+            "opw_exact": self.opw_exact,
+            "opw_base_in_base": _pose_dict(self.X_B_opw),
+            "hand_in_opw_flange": _pose_dict(self.X_flange_H),
+            "residual": {
+                "position_m": float(self.residual_position),
+                "orientation_rad": float(self.residual_orientation),
+                "poses": int(self.residual_poses),
+            },
+            "limits": {
+                "lower_deg": [_deg_or_none(x) for x in self.lower],
+                "upper_deg": [_deg_or_none(x) for x in self.upper],
+                "rate_deg_s": [_deg_or_none(x) for x in self.rate_limits],
+            },
+            "singular_pose_deg": [_num(math.degrees(x), 6) for x in self.singular_pose],
+            "crossing_twist": [_num(x, 9) for x in self.crossing_twist],
+            "crossing_duration_s": float(self.crossing_duration),
+        }
+
+
+def _num(x, digits=9):
+    return round(float(x), digits) + 0.0
+
+
+def _deg_or_none(x):
+    return _num(math.degrees(x), 6) if math.isfinite(x) else None
+
+
+def _is_identity(X, tol=1e-9):
+    R, p = X
+    return bool(np.max(np.abs(R - np.eye(3))) < tol and np.max(np.abs(p)) < tol)
+
+
+def _pose_dict(X):
+    """{xyz (m), rpy_deg}: the URDF ``<origin>`` of a fixed transform."""
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    R, p = X
+    rpy = RollPitchYaw(RotationMatrix(np.asarray(R))).vector()
+    return {"xyz": [_num(x) for x in p], "rpy_deg": [_num(math.degrees(a)) for a in rpy]}
+
+
+def _wrap(angle):
+    """``angle`` in (-pi, pi], snapped to a multiple of pi/2 within _SNAP."""
+    a = math.remainder(angle, 2.0 * math.pi)
+    if a <= -math.pi + _SNAP:
+        a += 2.0 * math.pi
+    k = round(a / (math.pi / 2))
+    return k * (math.pi / 2) + 0.0 if abs(a - k * math.pi / 2) < _SNAP else a
+
+
+def _snap_matrix(R):
+    R = np.array(R, dtype=float)
+    for v in (0.0, 1.0, -1.0):
+        R[np.abs(R - v) < _SNAP] = v
+    return R + 0.0
+
+
+def opw_parameters(kinematics):
+    """The :class:`OpwParameters` of a fitted arm and the two transforms opw does not carry.
+
+    Args:
+        kinematics: the :class:`wristdrake.kinematics.ArmKinematics` of the arm
+            (:func:`wristdrake.arm.fit_arm_kinematics`).
+
+    Returns:
+        (:class:`OpwParameters`, X_B_opw, X_flange_H), each X an (R, p) pair.
+    """
+    k = kinematics
+    L = k.lengths
+    a1, a2, b, c1, c2, c3 = L.a1, L.a2, L.b, L.c1, L.c2, L.c3
+    signs = list(k.signs)
+    offsets = list(k.offsets)
+    R_BO, p_BO = np.array(k.R_BO), np.array(k.p_BO)
+    # Base: a canonical base turned about the model's own Z (axis 1) with its origin at
+    # the model's base origin is the model's base frame, theta1 shifted by that turn.
+    if abs(R_BO[2, 2] - 1.0) < _SNAP and np.max(np.abs(p_BO)) < _SNAP:
+        alpha = math.atan2(R_BO[1, 0], R_BO[0, 0])
+        offsets[0] -= alpha
+        X_B_opw = (np.eye(3), np.zeros(3))
+    else:
+        X_B_opw = (R_BO, p_BO)
+    # The arm reaching along -X: turn theta1 by 180 deg (a1, a2, b, theta2, theta3 flip).
+    if a1 < -_SNAP or (abs(a1) <= _SNAP and (a2 > _SNAP or (abs(a2) <= _SNAP and b < -_SNAP))):
+        a1, a2, b = -a1, -a2, -b
+        offsets[0] -= math.pi
+        for i in (1, 2):
+            signs[i], offsets[i] = -signs[i], -offsets[i]
+        offsets[3] += math.pi
+    # The Z-Y-Z wrist's twin: Rz(t4) Ry(t5) Rz(t6) = Rz(t4 + pi) Ry(-t5) Rz(t6 - pi).
+    if abs(_wrap(offsets[3] - math.pi)) < abs(_wrap(offsets[3])) - _SNAP:
+        offsets[3] -= math.pi
+        signs[4], offsets[4] = -signs[4], -offsets[4]
+        offsets[5] += math.pi
+    R_FH, p_FH = np.array(k.R_FH), np.array(k.p_FH)
+    c4 = float(p_FH[2])
+    # A hand frame whose Z is axis 6: its turn about Z is joint 6's zero.
+    gamma = 0.0
+    if abs(R_FH[2, 2] - 1.0) < _SNAP:
+        gamma = math.atan2(R_FH[1, 0], R_FH[0, 0])
+        offsets[5] -= gamma
+    Rz_t = kin.rot_z(gamma).T
+    R_EH = _snap_matrix(Rz_t @ R_FH)
+    p_EH = Rz_t @ p_FH - np.array([0.0, 0.0, c4])
+    p_EH = np.where(np.abs(p_EH) < _SNAP, 0.0, p_EH) + 0.0
+    opw = OpwParameters(
+        *(_num(x, 12) for x in (a1, a2, b, c1, c2, c3, c4)),
+        offsets=tuple(_wrap(o) for o in offsets),
+        sign_corrections=tuple(int(round(s)) for s in signs),
+    )
+    return opw, X_B_opw, (R_EH, p_EH)
+
+
+def opw_arm_kinematics(opw, X_B_opw, X_flange_H, p_HT=(0.0, 0.0, 0.0)):
+    """An :class:`wristdrake.kinematics.ArmKinematics` built from reported numbers only."""
+    R_EH, p_EH = X_flange_H
+    return kin.ArmKinematics(
+        lengths=opw.lengths,
+        signs=tuple(float(s) for s in opw.sign_corrections),
+        offsets=tuple(opw.offsets),
+        R_BO=X_B_opw[0],
+        p_BO=X_B_opw[1],
+        R_FH=R_EH,
+        p_FH=np.array([0.0, 0.0, opw.c4]) + np.asarray(p_EH),
+        p_HT=np.asarray(p_HT, dtype=float),
+    )
+
+
+def residual(plant, handles, kinematics, *, seed=0):
+    """(position m, orientation rad, poses): the largest difference between the hand
+    pose of ``kinematics`` and Drake's, at q = 0 and at ``arm.FIT_CHECK_POSES`` random
+    poses within the joint limits (the fit's own check poses, ``seed`` as the fit's)."""
+    lower, upper, _ = arm.joint_limits(plant, handles)
+    lo = np.where(np.isfinite(lower), lower, -math.pi)
+    hi = np.where(np.isfinite(upper), upper, math.pi)
+    rng = np.random.default_rng(seed)
+    poses = [np.zeros(6)] + [rng.uniform(lo, hi) for _ in range(arm.FIT_CHECK_POSES)]
+    context = plant.CreateDefaultContext()
+    dp_max = dR_max = 0.0
+    for q in poses:
+        plant.SetPositions(context, arm.arm_positions_to_plant(plant, handles, q))
+        X = plant.CalcRelativeTransform(context, handles.base_frame, handles.hand_frame)
+        R, p = kinematics.hand_pose(q)
+        dp_max = max(dp_max, float(np.linalg.norm(p - X.translation())))
+        # |R_a - R_b| (Frobenius) = 2 sqrt(2) sin(angle / 2): exact for small angles.
+        chord = float(np.linalg.norm(R - X.rotation().matrix())) / (2.0 * math.sqrt(2.0))
+        dR_max = max(dR_max, 2.0 * math.asin(min(1.0, chord)))
+    return dp_max, dR_max, len(poses)
+
+
+def singular_pose(kinematics, lower, upper):
+    """Joint angles (rad, model convention) at the wrist singularity, away from the limits.
+
+    Canonical theta5 = 0; joints 1, 4 and 6 at their model zero where that leaves
+    room (joints 4 and 6 a quarter turn and a margin each way, for the coordinated
+    movement), else as near as the limits allow; joints 2 and 3 with the upper arm
+    leaning forward and the forearm near horizontal, the elbow bent and the wrist
+    centre off axis 1 (clear of the elbow and shoulder singularities), inside their
+    limits by ``ARM_MARGIN``.
+
+    Raises:
+        ValueError: joint 5's limits exclude the singularity.
+    """
+    k = kinematics
+    lo, hi = k.canonical_limits(
+        np.where(np.isfinite(lower), lower, -math.pi), np.where(np.isfinite(upper), upper, math.pi)
+    )
+    if not lo[4] < 0.0 < hi[4]:
+        q5 = k.joints(np.zeros(6))[4]
+        raise ValueError(
+            f"joint 5's limits [{math.degrees(min(lower[4], upper[4])):g}, "
+            f"{math.degrees(max(lower[4], upper[4])):g}] deg exclude the wrist singularity "
+            f"(joint 5 at {math.degrees(q5):g} deg)"
+        )
+    zero = k.canonical(np.zeros(6))  # the model's q = 0 in canonical angles
+    theta = np.zeros(6)
+    for i, room in ((0, ARM_MARGIN), (3, WRIST_ROOM), (5, WRIST_ROOM)):
+        m = min(room, 0.5 * (hi[i] - lo[i]))
+        theta[i] = min(max(zero[i], lo[i] + m), hi[i] - m)
+    L = k.lengths
+    reach_scale = L.c2 + L.forearm[0]
+    _, psi3 = L.forearm
+    best, best_score = None, None
+    for t2 in np.radians(np.arange(-90.0, 90.5, 2.5)):
+        for t3 in np.radians(np.arange(-180.0, 180.5, 2.5)):
+            margin = min(t2 - lo[1], hi[1] - t2, t3 - lo[2], hi[2] - t3)
+            if margin < 0:
+                continue
+            elbow = abs(math.sin(t3 + psi3))
+            reach = L.a1 + L.c2 * math.sin(t2) + L.forearm[0] * math.sin(t2 + t3 + psi3)
+            clear = min(elbow / 0.5, (reach / reach_scale) / 0.3, margin / ARM_MARGIN, 1.0)
+            # Among clear poses: upper arm 20 deg forward, forearm horizontal.
+            like = abs(t2 - math.radians(20.0)) + abs(t2 + t3 + psi3 - math.pi / 2)
+            score = (clear, -like)
+            if best_score is None or score > best_score:
+                best, best_score = (t2, t3), score
+    if best is None:
+        best = (0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]))
+    theta[1], theta[2] = best
+    theta[4] = 0.0
+    return np.array(k.joints(theta), dtype=float)
+
+
+def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
+    """(twist [w; v] in hand axes, duration s): through the singularity from ``q_singular``.
+
+    The hand turns about the wrist's lost axis at ``q_singular``: the canonical
+    wrist frame's Rz(-theta6) X, perpendicular to axis 5 and to the common line of
+    axes 4 and 6, expressed in the hand frame through the fitted R_FH; the hand
+    origin stays still (v = 0). The rate is ``CROSSING_RATE``, at most
+    ``CROSSING_RATE_FRACTION`` of the slowest joint's rate limit. The duration
+    covers the coordinated movement's quarter turn of joints 4 and 6 at their rate
+    limits and a tilt to the farther of joint 5's limits (``limit_aware`` stops the
+    command on the path there).
+    """
+    k = kinematics
+    theta = k.canonical(q_singular)
+    rates = np.asarray(rate_limits, dtype=float)
+    w = min(CROSSING_RATE, CROSSING_RATE_FRACTION * float(np.min(rates)))
+    w_F = kin.rot_z(-theta[5]) @ np.array([w, 0.0, 0.0])
+    w_H = k.R_FH.T @ w_F
+    twist = np.concatenate([w_H, np.zeros(3)])
+    twist[np.abs(twist) < 1e-12] = 0.0
+    turn = (math.pi / 2) / min(rates[3], rates[5])
+    if lower is not None and upper is not None:
+        lo, hi = k.canonical_limits(
+            np.where(np.isfinite(lower), lower, -math.pi),
+            np.where(np.isfinite(upper), upper, math.pi),
+        )
+        tilt = max(abs(lo[4]), abs(hi[4]))
+    else:
+        tilt = math.pi / 2
+    duration = math.ceil((turn + tilt / w + 0.5) * 4.0) / 4.0
+    return twist + 0.0, duration
+
+
+def report_arm(plant, handles, kinematics=None, *, lower=None, upper=None, rate_limits=None):
+    """The :class:`ArmReport` of the arm ``handles`` in the finalized ``plant``.
+
+    Args:
+        plant: a finalized MultibodyPlant holding the arm.
+        handles: :class:`wristdrake.arm.ArmHandles`.
+        kinematics: the arm's fitted kinematics (default: fitted here).
+        lower, upper, rate_limits: the limits in force (rad, rad/s; default: the model's).
+
+    Raises:
+        ValueError: the arm is outside the class, or joint 5's limits exclude its
+            singularity, or a rate limit is not positive (named in the message).
+    """
+    k = kinematics if kinematics is not None else arm.fit_arm_kinematics(plant, handles)
+    m_lower, m_upper, m_rates = arm.joint_limits(plant, handles)
+    lower = np.array(m_lower if lower is None else lower, dtype=float)
+    upper = np.array(m_upper if upper is None else upper, dtype=float)
+    rates = np.array(m_rates if rate_limits is None else rate_limits, dtype=float)
+    for i, j in enumerate(handles.joints):
+        if not (math.isfinite(rates[i]) and rates[i] > 0):
+            raise ValueError(
+                f"joint {i + 1} ({j.name()}) has no velocity limit ({float(rates[i])!r} rad/s); "
+                f"give controller.rate_limits"
+            )
+    opw, X_B_opw, X_flange_H = opw_parameters(k)
+    dp, dR, n = residual(plant, handles, opw_arm_kinematics(opw, X_B_opw, X_flange_H))
+    q_s = singular_pose(k, lower, upper)
+    twist, duration = crossing_twist(k, q_s, rates, lower, upper)
+    return ArmReport(
+        joints=tuple(j.name() for j in handles.joints),
+        base_frame=handles.base_frame.name(),
+        hand_frame=handles.hand_frame.name(),
+        opw=opw,
+        X_B_opw=X_B_opw,
+        X_flange_H=X_flange_H,
+        residual_position=dp,
+        residual_orientation=dR,
+        residual_poses=n,
+        lower=lower,
+        upper=upper,
+        rate_limits=rates,
+        singular_pose=q_s,
+        crossing_twist=twist,
+        crossing_duration=duration,
+    )
+
+
+def report_scenario(scenario):
+    """The :class:`ArmReport` of a scenario's arm, with the scenario's limit overrides.
+
+    The model goes through the same loading as every run
+    (:func:`wristdrake.station.load_arm`).
+
+    Raises:
+        ScenarioError: the model does not load or fit (named in the message).
+    """
+    from wristdrake import scenario as scen
+    from wristdrake import station
+
+    plant, handles, k = station.load_arm(scenario)
+    m_lower, m_upper, m_rates = arm.joint_limits(plant, handles)
+    lower, upper = scen.apply_limit_overrides(scenario, m_lower, m_upper)
+    rates = scenario.controller.rate_limits or m_rates
+    try:
+        return report_arm(plant, handles, k, lower=lower, upper=upper, rate_limits=rates)
+    except ValueError as e:
+        raise scen.ScenarioError(f"model: {e}") from None
+
+
+def starter_scenario(report, scenario, *, folder=None):
+    """The YAML text of a scenario that crosses the singularity of ``report``'s arm.
+
+    Args:
+        report: the :class:`ArmReport` of ``scenario``'s arm.
+        scenario: the :class:`wristdrake.scenario.Scenario` the report came from (its
+            model, arm block, limit overrides and controller rate limits are kept).
+        folder: the folder the file will be written to (a model file path is written
+            relative to it; default: absolute).
+    """
+    import os
+
+    import yaml
+
+    model = scenario.model
+    if "://" not in model and folder is not None:
+        model = os.path.relpath(os.path.abspath(model), os.path.abspath(folder))
+    arm_block = {"hand_frame": report.hand_frame, "base_frame": report.base_frame}
+    if scenario.arm.joints is not None:
+        arm_block["joints"] = list(scenario.arm.joints)
+    if scenario.arm.tip_offset is not None:
+        arm_block["tip_offset"] = [float(x) for x in scenario.arm.tip_offset]
+    controller = {"method": "coordinated", "limit_aware": True}
+    if scenario.controller.rate_limits is not None:
+        controller["rate_limits"] = [float(x) for x in scenario.controller.rate_limits]
+    data = {
+        "name": f"{_model_name(scenario.model)} singular crossing, coordinated",
+        "model": model,
+        "arm": arm_block,
+        "duration": report.crossing_duration,
+        "initial_positions_deg": [_num(math.degrees(x), 6) for x in report.singular_pose],
+        "controller": controller,
+        "command": [{"start": 0.0, "twist": [_num(x, 9) for x in report.crossing_twist]}],
+    }
+    if scenario.position_limits_deg:
+        data["position_limits_deg"] = {
+            int(k): [float(v) for v in lim] for k, lim in scenario.position_limits_deg.items()
+        }
+    header = (
+        "# Starter scenario written by `wristdrake arm`: the arm at its wrist singularity\n"
+        "# (joint 5 at canonical theta5 = 0), commanded to turn the hand about the wrist's\n"
+        "# lost axis (no joint rates give that rotation at this pose). The coordinated\n"
+        "# movement turns joints 4 and 6 a quarter turn with the hand held still, then\n"
+        "# joint 5 tilts it until limit_aware stops the command on the path at a limit.\n"
+    )
+    return header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False)
+
+
+def _model_name(model):
+    from pathlib import PurePosixPath
+
+    name = PurePosixPath(model.split("://", 1)[-1]).name
+    for suffix in (".xacro", ".urdf", ".sdf"):
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+    return name or "arm"
+
+
+def format_text(report, *, model=None):
+    """The human-readable report ``wristdrake arm`` prints."""
+    o = report.opw
+
+    def deg(x):
+        return math.degrees(x) + 0.0
+
+    lines = []
+    if model is not None:
+        lines.append(f"model: {model}")
+    lines += [
+        f"joints (base to hand): {', '.join(report.joints)}",
+        f"base frame: {report.base_frame}   hand frame: {report.hand_frame}",
+        "OPW parameters (opw_kinematics convention, theta = sign_correction * q - offset):",
+        "  "
+        + "  ".join(f"{k} {getattr(o, k):.6g}" for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4"))
+        + " (m)",
+        "  offsets_deg: " + ", ".join(f"{deg(x):.6g}" for x in o.offsets),
+        "  sign_corrections: " + ", ".join(str(int(s)) for s in o.sign_corrections),
+    ]
+    if report.opw_exact:
+        lines.append("  the parameters alone give the hand pose in the base frame")
+    else:
+        d = report.to_dict()
+        if not _is_identity(report.X_B_opw):
+            b = d["opw_base_in_base"]
+            lines.append(f"  opw base in the base frame: xyz {b['xyz']} m, rpy {b['rpy_deg']} deg")
+        if not _is_identity(report.X_flange_H):
+            h = d["hand_in_opw_flange"]
+            lines.append(
+                f"  hand frame in opw's flange frame: xyz {h['xyz']} m, rpy {h['rpy_deg']} deg"
+            )
+    lines.append(
+        f"residual vs Drake: {report.residual_position:.3g} m, "
+        f"{report.residual_orientation:.3g} rad ({report.residual_poses} poses)"
+    )
+    lines.append("limits (deg, deg/s):")
+    for i, name in enumerate(report.joints):
+        lo, hi, r = report.lower[i], report.upper[i], report.rate_limits[i]
+        lines.append(f"  {i + 1} {name}: [{deg(lo):.6g}, {deg(hi):.6g}], {deg(r):.6g}")
+    lines.append("singular pose (deg): " + ", ".join(f"{deg(x):.6g}" for x in report.singular_pose))
+    lines.append(
+        "crossing twist [w (rad/s); v (m/s)] in hand axes: "
+        + ", ".join(f"{x + 0.0:.6g}" for x in report.crossing_twist)
+        + f" for {report.crossing_duration:g} s"
+    )
+    return "\n".join(lines)
