@@ -502,6 +502,40 @@ def starter_scenario(report, scenario, *, folder=None):
     return header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False)
 
 
+def crossing_scenario(scenario):
+    """The :class:`~wristdrake.scenario.Scenario` of :func:`starter_scenario` for the
+    arm of ``scenario`` (a model file's path stays absolute)."""
+    from wristdrake import scenario as scen
+
+    report = report_scenario(scenario)
+    return scen.load_scenario(text=starter_scenario(report, scenario))
+
+
+def scenario_for(arm_arg, *, folder=None):
+    """The scenario a command's arm argument names: a scenario file or shipped scenario
+    name (``.yaml``), else a model file (relative to ``folder``, default the working
+    directory) or a ``package://`` URL, with the default arm block.
+
+    Raises:
+        ValueError: an empty argument, or a scenario that does not load (named).
+    """
+    import os
+    from pathlib import Path
+
+    from wristdrake import examples_index
+    from wristdrake import scenario as scen
+
+    text = str(arm_arg)
+    if not text.strip():
+        raise ValueError("the arm is empty; give a model file, a package:// URL or a scenario")
+    if text.endswith((".yaml", ".yml")) or (
+        "://" not in text and not os.path.exists(text) and text in examples_index.scenario_names()
+    ):
+        return scen.load_scenario(examples_index.resolve_scenario(text))
+    folder = Path.cwd() if folder is None else Path(folder)
+    return scen.load_scenario(data={"model": scen.model_from(folder, text)})
+
+
 def _model_name(model):
     from pathlib import PurePosixPath
 

@@ -21,6 +21,10 @@ COMMANDS = {
         "run every maneuver of the paper; write figures and a report",
     ),  # noqa: E501
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
+    "arm": (
+        "wristdrake.arm_command",
+        "what the library made of a model: joints, frames, OPW parameters, a singular crossing",
+    ),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
     "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),

@@ -59,6 +59,8 @@ ARM_MANEUVERS = {
         for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
     },
 }
+# The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
+CROSSING_MANEUVER = "singular_crossing"
 PLANTS = ("kinematic", "dynamic")
 
 ROW_KEYS = (
@@ -417,8 +419,9 @@ def add_arguments(parser):
     parser.add_argument(
         "--arm",
         default="paper",
-        choices=tuple(ARM_MANEUVERS),
-        help="the shipped arm whose maneuvers to run (default: the paper's)",
+        help=f"a shipped arm whose maneuvers to run ({', '.join(ARM_MANEUVERS)}; default: "
+        f"paper), or any arm: a model file, a package:// URL or a scenario (its maneuver "
+        f"{CROSSING_MANEUVER}: the singular pose and crossing twist of `wristdrake arm`)",
     )
     parser.add_argument(
         "--plant",
@@ -447,6 +450,25 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no line per run")
 
 
+def arm_maneuvers(arm):
+    """The maneuvers of an arm that is not shipped: {name: Scenario}.
+
+    ``arm`` is a model file, a ``package://`` URL or a scenario
+    (:func:`wristdrake.arm_report.scenario_for`); its maneuver
+    :data:`CROSSING_MANEUVER` is the starter scenario of its arm report (the singular
+    pose and the crossing twist, :func:`wristdrake.arm_report.crossing_scenario`).
+
+    Raises:
+        ValueError: the arm does not load or fit (``--arm`` and the reason named).
+    """
+    from wristdrake import arm_report
+
+    try:
+        return {CROSSING_MANEUVER: arm_report.crossing_scenario(arm_report.scenario_for(arm))}
+    except ValueError as e:
+        raise ValueError(f"--arm {arm!r}: {e}") from None
+
+
 def _names(text, known, what):
     names = [s.strip() for s in text.split(",") if s.strip()]
     if not names:
@@ -462,14 +484,18 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    known = tuple(ARM_MANEUVERS[args.arm])
-    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    if args.scenario and (args.maneuvers or args.arm != "paper"):
+        raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
     scenarios = None
+    if args.arm in ARM_MANEUVERS:
+        known = tuple(ARM_MANEUVERS[args.arm])
+    else:
+        scenarios = arm_maneuvers(args.arm)
+        known = tuple(scenarios)
+    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    if scenarios is not None:
+        scenarios = {m: scenarios[m] for m in maneuvers}
     if args.scenario:
-        if args.maneuvers or args.arm != "paper":
-            raise ValueError(
-                "--scenario replaces the maneuvers: give it without --maneuvers and --arm"
-            )
         scenarios = {}
         for text in args.scenario:
             name = Path(text).stem
