@@ -1,0 +1,580 @@
+"""``wristdrake arm`` and wristdrake.arm_report: the OPW parameters in opw_kinematics'
+convention, the residual, the singular pose and the twist that crosses the singularity.
+
+Sources of the numbers:
+- published OPW parameters: ``shared/real_arms/README.md`` (IRB 2400/10 from
+  opw_kinematics' examples; LR Mate 200iC from fanuc_lrmate200ic_support/config; the
+  KR 6 R900 sixx values as in models/kuka_kr6r900sixx.urdf's header, the R900-2 row of
+  that table having a2 -0.025 and c4 0.090);
+- opw_kinematics' forward kinematics (``opw_kinematics_impl.h``: theta = q *
+  sign_corrections - offsets, c = Rz(theta1) [a1 + c2 s2 + k s(23+psi3), b,
+  c2 c2 + k c(23+psi3)] + [0, 0, c1], R = Rz Ry(theta2 + theta3) Rz Ry Rz, flange at
+  c + c4 R z), written again below from those equations, independent of the library;
+- Drake's kinematics of each file (MultibodyPlant.CalcRelativeTransform and the hand
+  Jacobian).
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+import wristdrake.arm_report as mut
+from wristdrake import analysis, arm, cli, simulation
+from wristdrake import resolved_rate as rr
+from wristdrake import scenario as scen
+
+DEG = math.pi / 180.0
+
+
+# --- opw_kinematics' forward kinematics, from its published equations -----------------
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def opw_fk(p, q):
+    """opw_kinematics::forward: (R, x) of the flange frame for joint angles q (rad).
+
+    ``p``: dict with a1, a2, b, c1, c2, c3, c4 (m), offsets (rad), signs."""
+    t = [q[i] * p["signs"][i] - p["offsets"][i] for i in range(6)]
+    psi3 = math.atan2(p["a2"], p["c3"])
+    k = math.hypot(p["a2"], p["c3"])
+    cx1 = p["c2"] * math.sin(t[1]) + k * math.sin(t[1] + t[2] + psi3) + p["a1"]
+    cy1 = p["b"]
+    cz1 = p["c2"] * math.cos(t[1]) + k * math.cos(t[1] + t[2] + psi3)
+    c = np.array(
+        [
+            cx1 * math.cos(t[0]) - cy1 * math.sin(t[0]),
+            cx1 * math.sin(t[0]) + cy1 * math.cos(t[0]),
+            cz1 + p["c1"],
+        ]
+    )
+    R = _rz(t[0]) @ _ry(t[1] + t[2]) @ _rz(t[3]) @ _ry(t[4]) @ _rz(t[5])
+    return R, c + p["c4"] * R[:, 2]
+
+
+def _params(a1, a2, b, c1, c2, c3, c4, offsets_deg=(0,) * 6, signs=(1,) * 6):
+    return dict(
+        a1=a1,
+        a2=a2,
+        b=b,
+        c1=c1,
+        c2=c2,
+        c3=c3,
+        c4=c4,
+        offsets=[x * DEG for x in offsets_deg],
+        offsets_deg=list(offsets_deg),
+        signs=list(signs),
+    )
+
+
+IRB2400 = _params(0.100, -0.135, 0.0, 0.615, 0.705, 0.755, 0.085, (0, 0, -90, 0, 0, 0))
+LRMATE200IC = _params(
+    0.075, -0.075, 0.0, 0.330, 0.300, 0.320, 0.080, (0, 0, -90, 0, 0, 180), (1, 1, -1, -1, -1, -1)
+)
+KR6R900SIXX = _params(
+    0.025, -0.035, 0.0, 0.400, 0.455, 0.420, 0.080, (0, -90, 0, 0, 0, 0), (-1, 1, 1, -1, 1, -1)
+)
+PAPER = _params(0.0, 0.0, 0.152, 0.660, 0.432, 0.432, 0.0)
+
+
+def _origin(xyz, R):
+    rpy = RollPitchYaw(RotationMatrix(np.asarray(R))).vector()
+    return (
+        f'<origin xyz="{" ".join(f"{v:.17g}" for v in xyz)}" '
+        f'rpy="{" ".join(f"{v:.17g}" for v in rpy)}"/>'
+    )
+
+
+def opw_urdf(p, *, X_BO=None, X_EH=None, joint5_limits=(-2.0, 2.0)):
+    """A URDF whose hand frame ``tool0`` follows ``opw_fk(p, q)``, built as a chain of
+    joints at the zero pose (every link frame parallel to the opw base there, each axis
+    sign * the opw axis): Drake's X_B,tool0(q) = X_BO opw_fk(p, q) X_EH."""
+    t = [-o for o in p["offsets"]]  # opw angles at q = 0
+    R1 = _rz(t[0])
+    shoulder = R1 @ np.array([p["a1"], 0.0, p["c1"]])
+    elbow = R1 @ (np.array([p["a1"], p["b"], p["c1"]]) + _ry(t[1]) @ [0.0, 0.0, p["c2"]])
+    R_0c = R1 @ _ry(t[1] + t[2])
+    wrist = elbow + R_0c @ np.array([p["a2"], 0.0, p["c3"]])
+    forearm = elbow + R_0c @ np.array([p["a2"], 0.0, 0.0])
+    R4 = R_0c @ _rz(t[3])
+    R5 = R4 @ _ry(t[4])
+    R_0e = R5 @ _rz(t[5])
+    flange = wrist + p["c4"] * R_0e[:, 2]
+    points = [np.zeros(3), shoulder, elbow, forearm, wrist, wrist]
+    axes = [
+        np.array([0, 0, 1.0]),
+        R1[:, 1],
+        R1[:, 1],
+        R_0c[:, 2],
+        R4[:, 1],
+        R5[:, 2],
+    ]
+    X_BO = X_BO or RigidTransform()
+    X_EH = X_EH or RigidTransform()
+    links = ["base_link"] + [f"link_{i}" for i in range(1, 7)] + ["tool0"]
+    out = ['<?xml version="1.0"?>', '<robot name="opw_arm">']
+    out += [f'<link name="{n}"/>' for n in links]
+    for i in range(6):
+        if i == 0:
+            origin = _origin(X_BO.translation(), X_BO.rotation().matrix())
+        else:
+            origin = _origin(points[i] - points[i - 1], np.eye(3))
+        axis = p["signs"][i] * axes[i]
+        lo, hi = joint5_limits if i == 4 else (-3.0, 3.0)
+        out.append(
+            f'<joint name="joint_{i + 1}" type="revolute"><parent link="{links[i]}"/>'
+            f'<child link="{links[i + 1]}"/>{origin}'
+            f'<axis xyz="{" ".join(f"{v:.17g}" for v in axis)}"/>'
+            f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="3.0"/></joint>'
+        )
+    R_tool = R_0e @ X_EH.rotation().matrix()
+    p_tool = flange + R_0e @ X_EH.translation() - points[5]
+    out.append(
+        f'<joint name="link_6-tool0" type="fixed"><parent link="link_6"/>'
+        f'<child link="tool0"/>{_origin(p_tool, R_tool)}</joint>'
+    )
+    out.append("</robot>")
+    return "\n".join(out)
+
+
+def _write(tmp_path, text, name="arm.urdf"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _report(model, hand_frame="tool0"):
+    data = {"model": str(model)}
+    if hand_frame:
+        data["arm"] = {"hand_frame": hand_frame}
+    s = scen.load_scenario(data=data)
+    return s, mut.report_scenario(s)
+
+
+def _assert_opw(report, p):
+    d = report.to_dict()
+    for key in ("a1", "a2", "b", "c1", "c2", "c3", "c4"):
+        assert d["opw"][key] == pytest.approx(p[key], abs=1e-12), key
+    np.testing.assert_allclose(d["offsets_deg"], p["offsets_deg"], atol=1e-9)
+    assert d["sign_corrections"] == list(p["signs"])
+
+
+def _assert_fk_matches_drake(model, report, hand_frame="tool0", n=30, seed=5):
+    """opw_fk with the REPORTED numbers (and the reported fixed transforms) gives
+    Drake's hand pose: X_BH = X_B_opw opw_fk(q) X_flange_H, 1e-9 m and 1e-9."""
+    d = report.to_dict()
+    p = dict(d["opw"])
+    p["offsets"] = [x * DEG for x in d["offsets_deg"]]
+    p["signs"] = d["sign_corrections"]
+
+    def X(pose):
+        return RigidTransform(
+            RotationMatrix(RollPitchYaw(np.radians(pose["rpy_deg"]))), pose["xyz"]
+        )
+
+    X_B_opw, X_E_H = X(d["opw_base_in_base"]), X(d["hand_in_opw_flange"])
+    plant, handles = arm.make_arm_plant(url=str(model), spec=arm.ArmSpec(hand_frame=hand_frame))
+    drake = arm.PlantKinematics(plant, handles)
+    rng = np.random.default_rng(seed)
+    lower, upper, _ = arm.joint_limits(plant, handles)
+    for q in [np.zeros(6)] + [rng.uniform(lower, upper) for _ in range(n)]:
+        R, x = opw_fk(p, q)
+        mine = X_B_opw @ RigidTransform(RotationMatrix(R), x) @ X_E_H
+        theirs = drake.hand_pose(q)
+        np.testing.assert_allclose(mine.translation(), theirs.translation(), atol=1e-9)
+        np.testing.assert_allclose(mine.rotation().matrix(), theirs.rotation().matrix(), atol=1e-9)
+
+
+# --- the published parameters -----------------------------------------------------------
+
+
+def test_shipped_irb2400_reports_the_published_parameters():
+    """IRB 2400/10: (0.100, -0.135, 0, 0.615, 0.705, 0.755, 0.085), offsets 0, 0, -90,
+    0, 0, 0, signs all 1 (opw_kinematics' makeIrb2400_10). The shipped tool0 is link_6's
+    frame (X out of the flange); opw's flange frame has Z out of it, as ROS-Industrial's
+    tool0 (link_6 turned rpy 0 90 0): the hand is opw's flange turned -90 deg about Y."""
+    model = "package://wristdrake/abb_irb2400.urdf"
+    _, report = _report(model)
+    _assert_opw(report, IRB2400)
+    d = report.to_dict()
+    assert d["opw_exact"] is False
+    np.testing.assert_allclose(d["hand_in_opw_flange"]["rpy_deg"], [0, -90, 0], atol=1e-9)
+    np.testing.assert_allclose(d["hand_in_opw_flange"]["xyz"], [0, 0, 0], atol=1e-12)
+    assert d["joints"] == [f"joint_{i}" for i in range(1, 7)]
+    assert (d["base_frame"], d["hand_frame"]) == ("base_link", "tool0")
+    _assert_fk_matches_drake(model, report)
+
+
+def test_shipped_kr6r900sixx_reports_the_published_parameters():
+    """KR 6 R900 sixx: (0.025, -0.035, 0, 0.400, 0.455, 0.420, 0.080), offsets 0, -90,
+    0, 0, 0, 0, signs -1, 1, 1, -1, 1, -1 (kuka_kr6_support's convention); its tool0 is
+    opw's flange frame, so the parameters alone give the hand pose."""
+    model = "package://wristdrake/kuka_kr6r900sixx.urdf"
+    _, report = _report(model)
+    _assert_opw(report, KR6R900SIXX)
+    assert report.opw_exact
+    _assert_fk_matches_drake(model, report)
+
+
+def test_paper_arm_reports_its_lengths():
+    """PAPER.md: b = L_SN 0.152, c1 = L_NO 0.660, c2 = L_ES 0.432, c3 = L_WE 0.432,
+    no offsets, all signs 1, the hand at the wrist centre (c4 = 0)."""
+    model = "package://wristdrake/arm.sdf"
+    _, report = _report(model, hand_frame=None)
+    _assert_opw(report, PAPER)
+    assert report.opw_exact
+    _assert_fk_matches_drake(model, report, hand_frame="link6")
+
+
+@pytest.mark.parametrize(
+    "p",
+    [LRMATE200IC, IRB2400, KR6R900SIXX, PAPER],
+    ids=["lrmate200ic", "irb2400", "kr6r900sixx", "paper"],
+)
+def test_files_written_in_opw_convention_report_their_own_parameters(tmp_path, p):
+    """A file built from opw parameters (the Fanuc LR Mate 200iC's signs 1, 1, -1, -1, -1,
+    -1 and offsets 0, 0, -90, 0, 0, 180 among them) reports exactly those parameters, and
+    opw_fk with them is Drake's pose of its tool0 (here opw's flange frame itself)."""
+    model = _write(tmp_path, opw_urdf(p))
+    _, report = _report(model)
+    _assert_opw(report, p)
+    assert report.opw_exact
+    _assert_fk_matches_drake(model, report)
+    assert report.residual_position < 1e-12
+    assert report.residual_orientation < 1e-12
+
+
+def test_a_base_turned_about_axis_1_goes_into_offset_1(tmp_path):
+    """A base frame turned 30 deg about Z from the arm's opw base: theta1_opw = q1 + 30 deg
+    in that base frame's terms ... as seen from the file's base frame, theta1_opw is the
+    file's q1 minus 30 deg, so offset 1 is +30 deg and nothing else changes."""
+    X_BO = RigidTransform(RotationMatrix.MakeZRotation(-30 * DEG))
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, X_BO=X_BO))
+    _, report = _report(model)
+    expected = dict(LRMATE200IC, offsets_deg=[30, 0, -90, 0, 0, 180])
+    _assert_opw(report, expected)
+    assert report.opw_exact
+    _assert_fk_matches_drake(model, report)
+
+
+def test_an_arm_reaching_along_minus_x_at_zero_keeps_a1_positive(tmp_path):
+    """Offset 1 of 180 deg (the arm reaches along -X at q = 0): a1 stays 0.100 as
+    published, offset 1 is 180 deg (not a1 = -0.100 with offset 0)."""
+    p = dict(
+        IRB2400, offsets_deg=[180, 0, -90, 0, 0, 0], offsets=[math.pi, 0, -math.pi / 2, 0, 0, 0]
+    )
+    model = _write(tmp_path, opw_urdf(p))
+    _, report = _report(model)
+    _assert_opw(report, p)
+    _assert_fk_matches_drake(model, report)
+
+
+def test_a_tilted_base_and_an_offset_tool_are_reported_as_fixed_transforms(tmp_path):
+    """A base frame that is not the opw base (tilted, shifted) and a tool frame off the
+    flange axis: the lengths stay the arm's, the two transforms are the file's (the
+    tool's offset along axis 6 goes into c4, as opw_kinematics solves for the hand). The opw
+    base's origin may sit anywhere on axis 1 (c1 is measured from it): the report takes
+    the point of axis 1 nearest the base origin, so c1 differs from the generator's and
+    the shoulder stays where it is."""
+    X_BO = RigidTransform(RotationMatrix(RollPitchYaw(0.2, -0.1, 0.4)), [0.1, -0.2, 0.3])
+    X_EH = RigidTransform(RotationMatrix(RollPitchYaw(0.3, 0.5, -0.2)), [0.02, -0.01, 0.15])
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, X_BO=X_BO, X_EH=X_EH))
+    _, report = _report(model)
+    assert not report.opw_exact
+    d = report.to_dict()
+    for key in ("a1", "a2", "b", "c2", "c3"):
+        assert d["opw"][key] == pytest.approx(LRMATE200IC[key], abs=1e-9), key
+    # c4 runs along axis 6 to the hand frame: the tool's 0.15 m along it adds to it.
+    assert d["opw"]["c4"] == pytest.approx(LRMATE200IC["c4"] + 0.15, abs=1e-9)
+    np.testing.assert_allclose(d["offsets_deg"], LRMATE200IC["offsets_deg"], atol=1e-9)
+    R_BO = X_BO.rotation().matrix()
+    np.testing.assert_allclose(report.X_B_opw[0], R_BO, atol=1e-9)
+    z = R_BO[:, 2]
+    np.testing.assert_allclose(
+        report.X_B_opw[1] + report.opw.c1 * z,
+        X_BO.translation() + LRMATE200IC["c1"] * z,
+        atol=1e-9,
+    )
+    np.testing.assert_allclose(report.X_flange_H[0], X_EH.rotation().matrix(), atol=1e-9)
+    np.testing.assert_allclose(report.X_flange_H[1], [0.02, -0.01, 0.0], atol=1e-9)
+    _assert_fk_matches_drake(model, report)
+    assert report.residual_position < 1e-9 and report.residual_orientation < 1e-9
+
+
+def test_residual_measures_a_wrong_parameter():
+    """The residual is that of the reported numbers against Drake: 1 mm more on c2 moves
+    the hand by up to about 1 mm (less than 1 mm at no pose)."""
+    plant, handles = arm.make_arm_plant(
+        url="package://wristdrake/abb_irb2400.urdf", spec=arm.ArmSpec(hand_frame="tool0")
+    )
+    kin = arm.fit_arm_kinematics(plant, handles)
+    opw, X_B, X_E = mut.opw_parameters(kin)
+    good = mut.residual(plant, handles, mut.opw_arm_kinematics(opw, X_B, X_E))
+    assert good[0] < 1e-12 and good[1] < 1e-12 and good[2] == arm.FIT_CHECK_POSES + 1
+    import dataclasses
+
+    bad = dataclasses.replace(opw, c2=opw.c2 + 1e-3)
+    dp, dR, _ = mut.residual(plant, handles, mut.opw_arm_kinematics(bad, X_B, X_E))
+    assert dp == pytest.approx(1e-3, abs=1e-9)  # a c2 error moves the elbow by its length
+    assert dR < 1e-12  # and no orientation
+
+
+# --- the singular pose and the crossing twist --------------------------------------------
+
+
+def _ros_tool0_irb2400(tmp_path):
+    """The IRB 2400 with ROS-Industrial's tool0 (opw's flange frame: Z out of the flange),
+    not the shipped one (link_6's frame, X out)."""
+    return _write(tmp_path, opw_urdf(IRB2400), "irb2400_ros_tool0.urdf")
+
+
+CROSSING_MODELS = {
+    "abb_shipped": lambda tmp: ("package://wristdrake/abb_irb2400.urdf", "tool0"),
+    "kuka_shipped": lambda tmp: ("package://wristdrake/kuka_kr6r900sixx.urdf", "tool0"),
+    "paper": lambda tmp: ("package://wristdrake/arm.sdf", None),
+    "lrmate_like": lambda tmp: (str(_write(tmp, opw_urdf(LRMATE200IC))), "tool0"),
+    "abb_ros_tool0": lambda tmp: (str(_ros_tool0_irb2400(tmp)), "tool0"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CROSSING_MODELS))
+def test_the_crossing_twist_is_the_lost_rotation_at_the_singular_pose(tmp_path, name):
+    """At the reported pose Drake's hand Jacobian is singular in the wrist (canonical
+    theta5 = 0: the angular columns of joints 4 and 6 are parallel) and the twist's
+    rotation is perpendicular to every wrist column: no rates of joints 4-6 give it."""
+    model, hand = CROSSING_MODELS[name](tmp_path)
+    _, report = _report(model, hand)
+    plant, handles = arm.make_arm_plant(url=model, spec=arm.ArmSpec(hand_frame=hand))
+    J = arm.PlantKinematics(plant, handles).hand_jacobian(report.singular_pose)
+    w4, w5, w6 = (J[:3, i] for i in (3, 4, 5))
+    assert np.linalg.norm(np.cross(w4, w6)) < 1e-12
+    w = report.crossing_twist[:3]
+    assert np.linalg.norm(w) > 0.1
+    for col in (w4, w5, w6):
+        assert abs(w @ col) < 1e-12
+    np.testing.assert_array_equal(report.crossing_twist[3:], 0.0)
+    lower, upper = report.lower, report.upper
+    for i in (0, 1, 2):  # joints 1-3 at least ARM_MARGIN inside their limits
+        q = report.singular_pose[i]
+        assert lower[i] + mut.ARM_MARGIN - 1e-9 <= q <= upper[i] - mut.ARM_MARGIN + 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(CROSSING_MODELS))
+def test_the_starter_scenario_crosses_the_singularity_on_the_path(tmp_path, name):
+    """Simulated: the run starts at theta5 = 0, the coordinated movement turns joints 4
+    and 6 a quarter turn with the hand still, then joint 5 tilts the hand to its limit;
+    completed on the path (analysis: within 5 mm and 2 deg; here < 0.1 mm)."""
+    model, hand = CROSSING_MODELS[name](tmp_path)
+    s, report = _report(model, hand)
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    starter = scen.load_scenario(path)
+    log = simulation.simulate(starter)
+    m = analysis.analyze(log)
+    kin = log.kinematics
+    theta = np.array([kin.canonical(q) for q in log.q])
+    assert abs(theta[0, 4]) < 1e-12
+    assert np.any(log.mode == rr.MODE_COORDINATED)
+    assert abs(theta[-1, 4]) > 60 * DEG  # tilted far out of the singularity
+    assert m.completed, m
+    assert m.path_deviation_m < 1e-4
+
+
+def test_the_shipped_irb2400_command_on_ros_tool0_only_turns_joint_6(tmp_path):
+    """Why the twist is derived per file (issue: friction 7): the shipped singular tilt
+    (about the shipped tool0's Z) on a file whose tool0 is ROS-Industrial's turns the
+    hand about the flange axis: joint 5 never leaves 0; the reported twist tilts it."""
+    model = _ros_tool0_irb2400(tmp_path)
+    s = scen.load_scenario(
+        data={
+            "model": str(model),
+            "arm": {"hand_frame": "tool0"},
+            "duration": 2.0,
+            "initial_positions_deg": [0, 20, 10, 0, 0, 0],
+            "command": [{"start": 0.0, "twist": [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]}],
+        }
+    )
+    log = simulation.simulate(s)
+    assert np.max(np.abs(log.q[:, 4])) < 1e-9
+    assert abs(log.q[-1, 5]) > 0.5  # joint 6 turned
+    _, report = _report(model)
+    # ROS-Industrial's tool0 has Z out of the flange: the lost axis is tool0's X.
+    np.testing.assert_allclose(report.crossing_twist, [0.5, 0, 0, 0, 0, 0], atol=1e-12)
+
+
+def test_joint_5_limits_without_the_singularity_are_refused(tmp_path, capsys):
+    model = _write(tmp_path, opw_urdf(IRB2400, joint5_limits=(0.2, 1.5)))
+    rc = cli.main(["arm", str(model), "--hand-frame", "tool0"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert "joint 5's limits [11.4592, 85.9437] deg exclude the wrist singularity" in err[0]
+
+
+# --- the command ------------------------------------------------------------------------
+
+
+def test_arm_command_json_and_starter_scenario(tmp_path, capsys, monkeypatch):
+    """`wristdrake arm MODEL --json --scenario-out`: the JSON keys of docs/arms.md, and a
+    starter scenario that `wristdrake simulate` runs from another folder."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC), "lrmate.urdf")
+    monkeypatch.chdir(tmp_path)
+    rc = cli.main(
+        [
+            "arm",
+            "lrmate.urdf",
+            "--hand-frame",
+            "tool0",
+            "--json",
+            "report/arm.json",
+            "--scenario-out",
+            "scenarios/cross.yaml",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "a1 0.075  a2 -0.075  b 0  c1 0.33  c2 0.3  c3 0.32  c4 0.08 (m)" in out
+    assert "offsets_deg: 0, 0, -90, 0, 0, 180" in out
+    assert "sign_corrections: 1, 1, -1, -1, -1, -1" in out
+    d = json.loads((tmp_path / "report" / "arm.json").read_text())
+    for key in (
+        "joints",
+        "base_frame",
+        "hand_frame",
+        "opw",
+        "offsets_deg",
+        "sign_corrections",
+        "residual",
+        "limits",
+        "singular_pose_deg",
+        "crossing_twist",
+    ):
+        assert key in d, key
+    assert d["model"] == str(model)
+    assert sorted(d["opw"]) == ["a1", "a2", "b", "c1", "c2", "c3", "c4"]
+    assert sorted(d["residual"]) == ["orientation_rad", "poses", "position_m"]
+    assert sorted(d["limits"]) == ["lower_deg", "rate_deg_s", "upper_deg"]
+    np.testing.assert_allclose(d["limits"]["rate_deg_s"], [math.degrees(3.0)] * 6, atol=1e-6)
+    np.testing.assert_allclose(d["limits"]["lower_deg"][4], math.degrees(-2.0), atol=1e-6)
+    assert len(d["singular_pose_deg"]) == 6 and len(d["crossing_twist"]) == 6
+    text = (tmp_path / "scenarios" / "cross.yaml").read_text()
+    assert "model: ../lrmate.urdf" in text
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    rc = cli.main(["simulate", str(tmp_path / "scenarios" / "cross.yaml"), "--out", "run"])
+    assert rc == 0
+    assert "completed True" in capsys.readouterr().out
+
+
+def test_arm_command_on_a_scenario_keeps_its_limits(capsys, tmp_path):
+    """--scenario: the scenario's arm block and position_limits_deg are in force."""
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "model: package://wristdrake/kuka_kr6r900sixx.urdf\n"
+        "arm: {hand_frame: tool0}\n"
+        "position_limits_deg: {4: [-150, 150]}\n"
+    )
+    assert cli.main(["arm", "--scenario", str(path), "--json", str(tmp_path / "a.json")]) == 0
+    d = json.loads((tmp_path / "a.json").read_text())
+    assert d["limits"]["lower_deg"][3] == -150.0 and d["limits"]["upper_deg"][3] == 150.0
+    assert d["hand_frame"] == "tool0"
+
+
+@pytest.mark.parametrize(
+    "argv, pattern",
+    [
+        (["arm"], "give a MODEL or --scenario FILE"),
+        (["arm", "a.urdf", "--scenario", "basic_coordinated"], "give a MODEL or --scenario"),
+        (["arm", "missing.urdf"], "model file '.*missing.urdf' does not exist"),
+        (["arm", ""], "MODEL is empty"),
+        (
+            ["arm", "--scenario", "basic_coordinated", "--hand-frame", "x"],
+            "--hand-frame and --base-frame go with MODEL",
+        ),
+        (["arm", "--scenario", "no_such_scenario"], "does not exist, and it is not a shipped"),
+        (
+            ["arm", "package://wristdrake/arm.sdf", "--hand-frame", "nope"],
+            "arm.hand_frame names 'nope'",
+        ),
+        (
+            ["arm", "package://wristdrake/arm.sdf", "--json", "x.json", "--scenario-out", "x.json"],
+            "--json and --scenario-out name the same file",
+        ),
+    ],
+)
+def test_arm_command_bad_input_is_one_line(tmp_path, capsys, monkeypatch, argv, pattern):
+    import re
+
+    monkeypatch.chdir(tmp_path)
+    rc = cli.main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith("wristdrake: error: ")
+    assert re.search(pattern, err[0]), err[0]
+
+
+def test_arm_command_json_into_a_folder_is_refused(tmp_path, capsys):
+    rc = cli.main(["arm", "package://wristdrake/arm.sdf", "--json", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "is a folder" in err[0]
+
+
+# --- compare on any arm -------------------------------------------------------------------
+
+
+def test_compare_runs_on_a_model_file(tmp_path, capsys):
+    """compare --arm FILE: the maneuver singular_crossing from the arm's report; ours
+    completes it on the path, damped least squares leaves the path (> 100 mm)."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC), "lrmate.urdf")
+    out = tmp_path / "cmp"
+    rc = cli.main(
+        ["compare", "--arm", str(model), "--controllers", "coordinated,dls", "--out", str(out)]
+    )
+    assert rc == 0, capsys.readouterr().err
+    rows = {r["controller"]: r for r in json.loads((out / "compare.json").read_text())["rows"]}
+    assert {r["maneuver"] for r in rows.values()} == {"singular_crossing"}
+    assert rows["coordinated"]["completed"] is True
+    assert rows["coordinated"]["path_deviation_mm"] < 0.1
+    assert rows["dls"]["path_deviation_mm"] > 100
+
+
+def test_compare_arm_takes_a_scenario_and_refuses_a_bad_arm(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("model: package://wristdrake/kuka_kr6r900sixx.urdf\narm: {hand_frame: tool0}\n")
+    out = tmp_path / "cmp"
+    rc = cli.main(
+        [
+            "compare",
+            "--arm",
+            str(path),
+            "--controllers",
+            "coordinated",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert rc == 0
+    rows = json.loads((out / "compare.json").read_text())["rows"]
+    assert [(r["maneuver"], r["completed"]) for r in rows] == [("singular_crossing", True)]
+    capsys.readouterr()
+    rc = cli.main(["compare", "--arm", str(tmp_path / "nope.urdf"), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--arm" in err[0] and "does not exist" in err[0]
+    rc = cli.main(
+        ["compare", "--arm", str(path), "--maneuvers", "basic", "--out", str(out), "--quiet"]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and "known: singular_crossing" in err[0]
