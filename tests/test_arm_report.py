@@ -578,3 +578,34 @@ def test_compare_arm_takes_a_scenario_and_refuses_a_bad_arm(tmp_path, capsys):
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and "known: singular_crossing" in err[0]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_arms_report_numbers_that_reproduce_drake(tmp_path, seed):
+    """Arms never seen (tests/test_arms.py's generator: random lengths, axis signs, zero
+    offsets, link frames, tilted and shifted base, turned and offset hand frame): the
+    reported opw numbers and fixed transforms give Drake's hand pose through opw_fk, and
+    the starter scenario leaves theta5 = 0 on the path wherever the arm's path stays clear
+    of the elbow and shoulder singularities."""
+    from test_arms import random_arm_urdf
+
+    text, names, _, _ = random_arm_urdf(seed)
+    model = _write(tmp_path, text)
+    s, report = _report(model, "flange")
+    assert list(report.joints) == names
+    assert report.opw.a1 >= 0.0
+    assert all(abs(math.degrees(o)) <= 180.0 for o in report.opw.offsets)
+    _assert_fk_matches_drake(model, report, hand_frame="flange", n=10, seed=seed)
+    assert report.residual_position < 1e-9 and report.residual_orientation < 1e-9
+    path = tmp_path / "starter.yaml"
+    path.write_text(mut.starter_scenario(report, s, folder=tmp_path))
+    log = simulation.simulate(scen.load_scenario(path))
+    theta = np.array([log.kinematics.canonical(q) for q in log.q])
+    assert abs(theta[0, 4]) < 1e-12
+    assert np.any(log.mode == rr.MODE_COORDINATED)
+    if np.any(log.status.astype(int) & rr.STATUS_ARM_DAMPED):
+        return  # the arm filter is documented to leave the path near the elbow/shoulder
+    m = analysis.analyze(log)
+    assert m.completed, (seed, m)
+    assert m.path_deviation_m < 1e-3
+    assert abs(theta[-1, 4]) > 20 * DEG

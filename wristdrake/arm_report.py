@@ -163,7 +163,7 @@ class ArmReport:
                 "upper_deg": [_deg_or_none(x) for x in self.upper],
                 "rate_deg_s": [_deg_or_none(x) for x in self.rate_limits],
             },
-            "singular_pose_deg": [_num(math.degrees(x), 6) for x in self.singular_pose],
+            "singular_pose_deg": [_num(math.degrees(x), 12) for x in self.singular_pose],
             "crossing_twist": [_num(x, 9) for x in self.crossing_twist],
             "crossing_duration_s": float(self.crossing_duration),
         }
@@ -371,7 +371,7 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
     w_F = kin.rot_z(-theta[5]) @ np.array([w, 0.0, 0.0])
     w_H = k.R_FH.T @ w_F
     twist = np.concatenate([w_H, np.zeros(3)])
-    twist[np.abs(twist) < 1e-12] = 0.0
+    twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
     turn = (math.pi / 2) / min(rates[3], rates[5])
     if lower is not None and upper is not None:
         lo, hi = k.canonical_limits(
@@ -484,7 +484,7 @@ def starter_scenario(report, scenario, *, folder=None):
         "model": model,
         "arm": arm_block,
         "duration": report.crossing_duration,
-        "initial_positions_deg": [_num(math.degrees(x), 6) for x in report.singular_pose],
+        "initial_positions_deg": [_num(math.degrees(x), 12) for x in report.singular_pose],
         "controller": controller,
         "command": [{"start": 0.0, "twist": [_num(x, 9) for x in report.crossing_twist]}],
     }
