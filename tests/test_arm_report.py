@@ -96,7 +96,7 @@ def _origin(xyz, R):
     )
 
 
-def opw_urdf(p, *, X_BO=None, X_EH=None, joint5_limits=(-2.0, 2.0)):
+def opw_urdf(p, *, X_BO=None, X_EH=None, joint5_limits=(-2.0, 2.0), limits=None, continuous=()):
     """A URDF whose hand frame ``tool0`` follows ``opw_fk(p, q)``, built as a chain of
     joints at the zero pose (every link frame parallel to the opw base there, each axis
     sign * the opw axis): Drake's X_B,tool0(q) = X_BO opw_fk(p, q) X_EH."""
@@ -132,11 +132,19 @@ def opw_urdf(p, *, X_BO=None, X_EH=None, joint5_limits=(-2.0, 2.0)):
             origin = _origin(points[i] - points[i - 1], np.eye(3))
         axis = p["signs"][i] * axes[i]
         lo, hi = joint5_limits if i == 4 else (-3.0, 3.0)
+        if limits and i in limits:
+            lo, hi = limits[i]
+        kind = "continuous" if i in continuous else "revolute"
         out.append(
-            f'<joint name="joint_{i + 1}" type="revolute"><parent link="{links[i]}"/>'
+            f'<joint name="joint_{i + 1}" type="{kind}"><parent link="{links[i]}"/>'
             f'<child link="{links[i + 1]}"/>{origin}'
             f'<axis xyz="{" ".join(f"{v:.17g}" for v in axis)}"/>'
-            f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="3.0"/></joint>'
+            + (
+                '<limit effort="0" velocity="3.0"/>'
+                if kind == "continuous"
+                else f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="3.0"/>'
+            )
+            + "</joint>"
         )
     R_tool = R_0e @ X_EH.rotation().matrix()
     p_tool = flange + R_0e @ X_EH.translation() - points[5]
@@ -364,6 +372,10 @@ def test_the_crossing_twist_is_the_lost_rotation_at_the_singular_pose(tmp_path, 
     for col in (w4, w5, w6):
         assert abs(w @ col) < 1e-12
     np.testing.assert_array_equal(report.crossing_twist[3:], 0.0)
+    # 0.5 rad/s, at most half the slowest joint's rate limit (the paper arm: 0.25 rad/s).
+    assert np.linalg.norm(w) == pytest.approx(
+        min(0.5, 0.5 * float(np.min(report.rate_limits))), abs=1e-12
+    )
     lower, upper = report.lower, report.upper
     for i in (0, 1, 2):  # joints 1-3 at least ARM_MARGIN inside their limits
         q = report.singular_pose[i]
@@ -609,3 +621,32 @@ def test_random_arms_report_numbers_that_reproduce_drake(tmp_path, seed):
     assert m.completed, (seed, m)
     assert m.path_deviation_m < 1e-3
     assert abs(theta[-1, 4]) > 20 * DEG
+
+
+def test_a_wrist_whose_zero_is_outside_its_limits_gets_room_for_the_quarter_turn(tmp_path):
+    """Joint 4 limited to [30, 250] deg and joint 6 to [-250, -30] deg (the model's zero
+    outside both): the singular pose puts them where a quarter turn and 15 deg fit each
+    way, and the starter scenario completes on the path."""
+    limits = {3: (math.radians(30), math.radians(250)), 5: (math.radians(-250), math.radians(-30))}
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, limits=limits))
+    s, report = _report(model)
+    for i in (3, 5):
+        q = report.singular_pose[i]
+        assert (
+            report.lower[i] + mut.WRIST_ROOM - 1e-9 <= q <= report.upper[i] - mut.WRIST_ROOM + 1e-9
+        )
+    path = tmp_path / "starter.yaml"
+    path.write_text(mut.starter_scenario(report, s, folder=tmp_path))
+    m = analysis.analyze(simulation.simulate(scen.load_scenario(path)))
+    assert m.completed and m.path_deviation_m < 1e-4
+
+
+def test_a_continuous_joint_has_null_limits_in_the_json(tmp_path):
+    """A continuous joint 1 (no position limits in the file): null in limits, the report
+    still made (joint 1 taken within +-180 deg for the singular pose)."""
+    model = _write(tmp_path, opw_urdf(IRB2400, continuous=(0,)))
+    _, report = _report(model)
+    d = report.to_dict()
+    assert d["limits"]["lower_deg"][0] is None and d["limits"]["upper_deg"][0] is None
+    assert d["limits"]["lower_deg"][1] == pytest.approx(math.degrees(-3.0), abs=1e-6)
+    _assert_opw(report, IRB2400)
