@@ -27,11 +27,15 @@ def add_arguments(parser):
         help="take the model, arm block and limits from this scenario (file or shipped name)",
     )
     parser.add_argument(
-        "--hand-frame", default=None, help="with MODEL: the hand frame (default: joint 6's child)"
+        "--hand-frame",
+        default=None,
+        metavar="NAME",
+        help="with MODEL: the hand frame (default: joint 6's child)",
     )
     parser.add_argument(
         "--base-frame",
         default=None,
+        metavar="NAME",
         help="with MODEL: the base frame (default: joint 1's parent)",
     )
     parser.add_argument("--json", default=None, metavar="FILE", help="write the report as JSON")
@@ -57,9 +61,9 @@ def scenario_of(args):
     model = str(args.model)
     if not model.strip():
         raise ValueError("MODEL is empty; give a model file or a package:// URL")
-    block = {k: v for k, v in (("hand_frame", args.hand_frame), ("base_frame", args.base_frame))}
     data = {"model": scen.model_from(Path.cwd(), model)}
-    arm_block = {k: v for k, v in block.items() if v is not None}
+    frames = (("hand_frame", args.hand_frame), ("base_frame", args.base_frame))
+    arm_block = {k: v for k, v in frames if v is not None}
     if arm_block:
         data["arm"] = arm_block
     return scen.load_scenario(data=data)
