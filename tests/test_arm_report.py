@@ -650,3 +650,14 @@ def test_a_continuous_joint_has_null_limits_in_the_json(tmp_path):
     assert d["limits"]["lower_deg"][0] is None and d["limits"]["upper_deg"][0] is None
     assert d["limits"]["lower_deg"][1] == pytest.approx(math.degrees(-3.0), abs=1e-6)
     _assert_opw(report, IRB2400)
+
+
+def test_a_hand_frame_turned_about_the_flange_axis_goes_into_offset_6(tmp_path):
+    """A tool0 turned 37 deg about the flange's Z (axis 6): still exact, offset 6 is
+    180 - 37 = 143 deg on the LR Mate (theta6_opw = -q6 - 143 deg reaches the turned frame)."""
+    X_EH = RigidTransform(RotationMatrix.MakeZRotation(37 * DEG))
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, X_EH=X_EH))
+    _, report = _report(model)
+    assert report.opw_exact
+    _assert_opw(report, dict(LRMATE200IC, offsets_deg=[0, 0, -90, 0, 0, 143]))
+    _assert_fk_matches_drake(model, report)
