@@ -332,3 +332,40 @@ def test_integrator_rejects_initial_positions_outside_limits():
             upper=[1.0] * 6,
             initial_positions=[0.0] * 6,
         )
+
+
+@pytest.mark.parametrize("source, size", [("twist_source", 3), ("positions_source", 7)])
+def test_a_refused_add_wrist_controller_leaves_the_builder_as_it_was(source, size):
+    """A port refused by add_wrist_controller adds nothing: the corrected retry on the same
+    builder builds (before, the refused call had added the controller, and the retry
+    ended the interpreter in Drake's NamesAreUniqueAndNonEmpty, a SystemExit)."""
+    builder, plant, handles = _user_diagram()
+    before = len(builder.GetSystems())
+    port = builder.AddSystem(ConstantVectorSource(np.zeros(size))).get_output_port()
+    with pytest.raises(ValueError, match=rf"{source} must be a port of size 6"):
+        simulation.add_wrist_controller(
+            builder, plant, handles, config=ctl.ControllerConfig(), **{source: port}
+        )
+    assert len(builder.GetSystems()) == before + 1  # the bad source only
+    assert not builder.HasSubsystemNamed("controller")
+    good = builder.AddSystem(ConstantVectorSource(np.zeros(6))).get_output_port()
+    simulation.add_wrist_controller(
+        builder, plant, handles, config=ctl.ControllerConfig(), **{source: good}
+    )
+    diagram = builder.Build()
+    assert diagram.GetSubsystemByName("controller") is not None
+
+
+def test_add_wrist_controller_refuses_a_name_the_builder_holds():
+    """A second controller under a name already in the builder: a ValueError naming it,
+    before anything is added (not Drake's SystemExit at Build)."""
+    builder, plant, handles = _user_diagram()
+    simulation.add_wrist_controller(builder, plant, handles, config=ctl.ControllerConfig())
+    before = len(builder.GetSystems())
+    with pytest.raises(ValueError, match=r"name 'controller': the builder already holds"):
+        simulation.add_wrist_controller(builder, plant, handles, config=ctl.ControllerConfig())
+    assert len(builder.GetSystems()) == before
+    second = simulation.add_wrist_controller(
+        builder, plant, handles, config=ctl.ControllerConfig(), name="second"
+    )
+    assert second.get_name() == "second"

@@ -213,12 +213,28 @@ def add_wrist_controller(
         The controller system.
 
     Raises:
-        ValueError: a source port of the wrong size, or an arm outside the class.
+        ValueError: a source port of the wrong size, a ``name`` (or its
+            ``NAME_joint_selector``) the builder already holds, or an arm outside
+            the class; nothing is added to ``builder`` then.
     """
+    # Every check before the first system is added: a refused call leaves the
+    # builder as it was, so the corrected call can be made on the same builder.
     config = model_limits_config(config, plant, handles)
-    controller = builder.AddNamedSystem(name, WristRateController(config))
     if twist_source is not None:
         _check_port_size("twist_source", twist_source, 6)
+    if positions_source is not None:
+        _check_port_size("positions_source", positions_source, 6)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    selector_name = f"{name}_joint_selector"
+    for taken in (name,) if positions_source is not None else (name, selector_name):
+        if builder.HasSubsystemNamed(taken):
+            raise ValueError(
+                f"name {name!r}: the builder already holds a system named {taken!r}; "
+                "pass another name"
+            )
+    controller = builder.AddNamedSystem(name, WristRateController(config))
+    if twist_source is not None:
         builder.Connect(twist_source, controller.get_input_port(0))
     if positions_source is None:
         from pydrake.systems.primitives import MatrixGain
@@ -227,10 +243,9 @@ def add_wrist_controller(
         selector = np.zeros((6, nx))
         for i, joint in enumerate(handles.joints):
             selector[i, joint.position_start()] = 1.0
-        gain = builder.AddNamedSystem(f"{name}_joint_selector", MatrixGain(selector))
+        gain = builder.AddNamedSystem(selector_name, MatrixGain(selector))
         builder.Connect(plant.get_state_output_port(), gain.get_input_port())
         positions_source = gain.get_output_port()
-    _check_port_size("positions_source", positions_source, 6)
     builder.Connect(positions_source, controller.GetInputPort("joint_positions"))
     return controller
 
