@@ -1,5 +1,7 @@
 """The closed-form kinematics against the MultibodyPlant of models/arm.sdf."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,33 @@ def test_inverse_kinematics_respects_the_joint_5_limit():
 
     assert mut.inverse_kinematics(rot_x(np.radians(94)), p, lower, -lower)
     assert mut.inverse_kinematics(rot_x(np.radians(96)), p, lower, -lower) == []
+
+
+def _axis_angle(axis, angle):
+    """Rodrigues' formula, written out (independent of rotation_angle)."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+@pytest.mark.parametrize("angle", [1e-12, 3e-9, 1e-6, 1e-3, 0.5, 2.0, math.pi - 1e-6, math.pi])
+def test_rotation_angle_keeps_its_digits_near_zero_and_near_pi(angle):
+    """One rotation_angle for the package, within 1e-15 rad (a few rounding units of the
+    matrices' entries) from 1e-12 rad to pi. Source: Rodrigues' formula for a rotation of ``angle``
+    about a fixed axis, composed with a random base rotation. (The arccos of the trace
+    analysis used gave 0 below about 1e-8 rad; the arcsin of the chord soak used
+    loses digits near pi.)"""
+    R0 = _axis_angle([0.3, -0.5, 0.8], 1.1)
+    R = R0 @ _axis_angle([-0.2, 0.9, 0.4], angle)
+    got = mut.rotation_angle(R0, R)
+    assert isinstance(got, float)
+    assert got == pytest.approx(angle, rel=1e-12, abs=1e-15)
+    stack = mut.rotation_angle(np.stack([R0, R0]), np.stack([R0, R]))
+    assert stack.shape == (2,) and stack[0] == 0.0 and stack[1] == got
+
+
+def test_one_rotation_angle_for_the_package():
+    """analysis and soak measure angles with mut.rotation_angle (no copy of their own)."""
+    from wristdrake import analysis, soak
+
+    assert not hasattr(analysis, "rotation_angle") and not hasattr(soak, "rotation_angle")

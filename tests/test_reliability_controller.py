@@ -36,7 +36,7 @@ def _params(method="coordinated", integrator="ab2", **kw):
 def _turns(trace):
     """The hand's rotation angle (rad) over each step k -> k + 1."""
     R = [kinematics.hand_rotation(q) for q in trace.q]
-    return np.array([soak.rotation_angle(a, b) for a, b in zip(R[:-1], R[1:])])
+    return np.array([kinematics.rotation_angle(a, b) for a, b in zip(R[:-1], R[1:])])
 
 
 def _report(trace, p, **kw):

@@ -60,12 +60,12 @@ def test_constant_command_in_a_user_diagram():
     t_end = q_log.FindLog(simulator.get_context()).sample_times()[-1]
     ideal = analysis.IdealMotion([(0.0, twist)], q0)
     R_ideal, p_ideal = ideal.pose(t_end)
-    angle = analysis.rotation_angle(kinematics.hand_rotation(q_end)[None], R_ideal[None])[0]
+    angle = kinematics.rotation_angle(kinematics.hand_rotation(q_end)[None], R_ideal[None])[0]
     assert angle < 5e-3  # rad
     np.testing.assert_allclose(kinematics.wrist_centre_position(q_end), p_ideal, atol=1e-3)
     # ... and it did move: 2 s at |w| = 0.27 rad/s is half a radian.
     assert (
-        analysis.rotation_angle(
+        kinematics.rotation_angle(
             kinematics.hand_rotation(q0)[None], kinematics.hand_rotation(q_end)[None]
         )[0]
         > 0.4

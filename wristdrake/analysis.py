@@ -699,13 +699,6 @@ def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
     return np.where(cost(best) <= cost(start), best, start)
 
 
-def rotation_angle(Ra, Rb):
-    """Angle (rad) of the rotation Ra^T Rb, for stacks of rotations."""
-    M = np.einsum("nji,njk->nik", Ra, Rb)
-    c = (np.trace(M, axis1=1, axis2=2) - 1.0) / 2.0
-    return np.arccos(np.clip(c, -1.0, 1.0))
-
-
 def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fraction=0.1):
     """The shift tau (s) minimising the mean squared distance of actual(t) to ideal(t - tau).
 
@@ -1150,7 +1143,7 @@ def analyze_run(
     hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
     s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
     R_near, _ = ideal.poses(s_near)
-    orientation = rotation_angle(R_a, R_near)
+    orientation = kinematics.rotation_angle(R_a, R_near)
 
     ideal_same_time = ideal.tip(t)
     error = np.linalg.norm(tip_a - ideal_same_time, axis=1)

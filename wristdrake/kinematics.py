@@ -440,6 +440,36 @@ class ArmKinematics:
         ]
 
 
+def rotation_angle(R_a, R_b):
+    """The angle (rad, in [0, pi]) of the rotation R_a^T R_b, for one pair or stacks.
+
+    theta = atan2(|vee(M - M^T)| / 2, (tr M - 1) / 2) with M = R_a^T R_b: the skew
+    part's norm is sin theta and the trace gives cos theta, so the angle keeps its
+    digits near 0 and near pi (an arccos of a number near 1 loses half of them:
+    about 1e-8 rad at best; an arcsin of the chord, near pi).
+
+    Args:
+        R_a, R_b: rotations (3x3), or stacks of them (N x 3 x 3; one side may be a
+            single rotation).
+
+    Returns:
+        A float for one pair, an array of N for stacks.
+
+    >>> round(rotation_angle(np.eye(3), rot_z(1e-12)), 24)
+    1e-12
+    """
+    R_a = np.asarray(R_a, dtype=float)
+    R_b = np.asarray(R_b, dtype=float)
+    M = np.einsum("...ji,...jk->...ik", R_a, R_b)
+    sx = M[..., 2, 1] - M[..., 1, 2]
+    sy = M[..., 0, 2] - M[..., 2, 0]
+    sz = M[..., 1, 0] - M[..., 0, 1]
+    sin = 0.5 * np.sqrt(sx * sx + sy * sy + sz * sz)
+    cos = 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
+    angle = np.arctan2(sin, cos)
+    return float(angle) if angle.ndim == 0 else angle
+
+
 def _skew(v):
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 

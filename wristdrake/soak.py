@@ -227,16 +227,6 @@ def direction_angle(J, v, twist):
     return 2.0 * math.atan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
 
 
-def rotation_angle(R_a, R_b):
-    """The angle (rad) of the rotation R_a^T R_b, accurate near zero.
-
-    From |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2) (no arccos of a number near 1,
-    which would lose the half of the digits below 1e-8 rad).
-    """
-    x = float(np.linalg.norm(np.asarray(R_a) - np.asarray(R_b))) / (2.0 * math.sqrt(2.0))
-    return 2.0 * math.asin(min(1.0, x))
-
-
 def check_invariants(
     trace,
     *,
@@ -351,7 +341,7 @@ def check_invariants(
                     f"step {k}: probe tip moved {step!r} m in the coordinated movement "
                     f"(bound {float(min(bound, tip_bound))!r})"
                 )
-            turn = rotation_angle(hand(k), hand(k + 1))
+            turn = kinematics.rotation_angle(hand(k), hand(k + 1))
             max_turn = max(max_turn, turn)
             bound = 2.0 * abs(math.sin(theta5[k] / 2.0)) * abs(dq[3]) + TURN_SLACK_RAD
             if turn > min(bound, turn_bound):
@@ -378,7 +368,7 @@ def check_invariants(
                 + 0.5 * float(np.sum(np.abs(dq))) ** 2
                 + TURN_SLACK_RAD
             )
-            turn = rotation_angle(hand(k), hand(k + 1))
+            turn = kinematics.rotation_angle(hand(k), hand(k + 1))
             max_excess = max(max_excess, turn - bound)
             if turn > bound:
                 fail(
