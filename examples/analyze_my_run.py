@@ -62,25 +62,30 @@ def analyze_csv(scenario, log_path):
     return analysis.analyze(log_from_csv(scenario, log_path))
 
 
-def plot_tip(log_t, tip, scenario, q0, path):
-    """Probe tip x, y, z (mm) against time, actual and ideal, into ``path``."""
+def plot_tip(log, path):
+    """Probe tip x, y, z (mm) against time, actual and ideal (the commanded twist
+    integrated on the run's own arm), into ``path``; returns the ideal tip (N, 3, m)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ideal = analysis.IdealMotion(scenario.command_segments(), q0).tip(log_t)
+    from wristdrake import plots
+
+    ideal = plots.ideal_tip(log)
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for k, ax in enumerate(axes):
-        ax.plot(log_t, 1000 * ideal[:, k], "k--", label="ideal")
-        ax.plot(log_t, 1000 * tip[:, k], label="actual")
+        ax.plot(log.t, 1000 * ideal[:, k], "k--", label="ideal")
+        ax.plot(log.t, 1000 * log.tip[:, k], label="actual")
         ax.set_ylabel(f"tip {'xyz'[k]} (mm)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
+    plt.close(fig)
     print(f"wrote {path}")
+    return ideal
 
 
 def main():
@@ -116,7 +121,7 @@ def main():
         + ("completed" if metrics.completed else "did NOT complete")
     )
     if args.plot:
-        plot_tip(log.t, log.tip, scenario, log.q[0], args.plot)
+        plot_tip(log, args.plot)
 
 
 if __name__ == "__main__":

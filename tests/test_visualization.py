@@ -148,3 +148,113 @@ def test_core_simulation_does_not_load_meshcat_views():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout.strip()
     assert out == "False"
+
+
+class _SpyMeshcat(mut.Meshcat):
+    """A Meshcat that remembers the last pose set on each path (the points drawn)."""
+
+    def __init__(self):
+        super().__init__()
+        self.poses = {}
+
+    def SetTransform(self, path, X, time_in_recording=None):
+        self.poses[path] = X
+        if time_in_recording is None:
+            super().SetTransform(path, X)
+        else:
+            super().SetTransform(path, X, time_in_recording)
+
+    def drawn(self, path):
+        return np.asarray(self.poses[path].translation())
+
+
+@pytest.fixture(scope="module")
+def spy():
+    return _SpyMeshcat()
+
+
+CEILING = '<link name="world"/>\n  <joint name="ceiling_mount" type="fixed">\n    <parent link="world"/>\n    <child link="base_link"/>\n    <origin xyz="0.4 -0.3 2.5" rpy="3.141592653589793 0 0.7"/>\n  </joint>\n  <link name="base_link">'  # noqa: E501
+
+
+def _abb_singular_tilt(tmp_path, ceiling):
+    """The shipped ABB singular tilt; on a ceiling, its URDF with the base welded upside
+    down 2.5 m up (and turned 0.7 rad, moved off the origin)."""
+    scenario = scen.load_scenario(EXAMPLES / "arms" / "abb_irb2400_singular_tilt.yaml")
+    if not ceiling:
+        return scenario
+    assert scenario.model == "package://wristdrake/abb_irb2400.urdf"
+    text = (EXAMPLES.parent / "models" / "abb_irb2400.urdf").read_text()
+    model = tmp_path / "abb_on_the_ceiling.urdf"
+    model.write_text(text.replace('<link name="base_link">', CEILING, 1))
+    scenario.model = str(model)
+    scenario.duration = 1.0
+    return scenario
+
+
+def _tips_in_world_by_drake(scenario, qs):
+    """The tracked tip in the world at each q, from Drake's own kinematics of the model."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from wristdrake import arm
+
+    plant = MultibodyPlant(0.0)
+    handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    out = []
+    for q in qs:
+        for joint, angle in zip(handles.joints, q):
+            joint.set_angle(context, float(angle))
+        p = plant.CalcPointsPositions(
+            context,
+            handles.hand_frame,
+            np.array(scenario.arm.tip_offset, dtype=float).reshape(3, 1),
+            plant.world_frame(),
+        )
+        out.append(p[:, 0])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("ceiling", [False, True], ids=["on_the_floor", "on_the_ceiling"])
+def test_meshcat_draws_the_ideal_path_and_the_trail_of_the_runs_own_arm_in_the_world(
+    spy, tmp_path, ceiling
+):
+    """The ideal path, the ideal ball and the trail start at the hand's tip, in world
+    coordinates, for an arm that is not the paper's, and on a base that is not at the
+    world origin. Source: Drake's kinematics of the model (CalcPointsPositions of the
+    tip in the world frame). Before, the green path started 1,034 mm from the ABB's tip
+    (the paper's arm), and on the ceiling the trail was drawn in base coordinates
+    (mirrored, metres away)."""
+    scenario = _abb_singular_tilt(tmp_path, ceiling)
+    log = mut.simulate_with_meshcat(scenario, spy)
+    ks = [0, len(log.t) // 2, len(log.t) - 1]
+    world = _tips_in_world_by_drake(scenario, log.q[ks])
+    for k, p in zip(ks, world):
+        np.testing.assert_allclose(spy.drawn(f"{mut.TIP_TRAIL}/{k:06d}"), p, atol=1e-9)
+    np.testing.assert_allclose(spy.drawn(f"{mut.IDEAL_PATH}/dots/0000"), world[0], atol=1e-9)
+    # The ideal ball's last pose is the ideal tip at the last drawn time, on the path.
+    ideal = analysis.IdealMotion(scenario.command_segments(), log.q[0], arm=log.kinematics).tip(
+        log.t
+    )
+    assert np.linalg.norm(ideal[0] - log.tip[0]) < 1e-9  # the ideal starts at the tip (B)
+    np.testing.assert_allclose(spy.drawn(mut.TIP), world[-1], atol=1e-9)
+    if ceiling:
+        # The base is upside down 2.5 m up: the hand hangs below the mount.
+        assert world[0][2] < 2.5 - 0.5
+        assert np.linalg.norm(world[0] - log.tip[0]) > 0.5  # B and W differ here
+
+
+def test_analyze_my_run_plots_the_ideal_motion_of_the_runs_own_arm(tmp_path):
+    """examples/analyze_my_run.py --plot: the ideal tip it draws starts at the run's tip
+    on the ABB (before: the paper arm's ideal, 1,034 mm away)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("analyze_my_run", EXAMPLES / "analyze_my_run.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    scenario = _abb_singular_tilt(tmp_path, False)
+    scenario.duration = 1.0
+    log = simulation.simulate(scenario)
+    ideal = example.plot_tip(log, tmp_path / "tip.png")
+    assert (tmp_path / "tip.png").stat().st_size > 0
+    assert np.linalg.norm(ideal[0] - log.tip[0]) < 1e-9

@@ -703,7 +703,11 @@ class TeleopSession:
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
         self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
         self._overlay = visualization.TipOverlay(
-            meshcat, period=TRAIL_PERIOD, max_points=TRAIL_DOTS, radius=TRAIL_RADIUS
+            meshcat,
+            period=TRAIL_PERIOD,
+            max_points=TRAIL_DOTS,
+            radius=TRAIL_RADIUS,
+            X_WB=visualization.base_pose_in_world(self.teleop.station),
         )
         self._lock = threading.Lock()
         self._stopped = False

@@ -4,8 +4,9 @@ Everything here is optional: the simulation itself (:mod:`wristdrake.simulation`
 never needs Meshcat. What is drawn (paths in the Meshcat scene tree):
 
 - ``/wristdrake/ideal_path``: the probe tip of the ideal motion (the commanded
-  twist integrated exactly, :class:`wristdrake.analysis.IdealMotion`), a green
-  line with a dot every :data:`IDEAL_DOT_SPACING` seconds;
+  twist integrated exactly with the run's own arm kinematics,
+  :class:`wristdrake.analysis.IdealMotion`), a green line with a dot every
+  :data:`IDEAL_DOT_SPACING` seconds;
 - ``/wristdrake/ideal_tip``: a green ball where the ideal tip is at the current
   time, so the lag shows as the distance between the two balls;
 - ``/wristdrake/tip_trail``: the actual probe tip's trail, a dot per control
@@ -17,6 +18,9 @@ never needs Meshcat. What is drawn (paths in the Meshcat scene tree):
 
 :func:`simulate_with_meshcat` runs a scenario with all of this and returns the
 same :class:`wristdrake.simulation.RunLog` as :func:`wristdrake.simulation.simulate`;
+the log holds the tip in the arm's base frame B, the scene is drawn in the world
+frame W, so every point drawn is X_WB p_B (:func:`base_pose_in_world`: a base mounted
+on a ceiling, or anywhere but at the world origin, is drawn where the arm is);
 it records the run into a Meshcat animation (the replay slider under
 "Animations" in the controls) and can write it as a standalone HTML page.
 """
@@ -108,25 +112,65 @@ def _translation(p):
     return RigidTransform(np.asarray(p, dtype=float))
 
 
-def draw_ideal_path(meshcat, scenario, *, duration=None):
+def base_pose_in_world(station):
+    """X_WB, the arm's base frame B in the world (a RigidTransform).
+
+    The base is welded to the world (by the model, or by :func:`wristdrake.arm.add_arm`),
+    so the pose is the same in every context.
+
+    Args:
+        station: a :class:`wristdrake.station.Station` (or any handles with its
+            ``plant`` and ``arm``, as :class:`wristdrake.simulation.Simulation`).
+    """
+    plant = station.plant
+    return plant.CalcRelativeTransform(
+        plant.CreateDefaultContext(), plant.world_frame(), station.arm.base_frame
+    )
+
+
+def _in_world(X_WB, points_B):
+    """Points (N, 3) in B as points in W (``X_WB`` None: B is W)."""
+    points_B = np.asarray(points_B, dtype=float).reshape(-1, 3)
+    if X_WB is None:
+        return points_B
+    return (X_WB.rotation().matrix() @ points_B.T).T + X_WB.translation()
+
+
+def draw_ideal_path(meshcat, scenario, *, duration=None, station=None):
     """Draw the ideal probe-tip path of ``scenario`` and place the ideal marker at t = 0.
+
+    The ideal motion starts from the hand pose of the scenario's initial positions
+    on the scenario's own arm (its kinematics, tip and base pose in the world are
+    those of ``station``), and is drawn in world coordinates.
 
     Args:
         meshcat: a pydrake Meshcat.
         scenario: a :class:`wristdrake.scenario.Scenario`.
         duration: how far to draw (in seconds); the scenario's by default.
+        station: the :class:`wristdrake.station.Station` of ``scenario`` (built
+            from it when None).
 
     Returns:
-        The :class:`wristdrake.analysis.IdealMotion` drawn.
+        The :class:`wristdrake.analysis.IdealMotion` drawn (in base coordinates,
+        as the run's log).
     """
+    if station is None:
+        from wristdrake import station as stations
+
+        station = stations.make_station(scenario)
+    X_WB = base_pose_in_world(station)
     duration = scenario.duration if duration is None else float(duration)
-    ideal = analysis.IdealMotion(scenario.command_segments(), np.array(scenario.initial_positions))
+    ideal = analysis.IdealMotion(
+        scenario.command_segments(),
+        np.array(scenario.initial_positions),
+        arm=station.setup.kinematics,
+    )
     times = np.linspace(0.0, duration, max(2, int(math.ceil(duration * 64)) + 1))
-    tips = ideal.tip(times)
+    tips = _in_world(X_WB, ideal.tip(times))
     meshcat.Delete(IDEAL_PATH)
     meshcat.SetLine(f"{IDEAL_PATH}/line", tips.T.copy(), 2.0, IDEAL_COLOR)
     dot_times = np.arange(0.0, duration + 1e-9, IDEAL_DOT_SPACING)
-    for k, p in enumerate(ideal.tip(dot_times)):
+    for k, p in enumerate(_in_world(X_WB, ideal.tip(dot_times))):
         path = f"{IDEAL_PATH}/dots/{k:04d}"
         meshcat.SetObject(path, Sphere(DOT_RADIUS), IDEAL_COLOR)
         meshcat.SetTransform(path, _translation(p))
@@ -152,10 +196,20 @@ class TipOverlay:
         period: draw at most once per this much simulated time (in seconds).
         max_points: the trail keeps this many latest dots.
         radius: of the dots (in metres).
+        X_WB: the arm's base in the world (:func:`base_pose_in_world`): the tips
+            given to :meth:`update` and the ideal motion are in base coordinates,
+            and are drawn at X_WB p. None: the base is the world frame.
     """
 
     def __init__(
-        self, meshcat, *, ideal=None, period=1.0 / 32.0, max_points=4096, radius=TRAIL_RADIUS
+        self,
+        meshcat,
+        *,
+        ideal=None,
+        period=1.0 / 32.0,
+        max_points=4096,
+        radius=TRAIL_RADIUS,
+        X_WB=None,
     ):
         if not period > 0:
             raise ValueError(f"period must be positive (s), got {period!r}")
@@ -166,6 +220,7 @@ class TipOverlay:
         self._period = float(period)
         self._max_points = max_points
         self._radius = float(radius)
+        self._X_WB = X_WB
         self._points = []
         self._count = 0
         self._last_t = -math.inf
@@ -173,7 +228,7 @@ class TipOverlay:
 
     @property
     def points(self):
-        """The trail's points (N, 3), oldest first (in metres)."""
+        """The trail's points (N, 3) as drawn (world coordinates), oldest first (in metres)."""
         return np.array([p for _, p in self._points]).reshape(-1, 3)
 
     def clear(self):
@@ -183,11 +238,12 @@ class TipOverlay:
         self._meshcat.Delete(TIP_TRAIL)
 
     def update(self, t, p_tip, mode=None, *, force=False):
-        """Add the tip ``p_tip`` (m) at time ``t`` (s); ``mode`` colours its dot."""
+        """Add the tip ``p_tip`` (m, base coordinates) at time ``t`` (s); ``mode`` colours
+        its dot."""
         if not force and t < self._last_t + self._period - 1e-9:
             return
         self._last_t = t
-        p = np.asarray(p_tip, dtype=float).reshape(3)
+        p = _in_world(self._X_WB, p_tip)[0]
         path = f"{TIP_TRAIL}/{self._count:06d}"
         self._count += 1
         self._points.append((path, p.copy()))
@@ -199,14 +255,15 @@ class TipOverlay:
         self._meshcat.SetTransform(path, _translation(p))
         self._meshcat.SetTransform(TIP, _translation(p), t)
         if self._ideal is not None:
-            self._meshcat.SetTransform(IDEAL_TIP, _translation(self._ideal.tip([t])[0]), t)
+            ideal = _in_world(self._X_WB, self._ideal.tip([t]))[0]
+            self._meshcat.SetTransform(IDEAL_TIP, _translation(ideal), t)
 
 
 def _mode_color(mode):
     return HELD_COLOR if mode == MODE_COORDINATED else TRAIL_COLOR
 
 
-def record_trail(meshcat, t, tips, modes=None):
+def record_trail(meshcat, t, tips, modes=None, *, X_WB=None):
     """Put the probe tip's trail into the recording, revealed as time goes on.
 
     Replaces the live trail by a dot per sample, hidden until its time (an
@@ -216,14 +273,16 @@ def record_trail(meshcat, t, tips, modes=None):
     Args:
         meshcat: a pydrake Meshcat holding a recording (after ``StopRecording``).
         t: the sample times (N,) (in seconds).
-        tips: the probe tip (N, 3) (in metres).
+        tips: the probe tip (N, 3) (in metres, base coordinates, as the log's).
         modes: the controller mode of each sample (colours the dots), or None.
+        X_WB: the arm's base in the world (:func:`base_pose_in_world`); None: the
+            base is the world frame.
 
     Returns:
         The number of dots drawn.
     """
     t = np.asarray(t, dtype=float).reshape(-1)
-    tips = np.asarray(tips, dtype=float).reshape(-1, 3)
+    tips = _in_world(X_WB, tips)
     if len(t) != len(tips):
         raise ValueError(f"t has {len(t)} samples but tips has {len(tips)}")
     if modes is not None and len(modes) != len(t):
@@ -281,10 +340,11 @@ def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
     meshcat.Delete(ROOT)
     meshcat.DeleteRecording()
     set_default_camera(meshcat)
-    ideal = draw_ideal_path(meshcat, scenario)
+    ideal = draw_ideal_path(meshcat, scenario, station=sim.station)
+    X_WB = base_pose_in_world(sim.station)
     h = scenario.controller.period
     n = simulation.num_steps(scenario)
-    overlay = TipOverlay(meshcat, ideal=ideal, period=h)
+    overlay = TipOverlay(meshcat, ideal=ideal, period=h, X_WB=X_WB)
     tip_port = sim.diagram.GetSubsystemByName("station").GetOutputPort("tip_position")
     mode_port = sim.controller.GetOutputPort("mode")
 
@@ -299,7 +359,7 @@ def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
     meshcat.StartRecording(frames_per_second=64.0, set_visualizations_while_recording=True)
     log = simulation.simulate(scenario, sim=sim, monitor=monitor, realtime=realtime)
     meshcat.StopRecording()
-    record_trail(meshcat, log.t, log.tip, log.mode)
+    record_trail(meshcat, log.t, log.tip, log.mode, X_WB=X_WB)
     meshcat.PublishRecording()
     if html is not None:
         write_html(meshcat, html)
