@@ -128,3 +128,42 @@ def test_bad_names_exit_2(tmp_path, capsys):
     assert "unknown controller 'magic'" in capsys.readouterr().err
     assert cli.main(["compare", "--out", str(tmp_path), "--maneuvers", "nowhere"]) == 2
     assert "unknown maneuver 'nowhere'" in capsys.readouterr().err
+
+
+class _Clock:
+    """A perf_counter that moves only when told to (no wall time in the test)."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        return self.now
+
+
+def test_update_us_counts_warm_updates_only(monkeypatch):
+    """compare's update (us) leaves out the compiled kernel's first call (its compilation,
+    5,367 us in the mean of one run before): here the kernel's first call costs 5 s and
+    every other 1 us of a clock that only the kernel moves, so the mean of the timed
+    updates is 1 us exactly when, and only when, the first call is outside them (with
+    it, (5 s + 256 us) / 257 = 19,456 us)."""
+    from wristdrake import controller, fast
+
+    if not fast.AVAILABLE:
+        pytest.skip("the compiled kernel is not installed (numba)")
+    clock = _Clock()
+    real = fast.step_into
+    calls = []
+
+    def kernel(*args):
+        clock.now += 5.0 if not calls else 1e-6
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(fast, "step_into", kernel)
+    monkeypatch.setattr(controller, "time", clock)
+    scenario = mut.load_maneuver("basic")
+    log, metrics, times = mut.run_pair("coordinated", scenario)
+    assert len(times) == len(log.t) == 257  # every update of the run is timed ...
+    assert len(calls) == 258  # ... and one more, untimed, came first
+    row = mut.row_of("coordinated", "basic", metrics, times)
+    assert row["update_us"] == 1.0

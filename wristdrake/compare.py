@@ -116,7 +116,10 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
     """Controller ``name`` for ``scenario`` (its limits and period).
 
     With a list ``update_times`` each update's wall time (s) is appended to it
-    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`).
+    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`), from a
+    warm controller: one untimed update at the scenario's start is made first
+    (:func:`warm_up`), so the compiled kernel's first call (its compilation or its
+    load from numba's cache) is not counted, as ``wristdrake bench`` does.
     ``scenario.controller.method`` is set for our two controllers (:func:`set_method`).
     ``setup``: the scenario's :class:`~wristdrake.station.ArmSetup` when the caller has
     it (default: :func:`wristdrake.station.resolve_arm`, which parses the model).
@@ -147,8 +150,23 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
             kwargs.update(lower=lower, upper=upper)
     system = cls(*args, **kwargs)
     if update_times is not None:
+        warm_up(system, scenario)
         system.set_update_timer(update_times.append)
     return system
+
+
+def warm_up(system, scenario):
+    """One untimed update of controller ``system`` on a context of its own, at the
+    scenario's initial positions and first command: every first call (the compiled
+    kernel's compilation or load, a baseline's first solve) happens here."""
+    context = system.CreateDefaultContext()
+    segments = scenario.command_segments()
+    twist = np.asarray(segments[0][1], dtype=float) if segments else np.zeros(6)
+    system.GetInputPort("commanded_twist").FixValue(context, twist)
+    system.GetInputPort("joint_positions").FixValue(
+        context, np.asarray(scenario.initial_positions, dtype=float)
+    )
+    system.EvalUniquePeriodicDiscreteUpdate(context)
 
 
 def run_pair(controller, scenario):
@@ -266,7 +284,8 @@ def markdown(rows, extras):
         "- **oscillations**: rate reversals (sign changes of a joint rate) summed "
         "over the six joints.",
         "- **update (us)**: mean wall time of the controller's update callback in the "
-        "run (reading the ports, computing the rates, writing the state).",
+        "run (reading the ports, computing the rates, writing the state), warm: one "
+        "untimed update comes first (the compiled kernel's first call is not counted).",
         "",
         "Best values in **bold**: for completed runs only (a controller that never "
         "moves has zero deviation), the update time over all runs.",
