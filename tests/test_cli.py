@@ -18,7 +18,8 @@ def test_simulate_writes_log_and_metrics(tmp_path, capsys):
     assert rc == 0
     header = (tmp_path / "run" / "log.csv").read_text().splitlines()[0]
     assert header == (
-        "t,q1,q2,q3,q4,q5,q6,v1,v2,v3,v4,v5,v6,tip_x,tip_y,tip_z,mode,scale,status,fault"
+        "t,q1,q2,q3,q4,q5,q6,v1,v2,v3,v4,v5,v6,tip_x,tip_y,tip_z,mode,scale,status,fault,"
+        "status_names"
     )
     log = simulation.read_csv(tmp_path / "run" / "log.csv")
     # One row per control step including t = 0: 8 s at 1/32 s is 257 rows.

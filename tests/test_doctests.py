@@ -22,6 +22,7 @@ WITH_EXAMPLES = {
     "wristdrake.params",
     "wristdrake.resolved_rate",
     "wristdrake.schedule",
+    "wristdrake.status",
 }
 
 

@@ -267,20 +267,21 @@ def test_item17_progress_on_a_long_run(tmp_path, capfd, monkeypatch):
 
 
 def test_log_csv_has_status_and_fault_columns(tmp_path):
-    """The last two columns are the controller's status bits and fault code, integers,
-    equal to the RunLog's (fig. 9's maneuver: joint 4 reaches its limit, status set)."""
+    """After scale: the controller's status bits and fault code, integers, equal to the
+    RunLog's (fig. 9's maneuver: joint 4 reaches its limit, status set), then the status
+    by name."""
     s = scen.load_scenario(EXAMPLES / "theta4_limit_coordinated.yaml")
     log = simulation.simulate(s)
     log.write_csv(tmp_path / "log.csv")
     lines = (tmp_path / "log.csv").read_text().splitlines()
-    assert lines[0].split(",")[-3:] == ["scale", "status", "fault"]
+    assert lines[0].split(",")[-4:] == ["scale", "status", "fault", "status_names"]
     assert simulation.LOG_COLUMNS[-2:] == ("status", "fault")
     back = simulation.read_csv(tmp_path / "log.csv")
     np.testing.assert_array_equal(back["status"], log.status.astype(int))
     np.testing.assert_array_equal(back["fault"], log.fault.astype(int))
     assert back["status"].dtype.kind == "i" and np.any(back["status"] != 0)
     for line in lines[1:]:
-        status, fault = line.split(",")[-2:]
+        status, fault = line.split(",")[-3:-1]
         assert status.isdigit() and fault.isdigit(), line
 
 
@@ -289,7 +290,7 @@ def test_read_csv_reads_logs_without_status_and_fault(tmp_path):
     log = simulation.simulate(scen.load_scenario(text="duration: 1.0\n"))
     log.write_csv(tmp_path / "new.csv")
     old = [
-        ",".join(line.split(",")[:-2]) for line in (tmp_path / "new.csv").read_text().splitlines()
+        ",".join(line.split(",")[:-3]) for line in (tmp_path / "new.csv").read_text().splitlines()
     ]
     (tmp_path / "old.csv").write_text("\n".join(old) + "\n")
     back = simulation.read_csv(tmp_path / "old.csv")
@@ -615,3 +616,16 @@ def test_reproduce_dpi_out_of_range(tmp_path, capfd, monkeypatch, dpi):
     monkeypatch.setattr(reproduce, "run_maneuvers", lambda *a, **k: pytest.fail("ran"))
     line = _one_error_line(capfd, cli.main(["reproduce", "--out", str(tmp_path), f"--dpi={dpi}"]))
     assert f"--dpi must be positive and at most 600, got {dpi}" in line, line
+
+
+def test_read_csv_reads_logs_without_status_names(tmp_path):
+    """A log.csv written before the status_names column existed (ending at ``fault``)
+    reads to the same arrays as the log with it."""
+    log = simulation.simulate(scen.load_scenario(text="duration: 1.0\n"))
+    log.write_csv(tmp_path / "new.csv")
+    lines = (tmp_path / "new.csv").read_text().splitlines()
+    (tmp_path / "old.csv").write_text("\n".join(line.rsplit(",", 1)[0] for line in lines) + "\n")
+    new, old = simulation.read_csv(tmp_path / "new.csv"), simulation.read_csv(tmp_path / "old.csv")
+    assert "status_names" not in new and sorted(new) == sorted(old)
+    for name in new:
+        np.testing.assert_array_equal(new[name], old[name], err_msg=name)

@@ -32,9 +32,10 @@ Outputs:
 - ``scale``: the fraction of the command the rates achieve along its
   direction, V . (J qdot) / |V|^2 (1: as commanded; 0: the hand does not move
   the commanded way). For Drake's differential IK this is its alpha.
-- ``status``: bit flags: :data:`~wristdrake.resolved_rate.STATUS_HOLD` (zero
-  command) and :data:`STATUS_DAMPED`, :data:`STATUS_SLOWED`,
-  :data:`STATUS_STALLED`, :data:`STATUS_NO_SOLUTION` below.
+- ``status``: bit flags of :class:`wristdrake.status.Status` (one enumeration
+  for every controller): ``HOLD`` (zero command) and :data:`STATUS_DAMPED`,
+  :data:`STATUS_SLOWED`, :data:`STATUS_STALLED`, :data:`STATUS_NO_SOLUTION`
+  below (bits 128-1024, none of the paper controller's).
 - ``fault``: the codes of :mod:`wristdrake.resolved_rate` for a NaN or
   infinite input (zero rates for that step).
 """
@@ -48,22 +49,17 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
 )
 
-from wristdrake import arm, params
+from wristdrake import arm, params, status
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
+from wristdrake.status import Status
 
-# Status bits of the baselines (above the paper controller's bits 1-32).
-STATUS_DAMPED = 64  # DLS damped or the pseudo-inverse truncated a singular value
-STATUS_SLOWED = 128  # the servo ramp slowed the command (scale < 1 from the ramp)
-STATUS_STALLED = 256  # a non-zero command, but the hand does not move its way
-STATUS_NO_SOLUTION = 512  # Drake's differential IK found no solution
-STATUS_NAMES = {
-    rr.STATUS_HOLD: "hold",
-    STATUS_DAMPED: "damped",
-    STATUS_SLOWED: "slowed",
-    STATUS_STALLED: "stalled",
-    STATUS_NO_SOLUTION: "no_solution",
-}
+# Status bits of the baselines (wristdrake.status.Status, above the paper controller's).
+STATUS_DAMPED = int(Status.DAMPED)  # DLS damped or the pseudo-inverse truncated a singular value
+STATUS_SLOWED = int(Status.SLOWED)  # the servo ramp slowed the command (scale < 1 from the ramp)
+STATUS_STALLED = int(Status.STALLED)  # a non-zero command, but the hand does not move its way
+STATUS_NO_SOLUTION = int(Status.NO_SOLUTION)  # Drake's differential IK found no solution
+STATUS_NAMES = status.STATUS_NAMES  # every controller's bits, by name
 
 # A command achieved below this fraction (scale) counts as stalled.
 STALL_SCALE = 1e-3

@@ -29,29 +29,23 @@ import math
 
 import numpy as np
 
-from wristdrake import kinematics
+from wristdrake import kinematics, status
+from wristdrake.status import Status
 
 MODE_RESOLVED_RATE = 0
 MODE_COORDINATED = 1
 MODE_NAMES = {MODE_RESOLVED_RATE: "resolved_rate", MODE_COORDINATED: "coordinated"}
 
-# Status bits: conditions in force during a step (several may be set).
-STATUS_DEAD_BAND = 1  # eq. 6 replaced sin(theta5) and changed theta4_dot
-STATUS_ARM_DAMPED = 2  # elbow-singularity filter changed joints 1-3
-STATUS_SETTLING = 4  # AB2 history cancellation after/before a coordinated move
-STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
-STATUS_HOLD = 16  # zero command: every joint held
-STATUS_LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
-STATUS_AT_LIMIT = 64  # a joint's rate was cut so that it stops at (or short of) its limit
-STATUS_NAMES = {
-    STATUS_DEAD_BAND: "dead_band",
-    STATUS_ARM_DAMPED: "arm_damped",
-    STATUS_SETTLING: "settling",
-    STATUS_BLOCKED: "blocked",
-    STATUS_HOLD: "hold",
-    STATUS_LIMIT_SLOWED: "limit_slowed",
-    STATUS_AT_LIMIT: "at_limit",
-}
+# Status bits: conditions in force during a step (several may be set), as integers
+# (the compiled kernel's constants); their one enumeration is wristdrake.status.Status.
+STATUS_DEAD_BAND = int(Status.DEAD_BAND)  # eq. 6 replaced sin(theta5), changed theta4_dot
+STATUS_ARM_DAMPED = int(Status.ARM_DAMPED)  # elbow-singularity filter changed joints 1-3
+STATUS_SETTLING = int(Status.SETTLING)  # AB2 history cancellation around a coordinated move
+STATUS_BLOCKED = int(Status.BLOCKED)  # coordinated move wanted, no target within the limits
+STATUS_HOLD = int(Status.HOLD)  # zero command: every joint held
+STATUS_LIMIT_SLOWED = int(Status.LIMIT_SLOWED)  # limit_aware slowed the whole command
+STATUS_AT_LIMIT = int(Status.AT_LIMIT)  # a joint's rate cut to stop at (or short of) its limit
+STATUS_NAMES = status.STATUS_NAMES  # every controller's bits, by name
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
 FAULT_NONE = 0

@@ -46,8 +46,12 @@ LOG_COLUMNS = (
     "status",
     "fault",
 )
-# Columns a dynamic run adds after LOG_COLUMNS: the servo's desired angles (rad) and
-# the joint torques applied (N m); q1..q6 are then the plant's measured angles.
+# The column after LOG_COLUMNS: the status bits by name (wristdrake.status.status_names:
+# "arm_damped|settling", empty for none); the numeric status column stays as it was.
+STATUS_NAMES_COLUMN = "status_names"
+# Columns a dynamic run adds after LOG_COLUMNS and STATUS_NAMES_COLUMN: the servo's
+# desired angles (rad) and the joint torques applied (N m); q1..q6 are then the plant's
+# measured angles.
 DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
 # Columns written as integers; logs written before status and fault existed end at scale.
 _INT_COLUMNS = ("mode", "status", "fault")
@@ -129,22 +133,26 @@ class RunLog:
         return np.column_stack([self.t, self.q, self.v, self.tip, self.mode, self.scale])
 
     def write_csv(self, path):
-        """Write ``log.csv``: header :data:`LOG_COLUMNS`, one row per step.
+        """Write ``log.csv``: header :data:`LOG_COLUMNS`, ``status_names`` (the status
+        bits by name, :func:`wristdrake.status.status_names`) and, for a dynamic run,
+        :data:`DYNAMIC_COLUMNS`; one row per step.
 
         The file is written under a temporary name in the same folder and renamed
         when complete, so an interrupted write leaves no truncated ``path``.
         """
         from wristdrake import outputs
+        from wristdrake.status import status_names
 
         rows = self.table()
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
         extra = np.column_stack([self.qd, self.u]) if dynamic else np.zeros((len(rows), 0))
         with outputs.atomic_open(path) as f:
-            f.write(",".join(LOG_COLUMNS + (DYNAMIC_COLUMNS if dynamic else ())) + "\n")
+            header = LOG_COLUMNS + (STATUS_NAMES_COLUMN,) + (DYNAMIC_COLUMNS if dynamic else ())
+            f.write(",".join(header) + "\n")
             for row, (status, fault), more in zip(rows, ints, extra):
                 f.write(",".join(_fmt(x) for x in row[:16]))
-                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}")
+                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault},{status_names(status)}")
                 if dynamic:
                     f.write("," + ",".join(_fmt(x) for x in more))
                 f.write("\n")
@@ -161,26 +169,29 @@ def _fmt(x):
 def read_csv(path):
     """Read a ``log.csv`` written by :meth:`RunLog.write_csv` into a dict of arrays.
 
-    ``mode``, ``status`` and ``fault`` are integer arrays, the others float. A log
+    ``mode``, ``status`` and ``fault`` are integer arrays, the others float; the
+    ``status_names`` text column is not returned (it is ``status`` by name). A log
     written before the ``status`` and ``fault`` columns existed (ending at
-    ``scale``) reads without those keys; a dynamic run's log has
-    :data:`DYNAMIC_COLUMNS` too.
+    ``scale``), or before ``status_names`` did, reads without those keys; a dynamic
+    run's log has :data:`DYNAMIC_COLUMNS` too.
 
     Raises:
-        ValueError: a header that is not :data:`LOG_COLUMNS` (or its older form
-            ending at ``scale``), naming the file.
+        ValueError: a header that is not one of those forms, naming the file.
     """
     with open(path) as f:
         header = f.readline().strip().split(",")
     old = list(LOG_COLUMNS[: LOG_COLUMNS.index("scale") + 1])
-    if header not in (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS)):
+    named = list(LOG_COLUMNS + (STATUS_NAMES_COLUMN,))
+    forms = (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS))
+    if header not in forms + (named, named + list(DYNAMIC_COLUMNS)):
         raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header {','.join(header)!r}")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    numeric = [i for i, name in enumerate(header) if name != STATUS_NAMES_COLUMN]
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, usecols=numeric)
     if data.size == 0:
-        data = np.zeros((0, len(header)))
+        data = np.zeros((0, len(numeric)))
     return {
-        name: (data[:, i].astype(np.int64) if name in _INT_COLUMNS else data[:, i])
-        for i, name in enumerate(header)
+        header[i]: (data[:, k].astype(np.int64) if header[i] in _INT_COLUMNS else data[:, k])
+        for k, i in enumerate(numeric)
     }
 
 

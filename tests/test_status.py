@@ -1,0 +1,75 @@
+"""One status enumeration for every controller, and log.csv's status by name."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wristdrake import baselines, compare, fast, simulation, status
+from wristdrake import resolved_rate as rr
+from wristdrake import scenario as scen
+from wristdrake.status import Status
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _constants(module):
+    return {name: getattr(module, name) for name in dir(module) if name.startswith("STATUS_")}
+
+
+def test_no_status_bit_means_two_things():
+    """Every STATUS_* integer of the paper controller (resolved_rate, the compiled
+    kernel's copies) and of the baselines is one bit, is the Status member of its
+    name, and no two names share a bit (before: baselines.STATUS_DAMPED was 64, which
+    resolved_rate.STATUS_AT_LIMIT also is)."""
+    seen = {}
+    for module in (rr, fast, baselines):
+        for name, value in _constants(module).items():
+            if name == "STATUS_NAMES":
+                assert value == status.STATUS_NAMES
+                continue
+            member = Status[name.removeprefix("STATUS_")]
+            assert value == int(member) and value & (value - 1) == 0, name
+            assert seen.setdefault(value, member) is member, (name, value)
+    assert len(status.STATUS_NAMES) == len(Status) == len({int(s) for s in Status})
+    assert baselines.STATUS_DAMPED != rr.STATUS_AT_LIMIT
+
+
+def test_status_names_decodes_every_bit_and_refuses_unknown_ones():
+    assert status.status_names(rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING) == ("arm_damped|settling")
+    assert status.status_names(baselines.STATUS_DAMPED) == "damped"
+    assert status.status_names(rr.STATUS_AT_LIMIT) == "at_limit"
+    assert status.status_names(0) == ""
+    everything = sum(int(s) for s in Status)
+    assert status.status_names(everything).split("|") == [s.name.lower() for s in Status]
+    for bad in (2048, -1):
+        with pytest.raises(ValueError, match=f"status {bad} has bits"):
+            status.status_names(bad)
+
+
+def _names_column(log, path):
+    log.write_csv(path)
+    lines = path.read_text().splitlines()
+    column = lines[0].split(",").index("status_names")
+    return [line.split(",")[column] for line in lines[1:]]
+
+
+def test_log_csv_names_the_status_of_the_paper_controller_and_of_a_baseline(tmp_path):
+    """log.csv's status_names column is the status column by name: fig. 9's run stops
+    joint 4 at its limit ('at_limit'); the truncated pseudo-inverse at the exact wrist
+    singularity truncates a singular value ('damped', the bit that meant 'at_limit' too
+    before)."""
+    s = scen.load_scenario(EXAMPLES / "theta4_limit_coordinated.yaml")
+    log = simulation.simulate(s)
+    names = _names_column(log, tmp_path / "ours.csv")
+    assert names == [status.status_names(b) for b in log.status.astype(int)]
+    assert any("at_limit" in n.split("|") for n in names)
+    back = simulation.read_csv(tmp_path / "ours.csv")
+    np.testing.assert_array_equal(back["status"], log.status.astype(int))
+
+    scenario = compare.load_maneuver("basic")
+    scenario.duration = 1.0
+    log, _, _ = compare.run_pair("pinv", scenario)
+    names = _names_column(log, tmp_path / "pinv.csv")
+    assert any("damped" in n.split("|") for n in names)
+    assert not any("at_limit" in n.split("|") for n in names)
