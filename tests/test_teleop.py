@@ -4,6 +4,7 @@ Browser messages (button clicks, gamepad) are injected into Meshcat as the page
 would send them (msgpack maps, encoded here).
 """
 
+import dataclasses
 import math
 import struct
 import time
@@ -423,3 +424,53 @@ def test_a_stalled_session_resumes_at_the_wall_clock_not_in_a_burst(meshcat):
     assert time.monotonic() - start >= 7 * period
     assert session.late_resyncs == 1
     session.close()
+
+
+def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(monkeypatch):
+    """Teleop's controller runs compiled: the method in force is the kernel's input
+    (its packed parameters), so no update calls the pure-Python step (before, its
+    step_parameters override sent every update to it). The rates are the Python
+    reference's (resolved_rate.solve_step, the same equations) to 1e-12, and each
+    method gives its own: at theta5 = 0.005 deg (inside the coordination band), a tilt
+    command counter-rotates joints 4 and 6 (coordinated) or runs eqs. 3-6."""
+    from wristdrake import controller as controller_module
+    from wristdrake import fast
+
+    if not fast.AVAILABLE:
+        pytest.skip("the compiled kernel is not installed (numba)")
+    q = np.radians([0.0, 20.0, 40.0, 10.0, 0.005, 30.0])
+    twist = np.array([0.2, -0.1, 0.05, 0.0, 0.0, 0.0])
+    config = ctl.ControllerConfig(method="coordinated")
+    expected = {
+        m: rr.solve_step(q, twist, dataclasses.replace(config, method=m), rr.StepMemory())
+        for m in ctl.METHODS
+    }
+    assert expected["coordinated"].mode == rr.MODE_COORDINATED
+    assert expected["resolved_rate"].mode == rr.MODE_RESOLVED_RATE
+    kernel_calls = []
+    real = fast.step_into
+
+    def counted(*args):
+        kernel_calls.append(1)
+        return real(*args)
+
+    def no_python_step(*args):
+        raise AssertionError("the pure-Python step ran")
+
+    monkeypatch.setattr(fast, "step_into", counted)
+    c = mut.MethodSwitchController(config)
+    monkeypatch.setattr(controller_module.rr, "solve_step", no_python_step)
+    context = c.CreateDefaultContext()
+    c.GetInputPort("commanded_twist").FixValue(context, twist)
+    c.GetInputPort("joint_positions").FixValue(context, q)
+    for k, method in enumerate(["coordinated", "resolved_rate", "coordinated"]):
+        c.set_method(context, method)
+        c.reset(context)
+        state = c.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(state)
+        assert len(kernel_calls) == k + 1
+        ref = expected[method]
+        assert c.GetOutputPort("mode").Eval(context)[0] == ref.mode, method
+        np.testing.assert_allclose(
+            c.GetOutputPort("joint_rates").Eval(context), ref.rates, rtol=1e-12, atol=1e-12
+        )

@@ -163,10 +163,14 @@ class WristRateController(RateControllerSystem):
         # The compiled kernel's packed parameters, or None for the Python reference.
         self._packed = fast.pack_parameters(config) if config.compiled and fast.AVAILABLE else None
         self._fast_step = fast.step_into
+        # Packed parameters of the other configs step_parameters chose, by identity
+        # (a subclass that switches among a few configs packs each once).
+        self._packed_others = {}
 
     @property
     def compiled(self):
-        """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
+        """True when the updates with :attr:`config` run the compiled kernel
+        (:mod:`wristdrake.fast`)."""
         return self._packed is not None
 
     @property
@@ -176,8 +180,32 @@ class WristRateController(RateControllerSystem):
 
     def step_parameters(self, context):
         """The :class:`ControllerConfig` the next update in ``context`` uses (:attr:`config`;
-        a subclass may choose another, as the teleop controller does by its method)."""
+        a subclass may choose another, as the teleop controller does by its method).
+
+        The update runs it compiled (its packed parameters are the kernel's input) when
+        it has ``compiled`` set and numba is installed, whichever config it is; each
+        config object is packed once. A config chosen here must have the built period.
+        """
         return self._config
+
+    def _packed_for(self, config):
+        """The kernel's parameters for ``config`` (None: the Python reference)."""
+        if config is self._config:
+            return self._packed
+        entry = self._packed_others.get(id(config))
+        if entry is None or entry[0] is not config:
+            from wristdrake import fast
+
+            if config.period != self._config.period:
+                raise ValueError(
+                    f"step_parameters gave period {config.period!r} s; the controller "
+                    f"was built for {self._config.period!r} s"
+                )
+            packed = fast.pack_parameters(config) if config.compiled and fast.AVAILABLE else None
+            if len(self._packed_others) >= 64:  # configs made afresh each step
+                self._packed_others.clear()
+            entry = self._packed_others[id(config)] = (config, packed)
+        return entry[1]
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).
@@ -218,16 +246,15 @@ class WristRateController(RateControllerSystem):
         """The periodic update; with the compiled kernel one call that reads the
         memory groups and writes every group in place (Drake fills
         ``discrete_state`` with the current state before the update)."""
-        if self._packed is None or type(self).step_parameters is not (
-            WristRateController.step_parameters
-        ):
+        packed = self._packed_for(self.step_parameters(context))
+        if packed is None:
             return super()._update(context, discrete_state)
         view = discrete_state.get_mutable_value
         clean, pending, started = self._memory_groups
         self._fast_step(
             self._positions_input.Eval(context),
             self._twist_input.Eval(context),
-            self._packed,
+            packed,
             view(self._rates_state),
             view(self._mode_state),
             view(self._scale_state),

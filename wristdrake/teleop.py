@@ -280,7 +280,9 @@ class MethodSwitchController(ctl.WristRateController):
     :func:`wristdrake.resolved_rate.solve_step` every ``period``, offset 0); the
     method ("resolved_rate" or "coordinated") is a numeric parameter of the
     Context, set with :meth:`set_method`, so switching it takes effect at the
-    next update without rebuilding the diagram.
+    next update without rebuilding the diagram. The update runs the compiled
+    kernel when numba is installed, with the method in force as its input (the
+    packed parameters of that method's config, :meth:`step_parameters`).
 
     Args:
         config: a :class:`wristdrake.controller.ControllerConfig`; its method is
