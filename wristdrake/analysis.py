@@ -27,6 +27,10 @@ from wristdrake import resolved_rate as rr
 from wristdrake.params import ControllerConfig
 from wristdrake.schedule import segment_in_force
 
+# The end on the ideal path: the tip within COMPLETION_TOLERANCE_M on an arm of the
+# paper's size, scaled by the arm's length scale (its reach / 0.864 m, so 5 mm on the
+# paper's arm, 50 mm on one 10 times larger), and the orientation within 2 deg (an angle:
+# the same on every arm).
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
 DENSE_FACTOR = 8  # ideal samples per control period
@@ -133,8 +137,9 @@ class Metrics:
             times with no more than :data:`OSCILLATION_MAX_GAP_S` between reversals,
             with the most reversals; ties: the earliest, then the lowest joint), or
             ``None``.
-        completed: the hand ends on the ideal path (tip within 5 mm, orientation within
-            2 deg) having reached the ideal motion's end (within two control steps when
+        completed: the hand ends on the ideal path (tip within 5 mm times the arm's
+            length scale, its reach / 0.864 m, so 5 mm on the paper's arm; orientation
+            within 2 deg) having reached the ideal motion's end (within two control steps when
             the motion lasts at least four; exactly otherwise), or having gone as far along it
             as the joint limits allow: it stops at a joint limit (within two steps of
             motion) that the command pushes against, and two control steps further
@@ -1061,7 +1066,7 @@ def analyze_run(
     tip=None,
     period=None,
     duration=None,
-    probe_length=kinematics.PROBE_LENGTH,
+    probe_length=None,
     arm=kinematics.PAPER_ARM,
 ):
     """The :class:`Metrics` of a run given as arrays.
@@ -1078,7 +1083,9 @@ def analyze_run(
         period: the control period (s); by default t[1] - t[0].
         duration: the scenario's duration (s); by default t[-1].
         probe_length: the length (m) of the hand points that represent the hand's
-            orientation (along its X and Y axes; the paper's probe length).
+            orientation (along its X and Y axes); by default the paper's probe length
+            times the arm's length scale (its reach / 0.864 m), so that the nearest
+            point and the lag weigh position and orientation alike on an arm of any size.
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's), whose ``p_HT`` is the tracked tip.
 
@@ -1110,6 +1117,8 @@ def analyze_run(
         tip = np.array([arm.tip_position(x) for x in q])
     tip_a = _check_array("tip", tip, (n, 3))
 
+    if probe_length is None:
+        probe_length = kinematics.PROBE_LENGTH * arm.lengths.length_scale
     ideal = IdealMotion(segments, q[0], probe_length, arm=arm)
     L = probe_length
     P = arm.p_HT
@@ -1152,7 +1161,7 @@ def analyze_run(
     ideal_end = ideal.end_time(duration)
     s_end = float(s_near[-1])
     on_path = (
-        deviation[-1] <= COMPLETION_TOLERANCE_M
+        deviation[-1] <= COMPLETION_TOLERANCE_M * arm.lengths.length_scale
         and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
     )
     # Within two control steps of the end (a hand that lags its command by up to two

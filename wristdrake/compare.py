@@ -272,10 +272,11 @@ def markdown(rows, extras):
         "integrator, the arm's rate and joint limits, 1/32 s period). Columns:",
         "",
         "- **completed**: the hand ends on the ideal path having reached its end, or "
-        "as far along it as the joint limits allow (tip within 5 mm, orientation "
-        "within 2 deg); **progress**: the fraction of the ideal motion's duration "
-        "reached (below 1 for a completed run when a joint limit ends the motion "
-        "early, as joint 5's limit does in most maneuvers here).",
+        "as far along it as the joint limits allow (tip within 5 mm times the arm's "
+        "reach / 0.864 m, orientation within 2 deg); **progress**: the fraction of "
+        "the ideal motion's duration reached (below 1 for a completed run when a "
+        "joint limit ends the motion early, as joint 5's limit does in most "
+        "maneuvers here).",
         "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
         "(none when the hand never moves).",
         "- **deviation (mm)**: the largest distance of the probe tip from the ideal "

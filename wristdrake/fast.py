@@ -95,8 +95,7 @@ def pack_parameters(p):
     out[_UPPER : _UPPER + 6] = c.position_upper
     out[_PERIOD] = p.period
     out[_AB2] = 1.0 if p.integrator == "ab2" else 0.0
-    out[_THRESHOLD] = p.arm_singular_threshold
-    out[_DAMPING] = p.arm_max_damping
+    out[_THRESHOLD], out[_DAMPING] = p.arm_filter  # scaled to the arm's size
     out[_LIMIT_AWARE] = 1.0 if p.limit_aware else 0.0
     out[_A1], out[_B], out[_C1], out[_C2] = lengths.a1, lengths.b, lengths.c1, lengths.c2
     out[_K], out[_PSI3] = k, psi3

@@ -61,8 +61,20 @@ class OpwLengths:
         """(k, psi3): the distance from axis 3 to W and its angle from the forearm."""
         return math.hypot(self.a2, self.c3), math.atan2(self.a2, self.c3)
 
+    @property
+    def reach(self):
+        """c2 + k: axis 2 to the wrist centre with the arm straight (m), the arm's size."""
+        return self.c2 + math.hypot(self.a2, self.c3)
+
+    @property
+    def length_scale(self):
+        """:attr:`reach` / :data:`PAPER_REACH`: this arm's size against the paper's (1.0
+        exactly for the paper's arm). The method's lengths are scaled by it."""
+        return self.reach / PAPER_REACH
+
 
 PAPER_LENGTHS = OpwLengths()
+PAPER_REACH = 0.864  # the paper arm's reach c2 + c3 (m), PAPER_LENGTHS.reach
 
 
 def rot_z(angle):

@@ -163,8 +163,12 @@ class ControllerConfig:
         integrator: "ab2" or "euler": the scheme that integrates the rates
             downstream, so the coordinated movement lands on its target without
             overshoot ("euler" also fits any integrator that holds the rate).
-        arm_singular_threshold: elbow-singularity filter threshold (in m/rad).
-        arm_max_damping: the filter's damping at a zero singular value (in m/rad).
+        arm_singular_threshold: elbow-singularity filter threshold (in m/rad on an
+            arm of the paper's size; on any arm it is scaled by the arm's
+            :attr:`~wristdrake.kinematics.OpwLengths.length_scale`, its reach
+            c2 + hypot(a2, c3) over the paper's 0.864 m: :attr:`arm_filter`).
+        arm_max_damping: the filter's damping at a zero singular value (in m/rad,
+            scaled the same way).
         limit_aware: instead of the hard stop at the joint-angle limits (a
             joint stops on its limit, the others go on, status ``at_limit``),
             slow the whole command uniformly as a joint approaches its limit, so
@@ -283,6 +287,18 @@ class ControllerConfig:
         store("rate_limits", rates)
         store("position_lower", lower)
         store("position_upper", upper)
+
+    @functools.cached_property
+    def arm_filter(self):
+        """(threshold, damping) of the elbow filter on this arm (m/rad): the two
+        parameters times the arm's length scale (its reach / 0.864 m), so that the same
+        arm built 10 times larger filters the same poses the same way (the singular
+        values of the wrist-centre Jacobian scale with the arm). The paper's arm: the
+        parameters themselves, to the bit."""
+        scale = self.arm.lengths.length_scale
+        if scale == 1.0:
+            return self.arm_singular_threshold, self.arm_max_damping
+        return self.arm_singular_threshold * scale, self.arm_max_damping * scale
 
     @functools.cached_property
     def canonical(self):

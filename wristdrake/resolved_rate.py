@@ -440,9 +440,7 @@ def _solve_step(q, twist, p, memory, rooms=None):
     u = np.zeros(6)
     if v_H.any():
         R_BH = kinematics.hand_rotation(q)
-        u[:3], damped = arm_rates(
-            R_BH @ v_H, q, p.arm_singular_threshold, p.arm_max_damping, p.arm.lengths
-        )
+        u[:3], damped = arm_rates(R_BH @ v_H, q, *p.arm_filter, p.arm.lengths)
         if damped:
             status |= STATUS_ARM_DAMPED
     if u[:3].any():
