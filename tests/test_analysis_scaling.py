@@ -56,14 +56,20 @@ METRICS = (
     "oscillation_time_s",
 )
 
-# Printed by --pin at commit e7e18e2 (the brute-force analysis).
+# Printed by --pin at commit e7e18e2 (the brute-force analysis), except
+# orientation_error_deg: the angle between the same two hand orientations (each sample's
+# and its nearest ideal one's), measured again with the package's one rotation_angle
+# (atan2 of the skew part and the trace). The arccos the brute-force analysis used
+# floored every angle at 1.2e-6 deg (2.1e-8 rad, its resolution near 1) and was off
+# by up to 1e-10 relative at 0.03 deg; the values near 1e-10 deg are the poses'
+# rounding (a hand on its ideal path), compared to 1e-9 deg.
 PINNED = {
     "basic_coordinated": {
         "path_deviation_m": 2.3913493166164838e-08,
         "final_deviation_m": 2.3913493166164838e-08,
         "lag_s": 3.140883170172879,
         "max_error_m": 0.3463441538480854,
-        "orientation_error_deg": 1.2074182697257333e-06,
+        "orientation_error_deg": 1.6625111645562007e-10,
         "completed": True,
         "stopped_by_joint_limit": True,
         "progress": 0.41451569734802457,
@@ -77,7 +83,7 @@ PINNED = {
         "final_deviation_m": 2.203108534854999e-05,
         "lag_s": 3.2030630494033963,
         "max_error_m": 0.3463441533157666,
-        "orientation_error_deg": 0.030998852607924246,
+        "orientation_error_deg": 0.030998852605896847,
         "completed": True,
         "stopped_by_joint_limit": True,
         "progress": 0.41451569952254763,
@@ -91,7 +97,7 @@ PINNED = {
         "final_deviation_m": 0.008861107190930662,
         "lag_s": 2.3738351404984677,
         "max_error_m": 0.3462580282361769,
-        "orientation_error_deg": 3.423900247726158,
+        "orientation_error_deg": 3.423900247726018,
         "completed": False,
         "stopped_by_joint_limit": False,
         "progress": 0.41475658519555825,
@@ -119,7 +125,7 @@ PINNED = {
         "final_deviation_m": 0.029841271643996286,
         "lag_s": 3.339846877057596,
         "max_error_m": 0.18132659814819976,
-        "orientation_error_deg": 14.556836908922438,
+        "orientation_error_deg": 14.556836908922467,
         "completed": False,
         "stopped_by_joint_limit": False,
         "progress": 0.5302709679073703,
@@ -133,7 +139,7 @@ PINNED = {
         "final_deviation_m": 2.3912638662656004e-08,
         "lag_s": 0.5158831697892603,
         "max_error_m": 0.3463441528887084,
-        "orientation_error_deg": 1.2074182697257333e-06,
+        "orientation_error_deg": 1.1923760759608818e-10,
         "completed": True,
         "stopped_by_joint_limit": True,
         "progress": 0.41451569870677185,
@@ -147,7 +153,7 @@ PINNED = {
         "final_deviation_m": 8.541807207400691e-08,
         "lag_s": 8.340622881753482e-05,
         "max_error_m": 0.33963030626931623,
-        "orientation_error_deg": 1.2074182697257333e-06,
+        "orientation_error_deg": 2.360329386047594e-10,
         "completed": True,
         "stopped_by_joint_limit": True,
         "progress": 0.436332312999709,
@@ -161,7 +167,7 @@ PINNED = {
         "final_deviation_m": 0.0010865546717136127,
         "lag_s": -0.015283015268900604,
         "max_error_m": 0.001281126570541409,
-        "orientation_error_deg": 0.2771221721726307,
+        "orientation_error_deg": 0.2771221721691926,
         "completed": True,
         "stopped_by_joint_limit": False,
         "progress": 1.0,
@@ -246,6 +252,8 @@ def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
         actual = getattr(m, key)
         if key == "lag_s" and expected is not None:
             np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=lag_accuracy)
+        elif key == "orientation_error_deg":
+            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=1e-9, err_msg=key)
         elif isinstance(expected, float):
             np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=0.0, err_msg=key)
         else:  # per-joint lists were pinned as lists; the metrics hold tuples
