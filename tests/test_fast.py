@@ -12,9 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from wristdrake import arm, examples_index, simulation, station
+from wristdrake import arm, examples_index, kinematics, simulation, station
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
+from wristdrake.params import ControllerConfig
 
 fast = pytest.importorskip("wristdrake.fast")
 if not fast.AVAILABLE:
@@ -288,3 +289,86 @@ def test_the_integrator_kernel_logs_every_shipped_run_bit_for_bit(name, monkeypa
         np.testing.assert_array_equal(
             getattr(logs[0], field), getattr(logs[1], field), err_msg=field
         )
+
+
+# Closed loops where the compiled kernel and the Python reference took different dead-band
+# branches before (status 6 against 7, rates some 1e-12 apart): (length scale of the paper
+# arm, method, q0, twist with the linear part per metre of scale). Joints 1-3 move (a
+# linear command at the straight elbow, the arm filter's SVD path), the coordinated
+# movement lands, and the next step's eq. 4 numerator is zero to rounding: 0.0 in one
+# path, an ulp in the other.
+BRANCH_CASES = [
+    (
+        1.0,
+        [0.0, 0.2383, 0.0, 0.5514, 0.0, -0.5496],
+        [0.018, 0.4021, -0.1477, -0.031, 0.0245, 0.0178],
+    ),
+    (0.02, [0.0, 0.0, 0.038, 0.0, 0.0, 0.0], [0.0191, -0.3675, 0.0228, 0.0679, -0.0774, 0.043]),
+    (
+        0.058,
+        [0.0, -0.1917, 0.0, 0.7681, 0.0, 0.2831],
+        [-0.1331, 0.3498, 0.1959, -0.0012, 0.0334, -0.017],
+    ),
+    (
+        0.058,
+        [0.0, 0.1102, 0.0, -0.2892, 0.0, 0.0382],
+        [0.156, -0.3101, -0.0238, 0.0018, -0.0527, 0.013],
+    ),
+    (
+        1.0,
+        [0.0, 0.1892, 0.0, -0.9715, 0.0, 0.2569],
+        [-0.5993, -0.3394, 0.1089, -0.1064, 0.0423, -0.0873],
+    ),
+    (
+        0.1,
+        [0.0, 0.0967, 0.0, 0.2639, 0.0, 0.6478],
+        [-0.2997, -0.266, 0.0586, -0.0391, 0.0178, 0.017],
+    ),
+    (1.0, [0.0] * 6, [-0.1391, 0.2315, 0.1136, -0.1307, 0.0125, -0.0031]),
+    (
+        0.058,
+        [0.0, 0.1562, 0.0, 0.9859, 0.0, -0.704],
+        [-0.2312, 0.1731, 0.4573, -0.0157, -0.0301, 0.0096],
+    ),
+]
+
+
+def _closed_loop(solve, q0, twist, config, steps=64):
+    from wristdrake.integrator import integrate_step
+
+    lower, upper = np.array(config.position_lower), np.array(config.position_upper)
+    q, memory, history, started = np.array(q0, dtype=float), rr.StepMemory(), np.zeros(6), False
+    rows = []
+    for _ in range(steps + 1):
+        out = solve(q, twist, config, memory)
+        rows.append((q.copy(), memory, out))
+        memory = out.memory
+        q, history = integrate_step(
+            q, out.rates, history, started, config.period, "ab2", lower, upper
+        )
+        started = True
+    return rows
+
+
+@pytest.mark.parametrize("k, q0, twist", BRANCH_CASES)
+def test_kernel_and_reference_take_the_same_dead_band_branch_in_a_closed_loop(k, q0, twist):
+    """The paper's arm scaled by k (down to a 1.7 cm one), coordinated, AB2: the same status
+    at every step of a 2 s closed loop, with the kernel and with the reference, and on the
+    same input (each step's q and memory of the reference's loop fed to the kernel). The
+    dead-band flag no longer hangs on whether a numerator that is zero to rounding came
+    out 0.0 (resolved_rate.ALIGNED_TOLERANCE)."""
+    lengths = kinematics.OpwLengths(
+        **{f: k * v for f, v in dataclasses.asdict(kinematics.PAPER_LENGTHS).items()}
+    )
+    arm = kinematics.ArmKinematics(lengths=lengths, p_HT=k * kinematics.PAPER_ARM.p_HT)
+    config = ControllerConfig(arm=arm, integrator="ab2", method="coordinated")
+    twist = np.array([*twist[:3], *(k * np.array(twist[3:]))])
+    ref = _closed_loop(rr.solve_step, q0, twist, config)
+    got = _closed_loop(fast.solve_step, q0, twist, config)
+    for step, ((q, memory, a), (_, _, b)) in enumerate(zip(ref, got)):
+        assert a.status == b.status, (step, a.status, b.status)
+        same_input = fast.solve_step(q, twist, config, memory)
+        assert same_input.status == a.status, (step, a.status, same_input.status)
+        np.testing.assert_allclose(same_input.rates, a.rates, rtol=1e-10, atol=1e-10)
+    assert any(a.mode == rr.MODE_COORDINATED for _, _, a in ref)  # the movement ran
+    assert any(a.status & rr.STATUS_ARM_DAMPED for _, _, a in ref)  # the filter's SVD path

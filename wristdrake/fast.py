@@ -150,6 +150,8 @@ ALIGN_TOLERANCE = rr.ALIGN_TOLERANCE
 TAIL_CUTOFF = rr.TAIL_CUTOFF
 ARM_DAMPED_TOLERANCE = rr.ARM_DAMPED_TOLERANCE
 WRIST_RELATIVE_FLOOR = rr.WRIST_RELATIVE_FLOOR
+ALIGNED_TOLERANCE = rr.ALIGNED_TOLERANCE
+EPS = rr.EPS
 LIMIT_STEP_FRACTION = rr.LIMIT_STEP_FRACTION
 FAULT_TWIST_NOT_FINITE = rr.FAULT_TWIST_NOT_FINITE
 FAULT_POSITIONS_NOT_FINITE = rr.FAULT_POSITIONS_NOT_FINITE
@@ -551,7 +553,9 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
         if _arm_rates(v_B, q, P, u):
             status |= STATUS_ARM_DAMPED
     w456 = np.empty(3)
-    if u[0] != 0.0 or u[1] != 0.0 or u[2] != 0.0:
+    w123_size = 0.0  # |w123| (infinity norm), for the dead band's rounding test
+    arm_moves = u[0] != 0.0 or u[1] != 0.0 or u[2] != 0.0
+    if arm_moves:
         # w123 = R^T [z, y1, y1] u[0:3], y1 = Rz(q1) Y.
         s1, c1 = math.sin(q[0]), math.cos(q[0])
         jb = np.empty((3, 3))
@@ -564,6 +568,7 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
                 jh = R[0, r] * jb[0, c] + R[1, r] * jb[1, c] + R[2, r] * jb[2, c]
                 acc += jh * u[c]
             w456[r] = twist[r] - acc
+            w123_size = max(w123_size, abs(acc))
     else:
         w456[0], w456[1], w456[2] = twist[0], twist[1], twist[2]
 
@@ -595,7 +600,14 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
             _coordinated(d, clean, pending, started, tail, limits, h, ab2, status, out)
             return
 
-    if _wrist_rates(w456, theta5, theta6, P[_DEAD_BAND], u):
+    banded = _wrist_rates(w456, theta5, theta6, P[_DEAD_BAND], u)
+    if banded and arm_moves:
+        # resolved_rate._aligned_to_rounding
+        numerator = -w456[0] * math.cos(theta6) + w456[1] * math.sin(theta6)
+        w456_size = max(abs(w456[0]), max(abs(w456[1]), abs(w456[2])))
+        if abs(numerator) <= ALIGNED_TOLERANCE * w123_size + 16.0 * EPS * w456_size:
+            banded = False
+    if banded:
         status |= STATUS_DEAD_BAND
     # scale_to_limits against the head room left by the AB2 tail.
     headroom = np.empty(6)

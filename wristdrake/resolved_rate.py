@@ -82,6 +82,13 @@ ARM_DAMPED_TOLERANCE = 1e-12
 # closer to the singularity the rounding of eq. 5 (2.2e-16 |theta4_dot|) exceeds
 # 2.2e-16 / WRIST_RELATIVE_FLOOR = 2.2e-10 of the hand's rotation, whatever eta is.
 WRIST_RELATIVE_FLOOR = 1e-6
+# With joints 1-3 moving, w456 = w_c - w123 holds the rounding of the arm's share, which
+# numpy and the compiled kernel compute in different orders (and the arm filter with
+# different SVDs): an eq. 4 numerator within ALIGNED_TOLERANCE |w123| + 16 eps |w456| of
+# zero is the tilt along joint 5's axis to rounding, and eq. 6 does not count as
+# changing theta4_dot then (status dead_band; the rates are as they were). With w123 = 0
+# both compute w456 = w_c exactly and the numerator's own sign decides, as before.
+ALIGNED_TOLERANCE = 1e-12
 # A command whose largest component exceeds this (rad/s or m/s) is solved divided by
 # that component, so no intermediate of the step can overflow (see solve_step).
 HUGE_TWIST = 1e100
@@ -473,6 +480,8 @@ def _solve_step(q, twist, p, memory, rooms=None):
             return _coordinated(d, memory, tail, limits, h, ab2, status)
 
     u[3:], banded = wrist_rates(w456, theta5, theta6, p.dead_band)
+    if banded and u[:3].any() and _aligned_to_rounding(w456, w123, theta6):
+        banded = False
     if banded:
         status |= STATUS_DEAD_BAND
     headroom = np.maximum(limits - np.abs(tail), 0.0)
@@ -491,6 +500,18 @@ def _solve_step(q, twist, p, memory, rooms=None):
         status |= STATUS_SETTLING
     new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
+
+
+def _aligned_to_rounding(w456, w123, theta6):
+    """True when eq. 4's numerator is zero to the rounding of w456 = w_c - w123
+    (:data:`ALIGNED_TOLERANCE`); the infinity norms bound each share's size."""
+    numerator = -w456[0] * math.cos(theta6) + w456[1] * math.sin(theta6)
+    w123_size = max(abs(w123[0]), abs(w123[1]), abs(w123[2]))
+    w456_size = max(abs(w456[0]), abs(w456[1]), abs(w456[2]))
+    return abs(numerator) <= ALIGNED_TOLERANCE * w123_size + 16.0 * EPS * w456_size
+
+
+EPS = 2.220446049250313e-16  # numpy's float64 eps
 
 
 def predicted_displacement(rate, history, p, started):
