@@ -8,6 +8,7 @@ import dataclasses
 import math
 import struct
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -474,3 +475,38 @@ def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(mo
         np.testing.assert_allclose(
             c.GetOutputPort("joint_rates").Eval(context), ref.rates, rtol=1e-12, atol=1e-12
         )
+
+
+def test_teleop_draws_the_trail_in_world_coordinates_on_a_ceiling_arm(meshcat, tmp_path):
+    """Teleop's tip trail is drawn where the tip is in the world: the ABB welded upside
+    down 2.5 m up and turned (its URDF's world joint), after a second of a command.
+    Source: Drake's CalcPointsPositions of the tip in the world frame at the session's q."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from wristdrake import arm
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    scenario = scen.load_scenario(examples / "arms" / "abb_irb2400_singular_tilt.yaml")
+    text = (examples.parent / "models" / "abb_irb2400.urdf").read_text()
+    mount = (
+        '<link name="world"/><joint name="mount" type="fixed"><parent link="world"/>'
+        '<child link="base_link"/><origin xyz="0.4 -0.3 2.5" rpy="3.141592653589793 0 0.7"/>'
+        '</joint><link name="base_link">'
+    )
+    model = tmp_path / "abb_on_the_ceiling.urdf"
+    model.write_text(text.replace('<link name="base_link">', mount, 1))
+    scenario.model = str(model)
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
+    session.operator.set_twist([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    snap = session.run(duration=1.0)
+    plant = MultibodyPlant(0.0)
+    handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    for joint, angle in zip(handles.joints, snap.q):
+        joint.set_angle(context, float(angle))
+    tip = plant.CalcPointsPositions(
+        context, handles.hand_frame, np.array([[0.1], [0.0], [0.0]]), plant.world_frame()
+    )[:, 0]
+    assert tip[2] < 2.0  # hanging below the mount
+    np.testing.assert_allclose(session._overlay.points[-1], tip, atol=1e-9)
