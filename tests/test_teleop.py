@@ -4,9 +4,11 @@ Browser messages (button clicks, gamepad) are injected into Meshcat as the page
 would send them (msgpack maps, encoded here).
 """
 
+import dataclasses
 import math
 import struct
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -423,3 +425,88 @@ def test_a_stalled_session_resumes_at_the_wall_clock_not_in_a_burst(meshcat):
     assert time.monotonic() - start >= 7 * period
     assert session.late_resyncs == 1
     session.close()
+
+
+def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(monkeypatch):
+    """Teleop's controller runs compiled: the method in force is the kernel's input
+    (its packed parameters), so no update calls the pure-Python step (before, its
+    step_parameters override sent every update to it). The rates are the Python
+    reference's (resolved_rate.solve_step, the same equations) to 1e-12, and each
+    method gives its own: at theta5 = 0.005 deg (inside the coordination band), a tilt
+    command counter-rotates joints 4 and 6 (coordinated) or runs eqs. 3-6."""
+    from wristdrake import controller as controller_module
+    from wristdrake import fast
+
+    if not fast.AVAILABLE:
+        pytest.skip("the compiled kernel is not installed (numba)")
+    q = np.radians([0.0, 20.0, 40.0, 10.0, 0.005, 30.0])
+    twist = np.array([0.2, -0.1, 0.05, 0.0, 0.0, 0.0])
+    config = ctl.ControllerConfig(method="coordinated")
+    expected = {
+        m: rr.solve_step(q, twist, dataclasses.replace(config, method=m), rr.StepMemory())
+        for m in ctl.METHODS
+    }
+    assert expected["coordinated"].mode == rr.MODE_COORDINATED
+    assert expected["resolved_rate"].mode == rr.MODE_RESOLVED_RATE
+    kernel_calls = []
+    real = fast.step_into
+
+    def counted(*args):
+        kernel_calls.append(1)
+        return real(*args)
+
+    def no_python_step(*args):
+        raise AssertionError("the pure-Python step ran")
+
+    monkeypatch.setattr(fast, "step_into", counted)
+    c = mut.MethodSwitchController(config)
+    monkeypatch.setattr(controller_module.rr, "solve_step", no_python_step)
+    context = c.CreateDefaultContext()
+    c.GetInputPort("commanded_twist").FixValue(context, twist)
+    c.GetInputPort("joint_positions").FixValue(context, q)
+    for k, method in enumerate(["coordinated", "resolved_rate", "coordinated"]):
+        c.set_method(context, method)
+        c.reset(context)
+        state = c.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(state)
+        assert len(kernel_calls) == k + 1
+        ref = expected[method]
+        assert c.GetOutputPort("mode").Eval(context)[0] == ref.mode, method
+        np.testing.assert_allclose(
+            c.GetOutputPort("joint_rates").Eval(context), ref.rates, rtol=1e-12, atol=1e-12
+        )
+
+
+def test_teleop_draws_the_trail_in_world_coordinates_on_a_ceiling_arm(meshcat, tmp_path):
+    """Teleop's tip trail is drawn where the tip is in the world: the ABB welded upside
+    down 2.5 m up and turned (its URDF's world joint), after a second of a command.
+    Source: Drake's CalcPointsPositions of the tip in the world frame at the session's q."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from wristdrake import arm
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    scenario = scen.load_scenario(examples / "arms" / "abb_irb2400_singular_tilt.yaml")
+    text = (examples.parent / "models" / "abb_irb2400.urdf").read_text()
+    mount = (
+        '<link name="world"/><joint name="mount" type="fixed"><parent link="world"/>'
+        '<child link="base_link"/><origin xyz="0.4 -0.3 2.5" rpy="3.141592653589793 0 0.7"/>'
+        '</joint><link name="base_link">'
+    )
+    model = tmp_path / "abb_on_the_ceiling.urdf"
+    model.write_text(text.replace('<link name="base_link">', mount, 1))
+    scenario.model = str(model)
+    session = mut.TeleopSession(meshcat, scenario, realtime=0.0)
+    session.operator.set_twist([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    snap = session.run(duration=1.0)
+    plant = MultibodyPlant(0.0)
+    handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    for joint, angle in zip(handles.joints, snap.q):
+        joint.set_angle(context, float(angle))
+    tip = plant.CalcPointsPositions(
+        context, handles.hand_frame, np.array([[0.1], [0.0], [0.0]]), plant.world_frame()
+    )[:, 0]
+    assert tip[2] < 2.0  # hanging below the mount
+    np.testing.assert_allclose(session._overlay.points[-1], tip, atol=1e-9)

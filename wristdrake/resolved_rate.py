@@ -29,29 +29,23 @@ import math
 
 import numpy as np
 
-from wristdrake import kinematics
+from wristdrake import kinematics, status
+from wristdrake.status import Status
 
 MODE_RESOLVED_RATE = 0
 MODE_COORDINATED = 1
 MODE_NAMES = {MODE_RESOLVED_RATE: "resolved_rate", MODE_COORDINATED: "coordinated"}
 
-# Status bits: conditions in force during a step (several may be set).
-STATUS_DEAD_BAND = 1  # eq. 6 replaced sin(theta5) and changed theta4_dot
-STATUS_ARM_DAMPED = 2  # elbow-singularity filter changed joints 1-3
-STATUS_SETTLING = 4  # AB2 history cancellation after/before a coordinated move
-STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
-STATUS_HOLD = 16  # zero command: every joint held
-STATUS_LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
-STATUS_AT_LIMIT = 64  # a joint's rate was cut so that it stops at (or short of) its limit
-STATUS_NAMES = {
-    STATUS_DEAD_BAND: "dead_band",
-    STATUS_ARM_DAMPED: "arm_damped",
-    STATUS_SETTLING: "settling",
-    STATUS_BLOCKED: "blocked",
-    STATUS_HOLD: "hold",
-    STATUS_LIMIT_SLOWED: "limit_slowed",
-    STATUS_AT_LIMIT: "at_limit",
-}
+# Status bits: conditions in force during a step (several may be set), as integers
+# (the compiled kernel's constants); their one enumeration is wristdrake.status.Status.
+STATUS_DEAD_BAND = int(Status.DEAD_BAND)  # eq. 6 replaced sin(theta5), changed theta4_dot
+STATUS_ARM_DAMPED = int(Status.ARM_DAMPED)  # elbow-singularity filter changed joints 1-3
+STATUS_SETTLING = int(Status.SETTLING)  # AB2 history cancellation around a coordinated move
+STATUS_BLOCKED = int(Status.BLOCKED)  # coordinated move wanted, no target within the limits
+STATUS_HOLD = int(Status.HOLD)  # zero command: every joint held
+STATUS_LIMIT_SLOWED = int(Status.LIMIT_SLOWED)  # limit_aware slowed the whole command
+STATUS_AT_LIMIT = int(Status.AT_LIMIT)  # a joint's rate cut to stop at (or short of) its limit
+STATUS_NAMES = status.STATUS_NAMES  # every controller's bits, by name
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
 FAULT_NONE = 0
@@ -88,6 +82,13 @@ ARM_DAMPED_TOLERANCE = 1e-12
 # closer to the singularity the rounding of eq. 5 (2.2e-16 |theta4_dot|) exceeds
 # 2.2e-16 / WRIST_RELATIVE_FLOOR = 2.2e-10 of the hand's rotation, whatever eta is.
 WRIST_RELATIVE_FLOOR = 1e-6
+# With joints 1-3 moving, w456 = w_c - w123 holds the rounding of the arm's share, which
+# numpy and the compiled kernel compute in different orders (and the arm filter with
+# different SVDs): an eq. 4 numerator within ALIGNED_TOLERANCE |w123| + 16 eps |w456| of
+# zero is the tilt along joint 5's axis to rounding, and eq. 6 does not count as
+# changing theta4_dot then (status dead_band; the rates are as they were). With w123 = 0
+# both compute w456 = w_c exactly and the numerator's own sign decides, as before.
+ALIGNED_TOLERANCE = 1e-12
 # A command whose largest component exceeds this (rad/s or m/s) is solved divided by
 # that component, so no intermediate of the step can overflow (see solve_step).
 HUGE_TWIST = 1e100
@@ -446,9 +447,7 @@ def _solve_step(q, twist, p, memory, rooms=None):
     u = np.zeros(6)
     if v_H.any():
         R_BH = kinematics.hand_rotation(q)
-        u[:3], damped = arm_rates(
-            R_BH @ v_H, q, p.arm_singular_threshold, p.arm_max_damping, p.arm.lengths
-        )
+        u[:3], damped = arm_rates(R_BH @ v_H, q, *p.arm_filter, p.arm.lengths)
         if damped:
             status |= STATUS_ARM_DAMPED
     if u[:3].any():
@@ -481,6 +480,8 @@ def _solve_step(q, twist, p, memory, rooms=None):
             return _coordinated(d, memory, tail, limits, h, ab2, status)
 
     u[3:], banded = wrist_rates(w456, theta5, theta6, p.dead_band)
+    if banded and u[:3].any() and _aligned_to_rounding(w456, w123, theta6):
+        banded = False
     if banded:
         status |= STATUS_DEAD_BAND
     headroom = np.maximum(limits - np.abs(tail), 0.0)
@@ -499,6 +500,18 @@ def _solve_step(q, twist, p, memory, rooms=None):
         status |= STATUS_SETTLING
     new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
+
+
+def _aligned_to_rounding(w456, w123, theta6):
+    """True when eq. 4's numerator is zero to the rounding of w456 = w_c - w123
+    (:data:`ALIGNED_TOLERANCE`); the infinity norms bound each share's size."""
+    numerator = -w456[0] * math.cos(theta6) + w456[1] * math.sin(theta6)
+    w123_size = max(abs(w123[0]), abs(w123[1]), abs(w123[2]))
+    w456_size = max(abs(w456[0]), abs(w456[1]), abs(w456[2]))
+    return abs(numerator) <= ALIGNED_TOLERANCE * w123_size + 16.0 * EPS * w456_size
+
+
+EPS = 2.220446049250313e-16  # numpy's float64 eps
 
 
 def predicted_displacement(rate, history, p, started):

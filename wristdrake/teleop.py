@@ -280,7 +280,9 @@ class MethodSwitchController(ctl.WristRateController):
     :func:`wristdrake.resolved_rate.solve_step` every ``period``, offset 0); the
     method ("resolved_rate" or "coordinated") is a numeric parameter of the
     Context, set with :meth:`set_method`, so switching it takes effect at the
-    next update without rebuilding the diagram.
+    next update without rebuilding the diagram. The update runs the compiled
+    kernel when numba is installed, with the method in force as its input (the
+    packed parameters of that method's config, :meth:`step_parameters`).
 
     Args:
         config: a :class:`wristdrake.controller.ControllerConfig`; its method is
@@ -703,7 +705,11 @@ class TeleopSession:
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
         self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
         self._overlay = visualization.TipOverlay(
-            meshcat, period=TRAIL_PERIOD, max_points=TRAIL_DOTS, radius=TRAIL_RADIUS
+            meshcat,
+            period=TRAIL_PERIOD,
+            max_points=TRAIL_DOTS,
+            radius=TRAIL_RADIUS,
+            X_WB=visualization.base_pose_in_world(self.teleop.station),
         )
         self._lock = threading.Lock()
         self._stopped = False
