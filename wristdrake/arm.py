@@ -17,6 +17,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 
 from wristdrake import kinematics as kin
+from wristdrake import model_files
 
 ARM_URL = "package://wristdrake/arm.sdf"
 JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
@@ -80,13 +81,27 @@ class ArmHandles:
     tip_offset: tuple = None
 
 
-def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=None):
+def add_arm(
+    plant,
+    *,
+    url=ARM_URL,
+    X_WB=None,
+    weld=True,
+    model_name=None,
+    spec=None,
+    packages=(),
+    model_args=None,
+):
     """Parse an arm model into ``plant`` and (by default) weld its base to the world.
 
     Args:
         plant: a MultibodyPlant, not yet finalized.
-        url: the model's URL or file path, URDF or SDFormat (``package://`` URLs
-            are resolved).
+        url: the model's URL or file path, URDF, xacro or SDFormat (see
+            :func:`wristdrake.model_files.load_model`: ``package://`` URLs resolved,
+            xacro expanded, geometry Drake cannot register left out with a note).
+        packages: folders searched for packages (besides ``ROS_PACKAGE_PATH`` and
+            the model's own package).
+        model_args: xacro arguments {name: value}.
         X_WB: pose of the arm's base in the world (identity by default).
         weld: weld the base to the world frame (skipped when the model already
             welds it).
@@ -103,19 +118,7 @@ def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=N
     parser = configure_parser(Parser(plant))
     if model_name is not None:
         parser.SetAutoRenaming(True)
-    try:
-        if url.startswith("package://"):
-            instances = parser.AddModels(url=url)
-        else:
-            path = Path(url)
-            if not path.is_file():
-                raise ValueError(f"model file {url!r} does not exist")
-            instances = parser.AddModels(file_name=str(path))
-    except ValueError:
-        raise
-    except Exception as e:  # Drake raises RuntimeError with a long message
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ValueError(f"model {url!r} could not be parsed: {first}") from None
+    instances = model_files.add_model(parser, url, packages=packages, model_args=model_args)
     if len(instances) != 1:
         raise ValueError(f"model {url!r} must hold exactly one model, got {len(instances)}")
     instance = instances[0]
@@ -293,14 +296,16 @@ def _check_no_free_bodies(plant, instance, handles):
             )
 
 
-def make_arm_plant(*, time_step=0.0, url=ARM_URL, spec=None):
+def make_arm_plant(*, time_step=0.0, url=ARM_URL, spec=None, packages=(), model_args=None):
     """A finalized MultibodyPlant holding only the arm (gravity off: kinematic use).
+
+    ``packages`` and ``model_args`` as for :func:`add_arm`.
 
     Returns:
         (plant, :class:`ArmHandles`).
     """
     plant = MultibodyPlant(time_step)
-    handles = add_arm(plant, url=url, spec=spec)
+    handles = add_arm(plant, url=url, spec=spec, packages=packages, model_args=model_args)
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
     return plant, handles

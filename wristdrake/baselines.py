@@ -165,11 +165,15 @@ _positive = params.check_positive
 class _BaselineController(ctl.RateControllerSystem):
     """The shared ports and update of the baselines; a subclass supplies :meth:`solve`."""
 
-    def __init__(self, *, rate_limits, period, model=arm.ARM_URL, spec=None):
+    def __init__(
+        self, *, rate_limits, period, model=arm.ARM_URL, spec=None, packages=(), model_args=None
+    ):
         self._rate_limits = _six_positive("rate_limits", rate_limits)
         self._period = _positive("period", period)
         super().__init__(period=self._period)
-        plant, handles = arm.make_arm_plant(url=model, spec=spec)
+        plant, handles = arm.make_arm_plant(
+            url=model, spec=spec, packages=packages, model_args=model_args
+        )
         self._plant = plant
         self._handles = handles
         self._kinematics = arm.PlantKinematics(plant, handles)

@@ -40,8 +40,9 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-# Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first).
-SIMULATE_FILES = ("log.csv", "metrics.json")
+# Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first);
+# model.urdf: the URDF the run read (xacro expanded), for a URDF or xacro model.
+SIMULATE_FILES = ("log.csv", "metrics.json", "model.urdf")
 # A run longer than this (simulated seconds) prints its progress to stderr ...
 PROGRESS_MIN_DURATION_S = 60.0
 # ... one line every this many seconds of wall time.
@@ -82,6 +83,36 @@ def add_arguments(parser):
         action="store_true",
         help="skip the analysis: write log.csv only (no metrics.json)",
     )
+    add_package_path_argument(parser)
+
+
+def add_package_path_argument(parser):
+    """``--package-path DIR`` (repeatable), for every command that takes a model."""
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder searched for packages (package.xml) that the model's package:// "
+        "URLs and $(find) name, besides the scenario's packages: and ROS_PACKAGE_PATH; "
+        "repeatable",
+    )
+
+
+def with_package_paths(scenario, paths):
+    """``scenario`` with the ``--package-path`` folders ``paths`` added to its ``packages``.
+
+    Raises:
+        ValueError: a folder that does not exist (named with the option).
+    """
+    import dataclasses
+
+    from wristdrake import model_files
+
+    if not paths:
+        return scenario
+    folders = [str(model_files.check_folder(p, "--package-path")) for p in paths]
+    return dataclasses.replace(scenario, packages=list(scenario.packages) + folders)
 
 
 def run(args):
@@ -102,6 +133,7 @@ def run(args):
     if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime >= 0):
         raise UsageError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+    scenario = with_package_paths(scenario, args.package_path)
     # Check every output place before removing the files of an earlier run.
     out = outputs.OutputFolder(args.out, SIMULATE_FILES, option="--out", clear=False)
     html = None
@@ -140,6 +172,9 @@ def run(args):
         out.mark_written("log.csv")
         if metrics is not None:
             out.write_text("metrics.json", json.dumps(metrics.to_dict(), indent=2) + "\n")
+        model_urdf = _model_urdf(scenario)
+        if model_urdf is not None:
+            out.write_text("model.urdf", model_urdf)
     except BaseException:
         out.discard()
         if html is not None:  # removed before the run: a page there now is this run's
@@ -147,6 +182,8 @@ def run(args):
         raise
     name = scenario.name or Path(args.scenario).stem
     written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])
+    if model_urdf is not None:
+        written.append(out / "model.urdf")
     if html is not None:
         written.append(html)
     wrote = "wrote " + (
@@ -164,6 +201,15 @@ def run(args):
             f"completed {metrics.completed}; {wrote}"
         )
     return 0
+
+
+def _model_urdf(scenario):
+    """The URDF the scenario's model is (xacro expanded), or None for another format."""
+    from wristdrake import model_files
+
+    return model_files.load_model(
+        scenario.model, packages=scenario.packages, model_args=scenario.model_args
+    ).urdf
 
 
 def _simulate(scenario, *, progress=False, stream=None):

@@ -141,7 +141,12 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
         }[name]
         args = ()
         kwargs = dict(
-            rate_limits=rates, period=period, model=scenario.model, spec=scenario.arm.spec()
+            rate_limits=rates,
+            period=period,
+            model=scenario.model,
+            spec=scenario.arm.spec(),
+            packages=tuple(scenario.packages),
+            model_args=dict(scenario.model_args),
         )
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)

@@ -197,7 +197,13 @@ class Scenario:
     position_limits_deg: dict[str, list[float]] = dataclasses.field(
         default_factory=dict
     )  # joint number (1-6) -> [lower, upper] deg; overrides the model
-    model: str = "package://wristdrake/arm.sdf"  # URL or file path, URDF or SDFormat
+    model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
+    packages: list[str] = dataclasses.field(
+        default_factory=list
+    )  # folders searched for package.xml (relative to the scenario's folder)
+    model_args: dict[str, str] = dataclasses.field(
+        default_factory=dict
+    )  # xacro arguments of a xacro model: name -> value
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
 
@@ -219,9 +225,10 @@ def load_scenario(path=None, *, text=None, data=None):
     comment-only file is ``{}``, every field optional), its shape is checked, and
     the same data, normalised, is handed to ``yaml_load_typed``, so both readings
     agree. ``data`` is a mapping already read (by :func:`parse_yaml`; not
-    changed). A relative ``model:`` path is taken from the scenario file's folder
-    (from the working directory for ``text`` and ``data``); ``package://`` URLs
-    and absolute paths are kept (:func:`model_from`).
+    changed). A relative ``model:`` path and the relative folders of ``packages:``
+    are taken from the scenario file's folder (from the working directory for
+    ``text`` and ``data``); ``package://`` URLs and absolute paths are kept
+    (:func:`paths_from`).
 
     Raises:
         ScenarioError: naming the field that is missing, unknown, malformed or
@@ -246,8 +253,8 @@ def load_scenario(path=None, *, text=None, data=None):
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     _check_shapes(raw)
-    if path is not None and isinstance(raw.get("model"), str):
-        raw["model"] = model_from(Path(path).parent, raw["model"])
+    if path is not None:
+        paths_from(Path(path).parent, raw)
     try:
         normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
         scenario = yaml_load_typed(schema=Scenario, data=normalised)
@@ -255,6 +262,18 @@ def load_scenario(path=None, *, text=None, data=None):
         raise ScenarioError(f"scenario: {_first_line(e)}") from None
     check_scenario(scenario)
     return scenario
+
+
+def paths_from(folder, raw):
+    """Take the relative file paths of the scenario mapping ``raw`` (``model:``, the
+    folders of ``packages:``) from ``folder``, in place; returns ``raw``."""
+    if isinstance(raw.get("model"), str):
+        raw["model"] = model_from(folder, raw["model"])
+    if isinstance(raw.get("packages"), list):
+        raw["packages"] = [
+            model_from(folder, p) if isinstance(p, str) else p for p in raw["packages"]
+        ]
+    return raw
 
 
 def model_from(folder, model):
@@ -357,6 +376,7 @@ def _check_shapes(raw):
     for key in ("integrator", "model", "name"):
         if key in raw and not isinstance(raw[key], str):
             raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
+    _check_model_files(raw)
     limits = raw.get("position_limits_deg")
     if limits is not None:
         if not isinstance(limits, dict):
@@ -378,6 +398,34 @@ def _check_shapes(raw):
             _check_number_list(f"position_limits_deg.{number}", value, 2)
             joints[number] = value
         raw["position_limits_deg"] = joints
+
+
+def _check_model_files(raw):
+    """``packages:`` a list of folder names, ``model_args:`` a mapping of names to
+    scalars (made the text xacro reads)."""
+    packages = raw.get("packages")
+    if "packages" in raw and not (
+        isinstance(packages, list) and all(isinstance(p, str) and p.strip() for p in packages)
+    ):
+        raise ScenarioError(
+            f"packages must be a list of folders (searched for package.xml), got {packages!r}"
+        )
+    args = raw.get("model_args")
+    if "model_args" in raw:
+        if not isinstance(args, dict):
+            raise ScenarioError(
+                f"model_args must be a mapping of xacro argument names to values, got {args!r}"
+            )
+        for key, value in args.items():
+            if not isinstance(key, str) or not key:
+                raise ScenarioError(f"model_args: argument name {key!r} must be a name")
+            if isinstance(value, (dict, list)) or value is None or _too_large(value):
+                raise ScenarioError(
+                    f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+                )
+        from wristdrake.model_files import xacro_value
+
+        raw["model_args"] = {k: xacro_value(v) for k, v in args.items()}
 
 
 def _block(raw, name, schema):
@@ -465,6 +513,11 @@ def check_scenario(s):
                 f"position_limits_deg.{key}: [{lo!r}, {hi!r}] deg must lie within "
                 f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)"
             )
+    for i, folder in enumerate(s.packages):
+        p = Path(os.path.expanduser(folder))
+        if not p.is_dir():
+            what = "is not a folder" if p.exists() else "does not exist"
+            raise ScenarioError(f"packages[{i}]: {folder!r} {what}")
     if s.plant.type not in PLANT_TYPES:
         raise ScenarioError(
             f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {s.plant.type!r}"

@@ -109,7 +109,13 @@ def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
         (:class:`wristdrake.arm.ArmHandles`, :class:`wristdrake.kinematics.ArmKinematics`).
     """
     try:
-        handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
+        handles = arm.add_arm(
+            plant,
+            url=scenario.model,
+            spec=scenario.arm.spec(),
+            packages=tuple(scenario.packages),
+            model_args=dict(scenario.model_args),
+        )
         if not gravity:
             plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
         if before_finalize is not None:
