@@ -450,6 +450,9 @@ def add_arguments(parser):
         "arm) instead of the arm's maneuvers; repeatable",
     )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def _names(text, known, what):
@@ -469,7 +472,11 @@ def run(args):
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
     known = tuple(ARM_MANEUVERS[args.arm])
     maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    from wristdrake.cli import with_package_paths
+
     scenarios = None
+    if args.package_path and not args.scenario:
+        with_package_paths(scen.Scenario(), args.package_path)  # the folders are checked
     if args.scenario:
         if args.maneuvers or args.arm != "paper":
             raise ValueError(
@@ -481,7 +488,9 @@ def run(args):
             if name in scenarios:
                 raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given twice")
             try:
-                scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
+                scenarios[name] = with_package_paths(
+                    scen.load_scenario(examples_index.resolve_scenario(text)), args.package_path
+                )
                 station.resolve_arm(scenarios[name])
             except ValueError as e:
                 raise ValueError(f"--scenario {text!r}: {e}") from None

@@ -519,6 +519,9 @@ def add_arguments(parser):
         help="scenario YAML or shipped name whose arm to soak (its model, "
         "arm block and limits; default: the paper's arm)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -531,8 +534,12 @@ def run(args):
     if args.scenario is not None:
         from wristdrake import examples_index
         from wristdrake import scenario as scen
+        from wristdrake.cli import with_package_paths
 
         base = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+        base = with_package_paths(base, args.package_path)
+    elif args.package_path:
+        raise ValueError("--package-path applies to the model of --scenario; give --scenario")
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True

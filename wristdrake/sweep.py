@@ -117,6 +117,11 @@ class Spec:
         name: free text.
         hash: SHA-256 of the spec's content as written (base mapping included, model
             paths as spelled), hex.
+        models: {model: SHA-256 of what its runs read} for the base's model and every
+            value of a ``model`` axis (:attr:`wristdrake.model_files.ModelFile.digest`:
+            the model's content, its includes and meshes as loaded; a model that cannot
+            be loaded: its error), so that ``--resume`` refuses a folder whose runs
+            read other files behind the same paths.
     """
 
     base: dict
@@ -126,6 +131,7 @@ class Spec:
     seed: int
     name: str
     hash: str
+    models: dict = dataclasses.field(default_factory=dict)
 
     @property
     def num_samples(self):
@@ -155,7 +161,7 @@ class Spec:
 # ----------------------------------------------------------------------------- spec
 
 
-def load_spec(path=None, *, text=None, base_dir=None):
+def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
     """Load and check a sweep spec from a YAML file (or from ``text``).
 
     Args:
@@ -163,6 +169,7 @@ def load_spec(path=None, *, text=None, base_dir=None):
             name and a relative ``model`` axis value are taken from its folder.
         text: the spec as YAML text instead of a file.
         base_dir: folder for a relative ``base`` when ``text`` is given (default: cwd).
+        package_paths: folders added to the base's ``packages`` (``--package-path``).
 
     Raises:
         SpecError: naming the field that is missing, unknown, malformed or out of range.
@@ -184,6 +191,14 @@ def load_spec(path=None, *, text=None, base_dir=None):
         if key not in SPEC_KEYS:
             raise SpecError(f"unknown sweep spec field {key!r}; known: {', '.join(SPEC_KEYS)}")
     base_written, base_raw, base = _load_base(raw.get("base"), base_dir)
+    if package_paths:
+        from wristdrake import model_files
+
+        try:
+            extra = [str(model_files.check_folder(p, "--package-path")) for p in package_paths]
+        except ValueError as e:
+            raise SpecError(str(e)) from None
+        base_raw["packages"] = list(base_raw.get("packages") or []) + extra
     controllers = _check_controllers(raw.get("controllers"))
     samples = raw.get("samples")
     if samples is not None and not (isinstance(samples, int) and not isinstance(samples, bool)):
@@ -235,7 +250,27 @@ def load_spec(path=None, *, text=None, base_dir=None):
         seed=seed,
         name=name,
         hash=digest,
+        models=model_digests(base_raw, axes),
     )
+
+
+def model_digests(base_raw, axes):
+    """{model: digest} of the models the runs read (see :attr:`Spec.models`)."""
+    from wristdrake import model_files
+
+    models = [a.values for a in axes if a.path == "model"]
+    names = list(models[0]) if models else [base_raw.get("model", scen.Scenario().model)]
+    out = {}
+    for m in names:
+        try:
+            out[m] = model_files.load_model(
+                m,
+                packages=base_raw.get("packages") or (),
+                model_args=base_raw.get("model_args") or None,
+            ).digest
+        except ValueError as e:  # its runs fail with this error (kept in their rows)
+            out[m] = f"error: {_first_line(e)}"
+    return out
 
 
 def _load_base(value, base_dir):
@@ -263,8 +298,8 @@ def _load_base(value, base_dir):
     else:
         raise SpecError(f"base must be a scenario file name or a mapping, got {value!r}")
     raw = copy.deepcopy(written)
-    if isinstance(raw, dict) and isinstance(raw.get("model"), str):
-        raw["model"] = scen.model_from(folder, raw["model"])
+    if isinstance(raw, dict):
+        scen.paths_from(folder, raw)
     try:
         scenario = scen.load_scenario(data=raw)
     except ValueError as e:
@@ -636,7 +671,7 @@ class SimulationCache:
 
         from wristdrake import station
 
-        key = repr((scenario.model, scenario.arm))
+        key = repr((scenario.model, scenario.packages, scenario.model_args, scenario.arm))
         with self._lock:
             parsed = self._arms.get(key)
         if parsed is None:
@@ -806,6 +841,7 @@ def prepare_out(spec, out, *, resume, create=True):
             raise SpecError(
                 f"--out {str(out)!r} holds the results of another sweep spec; choose another folder"
             )
+        _check_models(out, json.loads(stamp.read_text()).get("models"), spec.models)
         if not resume and any((out / "parts").glob("part-*.parquet")):
             raise SpecError(
                 f"--out {str(out)!r} holds results of this spec; pass --resume to "
@@ -820,6 +856,7 @@ def prepare_out(spec, out, *, resume, create=True):
             json.dumps(
                 {
                     "hash": spec.hash,
+                    "models": spec.models,
                     "name": spec.name,
                     "controllers": list(spec.controllers),
                     "samples": spec.samples,
@@ -832,6 +869,22 @@ def prepare_out(spec, out, *, resume, create=True):
         )
         os.replace(tmp, stamp)
     return out
+
+
+def _check_models(out, held, now):
+    """A SpecError unless the runs in ``out`` read the model files the spec reads now."""
+    if held is None:
+        raise SpecError(
+            f"--out {str(out)!r} does not record what its runs' model files held (an "
+            f"earlier version wrote it); choose another folder"
+        )
+    for model, digest in now.items():
+        if held.get(model) != digest:
+            raise SpecError(
+                f"--out {str(out)!r} holds runs of model {model!r} as its files were then; "
+                f"they have changed since (content {str(held.get(model))[:12]} then, "
+                f"{digest[:12]} now): choose another folder, or restore the files to resume"
+            )
 
 
 # ---------------------------------------------------------------------- the sweep
@@ -1335,6 +1388,9 @@ def add_arguments(parser):
         metavar="N",
         help="run only the first N samples (every controller each)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -1355,7 +1411,7 @@ def run(args):
         )
     if args.limit is not None and args.limit < 1:
         raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, package_paths=args.package_path)
     prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
     client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
     try:

@@ -901,6 +901,9 @@ def add_arguments(parser):
         default=None,
         help="Meshcat port, 1024-65535 and free (default: the first free one from 7000)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -916,12 +919,14 @@ def run(args):
     if args.port is not None:
         check_port(args.port)
     from wristdrake import examples_index
+    from wristdrake.cli import with_package_paths
 
     scenario = teleop_scenario(
         scen.load_scenario(examples_index.resolve_scenario(args.scenario))
         if args.scenario
         else None
     )
+    scenario = with_package_paths(scenario, args.package_path)
     # The model and the station are checked (built once, without Meshcat) before
     # Meshcat starts, so that a refusal is the only line printed.
     station.make_station(scenario)
