@@ -648,7 +648,7 @@ def load_model(reference, *, packages=(), model_args=None, environ=None):
         )
     pkgs = make_packages(packages, model_path=path, environ=environ)
     args_key = tuple(sorted((str(k), xacro_value(v)) for k, v in (model_args or {}).items()))
-    key = (str(path), pkgs.key(), args_key)
+    key = (str(path), pkgs.key(), args_key, str(cache_dir()), have_trimesh())
     with _MODELS_LOCK:
         held = _MODELS.get(key)
     if held is not None and _stats(held[0].files) == held[1]:

@@ -1,0 +1,363 @@
+"""Models as robot makers publish them: packages, package:// URLs, xacro, meshes.
+
+The fixture ``tests/data/support`` is a small support package of our own, laid out as
+ROS-Industrial lays out theirs: ``wd6_support`` (package.xml, ``urdf/wd6.xacro``, STL and
+DAE meshes made by ``make_meshes.py``) whose top-level xacro includes the arm's macro from
+another package, ``wd_macros``, through ``$(find wd_macros)``; the macro includes
+``package://wd_macros/urdf/materials.xacro`` and names its meshes by ``package://`` URLs.
+Its joint origins (``wd_macros/urdf/wd6_macro.xacro``) put tool0 at q = 0 at
+x = 0.05 + 0.1 + 0.18 + 0.06 + tool_length, z = 0.3 + 0.25 + 0.03 (m) in the base.
+"""
+
+import dataclasses
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wristdrake import arm, cli, station, sweep
+from wristdrake import model_files as mut
+from wristdrake import scenario as scen
+
+SUPPORT = Path(__file__).parent / "data" / "support"
+XACRO = SUPPORT / "wd6_support" / "urdf" / "wd6.xacro"
+SCENARIO = """\
+model: {model}
+{packages}arm: {{hand_frame: tool0}}
+duration: 0.1
+initial_positions_deg: [0, 10, 10, 0, 30, 0]
+command:
+  - start: 0
+    twist: [0.3, 0, 0, 0, 0, 0]
+"""
+TOOL0_AT_ZERO = (0.05 + 0.1 + 0.18 + 0.06, 0.0, 0.3 + 0.25 + 0.03)  # m, with tool_length 0
+
+
+@pytest.fixture(autouse=True)
+def _clean(tmp_path, monkeypatch):
+    """Converted meshes into a fresh cache, no ROS_PACKAGE_PATH, every note said anew."""
+    monkeypatch.setenv("WRISTDRAKE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.setattr(mut, "_SAID", set())
+
+
+def _scenario_file(folder, *, model=None, packages="packages: [{support}]\n", extra=""):
+    folder.mkdir(parents=True, exist_ok=True)
+    text = SCENARIO.format(
+        model=model or XACRO, packages=packages.format(support=SUPPORT) if packages else ""
+    )
+    path = folder / "scenario.yaml"
+    path.write_text(text + extra)
+    return path
+
+
+def _tool0(model=XACRO, **kwargs):
+    plant, handles = arm.make_arm_plant(
+        url=str(model), spec=arm.ArmSpec(hand_frame="tool0"), **kwargs
+    )
+    return arm.PlantKinematics(plant, handles).hand_pose(np.zeros(6)).translation()
+
+
+def _simulate(capsys, *argv):
+    status = cli.main(["simulate", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return status, out, [line for line in err.splitlines() if line.strip()]
+
+
+# ------------------------------------------------------------------------ packages
+
+
+def test_xacro_with_find_of_another_package_loads_through_the_scenarios_packages(tmp_path):
+    # packages: relative to the scenario's folder, as the docs promise.
+    folder = tmp_path / "runs"
+    rel = Path("..") / Path(shutil.copytree(SUPPORT, tmp_path / "pkgs")).name
+    model = tmp_path / "pkgs" / "wd6_support" / "urdf" / "wd6.xacro"
+    path = _scenario_file(folder, model=model, packages=f"packages: [{rel}]\n")
+    s = scen.load_scenario(path)
+    assert s.packages == [str((tmp_path / "pkgs").resolve())]
+    setup = station.resolve_arm(s)
+    assert setup.joint_names == tuple(f"joint_{i}" for i in range(1, 7))
+    # The fit of the expanded file: the fixture's joint origins (m).
+    lengths = setup.kinematics.lengths
+    np.testing.assert_allclose(
+        [lengths.a1, abs(lengths.a2), lengths.b, lengths.c1, lengths.c2, lengths.c3],
+        [0.05, 0.03, 0.0, 0.3, 0.25, 0.28],
+        atol=1e-12,
+    )
+
+
+def test_ros_package_path_is_honoured(monkeypatch):
+    with pytest.raises(ValueError, match=r"\$\(find wd_macros\) refers to unknown package"):
+        mut.load_model(XACRO)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", f"/nonexistent:{SUPPORT}")
+    model = mut.load_model(XACRO)
+    assert model.packages.sources["wd_macros"] == "ROS_PACKAGE_PATH"
+    # Drake's kinematics of the expanded file: tool0 at the fixture's numbers.
+    np.testing.assert_allclose(_tool0(), np.add(TOOL0_AT_ZERO, (0.1, 0, 0)), atol=1e-12)
+
+
+def test_the_models_own_package_is_always_known(tmp_path):
+    # A URDF inside its package names its meshes package://wd6_support/...: no packages
+    # needed (the nearest package.xml above the file).
+    copy = Path(shutil.copytree(SUPPORT / "wd6_support", tmp_path / "wd6_support"))
+    urdf = copy / "urdf" / "wd6.urdf"
+    urdf.write_text(mut.load_model(XACRO, packages=[SUPPORT]).urdf)
+    model = mut.load_model(urdf)
+    assert model.packages.folders["wd6_support"] == copy.resolve()
+    assert all(str(f).startswith(str(copy.resolve())) for f in model.files)
+
+
+def test_package_url_as_the_model():
+    model = mut.load_model("package://wd6_support/urdf/wd6.xacro", packages=[SUPPORT])
+    assert model.path == XACRO.resolve() and model.kind == "xacro"
+    np.testing.assert_allclose(
+        _tool0("package://wd6_support/urdf/wd6.xacro", packages=[SUPPORT]),
+        np.add(TOOL0_AT_ZERO, (0.1, 0, 0)),
+        atol=1e-12,
+    )
+
+
+def test_package_path_option_and_model_urdf_reproduce_the_run(tmp_path, capsys):
+    path = _scenario_file(tmp_path / "a", packages="")
+    status, out, err = _simulate(capsys, path, "--out", tmp_path / "out", "--package-path", SUPPORT)
+    assert status == 0, err
+    assert "model.urdf" in out
+    urdf = (tmp_path / "out" / "model.urdf").read_text()
+    assert "xacro:" not in urdf and "package://wd6_support/meshes/visual/link_1.stl" in urdf
+    # The written URDF, run again (its meshes through --package-path), makes the same log.
+    again = _scenario_file(tmp_path / "b", model=tmp_path / "out" / "model.urdf", packages="")
+    status, _, err = _simulate(capsys, again, "--out", tmp_path / "out2", "--package-path", SUPPORT)
+    assert status == 0, err
+    a = np.loadtxt(tmp_path / "out" / "log.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "out2" / "log.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # A run of an SDFormat model leaves no model.urdf (and removes an earlier one).
+    sdf = _scenario_file(tmp_path / "c", model="package://wristdrake/arm.sdf", packages="")
+    sdf.write_text(sdf.read_text().replace("arm: {hand_frame: tool0}\n", ""))
+    assert _simulate(capsys, sdf, "--out", tmp_path / "out")[0] == 0
+    assert not (tmp_path / "out" / "model.urdf").exists()
+
+
+# --------------------------------------------------------------------------- xacro
+
+
+def test_model_args_pass_xacro_arguments():
+    # tool_length moves tool0 along X6 (the fixture's fixed joint): Drake's kinematics.
+    for length in (0.0, 0.25):
+        np.testing.assert_allclose(
+            _tool0(packages=[SUPPORT], model_args={"tool_length": length}),
+            np.add(TOOL0_AT_ZERO, (length, 0, 0)),
+            atol=1e-12,
+        )
+    model = mut.load_model(XACRO, packages=[SUPPORT], model_args={"prefix": "left_"})
+    assert '<joint name="left_joint_1"' in model.urdf
+
+
+def test_model_args_from_a_scenario(tmp_path):
+    path = _scenario_file(tmp_path, extra="model_args: {tool_length: 0.2, prefix: r_}\n")
+    s = scen.load_scenario(path)
+    assert s.model_args == {"tool_length": "0.2", "prefix": "r_"}
+    s = dataclasses.replace(s, arm=scen.ArmScenario(hand_frame="r_tool0"))
+    assert station.resolve_arm(s).joint_names[0] == "r_joint_1"
+
+
+# -------------------------------------------------------------------------- meshes
+
+
+def _vertices(text, word):
+    rows = [line.split()[1:4] for line in text.splitlines() if line.split()[:1] == [word]]
+    return {tuple(round(float(x), 9) for x in r) for r in rows}
+
+
+def test_collision_stl_left_out_with_one_note_and_visuals_converted(tmp_path, capsys):
+    path = _scenario_file(tmp_path)
+    status, _, err = _simulate(capsys, path, "--out", tmp_path / "out")
+    assert status == 0
+    notes = [line for line in err if line.startswith("wristdrake: note:")]
+    assert len(notes) == 1 and len(err) == 1, err
+    assert "left out 7 collision meshes" in notes[0] and ".stl" in notes[0]
+    # Said once per process: a second run prints nothing more.
+    assert _simulate(capsys, path, "--out", tmp_path / "out")[2] == []
+    # The illustration geometry Drake registered: the DAE as published, the six STL
+    # visuals converted to OBJ files (formats Meshcat shows) with the STL's vertices.
+    from pydrake.geometry import Role
+
+    st = station.make_station(scen.load_scenario(path))
+    inspector = st.scene_graph.model_inspector()
+    files = [
+        Path(inspector.GetShape(g).source().path())
+        for g in inspector.GetAllGeometryIds(Role.kIllustration)
+    ]
+    assert sorted(f.suffix for f in files) == [".dae"] + [".obj"] * 6
+    assert inspector.GetAllGeometryIds(Role.kProximity) == []
+    for f in files:
+        if f.suffix == ".obj":
+            assert f.parent == tmp_path / "cache" / "meshes"
+    stl = (SUPPORT / "wd6_support" / "meshes" / "visual" / "link_4.stl").read_text()
+    converted = {frozenset(_vertices(f.read_text(), "v")) for f in files if f.suffix == ".obj"}
+    assert frozenset(_vertices(stl, "vertex")) in converted
+
+
+def test_without_the_meshes_extra_stl_visuals_are_left_out_naming_it(monkeypatch):
+    monkeypatch.setattr(mut, "have_trimesh", lambda: False)
+    model = mut.load_model(XACRO, packages=[SUPPORT])
+    (note,) = model.notes
+    assert "6 visual meshes Meshcat cannot show (.stl; pip install 'wristdrake[meshes]'" in note
+    assert "7 collision meshes" in note
+    assert model.text.count("<visual>") == 1  # base_link's DAE
+
+
+def _urdf_with_mesh(folder, visual, collision="box"):
+    geometry = {
+        "box": '<box size="0.1 0.1 0.1"/>',
+    }
+    collision_xml = geometry.get(collision, f'<mesh filename="{collision}"/>')
+    text = (arm.models_dir() / "abb_irb2400.urdf").read_text()
+    text = text.replace(
+        "<visual>",
+        f'<visual><geometry><mesh filename="{visual}"/></geometry></visual>'
+        f"<collision><geometry>{collision_xml}</geometry></collision><visual>",
+        1,
+    )
+    path = folder / "arm.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_missing_mesh_files_are_left_out_with_a_note(tmp_path, capsys):
+    path = _urdf_with_mesh(tmp_path, "meshes/nope.stl", collision="file:///nonexistent/c.obj")
+    plant, handles = arm.make_arm_plant(url=str(path), spec=arm.ArmSpec(hand_frame="tool0"))
+    assert len(handles.joints) == 6
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "2 meshes whose file does not exist" in err[0], err
+    assert "meshes/nope.stl" in err[0]
+
+
+def test_geometry_drake_refuses_is_named_as_geometry_not_as_a_parse_error(tmp_path):
+    stl = SUPPORT / "wd6_support" / "meshes" / "collision" / "link_1.stl"
+    text = (arm.models_dir() / "arm.sdf").read_text()
+    link = text.index("<link name=", text.index("<link name=") + 1)
+    end = text.index(">", link) + 1
+    bad = (
+        text[:end]
+        + f"<collision name='c'><geometry><mesh><uri>{stl}</uri></mesh></geometry></collision>"
+        + text[end:]
+    )
+    (tmp_path / "arm.sdf").write_text(bad)
+    # Drake registers the geometry with a SceneGraph (the station's), not before.
+    with pytest.raises(ValueError) as e:
+        station.make_station(scen.load_scenario(text=f"model: {tmp_path / 'arm.sdf'}\n"))
+    assert "could not be parsed" not in str(e.value)
+    assert "Drake cannot use its geometry" in str(e.value) and ".stl" in str(e.value)
+
+
+# ------------------------------------------------------------------------- hostile
+
+
+def _nameless(tmp_path):
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "nameless"))
+    xml = root / "wd_macros" / "package.xml"
+    xml.write_text(re.sub(r"<name>.*</name>", "", xml.read_text()))
+    return root
+
+
+def _twins(tmp_path):
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "twins"))
+    shutil.copytree(root / "wd_macros", root / "copy_of_macros")
+    return root
+
+
+def _broken_xacro(tmp_path):
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "broken"))
+    macro = root / "wd_macros" / "urdf" / "wd6_macro.xacro"
+    macro.write_text(macro.read_text().replace("</xacro:macro>", "</xacro:macro", 1))
+    return root
+
+
+# (id, the scenario's packages line, its model_args line, the message's regular expression)
+HOSTILE = [
+    ("missing_folder", "packages: [{tmp}/nope]\n", None, r"packages\[0\]: '.*/nope' does not exist"),  # noqa: E501
+    ("nameless", "packages: [{nameless}]\n", None, r"package manifest '.*wd_macros/package\.xml' has no <name>"),  # noqa: E501
+    ("twins", "packages: [{twins}]\n", None, r"two packages are named 'wd_macros': '.*' \(.*\) and '.*'"),  # noqa: E501
+    ("syntax", "packages: [{broken}]\n", None, r"xacro: '.*wd6_macro\.xacro' is not well-formed XML: .*line \d+"),  # noqa: E501
+    ("unknown_arg", "packages: [{support}]\n", "model_args: {{tool_lenght: 0.2}}\n", r"model_args: 'tool_lenght' is not an argument of wd6\.xacro \(its arguments: .*tool_length"),  # noqa: E501
+    ("args_not_mapping", "packages: [{support}]\n", "model_args: [tool_length, 0.2]\n", r"model_args must be a mapping of xacro argument names to values"),  # noqa: E501
+    ("args_on_urdf", "packages: [{support}]\n", "model_args: {{a: 1}}\n", r"model_args applies to a xacro model"),  # noqa: E501
+    ("unknown_package", "", None, r"\$\(find wd_macros\) refers to unknown package 'wd_macros'"),
+    ("packages_not_list", "packages: {support}\n", None, r"packages must be a list of folders"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case,packages,extra,message", HOSTILE, ids=[c[0] for c in HOSTILE])
+def test_hostile_model_files_one_line_exit_2(tmp_path, capsys, case, packages, extra, message):
+    roots = {"tmp": tmp_path, "support": SUPPORT}
+    model = arm.models_dir() / "abb_irb2400.urdf" if case == "args_on_urdf" else XACRO
+    for name, make in (("nameless", _nameless), ("twins", _twins), ("broken", _broken_xacro)):
+        if "{" + name + "}" in packages:
+            roots[name] = make(tmp_path)
+            model = roots[name] / XACRO.relative_to(SUPPORT)  # the copy's own model
+    path = _scenario_file(
+        tmp_path / "s",
+        model=model,
+        packages=packages.format(**roots),
+        extra=(extra or "").format(**roots),
+    )
+    status, _, err = _simulate(capsys, path, "--out", tmp_path / "out")
+    assert status == 2
+    assert len(err) == 1 and err[0].startswith("wristdrake: error: "), err
+    assert re.search(message, err[0]), err[0]
+
+
+def test_package_path_option_that_does_not_exist(tmp_path, capsys):
+    path = _scenario_file(tmp_path, packages="")
+    for command in (["simulate", path, "--out", tmp_path / "out"], ["soak", "--scenario", path]):
+        status = cli.main([*map(str, command), "--package-path", str(tmp_path / "nope")])
+        err = capsys.readouterr().err.splitlines()
+        assert status == 2 and len(err) == 1, err
+        assert re.search(r"--package-path '.*/nope' does not exist", err[0]), err[0]
+
+
+def test_xacro_hooks_are_put_back():
+    # pip's xacro asks ROS 2's ament for $(find); the hook holds only while we expand.
+    from xacro import substitution_args as sa
+
+    before = (sa._eval_find, sa._eval_dict["find"])
+    mut.load_model(XACRO, packages=[SUPPORT])
+    assert (sa._eval_find, sa._eval_dict["find"]) == before
+
+
+# --------------------------------------------------------------- sweep --resume
+
+
+def test_sweep_resume_refuses_a_model_whose_files_changed(tmp_path):
+    pkgs = Path(shutil.copytree(SUPPORT, tmp_path / "pkgs"))
+    base = _scenario_file(tmp_path, model=pkgs / "wd6_support" / "urdf" / "wd6.xacro")
+    base.write_text(base.read_text().replace(str(SUPPORT), str(pkgs)))
+    spec_file = tmp_path / "spec.yaml"
+    spec_file.write_text(
+        "base: scenario.yaml\ncontrollers: [coordinated]\n"
+        "axes:\n  initial_positions_deg.0: {values: [0, 5]}\n"
+    )
+    spec = sweep.load_spec(spec_file)
+    out = sweep.prepare_out(spec, tmp_path / "out", resume=False)
+    (out / "parts" / "part-x.parquet").write_bytes(b"")  # a run of the first arm is held
+    # The same files read again: the same digest, resume accepted.
+    again = sweep.load_spec(spec_file)
+    assert again.models == spec.models
+    sweep.prepare_out(again, out, resume=True)
+    # A mesh replaced behind the same path: another arm; resume refused in one line.
+    mesh = pkgs / "wd6_support" / "meshes" / "visual" / "link_2.stl"
+    mesh.write_text(mesh.read_text().replace("0.04", "0.05"))
+    changed = sweep.load_spec(spec_file)
+    assert changed.hash == spec.hash and changed.models != spec.models
+    with pytest.raises(sweep.SpecError, match=r"holds runs of model .*wd6\.xacro.* changed"):
+        sweep.prepare_out(changed, out, resume=True)
+    # So does an edited include (the macro of the other package).
+    mesh.write_text(mesh.read_text().replace("0.05", "0.04"))
+    assert sweep.load_spec(spec_file).models == spec.models
+    macro = pkgs / "wd_macros" / "urdf" / "wd6_macro.xacro"
+    macro.write_text(macro.read_text().replace('xyz="0.06 0 0"', 'xyz="0.07 0 0"'))
+    with pytest.raises(sweep.SpecError, match="changed"):
+        sweep.prepare_out(sweep.load_spec(spec_file), out, resume=True)
