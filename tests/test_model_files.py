@@ -361,3 +361,24 @@ def test_sweep_resume_refuses_a_model_whose_files_changed(tmp_path):
     macro.write_text(macro.read_text().replace('xyz="0.06 0 0"', 'xyz="0.07 0 0"'))
     with pytest.raises(sweep.SpecError, match="changed"):
         sweep.prepare_out(sweep.load_spec(spec_file), out, resume=True)
+
+
+def test_sweep_model_axis_takes_xacro_files_and_package_urls(tmp_path):
+    _scenario_file(tmp_path)  # the base: packages: [the fixture]
+    spec_file = tmp_path / "spec.yaml"
+    spec_file.write_text(
+        "base: scenario.yaml\ncontrollers: [coordinated]\naxes:\n"
+        f"  model: {{values: ['{XACRO}', package://wd6_support/urdf/wd6.xacro]}}\n"
+    )
+    spec = sweep.load_spec(spec_file)
+    # Both spellings read the same files: one digest (not an error).
+    digests = set(spec.models.values())
+    assert len(spec.models) == 2 and len(digests) == 1
+    assert not next(iter(digests)).startswith("error")
+    rows = [
+        sweep.run_unit(spec.base, run, c, values, cache=sweep.SimulationCache())
+        for run, c, values in sweep.units_of(spec)
+    ]
+    assert [r["error"] for r in rows] == ["", ""]
+    # The same arm either way: the same deviation from the ideal path (m).
+    assert rows[0]["path_deviation_m"] == pytest.approx(rows[1]["path_deviation_m"], abs=1e-12)

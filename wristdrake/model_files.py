@@ -706,7 +706,10 @@ _SAID = set()
 
 
 def say_notes(model, stream=None):
-    """Print each note of ``model`` once per process (on stderr)."""
+    """Print each note of ``model`` once per process (on stderr); nothing where the
+    environment sets ``WRISTDRAKE_NOTES=0`` (a sweep's workers: the sweep says them)."""
+    if os.environ.get("WRISTDRAKE_NOTES") == "0":
+        return
     for note in model.notes:
         if note not in _SAID:
             _SAID.add(note)

@@ -871,6 +871,21 @@ def prepare_out(spec, out, *, resume, create=True):
     return out
 
 
+def say_model_notes(spec):
+    """Print, once, what the sweep's models leave out (:func:`wristdrake.model_files.say_notes`)."""
+    from wristdrake import model_files
+
+    for m, digest in spec.models.items():
+        if not digest.startswith("error:"):
+            model_files.say_notes(
+                model_files.load_model(
+                    m,
+                    packages=spec.base.get("packages") or (),
+                    model_args=spec.base.get("model_args") or None,
+                )
+            )
+
+
 def _check_models(out, held, now):
     """A SpecError unless the runs in ``out`` read the model files the spec reads now."""
     if held is None:
@@ -1291,11 +1306,13 @@ def worker_environ():
     import dask
     import distributed  # noqa: F401  (its configuration)
 
-    return {
+    env = {
         k: v
         for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
         if k != "MALLOC_TRIM_THRESHOLD_"
     }
+    env["WRISTDRAKE_NOTES"] = "0"  # what a model leaves out is said once, by the sweep
+    return env
 
 
 def start_client(*, workers=None, scheduler=None):
@@ -1412,6 +1429,7 @@ def run(args):
     if args.limit is not None and args.limit < 1:
         raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
     spec = load_spec(args.spec, package_paths=args.package_path)
+    say_model_notes(spec)
     prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
     client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
     try:
