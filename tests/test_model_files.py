@@ -312,7 +312,16 @@ def test_hostile_model_files_one_line_exit_2(tmp_path, capsys, case, packages, e
 
 def test_package_path_option_that_does_not_exist(tmp_path, capsys):
     path = _scenario_file(tmp_path, packages="")
-    for command in (["simulate", path, "--out", tmp_path / "out"], ["soak", "--scenario", path]):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: scenario.yaml\ncontrollers: [coordinated]\naxes: {}\n")
+    commands = (
+        ["simulate", path, "--out", tmp_path / "out"],
+        ["soak", "--scenario", path],
+        ["teleop", "--scenario", path, "--duration", "0"],
+        ["compare", "--out", tmp_path / "cmp", "--scenario", path],
+        ["sweep", spec, "--out", tmp_path / "sweep"],
+    )
+    for command in commands:
         status = cli.main([*map(str, command), "--package-path", str(tmp_path / "nope")])
         err = capsys.readouterr().err.splitlines()
         assert status == 2 and len(err) == 1, err
@@ -325,6 +334,8 @@ def test_xacro_hooks_are_put_back():
 
     before = (sa._eval_find, sa._eval_dict["find"])
     mut.load_model(XACRO, packages=[SUPPORT])
+    with pytest.raises(ValueError):
+        mut.load_model(XACRO)  # $(find wd_macros) unknown: the hooks are put back too
     assert (sa._eval_find, sa._eval_dict["find"]) == before
 
 
