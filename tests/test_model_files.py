@@ -233,6 +233,15 @@ def test_missing_mesh_files_are_left_out_with_a_note(tmp_path, capsys):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "2 meshes whose file does not exist" in err[0], err
     assert "meshes/nope.stl" in err[0]
+    # The file put in place: loaded again (not the model kept from before), nothing left out.
+    (tmp_path / "meshes").mkdir()
+    shutil.copy(
+        SUPPORT / "wd6_support" / "meshes" / "visual" / "link_1.stl",
+        tmp_path / "meshes" / "nope.stl",
+    )
+    (note,) = mut.load_model(path).notes
+    assert "left out 1 mesh whose file does not exist" in note and "nope.stl" not in note
+    assert note.endswith("collision file:///nonexistent/c.obj")
 
 
 def test_geometry_drake_refuses_is_named_as_geometry_not_as_a_parse_error(tmp_path):
@@ -308,6 +317,13 @@ def test_hostile_model_files_one_line_exit_2(tmp_path, capsys, case, packages, e
     assert status == 2
     assert len(err) == 1 and err[0].startswith("wristdrake: error: "), err
     assert re.search(message, err[0]), err[0]
+
+
+def test_a_link_loop_in_a_packages_folder_ends_the_search(tmp_path):
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "loop"))
+    (root / "wd_macros" / "urdf" / "back").symlink_to(root)  # a link to an ancestor
+    model = mut.load_model(root / XACRO.relative_to(SUPPORT), packages=[root])
+    assert sorted(model.packages.folders) == ["wd6_support", "wd_macros", "wristdrake"]
 
 
 def test_package_path_option_that_does_not_exist(tmp_path, capsys):

@@ -85,17 +85,30 @@ def find_packages(folder, *, stop_at_package=False, markers=()):
     ``PopulateFromRosPackagePath`` (no search inside a package, nor in a folder holding
     one of ``markers``).
     """
-    found = []
+    return [
+        (package_name(Path(root) / PACKAGE_XML), Path(root))
+        for root in _package_folders(folder, stop_at_package=stop_at_package, markers=markers)
+    ]
+
+
+def _package_folders(folder, *, stop_at_package, markers):
+    """The folders holding a ``package.xml`` under ``folder`` (links followed, each real
+    folder searched once, so a link to a parent folder ends the search there)."""
+    seen = set()
     for root, dirs, files in os.walk(folder, followlinks=True):
+        real = os.path.realpath(root)
+        if real in seen:
+            dirs[:] = []
+            continue
+        seen.add(real)
         dirs[:] = sorted(d for d in dirs if not d.startswith("."))
         if any(m in files or m in dirs for m in markers):
             dirs[:] = []
             continue
         if PACKAGE_XML in files:
-            found.append((package_name(Path(root) / PACKAGE_XML), Path(root)))
+            yield root
             if stop_at_package:
                 dirs[:] = []
-    return found
 
 
 def enclosing_package(path):
@@ -221,15 +234,9 @@ def _lenient_packages(entry):
     """The packages of one ``ROS_PACKAGE_PATH`` entry (a broken manifest there is skipped,
     as ROS's own tools skip it)."""
     found = []
-    for root, dirs, files in os.walk(entry, followlinks=True):
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        if any(m in files or m in dirs for m in ROS_IGNORE_MARKERS):
-            dirs[:] = []
-            continue
-        if PACKAGE_XML in files:
-            with contextlib.suppress(ModelError):
-                found.append((package_name(Path(root) / PACKAGE_XML), Path(root)))
-            dirs[:] = []
+    for root in _package_folders(entry, stop_at_package=True, markers=ROS_IGNORE_MARKERS):
+        with contextlib.suppress(ModelError):
+            found.append((package_name(Path(root) / PACKAGE_XML), Path(root)))
     return found
 
 
@@ -467,7 +474,8 @@ def _links(items):
 
 
 def prepare_urdf(text, *, name, folder, packages):
-    """(URDF text for Drake, [mesh files read], note or None) of URDF ``text``.
+    """(URDF text for Drake, [mesh files read], note or None, [mesh files named that do
+    not exist]) of URDF ``text``.
 
     Every mesh (and texture) URI is resolved (``package://`` through ``packages``,
     relative paths from ``folder``) and written as an absolute ``file://`` URI; what
@@ -481,7 +489,7 @@ def prepare_urdf(text, *, name, folder, packages):
     except Exception as e:
         raise ModelError(f"model {name} is not well-formed XML: {e}") from None
     left = _LeftOut()
-    files = []
+    files, absent = [], []
     trimesh_ok = None
     for role in ("visual", "collision"):
         for element in list(doc.getElementsByTagName(role)):
@@ -498,6 +506,7 @@ def prepare_urdf(text, *, name, folder, packages):
                     break
                 if not path.is_file():
                     left.missing.append((link, role, uri))
+                    absent.append(path)
                     _remove(element)
                     break
                 files.append(path.resolve())
@@ -533,7 +542,8 @@ def prepare_urdf(text, *, name, folder, packages):
             continue
         files.append(path.resolve())
         texture.setAttribute("filename", path.resolve().as_uri())
-    return doc.documentElement.toxml(), list(dict.fromkeys(files)), left.note(name)
+    text = doc.documentElement.toxml()
+    return text, list(dict.fromkeys(files)), left.note(name), absent
 
 
 def _link_name(element):
@@ -581,6 +591,7 @@ class ModelFile:
         files: every file read: the model, its includes, its meshes.
         digest: SHA-256 of the content of ``files`` and of the expanded model.
         packages: the :class:`Packages` the model was resolved with.
+        absent: mesh files the model names that do not exist (left out).
     """
 
     reference: str
@@ -592,6 +603,7 @@ class ModelFile:
     files: tuple
     digest: str
     packages: Packages
+    absent: tuple = ()
 
 
 _MODELS = {}  # (path, packages, args) -> (ModelFile, file stats)
@@ -651,14 +663,14 @@ def load_model(reference, *, packages=(), model_args=None, environ=None):
     key = (str(path), pkgs.key(), args_key, str(cache_dir()), have_trimesh())
     with _MODELS_LOCK:
         held = _MODELS.get(key)
-    if held is not None and _stats(held[0].files) == held[1]:
+    if held is not None and _stats(held[0].files + held[0].absent) == held[1]:
         model = held[0]
         if model.reference != reference:
             model = dataclasses.replace(model, reference=reference)
         return model
     model = _load(reference, path, pkgs, dict(model_args or {}))
     with _MODELS_LOCK:
-        _MODELS[key] = (model, _stats(model.files))
+        _MODELS[key] = (model, _stats(model.files + model.absent))
     return model
 
 
@@ -669,7 +681,7 @@ def _load(reference, path, packages, model_args):
         raw = path.read_bytes()
     except OSError as e:
         raise ModelError(f"model {reference!r} cannot be read: {e.strerror or e}") from None
-    includes, urdf, text, notes, meshes = [], None, None, (), []
+    includes, urdf, text, notes, meshes, absent = [], None, None, (), [], []
     if kind == "xacro":
         urdf, includes = expand_xacro(path, packages, model_args)
     elif kind == "urdf":
@@ -678,7 +690,9 @@ def _load(reference, path, packages, model_args):
         except UnicodeDecodeError:
             raise ModelError(f"model {reference!r} is not UTF-8 text") from None
     if urdf is not None:
-        text, meshes, note = prepare_urdf(urdf, name=name, folder=path.parent, packages=packages)
+        text, meshes, note, absent = prepare_urdf(
+            urdf, name=name, folder=path.parent, packages=packages
+        )
         notes = (note,) if note else ()
     elif kind == "sdf":
         meshes = _sdf_files(raw.decode("utf-8", "replace"), path.parent, packages)
@@ -697,6 +711,7 @@ def _load(reference, path, packages, model_args):
         text=text,
         notes=notes,
         files=files,
+        absent=tuple(absent),
         digest=h.hexdigest(),
         packages=packages,
     )
