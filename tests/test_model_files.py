@@ -98,6 +98,26 @@ def test_ros_package_path_is_honoured(monkeypatch):
     np.testing.assert_allclose(_tool0(), np.add(TOOL0_AT_ZERO, (0.1, 0, 0)), atol=1e-12)
 
 
+def test_how_folders_are_searched(tmp_path, monkeypatch):
+    # Hidden folders are skipped (as Drake's PopulateFromFolder skips them).
+    hidden = tmp_path / "a" / ".hidden"
+    shutil.copytree(SUPPORT / "wd_macros", hidden / "wd_macros")
+    assert mut.find_packages(tmp_path / "a") == []
+    # ROS_PACKAGE_PATH: its first entry wins a name found twice, a CATKIN_IGNORE'd folder is
+    # not searched, and the folders given explicitly win over it.
+    first, second, ignored = tmp_path / "r1", tmp_path / "r2", tmp_path / "r3"
+    for root in (first, second, ignored):
+        shutil.copytree(SUPPORT / "wd_macros", root / "wd_macros")
+    shutil.copytree(SUPPORT / "wd6_support", ignored / "wd6_support")
+    (ignored / "CATKIN_IGNORE").write_text("")
+    env = {"ROS_PACKAGE_PATH": f"{first}:{second}:{ignored}"}
+    packages = mut.make_packages(environ=env)
+    assert packages.folders["wd_macros"] == (first / "wd_macros").resolve()
+    assert "wd6_support" not in packages.folders
+    packages = mut.make_packages([SUPPORT], environ=env)
+    assert packages.folders["wd_macros"] == (SUPPORT / "wd_macros").resolve()
+
+
 def test_the_models_own_package_is_always_known(tmp_path):
     # A URDF inside its package names its meshes package://wd6_support/...: no packages
     # needed (the nearest package.xml above the file).
@@ -159,6 +179,9 @@ def test_model_args_from_a_scenario(tmp_path):
     path = _scenario_file(tmp_path, extra="model_args: {tool_length: 0.2, prefix: r_}\n")
     s = scen.load_scenario(path)
     assert s.model_args == {"tool_length": "0.2", "prefix": "r_"}
+    # YAML's booleans as xacro reads them (lower case), numbers as written.
+    flags = scen.load_scenario(text="model_args: {a: true, b: false, c: 1e-3, d: 3}\n")
+    assert flags.model_args == {"a": "true", "b": "false", "c": "0.001", "d": "3"}
     s = dataclasses.replace(s, arm=scen.ArmScenario(hand_frame="r_tool0"))
     assert station.resolve_arm(s).joint_names[0] == "r_joint_1"
 
@@ -242,6 +265,22 @@ def test_missing_mesh_files_are_left_out_with_a_note(tmp_path, capsys):
     (note,) = mut.load_model(path).notes
     assert "left out 1 mesh whose file does not exist" in note and "nope.stl" not in note
     assert note.endswith("collision file:///nonexistent/c.obj")
+
+
+def test_meshes_of_an_unknown_package_are_left_out_naming_it(tmp_path):
+    path = _urdf_with_mesh(tmp_path, "package://nopkg/meshes/a.stl")
+    (note,) = mut.load_model(path).notes
+    assert "1 mesh of unknown packages ('package://nopkg/meshes/a.stl' refers to unknown " in note
+    assert "package 'nopkg'" in note
+
+
+def test_cache_folder(monkeypatch, tmp_path):
+    monkeypatch.delenv("WRISTDRAKE_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert mut.cache_dir() == tmp_path / "xdg" / "wristdrake"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert mut.cache_dir() == tmp_path / "home" / ".cache" / "wristdrake"
 
 
 def test_geometry_drake_refuses_is_named_as_geometry_not_as_a_parse_error(tmp_path):
@@ -398,6 +437,14 @@ def test_sweep_model_axis_takes_xacro_files_and_package_urls(tmp_path):
         f"  model: {{values: ['{XACRO}', package://wd6_support/urdf/wd6.xacro]}}\n"
     )
     spec = sweep.load_spec(spec_file)
+    # Without packages: the models cannot be loaded; --package-path gives them.
+    bare = _scenario_file(tmp_path / "bare", packages="")
+    shutil.copy(spec_file, bare.parent / "spec.yaml")
+    assert all(
+        d.startswith("error") for d in sweep.load_spec(bare.parent / "spec.yaml").models.values()
+    )
+    with_path = sweep.load_spec(bare.parent / "spec.yaml", package_paths=[SUPPORT])
+    assert with_path.models == spec.models
     # Both spellings read the same files: one digest (not an error).
     digests = set(spec.models.values())
     assert len(spec.models) == 2 and len(digests) == 1
