@@ -274,6 +274,19 @@ def test_meshes_of_an_unknown_package_are_left_out_naming_it(tmp_path):
     assert "package 'nopkg'" in note
 
 
+def test_a_collision_obj_drake_cannot_make_a_hull_of_is_left_out(tmp_path, capsys):
+    (tmp_path / "bad.obj").write_text("garbage\n")
+    good = tmp_path / "good.obj"
+    good.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    path = _urdf_with_mesh(tmp_path, str(good), collision="bad.obj")
+    plant, handles = arm.make_arm_plant(url=str(path), spec=arm.ArmSpec(hand_frame="tool0"))
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "1 collision mesh Drake cannot make a convex hull of (base_link bad.obj:" in line
+    # The good OBJ, as a collision mesh, is kept.
+    path = _urdf_with_mesh(tmp_path, str(good), collision=str(good))
+    assert mut.load_model(path).notes == ()
+
+
 def test_cache_folder(monkeypatch, tmp_path):
     monkeypatch.delenv("WRISTDRAKE_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))

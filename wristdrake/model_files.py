@@ -425,6 +425,7 @@ class _LeftOut:
     unknown_package: list = dataclasses.field(default_factory=list)  # (link, role, message)
     no_trimesh: list = dataclasses.field(default_factory=list)  # (link, extension)
     unreadable: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
+    no_hull: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
 
     def note(self, model_name):
         parts = []
@@ -458,6 +459,12 @@ class _LeftOut:
             parts.append(
                 f"{_count(self.unreadable, 'visual mesh', 'visual meshes')} that cannot be "
                 f"converted ({link} {uri}: {reason})"
+            )
+        if self.no_hull:
+            link, uri, reason = self.no_hull[0]
+            parts.append(
+                f"{_count(self.no_hull, 'collision mesh', 'collision meshes')} Drake cannot "
+                f"make a convex hull of ({link} {uri}: {reason})"
             )
         if not parts:
             return None
@@ -515,6 +522,12 @@ def prepare_urdf(text, *, name, folder, packages):
                     left.collision.append((link, ext))
                     _remove(element)
                     break
+                if role == "collision":
+                    problem = _convex_hull_problem(path)
+                    if problem:
+                        left.no_hull.append((link, uri, problem))
+                        _remove(element)
+                        break
                 if role == "visual" and path.suffix not in VISUAL_FORMATS:
                     if trimesh_ok is None:
                         trimesh_ok = have_trimesh()
@@ -544,6 +557,18 @@ def prepare_urdf(text, *, name, folder, packages):
         texture.setAttribute("filename", path.resolve().as_uri())
     text = doc.documentElement.toxml()
     return text, list(dict.fromkeys(files)), left.note(name), absent
+
+
+def _convex_hull_problem(path):
+    """Why Drake cannot make the convex hull of mesh file ``path`` (its collision
+    geometry), or None."""
+    from pydrake.geometry import Mesh
+
+    try:
+        Mesh(str(path)).GetConvexHull()
+    except Exception as e:  # RuntimeError from Drake
+        return _first_line(e).split(";")[0]
+    return None
 
 
 def _link_name(element):
