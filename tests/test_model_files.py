@@ -223,6 +223,14 @@ def test_collision_stl_left_out_with_one_note_and_visuals_converted(tmp_path, ca
     assert frozenset(_vertices(stl, "vertex")) in converted
 
 
+def test_link_meshes_are_the_published_files():
+    meshes = mut.link_meshes(mut.load_model(XACRO, packages=[SUPPORT]))
+    collision = {m.link: m.path for m in meshes if m.role == "collision"}
+    assert collision["link_3"] == (SUPPORT / "wd6_support/meshes/collision/link_3.stl").resolve()
+    assert len(collision) == 7 and len(meshes) == 14
+    assert {m.scale for m in meshes} == {(1.0, 1.0, 1.0)}
+
+
 def test_without_the_meshes_extra_stl_visuals_are_left_out_naming_it(monkeypatch):
     monkeypatch.setattr(mut, "have_trimesh", lambda: False)
     model = mut.load_model(XACRO, packages=[SUPPORT])

@@ -742,6 +742,46 @@ def _load(reference, path, packages, model_args):
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class LinkMesh:
+    """A mesh of a link as the model publishes it (see :func:`link_meshes`).
+
+    Attributes:
+        link: the link's name.
+        role: ``"visual"`` or ``"collision"``.
+        path: the mesh file as published (not a converted copy).
+        scale: the URDF ``scale`` (three factors).
+    """
+
+    link: str
+    role: str
+    path: Path
+    scale: tuple
+
+
+def link_meshes(model):
+    """Every mesh of a URDF or xacro :class:`ModelFile` whose file exists, as published:
+    collision meshes Drake leaves out included (for what else reads them, e.g. mass
+    properties from geometry). [] for an SDFormat model."""
+    if model.urdf is None:
+        return []
+    out = []
+    doc = minidom.parseString(model.urdf)
+    for role in ("visual", "collision"):
+        for element in doc.getElementsByTagName(role):
+            for mesh in element.getElementsByTagName("mesh"):
+                uri = mesh.getAttribute("filename")
+                try:
+                    path = model.packages.resolve(uri, relative_to=model.path.parent)
+                except ModelError:
+                    continue
+                if not uri or not path.is_file():
+                    continue
+                scale = tuple(float(x) for x in (mesh.getAttribute("scale") or "1 1 1").split())
+                out.append(LinkMesh(_link_name(element), role, path.resolve(), scale))
+    return out
+
+
 _SAID = set()
 
 
