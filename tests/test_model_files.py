@@ -295,6 +295,19 @@ def test_a_collision_obj_drake_cannot_make_a_hull_of_is_left_out(tmp_path, capsy
     assert mut.load_model(path).notes == ()
 
 
+def test_a_dae_visual_in_millimetres_is_scaled_by_its_unit(tmp_path):
+    # Meshcat draws a DAE's vertices as written; ROS's viewers apply <unit meter>. The
+    # fixture's base_link box (0.3 m tall) written in mm with meter="0.001":
+    dae = (SUPPORT / "wd6_support" / "meshes" / "visual" / "base_link.dae").read_text()
+    numbers = re.search(r"(<float_array[^>]*>)([^<]*)<", dae)
+    in_mm = " ".join(f"{1000 * float(x):g}" for x in numbers.group(2).split())
+    mm = dae.replace(numbers.group(2), in_mm).replace('meter="1"', 'meter="0.001"')
+    (tmp_path / "mm.dae").write_text(mm)
+    path = _urdf_with_mesh(tmp_path, "mm.dae")
+    text = mut.load_model(path).text
+    assert re.search(r'<mesh filename="file://[^"]*/mm\.dae" scale="0\.001 0\.001 0\.001"/>', text)
+
+
 def test_cache_folder(monkeypatch, tmp_path):
     monkeypatch.delenv("WRISTDRAKE_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))

@@ -541,6 +541,8 @@ def prepare_urdf(text, *, name, folder, packages):
                         left.unreadable.append((link, uri, str(e)))
                         _remove(element)
                         break
+                if role == "visual" and path.suffix == ".dae":
+                    _apply_dae_unit(mesh, path)
                 mesh.setAttribute("filename", path.resolve().as_uri())
     for texture in list(doc.getElementsByTagName("texture")):
         uri = texture.getAttribute("filename")
@@ -557,6 +559,24 @@ def prepare_urdf(text, *, name, folder, packages):
         texture.setAttribute("filename", path.resolve().as_uri())
     text = doc.documentElement.toxml()
     return text, list(dict.fromkeys(files)), left.note(name), absent
+
+
+_DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
+
+
+def _apply_dae_unit(mesh, path):
+    """Scale a DAE visual by the file's ``<unit meter=...>``, as ROS's viewers do (Drake's
+    Meshcat draws the vertices as written, whatever the unit)."""
+    with open(path, "rb") as f:
+        m = _DAE_UNIT.search(f.read(65536))
+    try:
+        unit = float(m.group(1)) if m else 1.0
+    except ValueError:
+        return
+    if unit == 1.0 or not unit > 0:
+        return
+    scale = [float(x) for x in (mesh.getAttribute("scale") or "1 1 1").split()]
+    mesh.setAttribute("scale", " ".join(repr(x * unit) for x in scale))
 
 
 def _convex_hull_problem(path):
