@@ -490,3 +490,17 @@ def test_sweep_model_axis_takes_xacro_files_and_package_urls(tmp_path):
     assert [r["error"] for r in rows] == ["", ""]
     # The same arm either way: the same deviation from the ideal path (m).
     assert rows[0]["path_deviation_m"] == pytest.approx(rows[1]["path_deviation_m"], abs=1e-12)
+
+
+def test_arm_command_on_a_xacro_writes_a_starter_that_carries_the_packages(tmp_path, capsys):
+    starter = tmp_path / "starter" / "wd6.yaml"
+    status = cli.main(
+        ["arm", str(XACRO), "--hand-frame", "tool0", "--package-path", str(SUPPORT)]
+        + ["--scenario-out", str(starter)]
+    )
+    assert status == 0, capsys.readouterr().err
+    s = scen.load_scenario(starter)  # its packages: relative to its folder, as written
+    assert s.packages == [str(SUPPORT.resolve())] and s.model == str(XACRO.resolve())
+    status, out, err = _simulate(capsys, starter, "--out", tmp_path / "run")
+    assert status == 0, err
+    assert "completed True" in out
