@@ -498,9 +498,10 @@ def test_arm_command_on_a_xacro_writes_a_starter_that_carries_the_packages(tmp_p
         ["arm", str(XACRO), "--hand-frame", "tool0", "--package-path", str(SUPPORT)]
         + ["--scenario-out", str(starter)]
     )
-    assert status == 0, capsys.readouterr().err
+    assert status == 0
+    capsys.readouterr()
     s = scen.load_scenario(starter)  # its packages: relative to its folder, as written
     assert s.packages == [str(SUPPORT.resolve())] and s.model == str(XACRO.resolve())
     status, out, err = _simulate(capsys, starter, "--out", tmp_path / "run")
     assert status == 0, err
-    assert "completed True" in out
+    assert "singular crossing, coordinated:" in out, out
