@@ -15,9 +15,10 @@ plant:
 - in a URDF, every mesh URI is resolved; geometry Drake cannot register is left out and
   named once, in one line (:attr:`ModelFile.notes`): collision meshes other than OBJ,
   VTK and glTF (a kinematic run needs no collision geometry), meshes whose file does not
-  exist or whose package is unknown; visual meshes Meshcat cannot show (STL, PLY) are
-  converted to OBJ with trimesh (the extra ``meshes``) into a cache folder
-  (:func:`cache_dir`), or left out with a note naming the extra.
+  exist or whose package is unknown, collision meshes Drake cannot make a convex hull
+  of; visual meshes Meshcat cannot show (STL, PLY) are converted to OBJ with trimesh
+  (the extra ``meshes``) into a cache folder (:func:`cache_dir`), or left out with a
+  note naming the extra; a DAE visual is scaled by its ``<unit meter>``.
 
 An SDFormat file is parsed by Drake itself, with the same package map.
 """
@@ -167,12 +168,6 @@ class Packages:
                 package_map.Add(name, str(folder))
 
 
-def _wristdrake_models():
-    import importlib.resources
-
-    return Path(str(importlib.resources.files("wristdrake.models"))).resolve()
-
-
 def check_folder(folder, what):
     """``folder`` as an absolute Path; a ModelError unless it is an existing folder."""
     p = Path(os.path.expanduser(str(folder)))
@@ -226,7 +221,9 @@ def make_packages(folders=(), *, model_path=None, environ=None):
             for name, path in _lenient_packages(entry):
                 add(name, path, "ROS_PACKAGE_PATH", strict=False)
     if "wristdrake" not in folders_of:
-        add("wristdrake", _wristdrake_models(), "wristdrake", strict=True)
+        from wristdrake import arm  # (arm imports this module)
+
+        add("wristdrake", arm.models_dir(), "wristdrake", strict=True)
     return Packages(folders=folders_of, sources=sources)
 
 
