@@ -399,6 +399,13 @@ def test_a_link_loop_in_a_packages_folder_ends_the_search(tmp_path):
     assert sorted(model.packages.folders) == ["wd6_support", "wd_macros", "wristdrake"]
 
 
+def test_a_model_that_is_not_a_regular_file(tmp_path):
+    with pytest.raises(ValueError, match=r"model '/dev/null' is not a regular file"):
+        mut.load_model("/dev/null")
+    with pytest.raises(ValueError, match=r"is a folder, not a model file"):
+        mut.load_model(tmp_path)
+
+
 def test_package_path_option_that_does_not_exist(tmp_path, capsys):
     path = _scenario_file(tmp_path, packages="")
     spec = tmp_path / "spec.yaml"

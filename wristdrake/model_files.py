@@ -648,7 +648,8 @@ class ModelFile:
     absent: tuple = ()
 
 
-_MODELS = {}  # (path, packages, args) -> (ModelFile, file stats)
+MODELS_KEPT = 32  # loaded models a process keeps (the oldest is dropped first)
+_MODELS = {}  # (path, packages, args, cache, trimesh) -> (ModelFile, file stats)
 _MODELS_LOCK = threading.Lock()
 
 
@@ -663,10 +664,10 @@ def _stats(files):
     return tuple(out)
 
 
-def model_path(reference, packages_folders=()):
+def model_path(reference, packages_folders=(), *, environ=None):
     """The file of ``reference`` (a path, or a URL resolved with the given folders)."""
     if "://" in reference:
-        packages = make_packages(packages_folders)
+        packages = make_packages(packages_folders, environ=environ)
         return packages.resolve(reference, relative_to=".", what=f"model {reference!r}")
     return Path(os.path.expanduser(reference))
 
@@ -688,9 +689,11 @@ def load_model(reference, *, packages=(), model_args=None, environ=None):
     reference = str(reference)
     if not reference.strip():
         raise ModelError("model must name a file or a package:// URL, got ''")
-    path = model_path(reference, packages)
+    path = model_path(reference, packages, environ=environ)
     if path.is_dir():
         raise ModelError(f"model {reference!r} is a folder, not a model file")
+    if path.exists() and not path.is_file():
+        raise ModelError(f"model {reference!r} is not a regular file")
     if not path.is_file():
         raise ModelError(f"model file {reference!r} does not exist")
     path = path.resolve()
@@ -712,6 +715,8 @@ def load_model(reference, *, packages=(), model_args=None, environ=None):
         return model
     model = _load(reference, path, pkgs, dict(model_args or {}))
     with _MODELS_LOCK:
+        while len(_MODELS) >= MODELS_KEPT:
+            _MODELS.pop(next(iter(_MODELS)))
         _MODELS[key] = (model, _stats(model.files + model.absent))
     return model
 
