@@ -262,6 +262,13 @@ def _xacro_hooks(packages, used_args):
     import xacro
     from xacro import substitution_args as sa
 
+    if not all(hasattr(sa, n) for n in ("_eval_find", "_eval_dict", "_eval_arg")) or not (
+        hasattr(xacro, "abs_filename_spec")
+    ):
+        raise ModelError(
+            "this xacro package lacks the functions wristdrake resolves $(find) through "
+            "(pip install 'xacro>=2.1,<3')"
+        )
     saved = (sa._eval_find, sa._eval_dict.get("find"), xacro.abs_filename_spec, sa._eval_arg)
     original_abs, original_arg = saved[2], saved[3]
 
