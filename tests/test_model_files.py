@@ -10,6 +10,7 @@ x = 0.05 + 0.1 + 0.18 + 0.06 + tool_length, z = 0.3 + 0.25 + 0.03 (m) in the bas
 """
 
 import dataclasses
+import json
 import re
 import shutil
 from pathlib import Path
@@ -468,6 +469,12 @@ def test_sweep_resume_refuses_a_model_whose_files_changed(tmp_path):
     macro.write_text(macro.read_text().replace('xyz="0.06 0 0"', 'xyz="0.07 0 0"'))
     with pytest.raises(sweep.SpecError, match="changed"):
         sweep.prepare_out(sweep.load_spec(spec_file), out, resume=True)
+    # A folder whose spec.json does not record the models (an earlier version's): refused.
+    stamp = json.loads((out / "spec.json").read_text())
+    del stamp["models"]
+    (out / "spec.json").write_text(json.dumps(stamp))
+    with pytest.raises(sweep.SpecError, match="does not record what its runs' model files"):
+        sweep.prepare_out(spec, out, resume=True)
 
 
 def test_sweep_model_axis_takes_xacro_files_and_package_urls(tmp_path):
