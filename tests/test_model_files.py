@@ -318,20 +318,37 @@ def test_cache_folder(monkeypatch, tmp_path):
     assert mut.cache_dir() == tmp_path / "home" / ".cache" / "wristdrake"
 
 
-def test_geometry_drake_refuses_is_named_as_geometry_not_as_a_parse_error(tmp_path):
+def _sdf_with_stl_collision(folder):
     stl = SUPPORT / "wd6_support" / "meshes" / "collision" / "link_1.stl"
     text = (arm.models_dir() / "arm.sdf").read_text()
     link = text.index("<link name=", text.index("<link name=") + 1)
     end = text.index(">", link) + 1
-    bad = (
-        text[:end]
-        + f"<collision name='c'><geometry><mesh><uri>{stl}</uri></mesh></geometry></collision>"
-        + text[end:]
+    collision = (
+        f"<collision name='c'><geometry><mesh><uri>{stl}</uri></mesh></geometry></collision>"
     )
-    (tmp_path / "arm.sdf").write_text(bad)
-    # Drake registers the geometry with a SceneGraph (the station's), not before.
+    (folder / "arm.sdf").write_text(text[:end] + collision + text[end:])
+    return folder / "arm.sdf"
+
+
+def test_an_sdformat_models_stl_collision_is_left_out_too(tmp_path, capsys):
+    path = _sdf_with_stl_collision(tmp_path)
+    st = station.make_station(scen.load_scenario(text=f"model: {path}\n"))
+    assert len(st.arm.joints) == 6
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("wristdrake: note: model arm.sdf: left out 1 collision mesh Drake")
+
+
+def test_geometry_drake_refuses_is_named_as_geometry_not_as_a_parse_error(tmp_path):
+    # A model included by an SDFormat file is parsed by Drake itself: what its geometry
+    # lacks is named as geometry.
+    (tmp_path / "inner").mkdir()
+    inner = _sdf_with_stl_collision(tmp_path / "inner")
+    (tmp_path / "outer.sdf").write_text(
+        f'<?xml version="1.0"?><sdf version="1.9"><world name="w"><include><uri>{inner.as_uri()}'
+        "</uri></include></world></sdf>"
+    )
     with pytest.raises(ValueError) as e:
-        station.make_station(scen.load_scenario(text=f"model: {tmp_path / 'arm.sdf'}\n"))
+        station.make_station(scen.load_scenario(text=f"model: {tmp_path / 'outer.sdf'}\n"))
     assert "could not be parsed" not in str(e.value)
     assert "Drake cannot use its geometry" in str(e.value) and ".stl" in str(e.value)
 

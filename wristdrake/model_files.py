@@ -20,7 +20,8 @@ plant:
   (the extra ``meshes``) into a cache folder (:func:`cache_dir`), or left out with a
   note naming the extra; a DAE visual is scaled by its ``<unit meter>``.
 
-An SDFormat file is parsed by Drake itself, with the same package map.
+An SDFormat file's meshes are treated the same way (a file without meshes, and the
+models it includes, are parsed by Drake itself, with the same package map).
 """
 
 import contextlib
@@ -484,13 +485,74 @@ def _links(items):
     return ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
 
 
-def prepare_urdf(text, *, name, folder, packages):
-    """(URDF text for Drake, [mesh files read], note or None, [mesh files named that do
-    not exist]) of URDF ``text``.
+def _text_of(element, tag):
+    """The child element ``tag`` of ``element`` and its text, or (None, "")."""
+    for child in element.childNodes:
+        if child.nodeType == child.ELEMENT_NODE and child.tagName == tag:
+            return child, "".join(
+                t.data for t in child.childNodes if t.nodeType == t.TEXT_NODE
+            ).strip()
+    return None, ""
+
+
+def _set_text(element, text):
+    while element.firstChild is not None:
+        element.removeChild(element.firstChild)
+    element.appendChild(element.ownerDocument.createTextNode(text))
+
+
+class _UrdfMeshes:
+    """A URDF ``<mesh filename=... scale=...>``."""
+
+    @staticmethod
+    def uri(mesh):
+        return mesh.getAttribute("filename").strip()
+
+    @staticmethod
+    def set_uri(mesh, uri):
+        mesh.setAttribute("filename", uri)
+
+    @staticmethod
+    def scale(mesh):
+        return mesh.getAttribute("scale") or "1 1 1"
+
+    @staticmethod
+    def set_scale(mesh, text):
+        mesh.setAttribute("scale", text)
+
+
+class _SdfMeshes:
+    """An SDFormat ``<mesh><uri>...</uri><scale>...</scale></mesh>``."""
+
+    @staticmethod
+    def uri(mesh):
+        return _text_of(mesh, "uri")[1]
+
+    @staticmethod
+    def set_uri(mesh, uri):
+        _set_text(_text_of(mesh, "uri")[0], uri)
+
+    @staticmethod
+    def scale(mesh):
+        return _text_of(mesh, "scale")[1] or "1 1 1"
+
+    @staticmethod
+    def set_scale(mesh, text):
+        element = _text_of(mesh, "scale")[0]
+        if element is None:
+            element = mesh.ownerDocument.createElement("scale")
+            mesh.appendChild(element)
+        _set_text(element, text)
+
+
+def prepare_urdf(text, *, name, folder, packages, sdf=False):
+    """(model text for Drake, [mesh files read], note or None, [mesh files named that do
+    not exist]) of URDF ``text`` (with ``sdf``: SDFormat).
 
     Every mesh (and texture) URI is resolved (``package://`` through ``packages``,
     relative paths from ``folder``) and written as an absolute ``file://`` URI; what
     Drake cannot register is left out (see the module docstring) and named in the note.
+    In SDFormat, the relative URIs of ``<include>`` are made absolute too.
 
     Raises:
         ModelError: the text is not well-formed XML.
@@ -499,6 +561,7 @@ def prepare_urdf(text, *, name, folder, packages):
         doc = minidom.parseString(text)
     except Exception as e:
         raise ModelError(f"model {name} is not well-formed XML: {e}") from None
+    meshes = _SdfMeshes if sdf else _UrdfMeshes
     left = _LeftOut()
     files, absent = [], []
     trimesh_ok = None
@@ -506,7 +569,7 @@ def prepare_urdf(text, *, name, folder, packages):
         for element in list(doc.getElementsByTagName(role)):
             link = _link_name(element)
             for mesh in element.getElementsByTagName("mesh"):
-                uri = mesh.getAttribute("filename")
+                uri = meshes.uri(mesh)
                 if not uri:
                     continue
                 try:
@@ -546,8 +609,13 @@ def prepare_urdf(text, *, name, folder, packages):
                         _remove(element)
                         break
                 if role == "visual" and path.suffix == ".dae":
-                    _apply_dae_unit(mesh, path)
-                mesh.setAttribute("filename", path.resolve().as_uri())
+                    _apply_dae_unit(mesh, path, meshes)
+                meshes.set_uri(mesh, path.resolve().as_uri())
+    if sdf:
+        for include in doc.getElementsByTagName("include"):
+            element, uri = _text_of(include, "uri")
+            if uri and "://" not in uri and not os.path.isabs(uri):
+                _set_text(element, (Path(folder) / uri).resolve().as_uri())
     for texture in list(doc.getElementsByTagName("texture")):
         uri = texture.getAttribute("filename")
         if not uri:
@@ -568,7 +636,7 @@ def prepare_urdf(text, *, name, folder, packages):
 _DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
 
 
-def _apply_dae_unit(mesh, path):
+def _apply_dae_unit(mesh, path, meshes):
     """Scale a DAE visual by the file's ``<unit meter=...>``, as ROS's viewers do (Drake's
     Meshcat draws the vertices as written, whatever the unit)."""
     with open(path, "rb") as f:
@@ -579,8 +647,11 @@ def _apply_dae_unit(mesh, path):
         return
     if unit == 1.0 or not unit > 0:
         return
-    scale = [float(x) for x in (mesh.getAttribute("scale") or "1 1 1").split()]
-    mesh.setAttribute("scale", " ".join(repr(x * unit) for x in scale))
+    try:
+        scale = [float(x) for x in meshes.scale(mesh).split()]
+    except ValueError:
+        return
+    meshes.set_scale(mesh, " ".join(repr(x * unit) for x in scale))
 
 
 def _convex_hull_problem(path):
@@ -634,8 +705,9 @@ class ModelFile:
         kind: ``"xacro"``, ``"urdf"``, ``"sdf"`` or the file's extension.
         urdf: the URDF as published, xacro expanded (None for other kinds); written
             beside a run's outputs as ``model.urdf``.
-        text: what Drake parses (``urdf`` with resolved URIs and the geometry left out);
-            None: Drake parses ``path`` itself.
+        text: what Drake parses (the URDF, or an SDFormat file with meshes, with resolved
+            URIs and the geometry left out); None: Drake parses ``path`` itself.
+        text_format: ``"urdf"`` or ``"sdf"``, the format of ``text``.
         notes: one-line notes on what was left out.
         files: every file read: the model, its includes, its meshes.
         digest: SHA-256 of the content of ``files`` and of the expanded model.
@@ -648,6 +720,7 @@ class ModelFile:
     kind: str
     urdf: str
     text: str
+    text_format: str
     notes: tuple
     files: tuple
     digest: str
@@ -749,7 +822,13 @@ def _load(reference, path, packages, model_args):
         )
         notes = (note,) if note else ()
     elif kind == "sdf":
-        meshes = _sdf_files(raw.decode("utf-8", "replace"), path.parent, packages)
+        sdf = raw.decode("utf-8", "replace")
+        meshes = _sdf_files(sdf, path.parent, packages)
+        if "<mesh" in sdf:  # else Drake parses the file as it is
+            text, meshes, note, absent = prepare_urdf(
+                sdf, name=name, folder=path.parent, packages=packages, sdf=True
+            )
+            notes = (note,) if note else ()
     files = tuple(dict.fromkeys([path, *includes, *meshes]))
     h = hashlib.sha256()
     for f in files:
@@ -763,6 +842,7 @@ def _load(reference, path, packages, model_args):
         kind=kind,
         urdf=urdf,
         text=text,
+        text_format="sdf" if kind == "sdf" else "urdf",
         notes=notes,
         files=files,
         absent=tuple(absent),
@@ -843,11 +923,11 @@ def add_model(parser, reference, *, packages=(), model_args=None):
     model.packages.add_to(parser.package_map())
     try:
         if model.text is not None:
-            instances = parser.AddModelsFromString(model.text, "urdf")
+            instances = parser.AddModelsFromString(model.text, model.text_format)
         else:
             instances = parser.AddModels(file_name=str(model.path))
     except Exception as e:  # Drake raises RuntimeError with a long message
-        first = _first_line(e).replace("<literal-string>.urdf", model.path.name)
+        first = _first_line(e).replace(f"<literal-string>.{model.text_format}", model.path.name)
         if any(w in first for w in _GEOMETRY_WORDS):
             raise ValueError(
                 f"model {reference!r}: Drake cannot use its geometry: {first}"
