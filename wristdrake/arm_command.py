@@ -18,7 +18,7 @@ def add_arguments(parser):
         "model",
         nargs="?",
         default=None,
-        help="model file (URDF or SDFormat) or package:// URL (or give --scenario)",
+        help="model file (URDF, xacro or SDFormat) or package:// URL (or give --scenario)",
     )
     parser.add_argument(
         "--scenario",
@@ -45,6 +45,9 @@ def add_arguments(parser):
         metavar="FILE",
         help="write a starter scenario that crosses the wrist singularity",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def scenario_of(args):
@@ -80,7 +83,9 @@ def run(args):
         )
         if json_path is not None and json_path.resolve() == scenario_path.resolve():
             raise ValueError("--json and --scenario-out name the same file")
-    scenario = scenario_of(args)
+    from wristdrake.cli import with_package_paths
+
+    scenario = with_package_paths(scenario_of(args), args.package_path)
     report = arm_report.report_scenario(scenario)
     print(arm_report.format_text(report, model=scenario.model))
     if json_path is not None:

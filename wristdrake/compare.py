@@ -146,7 +146,12 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
         }[name]
         args = ()
         kwargs = dict(
-            rate_limits=rates, period=period, model=scenario.model, spec=scenario.arm.spec()
+            rate_limits=rates,
+            period=period,
+            model=scenario.model,
+            spec=scenario.arm.spec(),
+            packages=tuple(scenario.packages),
+            model_args=dict(scenario.model_args),
         )
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)
@@ -473,23 +478,29 @@ def add_arguments(parser):
         "arm) instead of the arm's maneuvers; repeatable",
     )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
-def arm_maneuvers(arm):
+def arm_maneuvers(arm, *, package_paths=()):
     """The maneuvers of an arm that is not shipped: {name: Scenario}.
 
     ``arm`` is a model file, a ``package://`` URL or a scenario
-    (:func:`wristdrake.arm_report.scenario_for`); its maneuver
-    :data:`CROSSING_MANEUVER` is the starter scenario of its arm report (the singular
-    pose and the crossing twist, :func:`wristdrake.arm_report.crossing_scenario`).
+    (:func:`wristdrake.arm_report.scenario_for`), ``package_paths`` folders added to its
+    ``packages`` (``--package-path``); its maneuver :data:`CROSSING_MANEUVER` is the
+    starter scenario of its arm report (the singular pose and the crossing twist,
+    :func:`wristdrake.arm_report.crossing_scenario`).
 
     Raises:
         ValueError: the arm does not load or fit (``--arm`` and the reason named).
     """
     from wristdrake import arm_report
+    from wristdrake.cli import with_package_paths
 
     try:
-        return {CROSSING_MANEUVER: arm_report.crossing_scenario(arm_report.scenario_for(arm))}
+        scenario = with_package_paths(arm_report.scenario_for(arm), package_paths)
+        return {CROSSING_MANEUVER: arm_report.crossing_scenario(scenario)}
     except ValueError as e:
         raise ValueError(f"--arm {arm!r}: {e}") from None
 
@@ -509,13 +520,17 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
+    from wristdrake.cli import with_package_paths
+
     if args.scenario and (args.maneuvers or args.arm != "paper"):
         raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
+    if args.package_path:
+        with_package_paths(scen.Scenario(), args.package_path)  # the folders are checked
     scenarios = None
     if args.arm in ARM_MANEUVERS:
         known = tuple(ARM_MANEUVERS[args.arm])
     else:
-        scenarios = arm_maneuvers(args.arm)
+        scenarios = arm_maneuvers(args.arm, package_paths=args.package_path)
         known = tuple(scenarios)
     maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
     if scenarios is not None:
@@ -527,7 +542,9 @@ def run(args):
             if name in scenarios:
                 raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given twice")
             try:
-                scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
+                scenarios[name] = with_package_paths(
+                    scen.load_scenario(examples_index.resolve_scenario(text)), args.package_path
+                )
                 station.resolve_arm(scenarios[name])
             except ValueError as e:
                 raise ValueError(f"--scenario {text!r}: {e}") from None
