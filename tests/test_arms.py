@@ -304,7 +304,6 @@ def test_shipped_arm_examples_complete(path):
 # --- refused models --------------------------------------------------------------
 
 REFUSED = [
-    ("seven_joints", dict(seventh=True), r"has 7 moving joints .* must have exactly 6"),
     (
         "prismatic",
         dict(prismatic=True),
@@ -314,12 +313,16 @@ REFUSED = [
     (
         "wrist_not_spherical",
         dict(wrist_gap=0.0032),
-        r"axes of joints 4 and 5 are 3\.2 mm apart; the wrist is not spherical",
+        r"axes of joints 4 and 5 are 3\.2 mm apart \(at most 0\.\d+ mm, 0\.0001 of the "
+        r"arm's size \d\.\d+ m\); the wrist is not spherical",
     ),
     (
         "joint5_not_perpendicular",
         dict(joint5_tilt=0.05),
-        r"axis of joint 5 is not perpendicular to axis (4|6)",
+        # the generator tilts axis 5 by 0.05 rad = 2.8648 deg
+        r"axis of joint 5 is (92\.8648|87\.1352) deg from axis (4|6), 2\.86 deg from "
+        r"perpendicular "
+        r"\(at most 0\.00573 deg\); the wrist is not spherical",
     ),
 ]
 

@@ -32,7 +32,9 @@ def _refused(tmp_path, capsys, model_text, pattern, suffix="sdf"):
     assert not (tmp_path / "out" / "log.csv").exists()
 
 
-def test_item11_seventh_joint_is_refused(tmp_path, capsys):
+def test_item11_seventh_joint_is_held(tmp_path, capsys):
+    """A seventh joint beyond the hand is off the arm's chain: held at its default
+    position, named in one note, and the paper's maneuver runs as without it."""
     extra = (
         '<link name="link7"><pose relative_to="joint7"/><inertial><mass>0.1</mass>'
         '</inertial></link><joint name="joint7" type="revolute"><parent>link6</parent>'
@@ -40,11 +42,12 @@ def test_item11_seventh_joint_is_refused(tmp_path, capsys):
         "<xyz>0 0 1</xyz><limit><lower>-1</lower><upper>1</upper><velocity>0.5</velocity>"
         "</limit></axis></joint></model>"
     )
-    _refused(
-        tmp_path,
-        capsys,
-        ARM_SDF.replace("</model>", extra),
-        r"the model has 7 moving joints .*; the arm must have exactly 6",
+    model = _write(tmp_path, "model.sdf", ARM_SDF.replace("</model>", extra))
+    s = _write(tmp_path, "s.yaml", f"model: {model}\nduration: 1\n")
+    assert cli.main(["simulate", str(s), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert err == (
+        "wristdrake: note: joints off the arm's chain held at their default positions: joint7\n"
     )
 
 
@@ -74,7 +77,8 @@ def test_item11_other_joint_axes_are_refused(tmp_path, capsys):
         tmp_path,
         capsys,
         head + tail,
-        r"axes of joints 2 and 3 are 90 deg from parallel; the arm is not ortho-parallel",
+        r"axes of joints 2 and 3 are 90 deg from parallel \(at most 0\.00573 deg\); the arm "
+        r"is not ortho-parallel",
     )
 
 

@@ -226,17 +226,24 @@ def test_model_without_inertias_is_refused_for_dynamic(tmp_path, capsys):
     assert cli.main(["simulate", str(tmp_path / "k.yaml"), "--out", str(tmp_path / "k")]) == 0
 
 
-def test_model_without_actuators_is_refused_for_dynamic(tmp_path, capsys):
+def test_model_without_transmissions_gets_actuators_from_its_limits(tmp_path):
+    """The shipped ABB URDF without its <transmission> elements: Drake makes no
+    actuators, the station makes one per joint with the file's <limit effort>
+    (1300, 2600, 800, 100, 100, 50 N m), the same as with the transmissions."""
     urdf = (arm.models_dir() / "abb_irb2400.urdf").read_text()
     start = urdf.index("  <transmission")
     end = urdf.rindex("</transmission>") + len("</transmission>\n")
     (tmp_path / "bare.urdf").write_text(urdf[:start] + urdf[end:])
-    (tmp_path / "s.yaml").write_text(
-        "model: bare.urdf\nplant: {type: dynamic}\ninitial_positions_deg: [0, 20, 10, 0, 0, 0]\n"
+    text = "plant: {type: dynamic}\ninitial_positions_deg: [0, 20, 10, 0, 0, 0]\nduration: 0.1\n"
+    bare = mut.make_station(
+        scenario.load_scenario(text=f"model: {tmp_path / 'bare.urdf'}\n" + text)
     )
-    assert cli.main(["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert "joint 'joint_1' has no actuator with a finite effort limit" in err
+    shipped = mut.make_station(
+        scenario.load_scenario(text="model: package://wristdrake/abb_irb2400.urdf\n" + text)
+    )
+    np.testing.assert_array_equal(bare.effort_limits, [1300, 2600, 800, 100, 100, 50])
+    np.testing.assert_array_equal(bare.effort_limits, shipped.effort_limits)
+    np.testing.assert_allclose(bare.kp, shipped.kp, rtol=1e-12)
 
 
 def test_dynamic_log_csv_and_metrics(tmp_path):

@@ -8,13 +8,16 @@ body is ``link6`` (frame H) and the probe tip is the frame ``probe_tip``.
 import dataclasses
 import importlib.resources
 import math
+import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from wristdrake import kinematics as kin
 
@@ -23,6 +26,17 @@ JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
 BASE_BODY = "base"
 HAND_BODY = "link6"
 PROBE_FRAME = "probe_tip"
+
+
+class ModelNote(UserWarning):
+    """What the library made of a model that the user should know (a joint held,
+    masses computed): one line, issued once; the commands print it as
+    ``wristdrake: note: ...``."""
+
+
+def note(text):
+    """Issue ``text`` as a :class:`ModelNote` (shown once per distinct text)."""
+    warnings.warn(text, ModelNote, stacklevel=2)
 
 
 def models_dir():
@@ -70,6 +84,11 @@ class ArmHandles:
         probe_frame: the model's frame ``probe_tip``, or None.
         base_frame: B, the arm's base frame.
         tip_offset: p_HT given by the user (m), or None.
+        held: names of the model's moving joints off the base-to-hand chain
+            (held at their default positions by :func:`add_arm`).
+        effort_limits: the model's effort limit of each of the six joints (N m;
+            its actuator's, else the URDF ``<limit effort>``; None where the
+            model gives none or 0).
     """
 
     model_instance: object
@@ -78,20 +97,32 @@ class ArmHandles:
     probe_frame: object
     base_frame: object
     tip_offset: tuple = None
+    held: tuple = ()
+    effort_limits: tuple = None
 
 
-def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=None):
+def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=None, hold=True):
     """Parse an arm model into ``plant`` and (by default) weld its base to the world.
+
+    The base is the model's root: a pedestal or cell link the file puts below
+    the arm's base link (world -> pedestal -> base_link) is part of the base and
+    is welded with it. Moving joints off the base-to-hand chain (a balancer, mimic
+    joints, a gripper's fingers) are held at their default positions (welded;
+    ``hold``) and named once in a :class:`ModelNote`.
 
     Args:
         plant: a MultibodyPlant, not yet finalized.
         url: the model's URL or file path, URDF or SDFormat (``package://`` URLs
             are resolved).
-        X_WB: pose of the arm's base in the world (identity by default).
-        weld: weld the base to the world frame (skipped when the model already
-            welds it).
+        X_WB: pose of the arm's base frame in the world, or, when the file puts a
+            pedestal or cell link below the base, of that root link (identity
+            by default).
+        weld: weld the model's root to the world frame (skipped when the model
+            already welds it).
         model_name: rename the model instance (to add several arms).
         spec: an :class:`ArmSpec` naming joints and frames (default: found).
+        hold: weld the moving joints off the arm's chain at their default
+            positions (False: leave them to the caller).
 
     Returns:
         :class:`ArmHandles`.
@@ -100,6 +131,7 @@ def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=N
         ValueError: the model is missing or malformed, or its joints and frames
             do not make a six-joint arm (the message names what is wrong).
     """
+    constraints_before = set(plant.GetConstraintIds())
     parser = configure_parser(Parser(plant))
     if model_name is not None:
         parser.SetAutoRenaming(True)
@@ -121,45 +153,172 @@ def add_arm(plant, *, url=ARM_URL, X_WB=None, weld=True, model_name=None, spec=N
     instance = instances[0]
     if model_name is not None:
         plant.RenameModelInstance(instance, model_name)
-    handles = find_arm(plant, instance, spec=spec)
-    base_body = handles.base_frame.body()
-    welded = any(
-        plant.get_joint(j).child_body().index() == base_body.index()
-        for j in plant.GetJointIndices(instance)
+    return _arm_from_model(
+        plant,
+        instance,
+        spec=spec,
+        X_WB=X_WB,
+        weld=weld,
+        hold=hold,
+        urdf_text=_urdf_text(url, parser),
+        constraints=[c for c in plant.GetConstraintIds() if c not in constraints_before],
     )
+
+
+def _arm_from_model(plant, instance, *, spec, X_WB, weld, hold, urdf_text, constraints):
+    """add_arm after parsing: find the arm, weld the model's root, hold the rest."""
+    handles = find_arm(plant, instance, spec=spec)
+    _check_no_free_bodies(plant, instance, handles)
+    base_body = handles.base_frame.body()
+    parent_joint = {
+        plant.get_joint(j).child_body().index(): plant.get_joint(j)
+        for j in plant.GetJointIndices(instance)
+    }
     world = plant.world_body().index()
-    for j in plant.GetJointIndices(instance):
-        joint = plant.get_joint(j)
-        if joint.parent_body().index() == world and joint.child_body().index() != (
-            base_body.index()
-        ):
+    moved = {handles.joints[0].child_body().index()}  # the links the arm moves
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
+    while True:
+        more = {j.child_body().index() for j in joints if j.parent_body().index() in moved}
+        if more <= moved:
+            break
+        moved |= more
+    for joint in joints:
+        if joint.parent_body().index() == world and joint.child_body().index() in moved:
             raise ValueError(
                 f"joint {joint.name()!r} attaches {joint.child_body().name()!r} "
-                f"to the world; only the arm's base "
-                f"({base_body.name()!r}) may be"
+                f"to the world; only the arm's base ({base_body.name()!r}) may be"
             )
-    if weld and not welded:
-        plant.WeldFrames(
-            plant.world_frame(), handles.base_frame, X_WB if X_WB is not None else RigidTransform()
-        )
-    _check_no_free_bodies(plant, instance, handles)
-    return handles
+    root = base_body
+    while root.index() in parent_joint and root.index() != world:
+        root = parent_joint[root.index()].parent_body()
+    if weld and root.index() != world:
+        frame = handles.base_frame if root.index() == base_body.index() else root.body_frame()
+        plant.WeldFrames(plant.world_frame(), frame, X_WB if X_WB is not None else RigidTransform())
+    efforts = _model_effort_limits(plant, handles, urdf_text)
+    if hold and handles.held:
+        _hold_joints(plant, instance, handles.held, constraints)
+    return dataclasses.replace(handles, effort_limits=efforts)
+
+
+def _hold_joints(plant, instance, names, constraints):
+    """Weld each joint named in ``names`` at its default position (before Finalize);
+    remove its actuator and the model's couplings (mimic elements), then say so."""
+    for i in list(plant.GetJointActuatorIndices()):
+        a = plant.get_joint_actuator(i)
+        if a.joint().name() in names and a.joint().model_instance() == instance:
+            plant.RemoveJointActuator(a)
+    for c in constraints:
+        plant.RemoveConstraint(c)
+    for name in names:
+        joint = plant.GetJointByName(name, instance)
+        X_FM = _default_pose(joint)
+        F, M = joint.frame_on_parent(), joint.frame_on_child()
+        plant.RemoveJoint(joint)
+        plant.WeldFrames(F, M, X_FM)
+    coupled = f" (and the model's {len(constraints)} mimic couplings)" if constraints else ""
+    note(f"joints off the arm's chain held at their default positions: {', '.join(names)}{coupled}")
+
+
+def _default_pose(joint):
+    """X_FM of ``joint`` at its default position (revolute, prismatic or floating)."""
+    q = np.asarray(joint.default_positions(), dtype=float)
+    kind = joint.type_name()
+    if kind in ("revolute", "continuous"):
+        axis = np.asarray(joint.revolute_axis(), dtype=float)
+        return RigidTransform(RotationMatrix(AngleAxis(float(q[0]), axis / np.linalg.norm(axis))))
+    if kind == "prismatic":
+        return RigidTransform(np.asarray(joint.translation_axis(), dtype=float) * float(q[0]))
+    try:
+        return joint.GetDefaultPose()
+    except Exception:
+        raise ValueError(
+            f"joint {joint.name()!r} ({kind}) is off the arm's chain and cannot be held "
+            f"at its default position; remove it from the model"
+        ) from None
+
+
+def _urdf_text(url, parser):
+    """The URDF text of the model at ``url`` (None for SDFormat or unreadable)."""
+    try:
+        path = parser.package_map().ResolveUrl(url) if url.startswith("package://") else url
+        if not str(path).lower().endswith(".urdf"):
+            return None
+        return Path(path).read_text()
+    except Exception:
+        return None
+
+
+def urdf_effort_limits(text):
+    """{joint name: ``<limit effort>``} of a URDF's joints (N m; positive finite only).
+
+    Drake makes actuators only from ``<transmission>`` elements; the effort of a
+    joint without one is read here.
+    """
+    out = {}
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return out
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is None or joint.get("name") is None:
+            continue
+        try:
+            effort = float(limit.get("effort", "nan"))
+        except ValueError:
+            continue
+        if math.isfinite(effort) and effort > 0:
+            out[joint.get("name")] = effort
+    return out
+
+
+def _model_effort_limits(plant, handles, urdf_text):
+    """Each arm joint's effort limit in the model (N m), or None (see ArmHandles)."""
+    by_joint = {}
+    for i in plant.GetJointActuatorIndices():
+        a = plant.get_joint_actuator(i)
+        if a.joint().model_instance() == handles.model_instance:
+            by_joint[a.joint().index()] = a.effort_limit()
+    urdf = urdf_effort_limits(urdf_text) if urdf_text else {}
+    out = []
+    for j in handles.joints:
+        e = by_joint.get(j.index())
+        if e is None or not (math.isfinite(e) and e > 0):
+            e = urdf.get(j.name())
+        out.append(e)
+    return tuple(out)
 
 
 def find_arm(plant, model_instance, *, spec=None):
     """The six joints and the frames of the arm in ``model_instance`` of ``plant``.
 
-    Works before or after ``plant.Finalize()``. See :class:`ArmSpec` for the defaults.
+    Works before or after ``plant.Finalize()``. See :class:`ArmSpec` for the
+    defaults. With more than six moving joints the arm is the chain of six
+    revolute joints from base to hand (the one nearest the model's root that ends
+    on the hand frame's link, when one is named); the other moving joints are
+    listed in :attr:`ArmHandles.held`.
 
     Raises:
-        ValueError: fewer or more than six moving joints, a joint that is not
-            revolute, joints that do not form one chain, or a named joint or frame
-            the model does not have (the message names it).
+        ValueError: fewer than six moving joints, a joint that is not revolute,
+            joints that do not form one chain, a base or hand frame on the wrong
+            link, or a named joint or frame the model does not have (the message
+            names it).
     """
     spec = spec or ArmSpec()
     instance = model_instance
     joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
     moving = [j for j in joints if j.num_velocities() > 0]
+    link_of = _links(plant)
+    base_frame = (
+        _frame(plant, instance, spec.base_frame, "arm.base_frame")
+        if spec.base_frame is not None
+        else None
+    )
+    hand_frame = (
+        _frame(plant, instance, spec.hand_frame, "arm.hand_frame")
+        if spec.hand_frame is not None
+        else None
+    )
     if spec.joints is not None:
         names = list(spec.joints)
         if len(names) != 6:
@@ -179,33 +338,41 @@ def find_arm(plant, model_instance, *, spec=None):
                 f"arm.joints {names!r} are not in order from base to hand "
                 f"(the chain is {[j.name() for j in ordered]!r})"
             )
-        extra = [j.name() for j in moving if j.name() not in names]
-        if extra:
-            raise ValueError(
-                f"the model has moving joints besides the arm's six: {', '.join(extra)}"
-            )
-    else:
-        if len(moving) != 6:
-            raise ValueError(
-                f"the model has {len(moving)} moving joints "
-                f"({', '.join(j.name() for j in moving) or 'none'}); the arm must have "
-                f"exactly 6"
-            )
+    elif len(moving) == 6:
         chosen = moving
+    elif len(moving) < 6:
+        raise ValueError(
+            f"the model has {len(moving)} moving joints "
+            f"({', '.join(j.name() for j in moving) or 'none'}); the arm must have "
+            f"exactly 6"
+        )
+    else:
+        chosen = _find_chain(plant, instance, moving, link_of, base_frame, hand_frame)
     for j in chosen:
         if j.type_name() != "revolute":
             raise ValueError(
                 f"joint {j.name()!r} is {j.type_name()}; the arm must have six revolute joints"
             )
     ordered = _chain_order(plant, chosen)
-    if spec.base_frame is not None:
-        base_frame = _frame(plant, instance, spec.base_frame, "arm.base_frame")
-    else:
-        base_frame = ordered[0].parent_body().body_frame()
-    if spec.hand_frame is not None:
-        hand_frame = _frame(plant, instance, spec.hand_frame, "arm.hand_frame")
-    else:
-        hand_frame = ordered[5].child_body().body_frame()
+    first, last = ordered[0], ordered[5]
+    if base_frame is None:
+        base_frame = first.parent_body().body_frame()
+    elif link_of(base_frame.body().index()) != link_of(first.parent_body().index()):
+        raise ValueError(
+            f"arm.base_frame {spec.base_frame!r} is on link {base_frame.body().name()!r}, "
+            f"which is not welded to {first.parent_body().name()!r}, the link joint 1 "
+            f"({first.name()}) turns on; the base frame must be on "
+            f"{first.parent_body().name()!r} or a link welded to it"
+        )
+    if hand_frame is None:
+        hand_frame = last.child_body().body_frame()
+    elif link_of(hand_frame.body().index()) != link_of(last.child_body().index()):
+        raise ValueError(
+            f"arm.hand_frame {spec.hand_frame!r} is on link {hand_frame.body().name()!r}, "
+            f"which is not welded to {last.child_body().name()!r}, the link joint 6 "
+            f"({last.name()}) turns; the hand frame must be on "
+            f"{last.child_body().name()!r} or a link welded to it"
+        )
     probe = (
         plant.GetFrameByName(PROBE_FRAME, instance)
         if plant.HasFrameNamed(PROBE_FRAME, instance)
@@ -218,6 +385,7 @@ def find_arm(plant, model_instance, *, spec=None):
             raise ValueError(
                 f"arm.tip_offset must be 3 finite numbers (m), got {spec.tip_offset!r}"
             )
+    arm_names = {j.name() for j in ordered}
     return ArmHandles(
         model_instance=instance,
         joints=tuple(ordered),
@@ -225,7 +393,68 @@ def find_arm(plant, model_instance, *, spec=None):
         probe_frame=probe,
         base_frame=base_frame,
         tip_offset=tip,
+        held=tuple(j.name() for j in moving if j.name() not in arm_names),
     )
+
+
+def _links(plant):
+    """body index -> the index of its link (bodies welded together are one link)."""
+    welds = {}
+    for i in plant.GetJointIndices():
+        j = plant.get_joint(i)
+        if j.num_velocities() == 0:
+            welds[j.child_body().index()] = j.parent_body().index()
+
+    def link_of(body_index):
+        seen = set()
+        while body_index in welds and body_index not in seen:
+            seen.add(body_index)
+            body_index = welds[body_index]
+        return body_index
+
+    return link_of
+
+
+def _find_chain(plant, instance, moving, link_of, base_frame, hand_frame):
+    """The arm's six joints in a model with more moving joints: six consecutive
+    revolute joints on a path from the model's root (the nearest to the root),
+    starting on the base frame's link and ending on the hand frame's when named."""
+    parent_joint = {}
+    for j in (plant.get_joint(i) for i in plant.GetJointIndices(instance)):
+        parent_joint[j.child_body().index()] = j
+    candidates = []
+    for b in plant.GetBodyIndices(instance):
+        path, seen = [], set()
+        while b in parent_joint and b not in seen:
+            seen.add(b)
+            j = parent_joint[b]
+            if j.num_velocities() > 0:
+                path.append(j)
+            b = j.parent_body().index()
+        path.reverse()
+        for k in range(len(path) - 5):
+            window = path[k : k + 6]
+            if not all(j.type_name() == "revolute" for j in window):
+                continue
+            if base_frame is not None and link_of(base_frame.body().index()) != link_of(
+                window[0].parent_body().index()
+            ):
+                continue
+            if hand_frame is not None and link_of(hand_frame.body().index()) != link_of(
+                window[5].child_body().index()
+            ):
+                continue
+            key = tuple(j.index() for j in window)
+            if key not in [c[1] for c in candidates]:
+                candidates.append((k, key, window))
+    if not candidates:
+        where = " ending on the hand frame's link" if hand_frame is not None else ""
+        raise ValueError(
+            f"the model has {len(moving)} moving joints "
+            f"({', '.join(j.name() for j in moving)}) but no chain of six revolute "
+            f"joints{where}; name the arm's six in arm.joints"
+        )
+    return min(candidates, key=lambda c: c[0])[2]
 
 
 def _frame(plant, instance, name, field):
@@ -239,19 +468,7 @@ def _chain_order(plant, joints):
 
     Bodies welded together count as one link.
     """
-    welds = {}
-    for i in range(plant.num_joints()):
-        j = plant.get_joint(JointIndex(i))
-        if j.num_velocities() == 0:
-            welds[j.child_body().index()] = j.parent_body().index()
-
-    def link_of(body_index):
-        seen = set()
-        while body_index in welds and body_index not in seen:
-            seen.add(body_index)
-            body_index = welds[body_index]
-        return body_index
-
+    link_of = _links(plant)
     by_parent = {}
     for j in joints:
         by_parent.setdefault(link_of(j.parent_body().index()), []).append(j)
@@ -378,30 +595,78 @@ class PlantKinematics:
         return J[:, self._v_index]
 
 
-# Structural checks of the arm class: angles (rad) and distances (m).
-FIT_TOLERANCE = 1e-9
+# The class check, scaled to the arm and to the precision model files are written in.
+# Angles between joint axes (rad): perpendicular or parallel within this. A file that
+# writes pi/2 to 4 decimals (1.5708) is 3.7e-6 rad off, 1.570796325 1.8e-9 rad; any
+# 4-decimal rounding is at most 5e-5 rad, and two such rotations can stand between two
+# axes, so 1e-4 rad (0.0057 deg) accepts every file written to 4 decimals or more.
+FIT_ANGLE_TOLERANCE = 1e-4
+# Distances between joint axes (the spherical wrist), as a fraction of the arm's size
+# L (:func:`arm_size`): 0.1 mm on a 1 m arm, twice the rounding of lengths written to
+# 4 decimals in metres.
+FIT_LENGTH_TOLERANCE = 1e-4
+# The fitted kinematics must reproduce the plant's hand pose to this, as a fraction of
+# L (m) and in rad: six joints each within the tolerances above move the hand by at most
+# about their angle times L each.
+FIT_RESIDUAL_TOLERANCE = 1e-3
+# The tracked tip may lie at most this many times the arm's size from the hand origin.
+MAX_TIP_OFFSET = 10.0
 # Random configurations at which the fitted kinematics must equal the plant's.
 FIT_CHECK_POSES = 24
 
 
-def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
+@dataclasses.dataclass(frozen=True)
+class FitResidual:
+    """How far the fitted kinematics are from the plant's (``ArmKinematics.residual``).
+
+    Attributes:
+        position_m: the largest hand-position difference over the check poses (m).
+        rotation_rad: the largest hand-orientation difference (rad, Frobenius norm
+            of the rotation matrices' difference).
+        arm_size_m: L, the arm's size the tolerances scale with (:func:`arm_size`).
+    """
+
+    position_m: float
+    rotation_rad: float
+    arm_size_m: float
+
+
+def arm_size(points):
+    """L (m): the length of the chain through the joint origins ``points`` at q = 0
+    and the hand origin (sum of the distances from each to the next)."""
+    points = np.asarray(points, dtype=float)
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def fit_arm_kinematics(
+    plant,
+    handles,
+    *,
+    angle_tolerance=FIT_ANGLE_TOLERANCE,
+    length_tolerance=FIT_LENGTH_TOLERANCE,
+    seed=0,
+):
     """The :class:`wristdrake.kinematics.ArmKinematics` of the arm in a finalized plant.
 
     The joint axes are read at the reference pose q = 0 (joint frames and
     ``RevoluteJoint.revolute_axis``); the arm must be ortho-parallel with a
     spherical wrist: axis 2 perpendicular to axis 1, axes 2 and 3 parallel, axis 4
     perpendicular to axis 3, axes 4, 5 and 6 meeting in one point (the wrist
-    centre) with axis 5 perpendicular to 4 and 6. From them come the six OPW
-    lengths, each joint's sign and zero offset, and the fixed transforms of the
-    canonical base and of the hand. The result is then checked against the plant's
-    own forward kinematics at q = 0 and at ``FIT_CHECK_POSES`` random
-    configurations within the joint limits: hand position and orientation must
-    agree to ``tolerance`` (m, rad).
+    centre) with axis 5 perpendicular to 4 and 6, angles within
+    ``angle_tolerance`` (rad), distances within ``length_tolerance`` times the
+    arm's size L (:func:`arm_size`). From them come the six OPW lengths, each
+    joint's sign and zero offset, and the fixed transforms of the canonical base
+    and of the hand, as the file has them (an offset of 1.5708 stays 1.5708). The
+    result is then checked against the plant's own forward kinematics at q = 0 and
+    at ``FIT_CHECK_POSES`` random configurations within the joint limits: hand
+    position and orientation must agree to ``FIT_RESIDUAL_TOLERANCE`` times L (m)
+    and in rad; the worst difference is the result's ``residual``
+    (:class:`FitResidual`).
 
     Raises:
         ValueError: the arm is outside the class; the message names the failing
-            check and the number (e.g. "axes of joints 4 and 5 are 3.2 mm apart;
-            the wrist is not spherical").
+            check and the measured number (e.g. "axes of joints 4 and 5 are 3.2 mm
+            apart; the wrist is not spherical").
     """
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, arm_positions_to_plant(plant, handles, np.zeros(6)))
@@ -414,44 +679,64 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
         axes.append(u / np.linalg.norm(u))
     u1, u2, u3, u4, u5, u6 = axes
     p1, p2, p3, p4, p5, p6 = points
+    X_BH = plant.CalcRelativeTransform(context, B, handles.hand_frame)
+    size = arm_size(points + [X_BH.translation()])
+    gap_tolerance = length_tolerance * size
+    tol_deg = math.degrees(angle_tolerance)
 
-    def perpendicular(a, b, i, j):
-        c = abs(float(a @ b))
-        if c > tolerance:
+    def perpendicular(a, b, what):
+        c = float(a @ b)
+        if abs(c) > angle_tolerance:
+            angle = math.degrees(math.acos(max(-1.0, min(c, 1.0))))
             raise ValueError(
-                f"axes of joints {i} and {j} are {math.degrees(math.acos(min(c, 1.0))):.6g} "
-                f"deg apart, not perpendicular; the arm is not ortho-parallel with a "
-                f"spherical wrist"
+                f"{what} are {angle:.6g} deg apart, {abs(angle - 90.0):.3g} deg from "
+                f"perpendicular (at most {tol_deg:.3g} deg); the arm is not ortho-parallel "
+                f"with a spherical wrist"
             )
 
-    perpendicular(u1, u2, 1, 2)
-    if np.linalg.norm(np.cross(u2, u3)) > tolerance:
-        angle = math.degrees(math.asin(min(1.0, np.linalg.norm(np.cross(u2, u3)))))
+    perpendicular(u1, u2, "axes of joints 1 and 2")
+    sine = float(np.linalg.norm(np.cross(u2, u3)))
+    if sine > angle_tolerance:
+        angle = math.degrees(math.asin(min(1.0, sine)))
         raise ValueError(
-            f"axes of joints 2 and 3 are {angle:.6g} deg from parallel; the arm "
-            f"is not ortho-parallel"
+            f"axes of joints 2 and 3 are {angle:.3g} deg from parallel (at most "
+            f"{tol_deg:.3g} deg); the arm is not ortho-parallel"
         )
-    perpendicular(u3, u4, 3, 4)
+    perpendicular(u3, u4, "axes of joints 3 and 4")
     W, gap45 = _closest_point(p4, u4, p5, u5)
-    if gap45 > tolerance:
+    if gap45 > gap_tolerance:
         raise ValueError(
-            f"axes of joints 4 and 5 are {gap45 * 1000:.6g} mm apart; the wrist is not spherical"
+            f"axes of joints 4 and 5 are {gap45 * 1000:.6g} mm apart (at most "
+            f"{gap_tolerance * 1000:.3g} mm, {length_tolerance:g} of the arm's size "
+            f"{size:.3g} m); the wrist is not spherical"
         )
     gap6 = _line_distance(W, p6, u6)
-    if gap6 > tolerance:
+    if gap6 > gap_tolerance:
         raise ValueError(
             f"axis of joint 6 passes {gap6 * 1000:.6g} mm from the point where "
-            f"axes 4 and 5 meet; the wrist is not spherical"
+            f"axes 4 and 5 meet (at most {gap_tolerance * 1000:.3g} mm); the wrist is "
+            f"not spherical"
         )
-    if abs(float(u4 @ u5)) > tolerance:
-        raise ValueError(
-            f"axis of joint 5 is not perpendicular to axis 4 (cosine "
-            f"{float(u4 @ u5):.3g}); the wrist is not spherical"
+    for a, b, i in ((u4, u5, 4), (u5, u6, 6)):
+        c = float(a @ b)
+        if abs(c) > angle_tolerance:
+            angle = math.degrees(math.acos(max(-1.0, min(c, 1.0))))
+            raise ValueError(
+                f"axis of joint 5 is {angle:.6g} deg from axis {i}, "
+                f"{abs(angle - 90.0):.3g} deg from perpendicular (at most {tol_deg:.3g} "
+                f"deg); the wrist is not spherical"
+            )
+    p_HT_check = np.asarray(tip_offset(plant, handles, context), dtype=float)
+    reach = float(np.linalg.norm(p_HT_check))
+    if not reach <= MAX_TIP_OFFSET * size:
+        which = (
+            f"arm.tip_offset {list(handles.tip_offset)!r}"
+            if handles.tip_offset is not None
+            else f"the model's frame {PROBE_FRAME!r}"
         )
-    if abs(float(u5 @ u6)) > tolerance:
         raise ValueError(
-            f"axis of joint 5 is not perpendicular to axis 6 (cosine "
-            f"{float(u5 @ u6):.3g}); the wrist is not spherical"
+            f"{which} is {reach:.3g} m from the hand frame's origin; at most "
+            f"{MAX_TIP_OFFSET:g} x the arm's size ({MAX_TIP_OFFSET * size:.3g} m)"
         )
 
     # Canonical base O: Z along axis 1 (pointed so that axis 2 lies above O, as in
@@ -473,10 +758,10 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
     W_O = in_O(W)
     d = elbow - shoulder
     c2 = math.hypot(d[0], d[2])
-    if c2 < 1e-6:
+    if c2 <= gap_tolerance:
         raise ValueError(
-            "axes of joints 2 and 3 coincide (upper arm of zero length); the "
-            "arm is not ortho-parallel"
+            f"axes of joints 2 and 3 are {c2 * 1000:.3g} mm apart (upper arm of zero "
+            f"length); the arm is not ortho-parallel"
         )
     theta2_0 = math.atan2(d[0], d[2])
     u4_O = R_BO.T @ u4
@@ -504,7 +789,6 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
     R_BO = _snap(R_BO)
     p_BO = np.round(p_BO, 12) + 0.0
 
-    X_BH = plant.CalcRelativeTransform(context, B, handles.hand_frame)
     R_OF0 = kin.hand_rotation(theta_0)
     p_OW0 = kin.wrist_centre_position(theta_0, lengths)
     R_OH = R_BO.T @ X_BH.rotation().matrix()
@@ -522,8 +806,10 @@ def fit_arm_kinematics(plant, handles, *, tolerance=FIT_TOLERANCE, seed=0):
         p_FH=p_FH,
         p_HT=p_HT,
     )
-    _check_fit(plant, handles, arm_kin, tolerance, seed)
-    return arm_kin
+    position, rotation = _check_fit(plant, handles, arm_kin, size, seed)
+    return dataclasses.replace(
+        arm_kin, residual=FitResidual(position_m=position, rotation_rad=rotation, arm_size_m=size)
+    )
 
 
 def _snap_angle(x):
@@ -559,27 +845,31 @@ def _line_distance(x, p, u):
     return float(np.linalg.norm(r - (r @ u) * u))
 
 
-def _check_fit(plant, handles, arm_kin, tolerance, seed):
-    """A ValueError unless ``arm_kin`` reproduces the plant's hand pose at many poses."""
+def _check_fit(plant, handles, arm_kin, size, seed):
+    """The worst (position m, rotation rad) difference of ``arm_kin``'s hand pose from
+    the plant's at many poses; a ValueError beyond ``FIT_RESIDUAL_TOLERANCE``."""
     lower, upper, _ = joint_limits(plant, handles)
     lo = np.where(np.isfinite(lower), lower, -math.pi)
     hi = np.where(np.isfinite(upper), upper, math.pi)
     rng = np.random.default_rng(seed)
     poses = [np.zeros(6)] + [rng.uniform(lo, hi) for _ in range(FIT_CHECK_POSES)]
     context = plant.CreateDefaultContext()
-    worst = (0.0, 0.0, None)
+    worst_p, worst_R, worst, worst_q = 0.0, 0.0, -1.0, None
     for q in poses:
         plant.SetPositions(context, arm_positions_to_plant(plant, handles, q))
         X = plant.CalcRelativeTransform(context, handles.base_frame, handles.hand_frame)
         R, p = arm_kin.hand_pose(q)
         dp = float(np.linalg.norm(p - X.translation()))
         dR = float(np.linalg.norm(R - X.rotation().matrix()))
-        if max(dp, dR) > max(worst[0], worst[1]):
-            worst = (dp, dR, q)
-    if max(worst[0], worst[1]) > tolerance:
-        q_deg = np.round(np.degrees(worst[2]), 1).tolist()
+        worst_p, worst_R = max(worst_p, dp), max(worst_R, dR)
+        if not max(dp / size, dR) <= worst:  # (a NaN counts as the worst)
+            worst, worst_q = max(dp / size, dR), q
+    if not max(worst_p / size, worst_R) <= FIT_RESIDUAL_TOLERANCE:
+        q_deg = np.round(np.degrees(worst_q), 1).tolist()
         raise ValueError(
             f"the arm's kinematics fitted from its joint axes differ from the plant's by "
-            f"{worst[0] * 1000:.3g} mm / {worst[1]:.3g} rad at q = {q_deg} deg; the arm is "
-            f"not ortho-parallel with a spherical wrist"
+            f"{worst_p * 1000:.3g} mm / {worst_R:.3g} rad at q = {q_deg} deg (at most "
+            f"{FIT_RESIDUAL_TOLERANCE * size * 1000:.3g} mm / {FIT_RESIDUAL_TOLERANCE:g} "
+            f"rad); the arm is not ortho-parallel with a spherical wrist"
         )
+    return worst_p, worst_R

@@ -254,8 +254,30 @@ def build_parser():
     return parser
 
 
+def _print_notes(show):
+    """A ``warnings.showwarning`` that prints the library's model notes
+    (:class:`wristdrake.arm.ModelNote`) as ``wristdrake: note: ...`` lines."""
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if category.__name__ == "ModelNote":
+            print(f"wristdrake: note: {message}", file=sys.stderr, flush=True)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning
+
+
 def main(argv=None):
     """Entry point of the ``wristdrake`` console script."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")  # each note once per run
+        warnings.showwarning = _print_notes(warnings.showwarning)
+        return _main(argv)
+
+
+def _main(argv):
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

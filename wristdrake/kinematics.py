@@ -326,6 +326,8 @@ class ArmKinematics:
         R_BO, p_BO: the canonical base frame in B (3x3, m).
         R_FH, p_FH: the hand frame in the canonical wrist frame (3x3, m).
         p_HT: the tip in hand coordinates (m).
+        residual: how far this model is from the plant it was fitted to
+            (:class:`wristdrake.arm.FitResidual`; None when not fitted).
 
     Example (the paper's arm at the zero pose):
 
@@ -342,6 +344,7 @@ class ArmKinematics:
     R_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
     p_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     p_HT: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, PROBE_LENGTH]))
+    residual: object = None
 
     def __post_init__(self):
         for name in ("R_BO", "R_FH"):

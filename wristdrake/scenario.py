@@ -158,6 +158,7 @@ class ArmScenario:
 
 
 PLANT_TYPES = ("kinematic", "dynamic")
+INERTIA_SOURCES = ("model", "from_geometry")
 # The dynamic plant's shortest step (s): a 0.5 s run then takes 5e4 plant steps a second.
 MIN_PLANT_TIME_STEP = 1e-5
 FEEDBACKS = ("desired", "measured")
@@ -178,6 +179,9 @@ class PlantScenario:
     kp: list[float] | None = None  # N m/rad, six; None: from the arm's inertia
     kd: list[float] | None = None  # N m s/rad, six; None: from the arm's inertia
     feedback: str = "desired"  # desired | measured: the angles the controller reads
+    effort_limits: list[float] | None = None  # N m, six; None: the model's
+    inertia: str = "model"  # model | from_geometry: massless links from their meshes
+    density: float | None = None  # kg/m^3, for inertia: from_geometry
 
 
 @dataclasses.dataclass
@@ -334,7 +338,7 @@ def _check_shapes(raw):
         elif not isinstance(value, str):
             raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
     for key, value in _block(raw, "plant", PlantScenario):
-        if key in ("kp", "kd") and value is not None:
+        if key in ("kp", "kd", "effort_limits") and value is not None:
             _check_number_list(f"plant.{key}", value, 6)
             for i, x in enumerate(value):
                 if not x > 0:
@@ -343,6 +347,15 @@ def _check_shapes(raw):
             raise ScenarioError(
                 f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {value!r}"
             )
+        elif key == "inertia" and value not in INERTIA_SOURCES:
+            raise ScenarioError(
+                f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {value!r}"
+            )
+        elif key == "density" and value is not None:
+            if not (params.is_finite_number(value) and value > 0):
+                raise ScenarioError(
+                    f"plant.density must be a positive number (kg/m^3), got {_show(value)}"
+                )
         elif key == "feedback" and value not in FEEDBACKS:
             raise ScenarioError(
                 f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {value!r}"
@@ -482,9 +495,29 @@ def check_scenario(s):
             f"controller.period = {s.controller.period!r}] s, got "
             f"{s.plant.time_step!r}"
         )
+    if s.plant.inertia not in INERTIA_SOURCES:
+        raise ScenarioError(
+            f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {s.plant.inertia!r}"
+        )
+    if s.plant.effort_limits is not None and not (
+        len(s.plant.effort_limits) == 6
+        and all(math.isfinite(x) and x > 0 for x in s.plant.effort_limits)
+    ):
+        raise ScenarioError(
+            f"plant.effort_limits must be 6 positive numbers (N m), got {s.plant.effort_limits!r}"
+        )
+    if (s.plant.inertia == "from_geometry") != (s.plant.density is not None):
+        raise ScenarioError(
+            "plant.inertia: from_geometry needs plant.density (kg/m^3), and plant.density "
+            "applies only with inertia: from_geometry"
+        )
+    if s.plant.density is not None and not (math.isfinite(s.plant.density) and s.plant.density > 0):
+        raise ScenarioError(
+            f"plant.density must be a positive number (kg/m^3), got {s.plant.density!r}"
+        )
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
-        for field in ("time_step", "kp", "kd", "feedback"):
+        for field in ("time_step", "kp", "kd", "feedback", "effort_limits", "inertia", "density"):
             if getattr(s.plant, field) != getattr(defaults, field):
                 raise ScenarioError(
                     f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"

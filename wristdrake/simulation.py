@@ -569,7 +569,7 @@ def _set_dynamic_gains(sim, s):
     from wristdrake import station as st
 
     station = sim.station
-    kp, kd = st._servo_gains(s)
+    kp, kd = st._servo_gains(s, station.plant, station.arm)
     for a, p, d in zip(st._arm_actuators(station.plant, station.arm), kp, kd):
         a.set_controller_gains(PdControllerGains(p=p, d=d))
     station.kp, station.kd = np.array(kp), np.array(kd)

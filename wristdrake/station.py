@@ -387,20 +387,24 @@ def _build_dynamic(builder, scenario):
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
-    kp, kd = _servo_gains(scenario)
-    found = {}
 
     def servos(handles):
         lower, upper = scen.apply_limit_overrides(scenario, *arm.joint_limits(plant, handles)[:2])
         for i, j in enumerate(handles.joints):
             j.set_position_limits([lower[i]], [upper[i]])
-        found["actuators"] = _arm_actuators(plant, handles)
-        for a, p, d in zip(found["actuators"], kp, kd):
-            a.set_controller_gains(PdControllerGains(p=p, d=d))
+        if ps.inertia == "from_geometry":
+            _inertia_from_geometry(plant, scene_graph, handles, ps.density)
+        for a in _add_arm_actuators(plant, handles, ps.effort_limits):
+            # PD-controlled from the start (the desired-state port needs it at
+            # Finalize); the gains are set below, from the finalized plant.
+            a.set_controller_gains(PdControllerGains(p=1.0, d=1.0))
 
     handles, kin = _add_scenario_arm(plant, scenario, gravity=True, before_finalize=servos)
     setup = _resolve_limits(plant, handles, kin, scenario)
-    actuators = found["actuators"]
+    actuators = _arm_actuators(plant, handles)
+    kp, kd = _servo_gains(scenario, plant, handles)
+    for a, p, d in zip(actuators, kp, kd):
+        a.set_controller_gains(PdControllerGains(p=p, d=d))
     integrator = _integrator(builder, scenario, setup)
     rates_in = builder.AddNamedSystem("rates", _PassThrough(6))
     builder.ExportInput(rates_in.get_input_port(), "joint_rates")
@@ -468,47 +472,165 @@ def _selector(builder, plant, handles):
     return gain.get_output_port()
 
 
-def _arm_actuators(plant, handles):
-    """The six joints' actuators, in chain order: the model's own, else a ValueError."""
+def _add_arm_actuators(plant, handles, effort_limits=None):
+    """An actuator on each of the six joints (before Finalize), in chain order: the
+    model's own where it has one (a ``<transmission>``, SDFormat ``<effort>``), else a
+    new one. Effort limits: ``effort_limits`` (plant.effort_limits, N m) when given,
+    else the model's (:attr:`wristdrake.arm.ArmHandles.effort_limits`).
+
+    Raises:
+        ValueError: a joint with no effort limit anywhere (named, with the field).
+    """
     by_joint = {}
-    for i in plant.GetJointActuatorIndices():  # per instance: only after Finalize
+    for i in plant.GetJointActuatorIndices():
         a = plant.get_joint_actuator(i)
         if a.joint().model_instance() == handles.model_instance:
             by_joint[a.joint().index()] = a
+    model = handles.effort_limits or (None,) * 6
     out = []
-    for j in handles.joints:
-        a = by_joint.get(j.index())
-        if a is None or not (math.isfinite(a.effort_limit()) and a.effort_limit() > 0):
-            limit = "none" if a is None else f"{a.effort_limit()!r} N m"
+    for i, j in enumerate(handles.joints):
+        limit = effort_limits[i] if effort_limits is not None else model[i]
+        if limit is None:
             raise ValueError(
-                f"joint {j.name()!r} has no actuator with a finite effort limit ({limit}); "
-                f"plant: dynamic needs one per joint (SDFormat <effort>, URDF <transmission>)"
+                f"joint {j.name()!r} has no effort limit (no actuator and no positive "
+                f"<limit effort> in the model); give plant.effort_limits (N m, six)"
             )
+        a = by_joint.get(j.index())
+        if a is None:
+            name = f"{j.name()}_actuator"
+            while plant.HasJointActuatorNamed(name, handles.model_instance):
+                name += "_"
+            a = plant.AddJointActuator(name, j, float(limit))
+        else:
+            a.set_effort_limit(float(limit))
         out.append(a)
-    if len(by_joint) != 6:
-        raise ValueError(
-            f"the model has {len(by_joint)} actuators; plant: dynamic needs exactly the arm's six"
-        )
     return out
 
 
+def _arm_actuators(plant, handles):
+    """The six joints' actuators, in chain order (after :func:`_add_arm_actuators`)."""
+    by_joint = {}
+    for i in plant.GetJointActuatorIndices():
+        a = plant.get_joint_actuator(i)
+        if a.joint().model_instance() == handles.model_instance:
+            by_joint[a.joint().index()] = a
+    return [by_joint[j.index()] for j in handles.joints]
+
+
+def _inertia_from_geometry(plant, scene_graph, handles, density):
+    """Mass properties of each massless link of the arm's model from its collision
+    geometry (else its visual geometry) at ``density`` (kg/m^3), before Finalize.
+
+    The mass is added as a body welded to the link (Drake keeps a body's inertia
+    fixed once added), so the plant's default parameters carry it. Primitives use
+    Drake's ``CalcSpatialInertia``; meshes are read with trimesh (closed meshes as
+    they are, open ones by their convex hull). Says what it did in one
+    :class:`~wristdrake.arm.ModelNote`.
+    """
+    from pydrake.multibody.tree import SpatialInertia
+
+    inspector = scene_graph.model_inspector()
+    done, bare = [], []
+    for b in plant.GetBodyIndices(handles.model_instance):
+        body = plant.get_body(b)
+        if body.default_mass() > 0:
+            continue
+        ids, source = plant.GetCollisionGeometriesForBody(body), "collision"
+        if not ids:
+            ids, source = plant.GetVisualGeometriesForBody(body), "visual"
+        if not ids:
+            bare.append(body.name())
+            continue
+        M = SpatialInertia.Zero()
+        hulls = 0
+        for g in ids:
+            M_GGo_G, hull = shape_spatial_inertia(inspector.GetShape(g), density)
+            hulls += hull
+            X_BG = inspector.GetPoseInFrame(g)
+            M += M_GGo_G.ReExpress(X_BG.rotation()).Shift(-X_BG.translation())
+        if not M.get_mass() > 0:
+            bare.append(body.name())
+            continue
+        extra = plant.AddRigidBody(f"{body.name()}_inertia_from_geometry", body.model_instance(), M)
+        plant.WeldFrames(body.body_frame(), extra.body_frame(), RigidTransform())
+        how = source + (", convex hull of an open mesh" if hulls else "")
+        done.append(f"{body.name()} {M.get_mass():.3g} kg ({how})")
+    without = f"; no geometry: {', '.join(bare)}" if bare else ""
+    arm.note(
+        f"plant.inertia from_geometry at {density:g} kg/m^3: "
+        f"{', '.join(done) or 'no massless link with geometry'}{without}"
+    )
+
+
+def shape_spatial_inertia(shape, density):
+    """(M_GGo_G, convex_hull_used): the spatial inertia of a solid ``shape`` of
+    ``density`` (kg/m^3) about its frame's origin, in its frame.
+
+    Meshes (Mesh, Convex) are read with trimesh (extra ``meshes``): a closed mesh
+    as it is, an open one by its convex hull (``convex_hull_used``); other shapes
+    by Drake's ``CalcSpatialInertia``.
+    """
+    from pydrake.geometry import Convex, Mesh
+    from pydrake.multibody.tree import CalcSpatialInertia, RotationalInertia, SpatialInertia
+
+    if not isinstance(shape, (Mesh, Convex)):
+        return CalcSpatialInertia(shape, density), False
+    try:
+        import trimesh
+    except ImportError:
+        raise ValueError(
+            "plant.inertia: from_geometry needs trimesh for meshes: install the extra "
+            "'meshes' (pip install 'wristdrake[meshes]')"
+        ) from None
+    path = shape.source().path() if shape.source().is_path() else None
+    if path is None:
+        raise ValueError("plant.inertia: from_geometry cannot read an in-memory mesh")
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except Exception as e:
+        raise ValueError(
+            f"plant.inertia: from_geometry cannot read mesh {str(path)!r}: {e}"
+        ) from None
+    mesh.apply_transform(np.diag(list(shape.scale3()) + [1.0]))
+    hull = isinstance(shape, Convex) or not mesh.is_volume
+    if hull:
+        mesh = mesh.convex_hull
+    mesh.density = float(density)
+    I_cm = np.asarray(mesh.moment_inertia, dtype=float)  # about the centre of mass
+    return (
+        SpatialInertia.MakeFromCentralInertia(
+            float(mesh.mass),
+            np.asarray(mesh.center_mass, dtype=float),
+            RotationalInertia(
+                I_cm[0, 0], I_cm[1, 1], I_cm[2, 2], I_cm[0, 1], I_cm[0, 2], I_cm[1, 2]
+            ),
+        ),
+        hull and not isinstance(shape, Convex),
+    )
+
+
 def _check_masses(plant, handles):
+    """A ScenarioError naming a link the arm moves that carries no mass."""
+    link_of = arm._links(plant)
     context = plant.CreateDefaultContext()
+    mass = {}
+    for b in plant.GetBodyIndices(handles.model_instance):
+        mass[link_of(b)] = mass.get(link_of(b), 0.0) + plant.get_body(b).get_mass(context)
     for j in handles.joints:
         body = j.child_body()
-        if not body.get_mass(context) > 0:
+        if not mass.get(link_of(body.index()), 0.0) > 0:
             raise scen.ScenarioError(
                 f"model: link {body.name()!r} has no mass; plant: dynamic needs the model's "
-                f"inertias"
+                f"inertias, or plant: {{inertia: from_geometry, density: KG_PER_M3}} to "
+                f"compute them from its meshes"
             )
 
 
-def _servo_gains(scenario):
-    """kp, kd (six each): the scenario's, else from the mass matrix at the start pose
-    (the link inertias and the actuators' reflected rotor inertias)."""
+def _servo_gains(scenario, plant, handles):
+    """kp, kd (six each): the scenario's, else from the mass matrix of the finalized
+    ``plant`` at the start pose (the link inertias and the actuators' reflected rotor
+    inertias)."""
     ps = scenario.plant
-    plant = MultibodyPlant(0.0)
-    handles, _ = _add_scenario_arm(plant, scenario)
     _check_masses(plant, handles)
     context = plant.CreateDefaultContext()
     plant.SetPositions(
