@@ -422,7 +422,7 @@ def _find_chain(plant, instance, moving, link_of, base_frame, hand_frame):
     parent_joint = {}
     for j in (plant.get_joint(i) for i in plant.GetJointIndices(instance)):
         parent_joint[j.child_body().index()] = j
-    candidates = []
+    candidates, seen_keys = [], set()
     for b in plant.GetBodyIndices(instance):
         path, seen = [], set()
         while b in parent_joint and b not in seen:
@@ -434,27 +434,30 @@ def _find_chain(plant, instance, moving, link_of, base_frame, hand_frame):
         path.reverse()
         for k in range(len(path) - 5):
             window = path[k : k + 6]
-            if not all(j.type_name() == "revolute" for j in window):
-                continue
-            if base_frame is not None and link_of(base_frame.body().index()) != link_of(
-                window[0].parent_body().index()
-            ):
-                continue
-            if hand_frame is not None and link_of(hand_frame.body().index()) != link_of(
-                window[5].child_body().index()
-            ):
-                continue
             key = tuple(j.index() for j in window)
-            if key not in [c[1] for c in candidates]:
-                candidates.append((k, key, window))
+            if all(j.type_name() == "revolute" for j in window) and key not in seen_keys:
+                seen_keys.add(key)
+                candidates.append((k, window))
     if not candidates:
-        where = " ending on the hand frame's link" if hand_frame is not None else ""
         raise ValueError(
             f"the model has {len(moving)} moving joints "
             f"({', '.join(j.name() for j in moving)}) but no chain of six revolute "
-            f"joints{where}; name the arm's six in arm.joints"
+            f"joints; name the arm's six in arm.joints"
         )
-    return min(candidates, key=lambda c: c[0])[2]
+
+    def on_frames(window):
+        return (
+            base_frame is None
+            or link_of(base_frame.body().index()) == link_of(window[0].parent_body().index())
+        ) and (
+            hand_frame is None
+            or link_of(hand_frame.body().index()) == link_of(window[5].child_body().index())
+        )
+
+    # The frames pick among the chains; if none ends on them, the nearest the root is
+    # taken and find_arm names the frame that is on the wrong link.
+    fitting = [c for c in candidates if on_frames(c[1])] or candidates
+    return min(fitting, key=lambda c: c[0])[1]
 
 
 def _frame(plant, instance, name, field):
@@ -727,7 +730,7 @@ def fit_arm_kinematics(
                 f"deg); the wrist is not spherical"
             )
     p_HT_check = np.asarray(tip_offset(plant, handles, context), dtype=float)
-    reach = float(np.linalg.norm(p_HT_check))
+    reach = math.hypot(*p_HT_check)  # (no overflow to inf on 1e200)
     if not reach <= MAX_TIP_OFFSET * size:
         which = (
             f"arm.tip_offset {list(handles.tip_offset)!r}"

@@ -400,6 +400,7 @@ def _build_dynamic(builder, scenario):
             a.set_controller_gains(PdControllerGains(p=1.0, d=1.0))
 
     handles, kin = _add_scenario_arm(plant, scenario, gravity=True, before_finalize=servos)
+    _exclude_self_collisions(plant, scene_graph, handles)
     setup = _resolve_limits(plant, handles, kin, scenario)
     actuators = _arm_actuators(plant, handles)
     kp, kd = _servo_gains(scenario, plant, handles)
@@ -449,6 +450,17 @@ def _build_dynamic(builder, scenario):
         np.array(scenario.initial_positions), setup.lower, setup.upper
     )
     return station
+
+
+def _exclude_self_collisions(plant, scene_graph, handles):
+    """The arm's links do not collide with each other (Drake filters only adjacent
+    links; published collision meshes of the wrist links overlap at the wrist)."""
+    from pydrake.geometry import CollisionFilterDeclaration
+
+    bodies = [plant.get_body(b) for b in plant.GetBodyIndices(handles.model_instance)]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(bodies))
+    )
 
 
 class _PassThrough(LeafSystem):
@@ -594,7 +606,13 @@ def shape_spatial_inertia(shape, density):
     mesh.apply_transform(np.diag(list(shape.scale3()) + [1.0]))
     hull = isinstance(shape, Convex) or not mesh.is_volume
     if hull:
-        mesh = mesh.convex_hull
+        try:
+            mesh = mesh.convex_hull
+        except ImportError:
+            raise ValueError(
+                "plant.inertia: from_geometry needs scipy for the convex hull of an open mesh "
+                "(" + str(path) + "): install the extra 'meshes' (pip install 'wristdrake[meshes]')"
+            ) from None
     mesh.density = float(density)
     I_cm = np.asarray(mesh.moment_inertia, dtype=float)  # about the centre of mass
     return (
