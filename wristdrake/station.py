@@ -22,10 +22,13 @@ system of the diagram, so nothing in the diagram holds a stale pose); the tip an
 hand pose come from the arm's closed-form kinematics, checked against the plant.
 
 ``plant: {type: dynamic}``: a discrete MultibodyPlant (``time_step``, default 1 ms)
-with the model's inertias and gravity, each of the six joints driven by a
-PD-controlled actuator (Drake's ``JointActuator`` gains and the plant's desired-state
-input) within the model's effort limits, and a feed-forward of the plant's gravity
-torques. The servo follows the integrated rates: desired position
+with the model's inertias (or, with ``plant.inertia: from_geometry``, masses computed
+from the massless links' geometry) and gravity, each of the six joints driven by a
+PD-controlled actuator (the model's own or one added here; Drake's ``JointActuator``
+gains and the plant's desired-state input) within its effort limit
+(``plant.effort_limits``, else the model's, else the URDF's ``<limit effort>``), and a
+feed-forward of the plant's gravity torques; the arm's links do not collide with each
+other. The servo follows the integrated rates: desired position
 q_d(t) = q_int + v (t - t_k) (q_int the integrator's angles for the nearest control
 time t_k, so q_d is continuous between updates) and desired velocity v. The
 plant's own joint limits act too.
