@@ -488,3 +488,31 @@ def test_a_tip_offset_within_the_bound_runs_with_a_finite_tip(tmp_path, capsys):
     assert code == 0, err
     data = simulation.read_csv(tmp_path / "s" / "log.csv")
     assert np.all(np.isfinite(data["tip_x"])) and math.isfinite(float(data["tip_z"][-1]))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_deviations_at_the_edge_of_the_tolerances(tmp_path, seed):
+    """Arms of the class generated at random (tests/test_arms.py), broken on purpose
+    by 0.9 and 1.1 times each tolerance: axis 5 tilted by 0.9e-4 rad is accepted with a
+    residual below the bound, by 1.1e-4 rad (0.0063 deg) refused with that number; the
+    wrist axes 0.9e-4 L apart accepted, 1.1e-4 L apart refused."""
+    from test_arms import random_arm_urdf
+
+    def fit(**kwargs):
+        text, *_ = random_arm_urdf(seed, **kwargs)
+        (tmp_path / "arm.urdf").write_text(text)
+        plant, handles = mut.make_arm_plant(
+            url=str(tmp_path / "arm.urdf"), spec=mut.ArmSpec(hand_frame="flange")
+        )
+        return mut.fit_arm_kinematics(plant, handles)
+
+    size = fit().residual.arm_size_m
+    r = fit(joint5_tilt=0.9e-4).residual
+    assert r.rotation_rad < mut.FIT_RESIDUAL_TOLERANCE and r.position_m < 1e-3 * size
+    assert r.rotation_rad > 0.9e-4  # the tilt shows in the residual
+    with pytest.raises(ValueError, match=r"0\.0063 deg from perpendicular \(at most 0\.00573"):
+        fit(joint5_tilt=1.1e-4)
+    r = fit(wrist_gap=0.9e-4 * size).residual
+    assert 0.9e-4 * size < r.position_m < 1e-3 * size
+    with pytest.raises(ValueError, match=r"axes of joints 4 and 5 are 0\.\d+ mm apart"):
+        fit(wrist_gap=1.1e-4 * size)
