@@ -272,7 +272,9 @@ def main(argv=None):
     import warnings
 
     with warnings.catch_warnings():
-        warnings.simplefilter("default")  # each note once per run
+        # Each note once per run (UserWarnings as Python shows them by default; the
+        # filter also forgets the notes an earlier run in this process showed).
+        warnings.simplefilter("default", UserWarning)
         warnings.showwarning = _print_notes(warnings.showwarning)
         return _main(argv)
 
