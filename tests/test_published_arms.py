@@ -516,3 +516,29 @@ def test_deviations_at_the_edge_of_the_tolerances(tmp_path, seed):
     assert 0.9e-4 * size < r.position_m < 1e-3 * size
     with pytest.raises(ValueError, match=r"axes of joints 4 and 5 are 0\.\d+ mm apart"):
         fit(wrist_gap=1.1e-4 * size)
+
+
+def test_compare_plant_dynamic_keeps_the_scenarios_dynamic_settings(tmp_path, capsys):
+    """compare --scenario BARE --plant dynamic: the scenario's effort limits and inertia
+    from geometry stay (they were replaced by the defaults, which refuse the file)."""
+    (tmp_path / "bare.yaml").write_text(
+        f"{BARE}duration: 0.5\nplant: {{type: dynamic, effort_limits: {EFFORTS}, "
+        "inertia: from_geometry, density: 300}\n"
+    )
+    code = cli.main(
+        [
+            "compare",
+            "--scenario",
+            str(tmp_path / "bare.yaml"),
+            "--plant",
+            "dynamic",
+            "--controllers",
+            "coordinated",
+            "--out",
+            str(tmp_path / "c"),
+            "--quiet",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "plant.inertia from_geometry at 300 kg/m^3" in err

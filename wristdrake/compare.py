@@ -206,7 +206,13 @@ def compare(
         scenarios = {m: load_maneuver(m, examples_dir, arm=arm, plant=plant) for m in maneuvers}
     elif plant is not None:
         for s in scenarios.values():
-            s.plant = scen.PlantScenario(type=plant)
+            # A scenario's own dynamic settings (effort limits, inertia from geometry,
+            # gains) stay with --plant dynamic; --plant kinematic drops them.
+            s.plant = (
+                dataclasses.replace(s.plant, type=plant)
+                if plant == "dynamic"
+                else scen.PlantScenario(type=plant)
+            )
             scen.check_scenario(s)
     rows, extras, basic_logs = [], {}, {}
     for m, scenario in scenarios.items():
