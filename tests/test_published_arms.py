@@ -542,3 +542,21 @@ def test_compare_plant_dynamic_keeps_the_scenarios_dynamic_settings(tmp_path, ca
     err = capsys.readouterr().err
     assert code == 0, err
     assert "plant.inertia from_geometry at 300 kg/m^3" in err
+
+
+@pytest.mark.parametrize(
+    "mesh, scale", [("box.obj", 1.0), ("box.stl", 1.0), ("box_mm.dae", 1.0), ("box.obj", 0.3)]
+)
+def test_mesh_formats_give_the_solid_cube(mesh, scale):
+    """A 1 m cube as OBJ, ASCII STL and COLLADA in millimetres (<unit meter="0.001">,
+    applied as ROS does): the analytic solid cube of that size at 700 kg/m^3."""
+    from pydrake.geometry import Mesh
+
+    M, hull = station.shape_spatial_inertia(Mesh(str(DATA / mesh), scale), 700.0)
+    assert not hull
+    np.testing.assert_allclose(
+        M.CopyToFullMatrix6(),
+        SpatialInertia.SolidCubeWithDensity(700.0, scale).CopyToFullMatrix6(),
+        rtol=1e-9,
+        atol=1e-12,
+    )

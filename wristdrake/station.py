@@ -36,6 +36,7 @@ plant's own joint limits act too.
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import SceneGraph
@@ -606,7 +607,9 @@ def shape_spatial_inertia(shape, density):
         raise ValueError(
             f"plant.inertia: from_geometry cannot read mesh {str(path)!r}: {e}"
         ) from None
-    mesh.apply_transform(np.diag(list(shape.scale3()) + [1.0]))
+    # COLLADA lengths are in <unit meter="..."/> (ROS applies it; trimesh only records it).
+    unit = _collada_unit(path) if str(path).lower().endswith(".dae") else 1.0
+    mesh.apply_transform(np.diag([unit * x for x in shape.scale3()] + [1.0]))
     hull = isinstance(shape, Convex) or not mesh.is_volume
     if hull:
         try:
@@ -628,6 +631,19 @@ def shape_spatial_inertia(shape, density):
         ),
         hull and not isinstance(shape, Convex),
     )
+
+
+def _collada_unit(path):
+    """The metres per unit of a COLLADA file (its ``<asset><unit meter>``; 1 if none)."""
+    import re
+
+    head = Path(path).read_text(errors="replace")[:20000]
+    m = re.search(r"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']", head)
+    try:
+        unit = float(m.group(1)) if m else 1.0
+    except ValueError:
+        unit = 1.0
+    return unit if math.isfinite(unit) and unit > 0 else 1.0
 
 
 def _check_masses(plant, handles):
