@@ -387,7 +387,8 @@ def test_a_bare_file_is_refused_in_one_line_naming_the_field(
 def test_inertia_from_geometry_runs_the_bare_file_and_says_so(tmp_path, capsys):
     """Effort limits from the scenario, masses from the collision boxes, cylinders
     and OBJ meshes at 300 kg/m^3: the note names each link's mass (link1's 0.2 x 0.3 x
-    0.2 m box: 3.6 kg), the base stands, the run completes on the path."""
+    0.2 m box: 3.6 kg), the run completes on the path (the wrist links' collision
+    shapes overlap at the wrist centre: the station filters the arm's self-contact)."""
     code, out, err = _run(
         tmp_path,
         capsys,
@@ -560,3 +561,76 @@ def test_mesh_formats_give_the_solid_cube(mesh, scale):
         rtol=1e-9,
         atol=1e-12,
     )
+
+
+def test_a_table_welded_to_the_world_is_scenery(tmp_path, capsys):
+    text = (DATA / "arm_world_pedestal.urdf").read_text()
+    text = text.replace(
+        "</robot>",
+        '<link name="table"><inertial><mass value="30"/><inertia ixx="1" iyy="1" izz="1" '
+        'ixy="0" ixz="0" iyz="0"/></inertial></link><joint name="world_to_table" '
+        'type="fixed"><parent link="world"/><child link="table"/><origin xyz="0 1 0"/>'
+        "</joint></robot>",
+    )
+    (tmp_path / "cell.urdf").write_text(text)
+    code, out, err = _run(
+        tmp_path, capsys, "model: cell.urdf\narm: {hand_frame: tool0}\nduration: 0.5\n"
+    )
+    assert code == 0 and err == "", err
+
+
+def test_revolute_gripper_joints_after_joint_6_are_not_the_arm(tmp_path):
+    """A revolute finger on tool0 (with a <transmission>) and no hand frame named: the
+    arm is joint1..joint6 (the chain of six nearest the root), the finger is held, its
+    actuator removed; the dynamic station has the arm's six actuators."""
+    text = (DATA / "arm_exact.urdf").read_text()
+    text = text.replace(
+        "</robot>",
+        '<link name="finger"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" '
+        'izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link><joint name="finger_joint" '
+        'type="revolute"><parent link="tool0"/><child link="finger"/><axis xyz="1 0 0"/>'
+        '<limit lower="0" upper="0.5" effort="5" velocity="1"/></joint>'
+        '<transmission name="ft"><type>transmission_interface/SimpleTransmission</type>'
+        '<joint name="finger_joint"><hardwareInterface>EffortJointInterface'
+        '</hardwareInterface></joint><actuator name="fm"><mechanicalReduction>1'
+        "</mechanicalReduction></actuator></transmission></robot>",
+    )
+    (tmp_path / "gripper.urdf").write_text(text)
+    with pytest.warns(mut.ModelNote, match="held at their default positions: finger_joint"):
+        plant, handles = mut.make_arm_plant(url=str(tmp_path / "gripper.urdf"))
+    assert [j.name() for j in handles.joints] == [f"joint{i}" for i in range(1, 7)]
+    assert handles.hand_frame.body().name() == "link6"
+    s = scenario.load_scenario(
+        text=f"model: {tmp_path / 'gripper.urdf'}\nplant: {{type: dynamic}}\nduration: 0.1\n"
+    )
+    with pytest.warns(mut.ModelNote):
+        st = station.make_station(s)
+    assert st.plant.num_actuators() == 6 and st.plant.num_positions() == 6
+
+
+def test_links_with_an_inertial_keep_it_under_inertia_from_geometry(tmp_path):
+    """arm_bare with a 5 kg <inertial> on link1: from_geometry leaves link1 at 5 kg (its
+    box would weigh 3.6 kg at 300 kg/m^3) and computes the others."""
+    text = (
+        (DATA / "arm_bare.urdf")
+        .read_text()
+        .replace(
+            '<link name="link1">',
+            '<link name="link1"><inertial><mass value="5"/><inertia ixx="0.1" iyy="0.1" '
+            'izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>',
+        )
+    )
+    (tmp_path / "m.urdf").write_text(text)
+    (tmp_path / "box.obj").write_text((DATA / "box.obj").read_text())
+    s = scenario.load_scenario(
+        text=f"model: {tmp_path / 'm.urdf'}\narm: {{hand_frame: tool0}}\nduration: 0.1\n"
+        f"plant: {{type: dynamic, effort_limits: {EFFORTS}, inertia: from_geometry, "
+        "density: 300}\n"
+    )
+    with pytest.warns(mut.ModelNote) as notes:
+        st = station.make_station(s)
+    text = str(notes[0].message)
+    assert "link1" not in text and "link2 1.94 kg (collision)" in text, text
+    plant = st.plant
+    assert not plant.HasBodyNamed("link1_inertia_from_geometry")
+    assert plant.GetBodyByName("link1").default_mass() == 5.0
