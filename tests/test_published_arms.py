@@ -154,6 +154,11 @@ def test_a_pedestal_below_the_base_is_part_of_the_base(name, p_WB):
     np.testing.assert_allclose(X_WB.translation(), p_WB, atol=1e-15)
     _, _, exact = _fit("arm_exact")
     assert kin.lengths == exact.lengths
+    # The kinematic run (today's IndexError: the floating pedestal's 7 positions).
+    s = scenario.load_scenario(
+        text=f"model: {DATA / f'{name}.urdf'}\narm: {{hand_frame: tool0}}\nduration: 0.5\n"
+    )
+    assert analysis.analyze(simulation.simulate(s)).completed
     # X_WB places the pedestal (the root) when add_arm welds it.
     if name == "arm_pedestal":
         plant = MultibodyPlant(0.0)
