@@ -158,7 +158,8 @@ def test_a_pedestal_below_the_base_is_part_of_the_base(name, p_WB):
     s = scenario.load_scenario(
         text=f"model: {DATA / f'{name}.urdf'}\narm: {{hand_frame: tool0}}\nduration: 0.5\n"
     )
-    assert analysis.analyze(simulation.simulate(s)).completed
+    log = simulation.simulate(s)
+    assert len(log.t) == 17 and analysis.analyze(log).path_deviation_m < 1e-4
     # X_WB places the pedestal (the root) when add_arm welds it.
     if name == "arm_pedestal":
         plant = MultibodyPlant(0.0)
