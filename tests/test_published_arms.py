@@ -640,3 +640,26 @@ def test_links_with_an_inertial_keep_it_under_inertia_from_geometry(tmp_path):
     plant = st.plant
     assert not plant.HasBodyNamed("link1_inertia_from_geometry")
     assert plant.GetBodyByName("link1").default_mass() == 5.0
+
+
+def test_a_rounded_file_says_its_residual_once(tmp_path, capsys):
+    """simulate on the 1.5708 file: one note with the fit's residual (5.3e-6 m, 1.5e-5
+    rad, as measured above); the exact file says nothing."""
+    code, _, err = _run(
+        tmp_path,
+        capsys,
+        f"model: {DATA / 'arm_pi2_4dp.urdf'}\narm: {{hand_frame: tool0}}\nduration: 0.5\n",
+    )
+    assert code == 0
+    assert err == (
+        "wristdrake: note: the fitted kinematics differ from the model's by up to 5.3e-06 m "
+        "and 1.5e-05 rad (its joint axes are within the class tolerances, not exactly in "
+        "the class); the method runs on the fitted kinematics\n"
+    ), err
+    code, _, err = _run(
+        tmp_path,
+        capsys,
+        f"model: {DATA / 'arm_exact.urdf'}\narm: {{hand_frame: tool0}}\nduration: 0.5\n",
+        name="exact",
+    )
+    assert code == 0 and err == "", err

@@ -612,6 +612,9 @@ FIT_LENGTH_TOLERANCE = 1e-4
 # L (m) and in rad: six joints each within the tolerances above move the hand by at most
 # about their angle times L each.
 FIT_RESIDUAL_TOLERANCE = 1e-3
+# A residual below this (fraction of L, and rad) is round-off: the model is exactly in
+# the class, and nothing is said; above it a note gives the residual.
+EXACT_FIT = 1e-9
 # The tracked tip may lie at most this many times the arm's size from the hand origin.
 MAX_TIP_OFFSET = 10.0
 # Random configurations at which the fitted kinematics must equal the plant's.
@@ -810,6 +813,12 @@ def fit_arm_kinematics(
         p_HT=p_HT,
     )
     position, rotation = _check_fit(plant, handles, arm_kin, size, seed)
+    if max(position / size, rotation) > EXACT_FIT:
+        note(
+            f"the fitted kinematics differ from the model's by up to {position:.2g} m and "
+            f"{rotation:.2g} rad (its joint axes are within the class tolerances, not "
+            f"exactly in the class); the method runs on the fitted kinematics"
+        )
     return dataclasses.replace(
         arm_kin, residual=FitResidual(position_m=position, rotation_rad=rotation, arm_size_m=size)
     )
