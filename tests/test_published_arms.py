@@ -375,7 +375,15 @@ BARE = f"model: {DATA / 'arm_bare.urdf'}\narm: {{hand_frame: tool0}}\n"
         ("{type: dynamic, density: 100}", "plant.density applies only with inertia"),
         (
             "{type: dynamic, inertia: from_geometry, density: -1}",
-            "plant.density must be a positive number (kg/m^3), got -1",
+            "plant.density must be a number in [1, 100000] (kg/m^3), got -1",
+        ),
+        (  # 1e308 kg/m^3 ended the interpreter in Drake's gain check (inf kp)
+            "{type: dynamic, inertia: from_geometry, density: 1e308}",
+            "plant.density must be a number in [1, 100000] (kg/m^3), got 1e+308",
+        ),
+        (
+            "{type: dynamic, inertia: from_geometry, density: 1e-300}",
+            "plant.density must be a number in [1, 100000] (kg/m^3), got 1e-300",
         ),
         (
             f"{{effort_limits: {EFFORTS}}}",

@@ -159,6 +159,8 @@ class ArmScenario:
 
 PLANT_TYPES = ("kinematic", "dynamic")
 INERTIA_SOURCES = ("model", "from_geometry")
+# plant.density's range (kg/m^3): from foam to beyond the densest metal (osmium, 22,600).
+DENSITY_RANGE = (1.0, 1e5)
 # The dynamic plant's shortest step (s): a 0.5 s run then takes 5e4 plant steps a second.
 MIN_PLANT_TIME_STEP = 1e-5
 FEEDBACKS = ("desired", "measured")
@@ -352,9 +354,12 @@ def _check_shapes(raw):
                 f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {value!r}"
             )
         elif key == "density" and value is not None:
-            if not (params.is_finite_number(value) and value > 0):
+            if not (
+                params.is_finite_number(value) and DENSITY_RANGE[0] <= value <= DENSITY_RANGE[1]
+            ):
                 raise ScenarioError(
-                    f"plant.density must be a positive number (kg/m^3), got {_show(value)}"
+                    f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+                    f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {_show(value)}"
                 )
         elif key == "feedback" and value not in FEEDBACKS:
             raise ScenarioError(
@@ -511,9 +516,12 @@ def check_scenario(s):
             "plant.inertia: from_geometry needs plant.density (kg/m^3), and plant.density "
             "applies only with inertia: from_geometry"
         )
-    if s.plant.density is not None and not (math.isfinite(s.plant.density) and s.plant.density > 0):
+    if s.plant.density is not None and not (
+        DENSITY_RANGE[0] <= s.plant.density <= DENSITY_RANGE[1]
+    ):
         raise ScenarioError(
-            f"plant.density must be a positive number (kg/m^3), got {s.plant.density!r}"
+            f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+            f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {s.plant.density!r}"
         )
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
