@@ -671,3 +671,12 @@ def test_a_rounded_file_says_its_residual_once(tmp_path, capsys):
         name="exact",
     )
     assert code == 0 and err == "", err
+
+
+def test_a_flat_mesh_is_refused_naming_it(tmp_path):
+    """A mesh that encloses no volume (two triangles in a plane): one line naming it."""
+    from pydrake.geometry import Mesh
+
+    (tmp_path / "flat.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n")
+    with pytest.raises(ValueError, match=r"mesh '.*flat\.obj' encloses no volume"):
+        station.shape_spatial_inertia(Mesh(str(tmp_path / "flat.obj")), 1000.0)

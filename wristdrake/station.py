@@ -630,13 +630,7 @@ def shape_spatial_inertia(shape, density):
     mesh.apply_transform(np.diag([unit * x for x in shape.scale3()] + [1.0]))
     hull = isinstance(shape, Convex) or not mesh.is_volume
     if hull:
-        try:
-            mesh = mesh.convex_hull
-        except ImportError:
-            raise ValueError(
-                "plant.inertia: from_geometry needs scipy for the convex hull of an open mesh "
-                "(" + str(path) + "): install the extra 'meshes' (pip install 'wristdrake[meshes]')"
-            ) from None
+        mesh = _convex_hull(trimesh, mesh, path)
     mesh.density = float(density)
     I_cm = np.asarray(mesh.moment_inertia, dtype=float)  # about the centre of mass
     return (
@@ -649,6 +643,32 @@ def shape_spatial_inertia(shape, density):
         ),
         hull and not isinstance(shape, Convex),
     )
+
+
+def _convex_hull(trimesh, mesh, path):
+    """The convex hull of ``mesh`` as a closed trimesh, its faces turned outward
+    (scipy's qhull; a ValueError naming ``path`` for a flat mesh or without scipy)."""
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+    except ImportError:
+        raise ValueError(
+            f"plant.inertia: from_geometry needs scipy for the convex hull of the open mesh "
+            f"{str(path)!r}: install the extra 'meshes' (pip install 'wristdrake[meshes]')"
+        ) from None
+    points = np.asarray(mesh.vertices, dtype=float)
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        raise ValueError(
+            f"plant.inertia: from_geometry: mesh {str(path)!r} encloses no volume (flat or "
+            f"fewer than four points); give its link an <inertial>"
+        ) from None
+    centre = points[hull.vertices].mean(axis=0)
+    faces = np.array(hull.simplices)
+    a, b, c = (points[faces[:, i]] for i in range(3))
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - centre) < 0
+    faces[inward] = faces[inward][:, ::-1]
+    return trimesh.Trimesh(vertices=points, faces=faces, process=False)
 
 
 def _collada_unit(path):
