@@ -661,3 +661,34 @@ def test_a_hand_frame_turned_about_the_flange_axis_goes_into_offset_6(tmp_path):
     assert report.opw_exact
     _assert_opw(report, dict(LRMATE200IC, offsets_deg=[0, 0, -90, 0, 0, 143]))
     _assert_fk_matches_drake(model, report)
+
+
+def test_a_joint_2_offset_by_half_a_turn_gets_its_margin_and_tilts_out(tmp_path):
+    """Hostile: IRB 2400 lengths, joint 2's zero turned 180 deg (opw offset 180) and
+    limits [-131.2, 108.4] deg: its canonical limits are [-311.2, -71.6] deg, which
+    hold the forward lean 48.8-90 deg only as that angle minus a turn. The pose search
+    once kept to [-90, 90] unwrapped and put joint 2 0.87 deg from its limit, so the
+    starter stopped at joint 2's limit with joint 5 at -1.8 deg (measured). Promised
+    (singular_pose): joints 1-3 inside their limits by ARM_MARGIN; the starter tilts
+    joint 5 to one of its limits (-15.8 or 63.7 deg), on the path."""
+    p = dict(IRB2400)
+    p["offsets_deg"] = [0, 180, -90, 0, 0, 0]
+    p["offsets"] = [x * DEG for x in p["offsets_deg"]]
+    model = _write(
+        tmp_path, opw_urdf(p, limits={1: (-2.2901, 1.8913)}, joint5_limits=(-0.2752, 1.1124))
+    )
+    s, report = _report(model)
+    _assert_opw(report, p)
+    lower, upper = report.lower, report.upper
+    for i in (0, 1, 2):
+        q = report.singular_pose[i]
+        assert lower[i] + mut.ARM_MARGIN - 1e-9 <= q <= upper[i] - mut.ARM_MARGIN + 1e-9, i
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    assert abs(theta5[0]) < 1e-12
+    assert min(abs(theta5[-1] + 0.2752), abs(theta5[-1] - 1.1124)) < 1e-3  # at a limit
+    assert m.completed and m.path_deviation_m < 1e-4

@@ -299,6 +299,19 @@ def residual(plant, handles, kinematics, *, seed=0):
     return dp_max, dR_max, len(poses)
 
 
+def _within(angle, lo, hi):
+    """(angle + 2 pi k, its margin to [lo, hi]) for the whole turn k that leaves the most
+    margin: canonical limits are not wrapped (a joint 2 offset by 180 deg has canonical
+    limits like [-311, -72] deg, which hold the forward lean 49-90 deg as 49-90 - 360)."""
+    best = None
+    for turns in range(-2, 3):
+        a = angle + 2.0 * math.pi * turns
+        m = min(a - lo, hi - a)
+        if best is None or m > best[1]:
+            best = (a, m)
+    return best
+
+
 def singular_pose(kinematics, lower, upper):
     """Joint angles (rad, model convention) at the wrist singularity, away from the limits.
 
@@ -332,16 +345,18 @@ def singular_pose(kinematics, lower, upper):
     reach_scale = L.c2 + L.forearm[0]
     _, psi3 = L.forearm
     best, best_score = None, None
-    for t2 in np.radians(np.arange(-90.0, 90.5, 2.5)):
-        for t3 in np.radians(np.arange(-180.0, 180.5, 2.5)):
-            margin = min(t2 - lo[1], hi[1] - t2, t3 - lo[2], hi[2] - t3)
+    for g2 in np.radians(np.arange(-90.0, 90.5, 2.5)):
+        t2, m2 = _within(g2, lo[1], hi[1])
+        for g3 in np.radians(np.arange(-180.0, 180.5, 2.5)):
+            t3, m3 = _within(g3, lo[2], hi[2])
+            margin = min(m2, m3)
             if margin < 0:
                 continue
             elbow = abs(math.sin(t3 + psi3))
             reach = L.a1 + L.c2 * math.sin(t2) + L.forearm[0] * math.sin(t2 + t3 + psi3)
             clear = min(elbow / 0.5, (reach / reach_scale) / 0.3, margin / ARM_MARGIN, 1.0)
             # Among clear poses: upper arm 20 deg forward, forearm horizontal.
-            like = abs(t2 - math.radians(20.0)) + abs(t2 + t3 + psi3 - math.pi / 2)
+            like = abs(g2 - math.radians(20.0)) + abs(g2 + g3 + psi3 - math.pi / 2)
             score = (clear, -like)
             if best_score is None or score > best_score:
                 best, best_score = (t2, t3), score
