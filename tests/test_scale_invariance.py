@@ -161,3 +161,35 @@ def test_the_completion_tolerance_scales_with_the_arm(k):
     assert mk.final_deviation_m / k == pytest.approx(m1.final_deviation_m, rel=1e-6)
     assert mk.completed
     assert mk.orientation_error_deg == pytest.approx(m1.orientation_error_deg, abs=1e-9)
+
+
+@pytest.mark.parametrize("k, dq", ((0.1, 0.02), (10.0, 0.0045)))
+def test_on_path_scales_with_the_arm_as_completion_does(k, dq):
+    """Hostile: ``on_path`` (every sample within the completion tolerance) once used the
+    unscaled 5 mm while ``completed`` used 5 mm times the arm's scale. Joint 2 0.02 rad
+    further at the end puts the paper arm's tip about 17 mm off (off the path); on the
+    arm scaled by 0.1 that is 1.7 mm, off its 0.5 mm tolerance, yet it was reported
+    on_path. 0.0045 rad (about 4 mm, on the path) on the arm scaled by 10 is about 40 mm,
+    within its 50 mm, yet it was reported off the path. Source: the same run on the
+    unscaled arm (k = 1), as the test above."""
+    s = scen.load_scenario(ROOT / "examples" / "basic_coordinated.yaml")
+    log = simulation.simulate(s)
+    q = log.q.copy()
+    q[-1, 1] += dq
+    args = dict(
+        t=log.t,
+        q=q,
+        v=log.v,
+        segments=s.command_segments(),
+        rate_limits=log.rate_limits,
+        lower=log.lower,
+        upper=log.upper,
+        period=s.controller.period,
+        duration=s.duration,
+    )
+    m1 = analysis.analyze_run(**args, arm=kinematics.PAPER_ARM)
+    mk = analysis.analyze_run(**args, arm=scaled_kinematics(kinematics.PAPER_ARM, k))
+    assert mk.final_deviation_m / k == pytest.approx(m1.final_deviation_m, rel=1e-6)
+    assert m1.on_path is (m1.final_deviation_m < analysis.COMPLETION_TOLERANCE_M)
+    assert mk.on_path is m1.on_path
+    assert mk.completed is m1.completed

@@ -172,7 +172,8 @@ class Metrics:
             control steps), ``lag_bound_s`` = T(s*) - s* is the least lag any
             controller can have, ``lag_at_s`` the run's (when it first reaches s* on
             the path, less s*; ``None`` when it does not) and ``lag_excess_s`` their
-            difference. ``on_path``: the hand never leaves the path (5 mm, 2 deg);
+            difference. ``on_path``: the hand never leaves the path (5 mm times the
+            arm's length scale, 2 deg);
             ``late_s``: a run on the path that does not reach s* ends that long behind
             the fastest controller (0 when it reaches s*; ``None`` off the path).
             ``bound_completed``: the fastest controller completes (reaches the path's
@@ -1184,8 +1185,9 @@ class LagBound:
             (s); ``None`` when it does not reach s* on the path.
         lag_excess_s: ``lag_at_s`` - ``lag_bound_s`` (s; 0 for a time-optimal run, up
             to the control step).
-        on_path: the hand never leaves the path (tip within 5 mm of the ideal tip
-            path, orientation within 2 deg of the nearest ideal orientation).
+        on_path: the hand never leaves the path (tip within 5 mm times the arm's
+            length scale of the ideal tip path, orientation within 2 deg of the
+            nearest ideal orientation).
         late_s: for a run on the path that does not reach s*: the time the run ends
             behind the fastest controller, t_end - T(s_end) (s_end the ideal time
             where it ends); 0 when it reaches s*; ``None`` off the path.
@@ -1415,9 +1417,9 @@ def analyze_run(
     # Completion: where the run ends along the ideal motion.
     ideal_end = ideal.end_time(duration)
     s_end = float(s_near[-1])
+    tolerance_m = COMPLETION_TOLERANCE_M * arm.lengths.length_scale
     on_path = (
-        deviation[-1] <= COMPLETION_TOLERANCE_M * arm.lengths.length_scale
-        and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
+        deviation[-1] <= tolerance_m and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
     )
     # Within two control steps of the end (a hand that lags its command by up to two
     # steps has still arrived). An ideal motion shorter than four control steps gets
@@ -1443,7 +1445,7 @@ def analyze_run(
     completed = bool(on_path and (reached or blocked))
 
     # The bound: the fastest controller on the exact path, and where the run is against it.
-    on_path_samples = (deviation <= COMPLETION_TOLERANCE_M) & (
+    on_path_samples = (deviation <= tolerance_m) & (
         np.degrees(orientation) <= COMPLETION_TOLERANCE_DEG
     )
     path = exact_path(ideal, q[0], min(ideal_end, t_end), lower, upper, limits, step_s=h, arm=arm)
