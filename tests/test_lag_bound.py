@@ -334,3 +334,47 @@ def test_the_compare_table_says_late_on_the_path():
     }
     md = compare.markdown(rows, extras)
     assert "| j6 | no (on the path, late by 1.000 s) (0.50) | yes (1.00) |" in md
+
+
+def _there_back_there(q6):
+    """A joint-6 rotation at 0.3 rad/s about Z6, undone by the next second's segment,
+    then done again (closed form: q6 = 0.3 t, 0.3 (2 - t), 0.3 (t - 2)); the run's
+    joint 6 is ``q6(t)``, the rest still at a regular pose."""
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    t = np.arange(0.0, 3.0 + H / 2, H)
+    q = np.tile(q0, (len(t), 1))
+    q[:, 5] = q6(t)
+    v = np.gradient(q, t, axis=0)
+    w = [0, 0, 0.3, 0, 0, 0]
+    back = [0, 0, -0.3, 0, 0, 0]
+    return mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=[(0.0, w), (1.0, back), (2.0, w)],
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+    )
+
+
+def test_a_command_that_reverses_is_judged_at_the_visit_that_goes_on():
+    """Hostile: the ideal motion passes the same poses twice; the nearest ideal time of
+    each sample there was the first visit, so a run that follows the command exactly
+    was reported "on the path, late by 2.000 s", progress 1/3 (measured before the
+    fix). Closed forms (only joint 6 moves, 0.3 rad/s below its 0.5 rad/s limit, so
+    the fastest controller has no lag): following exactly completes, progress 1, late
+    0; stopping at the start pose at t = 2 s is on the path at ideal time 2 s of 3 s,
+    late by 1 s; never moving is at ideal time 0, late by 3 s."""
+    exact = _there_back_there(lambda t: 0.3 * np.where(t <= 1, t, np.where(t <= 2, 2 - t, t - 2)))
+    assert exact.on_path and exact.completed
+    assert exact.progress == pytest.approx(1.0, abs=1e-6)
+    assert exact.late_s == 0.0 and exact.lag_at_s == pytest.approx(0.0, abs=1e-6)
+    stopped = _there_back_there(lambda t: 0.3 * np.where(t <= 1, t, np.maximum(2 - t, 0.0)))
+    assert stopped.on_path and not stopped.completed
+    assert stopped.progress == pytest.approx(2.0 / 3.0, abs=1e-6)
+    assert stopped.late_s == pytest.approx(1.0, abs=1e-6)
+    still = _there_back_there(lambda t: 0.0 * t)
+    assert still.on_path and not still.completed
+    assert still.progress == pytest.approx(0.0, abs=1e-6)
+    assert still.late_s == pytest.approx(3.0, abs=1e-6)

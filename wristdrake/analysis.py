@@ -729,6 +729,67 @@ def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
     return np.where(cost(best) <= cost(start), best, start)
 
 
+def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
+    """``s_near`` with each revisited pose taken at the visit that continues the run.
+
+    An ideal motion that reverses (a command undone by the next segment) passes the
+    same poses twice; the nearest ideal time of a sample there is a tie that the
+    search gives to the first visit, so a run that follows the command exactly would
+    read as going back along the path and end at the first visit (progress 1/3 and
+    "late by 2 s" for a turn there, back and there again). Where ``s_near`` goes back
+    by more than half a control step, the samples are taken in order: each at the
+    nearest ideal time within a control step of the previous sample's (and one
+    sample's time ahead; of equal ones, the one a time step on), when that is as near
+    as the nearest anywhere (within 1e-12 of the hand points' size, round-off of the
+    same pose); else the nearest anywhere (the hand really went back, or jumped).
+
+    Args:
+        t: sample times (s), (N,).
+        s_near: the nearest ideal time of each sample (s), (N,).
+        points: the hand points of each sample, (N, 3, 3).
+        ideal_points_at: function (times,) -> hand points (len, 3, 3).
+        dense_t: the dense ideal times (s), increasing.
+        period: the control period (s).
+
+    Returns:
+        (N,) ideal times.
+    """
+    if not np.any(np.diff(s_near) < -0.5 * period):
+        return s_near
+    points = np.asarray(points, dtype=float)
+    scale = max(float(np.max(np.abs(points))), 1e-300)
+
+    def distances(times, i):
+        return np.linalg.norm((ideal_points_at(times) - points[i]).reshape(len(times), -1), axis=1)
+
+    out = np.array(s_near, dtype=float)
+    nearest = np.linalg.norm((ideal_points_at(out) - points).reshape(len(out), -1), axis=1)
+    for i in range(1, len(out)):
+        if out[i - 1] == s_near[i - 1] and s_near[i] >= s_near[i - 1] - 0.5 * period:
+            continue  # the nearest goes on from the previous sample: no other visit
+        lo = out[i - 1] - period
+        hi = out[i - 1] + (t[i] - t[i - 1]) + period
+        window = dense_t[(dense_t >= lo) & (dense_t <= hi)]
+        candidates = np.concatenate([window, [out[i - 1], min(hi, dense_t[-1])]])
+        d = distances(candidates, i)
+        # Of equally near candidates, the one that goes on with the sample's time step.
+        tie = np.flatnonzero(d <= np.min(d) + 1e-12 * scale)
+        j = int(tie[np.argmin(np.abs(candidates[tie] - (out[i - 1] + t[i] - t[i - 1])))])
+        if abs(candidates[j] - s_near[i]) <= period / DENSE_FACTOR:
+            continue  # the visit the search found
+        refined = refine_nearest_times(
+            points[i : i + 1],
+            ideal_points_at,
+            candidates[j : j + 1],
+            [max(candidates[j] - period / DENSE_FACTOR, 0.0)],
+            [min(candidates[j] + period / DENSE_FACTOR, dense_t[-1])],
+        )
+        d_r = distances(refined, i)[0]
+        if min(d_r, d[j]) <= nearest[i] + 1e-12 * scale:
+            out[i] = refined[0] if d_r <= d[j] else candidates[j]
+    return out
+
+
 def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fraction=0.1):
     """The shift tau (s) minimising the mean squared distance of actual(t) to ideal(t - tau).
 
@@ -1408,6 +1469,7 @@ def analyze_run(
     lo = dense_t[np.maximum(match - 1, 0)]
     hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
     s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
+    s_near = continue_visits(t, s_near, pts_a, ideal_points_at, dense_t, h)
     R_near, _ = ideal.poses(s_near)
     orientation = kinematics.rotation_angle(R_a, R_near)
 
