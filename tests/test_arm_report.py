@@ -692,3 +692,42 @@ def test_a_joint_2_offset_by_half_a_turn_gets_its_margin_and_tilts_out(tmp_path)
     assert abs(theta5[0]) < 1e-12
     assert min(abs(theta5[-1] + 0.2752), abs(theta5[-1] - 1.1124)) < 1e-3  # at a limit
     assert m.completed and m.path_deviation_m < 1e-4
+
+
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {3: (-2.0344, 0.5964)},  # joint 4 over 151 deg
+        {5: (-2.3630, 0.6055)},  # joint 6 over 170 deg
+        {3: (-1.2, 1.2), 5: (-1.0, 2.0)},  # both under 2 x 105 deg
+    ],
+)
+def test_wrist_joints_short_of_two_quarter_turns_still_cross(tmp_path, limits):
+    """Hostile: joints 4 or 6 with less than twice WRIST_ROOM (105 deg) of range. The
+    singular pose once centred them, leaving less than the coordinated movement's
+    quarter turn either way: the starter never left theta5 = 0 (measured: the run
+    ended where it started, not completed). Promised (singular_pose, arms.md): the
+    starter crosses; the pose leaves one counter-rotation (joint 4 by +d, joint 6 by
+    -d, canonical) its quarter turn and margin, and the run tilts joint 5 to a limit
+    on the path."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, limits=limits))
+    s, report = _report(model)
+    plant, handles = arm.make_arm_plant(url=str(model), spec=arm.ArmSpec(hand_frame="tool0"))
+    k = arm.fit_arm_kinematics(plant, handles)
+    lo, hi = k.canonical_limits(report.lower, report.upper)
+    theta = k.canonical(report.singular_pose)
+    room = max(
+        min(hi[3] - theta[3], theta[5] - lo[5]),  # joint 4 up, joint 6 down
+        min(theta[3] - lo[3], hi[5] - theta[5]),  # joint 4 down, joint 6 up
+    )
+    assert room >= mut.WRIST_ROOM - 1e-9
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    lo5, hi5 = lo[4], hi[4]
+    assert abs(theta5[0]) < 1e-12
+    assert min(abs(theta5[-1] - lo5), abs(theta5[-1] - hi5)) < 1e-3  # at joint 5's limit
+    assert m.completed and m.path_deviation_m < 1e-4

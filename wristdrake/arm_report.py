@@ -312,15 +312,41 @@ def _within(angle, lo, hi):
     return best
 
 
+def _wrist_turn_room(zero, lo, hi):
+    """(theta4, theta6) of the singular pose: each at its model zero where that leaves
+    ``WRIST_ROOM`` both ways, else as near as the limits allow with ``WRIST_ROOM`` (or
+    all there is) on the side of one counter-rotation (joint 4 by +d, joint 6 by -d:
+    at theta5 = 0 the hand turns by theta4 + theta6), the d that leaves more of it.
+
+    Centred in a range under 2 ``WRIST_ROOM`` (joint 4 within [-116.6, 34.2] deg,
+    151 deg), neither way had the quarter turn and the starter never left the
+    singularity."""
+
+    def place(i, room_up):
+        r = hi[i] - lo[i]
+        up = min(WRIST_ROOM, r) if room_up else min(WRIST_ROOM, r - min(WRIST_ROOM, r))
+        down = min(WRIST_ROOM, r - up)
+        return min(max(zero[i], lo[i] + down), hi[i] - up), up if room_up else down
+
+    best = None
+    for d in (1, -1):
+        t4, room4 = place(3, d > 0)
+        t6, room6 = place(5, d < 0)
+        if best is None or min(room4, room6) > best[0] + 1e-12:
+            best = (min(room4, room6), t4, t6)
+    return best[1], best[2]
+
+
 def singular_pose(kinematics, lower, upper):
     """Joint angles (rad, model convention) at the wrist singularity, away from the limits.
 
     Canonical theta5 = 0; joints 1, 4 and 6 at their model zero where that leaves
     room (joints 4 and 6 a quarter turn and a margin each way, for the coordinated
-    movement), else as near as the limits allow; joints 2 and 3 with the upper arm
-    leaning forward and the forearm near horizontal, the elbow bent and the wrist
-    centre off axis 1 (clear of the elbow and shoulder singularities), inside their
-    limits by ``ARM_MARGIN``.
+    movement), else as near as the limits allow (joints 4 and 6 with the quarter turn
+    and margin on the side of one counter-rotation, :func:`_wrist_turn_room`); joints
+    2 and 3 with the upper arm leaning forward and the forearm near horizontal, the
+    elbow bent and the wrist centre off axis 1 (clear of the elbow and shoulder
+    singularities), inside their limits by ``ARM_MARGIN``.
 
     Raises:
         ValueError: joint 5's limits exclude the singularity.
@@ -338,9 +364,9 @@ def singular_pose(kinematics, lower, upper):
         )
     zero = k.canonical(np.zeros(6))  # the model's q = 0 in canonical angles
     theta = np.zeros(6)
-    for i, room in ((0, ARM_MARGIN), (3, WRIST_ROOM), (5, WRIST_ROOM)):
-        m = min(room, 0.5 * (hi[i] - lo[i]))
-        theta[i] = min(max(zero[i], lo[i] + m), hi[i] - m)
+    m = min(ARM_MARGIN, 0.5 * (hi[0] - lo[0]))
+    theta[0] = min(max(zero[0], lo[0] + m), hi[0] - m)
+    theta[3], theta[5] = _wrist_turn_room(zero, lo, hi)
     L = k.lengths
     reach_scale = L.c2 + L.forearm[0]
     _, psi3 = L.forearm
