@@ -680,3 +680,35 @@ def test_a_flat_mesh_is_refused_naming_it(tmp_path):
     (tmp_path / "flat.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n")
     with pytest.raises(ValueError, match=r"mesh '.*flat\.obj' encloses no volume"):
         station.shape_spatial_inertia(Mesh(str(tmp_path / "flat.obj")), 1000.0)
+
+
+def test_a_link_without_geometry_under_from_geometry_names_the_real_cause(tmp_path, capsys):
+    """Hostile: arm_bare with link1's box removed, plant.inertia: from_geometry given.
+    The refusal said "give plant: {inertia: from_geometry, ...}", the option already
+    given; the real cause is that link1 has neither mass nor geometry (the note before
+    it lists link1 under "no geometry")."""
+    text = (DATA / "arm_bare.urdf").read_text()
+    text = text.replace(
+        '<link name="link1"><collision><origin xyz="0 0 0"/><geometry><box size="0.2 0.3 '
+        '0.2"/></geometry></collision></link>',
+        '<link name="link1"/>',
+    )
+    assert '<link name="link1"/>' in text
+    model = tmp_path / "arm_bare.urdf"
+    model.write_text(text)
+    (tmp_path / "box.obj").write_text((DATA / "box.obj").read_text())
+    code, _, err = _run(
+        tmp_path,
+        capsys,
+        f"model: {model}\narm: {{hand_frame: tool0}}\nduration: 0.1\nplant: {{type: dynamic, "
+        f"effort_limits: {EFFORTS}, inertia: from_geometry, density: 500}}\n",
+    )
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 2, err
+    assert lines[0].startswith("wristdrake: note: plant.inertia from_geometry at 500 kg/m^3")
+    assert "no geometry: " in lines[0] and "link1" in lines[0].split("no geometry: ")[1]
+    assert lines[1] == (
+        "wristdrake: error: model: link 'link1' has no mass and no geometry for "
+        "plant.inertia: from_geometry to compute it from; give it an <inertial>, or a "
+        "collision or visual shape, in the model"
+    ), err

@@ -690,8 +690,9 @@ def _collada_unit(path):
     return unit if math.isfinite(unit) and unit > 0 else 1.0
 
 
-def _check_masses(plant, handles):
-    """A ScenarioError naming a link the arm moves that carries no mass."""
+def _check_masses(plant, handles, from_geometry=False):
+    """A ScenarioError naming a link the arm moves that carries no mass (``from_geometry``:
+    plant.inertia from_geometry was given, so the link had no geometry either)."""
     link_of = arm._links(plant)
     context = plant.CreateDefaultContext()
     mass = {}
@@ -699,6 +700,12 @@ def _check_masses(plant, handles):
         mass[link_of(b)] = mass.get(link_of(b), 0.0) + plant.get_body(b).get_mass(context)
     for j in handles.joints:
         body = j.child_body()
+        if not mass.get(link_of(body.index()), 0.0) > 0 and from_geometry:
+            raise scen.ScenarioError(
+                f"model: link {body.name()!r} has no mass and no geometry for "
+                f"plant.inertia: from_geometry to compute it from; give it an <inertial>, "
+                f"or a collision or visual shape, in the model"
+            )
         if not mass.get(link_of(body.index()), 0.0) > 0:
             raise scen.ScenarioError(
                 f"model: link {body.name()!r} has no mass; plant: dynamic needs the model's "
@@ -712,7 +719,7 @@ def _servo_gains(scenario, plant, handles):
     ``plant`` at the start pose (the link inertias and the actuators' reflected rotor
     inertias)."""
     ps = scenario.plant
-    _check_masses(plant, handles)
+    _check_masses(plant, handles, from_geometry=ps.inertia == "from_geometry")
     context = plant.CreateDefaultContext()
     plant.SetPositions(
         context, arm.arm_positions_to_plant(plant, handles, np.array(scenario.initial_positions))
