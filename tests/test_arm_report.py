@@ -731,3 +731,26 @@ def test_wrist_joints_short_of_two_quarter_turns_still_cross(tmp_path, limits):
     assert abs(theta5[0]) < 1e-12
     assert min(abs(theta5[-1] - lo5), abs(theta5[-1] - hi5)) < 1e-3  # at joint 5's limit
     assert m.completed and m.path_deviation_m < 1e-4
+
+
+@pytest.mark.parametrize("joint5", [(-0.001, 2.0), (-2.0, 0.001)])
+@pytest.mark.parametrize("limits", [None, {3: (-1.2, 1.2)}])
+def test_joint_5_limits_that_barely_include_0_tilt_to_the_farther_one(tmp_path, joint5, limits):
+    """Hostile: joint 5 within [-0.057, 114.6] deg or [-114.6, 0.057] deg (LR Mate 200iC
+    lengths). The coordinated movement's two quarter turns tie at the singular pose and
+    a tie goes to joint 5 moving positive (resolved_rate.coordination_target), so on
+    [-114.6, 0.057] the starter stopped at +0.057 deg, not completed (measured before
+    the fix). Promised (arms.md): the starter crosses the singularity; here it tilts to
+    the farther limit, 114.6 deg from it (2 rad, the file's number), on the path; also
+    with joint 4 too short for both quarter turns (+-68.8 deg)."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, joint5_limits=joint5, limits=limits))
+    s, report = _report(model)
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    assert abs(theta5[0]) < 1e-12
+    assert abs(theta5[-1]) == pytest.approx(2.0, abs=1e-3)
+    assert m.completed and m.path_deviation_m < 1e-4

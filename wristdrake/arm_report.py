@@ -51,6 +51,11 @@ _SNAP = 1e-9
 CROSSING_RATE = 0.5
 # ... and at most this fraction of the slowest joint's rate limit.
 CROSSING_RATE_FRACTION = 0.5
+# The crossing twist's axis turns this far (rad) from the lost axis, about axis 4, when
+# joint 5's farther limit is the negative one: the coordinated movement's two quarter
+# turns tie, and a tie goes to joint 5 moving positive (resolved_rate.
+# coordination_target); with it the negative one is the shorter turn.
+TILT_TIE_BREAK = math.radians(10.0)
 # The singular pose keeps joints 1-3 this far inside their limits (rad) ...
 ARM_MARGIN = math.radians(10.0)
 # ... and joints 4 and 6 this far beyond the coordinated movement's quarter turn.
@@ -329,7 +334,9 @@ def _wrist_turn_room(zero, lo, hi):
         return min(max(zero[i], lo[i] + down), hi[i] - up), up if room_up else down
 
     best = None
-    for d in (1, -1):
+    # Of equal rooms, the counter-rotation that tilts joint 5 towards its farther limit
+    # (joint 4 up, joint 6 down: joint 5 negative; see crossing_twist).
+    for d in (1, -1) if -lo[4] > hi[4] else (-1, 1):
         t4, room4 = place(3, d > 0)
         t6, room6 = place(5, d < 0)
         if best is None or min(room4, room6) > best[0] + 1e-12:
@@ -409,19 +416,20 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
     theta = k.canonical(q_singular)
     rates = np.asarray(rate_limits, dtype=float)
     w = min(CROSSING_RATE, CROSSING_RATE_FRACTION * float(np.min(rates)))
-    w_F = kin.rot_z(-theta[5]) @ np.array([w, 0.0, 0.0])
-    w_H = k.R_FH.T @ w_F
-    twist = np.concatenate([w_H, np.zeros(3)])
-    twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
-    turn = (math.pi / 2) / min(rates[3], rates[5])
+    tilt, turn_off = math.pi / 2, 0.0
     if lower is not None and upper is not None:
         lo, hi = k.canonical_limits(
             np.where(np.isfinite(lower), lower, -math.pi),
             np.where(np.isfinite(upper), upper, math.pi),
         )
         tilt = max(abs(lo[4]), abs(hi[4]))
-    else:
-        tilt = math.pi / 2
+        if -lo[4] > hi[4]:
+            turn_off = TILT_TIE_BREAK
+    w_F = kin.rot_z(-theta[5] - turn_off) @ np.array([w, 0.0, 0.0])
+    w_H = k.R_FH.T @ w_F
+    twist = np.concatenate([w_H, np.zeros(3)])
+    twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
+    turn = (math.pi / 2) / min(rates[3], rates[5])
     duration = math.ceil((turn + tilt / w + 0.5) * 4.0) / 4.0
     return twist + 0.0, duration
 
