@@ -378,3 +378,53 @@ def test_a_command_that_reverses_is_judged_at_the_visit_that_goes_on():
     assert still.on_path and not still.completed
     assert still.progress == pytest.approx(0.0, abs=1e-6)
     assert still.late_s == pytest.approx(3.0, abs=1e-6)
+
+
+def test_a_simulated_command_that_reverses_is_judged_at_the_visit_that_goes_on(tmp_path):
+    """Hostile: the shipped ABB IRB 2400 from joint 5 at 1 deg, a turn about the hand's
+    X at 0.3 rad/s reversed every 3 s for 12 s (the hand back at its start pose at the
+    end). The nearest ideal time tied between the visits of each pose and the search
+    went to an earlier and also to a later visit (before the fix: not completed; a 60 s
+    run of this kind read progress 0, late by 60 s). The hand follows it (deviation
+    under 0.1 mm): completed, progress 1, late 0 (the ideal motion ends at 12 s, with
+    the run)."""
+    segments = "".join(
+        f"- start: {3.0 * i}\n  twist: [{0.3 if i % 2 == 0 else -0.3}, 0, 0, 0, 0, 0]\n"
+        for i in range(4)
+    )
+    s = scen.load_scenario(
+        text="name: rev\nmodel: package://wristdrake/abb_irb2400.urdf\n"
+        "arm: {hand_frame: tool0}\nduration: 12.0\n"
+        f"initial_positions_deg: [0, 20, 10, 30, 1, 0]\ncommand:\n{segments}"
+    )
+    m = mut.analyze(simulation.simulate(s))
+    assert m.path_deviation_m < 1e-4 and m.on_path
+    assert m.completed and m.progress == pytest.approx(1.0, abs=1e-6)
+    assert m.late_s == 0.0
+
+
+def test_a_command_that_reverses_many_times_is_judged_at_the_visit_that_goes_on():
+    """Hostile: a joint-6 turn at 0.3 rad/s reversed every 0.75 s for 12 s, followed
+    exactly (closed form: a triangle wave of q6). The nearest ideal time ties between
+    up to eight visits of each pose, and a tie also went to a later visit (the search
+    jumped ahead, then back; before the fix: not completed, late by 12 s). Closed form:
+    completed, progress 1, late 0, and lag 0 at s*."""
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    t = np.arange(0.0, 12.0 + H / 2, H)
+    phase = np.mod(t, 1.5)
+    q = np.tile(q0, (len(t), 1))
+    q[:, 5] = 0.3 * np.where(phase <= 0.75, phase, 1.5 - phase)
+    v = np.gradient(q, t, axis=0)
+    segments = [(0.75 * i, [0, 0, 0.3 if i % 2 == 0 else -0.3, 0, 0, 0]) for i in range(16)]
+    m = mut.analyze_run(
+        t=t,
+        q=q,
+        v=v,
+        segments=segments,
+        rate_limits=[0.5] * 6,
+        lower=PAPER_LOWER,
+        upper=PAPER_UPPER,
+    )
+    assert m.on_path and m.completed
+    assert m.progress == pytest.approx(1.0, abs=1e-6)
+    assert m.late_s == 0.0 and m.lag_at_s == pytest.approx(0.0, abs=1e-6)

@@ -737,11 +737,13 @@ def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
     search gives to the first visit, so a run that follows the command exactly would
     read as going back along the path and end at the first visit (progress 1/3 and
     "late by 2 s" for a turn there, back and there again). Where ``s_near`` goes back
-    by more than half a control step, the samples are taken in order: each at the
+    by more than half a control step, or ahead by more than the time step and one
+    control step (a tie can go to a later visit too), the samples are taken in order: each at the
     nearest ideal time within a control step of the previous sample's (and one
-    sample's time ahead; of equal ones, the one a time step on), when that is as near
-    as the nearest anywhere (within 1e-12 of the hand points' size, round-off of the
-    same pose); else the nearest anywhere (the hand really went back, or jumped).
+    sample's time ahead; of equal ones, the one a time step on), refined, when that is
+    as near as the nearest anywhere (within 1e-9 of the hand points' size: the same
+    pose, to the refinement's precision); else the nearest anywhere (the hand really went back, or
+    jumped).
 
     Args:
         t: sample times (s), (N,).
@@ -754,39 +756,55 @@ def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
     Returns:
         (N,) ideal times.
     """
-    if not np.any(np.diff(s_near) < -0.5 * period):
+    jump = np.diff(s_near)
+    steady = (jump >= -0.5 * period) & (jump <= np.diff(t) + period)
+    if np.all(steady):
         return s_near
     points = np.asarray(points, dtype=float)
     scale = max(float(np.max(np.abs(points))), 1e-300)
 
     def distances(times, i):
-        return np.linalg.norm((ideal_points_at(times) - points[i]).reshape(len(times), -1), axis=1)
+        pts = ideal_points_at(times).reshape(len(times), -1)
+        return np.linalg.norm(pts - points[i].reshape(-1), axis=1), pts
 
     out = np.array(s_near, dtype=float)
     nearest = np.linalg.norm((ideal_points_at(out) - points).reshape(len(out), -1), axis=1)
+    moved = []
     for i in range(1, len(out)):
-        if out[i - 1] == s_near[i - 1] and s_near[i] >= s_near[i - 1] - 0.5 * period:
+        if out[i - 1] == s_near[i - 1] and steady[i - 1]:
             continue  # the nearest goes on from the previous sample: no other visit
         lo = out[i - 1] - period
         hi = out[i - 1] + (t[i] - t[i - 1]) + period
         window = dense_t[(dense_t >= lo) & (dense_t <= hi)]
         candidates = np.concatenate([window, [out[i - 1], min(hi, dense_t[-1])]])
-        d = distances(candidates, i)
-        # Of equally near candidates, the one that goes on with the sample's time step.
-        tie = np.flatnonzero(d <= np.min(d) + 1e-12 * scale)
+        d, pts = distances(candidates, i)
+        # Of equally near candidates (to the spacing of the dense samples, which are
+        # refined below), the one that goes on with the sample's time step.
+        order = np.argsort(candidates)
+        spacing = np.max(np.linalg.norm(np.diff(pts[order], axis=0), axis=1), initial=0.0)
+        tie = np.flatnonzero(d <= np.min(d) + spacing + 1e-9 * scale)
         j = int(tie[np.argmin(np.abs(candidates[tie] - (out[i - 1] + t[i] - t[i - 1])))])
         if abs(candidates[j] - s_near[i]) <= period / DENSE_FACTOR:
             continue  # the visit the search found
+        if d[j] <= nearest[i] + spacing + 1e-9 * scale:
+            out[i] = candidates[j]
+            moved.append(i)
+    if moved:
+        moved = np.array(moved)
+        step = period / DENSE_FACTOR
         refined = refine_nearest_times(
-            points[i : i + 1],
+            points[moved],
             ideal_points_at,
-            candidates[j : j + 1],
-            [max(candidates[j] - period / DENSE_FACTOR, 0.0)],
-            [min(candidates[j] + period / DENSE_FACTOR, dense_t[-1])],
+            out[moved],
+            np.maximum(out[moved] - step, 0.0),
+            np.minimum(out[moved] + step, dense_t[-1]),
         )
-        d_r = distances(refined, i)[0]
-        if min(d_r, d[j]) <= nearest[i] + 1e-12 * scale:
-            out[i] = refined[0] if d_r <= d[j] else candidates[j]
+        d_r = np.linalg.norm(
+            (ideal_points_at(refined) - points[moved]).reshape(len(moved), -1), axis=1
+        )
+        # Kept only where the visit that goes on is as near as the nearest anywhere.
+        ok = d_r <= nearest[moved] + 1e-9 * scale
+        out[moved] = np.where(ok, refined, s_near[moved])
     return out
 
 
