@@ -13,8 +13,18 @@ from wristdrake.params import INTEGRATORS, METHODS, ControllerConfig  # noqa: F4
 
 # WristRateController's memory, (name, size) of each discrete state group: the
 # clean rates (rad/s) and pending AB2 cancellation (rad/s) of the predictor's books
-# (wristdrake.resolved_rate.StepMemory), and the started flag (0 before the first update).
-MEMORY_GROUPS = (("clean_rates", 6), ("pending", 6), ("started", 1))
+# (wristdrake.resolved_rate.StepMemory), the started flag (0 before the first update),
+# singular_tolerance's tube: the tracking flag and the exact path's reference
+# orientation (3x3, row by row), and the step's orientation deviation from the
+# exact path (rad; also the output port ``orientation_deviation``, never read back).
+MEMORY_GROUPS = (
+    ("clean_rates", 6),
+    ("pending", 6),
+    ("started", 1),
+    ("tracking", 1),
+    ("reference", 9),
+    ("orientation_deviation", 1),
+)
 
 
 class RateControllerSystem(LeafSystem):
@@ -122,6 +132,7 @@ class WristRateController(RateControllerSystem):
         - scale
         - status
         - fault
+        - orientation_deviation
 
     ``commanded_twist`` is [wx, wy, wz, vx, vy, vz] in hand axes (rad/s, m/s;
     angular first, as Drake orders a SpatialVelocity); ``joint_positions`` the six
@@ -140,7 +151,11 @@ class WristRateController(RateControllerSystem):
       arm damping, AB2 settling, blocked, hold, limit slowed, at limit);
     - ``fault``: 0, or a code when an input had a NaN or infinity, or a joint
       position beyond +-1000 rad (the rates are then zero for that step; the
-      next good input recovers).
+      next good input recovers);
+    - ``orientation_deviation`` (rad): with ``singular_tolerance`` > 0, how far
+      the hand's orientation at the update lies from the exact commanded path
+      (:func:`wristdrake.resolved_rate.solve_tolerant_step`; at most the
+      tolerance); 0 on the exact path.
 
     Build it from a :class:`ControllerConfig` or keyword arguments of one.
     """
@@ -154,14 +169,19 @@ class WristRateController(RateControllerSystem):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
         super().__init__(period=config.period, memory=MEMORY_GROUPS)
         self._memory_groups = tuple(self.memory_state(name) for name, _ in MEMORY_GROUPS)
+        self.DeclareStateOutputPort(
+            "orientation_deviation", self.memory_state("orientation_deviation")
+        )
         self._set_params(config)
 
     def _set_params(self, config):
         from wristdrake import fast
 
         self._config = config
-        # The compiled kernel's packed parameters, or None for the Python reference.
-        self._packed = fast.pack_parameters(config) if config.compiled and fast.AVAILABLE else None
+        # The compiled kernel's packed parameters, or None for the Python reference
+        # (also with singular_tolerance > 0, which the kernel does not compute).
+        compiled = config.compiled and fast.AVAILABLE and config.singular_tolerance == 0.0
+        self._packed = fast.pack_parameters(config) if compiled else None
         self._fast_step = fast.step_into
 
     @property
@@ -199,20 +219,20 @@ class WristRateController(RateControllerSystem):
 
     def get_memory(self, context):
         """The :class:`~wristdrake.resolved_rate.StepMemory` in this system's ``context``
-        (groups ``clean_rates``, ``pending``, ``started``)."""
-        clean, pending, started = (
+        (groups ``clean_rates``, ``pending``, ``started``, ``tracking``, ``reference``)."""
+        clean, pending, started, tracking, reference, _ = (
             context.get_discrete_state(i).value() for i in self._memory_groups
         )
-        return rr.StepMemory(
-            clean_rates=clean.copy(), pending=pending.copy(), started=bool(started[0])
-        )
+        return _step_memory((clean, pending, started, tracking, reference))
 
     def set_memory(self, context, memory):
         """Write a :class:`~wristdrake.resolved_rate.StepMemory` into ``context``."""
-        clean, pending, started = self._memory_groups
+        clean, pending, started, tracking, reference, _ = self._memory_groups
         context.SetDiscreteState(clean, np.asarray(memory.clean_rates, dtype=float))
         context.SetDiscreteState(pending, np.asarray(memory.pending, dtype=float))
         context.SetDiscreteState(started, [1.0 if memory.started else 0.0])
+        context.SetDiscreteState(tracking, [1.0 if memory.tracking else 0.0])
+        context.SetDiscreteState(reference, _reference_vector(memory))
 
     def _update(self, context, discrete_state):
         """The periodic update; with the compiled kernel one call that reads the
@@ -223,7 +243,7 @@ class WristRateController(RateControllerSystem):
         ):
             return super()._update(context, discrete_state)
         view = discrete_state.get_mutable_value
-        clean, pending, started = self._memory_groups
+        clean, pending, started = self._memory_groups[:3]
         self._fast_step(
             self._positions_input.Eval(context),
             self._twist_input.Eval(context),
@@ -240,12 +260,36 @@ class WristRateController(RateControllerSystem):
 
     def compute(self, context, twist, q, memory):
         """:func:`wristdrake.resolved_rate.solve_step` (the pure-Python reference),
-        with its memory as the groups ``clean_rates``, ``pending``, ``started``."""
-        clean, pending, started = memory
-        step_memory = rr.StepMemory(
-            clean_rates=np.array(clean), pending=np.array(pending), started=bool(started[0])
-        )
-        out = rr.solve_step(q, twist, self.step_parameters(context), step_memory)
+        with its memory as the groups of :data:`MEMORY_GROUPS`."""
+        out = rr.solve_step(q, twist, self.step_parameters(context), _step_memory(memory[:5]))
         mem = out.memory
-        new_memory = (mem.clean_rates, mem.pending, [1.0 if mem.started else 0.0])
+        new_memory = (
+            mem.clean_rates,
+            mem.pending,
+            [1.0 if mem.started else 0.0],
+            [1.0 if mem.tracking else 0.0],
+            _reference_vector(mem),
+            [out.deviation],
+        )
         return out.rates, out.mode, out.scale, out.status, out.fault, new_memory
+
+
+def _step_memory(groups):
+    """A :class:`~wristdrake.resolved_rate.StepMemory` from the values of the memory
+    groups ``clean_rates``, ``pending``, ``started``, ``tracking``, ``reference``."""
+    clean, pending, started, tracking, reference = groups
+    on = bool(tracking[0])
+    return rr.StepMemory(
+        clean_rates=np.array(clean),
+        pending=np.array(pending),
+        started=bool(started[0]),
+        tracking=on,
+        reference=np.array(reference, dtype=float).reshape(3, 3) if on else None,
+    )
+
+
+def _reference_vector(memory):
+    """The ``reference`` group's nine values of a StepMemory (zeros off the tube)."""
+    if memory.reference is None:
+        return np.zeros(9)
+    return np.asarray(memory.reference, dtype=float).reshape(9)

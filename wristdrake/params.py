@@ -42,6 +42,9 @@ DEG = math.pi / 180.0
 DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))
 DEFAULT_UPPER = tuple(x * DEG for x in (160, 135, 150, 270, 95, 270))
 PAPER_RATE_LIMITS = (0.5,) * 6
+# singular_tolerance must stay below this (rad, 45 deg): a tube that wide is no
+# longer "near the path", and the step's linearisation is meant for small eps.
+MAX_SINGULAR_TOLERANCE = math.pi / 4
 
 
 class ParameterError(ValueError):
@@ -171,6 +174,12 @@ class ControllerConfig:
             the hand keeps the commanded direction and stops before any joint
             reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
             default (the paper's behaviour).
+        singular_tolerance: eps, how far (in radians, >= 0, below
+            :data:`MAX_SINGULAR_TOLERANCE`) the hand's orientation may leave the
+            exact commanded path near the wrist singularity so that the wrist cuts
+            through theta5 = 0 instead of swinging around it
+            (:func:`wristdrake.resolved_rate.solve_tolerant_step`). 0 (default):
+            the exact path, the paper's method.
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
@@ -191,6 +200,7 @@ class ControllerConfig:
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
     limit_aware: bool = False
+    singular_tolerance: float = 0.0
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
     compiled: bool = True
     # Which of rate_limits, position_lower, position_upper are the model's (not given):
@@ -222,6 +232,14 @@ class ControllerConfig:
         if not isinstance(self.arm, kinematics.ArmKinematics):
             raise ParameterError("arm", f"arm must be an ArmKinematics, got {self.arm!r}")
         store("limit_aware", check_bool("limit_aware", self.limit_aware))
+        tolerance = check_positive("singular_tolerance", self.singular_tolerance, allow_zero=True)
+        if tolerance >= MAX_SINGULAR_TOLERANCE:
+            raise ParameterError(
+                "singular_tolerance",
+                f"singular_tolerance must be below {MAX_SINGULAR_TOLERANCE!r} rad (45 deg), "
+                f"got {tolerance!r}",
+            )
+        store("singular_tolerance", tolerance)
         store("compiled", check_bool("compiled", self.compiled))
         # Limits not given are the model's: add_wrist_controller takes them from the
         # plant (limits_from_model says which); here they are the paper arm's. A copy

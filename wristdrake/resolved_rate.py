@@ -43,6 +43,7 @@ STATUS_BLOCKED = 8  # coordinated move wanted, but no target within the limits
 STATUS_HOLD = 16  # zero command: every joint held
 STATUS_LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
 STATUS_AT_LIMIT = 64  # a joint's rate was cut so that it stops at (or short of) its limit
+STATUS_TOLERANCE = 128  # singular_tolerance: the step ran in the tube around the exact path
 STATUS_NAMES = {
     STATUS_DEAD_BAND: "dead_band",
     STATUS_ARM_DAMPED: "arm_damped",
@@ -51,6 +52,7 @@ STATUS_NAMES = {
     STATUS_HOLD: "hold",
     STATUS_LIMIT_SLOWED: "limit_slowed",
     STATUS_AT_LIMIT: "at_limit",
+    STATUS_TOLERANCE: "tolerance",
 }
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
@@ -278,6 +280,12 @@ class StepMemory:
             Every step sets it, a held or faulted one too, as the integrator's
             started flag is set by every step it makes.
 
+        tracking: True while ``singular_tolerance`` holds the hand in the tube
+            around the exact path (:func:`solve_tolerant_step`), off it.
+        reference: while tracking, the exact path's orientation where the hand
+            should be now (3x3, the canonical hand frame in the canonical base);
+            None otherwise.
+
     ``clean_rates + pending`` is the rate sent last step: the history the
     integrator holds, except for a joint that now sits at a limit, whose history
     the integrator cleared (it stopped there); :func:`solve_step` clears it too.
@@ -286,11 +294,16 @@ class StepMemory:
     clean_rates: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
     pending: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
     started: bool = False
+    tracking: bool = False
+    reference: np.ndarray = None
 
 
 @dataclasses.dataclass
 class StepResult:
-    """One step's outputs and the memory for the next one."""
+    """One step's outputs and the memory for the next one.
+
+    ``deviation`` (rad): how far the orientation of the pose the step was given
+    lies from the exact commanded path (0 off ``singular_tolerance``'s tube)."""
 
     rates: np.ndarray
     mode: int
@@ -298,6 +311,7 @@ class StepResult:
     status: int
     fault: int
     memory: StepMemory
+    deviation: float = 0.0
 
 
 def _predicted_step(rate, clean_prev, h, ab2, started):
@@ -381,7 +395,15 @@ def _solve_model(q, twist, p, memory):
     The equations run in canonical angles theta = sign * q - offset on the
     twist of the canonical wrist frame (:class:`wristdrake.kinematics.ArmKinematics`);
     the rates go back as q_dot = sign * theta_dot. The memory is canonical.
+    With ``p.singular_tolerance`` > 0, :func:`solve_tolerant_step`.
     """
+    if p.singular_tolerance > 0.0:
+        return solve_tolerant_step(q, twist, p, memory)
+    return _solve_exact(q, twist, p, memory)
+
+
+def _solve_exact(q, twist, p, memory):
+    """:func:`_solve_model` on the exact path (``singular_tolerance`` 0)."""
     arm = p.arm
     if arm.canonical_is_model:
         return _solve_step(q, twist, p, memory)
@@ -675,3 +697,323 @@ def _coordinated(d, memory, tail, limits, h, ab2, status):
     else:
         new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
     return StepResult(rates, MODE_COORDINATED, 0.0, status, FAULT_NONE, new_memory)
+
+
+# --- singular_tolerance: a bounded tube around the exact path -----------------------
+# The exact step's G below this starts the look-ahead for a cut through theta5 = 0.
+TOLERANCE_TRIGGER_SCALE = 0.5
+# A cut starts when the commanded path passes within this fraction of eps of theta5 = 0.
+TOLERANCE_CUT_FRACTION = 0.9
+# Deviation (rad) below which the hand counts as back on the exact path.
+BACK_ON_PATH = 1e-9
+# A command whose wrist-centre velocity is below this (m/s) is a rotation about the
+# wrist centre: the only command the tube applies to (joints 1-3 held).
+PURE_ROTATION = 1e-9
+# The progress along the path tried each step in the tube, fastest first (1: the
+# command in force, 0: the reference waits and the hand closes on it).
+TOLERANCE_PROGRESS = (1.0, 0.5, 0.25, 0.125, 0.0)
+# Gauss-Newton iterations of the least-deviation step, and its regularisation
+# (rad^2): at theta5 = 0 it picks the least counter-rotation of joints 4 and 6.
+TOLERANCE_ITERATIONS = 4
+TOLERANCE_REGULARISATION = 1e-10
+# After the crossing the hand closes on the path by at least this many eps per
+# second while the tube allows it (else as fast as it can).
+TOLERANCE_RETURN_RATE = 1.0
+
+
+def rotation_angle(R):
+    """The angle (rad, in [0, pi]) of rotation matrix ``R``, accurate near 0 and pi."""
+    s = 0.5 * math.sqrt(
+        (R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2
+    )
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    return math.atan2(s, c)
+
+
+def rotation_log(R):
+    """The rotation vector v (rad) with R = exp([v]x), |v| in [0, pi]."""
+    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    angle = rotation_angle(R)
+    s = math.sin(angle)
+    if angle < 1e-6:
+        return vee * (1.0 + angle * angle / 6.0)  # angle / sin(angle)
+    if angle < math.pi - 1e-6:
+        return vee * (angle / s)
+    # Near a half turn: R + R^T = 2 cos(a) I + 2 (1 - cos(a)) n n^T gives the axis,
+    # the skew part its sign.
+    c = math.cos(angle)
+    N = (0.5 * (R + R.T) - c * np.eye(3)) / (1.0 - c)
+    k = int(np.argmax(np.diag(N)))
+    axis = N[:, k] / math.sqrt(N[k, k])
+    if axis @ vee < 0.0:
+        axis = -axis
+    return axis * angle
+
+
+def rotation_exp(v):
+    """exp([v]x): the rotation by |v| (rad) about v (Rodrigues)."""
+    angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * (K @ K)
+    return (
+        np.eye(3) + (math.sin(angle) / angle) * K + ((1.0 - math.cos(angle)) / angle**2) * (K @ K)
+    )
+
+
+def path_closest_approach(f, w):
+    """How close the commanded path comes to the wrist singularity, and whether ahead.
+
+    Joints 1-3 still, the command w (hand axes) turns the hand as R exp(t [w]x).
+    With f the forearm axis (joint 4's) in hand axes, theta5 along the path is the
+    angle between f and exp(t [w]x) e_z, which sweeps a cone about w: its least
+    value is delta = |angle(w, e_z) - angle(w, f)|, reached when e_z has turned
+    about w by psi, the angle from e_z's to f's projection across w. (At the hand's
+    own pose f = (-s5 c6, s5 s6, c5): :func:`forearm_axis_in_hand`.)
+
+    Returns:
+        (delta in rad, psi in rad in (-pi, pi]: the closest approach lies ahead for
+        psi >= 0; None when theta5 stays constant along the path).
+    """
+    size = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    f = np.asarray(f, dtype=float)
+    z = np.array([0.0, 0.0, 1.0])
+    if size == 0.0:
+        return math.atan2(np.linalg.norm(np.cross(f, z)), f @ z), None
+    u = np.asarray(w, dtype=float) / size
+    alpha = math.atan2(np.linalg.norm(np.cross(u, z)), u @ z)
+    beta = math.atan2(np.linalg.norm(np.cross(u, f)), u @ f)
+    delta = abs(alpha - beta)
+    z_p = z - (u @ z) * u
+    f_p = f - (u @ f) * u
+    if np.linalg.norm(z_p) < 1e-12 or np.linalg.norm(f_p) < 1e-12:
+        return delta, None  # theta5 stays what it is along this path
+    return delta, math.atan2(u @ np.cross(z_p, f_p), z_p @ f_p)
+
+
+def forearm_axis_in_hand(theta5, theta6):
+    """Joint 4's axis in hand axes, (-sin theta5 cos theta6, sin theta5 sin theta6, cos theta5)."""
+    s5 = math.sin(theta5)
+    return np.array([-s5 * math.cos(theta6), s5 * math.sin(theta6), math.cos(theta5)])
+
+
+def cut_ahead(theta5, theta6, w, eps):
+    """The tube's trigger test on the path ahead (:func:`path_closest_approach`): the
+    path passes within 0.9 eps of theta5 = 0 ahead, and the hand now lies at least
+    twice that distance from it (the wrist already tilts toward the singularity, so
+    joint 5 alone can carry the hand through it)."""
+    delta, psi = path_closest_approach(forearm_axis_in_hand(theta5, theta6), w)
+    return (
+        psi is not None
+        and psi >= 0.0
+        and delta < TOLERANCE_CUT_FRACTION * eps
+        and abs(math.sin(theta5)) >= 2.0 * math.sin(delta)
+    )
+
+
+def _box_least_squares(J, e, lo, hi):
+    """The d within [lo, hi] (three entries) least in |J d - e|^2 + lambda |d|^2.
+
+    A convex problem in three unknowns: every assignment of each unknown to free,
+    its lower or its upper bound is solved, and the best feasible one is the
+    minimum (the minimum is among them)."""
+    H = J.T @ J + TOLERANCE_REGULARISATION * np.eye(3)
+    g = J.T @ e
+    best, best_cost = None, math.inf
+    for a in range(3):
+        for b in range(3):
+            for c in range(3):
+                choice = (a, b, c)
+                d = np.zeros(3)
+                free = [i for i in range(3) if choice[i] == 0]
+                for i in range(3):
+                    if choice[i] == 1:
+                        d[i] = lo[i]
+                    elif choice[i] == 2:
+                        d[i] = hi[i]
+                if free:
+                    fixed = [i for i in range(3) if choice[i] != 0]
+                    rhs = g[free] - H[np.ix_(free, fixed)] @ d[fixed]
+                    d[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+                    if np.any(d[free] < lo[free]) or np.any(d[free] > hi[free]):
+                        continue
+                cost = 0.5 * d @ H @ d - g @ d
+                if cost < best_cost:
+                    best, best_cost = d, cost
+    return best
+
+
+def least_deviation_step(theta, R_target, lo, hi):
+    """Wrist displacements (rad, three) within [lo, hi] that bring the hand nearest
+    ``R_target`` (Gauss-Newton on the orientation error, each step a box-bounded
+    least squares on the wrist Jacobian in hand axes; joints 1-3 held)."""
+    x = np.zeros(3)
+    for _ in range(TOLERANCE_ITERATIONS):
+        th = np.array(theta, dtype=float)
+        th[3:] += x
+        e = rotation_log(kinematics.hand_rotation(th).T @ R_target)
+        J = kinematics.wrist_angular_jacobian_hand(th)
+        dx = _box_least_squares(J, e, lo - x, hi - x)
+        x = np.clip(x + dx, lo, hi)
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    return x
+
+
+def solve_tolerant_step(q, twist, p, memory):
+    """One step with ``p.singular_tolerance`` = eps > 0: the tube around the exact path.
+
+    Off the tube the step is the exact one (:func:`solve_step` with eps 0). The
+    tube is entered, with the command a rotation about the wrist centre (joints
+    1-3 still), when the exact step is slowed below G = 0.5
+    (:data:`TOLERANCE_TRIGGER_SCALE`) by the wrist and the commanded path passes
+    within 0.9 eps of theta5 = 0 ahead (:func:`path_closest_approach`). From then
+    the controller keeps in its memory the exact path's orientation where the hand
+    should be (the reference, advanced each step by the command in force), and
+    each step:
+
+    1. advances the reference by s h w for the largest s of
+       :data:`TOLERANCE_PROGRESS` (1 = the command's speed) for which
+    2. the wrist move within the rate limits and (a quarter of, with
+       ``limit_aware``) the room to the position limits that brings the hand
+       nearest the advanced reference (:func:`least_deviation_step`: near the
+       singularity joint 5 cuts through zero, joints 4 and 6 move by the least
+       rotation) ends, as the integrator will move the joints, within eps of it
+       (checked on the forward kinematics);
+    3. if no s passes, every joint is held (the hand and the reference stay: the
+       deviation is what it was).
+
+    So at every step the orientation is within eps of a point of the exact path
+    (the reference), the bound this option promises; the step's ``deviation`` is
+    that distance for the pose it was given. Once the hand is back on the path
+    (within :data:`BACK_ON_PATH`) with no cut ahead, the exact step takes over.
+    A linear command in the tube waits (joints 1-3 held, the reference still)
+    until the hand is back on the path; a zero command holds the hand and keeps
+    the reference; a fault leaves the tube. Status ``tolerance`` marks the tube's
+    steps, ``scale`` is s.
+    """
+    eps = p.singular_tolerance
+    arm = p.arm
+    exact = _solve_exact(q, twist, p, memory)
+    if exact.fault != FAULT_NONE:
+        return exact
+    q = np.asarray(q, dtype=float)
+    c = p.canonical
+    theta = arm.canonical(q)
+    tw = arm.wrist_twist(np.asarray(twist, dtype=float))
+    pure = math.sqrt(tw[3] ** 2 + tw[4] ** 2 + tw[5] ** 2) <= PURE_ROTATION
+    w = np.array(tw[:3], dtype=float) if pure else np.zeros(3)
+    if not memory.tracking:
+        if (
+            not pure
+            or exact.mode != MODE_RESOLVED_RATE
+            or exact.status & STATUS_HOLD
+            or not exact.scale < TOLERANCE_TRIGGER_SCALE
+        ):
+            return exact
+        if not cut_ahead(theta[4], theta[5], w, eps):
+            return exact
+        R_ref = kinematics.hand_rotation(theta)
+    else:
+        R_ref = np.asarray(memory.reference, dtype=float).reshape(3, 3)
+    rooms = (
+        canonical_rooms(q, p)
+        if not arm.canonical_is_model
+        else (np.asarray(p.position_upper) - q, q - np.asarray(p.position_lower))
+    )
+    out = _tolerant_track(theta, w, R_ref, c, memory, rooms, hold=not twist.any())
+    out.rates = arm.joint_rates(out.rates)
+    return out
+
+
+def _tolerant_track(theta, w, R_ref, p, memory, rooms, hold=False):
+    """The tube's step in canonical angles (:func:`solve_tolerant_step`)."""
+    eps = p.singular_tolerance
+    limits = np.asarray(p.rate_limits, dtype=float)
+    h = p.period
+    ab2 = p.integrator == "ab2"
+    started = memory.started
+    room_up, room_down = rooms
+    at_limit = (room_up <= 0.0) | (room_down <= 0.0)
+    history = np.where(at_limit, 0.0, memory.clean_rates + memory.pending)
+    R_now = kinematics.hand_rotation(theta)
+    deviation = rotation_angle(R_ref.T @ R_now)
+    held = StepResult(
+        np.zeros(6),
+        MODE_RESOLVED_RATE,
+        0.0 if not hold else 1.0,
+        STATUS_TOLERANCE | (STATUS_HOLD if hold else 0),
+        FAULT_NONE,
+        StepMemory(started=True, tracking=True, reference=R_ref.copy()),
+        deviation,
+    )
+    if hold:
+        return held
+    # Each wrist joint's displacement this step: the rates within the limits, as the
+    # integrator moves them, and the room to the position limits.
+    fraction = LIMIT_STEP_FRACTION if p.limit_aware else 1.0
+    lo, hi = np.zeros(3), np.zeros(3)
+    for j, i in enumerate(range(3, 6)):
+        d_lo = predicted_displacement(-limits[i], history[i], p, started)
+        d_hi = predicted_displacement(limits[i], history[i], p, started)
+        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
+        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
+        if lo[j] > hi[j]:
+            lo[j] = hi[j] = 0.0
+    # Until the reference passes the singularity the hand may use the whole tube;
+    # after it, each step must close on the path (by eps per second, or to it).
+    forearm = kinematics.hand_rotation(np.concatenate([theta[:3], np.zeros(3)]))[:, 2]
+    _, psi = path_closest_approach(R_ref.T @ forearm, w)
+    approaching = psi is not None and psi >= 0.0
+    allowed = eps if approaching else max(deviation - TOLERANCE_RETURN_RATE * eps * h, BACK_ON_PATH)
+    fallback = None
+    for s in TOLERANCE_PROGRESS:
+        R_t = R_ref @ rotation_exp(s * h * w) if s > 0.0 else R_ref
+        d = least_deviation_step(theta, R_t, lo, hi)
+        rates = np.zeros(6)
+        moved = np.zeros(6)
+        for j, i in enumerate(range(3, 6)):
+            if d[j] == 0.0:
+                continue  # held: the integrator does not move it
+            rate = _rate_for_step(d[j], history[i], h, ab2, started)
+            rates[i] = min(max(rate, -limits[i]), limits[i])
+            moved[i] = predicted_displacement(rates[i], history[i], p, started)
+        inside = True
+        for i in range(3, 6):
+            if moved[i] > 0.0:
+                inside = inside and (
+                    moved[i] < room_up[i] if p.limit_aware else moved[i] <= room_up[i]
+                )
+            elif moved[i] < 0.0:
+                inside = inside and (
+                    -moved[i] < room_down[i] if p.limit_aware else -moved[i] <= room_down[i]
+                )
+        if not inside:
+            continue
+        theta_new = theta + moved
+        reached = rotation_angle(R_t.T @ kinematics.hand_rotation(theta_new))
+        if reached > eps:
+            continue
+        if reached > allowed:
+            if s == 0.0:
+                fallback = (rates, theta_new, R_t, reached, s)
+            continue
+        return _tube_result(rates, theta_new, R_t, reached, s, w, eps, deviation)
+    if fallback is not None:  # not closing as fast as asked, but closing within the tube
+        return _tube_result(*fallback, w, eps, deviation)
+    return held
+
+
+def _tube_result(rates, theta_new, R_t, reached, s, w, eps, deviation):
+    """The tube step's result: rates, the memory with the next reference."""
+    tracking = reached > BACK_ON_PATH or cut_ahead(theta_new[4], theta_new[5], w, eps)
+    memory_out = StepMemory(
+        clean_rates=rates,
+        pending=np.zeros(6),
+        started=True,
+        tracking=tracking,
+        reference=R_t.copy() if tracking else None,
+    )
+    return StepResult(
+        rates, MODE_RESOLVED_RATE, s, STATUS_TOLERANCE, FAULT_NONE, memory_out, deviation
+    )

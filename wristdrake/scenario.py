@@ -134,6 +134,9 @@ class ControllerScenario:
     arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
     arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
     limit_aware: bool = _CONFIG.limit_aware  # slow the whole command near a joint-angle limit
+    # eps (deg, >= 0, below 45): how far the hand's orientation may leave the exact path
+    # near the wrist singularity to cut through theta5 = 0; 0: the exact path
+    singular_tolerance_deg: float = _CONFIG.singular_tolerance / DEG
 
 
 @dataclasses.dataclass
@@ -514,6 +517,7 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
             arm_singular_threshold=c.arm_singular_threshold,
             arm_max_damping=c.arm_max_damping,
             limit_aware=c.limit_aware,
+            singular_tolerance=c.singular_tolerance_deg * DEG,
             **({"arm": arm} if arm is not None else {}),
         )
     except params.ParameterError as e:
@@ -523,6 +527,11 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
             raise ScenarioError(
                 f"controller.coordination_band_deg must be positive and below "
                 f"90 (deg), got {c.coordination_band_deg!r}"
+            ) from None
+        if e.field == "singular_tolerance":  # in the file: degrees
+            raise ScenarioError(
+                f"controller.singular_tolerance_deg must be a non-negative number below "
+                f"45 (deg), got {c.singular_tolerance_deg!r}"
             ) from None
         raise ScenarioError(f"controller: {e}") from None
 
