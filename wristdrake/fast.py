@@ -30,6 +30,12 @@ The kernels are compiled with ``cache=True``: the first call in a new environmen
 compiles them (a few seconds, see ``wristdrake bench``), later processes load them
 from numba's cache next to this file (or ``NUMBA_CACHE_DIR``).
 
+``singular_tolerance`` > 0 (the tube of
+:func:`~wristdrake.resolved_rate.solve_tolerant_step`) is not compiled: such a
+config runs the Python reference (:func:`solve_step` calls it, the controller
+uses it, and :func:`pack_parameters` refuses the config, so the kernel never
+computes the exact step in its place).
+
 The 3x3 singular-value decomposition of the arm filter is a one-sided Jacobi
 sweep (numba's ``np.linalg`` would need SciPy's LAPACK); the smallest singular
 vector is the cross product of the other two, so a lost direction is exact.
@@ -81,7 +87,15 @@ def pack_parameters(p):
     Args:
         p: :class:`wristdrake.params.ControllerConfig` (model joint convention;
             the limits are packed as canonical angles, as the equations use them).
+
+    Raises:
+        ValueError: ``p.singular_tolerance`` > 0 (not compiled).
     """
+    if p.singular_tolerance != 0.0:
+        raise ValueError(
+            "the compiled kernel does not compute singular_tolerance > 0; "
+            "use wristdrake.resolved_rate.solve_step (the controller does)"
+        )
     c = p.canonical
     arm = p.arm
     lengths = arm.lengths
@@ -119,7 +133,12 @@ def solve_step(q, twist, p, memory, packed=None):
 
     Returns:
         :class:`wristdrake.resolved_rate.StepResult`.
+
+    With ``p.singular_tolerance`` > 0: the Python reference's result (the tube is
+    not compiled).
     """
+    if p.singular_tolerance != 0.0:
+        return rr.solve_step(q, twist, p, memory)
     if packed is None:
         packed = pack_parameters(p)
     mem = np.concatenate(

@@ -49,6 +49,9 @@ LOG_COLUMNS = (
 # Columns a dynamic run adds after LOG_COLUMNS: the servo's desired angles (rad) and
 # the joint torques applied (N m); q1..q6 are then the plant's measured angles.
 DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
+# The column a run with controller.singular_tolerance_deg > 0 adds last: how far the
+# hand's orientation at each step lies from the exact commanded path (deg).
+TOLERANCE_COLUMNS = ("orientation_deviation_deg",)
 # Columns written as integers; logs written before status and fault existed end at scale.
 _INT_COLUMNS = ("mode", "status", "fault")
 
@@ -105,6 +108,9 @@ class RunLog:
         qd: dynamic arm only: the servo's desired angles (rad), (N, 6); q is measured.
         u: dynamic arm only: the joint torques applied (N m), (N, 6), at t.
         effort_limits: dynamic arm only: the actuators' effort limits (N m).
+        orientation_deviation: with ``controller.singular_tolerance_deg`` > 0
+            only: the controller's distance of the hand's orientation at q from
+            the exact commanded path (rad), (N,); None otherwise.
     """
 
     t: np.ndarray
@@ -123,6 +129,7 @@ class RunLog:
     qd: np.ndarray = None
     u: np.ndarray = None
     effort_limits: np.ndarray = None
+    orientation_deviation: np.ndarray = None
 
     def table(self):
         """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
@@ -140,12 +147,18 @@ class RunLog:
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
         extra = np.column_stack([self.qd, self.u]) if dynamic else np.zeros((len(rows), 0))
+        tube = self.orientation_deviation is not None
+        if tube:
+            extra = np.column_stack([extra, np.degrees(self.orientation_deviation)])
+        header = (
+            LOG_COLUMNS + (DYNAMIC_COLUMNS if dynamic else ()) + (TOLERANCE_COLUMNS if tube else ())
+        )
         with outputs.atomic_open(path) as f:
-            f.write(",".join(LOG_COLUMNS + (DYNAMIC_COLUMNS if dynamic else ())) + "\n")
+            f.write(",".join(header) + "\n")
             for row, (status, fault), more in zip(rows, ints, extra):
                 f.write(",".join(_fmt(x) for x in row[:16]))
                 f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}")
-                if dynamic:
+                if dynamic or tube:
                     f.write("," + ",".join(_fmt(x) for x in more))
                 f.write("\n")
 
@@ -164,7 +177,8 @@ def read_csv(path):
     ``mode``, ``status`` and ``fault`` are integer arrays, the others float. A log
     written before the ``status`` and ``fault`` columns existed (ending at
     ``scale``) reads without those keys; a dynamic run's log has
-    :data:`DYNAMIC_COLUMNS` too.
+    :data:`DYNAMIC_COLUMNS` too, and a run with ``singular_tolerance_deg`` > 0
+    :data:`TOLERANCE_COLUMNS` last.
 
     Raises:
         ValueError: a header that is not :data:`LOG_COLUMNS` (or its older form
@@ -173,7 +187,10 @@ def read_csv(path):
     with open(path) as f:
         header = f.readline().strip().split(",")
     old = list(LOG_COLUMNS[: LOG_COLUMNS.index("scale") + 1])
-    if header not in (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS)):
+    known = [list(LOG_COLUMNS), old]
+    for more in (DYNAMIC_COLUMNS, TOLERANCE_COLUMNS, DYNAMIC_COLUMNS + TOLERANCE_COLUMNS):
+        known.append(list(LOG_COLUMNS + more))
+    if header not in known:
         raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header {','.join(header)!r}")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     if data.size == 0:
@@ -383,6 +400,10 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                 ("qd", station.GetOutputPort("desired_positions")),
                 ("u", station.GetOutputPort("joint_torques")),
             ]
+        if scenario.controller.singular_tolerance_deg > 0 and controller.HasOutputPort(
+            "orientation_deviation"
+        ):
+            ports.append(("deviation", controller.GetOutputPort("orientation_deviation")))
         sizes = [port.size() for _, port in ports]
         mux = builder.AddNamedSystem("log_columns", Multiplexer(sizes))
         start = 0
@@ -617,4 +638,5 @@ def read_logs(sim, root_context, n):
             if sim.station is not None and sim.station.dynamic
             else None
         ),
+        orientation_deviation=ctrl("deviation")[:, 0].copy() if "deviation" in data else None,
     )
