@@ -1,0 +1,403 @@
+"""controller.singular_tolerance: the tube around the exact path near the wrist singularity.
+
+Sources of truth: the forward kinematics of each arm (``ArmKinematics.hand_pose``,
+the model's frames, independent of the canonical frames the step works in) and
+the exact commanded path R(t) = R0 exp(t [w]x) in hand axes from the pose where
+the tube begins, whose distance to each pose is found here by a dense search.
+The promise tried: at every step the hand's orientation lies within eps (plus
+:data:`MARGIN_RAD` of rounding) of that path, the rates within their limits, the
+joints within theirs; once the tube ends the hand is back on the path.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from wristdrake import analysis, arm, kinematics, params, simulation
+from wristdrake import resolved_rate as rr
+from wristdrake import scenario as scen
+from wristdrake.integrator import integrate_step
+
+DEG = math.pi / 180
+# Rounding allowance of the bound (rad): the step checks its end pose on the same
+# forward kinematics to ~1e-15; the independent search below finds the nearest
+# path point to ~1e-10 rad.
+MARGIN_RAD = 1e-8
+# "Back on the path" (rad): the step leaves the tube within rr.BACK_ON_PATH = 1e-9.
+ON_PATH_RAD = 1e-7
+
+ARM_MODELS = {
+    "abb_irb2400": ("package://wristdrake/abb_irb2400.urdf", "tool0"),
+    "kuka_kr6r900sixx": ("package://wristdrake/kuka_kr6r900sixx.urdf", "tool0"),
+}
+_FITTED = {}
+
+
+def arm_setup(name):
+    """(ArmKinematics, lower, upper) of arm ``name`` (rad, the model's joints)."""
+    if name == "paper":
+        return kinematics.PAPER_ARM, np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
+    if name not in _FITTED:
+        url, hand = ARM_MODELS[name]
+        plant, handles = arm.make_arm_plant(url=url, spec=arm.ArmSpec(hand_frame=hand))
+        kin = arm.fit_arm_kinematics(plant, handles)
+        lower, upper, _ = arm.joint_limits(plant, handles)
+        _FITTED[name] = (kin, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+    return _FITTED[name]
+
+
+def random_opw_arm(rng):
+    """A random OPW arm: random lengths, joint signs and offsets, hand frame and tip."""
+    lengths = kinematics.OpwLengths(
+        a1=float(rng.uniform(0, 0.3)),
+        a2=float(rng.uniform(-0.2, 0.2)),
+        b=float(rng.uniform(-0.2, 0.2)),
+        c1=float(rng.uniform(0.3, 0.8)),
+        c2=float(rng.uniform(0.3, 0.9)),
+        c3=float(rng.uniform(0.3, 0.9)),
+    )
+    R_FH = rr.rotation_exp(rng.normal(size=3))
+    kin = kinematics.ArmKinematics(
+        lengths=lengths,
+        signs=tuple(float(x) for x in rng.choice([-1.0, 1.0], 6)),
+        offsets=tuple(float(x) for x in rng.uniform(-1.0, 1.0, 6)),
+        R_FH=R_FH,
+        p_FH=np.zeros(3),
+    )
+    lower = -np.array([3.0, 2.5, 2.5, 4.7, 2.0, 4.7])
+    return kin, lower, -lower
+
+
+def path_distance(R, R0, w, t_max):
+    """The angle (rad) from orientation R to the path R0 exp(t [w]x), t in [0, t_max]:
+    a grid of 400 points, then golden-section search around the best one."""
+
+    def angle(t):
+        return rr.rotation_angle(rr.rotation_exp(-t * w) @ R0.T @ R)
+
+    ts = np.linspace(0.0, t_max, 401)
+    values = [angle(t) for t in ts]
+    k = int(np.argmin(values))
+    lo, hi = ts[max(k - 1, 0)], ts[min(k + 1, len(ts) - 1)]
+    g = (math.sqrt(5) - 1) / 2
+    for _ in range(60):
+        a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+        if angle(a) < angle(b):
+            hi = b
+        else:
+            lo = a
+    return min(values[k], angle(0.5 * (lo + hi)))
+
+
+def wrist_centre_still(kin, w_H):
+    """The hand's linear velocity (hand axes) of a rotation w_H about the wrist centre:
+    v_H = -w x p_HW, with p_HW = -R_FH^T p_FH the wrist centre from the hand origin."""
+    return np.cross(w_H, kin.R_FH.T @ kin.p_FH)
+
+
+def run_steps(kin, lower, upper, q0, w, eps, *, limit_aware, integrator, rate, duration):
+    """Step the controller and the integrator (no Drake): the poses, results and rates."""
+    p = params.ControllerConfig(
+        rate_limits=(rate,) * 6,
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
+        limit_aware=limit_aware,
+        singular_tolerance=eps,
+        integrator=integrator,
+        arm=kin,
+        compiled=False,
+    )
+    twist = np.concatenate([w, wrist_centre_still(kin, w)])
+    q = np.array(q0, dtype=float)
+    memory, history, started = rr.StepMemory(), np.zeros(6), False
+    poses, results = [q.copy()], []
+    for _ in range(int(round(duration / p.period))):
+        out = rr.solve_step(q, twist, p, memory)
+        results.append(out)
+        memory = out.memory
+        q, history = integrate_step(
+            q, out.rates, history, started, p.period, integrator, lower, upper
+        )
+        started = True
+        poses.append(q.copy())
+    return p, poses, results
+
+
+def check_tube(kin, lower, upper, p, poses, results, w, eps):
+    """Every promise of the tube on one run; returns the number of tube steps."""
+    limits = np.asarray(p.rate_limits)
+    h = p.period
+    entry = None  # (step, R at entry) of the tube episode in force
+    tube_steps = 0
+    for k, out in enumerate(results):
+        assert np.all(np.abs(out.rates) <= limits), f"step {k}: a rate beyond its limit"
+        q = poses[k]
+        assert np.all(q >= lower) and np.all(q <= upper), f"step {k}: a joint past its limit"
+        if p.limit_aware:
+            inside = (q > lower) & (q < upper)
+            nxt = poses[k + 1]
+            assert not np.any(inside & ((nxt <= lower) | (nxt >= upper))), (
+                f"step {k}: limit_aware let a joint reach its limit"
+            )
+        R = kin.hand_pose(q)[0]
+        in_tube = bool(out.status & rr.STATUS_TOLERANCE)
+        assert out.deviation <= eps + MARGIN_RAD, f"step {k}: reported {out.deviation} > eps {eps}"
+        if in_tube:
+            tube_steps += 1
+            if entry is None:
+                entry = (k, R)
+                assert out.deviation == 0.0  # the tube starts on the path
+            k0, R0 = entry
+            d = path_distance(R, R0, w, (k - k0 + 1) * h)
+            assert d <= eps + MARGIN_RAD, f"step {k}: {d / DEG} deg off the path (eps {eps / DEG})"
+            assert d <= out.deviation + MARGIN_RAD  # the reported value bounds the distance
+        else:
+            assert out.deviation == 0.0
+            if entry is not None:
+                # The tube ended: the hand is back on the exact path it began on.
+                k0, R0 = entry
+                d = path_distance(R, R0, w, (k - k0 + 1) * h)
+                assert d <= ON_PATH_RAD, f"step {k}: left the tube {d} rad off the path"
+                entry = None
+        # The pose after the last step, too.
+    if entry is not None:
+        k0, R0 = entry
+        R = kin.hand_pose(poses[-1])[0]
+        d = path_distance(R, R0, w, (len(results) - k0 + 1) * h)
+        assert d <= eps + MARGIN_RAD
+    return tube_steps
+
+
+def near_singular_start(kin, lower, upper, theta5, theta6, rng):
+    """Random joints 1-4 inside the limits, canonical theta5 and theta6 as given."""
+    theta = kin.canonical(rng.uniform(0.6 * lower, 0.6 * upper))
+    theta[4], theta[5] = theta5, theta6
+    q = kin.joints(theta)
+    lo, hi = np.minimum(lower, upper), np.maximum(lower, upper)
+    return np.clip(q, lo + 1e-6, hi - 1e-6)
+
+
+def aimed_command(kin, theta5, theta6, phi, aim, eps, spin):
+    """A unit rotation (hand axes) at angle phi in the canonical wrist frame's X-Y plane,
+    or, with ``aim``, toward theta5 = 0 with the path passing aim * eps from it
+    (delta = asin(|sin theta5| sin gamma), gamma the angle off joint 5's axis), plus
+    ``spin`` about the canonical Z."""
+    if aim is None:
+        w_F = np.array([math.cos(phi), math.sin(phi), spin])
+    else:
+        axis5 = np.array([math.sin(theta6), math.cos(theta6)])  # joint 5's axis, F axes
+        toward = -math.copysign(1.0, theta5) * axis5  # theta5_dot = w . axis5
+        across = np.array([axis5[1], -axis5[0]]) * math.copysign(1.0, phi)
+        ratio = math.sin(aim * eps) / max(abs(math.sin(theta5)), 1e-300)
+        gamma = math.asin(min(ratio, 1.0))
+        tilt = math.cos(gamma) * toward + math.sin(gamma) * across
+        w_F = np.array([tilt[0], tilt[1], spin])
+    return kin.R_FH.T @ w_F
+
+
+ARMS = ["paper", "abb_irb2400", "kuka_kr6r900sixx", "random"]
+
+
+@pytest.mark.parametrize("arm_name", ARMS)
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    eps_deg=st.sampled_from([0.1, 0.5, 1.0, 2.0, 5.0]),
+    theta5_deg=st.floats(-10.0, 10.0),
+    theta6_deg=st.floats(-180.0, 180.0),
+    phi_deg=st.floats(-180.0, 180.0),
+    aim=st.one_of(st.none(), st.floats(0.0, 1.5)),
+    spin=st.sampled_from([0.0, 0.0, 0.2]),
+    limit_aware=st.booleans(),
+    integrator=st.sampled_from(["euler", "ab2"]),
+)
+def test_the_tube_holds_on_every_arm(
+    arm_name, seed, eps_deg, theta5_deg, theta6_deg, phi_deg, aim, spin, limit_aware, integrator
+):
+    """A hostile user's near-singular runs (rotations about the wrist centre in a random
+    direction, or aimed to pass ``aim`` eps from theta5 = 0, a spin too, both
+    integrators, limit_aware or not) on every shipped arm and random OPW arms: the
+    bound, the rates, the limits, the return."""
+    rng = np.random.default_rng(seed)
+    if arm_name == "random":
+        kin, lower, upper = random_opw_arm(rng)
+    else:
+        kin, lower, upper = arm_setup(arm_name)
+    q0 = near_singular_start(kin, lower, upper, theta5_deg * DEG, theta6_deg * DEG, rng)
+    eps = eps_deg * DEG
+    rate = 0.5
+    w = rate * aimed_command(kin, theta5_deg * DEG, theta6_deg * DEG, phi_deg * DEG, aim, eps, spin)
+    p, poses, results = run_steps(
+        kin,
+        lower,
+        upper,
+        q0,
+        w,
+        eps,
+        limit_aware=limit_aware,
+        integrator=integrator,
+        rate=rate,
+        duration=3.0,
+    )
+    check_tube(kin, lower, upper, p, poses, results, w, eps)
+
+
+def _cut_case(eps_deg):
+    """The paper's arm near the singularity (theta5 = 6 deg, theta6 = 0), commanded
+    to turn at 0.5 rad/s 5 deg off -Y6: the path passes asin(sin 6 cos 85) = 0.52
+    deg from theta5 = 0 (issue 19's delta), so the exact path swings joints 4 and 6
+    by about 180 deg there."""
+    kin, lower, upper = arm_setup("paper")
+    phi = -85 * DEG
+    w = 0.5 * np.array([math.cos(phi), math.sin(phi), 0.0])
+    q0 = np.array([0, 30, 60, 0, 6, 0]) * DEG
+    return kin, lower, upper, q0, w
+
+
+def test_the_tube_cuts_through_the_singularity_and_returns():
+    kin, lower, upper, q0, w = _cut_case(1.0)
+    eps = 1.0 * DEG
+    p, poses, results = run_steps(
+        kin,
+        lower,
+        upper,
+        q0,
+        w,
+        eps,
+        limit_aware=True,
+        integrator="euler",
+        rate=0.5,
+        duration=6.0,
+    )
+    tube = check_tube(kin, lower, upper, p, poses, results, w, eps)
+    assert tube > 0
+    q = np.array(poses)
+    # Joint 5 passed through zero (cut) while joint 4 moved less than 20 deg:
+    # the exact path turns it by about 170 deg (below).
+    assert q[:, 4].min() < -10 * DEG
+    assert np.ptp(q[:, 3]) < 20 * DEG
+    # The tube ended, with the hand back on the path, before the run did.
+    flags = [bool(r.status & rr.STATUS_TOLERANCE) for r in results]
+    assert not flags[-1]
+    _, poses0, results0 = run_steps(
+        kin,
+        lower,
+        upper,
+        q0,
+        w,
+        0.0,
+        limit_aware=True,
+        integrator="euler",
+        rate=0.5,
+        duration=6.0,
+    )
+    assert np.ptp(np.array(poses0)[:, 3]) > 150 * DEG  # the exact path's swing
+    assert not any(r.status & rr.STATUS_TOLERANCE for r in results0)
+
+
+def _scenario(eps_deg, q0_deg, phi_deg):
+    s = scen.Scenario()
+    s.duration = 6.0
+    s.initial_positions_deg = list(q0_deg)
+    phi = phi_deg * DEG
+    s.command = [scen.CommandSegment(0.0, [0.5 * math.cos(phi), 0.5 * math.sin(phi), 0, 0, 0, 0])]
+    s.controller.rate_limits = [0.5] * 6
+    s.controller.limit_aware = True
+    s.controller.singular_tolerance_deg = eps_deg
+    return s
+
+
+def test_the_cut_removes_the_lag_and_the_log_says_the_deviation(tmp_path):
+    """The Drake simulation of the cut case: the exact path lags by the swing (over
+    5 s, issue 19: 5.4 s for delta < 0.5 deg); with eps = 1 deg the hand completes
+    with under 1 s of lag, its orientation within 1 deg of the ideal motion
+    (analysis's orientation_error_deg, an independent measure from the run's start)
+    and the log's orientation_deviation_deg within eps."""
+    exact = simulation.simulate(_scenario(0.0, [0, 30, 60, 0, 6, 0], -85))
+    cut = simulation.simulate(_scenario(1.0, [0, 30, 60, 0, 6, 0], -85))
+    m0, m1 = analysis.analyze(exact), analysis.analyze(cut)
+    assert m0.lag_s > 5.0 and not m0.completed
+    assert m1.completed and m1.lag_s < 1.0
+    assert m1.orientation_error_deg < 1.0
+    assert exact.orientation_deviation is None
+    dev = np.degrees(cut.orientation_deviation)
+    assert dev.max() <= 1.0 + 1e-6 and dev.max() > 0.1 and dev[-1] == 0.0
+    cut.write_csv(tmp_path / "log.csv")
+    back = simulation.read_csv(tmp_path / "log.csv")
+    np.testing.assert_allclose(back["orientation_deviation_deg"], dev, rtol=1e-15, atol=0)
+    exact.write_csv(tmp_path / "exact.csv")
+    header = (tmp_path / "exact.csv").read_text().splitlines()[0].split(",")
+    assert header == list(simulation.LOG_COLUMNS)
+
+
+def test_a_tolerance_changes_nothing_away_from_the_singularity():
+    """theta5 = 60 deg: the tube never engages, the rates are those of eps = 0 bit for bit."""
+    kin, lower, upper = arm_setup("paper")
+    q0 = np.array([0, 30, 60, 20, 60, 10]) * DEG
+    w = np.array([0.3, -0.2, 0.1])
+    runs = [
+        run_steps(
+            kin,
+            lower,
+            upper,
+            q0,
+            w,
+            eps,
+            limit_aware=False,
+            integrator="ab2",
+            rate=0.5,
+            duration=3.0,
+        )
+        for eps in (0.0, 2 * DEG)
+    ]
+    for a, b in zip(runs[0][2], runs[1][2]):
+        assert np.array_equal(a.rates, b.rates) and a.status == b.status
+
+
+def test_the_compiled_kernel_falls_back_to_the_reference():
+    fast = pytest.importorskip("wristdrake.fast")
+    from wristdrake import controller as ctl
+
+    p = params.ControllerConfig(singular_tolerance=1 * DEG, rate_limits=(0.5,) * 6)
+    with pytest.raises(ValueError, match="singular_tolerance"):
+        fast.pack_parameters(p)
+    q = np.array([0, 30, 60, 0, 3, 0]) * DEG
+    twist = np.array([0.02, -0.5, 0, 0, 0, 0])
+    memory = rr.StepMemory()
+    for _ in range(20):
+        a = rr.solve_step(q, twist, p, memory)
+        b = fast.solve_step(q, twist, p, memory)
+        assert np.array_equal(a.rates, b.rates) and a.status == b.status
+        assert a.deviation == b.deviation
+        memory = a.memory
+        q = q + p.period * a.rates
+    assert not ctl.WristRateController(p).compiled
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        (-0.1, "non-negative"),
+        (float("nan"), "non-negative"),
+        (float("inf"), "non-negative"),
+        (math.pi / 4, "below"),
+        (True, "non-negative"),
+    ],
+)
+def test_bad_tolerances_are_named(value, message):
+    with pytest.raises(params.ParameterError, match=f"singular_tolerance.*{message}"):
+        params.ControllerConfig(singular_tolerance=value)
+
+
+def test_the_scenario_names_the_field_in_degrees():
+    s = _scenario(50.0, [0, 30, 60, 0, 6, 0], -85)
+    with pytest.raises(scen.ScenarioError, match=r"singular_tolerance_deg .* 45 \(deg\), got 50"):
+        scen.controller_config(s, lower=[-3] * 6, upper=[3] * 6, rate_limits=[0.5] * 6)
