@@ -401,3 +401,43 @@ def test_the_scenario_names_the_field_in_degrees():
     s = _scenario(50.0, [0, 30, 60, 0, 6, 0], -85)
     with pytest.raises(scen.ScenarioError, match=r"singular_tolerance_deg .* 45 \(deg\), got 50"):
         scen.controller_config(s, lower=[-3] * 6, upper=[3] * 6, rate_limits=[0.5] * 6)
+
+
+SWEEP_SPEC = """\
+base:
+  duration: 1.0
+  initial_positions_deg: [0, 30, 60, 0, 6, 0]
+  command:
+    - {start: 0.0, twist: [0.5, 0, 0, 0, 0, 0]}
+  controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5], limit_aware: true}
+controllers: [coordinated]
+axes:
+  controller.singular_tolerance_deg: {values: [0, 1, 0.5]}
+  command.0.direction_deg: {values: [-85]}
+"""
+
+
+def test_a_sweep_axis_over_the_tolerance_runs_as_fresh_builds():
+    """The axis lands in the controller block; one process cache runs eps 0, 1, 0.5 in
+    turn and each log is a fresh build's bit for bit (deviation column included)."""
+    sweep = pytest.importorskip("wristdrake.sweep")
+    spec = sweep.load_spec(text=SWEEP_SPEC)
+    cache = sweep.SimulationCache()
+    for values in spec.sample_values():
+        s = scen.load_scenario(data=sweep.scenario_mapping(spec.base, values))
+        assert s.controller.singular_tolerance_deg == values["controller.singular_tolerance_deg"]
+        cached = cache.run("coordinated", s)
+        fresh = simulation.simulate(s)
+        np.testing.assert_array_equal(cached.q, fresh.q)
+        np.testing.assert_array_equal(cached.status, fresh.status)
+        if s.controller.singular_tolerance_deg > 0:
+            np.testing.assert_array_equal(cached.orientation_deviation, fresh.orientation_deviation)
+        else:
+            assert cached.orientation_deviation is None
+    assert cache.builds == 2  # eps 0, and eps > 0 (which logs the deviation)
+
+
+def test_a_bad_tolerance_axis_is_refused_naming_it():
+    sweep = pytest.importorskip("wristdrake.sweep")
+    with pytest.raises(ValueError, match="singular_tolerance_deg"):
+        sweep.load_spec(text=SWEEP_SPEC.replace("[0, 1, 0.5]", "[0, -1]"))

@@ -400,9 +400,7 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                 ("qd", station.GetOutputPort("desired_positions")),
                 ("u", station.GetOutputPort("joint_torques")),
             ]
-        if scenario.controller.singular_tolerance_deg > 0 and controller.HasOutputPort(
-            "orientation_deviation"
-        ):
+        if logs_tube(scenario) and controller.HasOutputPort("orientation_deviation"):
             ports.append(("deviation", controller.GetOutputPort("orientation_deviation")))
         sizes = [port.size() for _, port in ports]
         mux = builder.AddNamedSystem("log_columns", Multiplexer(sizes))
@@ -470,6 +468,12 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
     return read_logs(sim, simulator.get_context(), n)
 
 
+def logs_tube(scenario):
+    """True when a simulation of ``scenario`` logs the orientation deviation
+    (``controller.singular_tolerance_deg`` > 0, :data:`TOLERANCE_COLUMNS`)."""
+    return scenario.controller.singular_tolerance_deg > 0
+
+
 # Scenario fields that run() may change without a rebuild; any other must be the built one's.
 RERUN_FIELDS = ("name", "duration", "initial_positions_deg", "command", "controller")
 
@@ -490,7 +494,9 @@ def run(
         sim: a :class:`Simulation` from :func:`make_simulation` (with ``log``).
         scenario: the scenario to run (default: ``sim.scenario``); it may differ
             from the built one only in :data:`RERUN_FIELDS` (name, duration,
-            initial angles, command, controller block except ``period``).
+            initial angles, command, controller block except ``period``, and
+            ``singular_tolerance_deg`` only between values > 0, or 0 and 0:
+            :func:`logs_tube`).
         initial_positions: six joint angles (rad, model convention) replacing the
             scenario's ``initial_positions_deg`` (stored there in degrees; the run
             starts from that scenario's angles, as a fresh build of it does).
@@ -543,6 +549,12 @@ def run(
         raise scen.ScenarioError(
             f"controller.period {s.controller.period!r} s differs from the built "
             f"simulation's {built.controller.period!r} s; build a new one for it"
+        )
+    if logs_tube(s) != logs_tube(built):
+        raise scen.ScenarioError(
+            f"controller.singular_tolerance_deg {s.controller.singular_tolerance_deg!r} "
+            f"with the built simulation's {built.controller.singular_tolerance_deg!r}: "
+            f"0 and > 0 log different columns; build a new one for it"
         )
     scen.check_scenario(s)
     setup = st._resolve_limits(sim.plant, sim.arm, sim.kinematics, s)

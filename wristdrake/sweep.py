@@ -583,7 +583,9 @@ def build_key(controller, scenario):
     """What a new simulation of (``controller``, ``scenario``) is built from: every
     scenario field but :data:`wristdrake.simulation.RERUN_FIELDS`, the control period,
     and for a baseline (which takes no parameters after it is built) the whole
-    controller block (its rate limits). Text, equal for runs one simulation can run."""
+    controller block (its rate limits); for ours whether it logs the orientation
+    deviation (:func:`wristdrake.simulation.logs_tube`). Text, equal for runs one
+    simulation can run."""
     from wristdrake import compare, simulation
 
     fixed = {
@@ -591,7 +593,11 @@ def build_key(controller, scenario):
         for f in dataclasses.fields(scen.Scenario)
         if f.name not in simulation.RERUN_FIELDS
     }
-    block = scenario.controller if controller not in compare.OURS else scenario.controller.period
+    block = (
+        scenario.controller
+        if controller not in compare.OURS
+        else (scenario.controller.period, simulation.logs_tube(scenario))
+    )
     return repr((controller, block, sorted(fixed.items())))
 
 
