@@ -441,3 +441,52 @@ def test_a_bad_tolerance_axis_is_refused_naming_it():
     sweep = pytest.importorskip("wristdrake.sweep")
     with pytest.raises(ValueError, match="singular_tolerance_deg"):
         sweep.load_spec(text=SWEEP_SPEC.replace("[0, 1, 0.5]", "[0, -1]"))
+
+
+def test_soak_checks_the_tube_and_catches_a_hand_outside_it():
+    """soak.check_invariants integrates the exact path from the commands and the
+    steps' progress: a run with aimed commands, a command change in the tube, a
+    pause and a linear command passes; the same trace with one tube pose turned by
+    2 eps (theta5 + 2 eps) fails, named."""
+    import dataclasses
+
+    from wristdrake import soak
+
+    kin, lower, upper, q0, w = _cut_case(1.0)
+    eps = 1.0 * DEG
+    config = params.ControllerConfig(
+        rate_limits=(0.5,) * 6, singular_tolerance=eps, limit_aware=True, compiled=False
+    )
+    w2 = 0.5 * np.array([math.cos(-80 * DEG), math.sin(-80 * DEG), 0.1])
+    segments = [
+        (0.0, np.concatenate([w, np.zeros(3)])),
+        (0.6, np.concatenate([w2, np.zeros(3)])),
+        (0.9, np.zeros(6)),
+        (1.1, np.concatenate([w2, np.zeros(3)])),
+        (1.4, np.array([0, 0, 0, 0.05, 0, 0])),
+        (1.8, np.concatenate([-w, np.zeros(3)])),
+    ]
+    n = 96
+    trace = soak.run_loop(q0, segments, config, n)
+
+    def check(t):
+        return soak.check_invariants(
+            t,
+            rate_limits=config.rate_limits,
+            lower=lower,
+            upper=upper,
+            period=config.period,
+            coordination_band=config.coordination_band,
+            limit_aware=True,
+            singular_tolerance=eps,
+        )
+
+    report = check(trace)
+    assert report["violations"] == []
+    assert report["tube_steps"] > 10
+    assert 0.1 * eps < report["max_tube_deviation_rad"] <= eps + soak.TUBE_SLACK_RAD
+    k = int(np.flatnonzero(trace.status.astype(int) & rr.STATUS_TOLERANCE)[5])
+    q = trace.q.copy()
+    q[k, 4] += 2 * eps
+    bad = check(dataclasses.replace(trace, q=q))
+    assert any(f"step {k}: the hand is" in v for v in bad["violations"]), bad["violations"]

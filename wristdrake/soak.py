@@ -41,6 +41,15 @@ Invariants (``check_invariants``):
   2 |sin(theta5 / 2)| 2 M6 h (what an equal-and-opposite rest of the coordinated
   movement can do) plus (sum |d q_i|)^2 / 2 (the second-order rest of composing
   the joints' rotations) + 1e-12 rad;
+- the tube of ``singular_tolerance`` = eps > 0 (``check_invariants(...,
+  singular_tolerance=eps)``): from the pose where a run of steps with status
+  ``tolerance`` begins, the exact path's orientation is integrated here from the
+  commands, R <- R exp(h s_k [w_k]x) (w_k the command's rotation when it is one
+  about the wrist centre, else none; s_k the step's ``scale``, its progress along
+  the path); on every such step the hand lies within eps + :data:`TUBE_SLACK_RAD`
+  of it (and the controller's reported deviation agrees with it to that slack),
+  and on the first step after the run, within :data:`TUBE_SLACK_RAD` (back on the
+  path); a fault ends the tube;
 - faults: a step whose command has a NaN or infinity reports fault 1, zero
   rates, and the arm does not move; the next finite command clears the fault;
 - nothing is NaN or infinite (positions, rates, scale, probe tip).
@@ -65,12 +74,20 @@ DIRECTION_TOLERANCE_RAD = 1e-7
 # Absolute slack of the coordinated-movement tip bound (m): rounding.
 TIP_SLACK_M = 1e-12
 # Status bits under which the paper's method deliberately changes the direction.
+# (singular_tolerance's tube leaves the direction by design: its own invariant.)
 DIRECTION_EXEMPT = (
-    rr.STATUS_DEAD_BAND | rr.STATUS_ARM_DAMPED | rr.STATUS_SETTLING | rr.STATUS_AT_LIMIT
+    rr.STATUS_DEAD_BAND
+    | rr.STATUS_ARM_DAMPED
+    | rr.STATUS_SETTLING
+    | rr.STATUS_AT_LIMIT
+    | rr.STATUS_TOLERANCE
 )
 # Status bits under which the step after a coordinated landing may turn the hand
 # other than as commanded.
-TURN_EXEMPT = rr.STATUS_ARM_DAMPED | rr.STATUS_AT_LIMIT
+TURN_EXEMPT = rr.STATUS_ARM_DAMPED | rr.STATUS_AT_LIMIT | rr.STATUS_TOLERANCE
+# Slack of the tube invariant (rad): rounding of the path integrated here and of
+# the controller's end-of-step check.
+TUBE_SLACK_RAD = 1e-7
 # Absolute slack of the hand-orientation bounds (rad): rounding.
 TURN_SLACK_RAD = 1e-12
 # Angular parts of twists are multiplied by this length (m) to compare them with
@@ -132,6 +149,7 @@ class Trace:
     scale: np.ndarray
     status: np.ndarray
     fault: np.ndarray
+    deviation: np.ndarray = None  # the controller's orientation deviation (rad), or None
 
 
 def run_loop(q0, segments, config, n):
@@ -150,7 +168,9 @@ def run_loop(q0, segments, config, n):
     memory = rr.StepMemory()
     history, started = np.zeros(6), False
     starts, twists = schedule_arrays(segments)
-    rows = {k: [] for k in ("t", "q", "v", "twist", "mode", "scale", "status", "fault")}
+    rows = {
+        k: [] for k in ("t", "q", "v", "twist", "mode", "scale", "status", "fault", "deviation")
+    }
     for k in range(n + 1):
         t = k * h
         twist = twist_in_force(starts, twists, t)
@@ -165,6 +185,7 @@ def run_loop(q0, segments, config, n):
             ("scale", out.scale),
             ("status", out.status),
             ("fault", out.fault),
+            ("deviation", out.deviation),
         ):
             rows[key].append(value)
         q, history = integrate_step(
@@ -183,6 +204,7 @@ def run_loop(q0, segments, config, n):
         scale=a["scale"],
         status=a["status"],
         fault=a["fault"],
+        deviation=a["deviation"],
     )
 
 
@@ -204,6 +226,7 @@ def run_diagram(scenario, segments):
         scale=log.scale,
         status=log.status,
         fault=log.fault,
+        deviation=log.orientation_deviation,
     ), sim
 
 
@@ -247,6 +270,7 @@ def check_invariants(
     coordination_band,
     limit_aware=False,
     arm=kinematics.PAPER_ARM,
+    singular_tolerance=0.0,
 ):
     """Check every invariant of the module docstring over ``trace``.
 
@@ -259,10 +283,13 @@ def check_invariants(
         ``tip_step_bound_m``, ``max_coordinated_turn_rad``, ``turn_bound_rad``,
         ``landing_steps`` (first steps after a coordinated one, checked),
         ``max_landing_turn_excess_rad`` (turn minus its bound, at most 0),
-        ``fault_steps``, ``limit_slowed_steps``, ``at_limit_steps``.
+        ``fault_steps``, ``limit_slowed_steps``, ``at_limit_steps``,
+        ``tube_steps``, ``max_tube_deviation_rad``.
 
     Args:
         limit_aware: also check that no joint reaches a limit it was off.
+        singular_tolerance: eps (rad) of the controller: with eps > 0 the tube's
+            invariant is checked.
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's): its hand Jacobian, canonical theta5 and the tip's distance L
             from the wrist centre enter the bounds.
@@ -385,6 +412,7 @@ def check_invariants(
                     f"step {k}: the hand turned {turn!r} rad on the step after the "
                     f"coordinated movement (bound {bound!r})"
                 )
+    tube_steps, max_tube = _check_tube(trace, arm, period, singular_tolerance, hand, fail)
     return {
         "steps": int(len(trace.t)),
         "violations": violations,
@@ -404,7 +432,51 @@ def check_invariants(
         "fault_steps": fault_steps,
         "limit_slowed_steps": int(np.sum(trace.status.astype(int) & rr.STATUS_LIMIT_SLOWED != 0)),
         "at_limit_steps": int(np.sum(trace.status.astype(int) & rr.STATUS_AT_LIMIT != 0)),
+        "tube_steps": tube_steps,
+        "max_tube_deviation_rad": max_tube,
     }
+
+
+def _check_tube(trace, arm, period, eps, hand, fail):
+    """The tube invariant of the module docstring; returns (tube steps, largest
+    distance from the path integrated here, rad)."""
+    count, worst = 0, 0.0
+    if not eps > 0.0:
+        return count, worst
+    ref = None
+    for k in range(len(trace.t)):
+        status = int(trace.status[k])
+        if int(trace.fault[k]) != rr.FAULT_NONE:
+            ref = None
+            continue
+        if not status & rr.STATUS_TOLERANCE:
+            if ref is not None:
+                off = rotation_angle(ref, hand(k))
+                if off > TUBE_SLACK_RAD:
+                    fail(f"step {k}: the tube ended {off!r} rad off the exact path")
+                ref = None
+            continue
+        count += 1
+        if ref is None:
+            ref = hand(k)
+        off = rotation_angle(ref, hand(k))
+        worst = max(worst, off)
+        if off > eps + TUBE_SLACK_RAD:
+            fail(f"step {k}: the hand is {off!r} rad off the exact path (eps {eps!r})")
+        if trace.deviation is not None and abs(trace.deviation[k] - off) > TUBE_SLACK_RAD:
+            fail(f"step {k}: reported deviation {trace.deviation[k]!r} rad, found {off!r}")
+        twist = np.asarray(trace.twist[k], dtype=float)
+        peak = float(np.max(np.abs(twist)))
+        if peak > rr.HUGE_TWIST:  # solved divided by its largest component
+            twist = twist / peak
+            scale = float(trace.scale[k]) * peak
+        else:
+            scale = float(trace.scale[k])
+        w_F, v_W = arm.wrist_twist(twist)[:3], arm.wrist_twist(twist)[3:]
+        if float(np.linalg.norm(v_W)) <= rr.PURE_ROTATION:
+            w_H = arm.R_FH.T @ w_F
+            ref = ref @ rr.rotation_exp(period * scale * w_H)
+    return count, worst
 
 
 def soak_limit_aware(base=None, limit_aware=None):
@@ -481,6 +553,7 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=None, base=None
         coordination_band=config.coordination_band,
         limit_aware=limit_aware,
         arm=kin,
+        singular_tolerance=config.singular_tolerance,
     )
     report["segments"] = len(segments)
     return report, wall
