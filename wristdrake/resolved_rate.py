@@ -716,8 +716,9 @@ TOLERANCE_PROGRESS = (1.0, 0.5, 0.25, 0.125, 0.0)
 # (rad^2): at theta5 = 0 it picks the least counter-rotation of joints 4 and 6.
 TOLERANCE_ITERATIONS = 4
 TOLERANCE_REGULARISATION = 1e-10
-# After the crossing the hand closes on the path by at least this many eps per
-# second while the tube allows it (else as fast as it can).
+# After the reference passes the closest approach the tube narrows by this many eps
+# per second of commanded motion (1: back on the path 1 s after the crossing); a step
+# that cannot keep within it at any progress closes on the reference standing still.
 TOLERANCE_RETURN_RATE = 1.0
 
 
@@ -961,11 +962,20 @@ def _tolerant_track(theta, w, R_ref, p, memory, rooms, hold=False):
         if lo[j] > hi[j]:
             lo[j] = hi[j] = 0.0
     # Until the reference passes the singularity the hand may use the whole tube;
-    # after it, each step must close on the path (by eps per second, or to it).
+    # after it the tube narrows, to the path itself 1 / TOLERANCE_RETURN_RATE s of
+    # commanded motion later (the reference's azimuth about w past the closest
+    # approach, over |w|). Without such a path (no rotation commanded, or one that
+    # keeps theta5 constant) the hand closes on the reference at once.
     forearm = kinematics.hand_rotation(np.concatenate([theta[:3], np.zeros(3)]))[:, 2]
     _, psi = path_closest_approach(R_ref.T @ forearm, w)
-    approaching = psi is not None and psi >= 0.0
-    allowed = eps if approaching else max(deviation - TOLERANCE_RETURN_RATE * eps * h, BACK_ON_PATH)
+    size = math.sqrt(float(w @ w))
+    if psi is not None and psi >= 0.0:
+        allowed = eps
+    elif psi is not None:
+        past = -psi / size
+        allowed = max(eps * (1.0 - TOLERANCE_RETURN_RATE * past), BACK_ON_PATH)
+    else:
+        allowed = BACK_ON_PATH
     fallback = None
     for s in TOLERANCE_PROGRESS:
         R_t = R_ref @ rotation_exp(s * h * w) if s > 0.0 else R_ref
