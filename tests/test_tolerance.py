@@ -490,3 +490,33 @@ def test_soak_checks_the_tube_and_catches_a_hand_outside_it():
     q[k, 4] += 2 * eps
     bad = check(dataclasses.replace(trace, q=q))
     assert any(f"step {k}: the hand is" in v for v in bad["violations"]), bad["violations"]
+
+
+def test_the_teleop_slider_sets_the_tolerance_and_the_wrist_cuts_through():
+    """The cut case in teleop (wx = 0.05, wy = -0.5 rad/s: the path passes 0.6 deg from
+    theta5 = 0): with the slider at 0 joint 5 stays positive (the swing); at 1 deg it
+    goes through zero. A tolerance the config refuses is refused by set_tolerance."""
+    from wristdrake import teleop, visualization
+
+    meshcat = visualization.start_meshcat()
+    try:
+        s = scen.load_scenario(
+            text="initial_positions_deg: [0, 30, 60, 0, 6, 0]\n"
+            "controller: {rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5], limit_aware: true}\n"
+        )
+        q5 = {}
+        for eps_deg in (0.0, 1.0):
+            session = teleop.TeleopSession(meshcat, s, realtime=0.0)
+            assert meshcat.GetSliderValue(teleop.TOLERANCE_SLIDER[0]) == 0.0
+            meshcat.SetSliderValue(teleop.TOLERANCE_SLIDER[0], eps_deg)
+            session.operator.set_twist([0.05, -0.5, 0, 0, 0, 0])
+            snap = session.run(duration=1.5)
+            context = session.controller.GetMyContextFromRoot(session.simulator.get_context())
+            assert session.controller.get_tolerance(context) == pytest.approx(eps_deg * DEG)
+            q5[eps_deg] = snap.q[4]
+            session.close()
+        assert q5[0.0] > 0.0 and q5[1.0] < -5 * DEG
+        with pytest.raises(params.ParameterError, match="singular_tolerance"):
+            session.controller.set_tolerance(context, -1.0)
+    finally:
+        meshcat.DeleteAddedControls()

@@ -881,8 +881,9 @@ def solve_tolerant_step(q, twist, p, memory):
        singularity joint 5 cuts through zero, joints 4 and 6 move by the least
        rotation) ends, as the integrator will move the joints, within eps of it
        (checked on the forward kinematics);
-    3. if no s passes, every joint is held (the hand and the reference stay: the
-       deviation is what it was).
+    3. if no s passes, the hand closes on the reference standing still (s = 0)
+       when that stays within eps (or, with eps lowered below the deviation in
+       force, reduces it), else every joint is held (the deviation is what it was).
 
     So at every step the orientation is within eps of a point of the exact path
     (the reference), the bound this option promises; the step's ``deviation`` is
@@ -1002,11 +1003,11 @@ def _tolerant_track(theta, w, R_ref, p, memory, rooms, hold=False):
             continue
         theta_new = theta + moved
         reached = rotation_angle(R_t.T @ kinematics.hand_rotation(theta_new))
-        if reached > eps:
-            continue
-        if reached > allowed:
-            if s == 0.0:
-                fallback = (rates, theta_new, R_t, reached, s)
+        if s == 0.0 and (reached <= eps or reached < deviation):
+            # Standing still, closing on the reference (also when eps was lowered
+            # below the deviation in force, as a teleop slider may).
+            fallback = (rates, theta_new, R_t, reached, s)
+        if reached > min(eps, allowed):
             continue
         return _tube_result(rates, theta_new, R_t, reached, s, w, eps, deviation)
     if fallback is not None:  # not closing as fast as asked, but closing within the tube

@@ -3,7 +3,8 @@
 The operator commands the hand twist [wx, wy, wz, vx, vy, vz] in hand axes
 (rad/s, m/s) with six Meshcat sliders, the keyboard (each key moves a slider by
 one step) or a gamepad; buttons switch the method (resolved rate / coordinated),
-reset the pose and stop. The controls panel also shows, live, the controller's
+reset the pose and stop, a slider sets ``singular_tolerance_deg`` (0 to 5 deg,
+docs/controller.md). The controls panel also shows, live, the controller's
 mode, the scale factor G and theta5.
 
 Key bindings (also written in the controls' names in the Meshcat panel):
@@ -79,6 +80,8 @@ MODE_DISPLAY = "mode: coord=1"
 METHOD_DISPLAY = "method: coord=1"
 SCALE_DISPLAY = "G (rate scale)"
 THETA5_DISPLAY = "theta5 (deg)"
+# The operator's control of controller.singular_tolerance_deg (deg): 0 to 5 by 0.1.
+TOLERANCE_SLIDER = ("singular tolerance (deg)", 0.0, 5.0, 0.1)
 
 DISPLAY_PERIOD = 0.125  # s of simulated time between updates of the displays
 TRAIL_PERIOD = 1.0 / 16.0  # s between trail dots
@@ -274,24 +277,32 @@ class MethodSwitchController(ctl.WristRateController):
         - scale
         - status
         - fault
+        - orientation_deviation
 
     Ports, state and update are those of
     :class:`wristdrake.controller.WristRateController` (the same
     :func:`wristdrake.resolved_rate.solve_step` every ``period``, offset 0); the
     method ("resolved_rate" or "coordinated") is a numeric parameter of the
     Context, set with :meth:`set_method`, so switching it takes effect at the
-    next update without rebuilding the diagram.
+    next update without rebuilding the diagram; so is ``singular_tolerance``
+    (:meth:`set_tolerance`, rad).
 
     Args:
-        config: a :class:`wristdrake.controller.ControllerConfig`; its method is
-            the default.
+        config: a :class:`wristdrake.controller.ControllerConfig`; its method and
+            tolerance are the defaults.
     """
 
     def __init__(self, config):
         super().__init__(config)
-        self._params = [dataclasses.replace(config, method=m) for m in params.METHODS]
+        self._params = {
+            (m, config.singular_tolerance): dataclasses.replace(config, method=m)
+            for m in params.METHODS
+        }
         self._method_param = self.DeclareNumericParameter(
             BasicVector([float(params.METHODS.index(config.method))])
+        )
+        self._tolerance_param = self.DeclareNumericParameter(
+            BasicVector([config.singular_tolerance])
         )
 
     def get_method(self, context):
@@ -307,9 +318,29 @@ class MethodSwitchController(ctl.WristRateController):
             0, float(params.METHODS.index(method))
         )
 
+    def get_tolerance(self, context):
+        """The ``singular_tolerance`` (rad) in force in this system's ``context``."""
+        return context.get_numeric_parameter(self._tolerance_param).GetAtIndex(0)
+
+    def set_tolerance(self, context, tolerance):
+        """Use ``singular_tolerance`` = ``tolerance`` (rad) from the next update (checked
+        as :class:`~wristdrake.params.ControllerConfig` checks it). Lowered below the
+        deviation in force, the hand closes on the path; set to 0, the exact path
+        continues from where the hand is."""
+        self._config_for(self.get_method(context), tolerance)
+        context.get_mutable_numeric_parameter(self._tolerance_param).SetAtIndex(0, float(tolerance))
+
+    def _config_for(self, method, tolerance):
+        key = (method, float(tolerance))
+        if key not in self._params:
+            self._params[key] = dataclasses.replace(
+                self.config, method=method, singular_tolerance=float(tolerance)
+            )
+        return self._params[key]
+
     def step_parameters(self, context):
-        """The parameters of the method in force."""
-        return self._params[params.METHODS.index(self.get_method(context))]
+        """The parameters of the method and the tolerance in force."""
+        return self._config_for(self.get_method(context), self.get_tolerance(context))
 
 
 class TeleopButtons(LeafSystem):
@@ -691,6 +722,10 @@ class TeleopSession:
         self._displays = TeleopDisplays(
             meshcat, theta5_limits=(self.teleop.lower[4], self.teleop.upper[4])
         )
+        name, lo, hi, step = TOLERANCE_SLIDER
+        start = min(max(self.teleop.scenario.controller.singular_tolerance_deg, lo), hi)
+        meshcat.AddSlider(name, lo, hi, step, start)
+        self._tolerance_deg = None  # the slider value last applied
         meshcat.SetCameraPose(
             camera_in_world=np.array(CAMERA_IN_WORLD), target_in_world=np.array(CAMERA_TARGET)
         )
@@ -745,8 +780,17 @@ class TeleopSession:
         self._resets += 1
         self._after_step(force=True)
 
+    def set_tolerance_deg(self, tolerance_deg):
+        """Use ``singular_tolerance_deg`` = ``tolerance_deg`` from the next update."""
+        self.controller.set_tolerance(self._controller_context, tolerance_deg * DEG)
+        self._tolerance_deg = tolerance_deg
+
     def poll_buttons(self):
-        """Poll the buttons and do what they request: the method, a reset, stop."""
+        """Poll the buttons and do what they request: the method, a reset, stop;
+        and the tolerance slider (:data:`TOLERANCE_SLIDER`)."""
+        value = float(self._meshcat.GetSliderValue(TOLERANCE_SLIDER[0]))
+        if value != self._tolerance_deg:
+            self.set_tolerance_deg(value)
         context = self._buttons_context
         self.buttons.poll(context)
         method = self.buttons.get_method(context)
@@ -816,6 +860,7 @@ class TeleopSession:
         self.operator.delete_controls()
         self.buttons.delete_controls()
         self._displays.delete()
+        self._meshcat.DeleteSlider(TOLERANCE_SLIDER[0])
         self._meshcat.Delete(visualization.ROOT)
 
     def _after_step(self, force=False):
