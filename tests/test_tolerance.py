@@ -10,6 +10,7 @@ joints within theirs; once the tube ends the hand is back on the path.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -520,3 +521,27 @@ def test_the_teleop_slider_sets_the_tolerance_and_the_wrist_cuts_through():
             session.controller.set_tolerance(context, -1.0)
     finally:
         meshcat.DeleteAddedControls()
+
+
+@pytest.mark.parametrize(
+    "value, pattern",
+    [
+        ("-1", r"controller.singular_tolerance_deg must be a non-negative number below 45"),
+        ("90", r"controller.singular_tolerance_deg must be a non-negative number below 45"),
+        ("'1'", r"controller.singular_tolerance_deg"),
+        ("true", r"controller.singular_tolerance_deg"),
+        (".nan", r"controller.singular_tolerance_deg"),
+    ],
+)
+def test_the_cli_names_a_bad_tolerance_in_one_line_exit_2(tmp_path, capfd, value, pattern):
+    from wristdrake import cli
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"controller: {{singular_tolerance_deg: {value}}}\n")
+    status = cli.main(["simulate", str(path), "--out", str(tmp_path / "out")])
+    captured = capfd.readouterr()
+    assert status == 2
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wristdrake: error: "), captured.err
+    assert re.search(pattern, lines[0]), lines[0]
+    assert not (tmp_path / "out" / "log.csv").exists()
