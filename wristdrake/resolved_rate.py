@@ -820,6 +820,9 @@ def _box_least_squares(J, e, lo, hi):
     minimum (the minimum is among them)."""
     H = J.T @ J + TOLERANCE_REGULARISATION * np.eye(3)
     g = J.T @ e
+    d = np.linalg.solve(H, g)
+    if np.all(d >= lo) and np.all(d <= hi):
+        return d  # the unconstrained minimum is feasible: it is the minimum
     best, best_cost = None, math.inf
     for a in range(3):
         for b in range(3):
