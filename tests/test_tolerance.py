@@ -545,3 +545,79 @@ def test_the_cli_names_a_bad_tolerance_in_one_line_exit_2(tmp_path, capfd, value
     assert len(lines) == 1 and lines[0].startswith("wristdrake: error: "), captured.err
     assert re.search(pattern, lines[0]), lines[0]
     assert not (tmp_path / "out" / "log.csv").exists()
+
+
+@pytest.mark.parametrize("arm_name", ARMS)
+@settings(
+    max_examples=10,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    eps_deg=st.sampled_from([0.5, 1.0, 2.0, 5.0]),
+    limit_aware=st.booleans(),
+    integrator=st.sampled_from(["euler", "ab2"]),
+)
+def test_the_tube_holds_while_the_operator_changes_the_command(
+    arm_name, seed, eps_deg, limit_aware, integrator
+):
+    """An operator who changes the command every 0.1-0.8 s, in the tube too: commands
+    aimed through the singularity, random rotations about the wrist centre, zero,
+    linear, huge, a NaN. soak.check_invariants integrates the exact path from the
+    commands and checks the tube (and every other invariant) at every step."""
+    from wristdrake import soak
+
+    rng = np.random.default_rng(seed)
+    if arm_name == "random":
+        kin, lower, upper = random_opw_arm(rng)
+    else:
+        kin, lower, upper = arm_setup(arm_name)
+    eps = eps_deg * DEG
+    theta5 = float(rng.uniform(3.0, 10.0)) * DEG * float(rng.choice([-1.0, 1.0]))
+    theta6 = float(rng.uniform(-math.pi, math.pi))
+    q0 = near_singular_start(kin, lower, upper, theta5, theta6, rng)
+    config = params.ControllerConfig(
+        rate_limits=(0.5,) * 6,
+        position_lower=tuple(lower),
+        position_upper=tuple(upper),
+        limit_aware=limit_aware,
+        singular_tolerance=eps,
+        integrator=integrator,
+        arm=kin,
+        compiled=False,
+    )
+    segments, t = [], 0.0
+    while t < 3.0:
+        kind = rng.choice(["aimed", "aimed", "rotation", "zero", "linear", "huge", "nan"])
+        theta = kin.canonical(q0)
+        if kind in ("aimed", "rotation", "huge"):
+            aim = float(rng.uniform(0.0, 1.2)) if kind == "aimed" else None
+            w = aimed_command(
+                kin, theta[4], theta[5], float(rng.uniform(-math.pi, math.pi)), aim, eps, 0.0
+            )
+            w *= 0.5 if kind != "huge" else 1e6
+            twist = np.concatenate([w, wrist_centre_still(kin, w)])
+        elif kind == "linear":
+            twist = np.concatenate([np.zeros(3), 0.05 * rng.normal(size=3)])
+        elif kind == "nan":
+            twist = np.array([np.nan, 0, 0, 0, 0, 0])
+        else:
+            twist = np.zeros(6)
+        segments.append((t, twist))
+        t += float(rng.uniform(0.1, 0.8))
+    trace = soak.run_loop(q0, segments, config, int(round(3.0 / config.period)))
+    report = soak.check_invariants(
+        trace,
+        rate_limits=config.rate_limits,
+        lower=lower,
+        upper=upper,
+        period=config.period,
+        coordination_band=config.coordination_band,
+        limit_aware=limit_aware,
+        arm=kin,
+        singular_tolerance=eps,
+    )
+    assert report["violations"] == []
+    assert report["max_tube_deviation_rad"] <= eps + soak.TUBE_SLACK_RAD
