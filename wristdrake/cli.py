@@ -21,6 +21,10 @@ COMMANDS = {
         "run every maneuver of the paper; write figures and a report",
     ),  # noqa: E501
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
+    "arm": (
+        "wristdrake.arm_command",
+        "what the library made of a model: joints, frames, OPW parameters, a singular crossing",
+    ),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
     "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),
@@ -161,7 +165,7 @@ def run(args):
         print(
             f"{name}: {len(log.t)} steps, "
             f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
-            f"completed {metrics.completed}; {wrote}"
+            f"completed {metrics.completed}{analysis.not_completed_note(metrics)}; {wrote}"
         )
     return 0
 

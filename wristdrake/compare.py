@@ -59,6 +59,8 @@ ARM_MANEUVERS = {
         for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
     },
 }
+# The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
+CROSSING_MANEUVER = "singular_crossing"
 PLANTS = ("kinematic", "dynamic")
 
 ROW_KEYS = (
@@ -217,6 +219,7 @@ def compare(
             extras[(c, m)] = {
                 "progress": metrics.progress,
                 "stopped_by_joint_limit": metrics.stopped_by_joint_limit,
+                "note": analysis.not_completed_note(metrics),
             }
             if m == "basic":
                 basic_logs[c] = log
@@ -225,6 +228,7 @@ def compare(
                     f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
                     f"progress {metrics.progress:.2f} "
                     f"deviation {row['path_deviation_mm']:.2f} mm"
+                    f"{extras[(c, m)]['note']}"
                 )
     return rows, extras, basic_logs
 
@@ -257,7 +261,11 @@ def markdown(rows, extras):
         "as far along it as the joint limits allow (tip within 5 mm, orientation "
         "within 2 deg); **progress**: the fraction of the ideal motion's duration "
         "reached (below 1 for a completed run when a joint limit ends the motion "
-        "early, as joint 5's limit does in most maneuvers here).",
+        "early, as joint 5's limit does in most maneuvers here). A run that does not "
+        "complete but never leaves the path (5 mm, 2 deg) says so: *on the path, late "
+        "by* the time it ends behind the fastest controller within the rate limits on "
+        "the exact path, or *as far as the fastest controller* when no controller "
+        "completes it.",
         "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
         "(none when the hand never moves).",
         "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
@@ -284,7 +292,7 @@ def markdown(rows, extras):
                 cells.append("-")
                 continue
             p = extras.get((c, m), {}).get("progress")
-            mark = "yes" if r["completed"] else "no"
+            mark = "yes" if r["completed"] else "no" + extras.get((c, m), {}).get("note", "")
             cells.append(f"{mark} ({p:.2f})" if p is not None else mark)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     columns = (
@@ -417,8 +425,9 @@ def add_arguments(parser):
     parser.add_argument(
         "--arm",
         default="paper",
-        choices=tuple(ARM_MANEUVERS),
-        help="the shipped arm whose maneuvers to run (default: the paper's)",
+        help=f"a shipped arm whose maneuvers to run ({', '.join(ARM_MANEUVERS)}; default: "
+        f"paper), or any arm: a model file, a package:// URL or a scenario (its maneuver "
+        f"{CROSSING_MANEUVER}: the singular pose and crossing twist of `wristdrake arm`)",
     )
     parser.add_argument(
         "--plant",
@@ -447,6 +456,25 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no line per run")
 
 
+def arm_maneuvers(arm):
+    """The maneuvers of an arm that is not shipped: {name: Scenario}.
+
+    ``arm`` is a model file, a ``package://`` URL or a scenario
+    (:func:`wristdrake.arm_report.scenario_for`); its maneuver
+    :data:`CROSSING_MANEUVER` is the starter scenario of its arm report (the singular
+    pose and the crossing twist, :func:`wristdrake.arm_report.crossing_scenario`).
+
+    Raises:
+        ValueError: the arm does not load or fit (``--arm`` and the reason named).
+    """
+    from wristdrake import arm_report
+
+    try:
+        return {CROSSING_MANEUVER: arm_report.crossing_scenario(arm_report.scenario_for(arm))}
+    except ValueError as e:
+        raise ValueError(f"--arm {arm!r}: {e}") from None
+
+
 def _names(text, known, what):
     names = [s.strip() for s in text.split(",") if s.strip()]
     if not names:
@@ -462,14 +490,18 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    known = tuple(ARM_MANEUVERS[args.arm])
-    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    if args.scenario and (args.maneuvers or args.arm != "paper"):
+        raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
     scenarios = None
+    if args.arm in ARM_MANEUVERS:
+        known = tuple(ARM_MANEUVERS[args.arm])
+    else:
+        scenarios = arm_maneuvers(args.arm)
+        known = tuple(scenarios)
+    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    if scenarios is not None:
+        scenarios = {m: scenarios[m] for m in maneuvers}
     if args.scenario:
-        if args.maneuvers or args.arm != "paper":
-            raise ValueError(
-                "--scenario replaces the maneuvers: give it without --maneuvers and --arm"
-            )
         scenarios = {}
         for text in args.scenario:
             name = Path(text).stem

@@ -172,8 +172,8 @@ class ControllerConfig:
             joint stops on its limit, the others go on, status ``at_limit``),
             slow the whole command uniformly as a joint approaches its limit, so
             the hand keeps the commanded direction and stops before any joint
-            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). Off by
-            default (the paper's behaviour).
+            reaches one (:func:`wristdrake.resolved_rate.limit_scale`). On by
+            default; False is the paper's hard stop (its scenarios say so).
         singular_tolerance: eps, how far (in radians, >= 0, below
             :data:`MAX_SINGULAR_TOLERANCE`) the hand's orientation may leave the
             exact commanded path near the wrist singularity so that the wrist cuts
@@ -199,7 +199,7 @@ class ControllerConfig:
     integrator: str = "euler"
     arm_singular_threshold: float = 0.02
     arm_max_damping: float = 0.02
-    limit_aware: bool = False
+    limit_aware: bool = True
     singular_tolerance: float = 0.0
     arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
     compiled: bool = True
