@@ -870,7 +870,7 @@ def solve_tolerant_step(q, twist, p, memory):
     Off the tube the step is the exact one (:func:`solve_step` with eps 0). The
     tube is entered, with the command a rotation about the wrist centre (joints
     1-3 still), when the exact step is slowed below G = 0.5
-    (:data:`TOLERANCE_TRIGGER_SCALE`) by the wrist and the commanded path passes
+    (:data:`TOLERANCE_TRIGGER_SCALE`) and the commanded path passes
     within 0.9 eps of theta5 = 0 ahead (:func:`path_closest_approach`). From then
     the controller keeps in its memory the exact path's orientation where the hand
     should be (the reference, advanced each step by the command in force), and
