@@ -621,3 +621,46 @@ def test_the_tube_holds_while_the_operator_changes_the_command(
     )
     assert report["violations"] == []
     assert report["max_tube_deviation_rad"] <= eps + soak.TUBE_SLACK_RAD
+
+
+def test_set_config_to_zero_leaves_the_tube_for_good():
+    """In the tube, set_config(eps = 0) (compiled or not): the next updates are the
+    exact step, the deviation output is 0 and the tracking flag cleared, so raising
+    eps again does not resume from the old reference."""
+    from pydrake.systems.analysis import Simulator
+
+    from wristdrake import controller as ctl
+
+    kin, lower, upper, q0, w = _cut_case(1.0)
+    p1 = params.ControllerConfig(rate_limits=(0.5,) * 6, singular_tolerance=1.0 * DEG)
+    h = p1.period
+    for compiled in (True, False):
+        system = ctl.WristRateController(p1)
+        simulator = Simulator(system)
+        context = simulator.get_mutable_context()
+        system.GetInputPort("commanded_twist").FixValue(context, np.concatenate([w, np.zeros(3)]))
+        port = system.GetInputPort("joint_positions")
+        q = np.array(q0)
+        k = 0
+        for k in range(40):
+            port.FixValue(context, q)
+            simulator.AdvanceTo(k * h + 0.5 * h)  # the update at k h
+            q = q + h * system.GetOutputPort("joint_rates").Eval(context)
+            deviation = system.GetOutputPort("orientation_deviation").Eval(context)[0]
+            if system.get_memory(context).tracking and deviation > 0.1 * DEG:
+                break
+        assert system.get_memory(context).tracking and deviation > 0.1 * DEG
+        system.set_config(params.ControllerConfig(rate_limits=(0.5,) * 6, compiled=compiled))
+        assert system.compiled == (compiled and fast_available())
+        port.FixValue(context, q)
+        simulator.AdvanceTo((k + 1) * h + 0.5 * h)
+        assert not system.get_memory(context).tracking
+        assert system.GetOutputPort("orientation_deviation").Eval(context)[0] == 0.0
+
+
+def fast_available():
+    try:
+        from wristdrake import fast
+    except ImportError:
+        return False
+    return fast.AVAILABLE

@@ -257,6 +257,13 @@ class WristRateController(RateControllerSystem):
             view(pending),
             view(started),
         )
+        # The exact step (the kernel's) leaves singular_tolerance's tube, as the
+        # reference's exact step does: a tube left by set_config(eps = 0) is not
+        # resumed later from a stale reference, nor its deviation still reported.
+        tracking, deviation = self._memory_groups[3], self._memory_groups[5]
+        if context.get_discrete_state(tracking).GetAtIndex(0) != 0.0:
+            view(tracking)[0] = 0.0
+            view(deviation)[0] = 0.0
 
     def compute(self, context, twist, q, memory):
         """:func:`wristdrake.resolved_rate.solve_step` (the pure-Python reference),
