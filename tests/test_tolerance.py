@@ -77,7 +77,7 @@ def path_distance(R, R0, w, t_max):
     a grid of 400 points, then golden-section search around the best one."""
 
     def angle(t):
-        return rr.rotation_angle(rr.rotation_exp(-t * w) @ R0.T @ R)
+        return kinematics.rotation_angle(R0 @ rr.rotation_exp(t * w), R)
 
     ts = np.linspace(0.0, t_max, 401)
     values = [angle(t) for t in ts]

@@ -482,6 +482,15 @@ def starter_scenario(report, scenario, *, folder=None):
     data = {
         "name": f"{_model_name(scenario.model)} singular crossing, coordinated",
         "model": model,
+    }
+    if scenario.packages:  # written as the model is: relative to the file's folder
+        data["packages"] = [
+            os.path.relpath(os.path.abspath(p), os.path.abspath(folder)) if folder else p
+            for p in scenario.packages
+        ]
+    if scenario.model_args:
+        data["model_args"] = dict(scenario.model_args)
+    data |= {
         "arm": arm_block,
         "duration": report.crossing_duration,
         "initial_positions_deg": [_num(math.degrees(x), 12) for x in report.singular_pose],

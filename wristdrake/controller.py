@@ -180,13 +180,16 @@ class WristRateController(RateControllerSystem):
         self._config = config
         # The compiled kernel's packed parameters, or None for the Python reference
         # (also with singular_tolerance > 0, which the kernel does not compute).
-        compiled = config.compiled and fast.AVAILABLE and config.singular_tolerance == 0.0
-        self._packed = fast.pack_parameters(config) if compiled else None
+        self._packed = fast.pack_parameters(config) if _compiles(config) else None
         self._fast_step = fast.step_into
+        # Packed parameters of the other configs step_parameters chose, by identity
+        # (a subclass that switches among a few configs packs each once).
+        self._packed_others = {}
 
     @property
     def compiled(self):
-        """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
+        """True when the updates with :attr:`config` run the compiled kernel
+        (:mod:`wristdrake.fast`)."""
         return self._packed is not None
 
     @property
@@ -196,8 +199,32 @@ class WristRateController(RateControllerSystem):
 
     def step_parameters(self, context):
         """The :class:`ControllerConfig` the next update in ``context`` uses (:attr:`config`;
-        a subclass may choose another, as the teleop controller does by its method)."""
+        a subclass may choose another, as the teleop controller does by its method).
+
+        The update runs it compiled (its packed parameters are the kernel's input) when
+        it has ``compiled`` set and numba is installed, whichever config it is; each
+        config object is packed once. A config chosen here must have the built period.
+        """
         return self._config
+
+    def _packed_for(self, config):
+        """The kernel's parameters for ``config`` (None: the Python reference)."""
+        if config is self._config:
+            return self._packed
+        entry = self._packed_others.get(id(config))
+        if entry is None or entry[0] is not config:
+            from wristdrake import fast
+
+            if config.period != self._config.period:
+                raise ValueError(
+                    f"step_parameters gave period {config.period!r} s; the controller "
+                    f"was built for {self._config.period!r} s"
+                )
+            packed = fast.pack_parameters(config) if _compiles(config) else None
+            if len(self._packed_others) >= 64:  # configs made afresh each step
+                self._packed_others.clear()
+            entry = self._packed_others[id(config)] = (config, packed)
+        return entry[1]
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).
@@ -238,16 +265,15 @@ class WristRateController(RateControllerSystem):
         """The periodic update; with the compiled kernel one call that reads the
         memory groups and writes every group in place (Drake fills
         ``discrete_state`` with the current state before the update)."""
-        if self._packed is None or type(self).step_parameters is not (
-            WristRateController.step_parameters
-        ):
+        packed = self._packed_for(self.step_parameters(context))
+        if packed is None:
             return super()._update(context, discrete_state)
         view = discrete_state.get_mutable_value
         clean, pending, started = self._memory_groups[:3]
         self._fast_step(
             self._positions_input.Eval(context),
             self._twist_input.Eval(context),
-            self._packed,
+            packed,
             view(self._rates_state),
             view(self._mode_state),
             view(self._scale_state),
@@ -279,6 +305,15 @@ class WristRateController(RateControllerSystem):
             [out.deviation],
         )
         return out.rates, out.mode, out.scale, out.status, out.fault, new_memory
+
+
+def _compiles(config):
+    """True when updates with ``config`` run the compiled kernel: ``compiled`` set,
+    numba installed, and no ``singular_tolerance`` (the kernel does not compute the
+    tube; the Python reference does)."""
+    from wristdrake import fast
+
+    return config.compiled and fast.AVAILABLE and config.singular_tolerance == 0.0
 
 
 def _step_memory(groups):

@@ -61,8 +61,20 @@ class OpwLengths:
         """(k, psi3): the distance from axis 3 to W and its angle from the forearm."""
         return math.hypot(self.a2, self.c3), math.atan2(self.a2, self.c3)
 
+    @property
+    def reach(self):
+        """c2 + k: axis 2 to the wrist centre with the arm straight (m), the arm's size."""
+        return self.c2 + math.hypot(self.a2, self.c3)
+
+    @property
+    def length_scale(self):
+        """:attr:`reach` / :data:`PAPER_REACH`: this arm's size against the paper's (1.0
+        exactly for the paper's arm). The method's lengths are scaled by it."""
+        return self.reach / PAPER_REACH
+
 
 PAPER_LENGTHS = OpwLengths()
+PAPER_REACH = 0.864  # the paper arm's reach c2 + c3 (m), PAPER_LENGTHS.reach
 
 
 def rot_z(angle):
@@ -326,6 +338,8 @@ class ArmKinematics:
         R_BO, p_BO: the canonical base frame in B (3x3, m).
         R_FH, p_FH: the hand frame in the canonical wrist frame (3x3, m).
         p_HT: the tip in hand coordinates (m).
+        residual: how far this model is from the plant it was fitted to
+            (:class:`wristdrake.arm.FitResidual`; None when not fitted).
 
     Example (the paper's arm at the zero pose):
 
@@ -342,6 +356,7 @@ class ArmKinematics:
     R_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
     p_FH: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     p_HT: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, PROBE_LENGTH]))
+    residual: object = None
 
     def __post_init__(self):
         for name in ("R_BO", "R_FH"):
@@ -438,6 +453,36 @@ class ArmKinematics:
             self.joints(theta)
             for theta in inverse_kinematics(R_OF, p_OW, lo, hi, tolerance, self.lengths)
         ]
+
+
+def rotation_angle(R_a, R_b):
+    """The angle (rad, in [0, pi]) of the rotation R_a^T R_b, for one pair or stacks.
+
+    theta = atan2(|vee(M - M^T)| / 2, (tr M - 1) / 2) with M = R_a^T R_b: the skew
+    part's norm is sin theta and the trace gives cos theta, so the angle keeps its
+    digits near 0 and near pi (an arccos of a number near 1 loses half of them:
+    about 1e-8 rad at best; an arcsin of the chord, near pi).
+
+    Args:
+        R_a, R_b: rotations (3x3), or stacks of them (N x 3 x 3; one side may be a
+            single rotation).
+
+    Returns:
+        A float for one pair, an array of N for stacks.
+
+    >>> round(rotation_angle(np.eye(3), rot_z(1e-12)), 24)
+    1e-12
+    """
+    R_a = np.asarray(R_a, dtype=float)
+    R_b = np.asarray(R_b, dtype=float)
+    M = np.einsum("...ji,...jk->...ik", R_a, R_b)
+    sx = M[..., 2, 1] - M[..., 1, 2]
+    sy = M[..., 0, 2] - M[..., 2, 0]
+    sz = M[..., 1, 0] - M[..., 0, 1]
+    sin = 0.5 * np.sqrt(sx * sx + sy * sy + sz * sz)
+    cos = 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
+    angle = np.arctan2(sin, cos)
+    return float(angle) if angle.ndim == 0 else angle
 
 
 def _skew(v):

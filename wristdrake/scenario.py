@@ -161,6 +161,9 @@ class ArmScenario:
 
 
 PLANT_TYPES = ("kinematic", "dynamic")
+INERTIA_SOURCES = ("model", "from_geometry")
+# plant.density's range (kg/m^3): from foam to beyond the densest metal (osmium, 22,600).
+DENSITY_RANGE = (1.0, 1e5)
 # The dynamic plant's shortest step (s): a 0.5 s run then takes 5e4 plant steps a second.
 MIN_PLANT_TIME_STEP = 1e-5
 FEEDBACKS = ("desired", "measured")
@@ -181,6 +184,9 @@ class PlantScenario:
     kp: list[float] | None = None  # N m/rad, six; None: from the arm's inertia
     kd: list[float] | None = None  # N m s/rad, six; None: from the arm's inertia
     feedback: str = "desired"  # desired | measured: the angles the controller reads
+    effort_limits: list[float] | None = None  # N m, six; None: the model's
+    inertia: str = "model"  # model | from_geometry: massless links from their meshes
+    density: float | None = None  # kg/m^3, for inertia: from_geometry
 
 
 @dataclasses.dataclass
@@ -200,7 +206,13 @@ class Scenario:
     position_limits_deg: dict[str, list[float]] = dataclasses.field(
         default_factory=dict
     )  # joint number (1-6) -> [lower, upper] deg; overrides the model
-    model: str = "package://wristdrake/arm.sdf"  # URL or file path, URDF or SDFormat
+    model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
+    packages: list[str] = dataclasses.field(
+        default_factory=list
+    )  # folders searched for package.xml (relative to the scenario's folder)
+    model_args: dict[str, str] = dataclasses.field(
+        default_factory=dict
+    )  # xacro arguments of a xacro model: name -> value
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
 
@@ -222,9 +234,10 @@ def load_scenario(path=None, *, text=None, data=None):
     comment-only file is ``{}``, every field optional), its shape is checked, and
     the same data, normalised, is handed to ``yaml_load_typed``, so both readings
     agree. ``data`` is a mapping already read (by :func:`parse_yaml`; not
-    changed). A relative ``model:`` path is taken from the scenario file's folder
-    (from the working directory for ``text`` and ``data``); ``package://`` URLs
-    and absolute paths are kept (:func:`model_from`).
+    changed). A relative ``model:`` path and the relative folders of ``packages:``
+    are taken from the scenario file's folder (from the working directory for
+    ``text`` and ``data``); ``package://`` URLs and absolute paths are kept
+    (:func:`paths_from`).
 
     Raises:
         ScenarioError: naming the field that is missing, unknown, malformed or
@@ -249,8 +262,8 @@ def load_scenario(path=None, *, text=None, data=None):
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     _check_shapes(raw)
-    if path is not None and isinstance(raw.get("model"), str):
-        raw["model"] = model_from(Path(path).parent, raw["model"])
+    if path is not None:
+        paths_from(Path(path).parent, raw)
     try:
         normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
         scenario = yaml_load_typed(schema=Scenario, data=normalised)
@@ -258,6 +271,18 @@ def load_scenario(path=None, *, text=None, data=None):
         raise ScenarioError(f"scenario: {_first_line(e)}") from None
     check_scenario(scenario)
     return scenario
+
+
+def paths_from(folder, raw):
+    """Take the relative file paths of the scenario mapping ``raw`` (``model:``, the
+    folders of ``packages:``) from ``folder``, in place; returns ``raw``."""
+    if isinstance(raw.get("model"), str):
+        raw["model"] = model_from(folder, raw["model"])
+    if isinstance(raw.get("packages"), list):
+        raw["packages"] = [
+            model_from(folder, p) if isinstance(p, str) else p for p in raw["packages"]
+        ]
+    return raw
 
 
 def model_from(folder, model):
@@ -337,7 +362,7 @@ def _check_shapes(raw):
         elif not isinstance(value, str):
             raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
     for key, value in _block(raw, "plant", PlantScenario):
-        if key in ("kp", "kd") and value is not None:
+        if key in ("kp", "kd", "effort_limits") and value is not None:
             _check_number_list(f"plant.{key}", value, 6)
             for i, x in enumerate(value):
                 if not x > 0:
@@ -346,6 +371,18 @@ def _check_shapes(raw):
             raise ScenarioError(
                 f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {value!r}"
             )
+        elif key == "inertia" and value not in INERTIA_SOURCES:
+            raise ScenarioError(
+                f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {value!r}"
+            )
+        elif key == "density" and value is not None:
+            if not (
+                params.is_finite_number(value) and DENSITY_RANGE[0] <= value <= DENSITY_RANGE[1]
+            ):
+                raise ScenarioError(
+                    f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+                    f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {_show(value)}"
+                )
         elif key == "feedback" and value not in FEEDBACKS:
             raise ScenarioError(
                 f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {value!r}"
@@ -360,6 +397,7 @@ def _check_shapes(raw):
     for key in ("integrator", "model", "name"):
         if key in raw and not isinstance(raw[key], str):
             raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
+    _check_model_files(raw)
     limits = raw.get("position_limits_deg")
     if limits is not None:
         if not isinstance(limits, dict):
@@ -381,6 +419,34 @@ def _check_shapes(raw):
             _check_number_list(f"position_limits_deg.{number}", value, 2)
             joints[number] = value
         raw["position_limits_deg"] = joints
+
+
+def _check_model_files(raw):
+    """``packages:`` a list of folder names, ``model_args:`` a mapping of names to
+    scalars (made the text xacro reads)."""
+    packages = raw.get("packages")
+    if "packages" in raw and not (
+        isinstance(packages, list) and all(isinstance(p, str) and p.strip() for p in packages)
+    ):
+        raise ScenarioError(
+            f"packages must be a list of folders (searched for package.xml), got {packages!r}"
+        )
+    args = raw.get("model_args")
+    if "model_args" in raw:
+        if not isinstance(args, dict):
+            raise ScenarioError(
+                f"model_args must be a mapping of xacro argument names to values, got {args!r}"
+            )
+        for key, value in args.items():
+            if not isinstance(key, str) or not key:
+                raise ScenarioError(f"model_args: argument name {key!r} must be a name")
+            if isinstance(value, (dict, list)) or value is None or _too_large(value):
+                raise ScenarioError(
+                    f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+                )
+        from wristdrake.model_files import xacro_value
+
+        raw["model_args"] = {k: xacro_value(v) for k, v in args.items()}
 
 
 def _block(raw, name, schema):
@@ -468,6 +534,11 @@ def check_scenario(s):
                 f"position_limits_deg.{key}: [{lo!r}, {hi!r}] deg must lie within "
                 f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)"
             )
+    for i, folder in enumerate(s.packages):
+        p = Path(os.path.expanduser(folder))
+        if not p.is_dir():
+            what = "is not a folder" if p.exists() else "does not exist"
+            raise ScenarioError(f"packages[{i}]: {folder!r} {what}")
     if s.plant.type not in PLANT_TYPES:
         raise ScenarioError(
             f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {s.plant.type!r}"
@@ -485,9 +556,32 @@ def check_scenario(s):
             f"controller.period = {s.controller.period!r}] s, got "
             f"{s.plant.time_step!r}"
         )
+    if s.plant.inertia not in INERTIA_SOURCES:
+        raise ScenarioError(
+            f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {s.plant.inertia!r}"
+        )
+    if s.plant.effort_limits is not None and not (
+        len(s.plant.effort_limits) == 6
+        and all(math.isfinite(x) and x > 0 for x in s.plant.effort_limits)
+    ):
+        raise ScenarioError(
+            f"plant.effort_limits must be 6 positive numbers (N m), got {s.plant.effort_limits!r}"
+        )
+    if (s.plant.inertia == "from_geometry") != (s.plant.density is not None):
+        raise ScenarioError(
+            "plant.inertia: from_geometry needs plant.density (kg/m^3), and plant.density "
+            "applies only with inertia: from_geometry"
+        )
+    if s.plant.density is not None and not (
+        DENSITY_RANGE[0] <= s.plant.density <= DENSITY_RANGE[1]
+    ):
+        raise ScenarioError(
+            f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+            f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {s.plant.density!r}"
+        )
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
-        for field in ("time_step", "kp", "kd", "feedback"):
+        for field in ("time_step", "kp", "kd", "feedback", "effort_limits", "inertia", "density"):
             if getattr(s.plant, field) != getattr(defaults, field):
                 raise ScenarioError(
                     f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"

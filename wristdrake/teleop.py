@@ -284,8 +284,11 @@ class MethodSwitchController(ctl.WristRateController):
     :func:`wristdrake.resolved_rate.solve_step` every ``period``, offset 0); the
     method ("resolved_rate" or "coordinated") is a numeric parameter of the
     Context, set with :meth:`set_method`, so switching it takes effect at the
-    next update without rebuilding the diagram; so is ``singular_tolerance``
-    (:meth:`set_tolerance`, rad).
+    next update without rebuilding the diagram. The update runs the compiled
+    kernel when numba is installed, with the method in force as its input (the
+    packed parameters of that method's config, :meth:`step_parameters`); so is
+    ``singular_tolerance`` (:meth:`set_tolerance`, rad; the Python reference runs
+    while it is above 0).
 
     Args:
         config: a :class:`wristdrake.controller.ControllerConfig`; its method and
@@ -738,7 +741,11 @@ class TeleopSession:
         self._controller_context = self.controller.GetMyMutableContextFromRoot(root)
         self._buttons_context = self.buttons.GetMyMutableContextFromRoot(root)
         self._overlay = visualization.TipOverlay(
-            meshcat, period=TRAIL_PERIOD, max_points=TRAIL_DOTS, radius=TRAIL_RADIUS
+            meshcat,
+            period=TRAIL_PERIOD,
+            max_points=TRAIL_DOTS,
+            radius=TRAIL_RADIUS,
+            X_WB=visualization.base_pose_in_world(self.teleop.station),
         )
         self._lock = threading.Lock()
         self._stopped = False
@@ -946,6 +953,9 @@ def add_arguments(parser):
         default=None,
         help="Meshcat port, 1024-65535 and free (default: the first free one from 7000)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -961,12 +971,14 @@ def run(args):
     if args.port is not None:
         check_port(args.port)
     from wristdrake import examples_index
+    from wristdrake.cli import with_package_paths
 
     scenario = teleop_scenario(
         scen.load_scenario(examples_index.resolve_scenario(args.scenario))
         if args.scenario
         else None
     )
+    scenario = with_package_paths(scenario, args.package_path)
     # The model and the station are checked (built once, without Meshcat) before
     # Meshcat starts, so that a refusal is the only line printed.
     station.make_station(scenario)
