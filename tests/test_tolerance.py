@@ -334,9 +334,11 @@ def test_the_cut_removes_the_lag_and_the_log_says_the_deviation(tmp_path):
     cut.write_csv(tmp_path / "log.csv")
     back = simulation.read_csv(tmp_path / "log.csv")
     np.testing.assert_allclose(back["orientation_deviation_deg"], dev, rtol=1e-15, atol=0)
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    assert header[-2:] == [simulation.STATUS_NAMES_COLUMN, "orientation_deviation_deg"]
     exact.write_csv(tmp_path / "exact.csv")
     header = (tmp_path / "exact.csv").read_text().splitlines()[0].split(",")
-    assert header == list(simulation.LOG_COLUMNS)
+    assert header == [*simulation.LOG_COLUMNS, simulation.STATUS_NAMES_COLUMN]
 
 
 def test_a_tolerance_changes_nothing_away_from_the_singularity():
