@@ -42,7 +42,7 @@ def test_status_names_decodes_every_bit_and_refuses_unknown_ones():
     assert status.status_names(0) == ""
     everything = sum(int(s) for s in Status)
     assert status.status_names(everything).split("|") == [s.name.lower() for s in Status]
-    for bad in (2048, -1):
+    for bad in (2 * max(int(s) for s in Status), -1):  # the first bit no member names
         with pytest.raises(ValueError, match=f"status {bad} has bits"):
             status.status_names(bad)
 
