@@ -53,6 +53,9 @@ STATUS_NAMES_COLUMN = "status_names"
 # desired angles (rad) and the joint torques applied (N m); q1..q6 are then the plant's
 # measured angles.
 DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
+# The column a run with controller.singular_tolerance_deg > 0 adds last: how far the
+# hand's orientation at each step lies from the exact commanded path (deg).
+TOLERANCE_COLUMNS = ("orientation_deviation_deg",)
 # Columns written as integers; logs written before status and fault existed end at scale.
 _INT_COLUMNS = ("mode", "status", "fault")
 
@@ -109,6 +112,9 @@ class RunLog:
         qd: dynamic arm only: the servo's desired angles (rad), (N, 6); q is measured.
         u: dynamic arm only: the joint torques applied (N m), (N, 6), at t.
         effort_limits: dynamic arm only: the actuators' effort limits (N m).
+        orientation_deviation: with ``controller.singular_tolerance_deg`` > 0
+            only: the controller's distance of the hand's orientation at q from
+            the exact commanded path (rad), (N,); None otherwise.
     """
 
     t: np.ndarray
@@ -127,6 +133,7 @@ class RunLog:
     qd: np.ndarray = None
     u: np.ndarray = None
     effort_limits: np.ndarray = None
+    orientation_deviation: np.ndarray = None
 
     def table(self):
         """The log as an (N, 18) array in :data:`LOG_COLUMNS` order."""
@@ -134,8 +141,9 @@ class RunLog:
 
     def write_csv(self, path):
         """Write ``log.csv``: header :data:`LOG_COLUMNS`, ``status_names`` (the status
-        bits by name, :func:`wristdrake.status.status_names`) and, for a dynamic run,
-        :data:`DYNAMIC_COLUMNS`; one row per step.
+        bits by name, :func:`wristdrake.status.status_names`), for a dynamic run
+        :data:`DYNAMIC_COLUMNS` and with ``singular_tolerance_deg`` > 0
+        :data:`TOLERANCE_COLUMNS`; one row per step.
 
         The file is written under a temporary name in the same folder and renamed
         when complete, so an interrupted write leaves no truncated ``path``.
@@ -147,13 +155,21 @@ class RunLog:
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
         extra = np.column_stack([self.qd, self.u]) if dynamic else np.zeros((len(rows), 0))
+        tube = self.orientation_deviation is not None
+        if tube:
+            extra = np.column_stack([extra, np.degrees(self.orientation_deviation)])
+        header = (
+            LOG_COLUMNS
+            + (STATUS_NAMES_COLUMN,)
+            + (DYNAMIC_COLUMNS if dynamic else ())
+            + (TOLERANCE_COLUMNS if tube else ())
+        )
         with outputs.atomic_open(path) as f:
-            header = LOG_COLUMNS + (STATUS_NAMES_COLUMN,) + (DYNAMIC_COLUMNS if dynamic else ())
             f.write(",".join(header) + "\n")
             for row, (status, fault), more in zip(rows, ints, extra):
                 f.write(",".join(_fmt(x) for x in row[:16]))
                 f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault},{status_names(status)}")
-                if dynamic:
+                if dynamic or tube:
                     f.write("," + ",".join(_fmt(x) for x in more))
                 f.write("\n")
 
@@ -173,7 +189,8 @@ def read_csv(path):
     ``status_names`` text column is not returned (it is ``status`` by name). A log
     written before the ``status`` and ``fault`` columns existed (ending at
     ``scale``), or before ``status_names`` did, reads without those keys; a dynamic
-    run's log has :data:`DYNAMIC_COLUMNS` too.
+    run's log has :data:`DYNAMIC_COLUMNS` too, and a run with
+    ``singular_tolerance_deg`` > 0 :data:`TOLERANCE_COLUMNS` last.
 
     Raises:
         ValueError: a header that is not one of those forms, naming the file.
@@ -182,8 +199,10 @@ def read_csv(path):
         header = f.readline().strip().split(",")
     old = list(LOG_COLUMNS[: LOG_COLUMNS.index("scale") + 1])
     named = list(LOG_COLUMNS + (STATUS_NAMES_COLUMN,))
-    forms = (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS))
-    if header not in forms + (named, named + list(DYNAMIC_COLUMNS)):
+    forms = [list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS), named]
+    for more in (DYNAMIC_COLUMNS, TOLERANCE_COLUMNS, DYNAMIC_COLUMNS + TOLERANCE_COLUMNS):
+        forms.append(named + list(more))
+    if header not in forms:
         raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header {','.join(header)!r}")
     numeric = [i for i, name in enumerate(header) if name != STATUS_NAMES_COLUMN]
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, usecols=numeric)
@@ -409,6 +428,8 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
                 ("qd", station.GetOutputPort("desired_positions")),
                 ("u", station.GetOutputPort("joint_torques")),
             ]
+        if logs_tube(scenario) and controller.HasOutputPort("orientation_deviation"):
+            ports.append(("deviation", controller.GetOutputPort("orientation_deviation")))
         sizes = [port.size() for _, port in ports]
         mux = builder.AddNamedSystem("log_columns", Multiplexer(sizes))
         start = 0
@@ -475,6 +496,12 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
     return read_logs(sim, simulator.get_context(), n)
 
 
+def logs_tube(scenario):
+    """True when a simulation of ``scenario`` logs the orientation deviation
+    (``controller.singular_tolerance_deg`` > 0, :data:`TOLERANCE_COLUMNS`)."""
+    return scenario.controller.singular_tolerance_deg > 0
+
+
 # Scenario fields that run() may change without a rebuild; any other must be the built one's.
 RERUN_FIELDS = ("name", "duration", "initial_positions_deg", "command", "controller")
 
@@ -495,7 +522,9 @@ def run(
         sim: a :class:`Simulation` from :func:`make_simulation` (with ``log``).
         scenario: the scenario to run (default: ``sim.scenario``); it may differ
             from the built one only in :data:`RERUN_FIELDS` (name, duration,
-            initial angles, command, controller block except ``period``).
+            initial angles, command, controller block except ``period``, and
+            ``singular_tolerance_deg`` only between values > 0, or 0 and 0:
+            :func:`logs_tube`).
         initial_positions: six joint angles (rad, model convention) replacing the
             scenario's ``initial_positions_deg`` (stored there in degrees; the run
             starts from that scenario's angles, as a fresh build of it does).
@@ -548,6 +577,12 @@ def run(
         raise scen.ScenarioError(
             f"controller.period {s.controller.period!r} s differs from the built "
             f"simulation's {built.controller.period!r} s; build a new one for it"
+        )
+    if logs_tube(s) != logs_tube(built):
+        raise scen.ScenarioError(
+            f"controller.singular_tolerance_deg {s.controller.singular_tolerance_deg!r} "
+            f"with the built simulation's {built.controller.singular_tolerance_deg!r}: "
+            f"0 and > 0 log different columns; build a new one for it"
         )
     scen.check_scenario(s)
     setup = st._resolve_limits(sim.plant, sim.arm, sim.kinematics, s)
@@ -643,4 +678,5 @@ def read_logs(sim, root_context, n):
             if sim.station is not None and sim.station.dynamic
             else None
         ),
+        orientation_deviation=ctrl("deviation")[:, 0].copy() if "deviation" in data else None,
     )
