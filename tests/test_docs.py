@@ -124,10 +124,12 @@ def test_readme_stays_short():
 
 
 def docs_python_blocks():
-    """``[(page name, index, source)]`` of every ```python block of docs/*.md."""
+    """``[(page name, index, source)]`` of every ```python block of docs/*.md (docs/api.md's
+    run with README's, in tests/test_readme_examples.py)."""
     return [
         (p.name, i, b)
         for p in sorted(DOCS.glob("*.md"))
+        if p.name != "api.md"
         for i, b in enumerate(python_blocks(p.read_text()))
     ]
 

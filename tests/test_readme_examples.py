@@ -1,8 +1,10 @@
-"""Every Python example of README.md, and the example scripts, run from an empty folder.
+"""Every Python example of README.md and docs/api.md, and the example scripts, run from an
+empty folder.
 
-Each ```python block of README.md runs in a fresh interpreter whose working directory
-holds nothing; a ``print(...)  # EXPECTED`` line must print EXPECTED (numbers compared to
-the precision they are written with, other text exactly). tests/test_wheel.py runs the
+Each ```python block of README.md and of docs/api.md (the longer API examples) runs in a
+fresh interpreter whose working directory holds nothing; a ``print(...)  # EXPECTED`` line
+must print EXPECTED (numbers compared to the precision they are written with, other text
+exactly). tests/test_wheel.py runs the
 same blocks against an installed wheel.
 """
 
@@ -15,12 +17,14 @@ from pathlib import Path
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+API = README.parent / "docs" / "api.md"
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 def python_blocks(text=None):
-    """The ```python blocks of README.md, in order (a list of source strings)."""
-    text = README.read_text() if text is None else text
+    """The ```python blocks of ``text`` (default: README.md, then docs/api.md), in order
+    (a list of source strings)."""
+    text = README.read_text() + "\n" + API.read_text() if text is None else text
     return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
 
 

@@ -4,8 +4,8 @@ Builds the wheel of this source tree (``pip wheel --no-deps``, from a copy of th
 that nothing stale is packed), installs it with ``--no-deps`` into a new venv whose
 dependencies (drake, numpy, matplotlib, PyYAML) come from this interpreter's
 site-packages through a ``.pth`` file (so nothing is downloaded again), and then, from an
-empty folder, runs each command and every Python example of README.md. The whole module
-takes about a minute.
+empty folder, runs each command and every Python example of README.md and docs/api.md.
+The whole module takes about a minute.
 """
 
 import json
