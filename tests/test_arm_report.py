@@ -661,3 +661,61 @@ def test_a_hand_frame_turned_about_the_flange_axis_goes_into_offset_6(tmp_path):
     assert report.opw_exact
     _assert_opw(report, dict(LRMATE200IC, offsets_deg=[0, 0, -90, 0, 0, 143]))
     _assert_fk_matches_drake(model, report)
+
+
+def test_on_a_small_arm_the_starter_crossing_stays_clear_of_the_elbow(tmp_path):
+    """An LR Mate-shaped arm at 0.3 scale with the full 80 mm flange (c4 against a 0.19 m
+    reach): the hand's turn about its still origin swings the wrist centre on a 80 mm
+    sphere, which stretches the arm into its elbow singularity before joint 5's limit.
+    The starter must stop short of that (its joint 5 limit brought to the clear tilt) and
+    complete on the path. Before: the elbow filter engaged and the hand ended about
+    50 mm off the path. Checked with Drake's kinematics of the file: the hand origin stays
+    where it started (the twist has v = 0) and the wrist-centre Jacobian (Drake's
+    translational Jacobian of the wrist-centre point, joints 1-3) keeps its smallest
+    singular value above the elbow filter's threshold."""
+    small = _params(
+        0.0225,
+        -0.0225,
+        0.0,
+        0.099,
+        0.09,
+        0.096,
+        0.080,
+        (0, 0, -90, 0, 0, 180),
+        (1, 1, -1, -1, -1, -1),
+    )
+    model = _write(tmp_path, opw_urdf(small))
+    s, report = _report(model)
+    assert report.crossing_joint5_limits is not None
+    path = tmp_path / "starter.yaml"
+    path.write_text(mut.starter_scenario(report, s, folder=tmp_path))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    assert not np.any(log.status.astype(int) & rr.STATUS_ARM_DAMPED)
+    assert m.completed, m
+    assert m.path_deviation_m < 1e-4
+    theta = np.array([log.kinematics.canonical(q) for q in log.q])
+    assert abs(theta[0, 4]) < 1e-12 and abs(theta[-1, 4]) > 30 * DEG
+    # Drake's own kinematics of the file along the log.
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    plant, handles = arm.make_arm_plant(url=str(model), spec=arm.ArmSpec(hand_frame="tool0"))
+    ctx = plant.CreateDefaultContext()
+    wrist_frame = plant.GetFrameByName("link_5")
+    start = None
+    threshold = 0.02 * (0.09 + math.hypot(0.0225, 0.096)) / 0.864
+    for q in log.q[:: max(1, len(log.q) // 40)]:
+        plant.SetPositions(ctx, arm.arm_positions_to_plant(plant, handles, q))
+        p = plant.CalcRelativeTransform(ctx, handles.base_frame, handles.hand_frame).translation()
+        start = p if start is None else start
+        assert np.linalg.norm(p - start) < 1e-4
+        J = plant.CalcJacobianTranslationalVelocity(
+            ctx,
+            JacobianWrtVariable.kV,
+            wrist_frame,
+            np.zeros(3),  # link_5's origin is the wrist centre in opw_urdf
+            handles.base_frame,
+            handles.base_frame,
+        )
+        cols = [handles.joints[i].velocity_start() for i in range(3)]
+        assert np.linalg.svd(J[:, cols], compute_uv=False)[-1] > threshold

@@ -55,6 +55,16 @@ CROSSING_RATE_FRACTION = 0.5
 ARM_MARGIN = math.radians(10.0)
 # ... and joints 4 and 6 this far beyond the coordinated movement's quarter turn.
 WRIST_ROOM = math.radians(90.0 + 15.0)
+# The crossing's motion keeps the wrist-centre Jacobian's smallest singular value this
+# many times the elbow filter's threshold (the filter leaves the path below it) ...
+CROSSING_ARM_CLEARANCE = 2.0
+# ... and, where the arm would stop before joint 5's limit, ends this far before that
+# turn of the hand (rad) ...
+CROSSING_ARM_MARGIN = math.radians(5.0)
+# ... which must leave at least this much tilt out of the singularity (rad).
+CROSSING_MIN_TILT = math.radians(10.0)
+# The walk along the crossing checks the arm every this much turn of the hand (rad).
+CROSSING_STEP = math.radians(1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,8 +124,11 @@ class ArmReport:
         rate_limits: joint rate limits in force (rad/s).
         singular_pose: joint angles at the wrist singularity (rad, model convention).
         crossing_twist: hand twist [w; v] in hand axes (rad/s, m/s).
-        crossing_duration: how long to command it (s): the coordinated movement's
-            quarter turn and a tilt to joint 5's limit.
+        crossing_duration: how long the starter scenario runs (s): the coordinated
+            movement's quarter turn and a tilt to joint 5's limit.
+        crossing_joint5_limits: ``None``, or (lower, upper) of joint 5 (rad) narrowed
+            to where the arm's workspace ends the tilt before joint 5's own limit
+            (:func:`crossing_twist`); the starter scenario sets them.
     """
 
     joints: tuple
@@ -133,6 +146,7 @@ class ArmReport:
     singular_pose: np.ndarray
     crossing_twist: np.ndarray
     crossing_duration: float
+    crossing_joint5_limits: tuple = None
 
     @property
     def opw_exact(self):
@@ -166,6 +180,11 @@ class ArmReport:
             "singular_pose_deg": [_num(math.degrees(x), 12) for x in self.singular_pose],
             "crossing_twist": [_num(x, 9) for x in self.crossing_twist],
             "crossing_duration_s": float(self.crossing_duration),
+            "crossing_joint5_limits_deg": (
+                None
+                if self.crossing_joint5_limits is None
+                else [_num(math.degrees(x), 6) for x in self.crossing_joint5_limits]
+            ),
         }
 
 
@@ -353,7 +372,8 @@ def singular_pose(kinematics, lower, upper):
 
 
 def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
-    """(twist [w; v] in hand axes, duration s): through the singularity from ``q_singular``.
+    """(twist [w; v] in hand axes, duration s, joint5_limits): through the singularity from
+    ``q_singular``.
 
     The hand turns about the wrist's lost axis at ``q_singular``: the canonical
     wrist frame's Rz(-theta6) X, perpendicular to axis 5 and to the common line of
@@ -363,26 +383,127 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
     covers the coordinated movement's quarter turn of joints 4 and 6 at their rate
     limits and a tilt to the farther of joint 5's limits (``limit_aware`` stops the
     command on the path there).
+
+    The motion is checked with the fitted kinematics before it is proposed
+    (:func:`crossing_walk`): the hand's rotation about its still origin moves the wrist
+    centre, and on an arm that is small against its hand frame's distance from the
+    wrist the arm would reach its elbow or shoulder singularity (or beyond its reach,
+    or a limit of joints 1-3) before joint 5 reaches its limit. The turn is taken the
+    way (+ or -) that goes farther; the rate is lowered so that joints 1-3 and 5 stay
+    within ``CROSSING_RATE_FRACTION`` of their rate limits; where the arm would stop
+    first, the twist is commanded only up to ``CROSSING_ARM_MARGIN`` before that point
+    and the returned ``joint5_limits`` (model convention, rad; ``None`` otherwise)
+    bring joint 5's limit on that side to the tilt there, so that ``limit_aware`` stops
+    the command on the path before the arm leaves it.
     """
     k = kinematics
     theta = k.canonical(q_singular)
     rates = np.asarray(rate_limits, dtype=float)
     w = min(CROSSING_RATE, CROSSING_RATE_FRACTION * float(np.min(rates)))
-    w_F = kin.rot_z(-theta[5]) @ np.array([w, 0.0, 0.0])
-    w_H = k.R_FH.T @ w_F
+    w_F = kin.rot_z(-theta[5]) @ np.array([1.0, 0.0, 0.0])
+    if lower is None or upper is None:
+        lower, upper = np.full(6, -math.pi), np.full(6, math.pi)
+    lo, hi = k.canonical_limits(
+        np.where(np.isfinite(lower), lower, -math.pi),
+        np.where(np.isfinite(upper), upper, math.pi),
+    )
+    tilt = max(abs(lo[4]), abs(hi[4]))
+    turn = (math.pi / 2) / min(rates[3], rates[5])
+    phi_max = w * (turn + tilt / w + 0.5) + math.radians(5.0)
+    walks = [(sign,) + crossing_walk(k, theta, sign * w_F, lo, hi, phi_max) for sign in (1, -1)]
+    # Farther first; a way that ends at joint 5's limit (or clear to the end) before one
+    # the arm stops.
+    sign, phi_stop, blocked_by_arm, slopes, _ = max(walks, key=lambda x: (not x[2], x[1]))
+    for i in (0, 1, 2, 4):  # |d theta / dt| = |d q / dt|: the signs are +-1
+        if slopes[i] > 0:
+            w = min(w, CROSSING_RATE_FRACTION * float(rates[i]) / slopes[i])
+    w_H = k.R_FH.T @ (sign * w * w_F)
     twist = np.concatenate([w_H, np.zeros(3)])
     twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
     turn = (math.pi / 2) / min(rates[3], rates[5])
-    if lower is not None and upper is not None:
-        lo, hi = k.canonical_limits(
-            np.where(np.isfinite(lower), lower, -math.pi),
-            np.where(np.isfinite(upper), upper, math.pi),
+    if not blocked_by_arm:
+        duration = math.ceil((turn + tilt / w + 0.5) * 4.0) / 4.0
+        return twist + 0.0, duration, None
+    phi_end = phi_stop - CROSSING_ARM_MARGIN
+    if phi_end < CROSSING_MIN_TILT:
+        raise ValueError(
+            f"the hand cannot turn {math.degrees(CROSSING_MIN_TILT):g} deg about the wrist's "
+            f"lost axis from the singular pose within the arm's workspace (its elbow or "
+            f"shoulder singularity or a limit of joints 1-3 after "
+            f"{math.degrees(phi_stop):.3g} deg either way)"
         )
-        tilt = max(abs(lo[4]), abs(hi[4]))
-    else:
-        tilt = math.pi / 2
-    duration = math.ceil((turn + tilt / w + 0.5) * 4.0) / 4.0
-    return twist + 0.0, duration
+    # Joint 5's limit brought to where the tilt must end: limit_aware stops there.
+    t5 = crossing_walk(k, theta, sign * w_F, lo, hi, phi_end)[3]
+    # Both ways: the coordinated movement may take the twin wrist (theta5 negated).
+    lo5, hi5 = max(lo[4], -abs(t5)), min(hi[4], abs(t5))
+    q5 = sorted(k.joints(np.r_[0, 0, 0, 0, x, 0])[4] for x in (lo5, hi5))
+    duration = math.ceil((turn + max(phi_end, abs(t5)) / w + 1.0) * 4.0) / 4.0
+    return twist + 0.0, duration, (float(q5[0]), float(q5[1]))
+
+
+def crossing_walk(kinematics, theta, axis_F, lo, hi, phi_max, step=CROSSING_STEP):
+    """Walk the crossing's ideal motion with the fitted kinematics (closed-form IK).
+
+    The hand frame turns by phi about ``axis_F`` (a unit vector, canonical wrist
+    frame axes at the start) with its origin still, from canonical angles ``theta``;
+    joints 1-3 follow the solution that continues the previous one.
+
+    Args:
+        kinematics: :class:`wristdrake.kinematics.ArmKinematics`.
+        theta: canonical start angles (rad).
+        axis_F: the turn's unit axis in the start's wrist frame.
+        lo, hi: canonical limits (rad).
+        phi_max: how far to walk (rad).
+
+    Returns:
+        (phi, blocked_by_arm, slopes, theta5): how far the walk went (rad); True when it
+        stopped because joints 1-3 had no continuing solution within their limits or
+        the wrist-centre Jacobian's smallest singular value fell below
+        ``CROSSING_ARM_CLEARANCE`` times the elbow filter's threshold (False: it
+        reached ``phi_max`` or joint 5's limit); the largest |d theta_i / d phi| of
+        each joint seen on the way (joints 4 and 6: 0, the coordinated movement
+        turns them); canonical theta5 there (rad).
+    """
+    from wristdrake import params
+
+    k = kinematics
+    L = k.lengths
+    threshold = CROSSING_ARM_CLEARANCE * params.ControllerConfig.arm_singular_threshold
+    threshold *= L.length_scale
+    R0 = kin.hand_rotation(theta)
+    p_OH = kin.wrist_centre_position(theta, L) + R0 @ np.asarray(k.p_FH, float)
+    wide = np.array([lo[0], lo[1], lo[2], -4 * math.pi, -math.pi, -4 * math.pi])
+    wide_hi = np.array([hi[0], hi[1], hi[2], 4 * math.pi, math.pi, 4 * math.pi])
+    prev = np.asarray(theta, dtype=float)
+    slopes = np.zeros(6)
+    phi = 0.0
+    n = int(math.ceil(phi_max / step))
+    for i in range(1, n + 1):
+        a = min(i * step, phi_max)
+        R = R0 @ _axis_rotation(axis_F, a)
+        p_OW = p_OH - R @ np.asarray(k.p_FH, float)
+        sols = kin.inverse_kinematics(R, p_OW, wide, wide_hi, 1e-9, L)
+        near = [s for s in sols if np.max(np.abs(s[:3] - prev[:3])) < 10.0 * step + 1e-9]
+        if not near:
+            return phi, True, slopes, prev[4]
+        best = min(near, key=lambda s: float(np.sum(np.abs(s[:3] - prev[:3]))))
+        if np.linalg.svd(kin.wrist_centre_jacobian(best, L), compute_uv=False)[-1] < threshold:
+            return phi, True, slopes, prev[4]
+        t5 = [s[4] for s in near if np.max(np.abs(s[:3] - best[:3])) < 1e-9]
+        t5 = min(t5, key=lambda x: abs(x - prev[4]))
+        if not lo[4] - 1e-9 <= t5 <= hi[4] + 1e-9:
+            return phi, False, slopes, prev[4]
+        d = np.abs(np.r_[best[:3] - prev[:3], 0.0, t5 - prev[4], 0.0]) / (a - phi)
+        slopes = np.maximum(slopes, d)
+        prev = np.r_[best[:3], 0.0, t5, 0.0]
+        phi = a
+    return phi, False, slopes, prev[4]
+
+
+def _axis_rotation(axis, angle):
+    """The rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
 def report_arm(plant, handles, kinematics=None, *, lower=None, upper=None, rate_limits=None):
@@ -412,7 +533,7 @@ def report_arm(plant, handles, kinematics=None, *, lower=None, upper=None, rate_
     opw, X_B_opw, X_flange_H = opw_parameters(k)
     dp, dR, n = residual(plant, handles, opw_arm_kinematics(opw, X_B_opw, X_flange_H))
     q_s = singular_pose(k, lower, upper)
-    twist, duration = crossing_twist(k, q_s, rates, lower, upper)
+    twist, duration, joint5 = crossing_twist(k, q_s, rates, lower, upper)
     return ArmReport(
         joints=tuple(j.name() for j in handles.joints),
         base_frame=handles.base_frame.name(),
@@ -429,6 +550,7 @@ def report_arm(plant, handles, kinematics=None, *, lower=None, upper=None, rate_
         singular_pose=q_s,
         crossing_twist=twist,
         crossing_duration=duration,
+        crossing_joint5_limits=joint5,
     )
 
 
@@ -497,10 +619,12 @@ def starter_scenario(report, scenario, *, folder=None):
         "controller": controller,
         "command": [{"start": 0.0, "twist": [_num(x, 9) for x in report.crossing_twist]}],
     }
-    if scenario.position_limits_deg:
-        data["position_limits_deg"] = {
-            int(k): [float(v) for v in lim] for k, lim in scenario.position_limits_deg.items()
-        }
+
+    limits = {int(k): [float(v) for v in lim] for k, lim in scenario.position_limits_deg.items()}
+    if report.crossing_joint5_limits is not None:
+        limits[5] = [_num(math.degrees(x), 6) for x in report.crossing_joint5_limits]
+    if limits:
+        data["position_limits_deg"] = dict(sorted(limits.items()))
     header = (
         "# Starter scenario written by `wristdrake arm`: the arm at its wrist singularity\n"
         "# (joint 5 at canonical theta5 = 0), commanded to turn the hand about the wrist's\n"
@@ -601,4 +725,10 @@ def format_text(report, *, model=None):
         + ", ".join(f"{x + 0.0:.6g}" for x in report.crossing_twist)
         + f" for {report.crossing_duration:g} s"
     )
+    if report.crossing_joint5_limits is not None:
+        lo5, hi5 = (deg(x) for x in report.crossing_joint5_limits)
+        lines.append(
+            f"  the arm's workspace ends the tilt before joint 5's limit: the starter scenario "
+            f"limits joint 5 to [{lo5:.6g}, {hi5:.6g}] deg"
+        )
     return "\n".join(lines)
