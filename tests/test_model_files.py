@@ -536,3 +536,44 @@ def test_arm_command_on_a_xacro_writes_a_starter_that_carries_the_packages(tmp_p
     status, out, err = _simulate(capsys, starter, "--out", tmp_path / "run")
     assert status == 0, err
     assert "singular crossing, coordinated:" in out, out
+
+
+# What xacro wraps (our $(find) refusal, an undefined argument, a missing include) is said
+# once, by its cause: xacro's XacroException repeats the wrapped text and names its class.
+XACRO_WRAPPED = [
+    (
+        "find_unknown",
+        '<xacro:include filename="$(find wd_nowhere)/urdf/x.xacro"/>',
+        r"^wristdrake: error: model: \$\(find wd_nowhere\) refers to unknown package "
+        r"'wd_nowhere' \(known: [^)]*\); name the folder .* --package-path \(in '.*top\.xacro'\)$",
+    ),
+    (
+        "undefined_arg",
+        '<link name="$(arg never_declared)"/>',
+        r"^wristdrake: error: model: xacro: argument 'never_declared' is not set "
+        r"\(give it in model_args\) \(in '.*top\.xacro'\)$",
+    ),
+    (
+        "missing_include",
+        '<xacro:include filename="not_here.xacro"/>',
+        r"^wristdrake: error: model: xacro: included file '.*not_here\.xacro' does not exist "
+        r"\(in '.*top\.xacro'\)$",
+    ),
+]
+
+
+@pytest.mark.parametrize("case,body,message", XACRO_WRAPPED, ids=[c[0] for c in XACRO_WRAPPED])
+def test_what_xacro_wraps_is_said_once_by_its_cause(tmp_path, capsys, case, body, message):
+    top = tmp_path / "top.xacro"
+    top.write_text(
+        '<?xml version="1.0"?>\n<robot name="top" xmlns:xacro="http://ros.org/wiki/xacro">\n'
+        f"  {body}\n</robot>\n"
+    )
+    status = cli.main(["arm", str(top)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert status == 2
+    assert len(err) == 1, err
+    assert "<class" not in err[0] and "Errno" not in err[0], err[0]
+    assert re.search(message, err[0]), err[0]
+    first = re.search(r"\(in '", err[0]).start()
+    assert err[0].count(err[0][len("wristdrake: error: model: ") : first][:40]) == 1

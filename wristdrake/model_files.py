@@ -331,10 +331,7 @@ def expand_xacro(path, packages, model_args=None):
             raise ModelError(f"xacro: {where!r} is not well-formed XML: {e}") from None
         except Exception as e:  # XacroException, ArgException, SubstitutionException ...
             where = _xacro_file(x, path)
-            message = _first_line(e)
-            if type(e).__name__ == "ArgException":
-                message = f"argument {message!r} is not set (give it in model_args)"
-            raise ModelError(f"xacro: {message} (in {where!r})") from None
+            raise ModelError(f"{_xacro_message(e)} (in {where!r})") from None
     declared = set(used)
     for f in [Path(path), *includes]:
         with contextlib.suppress(OSError, UnicodeDecodeError):
@@ -346,6 +343,28 @@ def expand_xacro(path, packages, model_args=None):
             f"model_args: {unknown[0]!r} is not an argument of {name} (its arguments: {known})"
         )
     return text, includes
+
+
+def _xacro_message(e):
+    """One line for an exception out of xacro, which wraps what it calls (our own
+    ModelError from $(find), an undefined argument, a missing include) in a
+    XacroException whose text repeats the wrapped one's."""
+    inner = e
+    while getattr(inner, "exc", None) is not None and isinstance(inner.exc, BaseException):
+        inner = inner.exc
+    if isinstance(inner, ModelError):
+        return str(inner)
+    if type(inner).__name__ == "ArgException":
+        return f"xacro: argument {_first_line(inner)!r} is not set (give it in model_args)"
+    if isinstance(inner, FileNotFoundError) and inner.filename:
+        return f"xacro: included file {str(inner.filename)!r} does not exist"
+    if inner is not e:
+        own = _first_line(Exception(*e.args)) if e.args and e.args[0] else ""
+        detail = _first_line(inner)
+        if own and detail not in own:
+            return f"xacro: {own.rstrip(': ')}: {detail}"
+        return f"xacro: {own or detail}"
+    return f"xacro: {_first_line(e)}"
 
 
 def _xacro_file(x, path):
