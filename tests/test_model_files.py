@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import arm, cli, station, sweep
+from wristdrake import arm, cli, simulation, station, sweep
 from wristdrake import model_files as mut
 from wristdrake import scenario as scen
 
@@ -151,9 +151,11 @@ def test_package_path_option_and_model_urdf_reproduce_the_run(tmp_path, capsys):
     again = _scenario_file(tmp_path / "b", model=tmp_path / "out" / "model.urdf", packages="")
     status, _, err = _simulate(capsys, again, "--out", tmp_path / "out2", "--package-path", SUPPORT)
     assert status == 0, err
-    a = np.loadtxt(tmp_path / "out" / "log.csv", delimiter=",", skiprows=1)
-    b = np.loadtxt(tmp_path / "out2" / "log.csv", delimiter=",", skiprows=1)
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    a = simulation.read_csv(tmp_path / "out" / "log.csv")
+    b = simulation.read_csv(tmp_path / "out2" / "log.csv")
+    assert a.keys() == b.keys() and len(a["t"]) > 1
+    for name in a:  # every numeric column (status_names is status by name)
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12, err_msg=name)
     # A run of an SDFormat model leaves no model.urdf (and removes an earlier one).
     sdf = _scenario_file(tmp_path / "c", model="package://wristdrake/arm.sdf", packages="")
     sdf.write_text(sdf.read_text().replace("arm: {hand_frame: tool0}\n", ""))
