@@ -579,3 +579,23 @@ def test_what_xacro_wraps_is_said_once_by_its_cause(tmp_path, capsys, case, body
     assert re.search(message, err[0]), err[0]
     first = re.search(r"\(in '", err[0]).start()
     assert err[0].count(err[0][len("wristdrake: error: model: ") : first][:40]) == 1
+
+
+def test_a_support_package_under_a_folder_with_a_space_and_non_ascii_letters(tmp_path, capsys):
+    """The user's folder 'my arms ü': its meshes are handed to Drake as file:// URIs that
+    Drake reads literally (no percent-decoding), so they must not be percent-encoded:
+    before, every visual mesh was 'resolved to .../my%20arms%20%C3%BC/... which does not
+    exist' and the run stopped."""
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "my arms ü"))
+    model = root / XACRO.relative_to(SUPPORT)
+    path = _scenario_file(tmp_path / "scen ü", model=model, packages="packages: ['{support}']\n")
+    path.write_text(path.read_text().replace(str(SUPPORT), str(root)))
+    status, out, err = _simulate(capsys, path, "--out", tmp_path / "out ü")
+    assert status == 0, err
+    assert not any("error" in line for line in err), err
+    text = (tmp_path / "out ü" / "model.urdf").read_text()
+    assert "package://wd6_support/meshes/visual/base_link.dae" in text  # as published
+    # Drake's own kinematics of the run's file equal those of the original package.
+    np.testing.assert_allclose(
+        _tool0(model, packages=[root]), _tool0(packages=[SUPPORT]), atol=1e-12
+    )

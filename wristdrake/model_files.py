@@ -629,12 +629,12 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
                         break
                 if role == "visual" and path.suffix == ".dae":
                     _apply_dae_unit(mesh, path, meshes)
-                meshes.set_uri(mesh, path.resolve().as_uri())
+                meshes.set_uri(mesh, _file_uri(path))
     if sdf:
         for include in doc.getElementsByTagName("include"):
             element, uri = _text_of(include, "uri")
             if uri and "://" not in uri and not os.path.isabs(uri):
-                _set_text(element, (Path(folder) / uri).resolve().as_uri())
+                _set_text(element, _file_uri(Path(folder) / uri))
     for texture in list(doc.getElementsByTagName("texture")):
         uri = texture.getAttribute("filename")
         if not uri:
@@ -647,9 +647,16 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
             _remove(texture)
             continue
         files.append(path.resolve())
-        texture.setAttribute("filename", path.resolve().as_uri())
+        texture.setAttribute("filename", _file_uri(path))
     text = doc.documentElement.toxml()
     return text, list(dict.fromkeys(files)), left.note(name), absent
+
+
+def _file_uri(path):
+    """``file://`` and the absolute path as it is: Drake takes what follows ``file://``
+    as the path and does not percent-decode it (``Path.as_uri`` encodes a space as
+    ``%20``, which Drake then looks for literally)."""
+    return "file://" + str(Path(path).resolve())
 
 
 _DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
