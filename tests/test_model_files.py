@@ -599,3 +599,31 @@ def test_a_support_package_under_a_folder_with_a_space_and_non_ascii_letters(tmp
     np.testing.assert_allclose(
         _tool0(model, packages=[root]), _tool0(packages=[SUPPORT]), atol=1e-12
     )
+
+
+@pytest.mark.parametrize("case", ["corrupt_binary", "empty", "trimesh_fallback_missing"])
+def test_an_unreadable_stl_visual_is_left_out_with_a_note(tmp_path, monkeypatch, case):
+    """A visual STL trimesh cannot read is left out and named, never a traceback. Seen on
+    a corrupt binary STL (random bytes: a wrong triangle count in the header, not UTF-8
+    text): trimesh falls back to reading it as ASCII and, to guess the text's encoding,
+    imports charset_normalizer, which it does not require; that ImportError went through
+    as if trimesh itself were missing. ``trimesh_fallback_missing`` makes that import
+    fail whatever is installed."""
+    pytest.importorskip("trimesh")
+    (tmp_path / "meshes").mkdir()
+    stl = tmp_path / "meshes" / "bad.stl"
+    rng = np.random.default_rng(7)
+    stl.write_bytes(b"" if case == "empty" else bytes(rng.integers(128, 256, 300).tolist()))
+    if case == "trimesh_fallback_missing":
+        import trimesh
+
+        def no_charset(*args, **kwargs):
+            raise ModuleNotFoundError("No module named 'charset_normalizer'")
+
+        monkeypatch.setattr(trimesh.util, "decode_text", no_charset)
+    path = _urdf_with_mesh(tmp_path, "meshes/bad.stl")
+    (note,) = mut.load_model(path).notes
+    assert "1 visual mesh that cannot be converted" in note, note
+    assert "meshes/bad.stl: trimesh cannot read it (" in note, note
+    plant, handles = arm.make_arm_plant(url=str(path), spec=arm.ArmSpec(hand_frame="tool0"))
+    assert len(handles.joints) == 6

@@ -427,9 +427,7 @@ def converted_obj(source):
         text = trimesh.exchange.obj.export_obj(
             mesh, include_normals=True, include_color=False, include_texture=False
         )
-    except ImportError:
-        raise
-    except Exception as e:
+    except Exception as e:  # also an ImportError of trimesh's own fall-backs (trimesh is here)
         raise ValueError(f"trimesh cannot read it ({_first_line(e)})") from None
     finally:
         logger.setLevel(level)
