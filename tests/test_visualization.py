@@ -258,3 +258,45 @@ def test_analyze_my_run_plots_the_ideal_motion_of_the_runs_own_arm(tmp_path):
     ideal = example.plot_tip(log, tmp_path / "tip.png")
     assert (tmp_path / "tip.png").stat().st_size > 0
     assert np.linalg.norm(ideal[0] - log.tip[0]) < 1e-9
+
+
+def test_the_replay_camera_looks_at_the_runs_own_arm(meshcat, monkeypatch):
+    """The camera was aimed at the paper arm's wrist (0, 0.152, 1.45) m whatever the arm:
+    a KR 6 (tip near 0.5 m high) was at the bottom edge of the page, cut off. It looks at
+    the run's tip at its start (world, from Drake's kinematics of the file here), from the
+    paper view's direction at a distance scaled by the arm's size."""
+    from pydrake.math import RigidTransform
+
+    from wristdrake import arm
+
+    data = {
+        "model": "package://wristdrake/kuka_kr6r900sixx.urdf",
+        "arm": {"hand_frame": "tool0"},
+        "duration": 0.25,
+        "initial_positions_deg": [0, -70, 75, 0, 0, 0],
+        "command": [{"start": 0.0, "twist": [0.5, 0, 0, 0, 0, 0]}],
+    }
+    poses = []
+    original = type(meshcat).SetCameraPose
+    monkeypatch.setattr(
+        type(meshcat),
+        "SetCameraPose",
+        lambda self, camera_in_world, target_in_world: (
+            poses.append((np.array(camera_in_world), np.array(target_in_world))),
+            original(self, camera_in_world=camera_in_world, target_in_world=target_in_world),
+        )[1],
+    )
+    mut.simulate_with_meshcat(scen.load_scenario(data=data), meshcat)
+    camera, target = poses[-1]
+    plant, handles = arm.make_arm_plant(url=data["model"], spec=arm.ArmSpec(hand_frame="tool0"))
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(
+        context,
+        arm.arm_positions_to_plant(plant, handles, np.radians(data["initial_positions_deg"])),
+    )
+    X_WH = plant.CalcRelativeTransform(context, plant.world_frame(), handles.hand_frame)
+    assert isinstance(X_WH, RigidTransform)
+    np.testing.assert_allclose(target, X_WH.translation(), atol=1e-9)
+    scale = (0.455 + math.hypot(0.035, 0.420)) / 0.864  # the KR 6's reach over the paper's
+    offset = np.array(mut.CAMERA_IN_WORLD) - np.array(mut.CAMERA_TARGET)
+    np.testing.assert_allclose(camera - target, scale * offset, atol=1e-9)

@@ -75,11 +75,19 @@ def start_meshcat(*, port=None):
     return Meshcat(params)
 
 
-def set_default_camera(meshcat):
-    """Point the camera at the wrist from the +X side (the paper's Y-Z view)."""
-    meshcat.SetCameraPose(
-        camera_in_world=np.array(CAMERA_IN_WORLD), target_in_world=np.array(CAMERA_TARGET)
-    )
+def set_default_camera(meshcat, target=None, scale=1.0):
+    """Point the camera at the wrist from the +X side (the paper's Y-Z view).
+
+    Args:
+        meshcat: a pydrake Meshcat.
+        target: the point looked at (world, m; default ``CAMERA_TARGET``, the paper
+            arm's wrist): a run's tip at its start, so that any arm is in view.
+        scale: the camera's distance from the target over the paper view's (an arm's
+            :attr:`~wristdrake.kinematics.OpwLengths.length_scale`).
+    """
+    target = np.array(CAMERA_TARGET if target is None else target, dtype=float)
+    offset = np.array(CAMERA_IN_WORLD) - np.array(CAMERA_TARGET)
+    meshcat.SetCameraPose(camera_in_world=target + scale * offset, target_in_world=target)
 
 
 def add_hand_axes(sim, *, length=HAND_AXES_LENGTH, radius=HAND_AXES_RADIUS):
@@ -360,6 +368,10 @@ def simulate_with_meshcat(scenario, meshcat, *, html=None, realtime=None):
     log = simulation.simulate(scenario, sim=sim, monitor=monitor, realtime=realtime)
     meshcat.StopRecording()
     record_trail(meshcat, log.t, log.tip, log.mode, X_WB=X_WB)
+    # Aimed at this run's arm (a user's model is anywhere, of any size), not the paper's.
+    set_default_camera(
+        meshcat, target=X_WB @ np.asarray(log.tip[0]), scale=log.kinematics.lengths.length_scale
+    )
     meshcat.PublishRecording()
     if html is not None:
         write_html(meshcat, html)
