@@ -311,6 +311,21 @@ def test_a_dae_visual_in_millimetres_is_scaled_by_its_unit(tmp_path):
     assert re.search(r'<mesh filename="file://[^"]*/mm\.dae" scale="0\.001 0\.001 0\.001"/>', text)
 
 
+@pytest.mark.parametrize("unit", ["abc", "0", "-0.001", "nan", "inf"])
+def test_a_dae_visual_with_a_unit_that_is_no_length_is_drawn_as_written_and_said(tmp_path, unit):
+    """<unit meter="abc"> (or zero, negative, NaN, infinite): no scale can be taken from
+    it; the mesh is drawn as written and the note says so, naming the link and the text
+    (before: silently unscaled, the user not told why a visual is a thousand times off)."""
+    dae = (SUPPORT / "wd6_support" / "meshes" / "visual" / "base_link.dae").read_text()
+    (tmp_path / "u.dae").write_text(dae.replace('meter="1"', f'meter="{unit}"'))
+    path = _urdf_with_mesh(tmp_path, "u.dae")
+    model = mut.load_model(path)
+    assert re.search(r'<mesh filename="file://[^"]*/u\.dae"/>', model.text)  # no scale
+    (note,) = model.notes
+    assert note.startswith("model arm.urdf: shown as written (no scale): 1 DAE visual whose")
+    assert f"is not a positive number (base_link u.dae: {unit!r})" in note, note
+
+
 def test_cache_folder(monkeypatch, tmp_path):
     monkeypatch.delenv("WRISTDRAKE_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))

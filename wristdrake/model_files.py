@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import hashlib
 import io
+import math
 import os
 import re
 import sys
@@ -448,6 +449,7 @@ class _LeftOut:
     no_trimesh: list = dataclasses.field(default_factory=list)  # (link, extension)
     unreadable: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
     no_hull: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
+    bad_unit: list = dataclasses.field(default_factory=list)  # (link, uri, unit text)
 
     def note(self, model_name):
         parts = []
@@ -488,9 +490,16 @@ class _LeftOut:
                 f"{_count(self.no_hull, 'collision mesh', 'collision meshes')} Drake cannot "
                 f"make a convex hull of ({link} {uri}: {reason})"
             )
+        shown = ""
+        if self.bad_unit:
+            link, uri, unit = self.bad_unit[0]
+            shown = (
+                f"shown as written (no scale): {_count(self.bad_unit, 'DAE visual', 'DAE visuals')}"
+                f" whose <unit meter=...> is not a positive number ({link} {uri}: {unit!r})"
+            )
         if not parts:
-            return None
-        return f"model {model_name}: left out " + "; ".join(parts)
+            return f"model {model_name}: {shown}" if shown else None
+        return f"model {model_name}: left out " + "; ".join(parts) + (f"; {shown}" if shown else "")
 
 
 def _count(items, one, many):
@@ -626,7 +635,9 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
                         _remove(element)
                         break
                 if role == "visual" and path.suffix == ".dae":
-                    _apply_dae_unit(mesh, path, meshes)
+                    unit = _apply_dae_unit(mesh, path, meshes)
+                    if unit is not None:
+                        left.bad_unit.append((link, uri, unit))
                 meshes.set_uri(mesh, _file_uri(path))
     if sdf:
         for include in doc.getElementsByTagName("include"):
@@ -662,15 +673,20 @@ _DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
 
 def _apply_dae_unit(mesh, path, meshes):
     """Scale a DAE visual by the file's ``<unit meter=...>``, as ROS's viewers do (Drake's
-    Meshcat draws the vertices as written, whatever the unit)."""
+    Meshcat draws the vertices as written, whatever the unit). Returns the unit's text
+    when it is not a positive finite number (the mesh is then drawn as written), else
+    None."""
     with open(path, "rb") as f:
         m = _DAE_UNIT.search(f.read(65536))
+    text = m.group(1).decode("utf-8", "replace") if m else "1"
     try:
-        unit = float(m.group(1)) if m else 1.0
+        unit = float(text)
     except ValueError:
-        return
-    if unit == 1.0 or not unit > 0:
-        return
+        return text
+    if not (math.isfinite(unit) and unit > 0):
+        return text
+    if unit == 1.0:
+        return None
     try:
         scale = [float(x) for x in meshes.scale(mesh).split()]
     except ValueError:
