@@ -719,3 +719,17 @@ def test_on_a_small_arm_the_starter_crossing_stays_clear_of_the_elbow(tmp_path):
         )
         cols = [handles.joints[i].velocity_start() for i in range(3)]
         assert np.linalg.svd(J[:, cols], compute_uv=False)[-1] > threshold
+
+
+def test_the_starter_scenario_names_a_folder_with_non_ascii_letters_as_written(tmp_path):
+    """A model under 'Roboter ü/': the starter holds the path as the user reads it, not
+    YAML's escape ("Roboter \\xFC"), and runs from its own folder."""
+    folder = tmp_path / "Roboter ü"
+    folder.mkdir()
+    model = _write(folder, opw_urdf(IRB2400))
+    s, report = _report(model)
+    text = mut.starter_scenario(report, s, folder=tmp_path)
+    assert "model: Roboter ü/arm.urdf" in text and "\\x" not in text, text
+    path = tmp_path / "starter.yaml"
+    path.write_text(text)
+    assert scen.load_scenario(path).model == str(model)

@@ -632,7 +632,9 @@ def starter_scenario(report, scenario, *, folder=None):
         "# movement turns joints 4 and 6 a quarter turn with the hand held still, then\n"
         "# joint 5 tilts it until limit_aware stops the command on the path at a limit.\n"
     )
-    return header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False)
+    return header + yaml.safe_dump(
+        data, default_flow_style=None, sort_keys=False, allow_unicode=True, width=100
+    )
 
 
 def crossing_scenario(scenario):
