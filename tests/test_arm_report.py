@@ -733,3 +733,19 @@ def test_the_starter_scenario_names_a_folder_with_non_ascii_letters_as_written(t
     path = tmp_path / "starter.yaml"
     path.write_text(text)
     assert scen.load_scenario(path).model == str(model)
+
+
+def test_the_crossing_rate_is_capped_only_by_the_turn_it_commands():
+    """Walking the commanded turn, every step is 1 deg except a shorter last one; a last
+    step of rounding size (phi_end = 106.00000000000001 deg) gave joint 2 a slope of
+    8 rad/rad and dropped the rate to 0.03 rad/s (a 54 s starter). Here: the slopes of
+    a walk to 30 deg plus 1e-14 rad equal those of the walk to 30 deg (to 1e-9), and
+    the walk ends at the turn it was asked for."""
+    k = arm.fit_arm_kinematics(*arm.make_arm_plant(url="package://wristdrake/abb_irb2400.urdf"))
+    theta = k.canonical(np.radians([0, 20, -10, 0, 0, 0]))
+    lo, hi = np.full(6, -3.0), np.full(6, 3.0)
+    axis = np.array([1.0, 0.0, 0.0])
+    a = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0))
+    b = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0) + 1e-14)
+    assert a[0] == pytest.approx(math.radians(30.0), abs=1e-12) and not a[1]
+    np.testing.assert_allclose(b[2], a[2], rtol=0, atol=1e-9)

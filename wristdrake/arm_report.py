@@ -414,31 +414,32 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
     # Farther first; a way that ends at joint 5's limit (or clear to the end) before one
     # the arm stops.
     sign, phi_stop, blocked_by_arm, slopes, _ = max(walks, key=lambda x: (not x[2], x[1]))
+    joint5 = None
+    if blocked_by_arm:
+        phi_end = phi_stop - CROSSING_ARM_MARGIN
+        if phi_end < CROSSING_MIN_TILT:
+            raise ValueError(
+                f"the hand cannot turn {math.degrees(CROSSING_MIN_TILT):g} deg about the "
+                f"wrist's lost axis from the singular pose within the arm's workspace (its "
+                f"elbow or shoulder singularity or a limit of joints 1-3 after "
+                f"{math.degrees(phi_stop):.3g} deg either way)"
+            )
+        # The motion commanded: up to phi_end, where joint 5's limit is brought (both
+        # ways: the coordinated movement may take the twin wrist, theta5 negated) so that
+        # limit_aware stops the command on the path there.
+        _, _, slopes, t5 = crossing_walk(k, theta, sign * w_F, lo, hi, phi_end)
+        lo5, hi5 = max(lo[4], -abs(t5)), min(hi[4], abs(t5))
+        joint5 = tuple(sorted(float(k.joints(np.r_[0, 0, 0, 0, x, 0])[4]) for x in (lo5, hi5)))
+        tilt = max(phi_end, abs(t5))
     for i in (0, 1, 2, 4):  # |d theta / dt| = |d q / dt|: the signs are +-1
         if slopes[i] > 0:
             w = min(w, CROSSING_RATE_FRACTION * float(rates[i]) / slopes[i])
     w_H = k.R_FH.T @ (sign * w * w_F)
     twist = np.concatenate([w_H, np.zeros(3)])
     twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
-    turn = (math.pi / 2) / min(rates[3], rates[5])
-    if not blocked_by_arm:
-        duration = math.ceil((turn + tilt / w + 0.5) * 4.0) / 4.0
-        return twist + 0.0, duration, None
-    phi_end = phi_stop - CROSSING_ARM_MARGIN
-    if phi_end < CROSSING_MIN_TILT:
-        raise ValueError(
-            f"the hand cannot turn {math.degrees(CROSSING_MIN_TILT):g} deg about the wrist's "
-            f"lost axis from the singular pose within the arm's workspace (its elbow or "
-            f"shoulder singularity or a limit of joints 1-3 after "
-            f"{math.degrees(phi_stop):.3g} deg either way)"
-        )
-    # Joint 5's limit brought to where the tilt must end: limit_aware stops there.
-    t5 = crossing_walk(k, theta, sign * w_F, lo, hi, phi_end)[3]
-    # Both ways: the coordinated movement may take the twin wrist (theta5 negated).
-    lo5, hi5 = max(lo[4], -abs(t5)), min(hi[4], abs(t5))
-    q5 = sorted(k.joints(np.r_[0, 0, 0, 0, x, 0])[4] for x in (lo5, hi5))
-    duration = math.ceil((turn + max(phi_end, abs(t5)) / w + 1.0) * 4.0) / 4.0
-    return twist + 0.0, duration, (float(q5[0]), float(q5[1]))
+    slack = 0.5 if joint5 is None else 1.0
+    duration = math.ceil((turn + tilt / w + slack) * 4.0) / 4.0
+    return twist + 0.0, duration, joint5
 
 
 def crossing_walk(kinematics, theta, axis_F, lo, hi, phi_max, step=CROSSING_STEP):
@@ -477,7 +478,7 @@ def crossing_walk(kinematics, theta, axis_F, lo, hi, phi_max, step=CROSSING_STEP
     prev = np.asarray(theta, dtype=float)
     slopes = np.zeros(6)
     phi = 0.0
-    n = int(math.ceil(phi_max / step))
+    n = int(math.ceil(phi_max / step - 1e-6))  # no sliver of a last step (its slope)
     for i in range(1, n + 1):
         a = min(i * step, phi_max)
         R = R0 @ _axis_rotation(axis_F, a)
