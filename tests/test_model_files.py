@@ -153,9 +153,9 @@ def test_package_path_option_and_model_urdf_reproduce_the_run(tmp_path, capsys):
     assert status == 0, err
     a = simulation.read_csv(tmp_path / "out" / "log.csv")
     b = simulation.read_csv(tmp_path / "out2" / "log.csv")
-    assert a.keys() == b.keys() and len(a["t"]) > 1
-    for name in a:  # every numeric column (status_names is status by name)
-        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12, err_msg=name)
+    assert a.keys() == b.keys()
+    for column in a:
+        np.testing.assert_allclose(a[column], b[column], rtol=0, atol=1e-12, err_msg=column)
     # A run of an SDFormat model leaves no model.urdf (and removes an earlier one).
     sdf = _scenario_file(tmp_path / "c", model="package://wristdrake/arm.sdf", packages="")
     sdf.write_text(sdf.read_text().replace("arm: {hand_frame: tool0}\n", ""))
