@@ -661,3 +661,91 @@ def test_a_hand_frame_turned_about_the_flange_axis_goes_into_offset_6(tmp_path):
     assert report.opw_exact
     _assert_opw(report, dict(LRMATE200IC, offsets_deg=[0, 0, -90, 0, 0, 143]))
     _assert_fk_matches_drake(model, report)
+
+
+def test_on_a_small_arm_the_starter_crossing_stays_clear_of_the_elbow(tmp_path):
+    """An LR Mate-shaped arm at 0.3 scale with the full 80 mm flange (c4 against a 0.19 m
+    reach): the hand's turn about its still origin swings the wrist centre on a 80 mm
+    sphere, which stretches the arm into its elbow singularity before joint 5's limit.
+    The starter must stop short of that (its joint 5 limit brought to the clear tilt) and
+    complete on the path. Before: the elbow filter engaged and the hand ended about
+    50 mm off the path. Checked with Drake's kinematics of the file: the hand origin stays
+    where it started (the twist has v = 0) and the wrist-centre Jacobian (Drake's
+    translational Jacobian of the wrist-centre point, joints 1-3) keeps its smallest
+    singular value above the elbow filter's threshold."""
+    small = _params(
+        0.0225,
+        -0.0225,
+        0.0,
+        0.099,
+        0.09,
+        0.096,
+        0.080,
+        (0, 0, -90, 0, 0, 180),
+        (1, 1, -1, -1, -1, -1),
+    )
+    model = _write(tmp_path, opw_urdf(small))
+    s, report = _report(model)
+    assert report.crossing_joint5_limits is not None
+    path = tmp_path / "starter.yaml"
+    path.write_text(mut.starter_scenario(report, s, folder=tmp_path))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    assert not np.any(log.status.astype(int) & rr.STATUS_ARM_DAMPED)
+    assert m.completed, m
+    assert m.path_deviation_m < 1e-4
+    theta = np.array([log.kinematics.canonical(q) for q in log.q])
+    assert abs(theta[0, 4]) < 1e-12 and abs(theta[-1, 4]) > 30 * DEG
+    # Drake's own kinematics of the file along the log.
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    plant, handles = arm.make_arm_plant(url=str(model), spec=arm.ArmSpec(hand_frame="tool0"))
+    ctx = plant.CreateDefaultContext()
+    wrist_frame = plant.GetFrameByName("link_5")
+    start = None
+    threshold = 0.02 * (0.09 + math.hypot(0.0225, 0.096)) / 0.864
+    for q in log.q[:: max(1, len(log.q) // 40)]:
+        plant.SetPositions(ctx, arm.arm_positions_to_plant(plant, handles, q))
+        p = plant.CalcRelativeTransform(ctx, handles.base_frame, handles.hand_frame).translation()
+        start = p if start is None else start
+        assert np.linalg.norm(p - start) < 1e-4
+        J = plant.CalcJacobianTranslationalVelocity(
+            ctx,
+            JacobianWrtVariable.kV,
+            wrist_frame,
+            np.zeros(3),  # link_5's origin is the wrist centre in opw_urdf
+            handles.base_frame,
+            handles.base_frame,
+        )
+        cols = [handles.joints[i].velocity_start() for i in range(3)]
+        assert np.linalg.svd(J[:, cols], compute_uv=False)[-1] > threshold
+
+
+def test_the_starter_scenario_names_a_folder_with_non_ascii_letters_as_written(tmp_path):
+    """A model under 'Roboter ü/': the starter holds the path as the user reads it, not
+    YAML's escape ("Roboter \\xFC"), and runs from its own folder."""
+    folder = tmp_path / "Roboter ü"
+    folder.mkdir()
+    model = _write(folder, opw_urdf(IRB2400))
+    s, report = _report(model)
+    text = mut.starter_scenario(report, s, folder=tmp_path)
+    assert "model: Roboter ü/arm.urdf" in text and "\\x" not in text, text
+    path = tmp_path / "starter.yaml"
+    path.write_text(text)
+    assert scen.load_scenario(path).model == str(model)
+
+
+def test_the_crossing_rate_is_capped_only_by_the_turn_it_commands():
+    """Walking the commanded turn, every step is 1 deg except a shorter last one; a last
+    step of rounding size (phi_end = 106.00000000000001 deg) gave joint 2 a slope of
+    8 rad/rad and dropped the rate to 0.03 rad/s (a 54 s starter). Here: the slopes of
+    a walk to 30 deg plus 1e-14 rad equal those of the walk to 30 deg (to 1e-9), and
+    the walk ends at the turn it was asked for."""
+    k = arm.fit_arm_kinematics(*arm.make_arm_plant(url="package://wristdrake/abb_irb2400.urdf"))
+    theta = k.canonical(np.radians([0, 20, -10, 0, 0, 0]))
+    lo, hi = np.full(6, -3.0), np.full(6, 3.0)
+    axis = np.array([1.0, 0.0, 0.0])
+    a = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0))
+    b = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0) + 1e-14)
+    assert a[0] == pytest.approx(math.radians(30.0), abs=1e-12) and not a[1]
+    np.testing.assert_allclose(b[2], a[2], rtol=0, atol=1e-9)

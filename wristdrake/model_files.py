@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import hashlib
 import io
+import math
 import os
 import re
 import sys
@@ -331,10 +332,7 @@ def expand_xacro(path, packages, model_args=None):
             raise ModelError(f"xacro: {where!r} is not well-formed XML: {e}") from None
         except Exception as e:  # XacroException, ArgException, SubstitutionException ...
             where = _xacro_file(x, path)
-            message = _first_line(e)
-            if type(e).__name__ == "ArgException":
-                message = f"argument {message!r} is not set (give it in model_args)"
-            raise ModelError(f"xacro: {message} (in {where!r})") from None
+            raise ModelError(f"{_xacro_message(e)} (in {where!r})") from None
     declared = set(used)
     for f in [Path(path), *includes]:
         with contextlib.suppress(OSError, UnicodeDecodeError):
@@ -346,6 +344,28 @@ def expand_xacro(path, packages, model_args=None):
             f"model_args: {unknown[0]!r} is not an argument of {name} (its arguments: {known})"
         )
     return text, includes
+
+
+def _xacro_message(e):
+    """One line for an exception out of xacro, which wraps what it calls (our own
+    ModelError from $(find), an undefined argument, a missing include) in a
+    XacroException whose text repeats the wrapped one's."""
+    inner = e
+    while getattr(inner, "exc", None) is not None and isinstance(inner.exc, BaseException):
+        inner = inner.exc
+    if isinstance(inner, ModelError):
+        return str(inner)
+    if type(inner).__name__ == "ArgException":
+        return f"xacro: argument {_first_line(inner)!r} is not set (give it in model_args)"
+    if isinstance(inner, FileNotFoundError) and inner.filename:
+        return f"xacro: included file {str(inner.filename)!r} does not exist"
+    if inner is not e:
+        own = _first_line(Exception(*e.args)) if e.args and e.args[0] else ""
+        detail = _first_line(inner)
+        if own and detail not in own:
+            return f"xacro: {own.rstrip(': ')}: {detail}"
+        return f"xacro: {own or detail}"
+    return f"xacro: {_first_line(e)}"
 
 
 def _xacro_file(x, path):
@@ -408,9 +428,7 @@ def converted_obj(source):
         text = trimesh.exchange.obj.export_obj(
             mesh, include_normals=True, include_color=False, include_texture=False
         )
-    except ImportError:
-        raise
-    except Exception as e:
+    except Exception as e:  # also an ImportError of trimesh's own fall-backs (trimesh is here)
         raise ValueError(f"trimesh cannot read it ({_first_line(e)})") from None
     finally:
         logger.setLevel(level)
@@ -431,6 +449,7 @@ class _LeftOut:
     no_trimesh: list = dataclasses.field(default_factory=list)  # (link, extension)
     unreadable: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
     no_hull: list = dataclasses.field(default_factory=list)  # (link, uri, reason)
+    bad_unit: list = dataclasses.field(default_factory=list)  # (link, uri, unit text)
 
     def note(self, model_name):
         parts = []
@@ -471,9 +490,16 @@ class _LeftOut:
                 f"{_count(self.no_hull, 'collision mesh', 'collision meshes')} Drake cannot "
                 f"make a convex hull of ({link} {uri}: {reason})"
             )
+        shown = ""
+        if self.bad_unit:
+            link, uri, unit = self.bad_unit[0]
+            shown = (
+                f"shown as written (no scale): {_count(self.bad_unit, 'DAE visual', 'DAE visuals')}"
+                f" whose <unit meter=...> is not a positive number ({link} {uri}: {unit!r})"
+            )
         if not parts:
-            return None
-        return f"model {model_name}: left out " + "; ".join(parts)
+            return f"model {model_name}: {shown}" if shown else None
+        return f"model {model_name}: left out " + "; ".join(parts) + (f"; {shown}" if shown else "")
 
 
 def _count(items, one, many):
@@ -609,13 +635,15 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
                         _remove(element)
                         break
                 if role == "visual" and path.suffix == ".dae":
-                    _apply_dae_unit(mesh, path, meshes)
-                meshes.set_uri(mesh, path.resolve().as_uri())
+                    unit = _apply_dae_unit(mesh, path, meshes)
+                    if unit is not None:
+                        left.bad_unit.append((link, uri, unit))
+                meshes.set_uri(mesh, _file_uri(path))
     if sdf:
         for include in doc.getElementsByTagName("include"):
             element, uri = _text_of(include, "uri")
             if uri and "://" not in uri and not os.path.isabs(uri):
-                _set_text(element, (Path(folder) / uri).resolve().as_uri())
+                _set_text(element, _file_uri(Path(folder) / uri))
     for texture in list(doc.getElementsByTagName("texture")):
         uri = texture.getAttribute("filename")
         if not uri:
@@ -628,9 +656,16 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
             _remove(texture)
             continue
         files.append(path.resolve())
-        texture.setAttribute("filename", path.resolve().as_uri())
+        texture.setAttribute("filename", _file_uri(path))
     text = doc.documentElement.toxml()
     return text, list(dict.fromkeys(files)), left.note(name), absent
+
+
+def _file_uri(path):
+    """``file://`` and the absolute path as it is: Drake takes what follows ``file://``
+    as the path and does not percent-decode it (``Path.as_uri`` encodes a space as
+    ``%20``, which Drake then looks for literally)."""
+    return "file://" + str(Path(path).resolve())
 
 
 _DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
@@ -638,15 +673,20 @@ _DAE_UNIT = re.compile(rb"<unit\b[^>]*\bmeter\s*=\s*[\"']([^\"']+)[\"']")
 
 def _apply_dae_unit(mesh, path, meshes):
     """Scale a DAE visual by the file's ``<unit meter=...>``, as ROS's viewers do (Drake's
-    Meshcat draws the vertices as written, whatever the unit)."""
+    Meshcat draws the vertices as written, whatever the unit). Returns the unit's text
+    when it is not a positive finite number (the mesh is then drawn as written), else
+    None."""
     with open(path, "rb") as f:
         m = _DAE_UNIT.search(f.read(65536))
+    text = m.group(1).decode("utf-8", "replace") if m else "1"
     try:
-        unit = float(m.group(1)) if m else 1.0
+        unit = float(text)
     except ValueError:
-        return
-    if unit == 1.0 or not unit > 0:
-        return
+        return text
+    if not (math.isfinite(unit) and unit > 0):
+        return text
+    if unit == 1.0:
+        return None
     try:
         scale = [float(x) for x in meshes.scale(mesh).split()]
     except ValueError:
