@@ -1,18 +1,29 @@
 """The lean simulation diagram and runs without rebuilding it.
 
-- Every shipped scenario's RunLog is bitwise the one recorded before the diagram
-  became lean (a TrajectorySource for the command, one log sink, the tip from the
-  logged angles): ``tests/data/runlog_digests.json`` holds the SHA-256 of each
-  field's float64 bytes, recorded with the seven-sink, TwistSchedule layout.
+- Every shipped scenario's run gives the recorded numbers, on any machine (recorded
+  from the lean diagram, whose runs were bitwise the older diagram's, seven sinks and
+  a TwistSchedule command, on the machine that recorded those):
+  ``tests/data/runlog_recorded.json`` holds, per run, the angles, rates and tip (and a
+  dynamic arm's velocities and torques) at every 16th sample and the last, compared
+  within :data:`RTOL` of each field's largest value, and the mode, fault and status
+  bits that occurred, compared exactly. Not bit for bit: the last bits of numpy's
+  vectorised math, OpenBLAS's kernels and the compiled step differ between CPUs and
+  versions (measured: at most 1.7e-13 in rad/s, 8e-15 rad, 2e-12 N m). A last bit
+  cannot turn this check into a failure: the same runs from initial angles changed by
+  1e-12 of themselves (some 4,500 ulps, which keeps exact zeros zero as rounding does)
+  pass it too (``test_the_recorded_comparison_survives_a_relative_perturbation``).
+  Rewrite the file with ``python tests/test_rerun.py --record`` after a change that
+  moves a run on purpose.
 - The command trajectory is TwistSchedule.twist_at at every time, breaks included.
 - ``simulation.run`` on a built simulation gives a fresh build's RunLog to the bit,
-  after runs that ended at a joint limit, blocked, or with a poisoned context.
+  after runs that ended at a joint limit, blocked, or with a poisoned context: one
+  process, one machine, the same operations, so bitwise is the right check.
 """
 
 import copy
-import hashlib
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +35,18 @@ from wristdrake import fast, systems
 from wristdrake import scenario as scen
 
 ROOT = Path(__file__).resolve().parents[1]
-DIGESTS = json.loads((Path(__file__).parent / "data" / "runlog_digests.json").read_text())
+RECORDED_PATH = Path(__file__).parent / "data" / "runlog_recorded.json"
+RECORDED = json.loads(RECORDED_PATH.read_text())
 FIELDS = ("t", "q", "v", "tip", "mode", "scale", "status", "fault", "qd", "u")
-# The drake the digests were recorded with (the kinematic runs match on every version).
+# Compared as numbers (within RTOL of the field's largest |value|, at least 1 unit):
+# 1e-9 is 5,000 x the largest difference measured between machines and 20 x the
+# largest after the 1e-12 perturbation (5e-11 rad/s), and far below any change that
+# matters (a micrometre, a microradian).
+NUMBERS = ("t", "q", "v", "tip", "scale", "qd", "u")
+RTOL = 1e-9
+EVERY = 16  # the recorded samples: every 16th (half a second at 1/32 s) and the last
+# The drake the dynamic runs were recorded with: another's discrete solver is another
+# computation (the kinematic runs do not depend on drake's numerics).
 RECORDED_DRAKE = "1.51.1"
 
 
@@ -34,15 +54,6 @@ def _drake_version():
     from importlib.metadata import version
 
     return version("drake")
-
-
-def digest(log):
-    out = {}
-    for f in FIELDS:
-        a = getattr(log, f)
-        if a is not None:
-            out[f] = hashlib.sha256(np.ascontiguousarray(a, dtype=float).tobytes()).hexdigest()
-    return out
 
 
 def assert_same_log(a, b):
@@ -62,21 +73,87 @@ def load(relative):
     return scen.load_scenario(ROOT / relative)
 
 
-@pytest.mark.parametrize("key", sorted(DIGESTS))
-def test_every_shipped_run_is_bitwise_the_recorded_one(key, monkeypatch):
-    # Source: the digests recorded from the diagram before it became lean, with
-    # the pure-Python step (the compiled one agrees to rounding: tests/test_fast.py).
-    monkeypatch.setattr(fast, "AVAILABLE", False)
+def shipped_scenario(key):
+    """The scenario of a recorded key ("dynamic:" first: on the dynamic arm)."""
     dynamic = key.startswith("dynamic:")
-    if dynamic and _drake_version() != RECORDED_DRAKE:
-        pytest.skip(
-            f"the dynamic plant's digests are drake {RECORDED_DRAKE}'s; drake "
-            f"{_drake_version()}'s contact solver rounds differently"
-        )
     s = load(key.split(":", 1)[1] if dynamic else key)
     if dynamic:
         s.plant = scen.PlantScenario(type="dynamic")
-    assert digest(mut.simulate(s)) == DIGESTS[key]
+    return s
+
+
+def summary(log):
+    """What is recorded of a run: the numbers at the recorded samples, and the discrete
+    outcome (the mode and fault at every sample, the status bits that occurred)."""
+    n = len(log.t)
+    rows = sorted(set(range(0, n, EVERY)) | {n - 1})
+    out = {"samples": n, "rows": rows}
+    for f in NUMBERS:
+        a = getattr(log, f)
+        if a is not None:
+            out[f] = np.asarray(a, dtype=float)[rows].tolist()
+    out["mode"] = [int(x) for x in log.mode]
+    out["fault"] = [int(x) for x in log.fault]
+    out["status_bits"] = int(np.bitwise_or.reduce(np.asarray(log.status, dtype=np.int64)))
+    return out
+
+
+def assert_matches_recorded(got, recorded, where):
+    assert got["samples"] == recorded["samples"], where
+    assert got["rows"] == recorded["rows"], where
+    assert sorted(k for k in got if k in NUMBERS) == sorted(k for k in recorded if k in NUMBERS)
+    for f in NUMBERS:
+        if f not in recorded:
+            continue
+        want = np.asarray(recorded[f])
+        atol = RTOL * max(1.0, float(np.max(np.abs(want))))
+        np.testing.assert_allclose(got[f], want, rtol=0, atol=atol, err_msg=f"{where}: {f}")
+    for f in ("mode", "fault", "status_bits"):
+        assert got[f] == recorded[f], f"{where}: {f}"
+
+
+def _simulate_recorded(key, monkeypatch, perturb=0.0):
+    # The pure-Python step, as recorded (the compiled one agrees to rounding:
+    # tests/test_fast.py, and to RTOL here).
+    monkeypatch.setattr(fast, "AVAILABLE", False)
+    if key.startswith("dynamic:") and _drake_version() != RECORDED_DRAKE:
+        pytest.skip(
+            f"the dynamic plant's numbers are drake {RECORDED_DRAKE}'s; drake "
+            f"{_drake_version()}'s discrete solver is another computation"
+        )
+    s = shipped_scenario(key)
+    if perturb:
+        signs = np.resize([1.0, -1.0], 6)
+        s.initial_positions_deg = [
+            x * (1.0 + perturb * sign) for x, sign in zip(s.initial_positions_deg, signs)
+        ]
+    return summary(mut.simulate(s))
+
+
+@pytest.mark.parametrize("key", sorted(RECORDED))
+def test_every_shipped_run_gives_the_recorded_numbers(key, monkeypatch):
+    # Source: the recorded runs (the module's docstring).
+    assert_matches_recorded(_simulate_recorded(key, monkeypatch), RECORDED[key], key)
+
+
+@pytest.mark.parametrize("key", sorted(RECORDED))
+def test_the_recorded_comparison_survives_a_relative_perturbation(key, monkeypatch):
+    # What another machine's last bits would do, a few thousand times over: the
+    # initial angles changed by +-1e-12 of themselves (exact zeros stay zero, as under
+    # rounding). Were a compared quantity on a threshold's edge (a status decided by
+    # rounding noise: the dead-band bit of the combined twists' sixth sample is one,
+    # hence the bits that occurred over the run, not each sample's), this would fail.
+    got = _simulate_recorded(key, monkeypatch, perturb=1e-12)
+    assert_matches_recorded(got, RECORDED[key], f"{key}, perturbed")
+
+
+def record():
+    """Rewrite RECORDED_PATH from this machine's runs (pure-Python step)."""
+    fast.AVAILABLE = False
+    keys = sorted(RECORDED)
+    out = {key: summary(mut.simulate(shipped_scenario(key))) for key in keys}
+    RECORDED_PATH.write_text(json.dumps(out, indent=None, separators=(",", ":")) + "\n")
+    print(f"wrote {RECORDED_PATH} ({len(out)} runs)")
 
 
 def test_the_diagram_has_one_sink_and_a_cxx_command():
@@ -262,3 +339,9 @@ def test_a_rerun_keeps_its_own_copy_of_the_scenario():
     mut.run(sim, other)
     other.initial_positions_deg[4] = 50.0  # the caller's object, after the run
     assert sim.scenario.initial_positions_deg[4] == 10.0
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--record"]:
+        sys.exit("usage: python tests/test_rerun.py --record")
+    record()
