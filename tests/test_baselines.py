@@ -205,6 +205,25 @@ def test_servo_halts_at_the_exact_singularity():
     assert int(out("status")) & mut.STATUS_STALLED
 
 
+def test_the_servo_halt_at_the_exact_singularity_does_not_depend_on_rounding():
+    # Another CPU's LAPACK rounds the Jacobian and its SVD differently in the last bits.
+    # At theta5 = 0 (the KUKA's singular tilt: ours completes, the servo halts) the
+    # look-ahead must see the dropped direction as dropped whatever those bits are: the
+    # ramp factor stays 0 (a halt). Before, U^T u's rounding noise (1e-17) made a
+    # look-ahead of size 1e-17 / s6 whose sign decided between a halt and a full-speed
+    # step (0.377 rad/s of joint 1 on one CPU).
+    system = mut.ServoController(rate_limits=LIMITS, period=PERIOD)
+    q = np.zeros(6)
+    J = system.hand_jacobian(q)
+    twist = np.array([0.5, 0, 0, 0, 0, 0])
+    rng = np.random.default_rng(18)
+    scales = set()
+    for _ in range(200):
+        noisy = J + rng.normal(size=J.shape) * np.finfo(float).eps * np.abs(J).max()
+        scales.add(system.singularity_scale(q, noisy, twist))
+    assert scales == {0.0}
+
+
 def test_drake_diffik_reports_a_stall_at_the_exact_wrist_singularity():
     system = mut.DrakeDiffIkController(rate_limits=LIMITS, lower=LOWER, upper=UPPER, period=PERIOD)
     # The paper's basic maneuver, first step: at theta = 0 no joint rotates the hand about

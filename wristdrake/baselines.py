@@ -434,9 +434,10 @@ class ServoController(_BaselineController):
         if condition <= self._lower:
             return 1.0
         toward = U[:, -1]
-        keep = S >= 1e-9 * S[0]
-        gains = np.where(keep, 1.0 / np.where(keep, S, 1.0), 0.0)
-        dq = Vt.T @ (gains * (U.T @ (toward / 100.0)))
+        # J^+ u / 100 with U^T u = e_6 taken exactly (not as the product U^T u, whose
+        # rounding noise in the dropped directions made a look-ahead at the exact
+        # singularity, and a halt or a full-speed step, depend on the CPU's last bits).
+        dq = Vt[-1] / (100.0 * S[-1]) if S[-1] >= 1e-9 * S[0] else np.zeros(len(S))
         if np.any(dq):
             new_condition = condition_number(self.hand_jacobian(q + dq))
             if not new_condition > condition:
