@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_readme_examples import (
+    _NUMBER,
+    check_prints,
     expected_prints,
     python_blocks,
     run_block_from_an_empty_folder,
@@ -205,7 +207,13 @@ def test_a_quoted_run_prints_what_the_page_says(name, command, quoted, tmp_path)
     args = command.split()[1:]
     result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.cli", *args])
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[0].startswith(quoted), (quoted, result.stdout)
+    # The numbers within one unit of their last digit written (check_prints), the rest
+    # of the text exactly.
+    first = result.stdout.splitlines()[0]
+    words = len(quoted.split())
+    prefix = " ".join(first.split()[:words])
+    assert _NUMBER.sub("#", prefix).startswith(_NUMBER.sub("#", quoted)), (quoted, first)
+    check_prints([quoted], prefix)
 
 
 def test_readme_quick_start_prints_what_the_readme_says(tmp_path):
@@ -266,7 +274,21 @@ def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuve
     assert fresh
     for key, row in fresh.items():
         if key[0] in ("coordinated", "resolved_rate"):
-            assert shipped[key] == row, key  # closed-form kinematics: any drake version
+            # Our kinematics do not depend on drake's numerics; the figures are rounded
+            # (compare.row_of), so on another CPU one may move by one unit of its last
+            # digit, no more (a last bit on a rounding edge).
+            for field, unit in (
+                ("lag_s", 1e-4),
+                ("path_deviation_mm", 1e-3),
+                ("orientation_error_deg", 1e-3),
+            ):
+                if shipped[key][field] is None:
+                    assert row[field] is None, (key, field)
+                    continue
+                want = shipped[key][field]
+                assert row[field] == pytest.approx(want, abs=unit * (1 + 1e-9)), (key, field)
+            for field in ("completed", "oscillations"):
+                assert shipped[key][field] == row[field], (key, field)
         else:
             # The baselines use Drake's Jacobian and QP: where they leave the path, a
             # last-bit difference between drake versions (1.51.1 and 1.58.0) grows to a

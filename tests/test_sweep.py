@@ -463,7 +463,6 @@ def test_a_sweep_through_scheduler_on_a_real_multi_process_cluster(tmp_path):
             ],
             capture_output=True,
             text=True,
-            timeout=240,
         )
         assert done.returncode == 0, done.stderr[-2000:]
         assert "Dask dashboard: http://127.0.0.1:" in done.stdout
