@@ -8,7 +8,7 @@ limits as the plant reports them.
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import wristdrake.station as mut
@@ -256,3 +256,58 @@ def test_dynamic_log_csv_and_metrics(tmp_path):
     assert np.max(np.abs(data["q4"] - data["qd4"])) == pytest.approx(
         m["max_tracking_error_rad"][3], rel=1e-12
     )
+
+
+class _PlantLikeSampler(LeafSystem):
+    """Copies its input into its state at every plant step h_p, through a discrete
+    update, as MultibodyPlant's discrete step reads its desired-state input: an update
+    of another system at the same time is not yet seen."""
+
+    def __init__(self, time_step):
+        super().__init__()
+        self.DeclareVectorInputPort("x", 12)
+        self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
+        self.DeclareDiscreteState(12)
+
+    def _update(self, context, state):
+        state.set_value(self.get_input_port().Eval(context))
+
+
+@pytest.mark.parametrize("time_step", [1 / 64, 1 / 128, 1 / 100, 0.001, 0.0025, 0.03125])
+def test_servo_setpoint_is_continuous_whatever_the_plant_step(time_step):
+    # At constant rate v with Euler steps, q_k = k h v, so the continuous setpoint the
+    # docs promise is q_d(t) = v t exactly (up to rounding) at every plant step, the
+    # ones at the integrator's update times included. Before, a step dividing half the
+    # period saw round(t / h) round a half up every other update: q_d fell back by v h
+    # (the 1/64 s and 1/128 s cases).
+    from wristdrake.integrator import JointRateIntegrator
+
+    h = 1 / 32
+    v = np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.25])
+    builder = DiagramBuilder()
+    rates = builder.AddSystem(ConstantVectorSource(v))
+    integ = builder.AddSystem(
+        JointRateIntegrator(
+            period=h, scheme="euler", lower=[-10] * 6, upper=[10] * 6, initial_positions=[0] * 6
+        )
+    )
+    setpoint = builder.AddSystem(mut.ServoSetpoint(h))
+    sampler = builder.AddSystem(_PlantLikeSampler(time_step))
+    builder.Connect(rates.get_output_port(), integ.get_input_port())
+    builder.Connect(integ.get_output_port(), setpoint.GetInputPort("integrated_positions"))
+    builder.Connect(rates.get_output_port(), setpoint.GetInputPort("joint_rates"))
+    builder.Connect(setpoint.get_output_port(), sampler.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    sampler_context = sampler.GetMyContextFromRoot(context)
+    n = int(round(1.0 / time_step))
+    worst = 0.0
+    for i in range(1, n + 1):
+        # The state after the step at (i - 1) h_p holds q_d sampled at that time.
+        simulator.AdvanceTo(i * time_step)
+        sampled = sampler_context.get_discrete_state_vector().value()
+        t = (i - 1) * time_step
+        worst = max(worst, float(np.max(np.abs(sampled[:6] - v * t))))
+        np.testing.assert_array_equal(sampled[6:], v)
+    assert worst < 1e-12, f"q_d off v t by {worst:.3g} rad (v h = {0.5 * h:.3g})"

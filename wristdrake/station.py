@@ -210,21 +210,39 @@ class ServoSetpoint(LeafSystem):
         output_ports:
         - desired_state
 
-    q_d(t) = q_int + v (t - t_k), t_k = round(t / period) period: the integrator
-    shows q_k from half a period before t_k to half a period after, so q_d passes
-    through q_k at t_k and moves at the commanded rate in between.
+    q_d(t) = q_int + v (t - t_k): q_int is q_k, the integrator's angles after its k-th
+    update (its updates are at offset + j period, offset = period / 2), and t_k = k
+    period the middle of the interval it shows them in, so q_d passes through q_k at
+    t_k and moves at the commanded rate in between. An update at the very time of a
+    plant step is not yet seen by that step (Drake's simultaneous updates read the
+    state before them), so k counts the updates strictly before t, at the times Drake
+    computes for them: a plant step that divides half the period (1/64 s, 1/128 s)
+    sees q_d continuous at the update times too (``round(t / period)``, which rounds
+    the halves to even, made q_d jump back by v period every other update).
     """
 
-    def __init__(self, period):
+    def __init__(self, period, offset=None):
         super().__init__()
         self._period = float(period)
+        self._offset = self._period / 2.0 if offset is None else float(offset)
         self._q_input = self.DeclareVectorInputPort("integrated_positions", 6)
         self._v_input = self.DeclareVectorInputPort("joint_rates", 6)
         self.DeclareVectorOutputPort("desired_state", 12, self._calc)
 
+    def updates_before(self, t):
+        """How many of the integrator's updates (at offset + j period, j >= 0, in
+        floating point as Drake computes them) lie strictly before ``t``."""
+        h, offset = self._period, self._offset
+        j = math.floor((t - offset) / h)  # about the last j at or before t
+        while offset + (j + 1) * h < t:
+            j += 1
+        while j >= 0 and not offset + j * h < t:
+            j -= 1
+        return max(j + 1, 0)
+
     def _calc(self, context, output):
         t = context.get_time()
-        t_k = round(t / self._period) * self._period
+        t_k = self.updates_before(t) * self._period
         v = self._v_input.Eval(context)
         q = self._q_input.Eval(context) + v * (t - t_k)
         output.SetFromVector(np.concatenate([q, v]))
