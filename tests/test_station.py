@@ -5,6 +5,8 @@ kinematic run of the same scenario (the paper's simulation), the actuators' effo
 limits as the plant reports them.
 """
 
+import math
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -12,7 +14,9 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import wristdrake.station as mut
-from wristdrake import analysis, arm, cli, scenario, simulation
+from wristdrake import analysis, arm, cli, examples_index, scenario, simulation
+
+EXAMPLES = examples_index.examples_dir()
 
 
 def _station_run(text, rates, t_end):
@@ -311,3 +315,46 @@ def test_servo_setpoint_is_continuous_whatever_the_plant_step(time_step):
         worst = max(worst, float(np.max(np.abs(sampled[:6] - v * t))))
         np.testing.assert_array_equal(sampled[6:], v)
     assert worst < 1e-12, f"q_d off v t by {worst:.3g} rad (v h = {0.5 * h:.3g})"
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("kp", [600.0] * 5, r"plant\.kp must have 6 entries, got 5"),
+        ("kd", [20.0] * 7, r"plant\.kd must have 6 entries, got 7"),
+        ("kp", [600.0] * 5 + [-1.0], r"plant\.kp\[5\] must be a finite positive number, got -1\.0"),
+        (
+            "kd",
+            [math.nan] + [20.0] * 5,
+            r"plant\.kd\[0\] must be a finite positive number, got nan",
+        ),
+        (
+            "kp",
+            [600.0] * 5 + [math.inf],
+            r"plant\.kp\[5\] must be a finite positive number, got inf",
+        ),
+        ("kp", [600.0] * 5 + [True], r"plant\.kp\[5\] must be a finite positive number, got True"),
+        ("kd", "20", r"plant\.kd must be a list of 6 numbers, got '20'"),
+    ],
+)
+def test_gains_set_from_python_are_checked(field, value, match):
+    # docs/dynamic.md: "anything else stops with one line naming the field". Before, 5
+    # entries left joint 6 unservoed, 7 ran, and a negative, NaN or inf gain ended the
+    # interpreter through Drake's SystemExit (no `except Exception` catches it).
+    s = scenario.load_scenario(EXAMPLES / "basic_coordinated.yaml")
+    s.duration = 0.25
+    s.plant = scenario.PlantScenario(type="dynamic")
+    setattr(s.plant, field, value)
+    with pytest.raises(scenario.ScenarioError, match=match):
+        simulation.simulate(s)
+    with pytest.raises(scenario.ScenarioError, match=match):
+        mut.make_station(s)
+
+
+def test_gains_from_python_may_be_a_tuple_or_an_array():
+    s = scenario.load_scenario(EXAMPLES / "basic_coordinated.yaml")
+    s.duration = 0.25
+    s.plant = scenario.PlantScenario(type="dynamic", kp=tuple([600.0] * 6), kd=np.full(6, 20.0))
+    station = mut.make_station(s)
+    np.testing.assert_array_equal(station.kp, [600.0] * 6)
+    np.testing.assert_array_equal(station.kd, [20.0] * 6)

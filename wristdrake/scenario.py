@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
@@ -425,6 +426,21 @@ def _check_number_list(name, value, n):
             raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
 
 
+def _check_gains(name, value):
+    """None, or six finite positive numbers (a list, tuple or 1-D array)."""
+    if value is None:
+        return
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{name} must be a list of 6 numbers, got {_show(value)}")
+    if len(value) != 6:
+        raise ScenarioError(f"{name} must have 6 entries, got {len(value)}")
+    for i, x in enumerate(value):
+        if not (params.is_finite_number(x) and x > 0):
+            raise ScenarioError(f"{name}[{i}] must be a finite positive number, got {_show(x)}")
+
+
 def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
@@ -473,6 +489,8 @@ def check_scenario(s):
         raise ScenarioError(
             f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {s.plant.feedback!r}"
         )
+    for field in ("kp", "kd"):  # as set from Python too (the loader checks the file's)
+        _check_gains(f"plant.{field}", getattr(s.plant, field))
     if s.plant.type == "dynamic" and not (
         math.isfinite(s.plant.time_step)
         and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)
@@ -485,7 +503,8 @@ def check_scenario(s):
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
         for field in ("time_step", "kp", "kd", "feedback"):
-            if getattr(s.plant, field) != getattr(defaults, field):
+            value = getattr(s.plant, field)
+            if (value is not None) if field in ("kp", "kd") else value != getattr(defaults, field):
                 raise ScenarioError(
                     f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"
                 )
