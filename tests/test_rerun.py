@@ -345,3 +345,26 @@ if __name__ == "__main__":
     if sys.argv[1:] != ["--record"]:
         sys.exit("usage: python tests/test_rerun.py --record")
     record()
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda s: setattr(s, "duration", 2.0), r"^duration is 2\.0 here but 8\.0"),
+        (lambda s: setattr(s.controller, "period", 1 / 64), r"^controller\.period is 0\.015625"),
+        (lambda s: setattr(s.controller, "method", "resolved_rate"), r"^controller\.method is"),
+        (lambda s: setattr(s, "initial_positions_deg", [0, 0, 0, 0, 10, 0]), "initial_positions"),
+        (lambda s: setattr(s.plant, "type", "dynamic"), r"^plant\.type is 'dynamic'"),
+    ],
+)
+def test_simulate_refuses_a_simulation_built_for_another_scenario(change, match):
+    # Before: simulate(s2, sim=built_for_s1) ran s1 silently (or, with another period,
+    # died in "expected 514 log samples, got 257", naming no field).
+    s1 = load("examples/basic_coordinated.yaml")
+    sim = mut.make_simulation(s1)
+    s2 = copy.deepcopy(s1)
+    change(s2)
+    with pytest.raises(scen.ScenarioError, match=match):
+        mut.simulate(s2, sim=sim)
+    # The scenario it was built for (an equal copy) still runs, as the fresh build does.
+    assert_same_log(mut.simulate(copy.deepcopy(s1), sim=sim), mut.simulate(s1))

@@ -433,10 +433,22 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
     t_{k+1} (the rates computed from q_k). The tip is the station's. A
     ``monitor`` (a function of the root context returning an EventStatus) is
     called by the simulator every step (progress, a real-time display);
-    ``realtime`` sets the simulator's target real-time rate.
+    ``realtime`` sets the simulator's target real-time rate. A ``sim`` given must be
+    built for this very scenario (equal field by field; another is a
+    :class:`~wristdrake.scenario.ScenarioError` naming the first field that differs:
+    :func:`run` reruns a built simulation with a changed scenario).
     """
     if sim is None:
         sim = make_simulation(scenario, meshcat)
+    else:
+        where = _first_difference(scenario, sim.scenario)
+        if where is not None:
+            field, mine, built = where
+            raise scen.ScenarioError(
+                f"{field} is {mine!r} here but {built!r} in the scenario the simulation "
+                f"was built for; build one for it (make_simulation), or rerun the built one "
+                f"with simulation.run(sim, scenario)"
+            )
     h = scenario.controller.period
     n = num_steps(scenario)
     simulator = Simulator(sim.diagram, sim.create_context())
@@ -447,6 +459,29 @@ def simulate(scenario, meshcat=None, *, sim=None, monitor=None, realtime=None):
     simulator.Initialize()
     simulator.AdvanceTo((n + 1) * h)
     return read_logs(sim, simulator.get_context(), n)
+
+
+def _first_difference(a, b, prefix=""):
+    """(field path, a's value, b's value) of the first field where dataclasses ``a`` and
+    ``b`` differ (nested blocks by their dotted path), or None when they are equal."""
+    if not (dataclasses.is_dataclass(a) and type(a) is type(b)):
+        return None if _equal(a, b) else (prefix.rstrip(".") or "scenario", a, b)
+    for field in dataclasses.fields(a):
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if dataclasses.is_dataclass(x) and type(x) is type(y):
+            found = _first_difference(x, y, f"{prefix}{field.name}.")
+            if found is not None:
+                return found
+        elif not _equal(x, y):
+            return f"{prefix}{field.name}", x, y
+    return None
+
+
+def _equal(x, y):
+    try:
+        return bool(x == y)
+    except ValueError:  # numpy arrays: elementwise
+        return bool(np.array_equal(x, y))
 
 
 # Scenario fields that run() may change without a rebuild; any other must be the built one's.
