@@ -39,6 +39,27 @@ def _models(tmp_path):
 # (case id, scenario YAML, a regular expression the one-line message must match)
 SCENARIO_CASES = [
     ("malformed_yaml", "duration: [1, 2\n", r"not valid YAML at line 2"),
+    # YAML 1.2 requires unique keys (PyYAML silently kept the last).
+    (
+        "duplicate_duration",
+        "duration: 8\nname: x\nduration: 2\n",
+        r"key 'duration' appears twice, at lines 1 and 3",
+    ),
+    (
+        "duplicate_limit_joint",
+        "position_limits_deg:\n  5: [-90, 90]\n  4: [-100, 100]\n  5: [-10, 10]\n",
+        r"key 5 appears twice, at lines 2 and 4",
+    ),
+    (
+        "duplicate_controller_block",
+        "controller: {method: resolved_rate}\nduration: 1\ncontroller:\n  dead_band: 0.1\n",
+        r"key 'controller' appears twice, at lines 1 and 3",
+    ),
+    (
+        "duplicate_in_a_flow_mapping",
+        "controller: {period: 0.1, period: 0.2}\n",
+        r"'period'.*1 and 1",
+    ),
     ("not_a_mapping", "[1, 2]\n", r"must be a mapping"),
     ("unknown_field", "durations: 8\n", r"unknown scenario field 'durations'"),
     ("unknown_controller_field", "controller: {eta: 0.1}\n", r"unknown controller field 'eta'"),

@@ -124,6 +124,37 @@ def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, 
 
 
 @pytest.mark.parametrize(
+    "text, needle",
+    [
+        (
+            "axes:\n  duration: {values: [1, 2]}\n  duration: {values: [3]}\n",
+            "sweep spec: key 'duration' appears twice, at lines 3 and 4",
+        ),
+        ("seed: 1\nsamples: 2\nseed: 2\naxes:\n  duration: {uniform: [1, 2]}\n", "'seed'"),
+    ],
+)
+def test_a_duplicate_key_in_a_spec_is_one_line_naming_it_and_both_lines(
+    tmp_path, capsys, text, needle
+):
+    spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\n{text}")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("wristdrake: error: ") and err.count("\n") == 1, err
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_duplicate_key_in_a_base_file_is_named_too(tmp_path, capsys):
+    base = write(tmp_path, "duration: 1\nduration: 2\n", "base.yaml")
+    spec = write(tmp_path, f"base: {base}\naxes:\n  controller.dead_band: {{values: [0.1]}}\n")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert "key 'duration' appears twice, at lines 1 and 2" in err
+
+
+@pytest.mark.parametrize(
     "args, needle",
     [
         (["--workers", "0"], "--workers must be at least 1"),

@@ -85,6 +85,36 @@ def _construct_int(loader, node):
 _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
 
 
+class _DuplicateKey(yaml.constructor.ConstructorError):
+    """A key twice in one mapping (YAML 1.2 requires unique keys; PyYAML keeps the last;
+    an int and its decimal text, ``4`` and ``"4"``, count as one key)."""
+
+    def __init__(self, key, first, second):
+        super().__init__(None, None, f"key {key!r} appears twice", second)
+        self.key, self.lines = key, (first.line + 1, second.line + 1)
+
+
+def _construct_unique_mapping(loader, node, deep=False):
+    if isinstance(node, yaml.MappingNode):
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # "<<: *base" merges, and may be overridden: not a duplicate
+            key = loader.construct_object(key_node, deep=True)
+            # 4 and "4" name one joint of position_limits_deg: the same key here.
+            same = str(key) if isinstance(key, (int, str)) and not isinstance(key, bool) else key
+            try:
+                first = seen.setdefault(same, key_node.start_mark)
+            except TypeError:  # an unhashable key: PyYAML's own error follows
+                continue
+            if first is not key_node.start_mark:
+                raise _DuplicateKey(key, first, key_node.start_mark)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_ScenarioYamlLoader.construct_mapping = _construct_unique_mapping
+
+
 def parse_yaml(text, what="scenario"):
     """The data of YAML text ``text`` read as YAML 1.2 (``{}`` for an empty or
     comment-only file): the one reader of scenario files and sweep specs.
@@ -94,6 +124,12 @@ def parse_yaml(text, what="scenario"):
     """
     try:
         raw = yaml.load(text, Loader=_ScenarioYamlLoader)
+    except _DuplicateKey as e:
+        first, second = e.lines
+        raise ScenarioError(
+            f"{what}: key {e.key!r} appears twice, at lines {first} and {second} "
+            f"(YAML keys must be unique)"
+        ) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
