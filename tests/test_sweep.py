@@ -145,6 +145,32 @@ def test_a_duplicate_key_in_a_spec_is_one_line_naming_it_and_both_lines(
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(
+    "axes, needle",
+    [
+        (
+            "  initial_positions_deg.5: {values: [0]}\n"
+            "  initial_positions_deg.05: {values: [90]}\n",
+            "axes.initial_positions_deg.5 and axes.initial_positions_deg.05 are one field "
+            "(initial_positions_deg.5)",
+        ),
+        (
+            "  command.0.twist.0: {values: [0.1]}\n  command.00.twist.000: {values: [0.2]}\n",
+            "(command.0.twist.0)",
+        ),
+    ],
+)
+def test_two_spellings_of_one_axis_are_refused(tmp_path, capsys, axes, needle):
+    # Before: two columns, and the parquet said the runs started at 0 and 90 deg while
+    # both ran from the last one's value.
+    spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\naxes:\n{axes}")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert needle in err and "give it one axis" in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_duplicate_key_in_a_base_file_is_named_too(tmp_path, capsys):
     base = write(tmp_path, "duration: 1\nduration: 2\n", "base.yaml")
     spec = write(tmp_path, f"base: {base}\naxes:\n  controller.dead_band: {{values: [0.1]}}\n")

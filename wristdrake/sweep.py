@@ -207,6 +207,18 @@ def load_spec(path=None, *, text=None, base_dir=None):
         _check_axis(str(p), v, base, random=samples is not None, folder=base_dir)
         for p, v in axes_raw.items()
     )
+    spelled = {}
+    for a in axes:  # initial_positions_deg.5 and initial_positions_deg.05: one field
+        canonical = ".".join(
+            str(int(part)) if part.isascii() and part.isdigit() else part
+            for part in a.path.split(".")
+        )
+        if canonical in spelled:
+            raise SpecError(
+                f"axes.{spelled[canonical]} and axes.{a.path} are one field "
+                f"({canonical}): give it one axis"
+            )
+        spelled[canonical] = a.path
     if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
         raise SpecError(
             f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
