@@ -86,8 +86,8 @@ _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
 
 
 class _DuplicateKey(yaml.constructor.ConstructorError):
-    """A key twice in one mapping (YAML 1.2 requires unique keys; PyYAML keeps the last;
-    an int and its decimal text, ``4`` and ``"4"``, count as one key)."""
+    """A key twice in one mapping (YAML 1.2 requires unique keys; PyYAML keeps the last).
+    ``4`` and ``"4"`` are two YAML keys: the scenario's check refuses them as one joint."""
 
     def __init__(self, key, first, second):
         super().__init__(None, None, f"key {key!r} appears twice", second)
@@ -101,10 +101,8 @@ def _construct_unique_mapping(loader, node, deep=False):
             if key_node.tag == "tag:yaml.org,2002:merge":
                 continue  # "<<: *base" merges, and may be overridden: not a duplicate
             key = loader.construct_object(key_node, deep=True)
-            # 4 and "4" name one joint of position_limits_deg: the same key here.
-            same = str(key) if isinstance(key, (int, str)) and not isinstance(key, bool) else key
             try:
-                first = seen.setdefault(same, key_node.start_mark)
+                first = seen.setdefault(key, key_node.start_mark)
             except TypeError:  # an unhashable key: PyYAML's own error follows
                 continue
             if first is not key_node.start_mark:
