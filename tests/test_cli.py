@@ -141,3 +141,33 @@ def test_soak_without_a_scenario_runs_at_1_32_s_without_limit_aware(capsys):
     assert lines[0].startswith("soak: 0.001 h simulated per run at 1/32 s, ")
     assert lines[0].endswith("limit_aware False")
     assert lines[1].startswith("resolved_rate euler: 116 steps,"), lines[1]  # 3.6 s x 32 + 1
+
+
+def test_a_second_run_into_the_same_out_at_once_is_refused(tmp_path, capsys):
+    # Before: two `simulate` runs into one --out both exited 0 and left one run's
+    # log.csv beside the other's metrics.json. A run holds its folder (an flock on the
+    # folder, released when it ends); here the test holds it, as a first run would.
+    from wristdrake import outputs
+
+    out = tmp_path / "out"
+    scenario = str(EXAMPLES / "basic_coordinated.yaml")
+    first = outputs.OutputFolder(out, cli.SIMULATE_FILES, clear=False)
+    # Another process...
+    other = subprocess.run(
+        [sys.executable, "-m", "wristdrake.cli", "simulate", scenario, "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert other.returncode == 2, other.stderr
+    assert other.stderr.count("\n") == 1, other.stderr
+    assert other.stderr.startswith(f"wristdrake: error: --out {str(out)!r} is in use by another")
+    # ... and another run in this one.
+    assert cli.main(["simulate", scenario, "--out", str(out)]) == 2
+    assert "is in use by another run" in capsys.readouterr().err
+    assert not (out / "log.csv").exists() and not (out / "metrics.json").exists()
+    first.release()
+    assert cli.main(["simulate", scenario, "--out", str(out)]) == 0
+    assert (out / "log.csv").is_file() and (out / "metrics.json").is_file()
+    # The run let go of the folder when it ended: the next one is not refused.
+    assert cli.main(["simulate", scenario, "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "metrics.json"]

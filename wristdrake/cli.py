@@ -145,6 +145,8 @@ def run(args):
         if html is not None:  # removed before the run: a page there now is this run's
             html.unlink(missing_ok=True)
         raise
+    finally:
+        out.release()
     name = scenario.name or Path(args.scenario).stem
     written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])
     if html is not None:

@@ -11,12 +11,17 @@ or :func:`check_output_file` (``--html FILE``, ``bench --json FILE``):
   run that fails never leaves an old file beside a new one;
 - each file is written under a temporary name in the same folder and renamed
   (``os.replace``) when complete, so an interrupted write (Ctrl-C, a full disk)
-  leaves no truncated file.
+  leaves no truncated file;
+- an :class:`OutputFolder` holds a lock on its folder (``flock`` on the folder
+  itself, no file left behind) until :meth:`OutputFolder.release` or the end of the
+  process: a second run into the same folder at once is refused, naming it, instead
+  of mixing one run's ``log.csv`` with the other's ``metrics.json``.
 """
 
 import contextlib
 import os
 import tempfile
+import weakref
 from pathlib import Path
 
 
@@ -163,6 +168,35 @@ def write_text(path, text):
     return Path(path)
 
 
+def _lock_folder(path, option):
+    """Lock folder ``path`` for this run (an exclusive ``flock`` on the folder, not
+    waited for); returns the function that unlocks it (once; later calls do nothing).
+
+    Raises:
+        OutputError: another run holds the folder.
+    """
+    try:
+        import fcntl
+    except ImportError:  # no flock on this system: no lock (the other rules still hold)
+        return lambda: None
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise OutputError(
+            f"{option} {str(path)!r} is in use by another run writing there; wait for it "
+            f"to end or choose another folder"
+        ) from None
+    held = [fd]
+
+    def release():
+        if held:
+            os.close(held.pop())  # closing the folder's descriptor drops the lock
+
+    return release
+
+
 class OutputFolder:
     """The ``--out`` folder of one command run.
 
@@ -180,12 +214,18 @@ class OutputFolder:
     def __init__(self, path, files, *, option="--out", clear=True):
         self.option = option
         self.path = _ensure_dir(path, option)
+        self._release = _lock_folder(self.path, option)
+        weakref.finalize(self, self._release)
         self.files = tuple(files)
         self._written = []
         for name in self.files:
             _check_replaceable(self.path / name, option)
         if clear:
             self.clear()
+
+    def release(self):
+        """Let another run use the folder (at the latest when this object goes)."""
+        self._release()
 
     def clear(self):
         """Remove this command's files left in the folder by an earlier run."""
