@@ -400,6 +400,39 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     assert row["completed"] == metrics.completed
 
 
+def test_limit_is_said_in_the_summary_and_resume_counts_what_the_table_holds(
+    tmp_path, cluster, capsys, monkeypatch
+):
+    # Before: --limit 3 wrote "(the full grid)" in summary.md, and --resume --limit 2
+    # afterwards printed "4 runs" while results.parquet held 6.
+    class Borrowed:  # the module's cluster, lent to the command (which closes its client)
+        dashboard_link = cluster.dashboard_link
+
+        def __getattr__(self, name):
+            return getattr(cluster, name)
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(mut, "start_client", lambda **kw: (Borrowed(), None))
+    spec = write(tmp_path, GRID_SPEC)  # 2 x 2 grid points, 2 controllers
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--limit", "3"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert printed.startswith(f"6 runs (6 run now, 0 already in {out}), 0 with an error")
+    summary = (out / "summary.md").read_text()
+    assert "6 runs: 3 samples (the first 3 of the full grid's 4 points, --limit)" in summary
+    assert "the full grid)" not in summary
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--resume", "--limit", "2"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert pq.read_table(out / "results.parquet").num_rows == 6
+    assert printed.startswith(f"6 runs (0 run now, 6 already in {out})"), printed
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--resume"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert printed.startswith(f"8 runs (2 run now, 6 already in {out})"), printed
+    assert "8 runs: 4 samples (the full grid) x 2 controllers" in (out / "summary.md").read_text()
+
+
 def test_resume_skips_the_runs_already_in_the_folder(tmp_path, cluster, capsys):
     spec_path = write(tmp_path, RANDOM_SPEC)
     spec = mut.load_spec(spec_path)

@@ -862,6 +862,8 @@ class SweepResult:
         unfinished: runs whose task failed for good (their workers kept dying); a
             later ``--resume`` runs them again.
         failure: the first line of the last such failure ("" when none).
+        held: rows in ``results.parquet`` now, this call's and those of earlier
+            calls (with ``--resume`` after a longer ``--limit``, more than ``total``).
     """
 
     total: int
@@ -871,6 +873,7 @@ class SweepResult:
     files: tuple
     unfinished: int = 0
     failure: str = ""
+    held: int = 0
 
 
 def units_of(spec, limit=None):
@@ -983,6 +986,7 @@ def run_sweep(
         files=tuple(files),
         unfinished=lost,
         failure=failure,
+        held=table.num_rows,
     )
 
 
@@ -1027,12 +1031,19 @@ def _fmt(x, fmt):
 def summary_markdown(spec, table, maps):
     """``summary.md``: the spec, a table of every controller and the maps."""
     n = table.num_rows
-    samples = len(set(table.column("run").to_pylist()))
-    how = (
-        f"{spec.samples} random samples, seed {spec.seed}"
-        if spec.samples is not None
-        else "the full grid"
-    )
+    runs = set(table.column("run").to_pylist())
+    samples = len(runs)
+    whole = spec.num_samples
+    if spec.samples is not None:
+        of_all, seed = f"{whole} random samples", f", seed {spec.seed}"
+    else:
+        of_all, seed = f"the full grid's {whole} points", ""
+    if samples == whole:
+        how = f"{whole} random samples, seed {spec.seed}" if seed else "the full grid"
+    elif runs == set(range(samples)):  # --limit: the first samples
+        how = f"the first {samples} of {of_all}{seed}, --limit"
+    else:  # some runs not done yet (interrupted; --resume runs them)
+        how = f"{samples} of {of_all}{seed}"
     lines = [
         f"# Sweep{': ' + spec.name if spec.name else ''}",
         "",
@@ -1379,9 +1390,11 @@ def run(args):
         client.close()
         if cluster is not None:
             cluster.close()
-    skipped = result.total - result.executed - result.unfinished
+    # What results.parquet holds (with --resume after a longer --limit, more than
+    # this call's limit).
+    skipped = result.held - result.executed
     print(
-        f"{result.total} runs ({result.executed} run now, {skipped} already in "
+        f"{result.held} runs ({result.executed} run now, {skipped} already in "
         f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
         + ", ".join(str(p) for p in result.files)
     )
