@@ -171,3 +171,59 @@ def test_a_second_run_into_the_same_out_at_once_is_refused(tmp_path, capsys):
     # The run let go of the folder when it ended: the next one is not refused.
     assert cli.main(["simulate", scenario, "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["log.csv", "metrics.json"]
+
+
+def _one_error_line(capsys, rc):
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.startswith("wristdrake: error: ") and err.count("\n") == 1, err
+    return err
+
+
+def test_soak_refuses_a_negative_seed_before_its_header(capsys):
+    # Before: the header, then numpy's "expected non-negative integer".
+    rc = cli.main(["soak", "--seed", "-1", "--hours", "0.0001"])
+    out = capsys.readouterr()
+    assert rc == 2 and out.out == "", out.out  # nothing printed before the refusal
+    assert out.err == "wristdrake: error: --seed must be a non-negative whole number, got -1\n"
+
+
+def test_a_scenario_that_is_not_a_regular_file_is_named_as_such(tmp_path, capsys):
+    # Before: "scenario file '/dev/null' does not exist".
+    err = _one_error_line(capsys, cli.main(["simulate", "/dev/null", "--out", str(tmp_path)]))
+    assert "scenario file '/dev/null' is not a regular file" in err
+    err = _one_error_line(capsys, cli.main(["sweep", "/dev/null", "--out", str(tmp_path / "s")]))
+    assert "sweep spec file '/dev/null' is not a regular file" in err
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: /dev/null\naxes:\n  duration: {values: [1]}\n")
+    err = _one_error_line(capsys, cli.main(["sweep", str(spec), "--out", str(tmp_path / "s")]))
+    assert "base: scenario file '/dev/null' is not a regular file" in err
+
+
+def test_a_bad_scheduler_address_names_the_option(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        f"base: {EXAMPLES / 'basic_coordinated.yaml'}\naxes:\n  duration: {{values: [1]}}\n"
+    )
+    args = ["sweep", str(spec), "--out", str(tmp_path / "out"), "--scheduler", "garbage"]
+    err = _one_error_line(capsys, cli.main(args))
+    assert err.startswith("wristdrake: error: --scheduler 'garbage': cannot connect"), err
+
+
+def test_a_lag_that_rounds_to_zero_prints_without_a_sign(tmp_path, capsys, monkeypatch):
+    import dataclasses
+
+    from wristdrake import analysis
+
+    assert cli._fixed(-0.0002, 3) == "0.000" and cli._fixed(-0.0005001, 3) == "-0.001"
+    assert cli._fixed(3.1415, 3) == "3.142" and cli._fixed(-0.0, 3) == "0.000"
+    real = analysis.analyze
+    # The run's own metrics with the lag a last bit below zero (as a still hand gives).
+    monkeypatch.setattr(
+        analysis, "analyze", lambda log: dataclasses.replace(real(log), lag_s=-1e-4)
+    )
+    scenario = str(EXAMPLES / "basic_coordinated.yaml")
+    assert cli.main(["simulate", scenario, "--out", str(tmp_path / "o")]) == 0
+    line = capsys.readouterr().out
+    assert ", lag 0.000 s," in line and "-0.000" not in line, line

@@ -159,13 +159,20 @@ def run(args):
     if metrics is None:
         print(f"{name}: {len(log.t)} steps; metrics skipped (--no-metrics); {wrote}")
     else:
-        lag = "none" if metrics.lag_s is None else f"{metrics.lag_s:.3f} s"
+        lag = "none" if metrics.lag_s is None else f"{_fixed(metrics.lag_s, 3)} s"
         print(
             f"{name}: {len(log.t)} steps, "
             f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
             f"completed {metrics.completed}; {wrote}"
         )
     return 0
+
+
+def _fixed(x, places):
+    """``x`` with ``places`` decimals, without the sign of a value that rounds to zero
+    (a lag of -0.0002 s prints 0.000, not -0.000)."""
+    text = f"{x:.{places}f}"
+    return text.lstrip("-") if float(text) == 0.0 else text
 
 
 def _simulate(scenario, *, progress=False, stream=None):

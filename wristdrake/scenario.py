@@ -268,6 +268,11 @@ def load_scenario(path=None, *, text=None, data=None):
         p = Path(path)
         if p.is_dir():
             raise ScenarioError(f"scenario file {str(path)!r} is a folder")
+        if p.exists() and not p.is_file():
+            raise ScenarioError(
+                f"scenario file {str(path)!r} is not a regular file (a device, a pipe or "
+                f"a socket); give a YAML file"
+            )
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
         try:

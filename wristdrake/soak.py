@@ -527,6 +527,8 @@ def run(args):
         raise ValueError(
             f"--hours must be a finite number in (0, {MAX_HOURS:g}], got {args.hours!r}"
         )
+    if args.seed < 0:  # numpy's own message would come after the header
+        raise ValueError(f"--seed must be a non-negative whole number, got {args.seed!r}")
     base = None
     if args.scenario is not None:
         from wristdrake import examples_index

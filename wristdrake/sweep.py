@@ -169,6 +169,9 @@ def load_spec(path=None, *, text=None, base_dir=None):
     """
     if text is None:
         p = Path(path)
+        if p.exists() and not p.is_file():
+            what = "a folder" if p.is_dir() else "not a regular file (a device, a pipe or a socket)"
+            raise SpecError(f"sweep spec file {str(path)!r} is {what}; give a YAML file")
         if not p.is_file():
             raise SpecError(f"sweep spec file {str(path)!r} does not exist")
         text = p.read_text()
@@ -263,6 +266,9 @@ def _load_base(value, base_dir):
         path = Path(value)
         if not path.is_absolute():
             path = base_dir / path
+        if path.exists() and not path.is_file():
+            what = "a folder" if path.is_dir() else "not a regular file"
+            raise SpecError(f"base: scenario file {str(path)!r} is {what}; give a YAML file")
         if not path.is_file():
             raise SpecError(f"base: scenario file {str(path)!r} does not exist")
         where, folder = f"base {value!r}", path.parent
@@ -1283,9 +1289,10 @@ def start_client(*, workers=None, scheduler=None):
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="10s"), None
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError, TypeError) as e:  # a bad address: ValueError
             raise SpecError(
-                f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})"
+                f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)}); give a "
+                f"scheduler address such as tcp://127.0.0.1:8786"
             ) from None
     import dask
 
