@@ -236,18 +236,23 @@ def recorded_metrics():
 def test_metrics_equal_the_brute_force_analysis(recorded_metrics, name):
     # The pinned numbers come from the brute-force searches (module docstring); the
     # near-linear searches find the same nearest points and the same lag.
-    # Every figure to 1e-12 relative, except the lag: its golden-section search ends
-    # with a bracket of period / 2 x 0.618^40 (6.8e-11 s at 1/32 s), inside which the
-    # cost is flat to rounding, so a last-bit change of the cost may move the result
-    # by up to that bracket.
+    # Every figure to 1e-12 relative, or 1e-12 of its unit (m, deg) when smaller: a
+    # distance of nanometres is the difference of coordinates of about a metre, so its
+    # rounding is absolute, not relative (another CPU's BLAS moved a 24 nm deviation by
+    # 2.6e-19 m, 1.1e-11 of it). The lag: its golden-section search ends with a bracket
+    # of period / 2 x 0.618^40 (6.8e-11 s at 1/32 s), and the minimum of a smooth cost
+    # is fixed by the cost's rounding only to about sqrt(eps) of the scale it varies on
+    # (the period): 4 sqrt(eps) period, 1.9e-9 s at 1/32 s (another CPU's BLAS moved
+    # the varied run's lag by 1.5e-10 s).
     m = recorded_metrics[name]
-    lag_accuracy = load_runs()[name]["period"] / 2 * mut.GOLDEN**40
+    period = load_runs()[name]["period"]
+    lag_accuracy = max(period / 2 * mut.GOLDEN**40, 4 * math.sqrt(np.finfo(float).eps) * period)
     for key, expected in PINNED[name].items():
         actual = getattr(m, key)
         if key == "lag_s" and expected is not None:
             np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=lag_accuracy)
         elif isinstance(expected, float):
-            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=0.0, err_msg=key)
+            np.testing.assert_allclose(actual, expected, rtol=1e-12, atol=1e-12, err_msg=key)
         else:  # per-joint lists were pinned as lists; the metrics hold tuples
             assert actual == (tuple(expected) if isinstance(expected, list) else expected), key
 
