@@ -199,8 +199,10 @@ def test_the_controller_uses_the_kernel_and_can_be_switched_off():
             np.concatenate([state.get_vector(i).value() for i in range(state.num_groups())])
         )
     # Paper, basic maneuver, first step: joints 4 and 6 counter-rotate at 0.5 rad/s.
-    np.testing.assert_array_equal(outputs[0], outputs[1])
-    np.testing.assert_array_equal(outputs[0][:6], [0, 0, 0, -0.5, 0, 0.5])
+    # Kernel and reference to 1e-12, as everywhere (docs/speed.md): two compilers, so
+    # not bitwise on every CPU.
+    np.testing.assert_allclose(outputs[0], outputs[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(outputs[0][:6], [0, 0, 0, -0.5, 0, 0.5], rtol=0, atol=1e-15)
 
 
 def test_compiled_must_be_a_bool():
