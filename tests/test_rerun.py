@@ -5,8 +5,8 @@
   a TwistSchedule command, on the machine that recorded those):
   ``tests/data/runlog_recorded.json`` holds, per run, the angles, rates and tip (and a
   dynamic arm's velocities and torques) at every 16th sample and the last, compared
-  within :data:`RTOL` of each field's largest value, and the mode, fault and status
-  bits that occurred, compared exactly. Not bit for bit: the last bits of numpy's
+  within :data:`RTOL` of each field's largest value, and the mode, fault and status at
+  every sample, compared exactly. Not bit for bit: the last bits of numpy's
   vectorised math, OpenBLAS's kernels and the compiled step differ between CPUs and
   versions (measured: at most 1.7e-13 in rad/s, 8e-15 rad, 2e-12 N m). A last bit
   cannot turn this check into a failure: the same runs from initial angles changed by
@@ -84,7 +84,7 @@ def shipped_scenario(key):
 
 def summary(log):
     """What is recorded of a run: the numbers at the recorded samples, and the discrete
-    outcome (the mode and fault at every sample, the status bits that occurred)."""
+    outcome (the mode, fault and status at every sample)."""
     n = len(log.t)
     rows = sorted(set(range(0, n, EVERY)) | {n - 1})
     out = {"samples": n, "rows": rows}
@@ -94,7 +94,7 @@ def summary(log):
             out[f] = np.asarray(a, dtype=float)[rows].tolist()
     out["mode"] = [int(x) for x in log.mode]
     out["fault"] = [int(x) for x in log.fault]
-    out["status_bits"] = int(np.bitwise_or.reduce(np.asarray(log.status, dtype=np.int64)))
+    out["status"] = [int(x) for x in log.status]
     return out
 
 
@@ -108,7 +108,7 @@ def assert_matches_recorded(got, recorded, where):
         want = np.asarray(recorded[f])
         atol = RTOL * max(1.0, float(np.max(np.abs(want))))
         np.testing.assert_allclose(got[f], want, rtol=0, atol=atol, err_msg=f"{where}: {f}")
-    for f in ("mode", "fault", "status_bits"):
+    for f in ("mode", "fault", "status"):
         assert got[f] == recorded[f], f"{where}: {f}"
 
 
@@ -140,9 +140,9 @@ def test_every_shipped_run_gives_the_recorded_numbers(key, monkeypatch):
 def test_the_recorded_comparison_survives_a_relative_perturbation(key, monkeypatch):
     # What another machine's last bits would do, a few thousand times over: the
     # initial angles changed by +-1e-12 of themselves (exact zeros stay zero, as under
-    # rounding). Were a compared quantity on a threshold's edge (a status decided by
-    # rounding noise: the dead-band bit of the combined twists' sixth sample is one,
-    # hence the bits that occurred over the run, not each sample's), this would fail.
+    # rounding). Were a compared quantity on a threshold's edge (a status bit decided
+    # by rounding noise, as the dead-band bit of the combined twists' sixth step was
+    # before the kernel and the reference took one branch), this would fail.
     got = _simulate_recorded(key, monkeypatch, perturb=1e-12)
     assert_matches_recorded(got, RECORDED[key], f"{key}, perturbed")
 

@@ -21,6 +21,10 @@ COMMANDS = {
         "run every maneuver of the paper; write figures and a report",
     ),  # noqa: E501
     "teleop": ("wristdrake.teleop", "drive the arm in Meshcat in real time"),
+    "arm": (
+        "wristdrake.arm_command",
+        "what the library made of a model: joints, frames, OPW parameters, a singular crossing",
+    ),
     "compare": ("wristdrake.compare", "compare our controllers with the baselines"),
     "bench": ("wristdrake.bench", "measure controller and simulation speed"),
     "soak": ("wristdrake.soak", "long random teleoperation, checking the invariants"),
@@ -40,8 +44,9 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-# Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first).
-SIMULATE_FILES = ("log.csv", "metrics.json")
+# Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first);
+# model.urdf: the URDF the run read (xacro expanded), for a URDF or xacro model.
+SIMULATE_FILES = ("log.csv", "metrics.json", "model.urdf")
 # A run longer than this (simulated seconds) prints its progress to stderr ...
 PROGRESS_MIN_DURATION_S = 60.0
 # ... one line every this many seconds of wall time.
@@ -82,6 +87,36 @@ def add_arguments(parser):
         action="store_true",
         help="skip the analysis: write log.csv only (no metrics.json)",
     )
+    add_package_path_argument(parser)
+
+
+def add_package_path_argument(parser):
+    """``--package-path DIR`` (repeatable), for every command that takes a model."""
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder searched for packages (package.xml) that the model's package:// "
+        "URLs and $(find) name, besides the scenario's packages: and ROS_PACKAGE_PATH; "
+        "repeatable",
+    )
+
+
+def with_package_paths(scenario, paths):
+    """``scenario`` with the ``--package-path`` folders ``paths`` added to its ``packages``.
+
+    Raises:
+        ValueError: a folder that does not exist (named with the option).
+    """
+    import dataclasses
+
+    from wristdrake import model_files
+
+    if not paths:
+        return scenario
+    folders = [str(model_files.check_folder(p, "--package-path")) for p in paths]
+    return dataclasses.replace(scenario, packages=list(scenario.packages) + folders)
 
 
 def run(args):
@@ -102,6 +137,7 @@ def run(args):
     if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime >= 0):
         raise UsageError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+    scenario = with_package_paths(scenario, args.package_path)
     # Check every output place before removing the files of an earlier run.
     out = outputs.OutputFolder(args.out, SIMULATE_FILES, option="--out", clear=False)
     html = None
@@ -140,6 +176,9 @@ def run(args):
         out.mark_written("log.csv")
         if metrics is not None:
             out.write_text("metrics.json", json.dumps(metrics.to_dict(), indent=2) + "\n")
+        model_urdf = _model_urdf(scenario)
+        if model_urdf is not None:
+            out.write_text("model.urdf", model_urdf)
     except BaseException:
         out.discard()
         if html is not None:  # removed before the run: a page there now is this run's
@@ -149,6 +188,8 @@ def run(args):
         out.release()
     name = scenario.name or Path(args.scenario).stem
     written = [out / "log.csv"] + ([out / "metrics.json"] if metrics is not None else [])
+    if model_urdf is not None:
+        written.append(out / "model.urdf")
     if html is not None:
         written.append(html)
     wrote = "wrote " + (
@@ -163,7 +204,7 @@ def run(args):
         print(
             f"{name}: {len(log.t)} steps, "
             f"path deviation {metrics.path_deviation_m * 1000:.3f} mm, lag {lag}, "
-            f"completed {metrics.completed}; {wrote}"
+            f"completed {metrics.completed}{analysis.not_completed_note(metrics)}; {wrote}"
         )
     return 0
 
@@ -173,6 +214,15 @@ def _fixed(x, places):
     (a lag of -0.0002 s prints 0.000, not -0.000)."""
     text = f"{x:.{places}f}"
     return text.lstrip("-") if float(text) == 0.0 else text
+
+
+def _model_urdf(scenario):
+    """The URDF the scenario's model is (xacro expanded), or None for another format."""
+    from wristdrake import model_files
+
+    return model_files.load_model(
+        scenario.model, packages=scenario.packages, model_args=scenario.model_args
+    ).urdf
 
 
 def _simulate(scenario, *, progress=False, stream=None):
@@ -263,8 +313,32 @@ def build_parser():
     return parser
 
 
+def _print_notes(show):
+    """A ``warnings.showwarning`` that prints the library's model notes
+    (:class:`wristdrake.arm.ModelNote`) as ``wristdrake: note: ...`` lines."""
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if category.__name__ == "ModelNote":
+            print(f"wristdrake: note: {message}", file=sys.stderr, flush=True)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning
+
+
 def main(argv=None):
     """Entry point of the ``wristdrake`` console script."""
+    import warnings
+
+    with warnings.catch_warnings():
+        # Each note once per run (UserWarnings as Python shows them by default; the
+        # filter also forgets the notes an earlier run in this process showed).
+        warnings.simplefilter("default", UserWarning)
+        warnings.showwarning = _print_notes(warnings.showwarning)
+        return _main(argv)
+
+
+def _main(argv):
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

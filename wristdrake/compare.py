@@ -59,6 +59,8 @@ ARM_MANEUVERS = {
         for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
     },
 }
+# The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
+CROSSING_MANEUVER = "singular_crossing"
 PLANTS = ("kinematic", "dynamic")
 
 ROW_KEYS = (
@@ -116,7 +118,10 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
     """Controller ``name`` for ``scenario`` (its limits and period).
 
     With a list ``update_times`` each update's wall time (s) is appended to it
-    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`).
+    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`), from a
+    warm controller: one untimed update at the scenario's start is made first
+    (:func:`warm_up`), so the compiled kernel's first call (its compilation or its
+    load from numba's cache) is not counted, as ``wristdrake bench`` does.
     ``scenario.controller.method`` is set for our two controllers (:func:`set_method`).
     ``setup``: the scenario's :class:`~wristdrake.station.ArmSetup` when the caller has
     it (default: :func:`wristdrake.station.resolve_arm`, which parses the model).
@@ -141,14 +146,34 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
         }[name]
         args = ()
         kwargs = dict(
-            rate_limits=rates, period=period, model=scenario.model, spec=scenario.arm.spec()
+            rate_limits=rates,
+            period=period,
+            model=scenario.model,
+            spec=scenario.arm.spec(),
+            packages=tuple(scenario.packages),
+            model_args=dict(scenario.model_args),
         )
         if name == "drake_diffik":
             kwargs.update(lower=lower, upper=upper)
     system = cls(*args, **kwargs)
     if update_times is not None:
+        warm_up(system, scenario)
         system.set_update_timer(update_times.append)
     return system
+
+
+def warm_up(system, scenario):
+    """One untimed update of controller ``system`` on a context of its own, at the
+    scenario's initial positions and first command: every first call (the compiled
+    kernel's compilation or load, a baseline's first solve) happens here."""
+    context = system.CreateDefaultContext()
+    segments = scenario.command_segments()
+    twist = np.asarray(segments[0][1], dtype=float) if segments else np.zeros(6)
+    system.GetInputPort("commanded_twist").FixValue(context, twist)
+    system.GetInputPort("joint_positions").FixValue(
+        context, np.asarray(scenario.initial_positions, dtype=float)
+    )
+    system.EvalUniquePeriodicDiscreteUpdate(context)
 
 
 def run_pair(controller, scenario):
@@ -206,7 +231,13 @@ def compare(
         scenarios = {m: load_maneuver(m, examples_dir, arm=arm, plant=plant) for m in maneuvers}
     elif plant is not None:
         for s in scenarios.values():
-            s.plant = scen.PlantScenario(type=plant)
+            # A scenario's own dynamic settings (effort limits, inertia from geometry,
+            # gains) stay with --plant dynamic; --plant kinematic drops them.
+            s.plant = (
+                dataclasses.replace(s.plant, type=plant)
+                if plant == "dynamic"
+                else scen.PlantScenario(type=plant)
+            )
             scen.check_scenario(s)
     rows, extras, basic_logs = [], {}, {}
     for m, scenario in scenarios.items():
@@ -217,6 +248,7 @@ def compare(
             extras[(c, m)] = {
                 "progress": metrics.progress,
                 "stopped_by_joint_limit": metrics.stopped_by_joint_limit,
+                "note": analysis.not_completed_note(metrics),
             }
             if m == "basic":
                 basic_logs[c] = log
@@ -225,6 +257,7 @@ def compare(
                     f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
                     f"progress {metrics.progress:.2f} "
                     f"deviation {row['path_deviation_mm']:.2f} mm"
+                    f"{extras[(c, m)]['note']}"
                 )
     return rows, extras, basic_logs
 
@@ -254,10 +287,14 @@ def markdown(rows, extras):
         "integrator, the arm's rate and joint limits, 1/32 s period). Columns:",
         "",
         "- **completed**: the hand ends on the ideal path having reached its end, or "
-        "as far along it as the joint limits allow (tip within 5 mm, orientation "
-        "within 2 deg); **progress**: the fraction of the ideal motion's duration "
-        "reached (below 1 for a completed run when a joint limit ends the motion "
-        "early, as joint 5's limit does in most maneuvers here).",
+        "as far along it as the joint limits allow (tip within 5 mm times the arm's "
+        "reach / 0.864 m, orientation within 2 deg); **progress**: the fraction of "
+        "the ideal motion's duration reached (below 1 for a completed run when a "
+        "joint limit ends the motion early, as joint 5's limit does in most "
+        "maneuvers here). A run that does not complete but never leaves the path "
+        "says so: *on the path, late by* the time it ends behind the fastest "
+        "controller within the rate limits on the exact path, or *as far as the "
+        "fastest controller* when no controller completes it.",
         "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
         "(none when the hand never moves).",
         "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
@@ -266,7 +303,8 @@ def markdown(rows, extras):
         "- **oscillations**: rate reversals (sign changes of a joint rate) summed "
         "over the six joints.",
         "- **update (us)**: mean wall time of the controller's update callback in the "
-        "run (reading the ports, computing the rates, writing the state).",
+        "run (reading the ports, computing the rates, writing the state), warm: one "
+        "untimed update comes first (the compiled kernel's first call is not counted).",
         "",
         "Best values in **bold**: for completed runs only (a controller that never "
         "moves has zero deviation), the update time over all runs.",
@@ -284,7 +322,7 @@ def markdown(rows, extras):
                 cells.append("-")
                 continue
             p = extras.get((c, m), {}).get("progress")
-            mark = "yes" if r["completed"] else "no"
+            mark = "yes" if r["completed"] else "no" + extras.get((c, m), {}).get("note", "")
             cells.append(f"{mark} ({p:.2f})" if p is not None else mark)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     columns = (
@@ -417,8 +455,9 @@ def add_arguments(parser):
     parser.add_argument(
         "--arm",
         default="paper",
-        choices=tuple(ARM_MANEUVERS),
-        help="the shipped arm whose maneuvers to run (default: the paper's)",
+        help=f"a shipped arm whose maneuvers to run ({', '.join(ARM_MANEUVERS)}; default: "
+        f"paper), or any arm: a model file, a package:// URL or a scenario (its maneuver "
+        f"{CROSSING_MANEUVER}: the singular pose and crossing twist of `wristdrake arm`)",
     )
     parser.add_argument(
         "--plant",
@@ -445,6 +484,31 @@ def add_arguments(parser):
         "arm) instead of the arm's maneuvers; repeatable",
     )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
+
+
+def arm_maneuvers(arm, *, package_paths=()):
+    """The maneuvers of an arm that is not shipped: {name: Scenario}.
+
+    ``arm`` is a model file, a ``package://`` URL or a scenario
+    (:func:`wristdrake.arm_report.scenario_for`), ``package_paths`` folders added to its
+    ``packages`` (``--package-path``); its maneuver :data:`CROSSING_MANEUVER` is the
+    starter scenario of its arm report (the singular pose and the crossing twist,
+    :func:`wristdrake.arm_report.crossing_scenario`).
+
+    Raises:
+        ValueError: the arm does not load or fit (``--arm`` and the reason named).
+    """
+    from wristdrake import arm_report
+    from wristdrake.cli import with_package_paths
+
+    try:
+        scenario = with_package_paths(arm_report.scenario_for(arm), package_paths)
+        return {CROSSING_MANEUVER: arm_report.crossing_scenario(scenario)}
+    except ValueError as e:
+        raise ValueError(f"--arm {arm!r}: {e}") from None
 
 
 def _names(text, known, what):
@@ -462,21 +526,31 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    known = tuple(ARM_MANEUVERS[args.arm])
-    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    from wristdrake.cli import with_package_paths
+
+    if args.scenario and (args.maneuvers or args.arm != "paper"):
+        raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
+    if args.package_path:
+        with_package_paths(scen.Scenario(), args.package_path)  # the folders are checked
     scenarios = None
+    if args.arm in ARM_MANEUVERS:
+        known = tuple(ARM_MANEUVERS[args.arm])
+    else:
+        scenarios = arm_maneuvers(args.arm, package_paths=args.package_path)
+        known = tuple(scenarios)
+    maneuvers = _names(args.maneuvers, known, "maneuvers") if args.maneuvers else known
+    if scenarios is not None:
+        scenarios = {m: scenarios[m] for m in maneuvers}
     if args.scenario:
-        if args.maneuvers or args.arm != "paper":
-            raise ValueError(
-                "--scenario replaces the maneuvers: give it without --maneuvers and --arm"
-            )
         scenarios = {}
         for text in args.scenario:
             name = Path(text).stem
             if name in scenarios:
                 raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given twice")
             try:
-                scenarios[name] = scen.load_scenario(examples_index.resolve_scenario(text))
+                scenarios[name] = with_package_paths(
+                    scen.load_scenario(examples_index.resolve_scenario(text)), args.package_path
+                )
                 station.resolve_arm(scenarios[name])
             except ValueError as e:
                 raise ValueError(f"--scenario {text!r}: {e}") from None

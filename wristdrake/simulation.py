@@ -46,8 +46,12 @@ LOG_COLUMNS = (
     "status",
     "fault",
 )
-# Columns a dynamic run adds after LOG_COLUMNS: the servo's desired angles (rad) and
-# the joint torques applied (N m); q1..q6 are then the plant's measured angles.
+# The column after LOG_COLUMNS: the status bits by name (wristdrake.status.status_names:
+# "arm_damped|settling", empty for none); the numeric status column stays as it was.
+STATUS_NAMES_COLUMN = "status_names"
+# Columns a dynamic run adds after LOG_COLUMNS and STATUS_NAMES_COLUMN: the servo's
+# desired angles (rad) and the joint torques applied (N m); q1..q6 are then the plant's
+# measured angles.
 DYNAMIC_COLUMNS = tuple(f"qd{i}" for i in range(1, 7)) + tuple(f"u{i}" for i in range(1, 7))
 # Columns written as integers; logs written before status and fault existed end at scale.
 _INT_COLUMNS = ("mode", "status", "fault")
@@ -129,22 +133,26 @@ class RunLog:
         return np.column_stack([self.t, self.q, self.v, self.tip, self.mode, self.scale])
 
     def write_csv(self, path):
-        """Write ``log.csv``: header :data:`LOG_COLUMNS`, one row per step.
+        """Write ``log.csv``: header :data:`LOG_COLUMNS`, ``status_names`` (the status
+        bits by name, :func:`wristdrake.status.status_names`) and, for a dynamic run,
+        :data:`DYNAMIC_COLUMNS`; one row per step.
 
         The file is written under a temporary name in the same folder and renamed
         when complete, so an interrupted write leaves no truncated ``path``.
         """
         from wristdrake import outputs
+        from wristdrake.status import status_names
 
         rows = self.table()
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
         extra = np.column_stack([self.qd, self.u]) if dynamic else np.zeros((len(rows), 0))
         with outputs.atomic_open(path) as f:
-            f.write(",".join(LOG_COLUMNS + (DYNAMIC_COLUMNS if dynamic else ())) + "\n")
+            header = LOG_COLUMNS + (STATUS_NAMES_COLUMN,) + (DYNAMIC_COLUMNS if dynamic else ())
+            f.write(",".join(header) + "\n")
             for row, (status, fault), more in zip(rows, ints, extra):
                 f.write(",".join(_fmt(x) for x in row[:16]))
-                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault}")
+                f.write(f",{int(row[16])},{_fmt(row[17])},{status},{fault},{status_names(status)}")
                 if dynamic:
                     f.write("," + ",".join(_fmt(x) for x in more))
                 f.write("\n")
@@ -161,26 +169,29 @@ def _fmt(x):
 def read_csv(path):
     """Read a ``log.csv`` written by :meth:`RunLog.write_csv` into a dict of arrays.
 
-    ``mode``, ``status`` and ``fault`` are integer arrays, the others float. A log
+    ``mode``, ``status`` and ``fault`` are integer arrays, the others float; the
+    ``status_names`` text column is not returned (it is ``status`` by name). A log
     written before the ``status`` and ``fault`` columns existed (ending at
-    ``scale``) reads without those keys; a dynamic run's log has
-    :data:`DYNAMIC_COLUMNS` too.
+    ``scale``), or before ``status_names`` did, reads without those keys; a dynamic
+    run's log has :data:`DYNAMIC_COLUMNS` too.
 
     Raises:
-        ValueError: a header that is not :data:`LOG_COLUMNS` (or its older form
-            ending at ``scale``), naming the file.
+        ValueError: a header that is not one of those forms, naming the file.
     """
     with open(path) as f:
         header = f.readline().strip().split(",")
     old = list(LOG_COLUMNS[: LOG_COLUMNS.index("scale") + 1])
-    if header not in (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS)):
+    named = list(LOG_COLUMNS + (STATUS_NAMES_COLUMN,))
+    forms = (list(LOG_COLUMNS), old, list(LOG_COLUMNS + DYNAMIC_COLUMNS))
+    if header not in forms + (named, named + list(DYNAMIC_COLUMNS)):
         raise ValueError(f"{str(path)!r} is not a wristdrake log.csv: header {','.join(header)!r}")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    numeric = [i for i, name in enumerate(header) if name != STATUS_NAMES_COLUMN]
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, usecols=numeric)
     if data.size == 0:
-        data = np.zeros((0, len(header)))
+        data = np.zeros((0, len(numeric)))
     return {
-        name: (data[:, i].astype(np.int64) if name in _INT_COLUMNS else data[:, i])
-        for i, name in enumerate(header)
+        header[i]: (data[:, k].astype(np.int64) if header[i] in _INT_COLUMNS else data[:, k])
+        for k, i in enumerate(numeric)
     }
 
 
@@ -213,12 +224,28 @@ def add_wrist_controller(
         The controller system.
 
     Raises:
-        ValueError: a source port of the wrong size, or an arm outside the class.
+        ValueError: a source port of the wrong size, a ``name`` (or its
+            ``NAME_joint_selector``) the builder already holds, or an arm outside
+            the class; nothing is added to ``builder`` then.
     """
+    # Every check before the first system is added: a refused call leaves the
+    # builder as it was, so the corrected call can be made on the same builder.
     config = model_limits_config(config, plant, handles)
-    controller = builder.AddNamedSystem(name, WristRateController(config))
     if twist_source is not None:
         _check_port_size("twist_source", twist_source, 6)
+    if positions_source is not None:
+        _check_port_size("positions_source", positions_source, 6)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    selector_name = f"{name}_joint_selector"
+    for taken in (name,) if positions_source is not None else (name, selector_name):
+        if builder.HasSubsystemNamed(taken):
+            raise ValueError(
+                f"name {name!r}: the builder already holds a system named {taken!r}; "
+                "pass another name"
+            )
+    controller = builder.AddNamedSystem(name, WristRateController(config))
+    if twist_source is not None:
         builder.Connect(twist_source, controller.get_input_port(0))
     if positions_source is None:
         from pydrake.systems.primitives import MatrixGain
@@ -227,10 +254,9 @@ def add_wrist_controller(
         selector = np.zeros((6, nx))
         for i, joint in enumerate(handles.joints):
             selector[i, joint.position_start()] = 1.0
-        gain = builder.AddNamedSystem(f"{name}_joint_selector", MatrixGain(selector))
+        gain = builder.AddNamedSystem(selector_name, MatrixGain(selector))
         builder.Connect(plant.get_state_output_port(), gain.get_input_port())
         positions_source = gain.get_output_port()
-    _check_port_size("positions_source", positions_source, 6)
     builder.Connect(positions_source, controller.GetInputPort("joint_positions"))
     return controller
 
@@ -604,7 +630,7 @@ def _set_dynamic_gains(sim, s):
     from wristdrake import station as st
 
     station = sim.station
-    kp, kd = st._servo_gains(s)
+    kp, kd = st._servo_gains(s, station.plant, station.arm)
     for a, p, d in zip(st._arm_actuators(station.plant, station.arm), kp, kd):
         a.set_controller_gains(PdControllerGains(p=p, d=d))
     station.kp, station.kd = np.array(kp), np.array(kd)

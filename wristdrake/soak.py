@@ -227,16 +227,6 @@ def direction_angle(J, v, twist):
     return 2.0 * math.atan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
 
 
-def rotation_angle(R_a, R_b):
-    """The angle (rad) of the rotation R_a^T R_b, accurate near zero.
-
-    From |R_a - R_b|_F = 2 sqrt(2) sin(angle / 2) (no arccos of a number near 1,
-    which would lose the half of the digits below 1e-8 rad).
-    """
-    x = float(np.linalg.norm(np.asarray(R_a) - np.asarray(R_b))) / (2.0 * math.sqrt(2.0))
-    return 2.0 * math.asin(min(1.0, x))
-
-
 def check_invariants(
     trace,
     *,
@@ -351,7 +341,7 @@ def check_invariants(
                     f"step {k}: probe tip moved {step!r} m in the coordinated movement "
                     f"(bound {float(min(bound, tip_bound))!r})"
                 )
-            turn = rotation_angle(hand(k), hand(k + 1))
+            turn = kinematics.rotation_angle(hand(k), hand(k + 1))
             max_turn = max(max_turn, turn)
             bound = 2.0 * abs(math.sin(theta5[k] / 2.0)) * abs(dq[3]) + TURN_SLACK_RAD
             if turn > min(bound, turn_bound):
@@ -378,7 +368,7 @@ def check_invariants(
                 + 0.5 * float(np.sum(np.abs(dq))) ** 2
                 + TURN_SLACK_RAD
             )
-            turn = rotation_angle(hand(k), hand(k + 1))
+            turn = kinematics.rotation_angle(hand(k), hand(k + 1))
             max_excess = max(max_excess, turn - bound)
             if turn > bound:
                 fail(
@@ -409,10 +399,13 @@ def check_invariants(
 
 def soak_limit_aware(base=None, limit_aware=None):
     """The ``limit_aware`` a soak runs with: ``limit_aware`` when given (True or
-    False), else the scenario ``base``'s ``controller.limit_aware`` (False without one)."""
+    False), else the scenario ``base``'s ``controller.limit_aware`` (without one, the
+    default scenario's: on)."""
+    from wristdrake import scenario as scen
+
     if limit_aware is not None:
         return bool(limit_aware)
-    return bool(base is not None and base.controller.limit_aware)
+    return bool((base if base is not None else scen.Scenario()).controller.limit_aware)
 
 
 def soak_period(base=None):
@@ -511,7 +504,7 @@ def add_arguments(parser):
         action=argparse.BooleanOptionalAction,
         default=None,
         help="turn the controller's limit_aware option on (or off with "
-        "--no-limit-aware); default: the scenario's, else off",
+        "--no-limit-aware); default: the scenario's, else on",
     )
     parser.add_argument(
         "--scenario",
@@ -519,6 +512,9 @@ def add_arguments(parser):
         help="scenario YAML or shipped name whose arm to soak (its model, "
         "arm block and limits; default: the paper's arm)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -533,8 +529,12 @@ def run(args):
     if args.scenario is not None:
         from wristdrake import examples_index
         from wristdrake import scenario as scen
+        from wristdrake.cli import with_package_paths
 
         base = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
+        base = with_package_paths(base, args.package_path)
+    elif args.package_path:
+        raise ValueError("--package-path applies to the model of --scenario; give --scenario")
     methods = ("resolved_rate", "coordinated") if args.method == "both" else (args.method,)
     schemes = ("ab2", "euler") if args.integrator == "both" else (args.integrator,)
     ok = True

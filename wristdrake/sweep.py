@@ -70,6 +70,13 @@ METRIC_COLUMNS = (
     ("rate_reversals", "int64"),
     ("max_rate_ratio", "float64"),
     ("max_motion_ratio", "float64"),
+    ("on_path", "bool"),
+    ("late_s", "float64"),
+    ("lag_at_ideal_s", "float64"),
+    ("lag_bound_s", "float64"),
+    ("lag_at_s", "float64"),
+    ("lag_excess_s", "float64"),
+    ("bound_completed", "bool"),
 )
 MAP_METRICS = (
     ("completed", "completion", "{:.0%}"),
@@ -117,6 +124,11 @@ class Spec:
         name: free text.
         hash: SHA-256 of the spec's content as written (base mapping included, model
             paths as spelled), hex.
+        models: {model: SHA-256 of what its runs read} for the base's model and every
+            value of a ``model`` axis (:attr:`wristdrake.model_files.ModelFile.digest`:
+            the model's content, its includes and meshes as loaded; a model that cannot
+            be loaded: its error), so that ``--resume`` refuses a folder whose runs
+            read other files behind the same paths.
     """
 
     base: dict
@@ -126,6 +138,7 @@ class Spec:
     seed: int
     name: str
     hash: str
+    models: dict = dataclasses.field(default_factory=dict)
 
     @property
     def num_samples(self):
@@ -155,7 +168,7 @@ class Spec:
 # ----------------------------------------------------------------------------- spec
 
 
-def load_spec(path=None, *, text=None, base_dir=None):
+def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
     """Load and check a sweep spec from a YAML file (or from ``text``).
 
     Args:
@@ -163,6 +176,7 @@ def load_spec(path=None, *, text=None, base_dir=None):
             name and a relative ``model`` axis value are taken from its folder.
         text: the spec as YAML text instead of a file.
         base_dir: folder for a relative ``base`` when ``text`` is given (default: cwd).
+        package_paths: folders added to the base's ``packages`` (``--package-path``).
 
     Raises:
         SpecError: naming the field that is missing, unknown, malformed or out of range.
@@ -187,6 +201,14 @@ def load_spec(path=None, *, text=None, base_dir=None):
         if key not in SPEC_KEYS:
             raise SpecError(f"unknown sweep spec field {key!r}; known: {', '.join(SPEC_KEYS)}")
     base_written, base_raw, base = _load_base(raw.get("base"), base_dir)
+    if package_paths:
+        from wristdrake import model_files
+
+        try:
+            extra = [str(model_files.check_folder(p, "--package-path")) for p in package_paths]
+        except ValueError as e:
+            raise SpecError(str(e)) from None
+        base_raw["packages"] = list(base_raw.get("packages") or []) + extra
     controllers = _check_controllers(raw.get("controllers"))
     samples = raw.get("samples")
     if samples is not None and not (isinstance(samples, int) and not isinstance(samples, bool)):
@@ -250,7 +272,27 @@ def load_spec(path=None, *, text=None, base_dir=None):
         seed=seed,
         name=name,
         hash=digest,
+        models=model_digests(base_raw, axes),
     )
+
+
+def model_digests(base_raw, axes):
+    """{model: digest} of the models the runs read (see :attr:`Spec.models`)."""
+    from wristdrake import model_files
+
+    models = [a.values for a in axes if a.path == "model"]
+    names = list(models[0]) if models else [base_raw.get("model", scen.Scenario().model)]
+    out = {}
+    for m in names:
+        try:
+            out[m] = model_files.load_model(
+                m,
+                packages=base_raw.get("packages") or (),
+                model_args=base_raw.get("model_args") or None,
+            ).digest
+        except ValueError as e:  # its runs fail with this error (kept in their rows)
+            out[m] = f"error: {_first_line(e)}"
+    return out
 
 
 def _load_base(value, base_dir):
@@ -281,8 +323,8 @@ def _load_base(value, base_dir):
     else:
         raise SpecError(f"base must be a scenario file name or a mapping, got {value!r}")
     raw = copy.deepcopy(written)
-    if isinstance(raw, dict) and isinstance(raw.get("model"), str):
-        raw["model"] = scen.model_from(folder, raw["model"])
+    if isinstance(raw, dict):
+        scen.paths_from(folder, raw)
     try:
         scenario = scen.load_scenario(data=raw)
     except ValueError as e:
@@ -654,7 +696,7 @@ class SimulationCache:
 
         from wristdrake import station
 
-        key = repr((scenario.model, scenario.arm))
+        key = repr((scenario.model, scenario.packages, scenario.model_args, scenario.arm))
         with self._lock:
             parsed = self._arms.get(key)
         if parsed is None:
@@ -824,6 +866,7 @@ def prepare_out(spec, out, *, resume, create=True):
             raise SpecError(
                 f"--out {str(out)!r} holds the results of another sweep spec; choose another folder"
             )
+        _check_models(out, json.loads(stamp.read_text()).get("models"), spec.models)
         if not resume and any((out / "parts").glob("part-*.parquet")):
             raise SpecError(
                 f"--out {str(out)!r} holds results of this spec; pass --resume to "
@@ -838,6 +881,7 @@ def prepare_out(spec, out, *, resume, create=True):
             json.dumps(
                 {
                     "hash": spec.hash,
+                    "models": spec.models,
                     "name": spec.name,
                     "controllers": list(spec.controllers),
                     "samples": spec.samples,
@@ -850,6 +894,37 @@ def prepare_out(spec, out, *, resume, create=True):
         )
         os.replace(tmp, stamp)
     return out
+
+
+def say_model_notes(spec):
+    """Print, once, what the sweep's models leave out (:func:`wristdrake.model_files.say_notes`)."""
+    from wristdrake import model_files
+
+    for m, digest in spec.models.items():
+        if not digest.startswith("error:"):
+            model_files.say_notes(
+                model_files.load_model(
+                    m,
+                    packages=spec.base.get("packages") or (),
+                    model_args=spec.base.get("model_args") or None,
+                )
+            )
+
+
+def _check_models(out, held, now):
+    """A SpecError unless the runs in ``out`` read the model files the spec reads now."""
+    if held is None:
+        raise SpecError(
+            f"--out {str(out)!r} does not record what its runs' model files held (an "
+            f"earlier version wrote it); choose another folder"
+        )
+    for model, digest in now.items():
+        if held.get(model) != digest:
+            raise SpecError(
+                f"--out {str(out)!r} holds runs of model {model!r} as its files were then; "
+                f"they have changed since (content {str(held.get(model))[:12]} then, "
+                f"{digest[:12]} now): choose another folder, or restore the files to resume"
+            )
 
 
 # ---------------------------------------------------------------------- the sweep
@@ -1000,7 +1075,9 @@ def run_sweep(
 
 
 def controller_summary(table, controller):
-    """{runs, errors, completion, lag and deviation medians and worst, oscillation share}."""
+    """{runs, errors, completion, lag and deviation medians and worst, oscillation share,
+    the bound's completion, the shares late on the path and off it, the median and worst
+    lag excess over the bound}."""
     ctrls = table.column("controller").to_pylist()
     sel = [i for i, c in enumerate(ctrls) if c == controller]
     errs = table.column("error").to_pylist()
@@ -1014,6 +1091,10 @@ def controller_summary(table, controller):
     dev = [x for x in col("path_deviation_m") if x is not None]
     osc = col("oscillation_time_s")
     done = col("completed")
+    on_path = col("on_path")
+    bound_done = [x for x in col("bound_completed") if x is not None]
+    excess = [x for x in col("lag_excess_s") if x is not None]
+    late = sum(bool(p) and not bool(d) for p, d in zip(on_path, done, strict=True))
     return {
         "runs": len(sel),
         "errors": len(sel) - len(ok),
@@ -1023,6 +1104,11 @@ def controller_summary(table, controller):
         "deviation_median_m": float(np.median(dev)) if dev else None,
         "deviation_worst_m": float(np.max(dev)) if dev else None,
         "oscillation_share": (sum(x is not None for x in osc) / len(ok)) if ok else None,
+        "bound_completion": (sum(bound_done) / len(bound_done)) if bound_done else None,
+        "late_on_path_share": (late / len(ok)) if ok else None,
+        "off_path_share": (sum(p is False for p in on_path) / len(ok)) if ok else None,
+        "lag_excess_median_s": float(np.median(excess)) if excess else None,
+        "lag_excess_worst_s": float(np.max(excess)) if excess else None,
     }
 
 
@@ -1069,8 +1155,9 @@ def summary_markdown(spec, table, maps):
     lines += [
         "",
         "| controller | runs | errors | completed | median lag (s) | worst lag (s) | "
-        "median deviation (mm) | worst deviation (mm) | oscillation |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "median deviation (mm) | worst deviation (mm) | oscillation | bound completes | "
+        "late on the path | off the path | median lag excess (s) | worst lag excess (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in spec.controllers:
         s = controller_summary(table, c)
@@ -1080,7 +1167,12 @@ def summary_markdown(spec, table, maps):
             f"{_fmt(s['lag_median_s'], '{:.3f}')} | {_fmt(s['lag_worst_s'], '{:.3f}')} | "
             f"{_fmt(_scaled(s['deviation_median_m'], mm), '{:.2f}')} | "
             f"{_fmt(_scaled(s['deviation_worst_m'], mm), '{:.2f}')} | "
-            f"{_fmt(s['oscillation_share'], '{:.1%}')} |"
+            f"{_fmt(s['oscillation_share'], '{:.1%}')} | "
+            f"{_fmt(s['bound_completion'], '{:.1%}')} | "
+            f"{_fmt(s['late_on_path_share'], '{:.1%}')} | "
+            f"{_fmt(s['off_path_share'], '{:.1%}')} | "
+            f"{_fmt(s['lag_excess_median_s'], '{:.3f}')} | "
+            f"{_fmt(s['lag_excess_worst_s'], '{:.3f}')} |"
         )
     lines += [
         "",
@@ -1088,7 +1180,13 @@ def summary_markdown(spec, table, maps):
         "having reached its end or as far as the joint limits allow; lag: the time shift "
         "that best aligns the hand with the ideal motion; deviation: the largest "
         "distance of the probe tip from the ideal tip path; oscillation: the share of "
-        "runs with an oscillation episode (rate reversals on a joint). Errors: runs "
+        "runs with an oscillation episode (rate reversals on a joint). Bound completes: "
+        "the share of samples where the fastest controller within the rate limits on "
+        "the exact path (the ideal motion's joint path, to where it leaves the joint "
+        "limits) reaches its end in the window; late on the path: runs that never leave "
+        "the path (5 mm, 2 deg) but do not complete; off the path: runs that leave it; "
+        "lag excess: the run's lag over that fastest controller's, at the farthest "
+        "ideal time it reaches less two steps (runs that get there). Errors: runs "
         "that could not be set up or failed (the `error` column of "
         "`results.parquet`).",
     ]
@@ -1267,11 +1365,13 @@ def worker_environ():
     import dask
     import distributed  # noqa: F401  (its configuration)
 
-    return {
+    env = {
         k: v
         for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
         if k != "MALLOC_TRIM_THRESHOLD_"
     }
+    env["WRISTDRAKE_NOTES"] = "0"  # what a model leaves out is said once, by the sweep
+    return env
 
 
 def start_client(*, workers=None, scheduler=None):
@@ -1365,6 +1465,9 @@ def add_arguments(parser):
         metavar="N",
         help="run only the first N samples (every controller each)",
     )
+    from wristdrake.cli import add_package_path_argument
+
+    add_package_path_argument(parser)
 
 
 def run(args):
@@ -1385,7 +1488,8 @@ def run(args):
         )
     if args.limit is not None and args.limit < 1:
         raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, package_paths=args.package_path)
+    say_model_notes(spec)
     prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
     client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
     try:
