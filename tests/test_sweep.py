@@ -68,9 +68,18 @@ def table_without_wall(path):
 @pytest.fixture(scope="module")
 def cluster():
     """A local cluster of two worker processes (nannies restart a killed one)."""
+    before = dict(os.environ)
     client, local = mut.start_client(workers=2)
     client.wait_for_workers(2, timeout=60)
     assert len(client.scheduler_info()["workers"]) == 2
+    # The workers' environment stays theirs (Dask's nannies write it into this
+    # process's os.environ; before, WRISTDRAKE_NOTES=0 here silenced every later note).
+    assert {k: os.environ.get(k) for k in mut.worker_environ()} == {
+        k: before.get(k) for k in mut.worker_environ()
+    }
+    assert client.run(lambda: os.environ.get("WRISTDRAKE_NOTES")) == {
+        w: "0" for w in client.scheduler_info()["workers"]
+    }
     yield client
     client.close()
     local.close()

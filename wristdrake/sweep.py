@@ -1397,15 +1397,27 @@ def start_client(*, workers=None, scheduler=None):
     import dask
 
     n = workers if workers is not None else (os.cpu_count() or 1)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
-            silence_logs=40,
-        )
+    env = worker_environ()
+    # Dask's nannies put the workers' environment into this process's os.environ before
+    # spawning them: put ours back after, so that a sweep leaves the caller's process
+    # as it was (WRISTDRAKE_NOTES=0 silenced every later model note in it).
+    before = {k: os.environ.get(k) for k in env}
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                silence_logs=40,
+            )
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     return Client(cluster), cluster
 
 
