@@ -311,6 +311,21 @@ def test_a_dae_visual_in_millimetres_is_scaled_by_its_unit(tmp_path):
     assert re.search(r'<mesh filename="file://[^"]*/mm\.dae" scale="0\.001 0\.001 0\.001"/>', text)
 
 
+@pytest.mark.parametrize("unit", ["abc", "0", "-0.001", "nan", "inf"])
+def test_a_dae_visual_with_a_unit_that_is_no_length_is_drawn_as_written_and_said(tmp_path, unit):
+    """<unit meter="abc"> (or zero, negative, NaN, infinite): no scale can be taken from
+    it; the mesh is drawn as written and the note says so, naming the link and the text
+    (before: silently unscaled, the user not told why a visual is a thousand times off)."""
+    dae = (SUPPORT / "wd6_support" / "meshes" / "visual" / "base_link.dae").read_text()
+    (tmp_path / "u.dae").write_text(dae.replace('meter="1"', f'meter="{unit}"'))
+    path = _urdf_with_mesh(tmp_path, "u.dae")
+    model = mut.load_model(path)
+    assert re.search(r'<mesh filename="file://[^"]*/u\.dae"/>', model.text)  # no scale
+    (note,) = model.notes
+    assert note.startswith("model arm.urdf: shown as written (no scale): 1 DAE visual whose")
+    assert f"is not a positive number (base_link u.dae: {unit!r})" in note, note
+
+
 def test_cache_folder(monkeypatch, tmp_path):
     monkeypatch.delenv("WRISTDRAKE_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
@@ -538,3 +553,92 @@ def test_arm_command_on_a_xacro_writes_a_starter_that_carries_the_packages(tmp_p
     status, out, err = _simulate(capsys, starter, "--out", tmp_path / "run")
     assert status == 0, err
     assert "singular crossing, coordinated:" in out, out
+
+
+# What xacro wraps (our $(find) refusal, an undefined argument, a missing include) is said
+# once, by its cause: xacro's XacroException repeats the wrapped text and names its class.
+XACRO_WRAPPED = [
+    (
+        "find_unknown",
+        '<xacro:include filename="$(find wd_nowhere)/urdf/x.xacro"/>',
+        r"^wristdrake: error: model: \$\(find wd_nowhere\) refers to unknown package "
+        r"'wd_nowhere' \(known: [^)]*\); name the folder .* --package-path \(in '.*top\.xacro'\)$",
+    ),
+    (
+        "undefined_arg",
+        '<link name="$(arg never_declared)"/>',
+        r"^wristdrake: error: model: xacro: argument 'never_declared' is not set "
+        r"\(give it in model_args\) \(in '.*top\.xacro'\)$",
+    ),
+    (
+        "missing_include",
+        '<xacro:include filename="not_here.xacro"/>',
+        r"^wristdrake: error: model: xacro: included file '.*not_here\.xacro' does not exist "
+        r"\(in '.*top\.xacro'\)$",
+    ),
+]
+
+
+@pytest.mark.parametrize("case,body,message", XACRO_WRAPPED, ids=[c[0] for c in XACRO_WRAPPED])
+def test_what_xacro_wraps_is_said_once_by_its_cause(tmp_path, capsys, case, body, message):
+    top = tmp_path / "top.xacro"
+    top.write_text(
+        '<?xml version="1.0"?>\n<robot name="top" xmlns:xacro="http://ros.org/wiki/xacro">\n'
+        f"  {body}\n</robot>\n"
+    )
+    status = cli.main(["arm", str(top)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert status == 2
+    assert len(err) == 1, err
+    assert "<class" not in err[0] and "Errno" not in err[0], err[0]
+    assert re.search(message, err[0]), err[0]
+    first = re.search(r"\(in '", err[0]).start()
+    assert err[0].count(err[0][len("wristdrake: error: model: ") : first][:40]) == 1
+
+
+def test_a_support_package_under_a_folder_with_a_space_and_non_ascii_letters(tmp_path, capsys):
+    """The user's folder 'my arms ü': its meshes are handed to Drake as file:// URIs that
+    Drake reads literally (no percent-decoding), so they must not be percent-encoded:
+    before, every visual mesh was 'resolved to .../my%20arms%20%C3%BC/... which does not
+    exist' and the run stopped."""
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "my arms ü"))
+    model = root / XACRO.relative_to(SUPPORT)
+    path = _scenario_file(tmp_path / "scen ü", model=model, packages="packages: ['{support}']\n")
+    path.write_text(path.read_text().replace(str(SUPPORT), str(root)))
+    status, out, err = _simulate(capsys, path, "--out", tmp_path / "out ü")
+    assert status == 0, err
+    assert not any("error" in line for line in err), err
+    text = (tmp_path / "out ü" / "model.urdf").read_text()
+    assert "package://wd6_support/meshes/visual/base_link.dae" in text  # as published
+    # Drake's own kinematics of the run's file equal those of the original package.
+    np.testing.assert_allclose(
+        _tool0(model, packages=[root]), _tool0(packages=[SUPPORT]), atol=1e-12
+    )
+
+
+@pytest.mark.parametrize("case", ["corrupt_binary", "empty", "trimesh_fallback_missing"])
+def test_an_unreadable_stl_visual_is_left_out_with_a_note(tmp_path, monkeypatch, case):
+    """A visual STL trimesh cannot read is left out and named, never a traceback. Seen on
+    a corrupt binary STL (random bytes: a wrong triangle count in the header, not UTF-8
+    text): trimesh falls back to reading it as ASCII and, to guess the text's encoding,
+    imports charset_normalizer, which it does not require; that ImportError went through
+    as if trimesh itself were missing. ``trimesh_fallback_missing`` makes that import
+    fail whatever is installed."""
+    pytest.importorskip("trimesh")
+    (tmp_path / "meshes").mkdir()
+    stl = tmp_path / "meshes" / "bad.stl"
+    rng = np.random.default_rng(7)
+    stl.write_bytes(b"" if case == "empty" else bytes(rng.integers(128, 256, 300).tolist()))
+    if case == "trimesh_fallback_missing":
+        import trimesh
+
+        def no_charset(*args, **kwargs):
+            raise ModuleNotFoundError("No module named 'charset_normalizer'")
+
+        monkeypatch.setattr(trimesh.util, "decode_text", no_charset)
+    path = _urdf_with_mesh(tmp_path, "meshes/bad.stl")
+    (note,) = mut.load_model(path).notes
+    assert "1 visual mesh that cannot be converted" in note, note
+    assert "meshes/bad.stl: trimesh cannot read it (" in note, note
+    plant, handles = arm.make_arm_plant(url=str(path), spec=arm.ArmSpec(hand_frame="tool0"))
+    assert len(handles.joints) == 6

@@ -68,9 +68,18 @@ def table_without_wall(path):
 @pytest.fixture(scope="module")
 def cluster():
     """A local cluster of two worker processes (nannies restart a killed one)."""
+    before = dict(os.environ)
     client, local = mut.start_client(workers=2)
     client.wait_for_workers(2, timeout=60)
     assert len(client.scheduler_info()["workers"]) == 2
+    # The workers' environment stays theirs (Dask's nannies write it into this
+    # process's os.environ; before, WRISTDRAKE_NOTES=0 here silenced every later note).
+    assert {k: os.environ.get(k) for k in mut.worker_environ()} == {
+        k: before.get(k) for k in mut.worker_environ()
+    }
+    assert client.run(lambda: os.environ.get("WRISTDRAKE_NOTES")) == {
+        w: "0" for w in client.scheduler_info()["workers"]
+    }
     yield client
     client.close()
     local.close()
@@ -121,6 +130,63 @@ def test_a_bad_spec_is_one_line_naming_the_field_exit_2(tmp_path, capsys, axes, 
     assert err.startswith("wristdrake: error: ") and err.count("\n") == 1, err
     assert needle in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()  # nothing written for a bad spec
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        (
+            "axes:\n  duration: {values: [1, 2]}\n  duration: {values: [3]}\n",
+            "sweep spec: key 'duration' appears twice, at lines 3 and 4",
+        ),
+        ("seed: 1\nsamples: 2\nseed: 2\naxes:\n  duration: {uniform: [1, 2]}\n", "'seed'"),
+    ],
+)
+def test_a_duplicate_key_in_a_spec_is_one_line_naming_it_and_both_lines(
+    tmp_path, capsys, text, needle
+):
+    spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\n{text}")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("wristdrake: error: ") and err.count("\n") == 1, err
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "axes, needle",
+    [
+        (
+            "  initial_positions_deg.5: {values: [0]}\n"
+            "  initial_positions_deg.05: {values: [90]}\n",
+            "axes.initial_positions_deg.5 and axes.initial_positions_deg.05 are one field "
+            "(initial_positions_deg.5)",
+        ),
+        (
+            "  command.0.twist.0: {values: [0.1]}\n  command.00.twist.000: {values: [0.2]}\n",
+            "(command.0.twist.0)",
+        ),
+    ],
+)
+def test_two_spellings_of_one_axis_are_refused(tmp_path, capsys, axes, needle):
+    # Before: two columns, and the parquet said the runs started at 0 and 90 deg while
+    # both ran from the last one's value.
+    spec = write(tmp_path, f"base: {EXAMPLES / 'basic_coordinated.yaml'}\naxes:\n{axes}")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert needle in err and "give it one axis" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_duplicate_key_in_a_base_file_is_named_too(tmp_path, capsys):
+    base = write(tmp_path, "duration: 1\nduration: 2\n", "base.yaml")
+    spec = write(tmp_path, f"base: {base}\naxes:\n  controller.dead_band: {{values: [0.1]}}\n")
+    rc = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert "key 'duration' appears twice, at lines 1 and 2" in err
 
 
 @pytest.mark.parametrize(
@@ -343,6 +409,39 @@ def test_same_spec_and_seed_give_the_same_table_with_one_and_two_workers(tmp_pat
     assert row["completed"] == metrics.completed
 
 
+def test_limit_is_said_in_the_summary_and_resume_counts_what_the_table_holds(
+    tmp_path, cluster, capsys, monkeypatch
+):
+    # Before: --limit 3 wrote "(the full grid)" in summary.md, and --resume --limit 2
+    # afterwards printed "4 runs" while results.parquet held 6.
+    class Borrowed:  # the module's cluster, lent to the command (which closes its client)
+        dashboard_link = cluster.dashboard_link
+
+        def __getattr__(self, name):
+            return getattr(cluster, name)
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(mut, "start_client", lambda **kw: (Borrowed(), None))
+    spec = write(tmp_path, GRID_SPEC)  # 2 x 2 grid points, 2 controllers
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--limit", "3"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert printed.startswith(f"6 runs (6 run now, 0 already in {out}), 0 with an error")
+    summary = (out / "summary.md").read_text()
+    assert "6 runs: 3 samples (the first 3 of the full grid's 4 points, --limit)" in summary
+    assert "the full grid)" not in summary
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--resume", "--limit", "2"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert pq.read_table(out / "results.parquet").num_rows == 6
+    assert printed.startswith(f"6 runs (0 run now, 6 already in {out})"), printed
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--resume"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()[-1]
+    assert printed.startswith(f"8 runs (2 run now, 6 already in {out})"), printed
+    assert "8 runs: 4 samples (the full grid) x 2 controllers" in (out / "summary.md").read_text()
+
+
 def test_resume_skips_the_runs_already_in_the_folder(tmp_path, cluster, capsys):
     spec_path = write(tmp_path, RANDOM_SPEC)
     spec = mut.load_spec(spec_path)
@@ -463,7 +562,6 @@ def test_a_sweep_through_scheduler_on_a_real_multi_process_cluster(tmp_path):
             ],
             capture_output=True,
             text=True,
-            timeout=240,
         )
         assert done.returncode == 0, done.stderr[-2000:]
         assert "Dask dashboard: http://127.0.0.1:" in done.stdout

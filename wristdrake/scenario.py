@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
@@ -84,6 +85,34 @@ def _construct_int(loader, node):
 _ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
 
 
+class _DuplicateKey(yaml.constructor.ConstructorError):
+    """A key twice in one mapping (YAML 1.2 requires unique keys; PyYAML keeps the last).
+    ``4`` and ``"4"`` are two YAML keys: the scenario's check refuses them as one joint."""
+
+    def __init__(self, key, first, second):
+        super().__init__(None, None, f"key {key!r} appears twice", second)
+        self.key, self.lines = key, (first.line + 1, second.line + 1)
+
+
+def _construct_unique_mapping(loader, node, deep=False):
+    if isinstance(node, yaml.MappingNode):
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # "<<: *base" merges, and may be overridden: not a duplicate
+            key = loader.construct_object(key_node, deep=True)
+            try:
+                first = seen.setdefault(key, key_node.start_mark)
+            except TypeError:  # an unhashable key: PyYAML's own error follows
+                continue
+            if first is not key_node.start_mark:
+                raise _DuplicateKey(key, first, key_node.start_mark)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_ScenarioYamlLoader.construct_mapping = _construct_unique_mapping
+
+
 def parse_yaml(text, what="scenario"):
     """The data of YAML text ``text`` read as YAML 1.2 (``{}`` for an empty or
     comment-only file): the one reader of scenario files and sweep specs.
@@ -93,6 +122,12 @@ def parse_yaml(text, what="scenario"):
     """
     try:
         raw = yaml.load(text, Loader=_ScenarioYamlLoader)
+    except _DuplicateKey as e:
+        first, second = e.lines
+        raise ScenarioError(
+            f"{what}: key {e.key!r} appears twice, at lines {first} and {second} "
+            f"(YAML keys must be unique)"
+        ) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -134,6 +169,9 @@ class ControllerScenario:
     arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
     arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
     limit_aware: bool = _CONFIG.limit_aware  # slow the whole command near a joint-angle limit
+    # eps (deg, >= 0, below 45): how far the hand's orientation may leave the exact path
+    # near the wrist singularity to cut through theta5 = 0; 0: the exact path
+    singular_tolerance_deg: float = _CONFIG.singular_tolerance / DEG
 
 
 @dataclasses.dataclass
@@ -246,6 +284,11 @@ def load_scenario(path=None, *, text=None, data=None):
         p = Path(path)
         if p.is_dir():
             raise ScenarioError(f"scenario file {str(path)!r} is a folder")
+        if p.exists() and not p.is_file():
+            raise ScenarioError(
+                f"scenario file {str(path)!r} is not a regular file (a device, a pipe or "
+                f"a socket); give a YAML file"
+            )
         if not p.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
         try:
@@ -491,6 +534,21 @@ def _check_number_list(name, value, n):
             raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
 
 
+def _check_gains(name, value):
+    """None, or six finite positive numbers (a list, tuple or 1-D array)."""
+    if value is None:
+        return
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{name} must be a list of 6 numbers, got {_show(value)}")
+    if len(value) != 6:
+        raise ScenarioError(f"{name} must have 6 entries, got {len(value)}")
+    for i, x in enumerate(value):
+        if not (params.is_finite_number(x) and x > 0):
+            raise ScenarioError(f"{name}[{i}] must be a finite positive number, got {_show(x)}")
+
+
 def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
@@ -544,6 +602,8 @@ def check_scenario(s):
         raise ScenarioError(
             f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {s.plant.feedback!r}"
         )
+    for field in ("kp", "kd"):  # as set from Python too (the loader checks the file's)
+        _check_gains(f"plant.{field}", getattr(s.plant, field))
     if s.plant.type == "dynamic" and not (
         math.isfinite(s.plant.time_step)
         and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)
@@ -579,7 +639,9 @@ def check_scenario(s):
     if s.plant.type == "kinematic":
         defaults = PlantScenario()
         for field in ("time_step", "kp", "kd", "feedback", "effort_limits", "inertia", "density"):
-            if getattr(s.plant, field) != getattr(defaults, field):
+            value, default = getattr(s.plant, field), getattr(defaults, field)
+            # kp and kd may be arrays (set from Python): compared to None, not elementwise
+            if (value is not None) if field in ("kp", "kd") else value != default:
                 raise ScenarioError(
                     f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"
                 )
@@ -608,6 +670,7 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
             arm_singular_threshold=c.arm_singular_threshold,
             arm_max_damping=c.arm_max_damping,
             limit_aware=c.limit_aware,
+            singular_tolerance=c.singular_tolerance_deg * DEG,
             **({"arm": arm} if arm is not None else {}),
         )
     except params.ParameterError as e:
@@ -617,6 +680,11 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
             raise ScenarioError(
                 f"controller.coordination_band_deg must be positive and below "
                 f"90 (deg), got {c.coordination_band_deg!r}"
+            ) from None
+        if e.field == "singular_tolerance":  # in the file: degrees
+            raise ScenarioError(
+                f"controller.singular_tolerance_deg must be a non-negative number below "
+                f"45 (deg), got {c.singular_tolerance_deg!r}"
             ) from None
         raise ScenarioError(f"controller: {e}") from None
 

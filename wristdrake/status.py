@@ -8,7 +8,8 @@ name (column ``status_names``, :func:`status_names`).
 
 Bits 1-64 are the paper controller's (:mod:`wristdrake.resolved_rate` keeps them
 as ``STATUS_*`` integers, which the compiled kernel uses), 128-1024 the
-baselines'. No bit means two things.
+baselines', 2048 the controller's ``singular_tolerance`` tube. No bit means two
+things.
 
 >>> status_names(Status.ARM_DAMPED | Status.SETTLING)
 'arm_damped|settling'
@@ -35,6 +36,7 @@ class Status(enum.IntFlag):
     SLOWED = 256  # baselines: the servo ramp slowed the command (scale < 1 from the ramp)
     STALLED = 512  # baselines: a non-zero command, but the hand does not move its way
     NO_SOLUTION = 1024  # baselines: Drake's differential IK found no solution
+    TOLERANCE = 2048  # singular_tolerance: a step in the tube around the exact path
 
 
 # Every bit's name as log.csv writes it (lower case), by its integer value.

@@ -183,6 +183,9 @@ def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
     """
     if text is None:
         p = Path(path)
+        if p.exists() and not p.is_file():
+            what = "a folder" if p.is_dir() else "not a regular file (a device, a pipe or a socket)"
+            raise SpecError(f"sweep spec file {str(path)!r} is {what}; give a YAML file")
         if not p.is_file():
             raise SpecError(f"sweep spec file {str(path)!r} does not exist")
         text = p.read_text()
@@ -229,6 +232,18 @@ def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
         _check_axis(str(p), v, base, random=samples is not None, folder=base_dir)
         for p, v in axes_raw.items()
     )
+    spelled = {}
+    for a in axes:  # initial_positions_deg.5 and initial_positions_deg.05: one field
+        canonical = ".".join(
+            str(int(part)) if part.isascii() and part.isdigit() else part
+            for part in a.path.split(".")
+        )
+        if canonical in spelled:
+            raise SpecError(
+                f"axes.{spelled[canonical]} and axes.{a.path} are one field "
+                f"({canonical}): give it one axis"
+            )
+        spelled[canonical] = a.path
     if samples is None and math.prod(len(a.values) for a in axes) > MAX_SAMPLES:
         raise SpecError(
             f"the grid has {math.prod(len(a.values) for a in axes)} points, more "
@@ -293,6 +308,9 @@ def _load_base(value, base_dir):
         path = Path(value)
         if not path.is_absolute():
             path = base_dir / path
+        if path.exists() and not path.is_file():
+            what = "a folder" if path.is_dir() else "not a regular file"
+            raise SpecError(f"base: scenario file {str(path)!r} is {what}; give a YAML file")
         if not path.is_file():
             raise SpecError(f"base: scenario file {str(path)!r} does not exist")
         where, folder = f"base {value!r}", path.parent
@@ -625,7 +643,9 @@ def build_key(controller, scenario):
     """What a new simulation of (``controller``, ``scenario``) is built from: every
     scenario field but :data:`wristdrake.simulation.RERUN_FIELDS`, the control period,
     and for a baseline (which takes no parameters after it is built) the whole
-    controller block (its rate limits). Text, equal for runs one simulation can run."""
+    controller block (its rate limits); for ours whether it logs the orientation
+    deviation (:func:`wristdrake.simulation.logs_tube`). Text, equal for runs one
+    simulation can run."""
     from wristdrake import compare, simulation
 
     fixed = {
@@ -633,7 +653,11 @@ def build_key(controller, scenario):
         for f in dataclasses.fields(scen.Scenario)
         if f.name not in simulation.RERUN_FIELDS
     }
-    block = scenario.controller if controller not in compare.OURS else scenario.controller.period
+    block = (
+        scenario.controller
+        if controller not in compare.OURS
+        else (scenario.controller.period, simulation.logs_tube(scenario))
+    )
     return repr((controller, block, sorted(fixed.items())))
 
 
@@ -925,6 +949,8 @@ class SweepResult:
         unfinished: runs whose task failed for good (their workers kept dying); a
             later ``--resume`` runs them again.
         failure: the first line of the last such failure ("" when none).
+        held: rows in ``results.parquet`` now, this call's and those of earlier
+            calls (with ``--resume`` after a longer ``--limit``, more than ``total``).
     """
 
     total: int
@@ -934,6 +960,7 @@ class SweepResult:
     files: tuple
     unfinished: int = 0
     failure: str = ""
+    held: int = 0
 
 
 def units_of(spec, limit=None):
@@ -1046,6 +1073,7 @@ def run_sweep(
         files=tuple(files),
         unfinished=lost,
         failure=failure,
+        held=table.num_rows,
     )
 
 
@@ -1101,12 +1129,19 @@ def _fmt(x, fmt):
 def summary_markdown(spec, table, maps):
     """``summary.md``: the spec, a table of every controller and the maps."""
     n = table.num_rows
-    samples = len(set(table.column("run").to_pylist()))
-    how = (
-        f"{spec.samples} random samples, seed {spec.seed}"
-        if spec.samples is not None
-        else "the full grid"
-    )
+    runs = set(table.column("run").to_pylist())
+    samples = len(runs)
+    whole = spec.num_samples
+    if spec.samples is not None:
+        of_all, seed = f"{whole} random samples", f", seed {spec.seed}"
+    else:
+        of_all, seed = f"the full grid's {whole} points", ""
+    if samples == whole:
+        how = f"{whole} random samples, seed {spec.seed}" if seed else "the full grid"
+    elif runs == set(range(samples)):  # --limit: the first samples
+        how = f"the first {samples} of {of_all}{seed}, --limit"
+    else:  # some runs not done yet (interrupted; --resume runs them)
+        how = f"{samples} of {of_all}{seed}"
     lines = [
         f"# Sweep{': ' + spec.name if spec.name else ''}",
         "",
@@ -1360,22 +1395,35 @@ def start_client(*, workers=None, scheduler=None):
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="10s"), None
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError, TypeError) as e:  # a bad address: ValueError
             raise SpecError(
-                f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)})"
+                f"--scheduler {scheduler!r}: cannot connect ({_first_line(e)}); give a "
+                f"scheduler address such as tcp://127.0.0.1:8786"
             ) from None
     import dask
 
     n = workers if workers is not None else (os.cpu_count() or 1)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
-            silence_logs=40,
-        )
+    env = worker_environ()
+    # Dask's nannies put the workers' environment into this process's os.environ before
+    # spawning them: put ours back after, so that a sweep leaves the caller's process
+    # as it was (WRISTDRAKE_NOTES=0 silenced every later model note in it).
+    before = {k: os.environ.get(k) for k in env}
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                silence_logs=40,
+            )
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     return Client(cluster), cluster
 
 
@@ -1471,9 +1519,11 @@ def run(args):
         client.close()
         if cluster is not None:
             cluster.close()
-    skipped = result.total - result.executed - result.unfinished
+    # What results.parquet holds (with --resume after a longer --limit, more than
+    # this call's limit).
+    skipped = result.held - result.executed
     print(
-        f"{result.total} runs ({result.executed} run now, {skipped} already in "
+        f"{result.held} runs ({result.executed} run now, {skipped} already in "
         f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
         + ", ".join(str(p) for p in result.files)
     )
