@@ -842,3 +842,43 @@ def test_the_crossing_rate_is_capped_only_by_the_turn_it_commands():
     b = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0) + 1e-14)
     assert a[0] == pytest.approx(math.radians(30.0), abs=1e-12) and not a[1]
     np.testing.assert_allclose(b[2], a[2], rtol=0, atol=1e-9)
+
+
+def test_the_starter_lasts_until_joint_5_reaches_its_limit_with_the_hand_off_the_wrist(
+    tmp_path,
+):
+    """Hostile: a 2.6 cm OPW arm with odd offsets and signs and a tool frame 5.3 mm off
+    the flange, turned (numbers from a random draw). The hand turns about its own
+    origin, so joints 1-3 turn the forearm as well and joint 5 needs more of the hand's
+    turn than its tilt: the starter's 3.5 s (tilt / rate) ended with joint 5 at
+    -52 deg of its -63.1 deg, not completed (measured before the fix; with 12 s it
+    reaches the limit at 4.56 s). The duration now takes the crossing walk's turn at
+    joint 5's limit (closed-form inverse kinematics along the ideal motion)."""
+    p = _params(
+        -0.003963327560283006,
+        -0.0003490400853246755,
+        -0.004179361556151182,
+        0.01775353351493278,
+        0.005780279742192477,
+        0.021668215605632805,
+        0.0040306580355283644,
+        (-118.5666711612713, 27.867680409621443, 0.0, 0.0, 180.0, 0.0),
+        (1, 1, -1, 1, -1, 1),
+    )
+    X_EH = RigidTransform(
+        RollPitchYaw(-0.6864764566196544, 0.36297866185439487, 0.7219233339296229),
+        [-0.002561253930274298, -0.0010318408456494196, 0.004579921207898848],
+    )
+    model = _write(
+        tmp_path, opw_urdf(p, X_EH=X_EH, joint5_limits=(-1.1010861851497826, 1.1152603513017292))
+    )
+    s, report = _report(model)
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    lo, hi = log.kinematics.canonical_limits(report.lower, report.upper)
+    assert min(abs(theta5[-1] - lo[4]), abs(theta5[-1] - hi[4])) < 1e-3  # at a limit
+    assert m.completed and m.path_deviation_m < 1e-4

@@ -465,12 +465,16 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
 
     tilt = max(abs(lo[4]), abs(hi[4]))
     turn = (math.pi / 2) / min(rates[3], rates[5])
-    phi_max = w * (turn + tilt / w + 0.5) + math.radians(5.0)
+    # Walked to twice the tilt: with the hand's origin off the wrist centre joints 1-3
+    # turn the forearm too, and joint 5 may need more turn of the hand than its tilt.
+    phi_max = w * (turn + 2.0 * tilt / w + 0.5) + math.radians(5.0)
     walks = [(sign,) + crossing_walk(k, theta, axis(sign), lo, hi, phi_max) for sign in (1, -1)]
     # Farther first; a way that ends at joint 5's limit (or clear to the end) before one
     # the arm stops.
     sign, phi_stop, blocked_by_arm, slopes, _ = max(walks, key=lambda x: (not x[2], x[1]))
     joint5 = None
+    if not blocked_by_arm and phi_stop < phi_max:
+        tilt = max(tilt, phi_stop)  # the hand's turn at which joint 5 reaches its limit
     if blocked_by_arm:
         phi_end = phi_stop - CROSSING_ARM_MARGIN
         if phi_end < CROSSING_MIN_TILT:
