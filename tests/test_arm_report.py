@@ -663,6 +663,99 @@ def test_a_hand_frame_turned_about_the_flange_axis_goes_into_offset_6(tmp_path):
     _assert_fk_matches_drake(model, report)
 
 
+def test_a_joint_2_offset_by_half_a_turn_gets_its_margin_and_tilts_out(tmp_path):
+    """Hostile: IRB 2400 lengths, joint 2's zero turned 180 deg (opw offset 180) and
+    limits [-131.2, 108.4] deg: its canonical limits are [-311.2, -71.6] deg, which
+    hold the forward lean 48.8-90 deg only as that angle minus a turn. The pose search
+    once kept to [-90, 90] unwrapped and put joint 2 0.87 deg from its limit, so the
+    starter stopped at joint 2's limit with joint 5 at -1.8 deg (measured). Promised
+    (singular_pose): joints 1-3 inside their limits by ARM_MARGIN; the starter tilts
+    joint 5 to one of its limits (-15.8 or 63.7 deg), on the path."""
+    p = dict(IRB2400)
+    p["offsets_deg"] = [0, 180, -90, 0, 0, 0]
+    p["offsets"] = [x * DEG for x in p["offsets_deg"]]
+    model = _write(
+        tmp_path, opw_urdf(p, limits={1: (-2.2901, 1.8913)}, joint5_limits=(-0.2752, 1.1124))
+    )
+    s, report = _report(model)
+    _assert_opw(report, p)
+    lower, upper = report.lower, report.upper
+    for i in (0, 1, 2):
+        q = report.singular_pose[i]
+        assert lower[i] + mut.ARM_MARGIN - 1e-9 <= q <= upper[i] - mut.ARM_MARGIN + 1e-9, i
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    assert abs(theta5[0]) < 1e-12
+    assert min(abs(theta5[-1] + 0.2752), abs(theta5[-1] - 1.1124)) < 1e-3  # at a limit
+    assert m.completed and m.path_deviation_m < 1e-4
+
+
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {3: (-2.0344, 0.5964)},  # joint 4 over 151 deg
+        {5: (-2.3630, 0.6055)},  # joint 6 over 170 deg
+        {3: (-1.2, 1.2), 5: (-1.0, 2.0)},  # both under 2 x 105 deg
+    ],
+)
+def test_wrist_joints_short_of_two_quarter_turns_still_cross(tmp_path, limits):
+    """Hostile: joints 4 or 6 with less than twice WRIST_ROOM (105 deg) of range. The
+    singular pose once centred them, leaving less than the coordinated movement's
+    quarter turn either way: the starter never left theta5 = 0 (measured: the run
+    ended where it started, not completed). Promised (singular_pose, arms.md): the
+    starter crosses; the pose leaves one counter-rotation (joint 4 by +d, joint 6 by
+    -d, canonical) its quarter turn and margin, and the run tilts joint 5 to a limit
+    on the path."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, limits=limits))
+    s, report = _report(model)
+    plant, handles = arm.make_arm_plant(url=str(model), spec=arm.ArmSpec(hand_frame="tool0"))
+    k = arm.fit_arm_kinematics(plant, handles)
+    lo, hi = k.canonical_limits(report.lower, report.upper)
+    theta = k.canonical(report.singular_pose)
+    room = max(
+        min(hi[3] - theta[3], theta[5] - lo[5]),  # joint 4 up, joint 6 down
+        min(theta[3] - lo[3], hi[5] - theta[5]),  # joint 4 down, joint 6 up
+    )
+    assert room >= mut.WRIST_ROOM - 1e-9
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    lo5, hi5 = lo[4], hi[4]
+    assert abs(theta5[0]) < 1e-12
+    assert min(abs(theta5[-1] - lo5), abs(theta5[-1] - hi5)) < 1e-3  # at joint 5's limit
+    assert m.completed and m.path_deviation_m < 1e-4
+
+
+@pytest.mark.parametrize("joint5", [(-0.001, 2.0), (-2.0, 0.001)])
+@pytest.mark.parametrize("limits", [None, {3: (-1.2, 1.2)}])
+def test_joint_5_limits_that_barely_include_0_tilt_to_the_farther_one(tmp_path, joint5, limits):
+    """Hostile: joint 5 within [-0.057, 114.6] deg or [-114.6, 0.057] deg (LR Mate 200iC
+    lengths). The coordinated movement's two quarter turns tie at the singular pose and
+    a tie goes to joint 5 moving positive (resolved_rate.coordination_target), so on
+    [-114.6, 0.057] the starter stopped at +0.057 deg, not completed (measured before
+    the fix). Promised (arms.md): the starter crosses the singularity; here it tilts to
+    the farther limit, 114.6 deg from it (2 rad, the file's number), on the path; also
+    with joint 4 too short for both quarter turns (+-68.8 deg)."""
+    model = _write(tmp_path, opw_urdf(LRMATE200IC, joint5_limits=joint5, limits=limits))
+    s, report = _report(model)
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    assert abs(theta5[0]) < 1e-12
+    assert abs(theta5[-1]) == pytest.approx(2.0, abs=1e-3)
+    assert m.completed and m.path_deviation_m < 1e-4
+
+
 def test_on_a_small_arm_the_starter_crossing_stays_clear_of_the_elbow(tmp_path):
     """An LR Mate-shaped arm at 0.3 scale with the full 80 mm flange (c4 against a 0.19 m
     reach): the hand's turn about its still origin swings the wrist centre on a 80 mm
@@ -749,3 +842,43 @@ def test_the_crossing_rate_is_capped_only_by_the_turn_it_commands():
     b = mut.crossing_walk(k, theta, axis, lo, hi, math.radians(30.0) + 1e-14)
     assert a[0] == pytest.approx(math.radians(30.0), abs=1e-12) and not a[1]
     np.testing.assert_allclose(b[2], a[2], rtol=0, atol=1e-9)
+
+
+def test_the_starter_lasts_until_joint_5_reaches_its_limit_with_the_hand_off_the_wrist(
+    tmp_path,
+):
+    """Hostile: a 2.6 cm OPW arm with odd offsets and signs and a tool frame 5.3 mm off
+    the flange, turned (numbers from a random draw). The hand turns about its own
+    origin, so joints 1-3 turn the forearm as well and joint 5 needs more of the hand's
+    turn than its tilt: the starter's 3.5 s (tilt / rate) ended with joint 5 at
+    -52 deg of its -63.1 deg, not completed (measured before the fix; with 12 s it
+    reaches the limit at 4.56 s). The duration now takes the crossing walk's turn at
+    joint 5's limit (closed-form inverse kinematics along the ideal motion)."""
+    p = _params(
+        -0.003963327560283006,
+        -0.0003490400853246755,
+        -0.004179361556151182,
+        0.01775353351493278,
+        0.005780279742192477,
+        0.021668215605632805,
+        0.0040306580355283644,
+        (-118.5666711612713, 27.867680409621443, 0.0, 0.0, 180.0, 0.0),
+        (1, 1, -1, 1, -1, 1),
+    )
+    X_EH = RigidTransform(
+        RollPitchYaw(-0.6864764566196544, 0.36297866185439487, 0.7219233339296229),
+        [-0.002561253930274298, -0.0010318408456494196, 0.004579921207898848],
+    )
+    model = _write(
+        tmp_path, opw_urdf(p, X_EH=X_EH, joint5_limits=(-1.1010861851497826, 1.1152603513017292))
+    )
+    s, report = _report(model)
+    path = tmp_path / "out" / "starter.yaml"
+    path.parent.mkdir()
+    path.write_text(mut.starter_scenario(report, s, folder=path.parent))
+    log = simulation.simulate(scen.load_scenario(path))
+    m = analysis.analyze(log)
+    theta5 = np.array([log.kinematics.canonical(q)[4] for q in log.q])
+    lo, hi = log.kinematics.canonical_limits(report.lower, report.upper)
+    assert min(abs(theta5[-1] - lo[4]), abs(theta5[-1] - hi[4])) < 1e-3  # at a limit
+    assert m.completed and m.path_deviation_m < 1e-4

@@ -172,7 +172,8 @@ class Metrics:
             control steps), ``lag_bound_s`` = T(s*) - s* is the least lag any
             controller can have, ``lag_at_s`` the run's (when it first reaches s* on
             the path, less s*; ``None`` when it does not) and ``lag_excess_s`` their
-            difference. ``on_path``: the hand never leaves the path (5 mm, 2 deg);
+            difference. ``on_path``: the hand never leaves the path (5 mm times the
+            arm's length scale, 2 deg);
             ``late_s``: a run on the path that does not reach s* ends that long behind
             the fastest controller (0 when it reaches s*; ``None`` off the path).
             ``bound_completed``: the fastest controller completes (reaches the path's
@@ -728,6 +729,85 @@ def refine_nearest_times(points, ideal_points_at, times, lo, hi, iterations=40):
     return np.where(cost(best) <= cost(start), best, start)
 
 
+def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
+    """``s_near`` with each revisited pose taken at the visit that continues the run.
+
+    An ideal motion that reverses (a command undone by the next segment) passes the
+    same poses twice; the nearest ideal time of a sample there is a tie that the
+    search gives to the first visit, so a run that follows the command exactly would
+    read as going back along the path and end at the first visit (progress 1/3 and
+    "late by 2 s" for a turn there, back and there again). Where ``s_near`` goes back
+    by more than half a control step, or ahead by more than the time step and one
+    control step (a tie can go to a later visit too), the samples are taken in order: each at the
+    nearest ideal time within a control step of the previous sample's (and one
+    sample's time ahead; of equal ones, the one a time step on), refined, when that is
+    as near as the nearest anywhere (within 1e-9 of the hand points' size: the same
+    pose, to the refinement's precision); else the nearest anywhere (the hand really went back, or
+    jumped).
+
+    Args:
+        t: sample times (s), (N,).
+        s_near: the nearest ideal time of each sample (s), (N,).
+        points: the hand points of each sample, (N, 3, 3).
+        ideal_points_at: function (times,) -> hand points (len, 3, 3).
+        dense_t: the dense ideal times (s), increasing.
+        period: the control period (s).
+
+    Returns:
+        (N,) ideal times.
+    """
+    jump = np.diff(s_near)
+    steady = (jump >= -0.5 * period) & (jump <= np.diff(t) + period)
+    if np.all(steady):
+        return s_near
+    points = np.asarray(points, dtype=float)
+    scale = max(float(np.max(np.abs(points))), 1e-300)
+
+    def distances(times, i):
+        pts = ideal_points_at(times).reshape(len(times), -1)
+        return np.linalg.norm(pts - points[i].reshape(-1), axis=1), pts
+
+    out = np.array(s_near, dtype=float)
+    nearest = np.linalg.norm((ideal_points_at(out) - points).reshape(len(out), -1), axis=1)
+    moved = []
+    for i in range(1, len(out)):
+        if out[i - 1] == s_near[i - 1] and steady[i - 1]:
+            continue  # the nearest goes on from the previous sample: no other visit
+        lo = out[i - 1] - period
+        hi = out[i - 1] + (t[i] - t[i - 1]) + period
+        window = dense_t[(dense_t >= lo) & (dense_t <= hi)]
+        candidates = np.concatenate([window, [out[i - 1], min(hi, dense_t[-1])]])
+        d, pts = distances(candidates, i)
+        # Of equally near candidates (to the spacing of the dense samples, which are
+        # refined below), the one that goes on with the sample's time step.
+        order = np.argsort(candidates)
+        spacing = np.max(np.linalg.norm(np.diff(pts[order], axis=0), axis=1), initial=0.0)
+        tie = np.flatnonzero(d <= np.min(d) + spacing + 1e-9 * scale)
+        j = int(tie[np.argmin(np.abs(candidates[tie] - (out[i - 1] + t[i] - t[i - 1])))])
+        if abs(candidates[j] - s_near[i]) <= period / DENSE_FACTOR:
+            continue  # the visit the search found
+        if d[j] <= nearest[i] + spacing + 1e-9 * scale:
+            out[i] = candidates[j]
+            moved.append(i)
+    if moved:
+        moved = np.array(moved)
+        step = period / DENSE_FACTOR
+        refined = refine_nearest_times(
+            points[moved],
+            ideal_points_at,
+            out[moved],
+            np.maximum(out[moved] - step, 0.0),
+            np.minimum(out[moved] + step, dense_t[-1]),
+        )
+        d_r = np.linalg.norm(
+            (ideal_points_at(refined) - points[moved]).reshape(len(moved), -1), axis=1
+        )
+        # Kept only where the visit that goes on is as near as the nearest anywhere.
+        ok = d_r <= nearest[moved] + 1e-9 * scale
+        out[moved] = np.where(ok, refined, s_near[moved])
+    return out
+
+
 def estimate_lag(times, actual_points, ideal_points_at, period, *, moving_fraction=0.1):
     """The shift tau (s) minimising the mean squared distance of actual(t) to ideal(t - tau).
 
@@ -1184,8 +1264,9 @@ class LagBound:
             (s); ``None`` when it does not reach s* on the path.
         lag_excess_s: ``lag_at_s`` - ``lag_bound_s`` (s; 0 for a time-optimal run, up
             to the control step).
-        on_path: the hand never leaves the path (tip within 5 mm of the ideal tip
-            path, orientation within 2 deg of the nearest ideal orientation).
+        on_path: the hand never leaves the path (tip within 5 mm times the arm's
+            length scale of the ideal tip path, orientation within 2 deg of the
+            nearest ideal orientation).
         late_s: for a run on the path that does not reach s*: the time the run ends
             behind the fastest controller, t_end - T(s_end) (s_end the ideal time
             where it ends); 0 when it reaches s*; ``None`` off the path.
@@ -1406,6 +1487,7 @@ def analyze_run(
     lo = dense_t[np.maximum(match - 1, 0)]
     hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
     s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
+    s_near = continue_visits(t, s_near, pts_a, ideal_points_at, dense_t, h)
     R_near, _ = ideal.poses(s_near)
     orientation = kinematics.rotation_angle(R_a, R_near)
 
@@ -1415,9 +1497,9 @@ def analyze_run(
     # Completion: where the run ends along the ideal motion.
     ideal_end = ideal.end_time(duration)
     s_end = float(s_near[-1])
+    tolerance_m = COMPLETION_TOLERANCE_M * arm.lengths.length_scale
     on_path = (
-        deviation[-1] <= COMPLETION_TOLERANCE_M * arm.lengths.length_scale
-        and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
+        deviation[-1] <= tolerance_m and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
     )
     # Within two control steps of the end (a hand that lags its command by up to two
     # steps has still arrived). An ideal motion shorter than four control steps gets
@@ -1443,7 +1525,7 @@ def analyze_run(
     completed = bool(on_path and (reached or blocked))
 
     # The bound: the fastest controller on the exact path, and where the run is against it.
-    on_path_samples = (deviation <= COMPLETION_TOLERANCE_M) & (
+    on_path_samples = (deviation <= tolerance_m) & (
         np.degrees(orientation) <= COMPLETION_TOLERANCE_DEG
     )
     path = exact_path(ideal, q[0], min(ideal_end, t_end), lower, upper, limits, step_s=h, arm=arm)

@@ -51,6 +51,11 @@ _SNAP = 1e-9
 CROSSING_RATE = 0.5
 # ... and at most this fraction of the slowest joint's rate limit.
 CROSSING_RATE_FRACTION = 0.5
+# The crossing twist's axis turns this far (rad) from the lost axis, about axis 4, when
+# joint 5's farther limit is the negative one: the coordinated movement's two quarter
+# turns tie, and a tie goes to joint 5 moving positive (resolved_rate.
+# coordination_target); with it the negative one is the shorter turn.
+TILT_TIE_BREAK = math.radians(10.0)
 # The singular pose keeps joints 1-3 this far inside their limits (rad) ...
 ARM_MARGIN = math.radians(10.0)
 # ... and joints 4 and 6 this far beyond the coordinated movement's quarter turn.
@@ -318,15 +323,56 @@ def residual(plant, handles, kinematics, *, seed=0):
     return dp_max, dR_max, len(poses)
 
 
+def _within(angle, lo, hi):
+    """(angle + 2 pi k, its margin to [lo, hi]) for the whole turn k that leaves the most
+    margin: canonical limits are not wrapped (a joint 2 offset by 180 deg has canonical
+    limits like [-311, -72] deg, which hold the forward lean 49-90 deg as 49-90 - 360)."""
+    best = None
+    for turns in range(-2, 3):
+        a = angle + 2.0 * math.pi * turns
+        m = min(a - lo, hi - a)
+        if best is None or m > best[1]:
+            best = (a, m)
+    return best
+
+
+def _wrist_turn_room(zero, lo, hi):
+    """(theta4, theta6) of the singular pose: each at its model zero where that leaves
+    ``WRIST_ROOM`` both ways, else as near as the limits allow with ``WRIST_ROOM`` (or
+    all there is) on the side of one counter-rotation (joint 4 by +d, joint 6 by -d:
+    at theta5 = 0 the hand turns by theta4 + theta6), the d that leaves more of it.
+
+    Centred in a range under 2 ``WRIST_ROOM`` (joint 4 within [-116.6, 34.2] deg,
+    151 deg), neither way had the quarter turn and the starter never left the
+    singularity."""
+
+    def place(i, room_up):
+        r = hi[i] - lo[i]
+        up = min(WRIST_ROOM, r) if room_up else min(WRIST_ROOM, r - min(WRIST_ROOM, r))
+        down = min(WRIST_ROOM, r - up)
+        return min(max(zero[i], lo[i] + down), hi[i] - up), up if room_up else down
+
+    best = None
+    # Of equal rooms, the counter-rotation that tilts joint 5 towards its farther limit
+    # (joint 4 up, joint 6 down: joint 5 negative; see crossing_twist).
+    for d in (1, -1) if -lo[4] > hi[4] else (-1, 1):
+        t4, room4 = place(3, d > 0)
+        t6, room6 = place(5, d < 0)
+        if best is None or min(room4, room6) > best[0] + 1e-12:
+            best = (min(room4, room6), t4, t6)
+    return best[1], best[2]
+
+
 def singular_pose(kinematics, lower, upper):
     """Joint angles (rad, model convention) at the wrist singularity, away from the limits.
 
     Canonical theta5 = 0; joints 1, 4 and 6 at their model zero where that leaves
     room (joints 4 and 6 a quarter turn and a margin each way, for the coordinated
-    movement), else as near as the limits allow; joints 2 and 3 with the upper arm
-    leaning forward and the forearm near horizontal, the elbow bent and the wrist
-    centre off axis 1 (clear of the elbow and shoulder singularities), inside their
-    limits by ``ARM_MARGIN``.
+    movement), else as near as the limits allow (joints 4 and 6 with the quarter turn
+    and margin on the side of one counter-rotation, :func:`_wrist_turn_room`); joints
+    2 and 3 with the upper arm leaning forward and the forearm near horizontal, the
+    elbow bent and the wrist centre off axis 1 (clear of the elbow and shoulder
+    singularities), inside their limits by ``ARM_MARGIN``.
 
     Raises:
         ValueError: joint 5's limits exclude the singularity.
@@ -344,23 +390,25 @@ def singular_pose(kinematics, lower, upper):
         )
     zero = k.canonical(np.zeros(6))  # the model's q = 0 in canonical angles
     theta = np.zeros(6)
-    for i, room in ((0, ARM_MARGIN), (3, WRIST_ROOM), (5, WRIST_ROOM)):
-        m = min(room, 0.5 * (hi[i] - lo[i]))
-        theta[i] = min(max(zero[i], lo[i] + m), hi[i] - m)
+    m = min(ARM_MARGIN, 0.5 * (hi[0] - lo[0]))
+    theta[0] = min(max(zero[0], lo[0] + m), hi[0] - m)
+    theta[3], theta[5] = _wrist_turn_room(zero, lo, hi)
     L = k.lengths
     reach_scale = L.c2 + L.forearm[0]
     _, psi3 = L.forearm
     best, best_score = None, None
-    for t2 in np.radians(np.arange(-90.0, 90.5, 2.5)):
-        for t3 in np.radians(np.arange(-180.0, 180.5, 2.5)):
-            margin = min(t2 - lo[1], hi[1] - t2, t3 - lo[2], hi[2] - t3)
+    for g2 in np.radians(np.arange(-90.0, 90.5, 2.5)):
+        t2, m2 = _within(g2, lo[1], hi[1])
+        for g3 in np.radians(np.arange(-180.0, 180.5, 2.5)):
+            t3, m3 = _within(g3, lo[2], hi[2])
+            margin = min(m2, m3)
             if margin < 0:
                 continue
             elbow = abs(math.sin(t3 + psi3))
             reach = L.a1 + L.c2 * math.sin(t2) + L.forearm[0] * math.sin(t2 + t3 + psi3)
             clear = min(elbow / 0.5, (reach / reach_scale) / 0.3, margin / ARM_MARGIN, 1.0)
             # Among clear poses: upper arm 20 deg forward, forearm horizontal.
-            like = abs(t2 - math.radians(20.0)) + abs(t2 + t3 + psi3 - math.pi / 2)
+            like = abs(g2 - math.radians(20.0)) + abs(g2 + g3 + psi3 - math.pi / 2)
             score = (clear, -like)
             if best_score is None or score > best_score:
                 best, best_score = (t2, t3), score
@@ -400,21 +448,33 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
     theta = k.canonical(q_singular)
     rates = np.asarray(rate_limits, dtype=float)
     w = min(CROSSING_RATE, CROSSING_RATE_FRACTION * float(np.min(rates)))
-    w_F = kin.rot_z(-theta[5]) @ np.array([1.0, 0.0, 0.0])
     if lower is None or upper is None:
         lower, upper = np.full(6, -math.pi), np.full(6, math.pi)
     lo, hi = k.canonical_limits(
         np.where(np.isfinite(lower), lower, -math.pi),
         np.where(np.isfinite(upper), upper, math.pi),
     )
+    # The two tied quarter turns go to joint 5 positive (resolved_rate.
+    # coordination_target); when its farther limit is the negative one, the axis turns
+    # by TILT_TIE_BREAK about axis 4 so that the negative tilt is the shorter turn
+    # (either sign of the turn: sign * Rz(-theta6 - sign * off) X).
+    off = TILT_TIE_BREAK if -lo[4] > hi[4] else 0.0
+
+    def axis(sign):
+        return sign * (kin.rot_z(-theta[5] - sign * off) @ np.array([1.0, 0.0, 0.0]))
+
     tilt = max(abs(lo[4]), abs(hi[4]))
     turn = (math.pi / 2) / min(rates[3], rates[5])
-    phi_max = w * (turn + tilt / w + 0.5) + math.radians(5.0)
-    walks = [(sign,) + crossing_walk(k, theta, sign * w_F, lo, hi, phi_max) for sign in (1, -1)]
+    # Walked to twice the tilt: with the hand's origin off the wrist centre joints 1-3
+    # turn the forearm too, and joint 5 may need more turn of the hand than its tilt.
+    phi_max = w * (turn + 2.0 * tilt / w + 0.5) + math.radians(5.0)
+    walks = [(sign,) + crossing_walk(k, theta, axis(sign), lo, hi, phi_max) for sign in (1, -1)]
     # Farther first; a way that ends at joint 5's limit (or clear to the end) before one
     # the arm stops.
     sign, phi_stop, blocked_by_arm, slopes, _ = max(walks, key=lambda x: (not x[2], x[1]))
     joint5 = None
+    if not blocked_by_arm and phi_stop < phi_max:
+        tilt = max(tilt, phi_stop)  # the hand's turn at which joint 5 reaches its limit
     if blocked_by_arm:
         phi_end = phi_stop - CROSSING_ARM_MARGIN
         if phi_end < CROSSING_MIN_TILT:
@@ -427,14 +487,14 @@ def crossing_twist(kinematics, q_singular, rate_limits, lower=None, upper=None):
         # The motion commanded: up to phi_end, where joint 5's limit is brought (both
         # ways: the coordinated movement may take the twin wrist, theta5 negated) so that
         # limit_aware stops the command on the path there.
-        _, _, slopes, t5 = crossing_walk(k, theta, sign * w_F, lo, hi, phi_end)
+        _, _, slopes, t5 = crossing_walk(k, theta, axis(sign), lo, hi, phi_end)
         lo5, hi5 = max(lo[4], -abs(t5)), min(hi[4], abs(t5))
         joint5 = tuple(sorted(float(k.joints(np.r_[0, 0, 0, 0, x, 0])[4]) for x in (lo5, hi5)))
         tilt = max(phi_end, abs(t5))
     for i in (0, 1, 2, 4):  # |d theta / dt| = |d q / dt|: the signs are +-1
         if slopes[i] > 0:
             w = min(w, CROSSING_RATE_FRACTION * float(rates[i]) / slopes[i])
-    w_H = k.R_FH.T @ (sign * w * w_F)
+    w_H = k.R_FH.T @ (w * axis(sign))
     twist = np.concatenate([w_H, np.zeros(3)])
     twist[np.abs(twist) < 1e-9] = 0.0  # round-off of the fit (rad/s)
     slack = 0.5 if joint5 is None else 1.0
