@@ -32,7 +32,8 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-WAIT_S = 30.0  # upper bound of every wait for the page or the simulation
+WAIT_S = 120.0  # upper bound of every wait for the page or the simulation (a loaded machine
+# runs the real-time loop far behind; a bound, not a timing check)
 
 
 def _skip(reason):
