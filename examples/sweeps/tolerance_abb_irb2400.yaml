@@ -1,0 +1,25 @@
+# singular_tolerance over eps on the ABB IRB 2400 near its wrist singularity, the hand
+# frame the flange (tool0: X along joint 6's axis, 85 mm from the wrist centre): 36
+# starts x 5 tolerances = 180 runs. The command turns the flange at 0.5 rad/s about its
+# Y axis *about the wrist centre*: a twist of tool0 whose linear part is the flange's
+# velocity under that rotation, v = w x (p_flange - p_wrist) = [0, 0.5, 0] x [0.085, 0, 0]
+# = [0, 0, -0.0425] m/s, so joints 1-3 stay still (a pure rotation of tool0, about the
+# flange, would move them, and the tube serves only rotations about the wrist centre).
+# Joints at the paper's 0.5 rad/s, the model's position limits
+# (docs/sweeps.md#singular_tolerance-on-three-arms).
+name: singular_tolerance on the ABB IRB 2400, flange frame
+base:
+  name: ABB IRB 2400, rotation about the wrist centre
+  model: package://wristdrake/abb_irb2400.urdf
+  arm: {hand_frame: tool0}
+  duration: 6.0
+  initial_positions_deg: [0, 20, 10, 0, 0, 0]
+  command:
+    - {start: 0.0, twist: [0, 0.5, 0, 0, 0, -0.0425]}           # about tool0's Y, through the wrist centre
+  controller:
+    rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]                 # rad/s, the paper's
+controllers: [coordinated]
+axes:
+  controller.singular_tolerance_deg: {values: [0, 0.5, 1, 2, 5]}
+  initial_positions_deg.4: {values: [-6, -3, -1, 1, 3, 6]}       # start joint 5 (deg): near the singularity
+  initial_positions_deg.5: {linspace: [-165, 165, 6]}           # start joint 6 (deg): the command's direction against joint 5's axis
