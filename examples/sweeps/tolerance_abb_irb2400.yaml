@@ -1,6 +1,6 @@
 # singular_tolerance over eps on the ABB IRB 2400 near its wrist singularity, the hand
-# frame the flange (tool0: X along joint 6's axis, 85 mm from the wrist centre): 36
-# starts x 5 tolerances = 180 runs. The command turns the flange at 0.5 rad/s about its
+# frame the flange (tool0: X along joint 6's axis, 85 mm from the wrist centre): 66
+# starts x 5 tolerances = 330 runs. The command turns the flange at 0.5 rad/s about its
 # Y axis *about the wrist centre*: a twist of tool0 whose linear part is the flange's
 # velocity under that rotation, v = w x (p_flange - p_wrist) = [0, 0.5, 0] x [0.085, 0, 0]
 # = [0, 0, -0.0425] m/s, so joints 1-3 stay still (a pure rotation of tool0, about the
@@ -22,4 +22,4 @@ controllers: [coordinated]
 axes:
   controller.singular_tolerance_deg: {values: [0, 0.5, 1, 2, 5]}
   initial_positions_deg.4: {values: [-6, -3, -1, 1, 3, 6]}       # start joint 5 (deg): near the singularity
-  initial_positions_deg.5: {linspace: [-165, 165, 6]}           # start joint 6 (deg): the command's direction against joint 5's axis
+  initial_positions_deg.5: {linspace: [-170, 170, 11]}          # start joint 6 (deg): the command's direction against joint 5's axis
