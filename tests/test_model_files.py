@@ -404,6 +404,8 @@ HOSTILE = [
     ("args_on_urdf", "packages: [{support}]\n", "model_args: {{a: 1}}\n", r"model_args applies to a xacro model"),  # noqa: E501
     ("unknown_package", "", None, r"\$\(find wd_macros\) refers to unknown package 'wd_macros'"),
     ("packages_not_list", "packages: {support}\n", None, r"packages must be a list of folders"),
+    ("packages_empty_entry", "packages: [{support}, '']\n", None, r"packages\[1\] must be a folder name, got ''"),  # noqa: E501
+    ("packages_number_entry", "packages: [3]\n", None, r"packages\[0\] must be a folder name, got 3"),  # noqa: E501
 ]  # fmt: skip
 
 

@@ -465,12 +465,13 @@ def _check_model_files(raw):
     """``packages:`` a list of folder names, ``model_args:`` a mapping of names to
     scalars (made the text xacro reads)."""
     packages = raw.get("packages")
-    if "packages" in raw and not (
-        isinstance(packages, list) and all(isinstance(p, str) and p.strip() for p in packages)
-    ):
+    if "packages" in raw and not isinstance(packages, list):
         raise ScenarioError(
             f"packages must be a list of folders (searched for package.xml), got {packages!r}"
         )
+    for i, folder in enumerate(packages or ()):
+        if not (isinstance(folder, str) and folder.strip()):
+            raise ScenarioError(f"packages[{i}] must be a folder name, got {_show(folder)}")
     args = raw.get("model_args")
     if "model_args" in raw:
         if not isinstance(args, dict):
