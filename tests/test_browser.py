@@ -95,7 +95,7 @@ def press(page, key):
     page.keyboard.press(key)
 
 
-def press_until(page, key, predicate, what, tries=5, each=WAIT_S / 5):
+def press_until(page, key, predicate, what, tries=5, each=6.0):
     """Press ``key`` until ``predicate()`` holds: a press the page sends while it is
     still applying the server's echo of the previous value can be lost, so a press
     that changed nothing is sent again (never one that did: the value is checked)."""
@@ -214,6 +214,10 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
         # elbow's reach limit). The wrist centre must move along -Z6 (back along
         # the probe), the hand keeping its orientation (w = 0 commanded).
         # (One press at a time: the page takes the server's echo of each value.)
+        # The motion is measured from the held pose, before the first press: the arm
+        # moves from that press on, however long the page takes over the others.
+        since = len(server.history)
+        begin = server.snapshot()
         for i in range(1, 6):
             press_until(
                 page,
@@ -222,8 +226,6 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
                 f"vz = {-0.02 * i:.2f} m/s",
             )
         np.testing.assert_array_equal(server.snapshot().twist[:5], np.zeros(5))
-        since = len(server.history)
-        begin = server.snapshot()
         p0 = kinematics.wrist_centre_position(begin.q)
         moved = server.first_since(
             since,
