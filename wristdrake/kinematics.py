@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from wristdrake import fast
+
 L_NO = 0.660  # base to shoulder height (m)
 L_SN = 0.152  # shoulder offset along Y1 (m)
 L_ES = 0.432  # shoulder to elbow (m)
@@ -92,8 +94,17 @@ def rot_y(angle):
 def hand_rotation(q):
     """R_BH, the hand-to-base rotation L of eq. A1: Rz(q1) Ry(q2+q3) Rz(q4) Ry(q5) Rz(q6).
 
-    Multiplied out in scalars (the controller calls it every step).
+    A thin wrapper of :func:`hand_rotation_into` (the law's form, compiled with
+    numba when installed).
     """
+    R = np.empty((3, 3))
+    hand_rotation_into(np.asarray(q, dtype=float), R)
+    return R
+
+
+@fast.jit
+def hand_rotation_into(q, R):
+    """:func:`hand_rotation` into ``R`` (3x3), multiplied out in scalars."""
     c1, s1 = math.cos(q[0]), math.sin(q[0])
     c23, s23 = math.cos(q[1] + q[2]), math.sin(q[1] + q[2])
     c4, s4 = math.cos(q[3]), math.sin(q[3])
@@ -113,21 +124,15 @@ def hand_rotation(q):
     a00, a01, a02 = c1 * c23, -s1, c1 * s23
     a10, a11, a12 = s1 * c23, c1, s1 * s23
     a20, a22 = -s23, c23
-    return np.array(
-        [
-            [
-                a00 * w00 + a01 * w10 + a02 * w20,
-                a00 * w01 + a01 * w11 + a02 * w21,
-                a00 * w02 + a01 * w12 + a02 * w22,
-            ],
-            [
-                a10 * w00 + a11 * w10 + a12 * w20,
-                a10 * w01 + a11 * w11 + a12 * w21,
-                a10 * w02 + a11 * w12 + a12 * w22,
-            ],
-            [a20 * w00 + a22 * w20, a20 * w01 + a22 * w21, a20 * w02 + a22 * w22],
-        ]
-    )
+    R[0, 0] = a00 * w00 + a01 * w10 + a02 * w20
+    R[0, 1] = a00 * w01 + a01 * w11 + a02 * w21
+    R[0, 2] = a00 * w02 + a01 * w12 + a02 * w22
+    R[1, 0] = a10 * w00 + a11 * w10 + a12 * w20
+    R[1, 1] = a10 * w01 + a11 * w11 + a12 * w21
+    R[1, 2] = a10 * w02 + a11 * w12 + a12 * w22
+    R[2, 0] = a20 * w00 + a22 * w20
+    R[2, 1] = a20 * w01 + a22 * w21
+    R[2, 2] = a20 * w02 + a22 * w22
 
 
 def wrist_centre_position(q, lengths=PAPER_LENGTHS):
@@ -154,25 +159,31 @@ def probe_tip_position(q, probe_length=PROBE_LENGTH):
 def wrist_centre_jacobian(q, lengths=PAPER_LENGTHS):
     """J_OW (3x3): d p_OW / d(q1, q2, q3), canonical base coordinates (m/rad).
 
-    Joints 4-6 do not move the wrist centre.
+    Joints 4-6 do not move the wrist centre. A thin wrapper of
+    :func:`wrist_centre_jacobian_of`.
     """
     k, psi3 = lengths.forearm
-    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    q = np.asarray(q, dtype=float)
+    return wrist_centre_jacobian_of(q, lengths.a1, lengths.b, lengths.c2, k, psi3)
+
+
+@fast.jit
+def wrist_centre_jacobian_of(q, a1, b, c2, k, psi3):
+    """:func:`wrist_centre_jacobian` of the OPW numbers a1, b, c2 and the forearm's
+    (k, psi3) = :attr:`OpwLengths.forearm` (m, rad)."""
+    s2, co2 = math.sin(q[1]), math.cos(q[1])
     s23, c23 = math.sin(q[1] + q[2] + psi3), math.cos(q[1] + q[2] + psi3)
     c1, s1 = math.cos(q[0]), math.sin(q[0])
-    reach = lengths.a1 + lengths.c2 * s2 + k * s23
-    d2 = lengths.c2 * c2 + k * c23
+    reach = a1 + c2 * s2 + k * s23
+    d2 = c2 * co2 + k * c23
     d3 = k * c23
-    h2 = -lengths.c2 * s2 - k * s23
+    h2 = -c2 * s2 - k * s23
     h3 = -k * s23
-    b = lengths.b
-    return np.array(
-        [
-            [-s1 * reach - c1 * b, c1 * d2, c1 * d3],
-            [c1 * reach - s1 * b, s1 * d2, s1 * d3],
-            [0.0, h2, h3],
-        ]
-    )
+    J = np.empty((3, 3))
+    J[0, 0], J[0, 1], J[0, 2] = -s1 * reach - c1 * b, c1 * d2, c1 * d3
+    J[1, 0], J[1, 1], J[1, 2] = c1 * reach - s1 * b, s1 * d2, s1 * d3
+    J[2, 0], J[2, 1], J[2, 2] = 0.0, h2, h3
+    return J
 
 
 def arm_angular_jacobian_hand(q, R_BH=None):
@@ -191,16 +202,22 @@ def arm_angular_jacobian_hand(q, R_BH=None):
 
 
 def wrist_angular_jacobian_hand(q):
-    """(3x3) w456 = J q_dot[3:6] in hand axes: the inverse of eqs. 3-5 (Z-Y-Z wrist)."""
-    s5, c5 = np.sin(q[4]), np.cos(q[4])
-    s6, c6 = np.sin(q[5]), np.cos(q[5])
-    return np.array(
-        [
-            [-s5 * c6, s6, 0.0],
-            [s5 * s6, c6, 0.0],
-            [c5, 0.0, 1.0],
-        ]
-    )
+    """(3x3) w456 = J q_dot[3:6] in hand axes: the inverse of eqs. 3-5 (Z-Y-Z wrist).
+
+    A thin wrapper of :func:`wrist_angular_jacobian_of`."""
+    return wrist_angular_jacobian_of(float(q[4]), float(q[5]))
+
+
+@fast.jit
+def wrist_angular_jacobian_of(theta5, theta6):
+    """:func:`wrist_angular_jacobian_hand` of the wrist angles theta5, theta6 (rad)."""
+    s5, c5 = math.sin(theta5), math.cos(theta5)
+    s6, c6 = math.sin(theta6), math.cos(theta6)
+    J = np.zeros((3, 3))
+    J[0, 0], J[0, 1] = -s5 * c6, s6
+    J[1, 0], J[1, 1] = s5 * s6, c6
+    J[2, 0], J[2, 2] = c5, 1.0
+    return J
 
 
 def hand_jacobian(q, lengths=PAPER_LENGTHS):
@@ -483,6 +500,21 @@ def rotation_angle(R_a, R_b):
     cos = 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
     angle = np.arctan2(sin, cos)
     return float(angle) if angle.ndim == 0 else angle
+
+
+@fast.jit
+def rotation_angle_of(R_a, R_b):
+    """:func:`rotation_angle` of one pair of 3x3 rotations (the law's form)."""
+    M = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            M[i, k] = R_a[0, i] * R_b[0, k] + R_a[1, i] * R_b[1, k] + R_a[2, i] * R_b[2, k]
+    sx = M[2, 1] - M[1, 2]
+    sy = M[0, 2] - M[2, 0]
+    sz = M[1, 0] - M[0, 1]
+    sin = 0.5 * math.sqrt(sx * sx + sy * sy + sz * sz)
+    cos = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
+    return math.atan2(sin, cos)
 
 
 def _skew(v):

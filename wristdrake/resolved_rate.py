@@ -26,10 +26,11 @@ command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from wristdrake import kinematics, status
+from wristdrake import fast, kinematics, status
 from wristdrake.status import Status
 
 MODE_RESOLVED_RATE = 0
@@ -96,13 +97,156 @@ HUGE_TWIST = 1e100
 # limit_aware: a joint moving toward a limit covers at most this fraction of its
 # remaining distance in one step, so it slows geometrically and never reaches it.
 LIMIT_STEP_FRACTION = 0.25
+EPS = fast.EPS  # float64 machine epsilon
 
 
+# --- the law's inputs -----------------------------------------------------------------
+# Which method a step runs (an input of each step, so a controller may switch it at
+# run time): the index into wristdrake.params.METHODS.
+METHOD_RESOLVED_RATE = 0
+METHOD_COORDINATED = 1
+
+
+class StepParameters(NamedTuple):
+    """A :class:`~wristdrake.params.ControllerConfig` as the law reads it (numbers and
+    float arrays only, so that the compiled functions take it): :func:`step_parameters`.
+
+    The ControllerConfig fields of the same name (``dead_band``,
+    ``coordination_band``, ``rate_limits``, ``period``, ``limit_aware``,
+    ``singular_tolerance``); the limits as canonical angles (``position_lower``,
+    ``position_upper``) and in the model's joints (``model_lower``,
+    ``model_upper``); ``ab2`` for ``integrator`` "ab2"; the elbow filter's
+    (``filter_threshold``, ``filter_damping``) = ``arm_filter``; the arm's
+    canonical lengths (``a1``, ``b``, ``c2`` and the forearm's ``k``, ``psi3``),
+    and its map to the model (``canonical_is_model``, ``signs``, ``offsets``,
+    ``R_FH``, ``p_FH``: :class:`~wristdrake.kinematics.ArmKinematics`).
+    """
+
+    dead_band: float
+    coordination_band: float
+    rate_limits: np.ndarray
+    period: float
+    limit_aware: bool
+    singular_tolerance: float
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    model_lower: np.ndarray
+    model_upper: np.ndarray
+    ab2: bool
+    filter_threshold: float
+    filter_damping: float
+    a1: float
+    b: float
+    c2: float
+    k: float
+    psi3: float
+    canonical_is_model: bool
+    signs: np.ndarray
+    offsets: np.ndarray
+    R_FH: np.ndarray
+    p_FH: np.ndarray
+
+
+# The StepParameters fields that are ControllerConfig fields of the same name.
+_SCALAR_FIELDS = ("dead_band", "coordination_band", "period", "singular_tolerance")
+_FLAG_FIELDS = ("limit_aware",)
+_ARRAY_FIELDS = ("rate_limits",)
+
+
+def _floats(values):
+    return np.array(values, dtype=float)
+
+
+def step_parameters(p):
+    """The :class:`StepParameters` of :class:`~wristdrake.params.ControllerConfig` ``p``."""
+    c = p.canonical
+    arm = p.arm
+    lengths = arm.lengths
+    k, psi3 = lengths.forearm
+    threshold, damping = p.arm_filter
+    values = {name: float(getattr(p, name)) for name in _SCALAR_FIELDS}
+    values.update({name: bool(getattr(p, name)) for name in _FLAG_FIELDS})
+    values.update({name: _floats(getattr(p, name)) for name in _ARRAY_FIELDS})
+    return StepParameters(
+        **values,
+        position_lower=_floats(c.position_lower),
+        position_upper=_floats(c.position_upper),
+        model_lower=_floats(p.position_lower),
+        model_upper=_floats(p.position_upper),
+        ab2=p.integrator == "ab2",
+        filter_threshold=float(threshold),
+        filter_damping=float(damping),
+        a1=float(lengths.a1),
+        b=float(lengths.b),
+        c2=float(lengths.c2),
+        k=float(k),
+        psi3=float(psi3),
+        canonical_is_model=bool(arm.canonical_is_model),
+        signs=_floats(arm.signs),
+        offsets=_floats(arm.offsets),
+        R_FH=_floats(arm.R_FH).reshape(3, 3),
+        p_FH=_floats(arm.p_FH).reshape(3),
+    )
+
+
+def method_code(method):
+    """The step's method input (:data:`METHOD_RESOLVED_RATE` or
+    :data:`METHOD_COORDINATED`) of a method name of ``wristdrake.params.METHODS``."""
+    if method not in _METHOD_CODES:
+        raise ValueError(f"method must be one of {', '.join(_METHOD_CODES)}; got {method!r}")
+    return _METHOD_CODES[method]
+
+
+_METHOD_CODES = {"resolved_rate": METHOD_RESOLVED_RATE, "coordinated": METHOD_COORDINATED}
+
+
+# --- the equations --------------------------------------------------------------------
+@fast.jit
+def displacement(rate, history, h, ab2, started):
+    """The displacement (rad) the integrator makes with ``rate`` over one period h (s).
+
+    The rule of :func:`wristdrake.integrator.integrate_step` before its hard stop
+    (the paper's predictor, written once): a rate of exactly zero holds the joint;
+    otherwise AB2, h (1.5 rate - 0.5 history), once ``started`` with ``ab2``, else
+    Euler, h rate (also what any integrator that holds the rate over the period
+    makes). ``history``: the rate the integrator remembers from the previous step.
+
+    >>> displacement(1.0, 0.5, 0.1, True, True)
+    0.125
+    """
+    if rate == 0.0:
+        return 0.0
+    if ab2 and started:
+        return h * (1.5 * rate - 0.5 * history)
+    return h * rate
+
+
+@fast.jit
+def rate_for_step(d, history, h, ab2, started):
+    """The rate that makes the integrator move exactly ``d`` (rad) this step: the
+    inverse of :func:`displacement` for a nonzero rate."""
+    if ab2 and started:
+        return (d / h + 0.5 * history) / 1.5
+    return d / h
+
+
+@fast.jit
+def _clip(x, lo, hi):
+    """``x`` within [lo, hi] (a NaN passes through, as np.clip's)."""
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+@fast.jit
 def wrist_rates(w456, theta5, theta6, dead_band):
     """Eqs. 3-5 with the dead band of eq. 6.
 
     Args:
-        w456: the wrist's share of the hand angular velocity, hand axes (rad/s).
+        w456: the wrist's share of the hand angular velocity, hand axes (rad/s;
+            a float array of 3).
         theta5, theta6: wrist angles (rad).
         dead_band: eta of eq. 6, in (0, 1).
 
@@ -113,8 +257,12 @@ def wrist_rates(w456, theta5, theta6, dead_band):
     eta' = max(eta, :data:`WRIST_RELATIVE_FLOOR` |numerator| / |w456|), so a tiny
     eta (say 1e-12) never lets the cancellation in eq. 5 spoil the direction
     unreported (eta' <= max(eta, 1e-6)).
+
+    >>> rates, banded = wrist_rates(np.array([0.5, 0.0, 0.0]), 0.0, 0.0, 1e-3)
+    >>> [round(r, 6) for r in rates], banded
+    ([-500.0, 0.0, 500.0], True)
     """
-    wx, wy, wz = w456
+    wx, wy, wz = w456[0], w456[1], w456[2]
     s6, c6 = math.sin(theta6), math.cos(theta6)
     s5, c5 = math.sin(theta5), math.cos(theta5)
     theta5_dot = wx * s6 + wy * c6  # eq. 3
@@ -129,10 +277,13 @@ def wrist_rates(w456, theta5, theta6, dead_band):
         s5 = band * (1.0 if s5 >= 0.0 else -1.0)  # eq. 6, sgn(0) = +1
     theta4_dot = numerator / s5  # eq. 4
     theta6_dot = wz - theta4_dot * c5  # eq. 5
-    return np.array([theta4_dot, theta5_dot, theta6_dot]), bool(banded and numerator != 0.0)
+    out = np.empty(3)
+    out[0], out[1], out[2] = theta4_dot, theta5_dot, theta6_dot
+    return out, banded and numerator != 0.0
 
 
-def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
+@fast.jit
+def arm_rates_of(v_B, q, P):
     """Joints 1-3 rates that move the wrist centre at ``v_B`` (base axes, m/s).
 
     Elbow-singularity treatment: the wrist-centre Jacobian J = U S V^T is inverted
@@ -145,17 +296,19 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
     smoothly.
 
     ``q`` are canonical angles and ``v_B`` is in canonical base axes
-    (:class:`wristdrake.kinematics.ArmKinematics`; for the paper's arm, the base).
-    The filter counts as changing the command when it changes the wrist-centre
+    (:class:`wristdrake.kinematics.ArmKinematics`; for the paper's arm, the base);
+    (threshold, max_damping) = ``P.filter_threshold``, ``P.filter_damping``. The
+    filter counts as changing the command when it changes the wrist-centre
     velocity J u by more than :data:`ARM_DAMPED_TOLERANCE` of |v_B| (relative, so
     a command of 1e-16 m/s is judged as one of 1 m/s).
 
     Returns:
         (rates of joints 1-3 in rad/s, True when the filter changed anything).
     """
-    if not v_B.any():
+    if v_B[0] == 0.0 and v_B[1] == 0.0 and v_B[2] == 0.0:
         return np.zeros(3), False
-    J = kinematics.wrist_centre_jacobian(q, lengths)
+    threshold, max_damping = P.filter_threshold, P.filter_damping
+    J = kinematics.wrist_centre_jacobian_of(q, P.a1, P.b, P.c2, P.k, P.psi3)
     # Fast path: s_min >= |det J| / (s_1 s_2) >= 2 |det J| / |J|_F^2; when that bound
     # clears the threshold no singular value is filtered and the inverse is exact.
     det = (
@@ -163,23 +316,30 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
         - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
         + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0])
     )
-    if 2.0 * abs(det) >= threshold * float(np.sum(J * J)):
-        return np.linalg.solve(J, v_B), False
-    U, S, Vt = np.linalg.svd(J)
-    coeff = U.T @ v_B
-    size = float(np.max(np.abs(coeff)))  # |v_B| to a factor sqrt(3), never underflows
+    frobenius2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            frobenius2 += J[i, j] * J[i, j]
+    if 2.0 * abs(det) >= threshold * frobenius2:
+        return fast.solve3(J, v_B), False
+    U, S, Vt = fast.svd3(J)
+    coeff = np.empty(3)
+    size = 0.0  # |v_B| to a factor sqrt(3), never underflows
+    for i in range(3):
+        coeff[i] = U[0, i] * v_B[0] + U[1, i] * v_B[1] + U[2, i] * v_B[2]
+        size = max(size, abs(coeff[i]))
     gains = np.empty(3)
     damped = False
     # A singular value at rounding level of the largest is a lost direction (numpy's
     # rank tolerance): no motion along it, whatever the damping (with none, 1/s of
     # rounding noise would otherwise pick the motion).
-    lost_below = S[0] * 3.0 * np.finfo(float).eps
-    for i, s in enumerate(S):
+    lost_below = S[0] * 3.0 * fast.EPS
+    for i in range(3):
+        s = S[i]
         if s <= lost_below:
             gains[i] = 0.0
-            damped = damped or (abs(coeff[i]) / size if size > 0.0 else 0.0) > (
-                ARM_DAMPED_TOLERANCE
-            )
+            lost = abs(coeff[i]) / size if size > 0.0 else 0.0
+            damped = damped or lost > ARM_DAMPED_TOLERANCE
         elif s < threshold:
             lam2 = (1.0 - (s / threshold) ** 2) * max_damping**2
             gains[i] = s / (s * s + lam2) if s * s + lam2 > 0.0 else 0.0
@@ -188,9 +348,17 @@ def arm_rates(v_B, q, threshold, max_damping, lengths=kinematics.PAPER_LENGTHS):
             damped = damped or lost > ARM_DAMPED_TOLERANCE
         else:
             gains[i] = 1.0 / s
-    return Vt.T @ (gains * coeff), bool(damped)
+    u = np.empty(3)
+    for r in range(3):
+        u[r] = (
+            Vt[0, r] * gains[0] * coeff[0]
+            + Vt[1, r] * gains[1] * coeff[1]
+            + Vt[2, r] * gains[2] * coeff[2]
+        )
+    return u, damped
 
 
+@fast.jit
 def scale_to_limits(rates, limits):
     """Steps 1-3 (eq. 13): the scale G <= 1 that brings every |rate_i| within limits_i.
 
@@ -203,50 +371,41 @@ def scale_to_limits(rates, limits):
     loses no precision, and the result is clipped to the limits: max |rate_i| /
     limit_i <= 1 holds exactly, not to a rounding.
 
+    Args:
+        rates, limits: float arrays of one size (rad/s).
+
     Returns:
         (scaled rates, G).
+
+    >>> scaled, G = scale_to_limits(np.array([1.0, -0.25]), np.array([0.5, 0.5]))
+    >>> scaled.tolist(), G
+    ([0.5, -0.125], 0.5)
     """
-    rates = np.asarray(rates, dtype=float)
-    limits = np.asarray(limits, dtype=float)
-    G, k = 1.0, None
-    for i, (r, m) in enumerate(zip(rates, limits)):
-        if abs(r) > m and m / abs(r) < G:
-            G, k = m / abs(r), i
-    if k is None:
-        return rates.copy(), G
+    n = rates.shape[0]
+    G, k = 1.0, -1
+    for i in range(n):
+        if abs(rates[i]) > limits[i] and limits[i] / abs(rates[i]) < G:
+            G, k = limits[i] / abs(rates[i]), i
+    out = rates.copy()
+    if k < 0:
+        return out, G
     if limits[k] == 0.0:
-        return np.zeros_like(rates), 0.0
-    scaled = (rates / abs(rates[k])) * limits[k]
-    return np.clip(scaled, -limits, limits), G
+        return np.zeros(n), 0.0
+    peak = abs(rates[k])
+    for i in range(n):
+        out[i] = _clip((rates[i] / peak) * limits[k], -limits[i], limits[i])
+    return out, G
 
 
-def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper, margin=0.0):
-    """The coordinated wrist movement's target for joint 6, or None if none fits.
-
-    Joint 5's axis in hand axes is (sin theta6, cos theta6, 0); it lies along the
-    commanded tilt (wx, wy) at theta6* = atan2(wx, wy) + k pi (k even: joint 5 then
-    moves positive, k odd: negative). Joints 4 and 6 turn by -d and +d, d = theta6* -
-    theta6, which keeps theta4 + theta6 and so the hand still at theta5 = 0. Among
-    the candidates whose theta4 and theta6 stay inside the limits, and whose joint-5
-    direction is open, the least |d| wins; a tie goes to joint 5 moving positive.
-    With ``margin`` > 0 (``limit_aware``) a candidate must leave theta4 and theta6
-    more than ``margin`` inside their limits: the landing never reaches a limit.
-
-    Args:
-        theta4, theta5, theta6: wrist angles (rad).
-        w_tilt: (wx, wy) of the wrist's share of the command, hand axes (rad/s).
-        lower, upper: joint position limits, six each (rad).
-        margin: how far inside the limits the target must stay (rad); 0 allows
-            a target on a limit (the paper's hard stop).
-
-    Returns:
-        (theta6 target in rad, +1 or -1 for joint 5's direction) or None.
-    """
-    phi = math.atan2(w_tilt[0], w_tilt[1])
-    k_lo = math.ceil((lower[5] - phi) / math.pi - 1e-12)
-    k_hi = math.floor((upper[5] - phi) / math.pi + 1e-12)
+@fast.jit
+def coordination_candidate(theta4, theta5, theta6, wx, wy, lower, upper, margin):
+    """:func:`coordination_target` in the law's form: (found, target, direction)."""
+    phi = math.atan2(wx, wy)
+    k_lo = int(math.ceil((lower[5] - phi) / math.pi - 1e-12))
+    k_hi = int(math.floor((upper[5] - phi) / math.pi + 1e-12))
     slack = -margin if margin > 0.0 else 1e-12
-    best = None
+    found = False
+    best_d, best_direction, best_target = 0.0, 1, 0.0
     for k in range(k_lo, k_hi + 1):
         target = phi + k * math.pi
         if target < lower[5] - slack or target > upper[5] + slack:
@@ -260,12 +419,47 @@ def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper, margin=0.0
             continue
         if direction < 0 and theta5 <= lower[4]:
             continue
-        key = (round(abs(d), 9), -direction)
-        if best is None or key < best[0]:
-            best = (key, target, direction)
-    if best is None:
-        return None
-    return best[1], best[2]
+        key_d = round(abs(d), 9)
+        if not found or key_d < best_d or (key_d == best_d and direction > best_direction):
+            found = True
+            best_d, best_direction, best_target = key_d, direction, target
+    return found, best_target, best_direction
+
+
+def coordination_target(theta4, theta5, theta6, w_tilt, lower, upper, margin=0.0):
+    """The coordinated wrist movement's target for joint 6, or None if none fits.
+
+    Joint 5's axis in hand axes is (sin theta6, cos theta6, 0); it lies along the
+    commanded tilt (wx, wy) at theta6* = atan2(wx, wy) + k pi (k even: joint 5 then
+    moves positive, k odd: negative). Joints 4 and 6 turn by -d and +d, d = theta6* -
+    theta6, which keeps theta4 + theta6 and so the hand still at theta5 = 0. Among
+    the candidates whose theta4 and theta6 stay inside the limits, and whose joint-5
+    direction is open, the least |d| wins; a tie goes to joint 5 moving positive.
+    With ``margin`` > 0 (``limit_aware``) a candidate must leave theta4 and theta6
+    more than ``margin`` inside their limits: the landing never reaches a limit.
+    (A thin wrapper of :func:`coordination_candidate`.)
+
+    Args:
+        theta4, theta5, theta6: wrist angles (rad).
+        w_tilt: (wx, wy) of the wrist's share of the command, hand axes (rad/s).
+        lower, upper: joint position limits, six each (rad).
+        margin: how far inside the limits the target must stay (rad); 0 allows
+            a target on a limit (the paper's hard stop).
+
+    Returns:
+        (theta6 target in rad, +1 or -1 for joint 5's direction) or None.
+    """
+    found, target, direction = coordination_candidate(
+        float(theta4),
+        float(theta5),
+        float(theta6),
+        float(w_tilt[0]),
+        float(w_tilt[1]),
+        _floats(lower),
+        _floats(upper),
+        float(margin),
+    )
+    return (target, direction) if found else None
 
 
 @dataclasses.dataclass
@@ -314,182 +508,240 @@ class StepResult:
     deviation: float = 0.0
 
 
-def _predicted_step(rate, clean_prev, h, ab2, started):
-    """Displacement (rad) the integrator will make with ``rate`` this step."""
-    if ab2 and started:
-        return h * (1.5 * rate - 0.5 * clean_prev)
-    return h * rate
+@fast.jit
+def limit_scale_of(u, tail, history, started, room_up, room_down, P):
+    """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
 
-
-def _rate_for_step(displacement, clean_prev, h, ab2, started):
-    """The rate that makes the integrator move exactly ``displacement`` this step."""
-    if ab2 and started:
-        return (displacement / h + 0.5 * clean_prev) / 1.5
-    return displacement / h
-
-
-def solve_step(q, twist, p, memory):
-    """One control update: joint rates for the commanded hand twist at ``q``.
-
-    Args:
-        q: joint positions (rad, six).
-        twist: commanded hand twist [wx, wy, wz, vx, vy, vz] in hand axes.
-        p: :class:`~wristdrake.params.ControllerConfig`.
-        memory: :class:`StepMemory` from the previous step.
+    Every joint's next displacement, as the integrator will make it with rates
+    ``G_L u + tail`` (AB2 with the previous rates ``history``, which
+    :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
+    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
+    limit it moves toward (``room_up``, ``room_down``: :func:`canonical_rooms`).
+    The largest G_L that satisfies every joint scales all six rates together, so
+    the hand keeps the commanded direction and slows down; a joint at its limit
+    with an outward rate gives G_L = 0: the hand stops.
 
     Returns:
-        :class:`StepResult`.
-
-    Behaviour, in order:
-    1. A NaN or infinite input: zero rates, a fault code, the memory cleared (a
-       joint commanded exactly zero is held by the integrator).
-    2. A zero twist: zero rates (status hold).
-    3. Joints 1-3 from the linear command (:func:`arm_rates`), w456 = w_c - w123
-       (eq. 2), joints 4-6 from eqs. 3-6.
-    4. Method "coordinated" and |theta5| < delta5 with a tilt command not yet
-       aligned: joints 4 and 6 at their maximum common rate, equal and opposite,
-       every other joint still, the last step sized to land on the target.
-    5. Otherwise all six rates scaled together to the limits (eq. 13).
-    6. Position limits, whoever integrates the rates: the step predicts every
-       joint's displacement exactly as the integrator named by ``p.integrator``
-       will make it (:func:`predicted_displacement`). With ``p.limit_aware``,
-       :func:`limit_scale` slows all six rates together so that no joint reaches
-       a limit. Then (either way) a joint whose displacement would still carry
-       it past its limit gets the rate that stops it exactly on the limit (zero
-       once it is there; with ``limit_aware`` a quarter of the way to it), the
-       other joints keep theirs, and status ``at_limit`` says the direction is
-       lost (the paper's hard stop, made by the controller). The coordinated
-       movement moves joints 4 and 6 together or not at all: its target lies
-       within both joints' limits (strictly inside with ``limit_aware``).
-    With integrator "ab2", a decaying term (1/3 of the previous one each step)
-    cancels the predictor's memory of the rates on entering and leaving the
-    coordinated move, so the joints move exactly as the step intends.
-
-    Joint positions beyond +-:data:`MAX_ABS_POSITION` fault
-    (:data:`FAULT_POSITIONS_OUT_OF_RANGE`) like non-finite ones.
-
-    A finite command whose largest component exceeds :data:`HUGE_TWIST`, or so
-    large that the rates overflow, is solved divided by that component (every
-    equation is linear in the twist), and ``scale`` reports G relative to the
-    command as sent: a command far beyond the limits is scaled, never passed
-    through, and whether it is does not hang on where an intermediate overflows.
+        G_L (1.0 when no joint is near a limit in the direction it moves).
     """
-    q = np.asarray(q, dtype=float)
-    twist = np.asarray(twist, dtype=float)
-    peak = float(np.max(np.abs(twist)))
-    if not peak > HUGE_TWIST or not math.isfinite(peak):
-        with np.errstate(over="ignore", invalid="ignore"):  # rescued below
-            out = _solve_model(q, twist, p, memory)
-        if out.fault != FAULT_NONE or np.isfinite(out.rates).all():
-            return out
-    out = _solve_model(q, twist / peak, p, memory)
-    if not np.all(np.isfinite(out.rates)):
-        return _held(FAULT_RATES_NOT_FINITE, memory, 0)
-    out.scale = out.scale / peak
-    return out
+    h = P.period
+    G = 1.0
+    for i in range(6):
+        if u[i] == 0.0:
+            continue
+        if (u[i] > 0.0 and room_up[i] <= 0.0) or (u[i] < 0.0 and room_down[i] <= 0.0):
+            return 0.0
+        quarter_up = LIMIT_STEP_FRACTION * max(room_up[i], 0.0)
+        quarter_down = LIMIT_STEP_FRACTION * max(room_down[i], 0.0)
+        # displacement a G + b within [-quarter_down, quarter_up]
+        if P.ab2 and started:
+            a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * history[i])
+        else:
+            a, b = h * u[i], h * tail[i]
+        if a == 0.0:
+            continue  # u underflowed in h u: the step cannot carry it anywhere
+        if a > 0.0:
+            G = min(G, (quarter_up - b) / a)
+        else:
+            G = min(G, (quarter_down + b) / -a)
+    return min(max(G, 0.0), 1.0)
 
 
-def _solve_model(q, twist, p, memory):
-    """:func:`_solve_step` in the model's joints and hand frame.
+@fast.jit
+def stop_at_limits(u, tail, history, started, room_up, room_down, P):
+    """Cut (in ``u``, in place) the rate of every joint that this step would carry
+    past a position limit; True when one was cut.
 
-    The equations run in canonical angles theta = sign * q - offset on the
-    twist of the canonical wrist frame (:class:`wristdrake.kinematics.ArmKinematics`);
-    the rates go back as q_dot = sign * theta_dot. The memory is canonical.
-    With ``p.singular_tolerance`` > 0, :func:`solve_tolerant_step`.
+    Such a joint gets the rate whose displacement ends exactly on its limit
+    (nothing further once it is there); with ``P.limit_aware`` a quarter of the
+    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
+    other joints keep their rates.
     """
-    if p.singular_tolerance > 0.0:
-        return solve_tolerant_step(q, twist, p, memory)
-    return _solve_exact(q, twist, p, memory)
+    h, ab2 = P.period, P.ab2
+    limits = P.rate_limits
+    stopped = False
+    for i in range(6):
+        step = displacement(u[i] + tail[i], history[i], h, ab2, started)
+        up = max(room_up[i], 0.0)
+        down = max(room_down[i], 0.0)
+        if P.limit_aware:
+            # limit_scale keeps every step within a quarter of the room; only a
+            # step that would reach the limit (a rate limit_scale cannot scale,
+            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
+            if step >= up and step > 0.0:
+                allowed = LIMIT_STEP_FRACTION * up
+            elif step <= -down and step < 0.0:
+                allowed = -LIMIT_STEP_FRACTION * down
+            else:
+                continue
+        elif step > up:
+            allowed = up
+        elif step < -down:
+            allowed = -down
+        else:
+            continue
+        stopped = True
+        if allowed == 0.0 and (history[i] == 0.0 or not started or not ab2):
+            new_rate = 0.0  # held: the integrator does not move it at all
+        else:
+            new_rate = rate_for_step(allowed, history[i], h, ab2, started)
+        u[i] = _clip(new_rate, -limits[i], limits[i]) - tail[i]
+    return stopped
 
 
-def _solve_exact(q, twist, p, memory):
-    """:func:`_solve_model` on the exact path (``singular_tolerance`` 0)."""
-    arm = p.arm
-    if arm.canonical_is_model:
-        return _solve_step(q, twist, p, memory)
-    out = _solve_step(
-        arm.canonical(q), arm.wrist_twist(twist), p.canonical, memory, rooms=canonical_rooms(q, p)
-    )
-    out.rates = arm.joint_rates(out.rates)
-    return out
+@fast.jit
+def _aligned_to_rounding(w456, w123_size, theta6):
+    """True when eq. 4's numerator is zero to the rounding of w456 = w_c - w123
+    (:data:`ALIGNED_TOLERANCE`); the infinity norms bound each share's size."""
+    numerator = -w456[0] * math.cos(theta6) + w456[1] * math.sin(theta6)
+    w456_size = max(abs(w456[0]), abs(w456[1]), abs(w456[2]))
+    return abs(numerator) <= ALIGNED_TOLERANCE * w123_size + 16.0 * EPS * w456_size
 
 
-def canonical_rooms(q, p):
-    """Each joint's distance to its limits, (room up, room down) in canonical angles (rad).
+@fast.jit
+def _held(rates, new_clean, new_pending, fault, status, mode):
+    """Zero rates: every joint held (the integrator clears a held joint's history).
 
-    Measured in the model's joints (upper - q, q - lower), where the integrator
-    moves and stops them, and swapped where a joint's sign is -1: in canonical
-    angles the rounding of theta = sign q - offset near a limit (one ulp of the
-    offset, 2.2e-16 rad at pi/2) would hide a distance of a few ulps of q.
-
-    Args:
-        q: joint positions (rad, model convention).
-        p: :class:`~wristdrake.params.ControllerConfig` (limits in the model convention).
-    """
-    q = np.asarray(q, dtype=float)
-    up = np.asarray(p.position_upper, dtype=float) - q
-    down = q - np.asarray(p.position_lower, dtype=float)
-    flip = np.asarray(p.arm.signs) < 0.0
-    return np.where(flip, down, up), np.where(flip, up, down)
+    The integrator still makes its step (holding every joint), so its started
+    flag is set afterwards, and so is the memory's. Returns (mode, scale, status,
+    fault)."""
+    for i in range(6):
+        rates[i] = 0.0
+        new_clean[i] = 0.0
+        new_pending[i] = 0.0
+    return mode, (1.0 if status == STATUS_HOLD else 0.0), status, fault
 
 
-def _solve_step(q, twist, p, memory, rooms=None):
-    """:func:`solve_step` for one twist in canonical angles, without the overflow rescue.
-
-    ``rooms``: :func:`canonical_rooms` (default: from ``q`` and ``p``'s limits, for
-    an arm whose canonical angles are its joints)."""
-    limits = np.asarray(p.rate_limits, dtype=float)
-    h = p.period
-    ab2 = p.integrator == "ab2"
-    if not np.isfinite(twist).all():
-        return _held(FAULT_TWIST_NOT_FINITE, memory, 0)
-    if not np.isfinite(q).all():
-        return _held(FAULT_POSITIONS_NOT_FINITE, memory, 0)
-    if np.any(np.abs(q) > MAX_ABS_POSITION):
-        return _held(FAULT_POSITIONS_OUT_OF_RANGE, memory, 0)
-    if not twist.any():
-        return _held(FAULT_NONE, memory, STATUS_HOLD)
-    lower = np.asarray(p.position_lower, dtype=float)
-    upper = np.asarray(p.position_upper, dtype=float)
-    if rooms is None:
-        rooms = (upper - q, q - lower)
-    room_up, room_down = rooms
-    at_limit = (room_up <= 0.0) | (room_down <= 0.0)
-    if at_limit.any():
-        # The integrator cleared the history of every joint it left on a limit.
-        memory = StepMemory(
-            clean_rates=np.where(at_limit, 0.0, memory.clean_rates),
-            pending=np.where(at_limit, 0.0, memory.pending),
-            started=memory.started,
+@fast.jit
+def _coordinated(d, clean, pending, started, tail, P, status, rates, new_clean, new_pending):
+    """Joints 4 and 6 equal and opposite toward joint 6's target, others held."""
+    limits, h, ab2 = P.rate_limits, P.period, P.ab2
+    entering = (
+        ab2
+        and started
+        and (
+            clean[0] != 0.0
+            or clean[1] != 0.0
+            or clean[2] != 0.0
+            or clean[4] != 0.0
+            or clean[3] != -clean[5]
         )
+    )
+    clean_prev6 = clean[5]
+    if entering:
+        # Start the counter-rotation from a clean history: cancel what came before.
+        for i in range(6):
+            tail[i] = pending[i] / 3.0 + clean[i] / 3.0
+        clean_prev6 = 0.0
+    tail[0] = tail[1] = tail[2] = tail[4] = 0.0  # those joints output exactly zero: held
+    r_max = max(0.0, min(limits[3] - abs(tail[3]), limits[5] - abs(tail[5])))
+    direction = 1.0 if d > 0 else -1.0
+    full = displacement(direction * r_max, clean_prev6, h, ab2, started)
+    if abs(full) >= abs(d):  # the landing step
+        u6 = _clip(rate_for_step(d, clean_prev6, h, ab2, started), -r_max, r_max)
+    else:
+        u6 = direction * r_max
+    any_tail = False
+    for i in range(6):
+        u = -u6 if i == 3 else (u6 if i == 5 else 0.0)
+        rates[i] = u + tail[i]
+        any_tail = any_tail or tail[i] != 0.0
+        if ab2:
+            # The next step starts from a clean history, whether it lands, goes on or
+            # leaves the movement: this one's rates are cancelled (a third each step).
+            # In the movement that changes nothing (rates M with the last third
+            # cancelled move h M, as M with AB2's memory does); leaving it without a
+            # landing, the counter-rotation's memory can no longer turn the hand
+            # (it would when the next step holds joint 4 and not joint 6).
+            new_clean[i] = 0.0
+            new_pending[i] = rates[i]
+        else:
+            new_clean[i] = u
+            new_pending[i] = tail[i]
+    if entering and any_tail:
+        status |= STATUS_SETTLING
+    return MODE_COORDINATED, 0.0, status, FAULT_NONE
+
+
+@fast.jit
+def exact_step(
+    q, twist, P, method, clean, pending, started, room_up, room_down, rates, new_clean, new_pending
+):
+    """:func:`solve_step` on the exact path for one twist in canonical angles and
+    canonical wrist twist, without the overflow rescue; rates and the new memory
+    into ``rates``, ``new_clean``, ``new_pending``; returns (mode, scale, status,
+    fault). ``room_up``, ``room_down``: :func:`canonical_rooms`."""
+    limits, ab2 = P.rate_limits, P.ab2
+    for i in range(6):
+        if not math.isfinite(twist[i]):
+            return _held(rates, new_clean, new_pending, FAULT_TWIST_NOT_FINITE, 0, 0)
+    for i in range(6):
+        if not math.isfinite(q[i]):
+            return _held(rates, new_clean, new_pending, FAULT_POSITIONS_NOT_FINITE, 0, 0)
+    for i in range(6):
+        if abs(q[i]) > MAX_ABS_POSITION:
+            return _held(rates, new_clean, new_pending, FAULT_POSITIONS_OUT_OF_RANGE, 0, 0)
+    zero = True
+    for i in range(6):
+        zero = zero and twist[i] == 0.0
+    if zero:
+        return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_HOLD, 0)
+    # The integrator cleared the history of every joint it left on a limit.
+    clean = clean.copy()
+    pending = pending.copy()
+    for i in range(6):
+        if room_up[i] <= 0.0 or room_down[i] <= 0.0:
+            clean[i] = 0.0
+            pending[i] = 0.0
 
     status = 0
-    w_c, v_H = twist[:3], twist[3:]
     u = np.zeros(6)
-    if v_H.any():
-        R_BH = kinematics.hand_rotation(q)
-        u[:3], damped = arm_rates(R_BH @ v_H, q, *p.arm_filter, p.arm.lengths)
+    R = np.empty((3, 3))
+    if twist[3] != 0.0 or twist[4] != 0.0 or twist[5] != 0.0:
+        kinematics.hand_rotation_into(q, R)
+        v_B = np.empty(3)
+        for r in range(3):
+            v_B[r] = R[r, 0] * twist[3] + R[r, 1] * twist[4] + R[r, 2] * twist[5]
+        u123, damped = arm_rates_of(v_B, q, P)
+        u[0], u[1], u[2] = u123[0], u123[1], u123[2]
         if damped:
             status |= STATUS_ARM_DAMPED
-    if u[:3].any():
-        w123 = kinematics.arm_angular_jacobian_hand(q, R_BH) @ u[:3]
-        w456 = w_c - w123  # eq. 2
+    w456 = np.empty(3)
+    w123_size = 0.0  # |w123| (infinity norm), for the dead band's rounding test
+    arm_moves = u[0] != 0.0 or u[1] != 0.0 or u[2] != 0.0
+    if arm_moves:
+        # eq. 2: w456 = w_c - w123, w123 = R^T [z, y1, y1] u[0:3], y1 = Rz(q1) Y.
+        s1, c1 = math.sin(q[0]), math.cos(q[0])
+        for r in range(3):
+            w123 = R[2, r] * u[0] + (-R[0, r] * s1 + R[1, r] * c1) * (u[1] + u[2])
+            w456[r] = twist[r] - w123
+            w123_size = max(w123_size, abs(w123))
     else:
-        w456 = w_c  # eq. 2 with w123 = 0 (the paper's maneuvers)
+        w456[0], w456[1], w456[2] = twist[0], twist[1], twist[2]  # eq. 2, w123 = 0
 
-    tail = memory.pending / 3.0 if ab2 else np.zeros(6)
-    tail[np.abs(tail) < TAIL_CUTOFF] = 0.0
+    tail = np.zeros(6)
+    if ab2:
+        for i in range(6):
+            tail[i] = pending[i] / 3.0
+            if abs(tail[i]) < TAIL_CUTOFF:
+                tail[i] = 0.0
 
     theta4, theta5, theta6 = q[3], q[4], q[5]
     tilt = math.hypot(w456[0], w456[1])
-    if p.method == "coordinated" and abs(theta5) < p.coordination_band and tilt > TILT_TOLERANCE:
-        margin = ALIGN_TOLERANCE if p.limit_aware else 0.0
-        found = coordination_target(
-            theta4, theta5, theta6, w456[:2], p.position_lower, p.position_upper, margin=margin
+    if method == METHOD_COORDINATED and abs(theta5) < P.coordination_band and tilt > TILT_TOLERANCE:
+        margin = ALIGN_TOLERANCE if P.limit_aware else 0.0
+        found, target, _ = coordination_candidate(
+            theta4,
+            theta5,
+            theta6,
+            w456[0],
+            w456[1],
+            P.position_lower,
+            P.position_upper,
+            margin,
         )
-        if found is None:
-            return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
-        target, _ = found
+        if not found:
+            return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_BLOCKED, 1)
         d = target - theta6
         if abs(d) > ALIGN_TOLERANCE:
             # Joints 4 and 6 move together or not at all: neither may pass a limit.
@@ -497,218 +749,40 @@ def _solve_step(q, twist, p, memory, rooms=None):
             d_min = max(-room_down[5], -room_up[3])
             d = min(max(d, d_min), d_max) if d_min <= d_max else 0.0
             if d == 0.0:
-                return _held(FAULT_NONE, memory, STATUS_BLOCKED, mode=MODE_COORDINATED)
-            return _coordinated(d, memory, tail, limits, h, ab2, status)
+                return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_BLOCKED, 1)
+            return _coordinated(
+                d, clean, pending, started, tail, P, status, rates, new_clean, new_pending
+            )
 
-    u[3:], banded = wrist_rates(w456, theta5, theta6, p.dead_band)
-    if banded and u[:3].any() and _aligned_to_rounding(w456, w123, theta6):
+    u456, banded = wrist_rates(w456, theta5, theta6, P.dead_band)
+    u[3], u[4], u[5] = u456[0], u456[1], u456[2]
+    if banded and arm_moves and _aligned_to_rounding(w456, w123_size, theta6):
         banded = False
     if banded:
         status |= STATUS_DEAD_BAND
-    headroom = np.maximum(limits - np.abs(tail), 0.0)
+    headroom = np.empty(6)
+    for i in range(6):
+        headroom[i] = max(limits[i] - abs(tail[i]), 0.0)
     u, G = scale_to_limits(u, headroom)
-    if p.limit_aware:
-        G_limit = limit_scale(q, u, tail, memory, p, rooms=rooms)
+    history = clean + pending
+    if P.limit_aware:
+        G_limit = limit_scale_of(u, tail, history, started, room_up, room_down, P)
         if G_limit < 1.0:
-            u = u * G_limit
+            for i in range(6):
+                u[i] = u[i] * G_limit
             G *= G_limit
             status |= STATUS_LIMIT_SLOWED
-    u, stopped = _stop_at_limits(q, u, tail, memory, p, rooms)
-    if stopped:
+    if stop_at_limits(u, tail, history, started, room_up, room_down, P):
         status |= STATUS_AT_LIMIT
-    rates = np.clip(u + tail, -limits, limits)
-    if tail.any():
-        status |= STATUS_SETTLING
-    new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
-    return StepResult(rates, MODE_RESOLVED_RATE, G, status, FAULT_NONE, new_memory)
-
-
-def _aligned_to_rounding(w456, w123, theta6):
-    """True when eq. 4's numerator is zero to the rounding of w456 = w_c - w123
-    (:data:`ALIGNED_TOLERANCE`); the infinity norms bound each share's size."""
-    numerator = -w456[0] * math.cos(theta6) + w456[1] * math.sin(theta6)
-    w123_size = max(abs(w123[0]), abs(w123[1]), abs(w123[2]))
-    w456_size = max(abs(w456[0]), abs(w456[1]), abs(w456[2]))
-    return abs(numerator) <= ALIGNED_TOLERANCE * w123_size + 16.0 * EPS * w456_size
-
-
-EPS = 2.220446049250313e-16  # numpy's float64 eps
-
-
-def predicted_displacement(rate, history, p, started):
-    """The displacement (rad) the integrator makes with ``rate`` over one period.
-
-    The rule of :func:`wristdrake.integrator.integrate_step` before its hard stop:
-    a rate of exactly zero holds the joint; otherwise AB2, h (1.5 rate - 0.5
-    history), once started with ``p.integrator`` "ab2", else Euler, h rate (also
-    what any integrator that holds the rate over the period makes).
-
-    Args:
-        rate: the rate sent (rad/s).
-        history: the rate the integrator remembers from the previous step (rad/s).
-        p: :class:`~wristdrake.params.ControllerConfig`.
-        started: whether the integrator has made a step already.
-    """
-    if rate == 0.0:
-        return 0.0
-    if p.integrator == "ab2" and started:
-        return p.period * (1.5 * rate - 0.5 * history)
-    return p.period * rate
-
-
-def _stop_at_limits(q, u, tail, memory, p, rooms):
-    """Cut the rate of every joint that this step would carry past a position limit.
-
-    Such a joint gets the rate whose displacement ends exactly on its limit
-    (nothing further once it is there); with ``p.limit_aware`` a quarter of the
-    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
-    other joints keep their rates.
-
-    Returns:
-        (rates ``u`` with those joints' rates replaced, True when one was cut).
-    """
-    limits = np.asarray(p.rate_limits, dtype=float)
-    history = memory.clean_rates + memory.pending
-    u = u.copy()
-    stopped = False
+    any_tail = False
     for i in range(6):
-        rate = u[i] + tail[i]
-        step = predicted_displacement(rate, history[i], p, memory.started)
-        room_up = max(rooms[0][i], 0.0)
-        room_down = max(rooms[1][i], 0.0)
-        if p.limit_aware:
-            # limit_scale keeps every step within a quarter of the room; only a
-            # step that would reach the limit (a rate limit_scale cannot scale,
-            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
-            if step >= room_up and step > 0.0:
-                allowed = LIMIT_STEP_FRACTION * room_up
-            elif step <= -room_down and step < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * room_down
-            else:
-                continue
-        elif step > room_up:
-            allowed = room_up
-        elif step < -room_down:
-            allowed = -room_down
-        else:
-            continue
-        stopped = True
-        if allowed == 0.0 and (history[i] == 0.0 or not memory.started or p.integrator != "ab2"):
-            new_rate = 0.0  # held: the integrator does not move it at all
-        else:
-            new_rate = _rate_for_step(
-                allowed, history[i], p.period, p.integrator == "ab2", memory.started
-            )
-        u[i] = float(np.clip(new_rate, -limits[i], limits[i])) - tail[i]
-    return u, stopped
-
-
-def limit_scale(q, u, tail, memory, p, rooms=None):
-    """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
-
-    Every joint's next displacement, as the integrator will make it with rates
-    ``G_L u + tail`` (AB2 with the previous rates from ``memory``, which
-    :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
-    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
-    limit it moves toward. The largest G_L that satisfies every joint scales all
-    six rates together, so the hand keeps the commanded direction and slows down;
-    a joint at its limit with an outward rate gives G_L = 0: the hand stops.
-
-    Args:
-        q: joint positions (rad).
-        u: the scaled rates of step 5 (rad/s).
-        tail: the AB2 cancellation term added to them (rad/s).
-        memory: :class:`StepMemory` of the previous step.
-        p: :class:`~wristdrake.params.ControllerConfig`.
-        rooms: (room up, room down) of :func:`canonical_rooms` (default: the
-            limits of ``p`` less ``q``).
-
-    Returns:
-        G_L (1.0 when no joint is near a limit in the direction it moves).
-    """
-    h = p.period
-    if rooms is None:
-        rooms = (
-            np.asarray(p.position_upper, dtype=float) - q,
-            q - np.asarray(p.position_lower, dtype=float),
-        )
-    room_up = LIMIT_STEP_FRACTION * np.maximum(rooms[0], 0.0)
-    room_down = LIMIT_STEP_FRACTION * np.maximum(rooms[1], 0.0)
-    G = 1.0
-    for i in range(6):
-        if u[i] == 0.0:
-            continue
-        if (u[i] > 0.0 and rooms[0][i] <= 0.0) or (u[i] < 0.0 and rooms[1][i] <= 0.0):
-            return 0.0
-        prev = memory.clean_rates[i] + memory.pending[i]
-        if p.integrator == "ab2" and memory.started:
-            a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * prev)
-        else:
-            a, b = h * u[i], h * tail[i]
-        # displacement a G + b within [-room_down, room_up]
-        if a == 0.0:
-            continue  # u underflowed in h u: the step cannot carry it anywhere
-        if a > 0.0:
-            G = min(G, (room_up[i] - b) / a)
-        else:
-            G = min(G, (room_down[i] + b) / -a)
-    return float(min(max(G, 0.0), 1.0))
-
-
-def _held(fault, memory, status, mode=MODE_RESOLVED_RATE):
-    """Zero rates: every joint held (the integrator clears a held joint's history).
-
-    The integrator still makes its step (holding every joint), so its started
-    flag is set afterwards, and so is the memory's.
-    """
-    new_memory = StepMemory(started=True)
-    return StepResult(
-        np.zeros(6), mode, 0.0 if status != STATUS_HOLD else 1.0, status, fault, new_memory
-    )
-
-
-def _coordinated(d, memory, tail, limits, h, ab2, status):
-    """Joints 4 and 6 equal and opposite toward joint 6's target, others held."""
-    started = memory.started
-    entering = (
-        ab2
-        and started
-        and (
-            np.any(memory.clean_rates[[0, 1, 2, 4]])
-            or memory.clean_rates[3] != -memory.clean_rates[5]
-        )
-    )
-    clean_prev6 = memory.clean_rates[5]
-    if entering:
-        # Start the counter-rotation from a clean history: cancel what came before.
-        tail = memory.pending / 3.0 + memory.clean_rates / 3.0
-        clean_prev6 = 0.0
-    tail[[0, 1, 2, 4]] = 0.0  # those joints output exactly zero: held
-    r_max = max(0.0, min(limits[3] - abs(tail[3]), limits[5] - abs(tail[5])))
-    direction = 1.0 if d > 0 else -1.0
-    full = _predicted_step(direction * r_max, clean_prev6, h, ab2, started)
-    landing = abs(full) >= abs(d)
-    if landing:
-        u6 = _rate_for_step(d, clean_prev6, h, ab2, started)
-        u6 = float(np.clip(u6, -r_max, r_max))
-    else:
-        u6 = direction * r_max
-    u = np.zeros(6)
-    u[3], u[5] = -u6, u6
-    rates = u + tail
-    if entering and np.any(tail):
+        rates[i] = _clip(u[i] + tail[i], -limits[i], limits[i])
+        any_tail = any_tail or tail[i] != 0.0
+        new_clean[i] = u[i]
+        new_pending[i] = tail[i]
+    if any_tail:
         status |= STATUS_SETTLING
-    if ab2:
-        # The next step starts from a clean history, whether it lands, goes on or
-        # leaves the movement: this one's rates are cancelled (a third each step).
-        # In the movement that changes nothing (rates M with the last third
-        # cancelled move h M, as M with AB2's memory does); leaving it without a
-        # landing, the counter-rotation's memory can no longer turn the hand
-        # (it would when the next step holds joint 4 and not joint 6).
-        new_memory = StepMemory(clean_rates=np.zeros(6), pending=rates.copy(), started=True)
-    else:
-        new_memory = StepMemory(clean_rates=u, pending=tail, started=True)
-    return StepResult(rates, MODE_COORDINATED, 0.0, status, FAULT_NONE, new_memory)
+    return MODE_RESOLVED_RATE, G, status, FAULT_NONE
 
 
 # --- singular_tolerance: a bounded tube around the exact path -----------------------
@@ -734,10 +808,45 @@ TOLERANCE_REGULARISATION = 1e-10
 TOLERANCE_RETURN_RATE = 1.0
 
 
+@fast.jit
+def _mul3(A, B):
+    """A B (3x3)."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            C[i, k] = A[i, 0] * B[0, k] + A[i, 1] * B[1, k] + A[i, 2] * B[2, k]
+    return C
+
+
+@fast.jit
+def _tmul3(A, B):
+    """A^T B (3x3)."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            C[i, k] = A[0, i] * B[0, k] + A[1, i] * B[1, k] + A[2, i] * B[2, k]
+    return C
+
+
+@fast.jit
+def _hand_rotation(theta):
+    R = np.empty((3, 3))
+    kinematics.hand_rotation_into(theta, R)
+    return R
+
+
+@fast.jit
 def rotation_log(R):
-    """The rotation vector v (rad) with R = exp([v]x), |v| in [0, pi]."""
-    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    angle = kinematics.rotation_angle(np.eye(3), R)
+    """The rotation vector v (rad) with R = exp([v]x), |v| in [0, pi].
+
+    >>> np.round(rotation_log(rotation_exp(np.array([0.1, -0.2, 0.3]))), 12).tolist()
+    [0.1, -0.2, 0.3]
+    """
+    vee = np.empty(3)
+    vee[0] = 0.5 * (R[2, 1] - R[1, 2])
+    vee[1] = 0.5 * (R[0, 2] - R[2, 0])
+    vee[2] = 0.5 * (R[1, 0] - R[0, 1])
+    angle = kinematics.rotation_angle_of(np.eye(3), R)
     s = math.sin(angle)
     if angle < 1e-6:
         return vee * (1.0 + angle * angle / 6.0)  # angle / sin(angle)
@@ -746,23 +855,78 @@ def rotation_log(R):
     # Near a half turn: R + R^T = 2 cos(a) I + 2 (1 - cos(a)) n n^T gives the axis,
     # the skew part its sign.
     c = math.cos(angle)
-    N = (0.5 * (R + R.T) - c * np.eye(3)) / (1.0 - c)
-    k = int(np.argmax(np.diag(N)))
-    axis = N[:, k] / math.sqrt(N[k, k])
-    if axis @ vee < 0.0:
+    N = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            N[i, j] = (0.5 * (R[i, j] + R[j, i]) - (c if i == j else 0.0)) / (1.0 - c)
+    k = 0
+    for i in range(1, 3):
+        if N[i, i] > N[k, k]:
+            k = i
+    axis = np.empty(3)
+    for i in range(3):
+        axis[i] = N[i, k] / math.sqrt(N[k, k])
+    if axis[0] * vee[0] + axis[1] * vee[1] + axis[2] * vee[2] < 0.0:
         axis = -axis
     return axis * angle
 
 
+@fast.jit
 def rotation_exp(v):
     """exp([v]x): the rotation by |v| (rad) about v (Rodrigues)."""
     angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    K = np.zeros((3, 3))
+    K[0, 1], K[0, 2] = -v[2], v[1]
+    K[1, 0], K[1, 2] = v[2], -v[0]
+    K[2, 0], K[2, 1] = -v[1], v[0]
+    K2 = _mul3(K, K)
     if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * (K @ K)
-    return (
-        np.eye(3) + (math.sin(angle) / angle) * K + ((1.0 - math.cos(angle)) / angle**2) * (K @ K)
-    )
+        a, b = 1.0, 0.5
+    else:
+        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / angle**2
+    R = np.eye(3)
+    for i in range(3):
+        for j in range(3):
+            R[i, j] += a * K[i, j] + b * K2[i, j]
+    return R
+
+
+@fast.jit
+def _norm3(x):
+    return math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+
+
+@fast.jit
+def _dot3(x, y):
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+@fast.jit
+def _cross3(x, y):
+    z = np.empty(3)
+    z[0] = x[1] * y[2] - x[2] * y[1]
+    z[1] = x[2] * y[0] - x[0] * y[2]
+    z[2] = x[0] * y[1] - x[1] * y[0]
+    return z
+
+
+@fast.jit
+def closest_approach(f, w):
+    """:func:`path_closest_approach` in the law's form: (delta, psi, has_psi)."""
+    size = _norm3(w)
+    z = np.zeros(3)
+    z[2] = 1.0
+    if size == 0.0:
+        return math.atan2(_norm3(_cross3(f, z)), _dot3(f, z)), 0.0, False
+    u = w / size
+    alpha = math.atan2(_norm3(_cross3(u, z)), _dot3(u, z))
+    beta = math.atan2(_norm3(_cross3(u, f)), _dot3(u, f))
+    delta = abs(alpha - beta)
+    z_p = z - _dot3(u, z) * u
+    f_p = f - _dot3(u, f) * u
+    if _norm3(z_p) < 1e-12 or _norm3(f_p) < 1e-12:
+        return delta, 0.0, False  # theta5 stays what it is along this path
+    return delta, math.atan2(_dot3(u, _cross3(z_p, f_p)), _dot3(z_p, f_p)), True
 
 
 def path_closest_approach(f, w):
@@ -773,102 +937,636 @@ def path_closest_approach(f, w):
     angle between f and exp(t [w]x) e_z, which sweeps a cone about w: its least
     value is delta = |angle(w, e_z) - angle(w, f)|, reached when e_z has turned
     about w by psi, the angle from e_z's to f's projection across w. (At the hand's
-    own pose f = (-s5 c6, s5 s6, c5): :func:`forearm_axis_in_hand`.)
+    own pose f = (-s5 c6, s5 s6, c5): :func:`forearm_axis_in_hand`.) A thin
+    wrapper of :func:`closest_approach`.
 
     Returns:
         (delta in rad, psi in rad in (-pi, pi]: the closest approach lies ahead for
         psi >= 0; None when theta5 stays constant along the path).
     """
-    size = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    f = np.asarray(f, dtype=float)
-    z = np.array([0.0, 0.0, 1.0])
-    if size == 0.0:
-        return math.atan2(np.linalg.norm(np.cross(f, z)), f @ z), None
-    u = np.asarray(w, dtype=float) / size
-    alpha = math.atan2(np.linalg.norm(np.cross(u, z)), u @ z)
-    beta = math.atan2(np.linalg.norm(np.cross(u, f)), u @ f)
-    delta = abs(alpha - beta)
-    z_p = z - (u @ z) * u
-    f_p = f - (u @ f) * u
-    if np.linalg.norm(z_p) < 1e-12 or np.linalg.norm(f_p) < 1e-12:
-        return delta, None  # theta5 stays what it is along this path
-    return delta, math.atan2(u @ np.cross(z_p, f_p), z_p @ f_p)
+    delta, psi, has_psi = closest_approach(_floats(f), _floats(w))
+    return delta, (psi if has_psi else None)
 
 
+@fast.jit
 def forearm_axis_in_hand(theta5, theta6):
     """Joint 4's axis in hand axes, (-sin theta5 cos theta6, sin theta5 sin theta6, cos theta5)."""
     s5 = math.sin(theta5)
-    return np.array([-s5 * math.cos(theta6), s5 * math.sin(theta6), math.cos(theta5)])
+    f = np.empty(3)
+    f[0], f[1], f[2] = -s5 * math.cos(theta6), s5 * math.sin(theta6), math.cos(theta5)
+    return f
 
 
+@fast.jit
 def cut_ahead(theta5, theta6, w, eps):
     """The tube's trigger test on the path ahead (:func:`path_closest_approach`): the
     path passes within 0.9 eps of theta5 = 0 ahead, and the hand now lies at least
     twice that distance from it (the wrist already tilts toward the singularity, so
     joint 5 alone can carry the hand through it)."""
-    delta, psi = path_closest_approach(forearm_axis_in_hand(theta5, theta6), w)
+    delta, psi, has_psi = closest_approach(forearm_axis_in_hand(theta5, theta6), w)
     return (
-        psi is not None
+        has_psi
         and psi >= 0.0
         and delta < TOLERANCE_CUT_FRACTION * eps
         and abs(math.sin(theta5)) >= 2.0 * math.sin(delta)
     )
 
 
+@fast.jit
 def _box_least_squares(J, e, lo, hi):
     """The d within [lo, hi] (three entries) least in |J d - e|^2 + lambda |d|^2.
 
     A convex problem in three unknowns: every assignment of each unknown to free,
     its lower or its upper bound is solved, and the best feasible one is the
-    minimum (the minimum is among them)."""
-    H = J.T @ J + TOLERANCE_REGULARISATION * np.eye(3)
-    g = J.T @ e
-    d = np.linalg.solve(H, g)
+    minimum (the minimum is among them). A fixed unknown's row of the normal
+    equations is replaced by d_i = its bound, so each assignment is one
+    :func:`~wristdrake.fast.solve3`."""
+    H = _tmul3(J, J)
+    g = np.empty(3)
+    for i in range(3):
+        H[i, i] += TOLERANCE_REGULARISATION
+        g[i] = J[0, i] * e[0] + J[1, i] * e[1] + J[2, i] * e[2]
+    d = fast.solve3(H, g)
     if np.all(d >= lo) and np.all(d <= hi):
         return d  # the unconstrained minimum is feasible: it is the minimum
-    best, best_cost = None, math.inf
+    best = np.zeros(3)
+    best_cost = math.inf
+    choice = np.empty(3, dtype=np.int64)
     for a in range(3):
         for b in range(3):
             for c in range(3):
-                choice = (a, b, c)
-                d = np.zeros(3)
-                free = [i for i in range(3) if choice[i] == 0]
+                choice[0], choice[1], choice[2] = a, b, c
+                M = np.zeros((3, 3))
+                rhs = np.empty(3)
+                free = False
                 for i in range(3):
-                    if choice[i] == 1:
-                        d[i] = lo[i]
-                    elif choice[i] == 2:
-                        d[i] = hi[i]
-                if free:
-                    fixed = [i for i in range(3) if choice[i] != 0]
-                    rhs = g[free] - H[np.ix_(free, fixed)] @ d[fixed]
-                    d[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
-                    if np.any(d[free] < lo[free]) or np.any(d[free] > hi[free]):
-                        continue
-                cost = 0.5 * d @ H @ d - g @ d
+                    if choice[i] == 0:
+                        free = True
+                        for j in range(3):
+                            M[i, j] = H[i, j]
+                        rhs[i] = g[i]
+                    else:
+                        M[i, i] = 1.0
+                        rhs[i] = lo[i] if choice[i] == 1 else hi[i]
+                d = fast.solve3(M, rhs) if free else rhs
+                feasible = True
+                for i in range(3):
+                    if choice[i] == 0 and (d[i] < lo[i] or d[i] > hi[i]):
+                        feasible = False
+                if not feasible:
+                    continue
+                cost = 0.0
+                for i in range(3):
+                    cost -= g[i] * d[i]
+                    for j in range(3):
+                        cost += 0.5 * d[i] * H[i, j] * d[j]
                 if cost < best_cost:
-                    best, best_cost = d, cost
+                    best, best_cost = d.copy(), cost
     return best
 
 
+@fast.jit
 def least_deviation_step(theta, R_target, lo, hi):
     """Wrist displacements (rad, three) within [lo, hi] that bring the hand nearest
     ``R_target`` (Gauss-Newton on the orientation error, each step a box-bounded
     least squares on the wrist Jacobian in hand axes; joints 1-3 held)."""
     x = np.zeros(3)
+    th = np.empty(6)
     for _ in range(TOLERANCE_ITERATIONS):
-        th = np.array(theta, dtype=float)
-        th[3:] += x
-        e = rotation_log(kinematics.hand_rotation(th).T @ R_target)
-        J = kinematics.wrist_angular_jacobian_hand(th)
+        for i in range(6):
+            th[i] = theta[i] + (x[i - 3] if i >= 3 else 0.0)
+        e = rotation_log(_tmul3(_hand_rotation(th), R_target))
+        J = kinematics.wrist_angular_jacobian_of(th[4], th[5])
         dx = _box_least_squares(J, e, lo - x, hi - x)
-        x = np.clip(x + dx, lo, hi)
-        if np.max(np.abs(dx)) < 1e-15:
+        biggest = 0.0
+        for j in range(3):
+            x[j] = _clip(x[j] + dx[j], lo[j], hi[j])
+            biggest = max(biggest, abs(dx[j]))
+        if biggest < 1e-15:
             break
     return x
 
 
-def solve_tolerant_step(q, twist, p, memory):
-    """One step with ``p.singular_tolerance`` = eps > 0: the tube around the exact path.
+@fast.jit
+def tolerant_track(
+    theta,
+    w,
+    R_ref,
+    P,
+    clean,
+    pending,
+    started,
+    room_up,
+    room_down,
+    hold,
+    rates,
+    new_clean,
+    new_pending,
+    new_reference,
+):
+    """The tube's step in canonical angles (:func:`solve_tolerant_step`): rates and
+    the new memory into the arrays; returns (mode, scale, status, fault, tracking,
+    deviation)."""
+    eps = P.singular_tolerance
+    limits = P.rate_limits
+    h, ab2 = P.period, P.ab2
+    history = np.empty(6)
+    for i in range(6):
+        at_limit = room_up[i] <= 0.0 or room_down[i] <= 0.0
+        history[i] = 0.0 if at_limit else clean[i] + pending[i]
+    deviation = kinematics.rotation_angle_of(R_ref, _hand_rotation(theta))
+    # The held step: every joint still, the reference kept.
+    for i in range(6):
+        rates[i] = new_clean[i] = new_pending[i] = 0.0
+    new_reference[:, :] = R_ref
+    held_status = STATUS_TOLERANCE | (STATUS_HOLD if hold else 0)
+    held = (MODE_RESOLVED_RATE, 1.0 if hold else 0.0, held_status, FAULT_NONE, True, deviation)
+    if hold:
+        return held
+    # Each wrist joint's displacement this step: the rates within the limits, as the
+    # integrator moves them, and the room to the position limits.
+    fraction = LIMIT_STEP_FRACTION if P.limit_aware else 1.0
+    lo, hi = np.zeros(3), np.zeros(3)
+    for j in range(3):
+        i = j + 3
+        d_lo = displacement(-limits[i], history[i], h, ab2, started)
+        d_hi = displacement(limits[i], history[i], h, ab2, started)
+        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
+        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
+        if lo[j] > hi[j]:
+            lo[j] = hi[j] = 0.0
+    # Until the reference passes the singularity the hand may use the whole tube;
+    # after it the tube narrows, to the path itself 1 / TOLERANCE_RETURN_RATE s of
+    # commanded motion later (the reference's azimuth about w past the closest
+    # approach, over |w|). Without such a path (no rotation commanded, or one that
+    # keeps theta5 constant) the hand closes on the reference at once.
+    s23, c23 = math.sin(theta[1] + theta[2]), math.cos(theta[1] + theta[2])
+    forearm = np.empty(3)  # joint 4's axis in the base: Rz(theta1) Ry(theta2 + theta3) e_z
+    forearm[0], forearm[1], forearm[2] = math.cos(theta[0]) * s23, math.sin(theta[0]) * s23, c23
+    f_ref = np.empty(3)
+    for i in range(3):
+        f_ref[i] = R_ref[0, i] * forearm[0] + R_ref[1, i] * forearm[1] + R_ref[2, i] * forearm[2]
+    _, psi, has_psi = closest_approach(f_ref, w)
+    size = _norm3(w)
+    if has_psi and psi >= 0.0:
+        allowed = eps
+    elif has_psi:
+        past = -psi / size
+        allowed = max(eps * (1.0 - TOLERANCE_RETURN_RATE * past), BACK_ON_PATH)
+    else:
+        allowed = BACK_ON_PATH
+    have_fallback = False
+    fb_rates = np.zeros(6)
+    fb_theta = np.zeros(6)
+    fb_R = np.eye(3)
+    fb_reached, fb_s = 0.0, 0.0
+    for s in TOLERANCE_PROGRESS:
+        R_t = _mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
+        d = least_deviation_step(theta, R_t, lo, hi)
+        step_rates = np.zeros(6)
+        moved = np.zeros(6)
+        for j in range(3):
+            i = j + 3
+            if d[j] == 0.0:
+                continue  # held: the integrator does not move it
+            rate = rate_for_step(d[j], history[i], h, ab2, started)
+            step_rates[i] = _clip(rate, -limits[i], limits[i])
+            moved[i] = displacement(step_rates[i], history[i], h, ab2, started)
+        inside = True
+        for i in range(3, 6):
+            if moved[i] > 0.0:
+                inside = inside and (
+                    moved[i] < room_up[i] if P.limit_aware else moved[i] <= room_up[i]
+                )
+            elif moved[i] < 0.0:
+                inside = inside and (
+                    -moved[i] < room_down[i] if P.limit_aware else -moved[i] <= room_down[i]
+                )
+        if not inside:
+            continue
+        theta_new = theta + moved
+        reached = kinematics.rotation_angle_of(R_t, _hand_rotation(theta_new))
+        if s == 0.0 and (reached <= eps or reached < deviation):
+            # Standing still, closing on the reference (also when eps was lowered
+            # below the deviation in force, as a teleop slider may).
+            have_fallback = True
+            fb_rates, fb_theta, fb_R, fb_reached, fb_s = step_rates, theta_new, R_t, reached, s
+        if reached > min(eps, allowed):
+            continue
+        return _tube_result(
+            step_rates,
+            theta_new,
+            R_t,
+            reached,
+            s,
+            w,
+            eps,
+            deviation,
+            rates,
+            new_clean,
+            new_pending,
+            new_reference,
+        )
+    if have_fallback:  # not closing as fast as asked, but closing within the tube
+        return _tube_result(
+            fb_rates,
+            fb_theta,
+            fb_R,
+            fb_reached,
+            fb_s,
+            w,
+            eps,
+            deviation,
+            rates,
+            new_clean,
+            new_pending,
+            new_reference,
+        )
+    return held
+
+
+@fast.jit
+def _tube_result(
+    step_rates,
+    theta_new,
+    R_t,
+    reached,
+    s,
+    w,
+    eps,
+    deviation,
+    rates,
+    new_clean,
+    new_pending,
+    new_reference,
+):
+    """The tube step's result: rates, the memory with the next reference."""
+    tracking = reached > BACK_ON_PATH or cut_ahead(theta_new[4], theta_new[5], w, eps)
+    for i in range(6):
+        rates[i] = step_rates[i]
+        new_clean[i] = step_rates[i]
+        new_pending[i] = 0.0
+    if tracking:
+        new_reference[:, :] = R_t
+    else:
+        new_reference[:, :] = 0.0
+    return MODE_RESOLVED_RATE, s, STATUS_TOLERANCE, FAULT_NONE, tracking, deviation
+
+
+@fast.jit
+def rooms_of(q, P):
+    """Each joint's distance to its limits, (room up, room down) in canonical angles
+    (rad), of model joint positions ``q``: :func:`canonical_rooms`."""
+    room_up = np.empty(6)
+    room_down = np.empty(6)
+    for i in range(6):
+        up = P.model_upper[i] - q[i]
+        down = q[i] - P.model_lower[i]
+        if P.signs[i] < 0.0:
+            up, down = down, up
+        room_up[i], room_down[i] = up, down
+    return room_up, room_down
+
+
+@fast.jit
+def _model_step(
+    q,
+    twist,
+    P,
+    method,
+    clean,
+    pending,
+    started,
+    tracking,
+    reference,
+    rates,
+    new_clean,
+    new_pending,
+    new_reference,
+):
+    """:func:`step` without the overflow rescue: in canonical angles theta = sign * q -
+    offset on the twist of the canonical wrist frame
+    (:class:`wristdrake.kinematics.ArmKinematics`); the rates go back as q_dot =
+    sign * theta_dot. The memory is canonical. With ``P.singular_tolerance`` > 0,
+    the tube of :func:`solve_tolerant_step`."""
+    room_up, room_down = rooms_of(q, P)
+    if P.canonical_is_model:
+        theta, wt = q.copy(), twist.copy()
+    else:
+        theta = np.empty(6)
+        for i in range(6):
+            theta[i] = P.signs[i] * q[i] - P.offsets[i]
+        # [w_F; v_W] in F axes: w_F = R_FH w_H, v_W = R_FH v_H + p_FH x w_F.
+        wt = np.empty(6)
+        for r in range(3):
+            wt[r] = P.R_FH[r, 0] * twist[0] + P.R_FH[r, 1] * twist[1] + P.R_FH[r, 2] * twist[2]
+            wt[3 + r] = P.R_FH[r, 0] * twist[3] + P.R_FH[r, 1] * twist[4] + P.R_FH[r, 2] * twist[5]
+        px, py, pz = P.p_FH[0], P.p_FH[1], P.p_FH[2]
+        wt[3] += py * wt[2] - pz * wt[1]
+        wt[4] += pz * wt[0] - px * wt[2]
+        wt[5] += px * wt[1] - py * wt[0]
+    mode, scale, status, fault = exact_step(
+        theta,
+        wt,
+        P,
+        method,
+        clean,
+        pending,
+        started,
+        room_up,
+        room_down,
+        rates,
+        new_clean,
+        new_pending,
+    )
+    result = (mode, scale, status, fault, False, 0.0)
+    new_reference[:, :] = 0.0
+    eps = P.singular_tolerance
+    if eps > 0.0 and fault == FAULT_NONE:
+        pure = math.sqrt(wt[3] ** 2 + wt[4] ** 2 + wt[5] ** 2) <= PURE_ROTATION
+        w = wt[0:3].copy() if pure else np.zeros(3)
+        R_ref = np.empty((3, 3))
+        enter = tracking
+        if tracking:
+            R_ref[:, :] = reference
+        elif (
+            pure
+            and mode == MODE_RESOLVED_RATE
+            and not status & STATUS_HOLD
+            and scale < TOLERANCE_TRIGGER_SCALE
+            and cut_ahead(theta[4], theta[5], w, eps)
+        ):
+            enter = True
+            kinematics.hand_rotation_into(theta, R_ref)
+        if enter:
+            hold = True
+            for i in range(6):
+                hold = hold and twist[i] == 0.0
+            result = tolerant_track(
+                theta,
+                w,
+                R_ref,
+                P,
+                clean,
+                pending,
+                started,
+                room_up,
+                room_down,
+                hold,
+                rates,
+                new_clean,
+                new_pending,
+                new_reference,
+            )
+    if not P.canonical_is_model:
+        for i in range(6):
+            rates[i] = P.signs[i] * rates[i]
+    return result
+
+
+@fast.jit
+def step(
+    q,
+    twist,
+    P,
+    method,
+    clean,
+    pending,
+    started,
+    tracking,
+    reference,
+    rates,
+    new_clean,
+    new_pending,
+    new_reference,
+):
+    """One control update, the law of :func:`solve_step` on arrays.
+
+    Args:
+        q, twist: joint positions (rad) and commanded hand twist, six float each.
+        P: :class:`StepParameters`.
+        method: :data:`METHOD_RESOLVED_RATE` or :data:`METHOD_COORDINATED`.
+        clean, pending, started, tracking, reference: the memory
+            (:class:`StepMemory`; ``reference`` 3x3).
+        rates, new_clean, new_pending, new_reference: receive the rates and the
+            new memory (the new ``started`` is always True).
+
+    Returns:
+        (mode, scale, status, fault, tracking, deviation).
+
+    A finite command whose largest component exceeds :data:`HUGE_TWIST`, or so
+    large that the rates overflow, is solved divided by that component (every
+    equation is linear in the twist), and ``scale`` reports G relative to the
+    command as sent.
+    """
+    peak = 0.0
+    for i in range(6):
+        if abs(twist[i]) > peak or math.isnan(twist[i]):
+            peak = abs(twist[i])
+    if not peak > HUGE_TWIST or not math.isfinite(peak):
+        result = _model_step(
+            q,
+            twist,
+            P,
+            method,
+            clean,
+            pending,
+            started,
+            tracking,
+            reference,
+            rates,
+            new_clean,
+            new_pending,
+            new_reference,
+        )
+        finite = True
+        for i in range(6):
+            finite = finite and math.isfinite(rates[i])
+        if result[3] != FAULT_NONE or finite:
+            return result
+    mode, scale, status, fault, on, deviation = _model_step(
+        q,
+        twist / peak,
+        P,
+        method,
+        clean,
+        pending,
+        started,
+        tracking,
+        reference,
+        rates,
+        new_clean,
+        new_pending,
+        new_reference,
+    )
+    for i in range(6):
+        if not math.isfinite(rates[i]):
+            new_reference[:, :] = 0.0
+            held = _held(rates, new_clean, new_pending, FAULT_RATES_NOT_FINITE, 0, 0)
+            return held[0], held[1], held[2], held[3], False, 0.0
+    return mode, scale / peak, status, fault, on, deviation
+
+
+@fast.jit
+def step_into(
+    q,
+    twist,
+    P,
+    method,
+    rates,
+    mode,
+    scale,
+    status,
+    fault,
+    clean,
+    pending,
+    started,
+    tracking,
+    reference,
+    deviation,
+):
+    """:func:`step` on a controller's state groups, in place.
+
+    ``clean`` (6), ``pending`` (6), ``started``, ``tracking`` (1 each) and
+    ``reference`` (9, row by row) hold the memory before the step and are
+    overwritten with it after; ``rates`` (6), ``mode``, ``scale``, ``status``,
+    ``fault`` and ``deviation`` (1 each) receive the outputs (float64 vectors).
+    """
+    rates_out = np.empty(6)
+    new_clean = np.empty(6)
+    new_pending = np.empty(6)
+    new_reference = np.empty((3, 3))
+    R = reference.copy().reshape(3, 3)
+    out = step(
+        q,
+        twist,
+        P,
+        method,
+        clean.copy(),
+        pending.copy(),
+        started[0] != 0.0,
+        tracking[0] != 0.0,
+        R,
+        rates_out,
+        new_clean,
+        new_pending,
+        new_reference,
+    )
+    for i in range(6):
+        rates[i] = rates_out[i]
+        clean[i] = new_clean[i]
+        pending[i] = new_pending[i]
+    for r in range(3):
+        for c in range(3):
+            reference[3 * r + c] = new_reference[r, c]
+    mode[0], scale[0], status[0], fault[0] = out[0], out[1], out[2], out[3]
+    started[0] = 1.0
+    tracking[0] = 1.0 if out[4] else 0.0
+    deviation[0] = out[5]
+
+
+# --- the thin wrappers ----------------------------------------------------------------
+_PARAMETERS = {}  # id(config) -> (config, StepParameters), a few configs at a time
+
+
+def parameters_of(p):
+    """:func:`step_parameters` of ``p``, made once per config object."""
+    entry = _PARAMETERS.get(id(p))
+    if entry is None or entry[0] is not p:
+        if len(_PARAMETERS) >= 64:
+            _PARAMETERS.clear()
+        entry = _PARAMETERS[id(p)] = (p, step_parameters(p))
+    return entry[1]
+
+
+def solve_step(q, twist, p, memory, method=None):
+    """One control update: joint rates for the commanded hand twist at ``q``.
+
+    Args:
+        q: joint positions (rad, six).
+        twist: commanded hand twist [wx, wy, wz, vx, vy, vz] in hand axes.
+        p: :class:`~wristdrake.params.ControllerConfig`.
+        memory: :class:`StepMemory` from the previous step.
+        method: "resolved_rate" or "coordinated" for this step (default
+            ``p.method``): an input of the step, so a controller can switch it.
+
+    Returns:
+        :class:`StepResult`.
+
+    A thin wrapper of :func:`step` (compiled with numba when installed).
+
+    Behaviour, in order:
+    1. A NaN or infinite input: zero rates, a fault code, the memory cleared (a
+       joint commanded exactly zero is held by the integrator).
+    2. A zero twist: zero rates (status hold).
+    3. Joints 1-3 from the linear command (:func:`arm_rates_of`), w456 = w_c - w123
+       (eq. 2), joints 4-6 from eqs. 3-6 (:func:`wrist_rates`).
+    4. Method "coordinated" and |theta5| < delta5 with a tilt command not yet
+       aligned: joints 4 and 6 at their maximum common rate, equal and opposite,
+       every other joint still, the last step sized to land on the target.
+    5. Otherwise all six rates scaled together to the limits (eq. 13).
+    6. Position limits, whoever integrates the rates: the step predicts every
+       joint's displacement exactly as the integrator named by ``p.integrator``
+       will make it (:func:`displacement`). With ``p.limit_aware``,
+       :func:`limit_scale_of` slows all six rates together so that no joint
+       reaches a limit. Then (either way) a joint whose displacement would still
+       carry it past its limit gets the rate that stops it exactly on the limit
+       (zero once it is there; with ``limit_aware`` a quarter of the way to it),
+       the other joints keep theirs, and status ``at_limit`` says the direction
+       is lost (the paper's hard stop, made by the controller). The coordinated
+       movement moves joints 4 and 6 together or not at all: its target lies
+       within both joints' limits (strictly inside with ``limit_aware``).
+    7. With ``p.singular_tolerance`` > 0, the tube of :func:`solve_tolerant_step`.
+    With integrator "ab2", a decaying term (1/3 of the previous one each step)
+    cancels the predictor's memory of the rates on entering and leaving the
+    coordinated move, so the joints move exactly as the step intends.
+
+    Joint positions beyond +-:data:`MAX_ABS_POSITION` fault
+    (:data:`FAULT_POSITIONS_OUT_OF_RANGE`) like non-finite ones.
+
+    A finite command whose largest component exceeds :data:`HUGE_TWIST`, or so
+    large that the rates overflow, is solved divided by that component (every
+    equation is linear in the twist), and ``scale`` reports G relative to the
+    command as sent: a command far beyond the limits is scaled, never passed
+    through, and whether it is does not hang on where an intermediate overflows.
+    """
+    P = parameters_of(p)
+    code = method_code(p.method if method is None else method)
+    reference = memory.reference if memory.tracking else None
+    rates = np.empty(6)
+    clean = np.empty(6)
+    pending = np.empty(6)
+    new_reference = np.empty((3, 3))
+    mode, scale, status, fault, tracking, deviation = step(
+        _floats(q).reshape(6),
+        _floats(twist).reshape(6),
+        P,
+        code,
+        _floats(memory.clean_rates).reshape(6),
+        _floats(memory.pending).reshape(6),
+        bool(memory.started),
+        bool(memory.tracking),
+        np.zeros((3, 3)) if reference is None else _floats(reference).reshape(3, 3),
+        rates,
+        clean,
+        pending,
+        new_reference,
+    )
+    new_memory = StepMemory(
+        clean_rates=clean,
+        pending=pending,
+        started=True,
+        tracking=bool(tracking),
+        reference=new_reference if tracking else None,
+    )
+    return StepResult(
+        rates, int(mode), float(scale), int(status), int(fault), new_memory, float(deviation)
+    )
+
+
+def solve_tolerant_step(q, twist, p, memory, method=None):
+    """One step with ``p.singular_tolerance`` = eps > 0: the tube around the exact path
+    (:func:`solve_step` computes it; the law is :func:`tolerant_track`).
 
     Off the tube the step is the exact one (:func:`solve_step` with eps 0). The
     tube is entered, with the command a rotation about the wrist centre (joints
@@ -900,137 +1598,44 @@ def solve_tolerant_step(q, twist, p, memory):
     the reference; a fault leaves the tube. Status ``tolerance`` marks the tube's
     steps, ``scale`` is s.
     """
-    eps = p.singular_tolerance
-    arm = p.arm
-    exact = _solve_exact(q, twist, p, memory)
-    if exact.fault != FAULT_NONE:
-        return exact
-    q = np.asarray(q, dtype=float)
-    c = p.canonical
-    theta = arm.canonical(q)
-    tw = arm.wrist_twist(np.asarray(twist, dtype=float))
-    pure = math.sqrt(tw[3] ** 2 + tw[4] ** 2 + tw[5] ** 2) <= PURE_ROTATION
-    w = np.array(tw[:3], dtype=float) if pure else np.zeros(3)
-    if not memory.tracking:
-        if (
-            not pure
-            or exact.mode != MODE_RESOLVED_RATE
-            or exact.status & STATUS_HOLD
-            or not exact.scale < TOLERANCE_TRIGGER_SCALE
-        ):
-            return exact
-        if not cut_ahead(theta[4], theta[5], w, eps):
-            return exact
-        R_ref = kinematics.hand_rotation(theta)
-    else:
-        R_ref = np.asarray(memory.reference, dtype=float).reshape(3, 3)
-    rooms = (
-        canonical_rooms(q, p)
-        if not arm.canonical_is_model
-        else (np.asarray(p.position_upper) - q, q - np.asarray(p.position_lower))
-    )
-    out = _tolerant_track(theta, w, R_ref, c, memory, rooms, hold=not twist.any())
-    out.rates = arm.joint_rates(out.rates)
-    return out
+    return solve_step(q, twist, p, memory, method)
 
 
-def _tolerant_track(theta, w, R_ref, p, memory, rooms, hold=False):
-    """The tube's step in canonical angles (:func:`solve_tolerant_step`)."""
-    eps = p.singular_tolerance
-    limits = np.asarray(p.rate_limits, dtype=float)
-    h = p.period
-    ab2 = p.integrator == "ab2"
-    started = memory.started
-    room_up, room_down = rooms
-    at_limit = (room_up <= 0.0) | (room_down <= 0.0)
-    history = np.where(at_limit, 0.0, memory.clean_rates + memory.pending)
-    R_now = kinematics.hand_rotation(theta)
-    deviation = kinematics.rotation_angle(R_ref, R_now)
-    held = StepResult(
-        np.zeros(6),
-        MODE_RESOLVED_RATE,
-        0.0 if not hold else 1.0,
-        STATUS_TOLERANCE | (STATUS_HOLD if hold else 0),
-        FAULT_NONE,
-        StepMemory(started=True, tracking=True, reference=R_ref.copy()),
-        deviation,
-    )
-    if hold:
-        return held
-    # Each wrist joint's displacement this step: the rates within the limits, as the
-    # integrator moves them, and the room to the position limits.
-    fraction = LIMIT_STEP_FRACTION if p.limit_aware else 1.0
-    lo, hi = np.zeros(3), np.zeros(3)
-    for j, i in enumerate(range(3, 6)):
-        d_lo = predicted_displacement(-limits[i], history[i], p, started)
-        d_hi = predicted_displacement(limits[i], history[i], p, started)
-        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
-        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
-        if lo[j] > hi[j]:
-            lo[j] = hi[j] = 0.0
-    # Until the reference passes the singularity the hand may use the whole tube;
-    # after it the tube narrows, to the path itself 1 / TOLERANCE_RETURN_RATE s of
-    # commanded motion later (the reference's azimuth about w past the closest
-    # approach, over |w|). Without such a path (no rotation commanded, or one that
-    # keeps theta5 constant) the hand closes on the reference at once.
-    forearm = kinematics.hand_rotation(np.concatenate([theta[:3], np.zeros(3)]))[:, 2]
-    _, psi = path_closest_approach(R_ref.T @ forearm, w)
-    size = math.sqrt(float(w @ w))
-    if psi is not None and psi >= 0.0:
-        allowed = eps
-    elif psi is not None:
-        past = -psi / size
-        allowed = max(eps * (1.0 - TOLERANCE_RETURN_RATE * past), BACK_ON_PATH)
-    else:
-        allowed = BACK_ON_PATH
-    fallback = None
-    for s in TOLERANCE_PROGRESS:
-        R_t = R_ref @ rotation_exp(s * h * w) if s > 0.0 else R_ref
-        d = least_deviation_step(theta, R_t, lo, hi)
-        rates = np.zeros(6)
-        moved = np.zeros(6)
-        for j, i in enumerate(range(3, 6)):
-            if d[j] == 0.0:
-                continue  # held: the integrator does not move it
-            rate = _rate_for_step(d[j], history[i], h, ab2, started)
-            rates[i] = min(max(rate, -limits[i]), limits[i])
-            moved[i] = predicted_displacement(rates[i], history[i], p, started)
-        inside = True
-        for i in range(3, 6):
-            if moved[i] > 0.0:
-                inside = inside and (
-                    moved[i] < room_up[i] if p.limit_aware else moved[i] <= room_up[i]
-                )
-            elif moved[i] < 0.0:
-                inside = inside and (
-                    -moved[i] < room_down[i] if p.limit_aware else -moved[i] <= room_down[i]
-                )
-        if not inside:
-            continue
-        theta_new = theta + moved
-        reached = kinematics.rotation_angle(R_t, kinematics.hand_rotation(theta_new))
-        if s == 0.0 and (reached <= eps or reached < deviation):
-            # Standing still, closing on the reference (also when eps was lowered
-            # below the deviation in force, as a teleop slider may).
-            fallback = (rates, theta_new, R_t, reached, s)
-        if reached > min(eps, allowed):
-            continue
-        return _tube_result(rates, theta_new, R_t, reached, s, w, eps, deviation)
-    if fallback is not None:  # not closing as fast as asked, but closing within the tube
-        return _tube_result(*fallback, w, eps, deviation)
-    return held
+def canonical_rooms(q, p):
+    """Each joint's distance to its limits, (room up, room down) in canonical angles (rad).
+
+    Measured in the model's joints (upper - q, q - lower), where the integrator
+    moves and stops them, and swapped where a joint's sign is -1: in canonical
+    angles the rounding of theta = sign q - offset near a limit (one ulp of the
+    offset, 2.2e-16 rad at pi/2) would hide a distance of a few ulps of q.
+    (A thin wrapper of :func:`rooms_of`.)
+
+    Args:
+        q: joint positions (rad, model convention).
+        p: :class:`~wristdrake.params.ControllerConfig` (limits in the model convention).
+    """
+    return rooms_of(_floats(q).reshape(6), parameters_of(p))
 
 
-def _tube_result(rates, theta_new, R_t, reached, s, w, eps, deviation):
-    """The tube step's result: rates, the memory with the next reference."""
-    tracking = reached > BACK_ON_PATH or cut_ahead(theta_new[4], theta_new[5], w, eps)
-    memory_out = StepMemory(
-        clean_rates=rates,
-        pending=np.zeros(6),
-        started=True,
-        tracking=tracking,
-        reference=R_t.copy() if tracking else None,
-    )
-    return StepResult(
-        rates, MODE_RESOLVED_RATE, s, STATUS_TOLERANCE, FAULT_NONE, memory_out, deviation
+def predicted_displacement(rate, history, p, started):
+    """:func:`displacement` with the period and integrator of ControllerConfig ``p``."""
+    return displacement(float(rate), float(history), p.period, p.integrator == "ab2", started)
+
+
+def limit_scale(q, u, tail, memory, p, rooms=None):
+    """:func:`limit_scale_of` for rates ``u`` + ``tail`` at ``q`` with a
+    :class:`StepMemory` and ControllerConfig ``p`` (``rooms``: :func:`canonical_rooms`,
+    default the limits of ``p`` less ``q``)."""
+    q = _floats(q)
+    if rooms is None:
+        rooms = (_floats(p.position_upper) - q, q - _floats(p.position_lower))
+    history = _floats(memory.clean_rates) + _floats(memory.pending)
+    return limit_scale_of(
+        _floats(u),
+        _floats(tail),
+        history,
+        bool(memory.started),
+        _floats(rooms[0]),
+        _floats(rooms[1]),
+        parameters_of(p),
     )
