@@ -9,6 +9,7 @@ The promise tried: at every step the hand's orientation lies within eps (plus
 joints within theirs; once the tube ends the hand is back on the path.
 """
 
+import dataclasses
 import math
 import re
 
@@ -365,24 +366,30 @@ def test_a_tolerance_changes_nothing_away_from_the_singularity():
         assert np.array_equal(a.rates, b.rates) and a.status == b.status
 
 
-def test_the_compiled_kernel_falls_back_to_the_reference():
-    fast = pytest.importorskip("wristdrake.fast")
+def test_the_tube_runs_compiled_as_it_runs_as_plain_python():
+    # One law (wristdrake.resolved_rate), compiled or run as plain Python: through a
+    # cut of the singularity the two agree in every step's status, tracking and
+    # rates (to 1e-12 rad/s: numpy's SVD and solve against the compiled Jacobi and
+    # pivoting ones), and the controller runs the tube compiled.
     from wristdrake import controller as ctl
+    from wristdrake import fast
 
     p = params.ControllerConfig(singular_tolerance=1 * DEG, rate_limits=(0.5,) * 6)
-    with pytest.raises(ValueError, match="singular_tolerance"):
-        fast.pack_parameters(p)
     q = np.array([0, 30, 60, 0, 3, 0]) * DEG
     twist = np.array([0.02, -0.5, 0, 0, 0, 0])
     memory = rr.StepMemory()
-    for _ in range(20):
+    tube = 0
+    for _ in range(40):
         a = rr.solve_step(q, twist, p, memory)
-        b = fast.solve_step(q, twist, p, memory)
-        assert np.array_equal(a.rates, b.rates) and a.status == b.status
-        assert a.deviation == b.deviation
+        b = rr.solve_step(q, twist, dataclasses.replace(p, compiled=False), memory)
+        assert a.status == b.status and a.memory.tracking == b.memory.tracking
+        np.testing.assert_allclose(a.rates, b.rates, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.deviation, b.deviation, rtol=0, atol=1e-12)
+        tube += bool(a.status & rr.STATUS_TOLERANCE)
         memory = a.memory
         q = q + p.period * a.rates
-    assert not ctl.WristRateController(p).compiled
+    assert tube >= 5  # the run reaches the tube (not a test that cannot fail on it)
+    assert ctl.WristRateController(p).compiled == fast.AVAILABLE
 
 
 @pytest.mark.parametrize(

@@ -34,8 +34,8 @@ Measured in one run, on one machine, without visualization:
   computed, not read from the cache); what one call costs inside an update
   (``InputPort.Eval``, ``DiscreteValues.get_mutable_value``, ``set_value``: eight
   calls in an empty update, less the empty update, over eight) and the two
-  kernels called alone (:func:`wristdrake.fast.step_into`,
-  :func:`wristdrake.fast.integrate_into`); and the cost per step of one more
+  kernels called alone (:func:`wristdrake.resolved_rate.step_into`,
+  :func:`wristdrake.integrator.integrate_into`); and the cost per step of one more
   empty Python system, one more C++ primitive (a ``ZeroOrderHold``) and the
   logger (``Multiplexer`` + ``VectorLogSink``) added to the floor diagram.
 - ``first_call_s``: the compiled kernels' first calls (the controller's and the
@@ -274,43 +274,44 @@ def time_breakdown(scenario, repeats):
 
 
 def time_kernels(q, twist, lower, upper, h):
-    """{"controller_kernel", "integrator_kernel"}: s per call of each compiled kernel
+    """{"controller_kernel", "integrator_kernel"}: s per call of each compiled law
     alone, on the arguments an update gives it (empty without numba)."""
-    from wristdrake import fast, params
+    from wristdrake import fast, integrator, params
+    from wristdrake import resolved_rate as rr
 
     if not fast.AVAILABLE:
         return {}
-    packed = fast.pack_parameters(params.ControllerConfig(integrator="ab2"))
-    groups = [
-        np.zeros(6),
-        np.zeros(1),
-        np.ones(1),
-        np.zeros(1),
-        np.zeros(1),
-        np.zeros(6),
-        np.zeros(6),
-        np.zeros(1),
-    ]
+    parameters = rr.step_parameters(params.ControllerConfig(integrator="ab2"))
+    groups = _state_groups()
     positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
     return {
-        "controller_kernel": time_call(lambda: fast.step_into(q, twist, packed, *groups)),
+        "controller_kernel": time_call(
+            lambda: rr.step_into(q, twist, parameters, rr.METHOD_RESOLVED_RATE, *groups)
+        ),
         "integrator_kernel": time_call(
-            lambda: fast.integrate_into(twist, positions, history, started, h, True, lower, upper)
+            lambda: integrator.integrate_into(
+                twist, positions, history, started, h, True, lower, upper
+            )
         ),
     }
+
+
+def _state_groups():
+    """The controller's output and memory groups, as an update hands them to
+    :func:`wristdrake.resolved_rate.step_into`."""
+    sizes = (6, 1, 1, 1, 1, 6, 6, 1, 1, 9, 1)
+    return [np.zeros(n) for n in sizes]
 
 
 _FIRST_CALL = """
 import time
 import numpy as np
 t = time.perf_counter()
-from wristdrake import fast, params
+from wristdrake import integrator, params, resolved_rate as rr
 q, twist, v = np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), np.zeros(6)
-groups = [np.zeros(6), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(6),
-          np.zeros(6), np.zeros(1)]
-fast.step_into(q, twist, fast.pack_parameters(params.ControllerConfig(integrator="ab2")),
-               *groups)
-fast.integrate_into(v, q, np.zeros(6), np.zeros(1), 0.03125, True, q - 1.0, q + 1.0)
+groups = [np.zeros(n) for n in (6, 1, 1, 1, 1, 6, 6, 1, 1, 9, 1)]
+rr.step_into(q, twist, rr.step_parameters(params.ControllerConfig(integrator="ab2")), 0, *groups)
+integrator.integrate_into(v, q, np.zeros(6), np.zeros(1), 0.03125, True, q - 1.0, q + 1.0)
 print(time.perf_counter() - t)
 """
 

@@ -6,6 +6,7 @@ import time
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from wristdrake import fast
 from wristdrake import resolved_rate as rr
 
 # The parameter type lives with its checks (wristdrake.params); these are its public names here.
@@ -175,22 +176,18 @@ class WristRateController(RateControllerSystem):
         self._set_params(config)
 
     def _set_params(self, config):
-        from wristdrake import fast
-
         self._config = config
-        # The compiled kernel's packed parameters, or None for the Python reference
-        # (also with singular_tolerance > 0, which the kernel does not compute).
-        self._packed = fast.pack_parameters(config) if _compiles(config) else None
-        self._fast_step = fast.step_into
-        # Packed parameters of the other configs step_parameters chose, by identity
-        # (a subclass that switches among a few configs packs each once).
-        self._packed_others = {}
+        # The law's parameters of the config in force (of the other configs
+        # step_parameters chose: made once per config object, rr.parameters_of).
+        self._parameters = rr.parameters_of(config)
+        self._method = rr.method_code(config.method)
+        self._step_into = _step_function(config)
 
     @property
     def compiled(self):
-        """True when the updates with :attr:`config` run the compiled kernel
-        (:mod:`wristdrake.fast`)."""
-        return self._packed is not None
+        """True when the updates with :attr:`config` run the compiled law
+        (``compiled`` set and numba installed: :mod:`wristdrake.fast`)."""
+        return _compiles(self._config)
 
     @property
     def config(self):
@@ -199,32 +196,29 @@ class WristRateController(RateControllerSystem):
 
     def step_parameters(self, context):
         """The :class:`ControllerConfig` the next update in ``context`` uses (:attr:`config`;
-        a subclass may choose another, as the teleop controller does by its method).
+        a subclass may choose another, as the teleop controller does by its tolerance).
 
-        The update runs it compiled (its packed parameters are the kernel's input) when
-        it has ``compiled`` set and numba is installed, whichever config it is; each
-        config object is packed once. A config chosen here must have the built period.
+        A config chosen here must have the built period; each config object is made
+        into the law's parameters once.
         """
         return self._config
 
-    def _packed_for(self, config):
-        """The kernel's parameters for ``config`` (None: the Python reference)."""
-        if config is self._config:
-            return self._packed
-        entry = self._packed_others.get(id(config))
-        if entry is None or entry[0] is not config:
-            from wristdrake import fast
+    def step_method(self, context):
+        """The method ("resolved_rate" or "coordinated") of the next update in
+        ``context``: an input of the step (:attr:`config`'s method; a subclass may
+        switch it at run time, as the teleop controller does)."""
+        return self._config.method
 
-            if config.period != self._config.period:
-                raise ValueError(
-                    f"step_parameters gave period {config.period!r} s; the controller "
-                    f"was built for {self._config.period!r} s"
-                )
-            packed = fast.pack_parameters(config) if _compiles(config) else None
-            if len(self._packed_others) >= 64:  # configs made afresh each step
-                self._packed_others.clear()
-            entry = self._packed_others[id(config)] = (config, packed)
-        return entry[1]
+    def _parameters_for(self, config):
+        """The law's parameters for ``config``."""
+        if config is self._config:
+            return self._parameters
+        if config.period != self._config.period:
+            raise ValueError(
+                f"step_parameters gave period {config.period!r} s; the controller "
+                f"was built for {self._config.period!r} s"
+            )
+        return rr.parameters_of(config)
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).
@@ -262,18 +256,19 @@ class WristRateController(RateControllerSystem):
         context.SetDiscreteState(reference, _reference_vector(memory))
 
     def _update(self, context, discrete_state):
-        """The periodic update; with the compiled kernel one call that reads the
-        memory groups and writes every group in place (Drake fills
-        ``discrete_state`` with the current state before the update)."""
-        packed = self._packed_for(self.step_parameters(context))
-        if packed is None:
-            return super()._update(context, discrete_state)
+        """The periodic update: one call of the law that reads the memory groups and
+        writes every group in place (Drake fills ``discrete_state`` with the current
+        state before the update)."""
+        config = self.step_parameters(context)
+        method = self.step_method(context)
         view = discrete_state.get_mutable_value
-        clean, pending, started = self._memory_groups[:3]
-        self._fast_step(
+        clean, pending, started, tracking, reference, deviation = self._memory_groups
+        step_into = self._step_into if config is self._config else _step_function(config)
+        step_into(
             self._positions_input.Eval(context),
             self._twist_input.Eval(context),
-            packed,
+            self._parameters_for(config),
+            self._method if method == self._config.method else rr.method_code(method),
             view(self._rates_state),
             view(self._mode_state),
             view(self._scale_state),
@@ -282,19 +277,21 @@ class WristRateController(RateControllerSystem):
             view(clean),
             view(pending),
             view(started),
+            view(tracking),
+            view(reference),
+            view(deviation),
         )
-        # The exact step (the kernel's) leaves singular_tolerance's tube, as the
-        # reference's exact step does: a tube left by set_config(eps = 0) is not
-        # resumed later from a stale reference, nor its deviation still reported.
-        tracking, deviation = self._memory_groups[3], self._memory_groups[5]
-        if context.get_discrete_state(tracking).GetAtIndex(0) != 0.0:
-            view(tracking)[0] = 0.0
-            view(deviation)[0] = 0.0
 
     def compute(self, context, twist, q, memory):
-        """:func:`wristdrake.resolved_rate.solve_step` (the pure-Python reference),
-        with its memory as the groups of :data:`MEMORY_GROUPS`."""
-        out = rr.solve_step(q, twist, self.step_parameters(context), _step_memory(memory[:5]))
+        """:func:`wristdrake.resolved_rate.solve_step` with its memory as the groups of
+        :data:`MEMORY_GROUPS` (the update itself calls the law in place)."""
+        out = rr.solve_step(
+            q,
+            twist,
+            self.step_parameters(context),
+            _step_memory(memory[:5]),
+            self.step_method(context),
+        )
         mem = out.memory
         new_memory = (
             mem.clean_rates,
@@ -308,12 +305,17 @@ class WristRateController(RateControllerSystem):
 
 
 def _compiles(config):
-    """True when updates with ``config`` run the compiled kernel: ``compiled`` set,
-    numba installed, and no ``singular_tolerance`` (the kernel does not compute the
-    tube; the Python reference does)."""
-    from wristdrake import fast
+    """True when updates with ``config`` run the compiled law: ``compiled`` set and
+    numba installed."""
+    return config.compiled and fast.AVAILABLE
 
-    return config.compiled and fast.AVAILABLE and config.singular_tolerance == 0.0
+
+def _step_function(config):
+    """:func:`wristdrake.resolved_rate.step_into`, compiled or (``compiled`` off, or
+    no numba) as plain Python."""
+    if _compiles(config):
+        return rr.step_into
+    return fast.plain(rr.step_into)
 
 
 def _step_memory(groups):

@@ -10,7 +10,8 @@ Python. A compiled function keeps its plain-Python self as ``.py_func``.
 
 - :data:`AVAILABLE`: True when numba imports and ``WRISTDRAKE_NO_JIT`` is not set
   to a non-empty value other than ``0``.
-- :func:`jit`: the decorator of the law's functions.
+- :func:`jit`: the decorator of the law's functions; :func:`plain` the plain-Python
+  form of one of them (with numba installed too).
 - :func:`svd3`, :func:`solve3`: the two 3x3 primitives, ``np.linalg.svd`` and
   ``np.linalg.solve`` as plain Python; under numba (whose ``np.linalg`` would
   need SciPy's LAPACK) a one-sided Jacobi SVD and Gaussian elimination with
@@ -21,9 +22,9 @@ environment compiles them (a few seconds, see ``wristdrake bench``), later
 processes load them from numba's cache next to the modules (or ``NUMBA_CACHE_DIR``).
 """
 
-import contextlib
 import math
 import os
+import types
 
 import numpy as np
 
@@ -183,20 +184,44 @@ if numba is not None:
         return pivoting_solve3
 
 
-@contextlib.contextmanager
-def plain_python(*modules):
-    """Within the block, every compiled function of ``modules`` is its plain-Python
-    self (``.py_func``), so the law runs as plain Python in this process (as without
-    numba); for tests and measurements. Without numba, nothing to do."""
-    swapped = []
-    if numba is not None:
-        for module in modules:
-            for name, value in list(vars(module).items()):
-                if isinstance(value, numba.core.registry.CPUDispatcher):
-                    swapped.append((module, name, value))
-                    setattr(module, name, value.py_func)
-    try:
-        yield
-    finally:
-        for module, name, value in swapped:
-            setattr(module, name, value)
+def plain(fn):
+    """The plain-Python form of a law function ``fn``: ``fn`` itself without numba;
+    with numba, its ``.py_func`` calling the plain-Python forms of the compiled
+    functions it calls (by name or through their module), so that the whole law
+    runs as plain Python from the same source (``ControllerConfig(compiled=False)``,
+    and the tests that compare the two)."""
+    if numba is None or not isinstance(fn, _Dispatcher):
+        return fn
+    return _plain_globals(fn.py_func.__globals__)[fn.py_func.__name__]
+
+
+_PLAIN = {}  # module name -> the module's globals with its compiled functions plain
+
+
+class _Module:
+    """A module seen through :func:`_plain_globals` (attributes from that dict)."""
+
+    def __init__(self, names):
+        self._names = names
+
+    def __getattr__(self, name):
+        return self._names[name]
+
+
+def _plain_globals(names):
+    key = names["__name__"]
+    if key in _PLAIN:
+        return _PLAIN[key]
+    plain_names = _PLAIN[key] = dict(names)
+    for name, value in names.items():
+        if isinstance(value, _Dispatcher):
+            f = value.py_func
+            plain_names[name] = types.FunctionType(
+                f.__code__, plain_names, f.__name__, f.__defaults__, f.__closure__
+            )
+        elif isinstance(value, types.ModuleType) and value.__name__.startswith("wristdrake."):
+            plain_names[name] = _Module(_plain_globals(vars(value)))
+    return plain_names
+
+
+_Dispatcher = numba.core.registry.CPUDispatcher if numba is not None else None

@@ -5,8 +5,9 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from wristdrake import fast
 from wristdrake.params import INTEGRATORS
-from wristdrake.resolved_rate import MAX_ABS_LIMIT
+from wristdrake.resolved_rate import MAX_ABS_LIMIT, displacement
 
 SCHEMES = INTEGRATORS  # the schemes a ControllerConfig names (wristdrake.params)
 
@@ -33,27 +34,64 @@ def integrate_step(q, rates, history, started, period, scheme, lower, upper):
     cleared, which the controller, seeing q, can tell
     (:func:`wristdrake.resolved_rate.solve_step` keeps the same books). The
     controller already stops every joint at its limit itself; the clamp is the
-    second guard. Non-finite rates hold every joint.
+    second guard. Non-finite rates hold every joint. A thin wrapper of
+    :func:`integrate_into`.
     """
-    q = np.asarray(q, dtype=float)
-    rates = np.asarray(rates, dtype=float)
-    if not np.all(np.isfinite(rates)):
-        return q.copy(), np.zeros_like(q)
-    if scheme == "ab2" and started:
-        step = period * (1.5 * rates - 0.5 * np.asarray(history, dtype=float))
-    else:
-        step = period * rates
-    held = rates == 0.0
-    step[held] = 0.0
-    q_new = q + step
-    new_history = rates.copy()
-    new_history[held] = 0.0
-    over = q_new >= upper
-    under = q_new <= lower
-    q_new[over] = np.asarray(upper)[over]
-    q_new[under] = np.asarray(lower)[under]
-    new_history[over | under] = 0.0
+    q_new = np.array(q, dtype=float)
+    new_history = np.array(history, dtype=float)
+    flag = np.array([1.0 if started else 0.0])
+    integrate_into(
+        np.asarray(rates, dtype=float),
+        q_new,
+        new_history,
+        flag,
+        float(period),
+        scheme == "ab2",
+        np.asarray(lower, dtype=float),
+        np.asarray(upper, dtype=float),
+    )
     return q_new, new_history
+
+
+@fast.jit
+def integrate_into(rates, q, history, started, period, ab2, lower, upper):
+    """:func:`integrate_step` in place on the integrator's state groups.
+
+    Args:
+        rates: joint rates held over the step (rad/s, six).
+        q: joint positions (rad, six): read, then overwritten with the new ones.
+        history: the predictor's rates of the previous step (six): read, then
+            overwritten with the new history.
+        started: a 1-vector, 0 before the first step (Euler under either scheme);
+            set to 1.
+        period: step h (s).
+        ab2: True for the AB2 predictor, False for Euler.
+        lower, upper: position limits (rad, six).
+
+    Each joint moves by :func:`wristdrake.resolved_rate.displacement` (the AB2
+    rule, written once), then stops at a limit it reaches.
+    """
+    finite = True
+    for i in range(6):
+        finite = finite and math.isfinite(rates[i])
+    predict = started[0] != 0.0
+    started[0] = 1.0
+    if not finite:  # every joint held, the history cleared
+        for i in range(6):
+            history[i] = 0.0
+        return
+    for i in range(6):
+        x = q[i] + displacement(rates[i], history[i], period, ab2, predict)
+        # A held joint (rate zero) keeps no history: no predictor drift after it.
+        new_history = rates[i] if rates[i] != 0.0 else 0.0
+        if x >= upper[i]:
+            x = upper[i]
+            new_history = 0.0
+        elif x <= lower[i]:
+            x = lower[i]
+            new_history = 0.0
+        q[i] = x
+        history[i] = new_history
 
 
 class JointRateIntegrator(LeafSystem):
@@ -77,8 +115,8 @@ class JointRateIntegrator(LeafSystem):
     :attr:`positions_state`, the output), the predictor's ``history`` (6, rad/s;
     :attr:`history_state`) and ``started`` (a 1-vector flag, 0 until the first
     step; :attr:`started_state`). Each update is :func:`integrate_step`, through
-    the compiled kernel :func:`wristdrake.fast.integrate_into` when numba is
-    installed (the same numbers, bit for bit).
+    the law :func:`integrate_into`, compiled when numba is installed (the same
+    numbers, bit for bit).
 
     Args:
         period: step h (in seconds), the controller's period.
@@ -120,9 +158,9 @@ class JointRateIntegrator(LeafSystem):
             raise ValueError(f"compiled must be true or false, got {compiled!r}")
         self._period = float(period)
         self._ab2 = scheme == "ab2"
-        from wristdrake import fast
-
-        self._kernel = fast.integrate_into if compiled and fast.AVAILABLE else _integrate_into
+        compiled = bool(compiled) and fast.AVAILABLE
+        self._kernel = integrate_into if compiled else fast.plain(integrate_into)
+        self._compiled = compiled
         self._rates_input = self.DeclareVectorInputPort("joint_rates", 6)
         self._q_state = self.DeclareDiscreteState(q0)
         self._history_state = self.DeclareDiscreteState(6)
@@ -146,7 +184,7 @@ class JointRateIntegrator(LeafSystem):
     @property
     def compiled(self):
         """True when the updates run the compiled kernel (:mod:`wristdrake.fast`)."""
-        return self._kernel is not _integrate_into
+        return self._compiled
 
     @property
     def positions_state(self):
@@ -192,14 +230,6 @@ class JointRateIntegrator(LeafSystem):
             self._lower,
             self._upper,
         )
-
-
-def _integrate_into(rates, q, history, started, period, ab2, lower, upper):
-    """:func:`integrate_step` on the state groups in place (the kernel's Python form)."""
-    q[:], history[:] = integrate_step(
-        q, rates, history, started[0] != 0.0, period, "ab2" if ab2 else "euler", lower, upper
-    )
-    started[0] = 1.0
 
 
 def _six(name, values):

@@ -241,7 +241,7 @@ def _clip(x, lo, hi):
 
 
 @fast.jit
-def wrist_rates(w456, theta5, theta6, dead_band):
+def wrist_rates_of(w456, theta5, theta6, dead_band):
     """Eqs. 3-5 with the dead band of eq. 6.
 
     Args:
@@ -258,7 +258,7 @@ def wrist_rates(w456, theta5, theta6, dead_band):
     eta (say 1e-12) never lets the cancellation in eq. 5 spoil the direction
     unreported (eta' <= max(eta, 1e-6)).
 
-    >>> rates, banded = wrist_rates(np.array([0.5, 0.0, 0.0]), 0.0, 0.0, 1e-3)
+    >>> rates, banded = wrist_rates_of(np.array([0.5, 0.0, 0.0]), 0.0, 0.0, 1e-3)
     >>> [round(r, 6) for r in rates], banded
     ([-500.0, 0.0, 500.0], True)
     """
@@ -359,7 +359,7 @@ def arm_rates_of(v_B, q, P):
 
 
 @fast.jit
-def scale_to_limits(rates, limits):
+def scale_to_limits_of(rates, limits):
     """Steps 1-3 (eq. 13): the scale G <= 1 that brings every |rate_i| within limits_i.
 
     G = limit_k / |rate_k| for the joint k that most exceeds its limit, so every
@@ -377,7 +377,7 @@ def scale_to_limits(rates, limits):
     Returns:
         (scaled rates, G).
 
-    >>> scaled, G = scale_to_limits(np.array([1.0, -0.25]), np.array([0.5, 0.5]))
+    >>> scaled, G = scale_to_limits_of(np.array([1.0, -0.25]), np.array([0.5, 0.5]))
     >>> scaled.tolist(), G
     ([0.5, -0.125], 0.5)
     """
@@ -395,6 +395,18 @@ def scale_to_limits(rates, limits):
     for i in range(n):
         out[i] = _clip((rates[i] / peak) * limits[k], -limits[i], limits[i])
     return out, G
+
+
+def wrist_rates(w456, theta5, theta6, dead_band):
+    """:func:`wrist_rates_of` (eqs. 3-6) of any sequence of three (rad/s)."""
+    rates, banded = wrist_rates_of(_floats(w456), float(theta5), float(theta6), float(dead_band))
+    return rates, bool(banded)
+
+
+def scale_to_limits(rates, limits):
+    """:func:`scale_to_limits_of` (eq. 13) of any two sequences of one size."""
+    scaled, G = scale_to_limits_of(_floats(rates), _floats(limits))
+    return scaled, float(G)
 
 
 @fast.jit
@@ -754,7 +766,7 @@ def exact_step(
                 d, clean, pending, started, tail, P, status, rates, new_clean, new_pending
             )
 
-    u456, banded = wrist_rates(w456, theta5, theta6, P.dead_band)
+    u456, banded = wrist_rates_of(w456, theta5, theta6, P.dead_band)
     u[3], u[4], u[5] = u456[0], u456[1], u456[2]
     if banded and arm_moves and _aligned_to_rounding(w456, w123_size, theta6):
         banded = False
@@ -763,7 +775,7 @@ def exact_step(
     headroom = np.empty(6)
     for i in range(6):
         headroom[i] = max(limits[i] - abs(tail[i]), 0.0)
-    u, G = scale_to_limits(u, headroom)
+    u, G = scale_to_limits_of(u, headroom)
     history = clean + pending
     if P.limit_aware:
         G_limit = limit_scale_of(u, tail, history, started, room_up, room_down, P)
@@ -1493,7 +1505,8 @@ def solve_step(q, twist, p, memory, method=None):
     Returns:
         :class:`StepResult`.
 
-    A thin wrapper of :func:`step` (compiled with numba when installed).
+    A thin wrapper of :func:`step` (compiled when numba is installed and
+    ``p.compiled`` is set, else as plain Python).
 
     Behaviour, in order:
     1. A NaN or infinite input: zero rates, a fault code, the memory cleared (a
@@ -1537,7 +1550,8 @@ def solve_step(q, twist, p, memory, method=None):
     clean = np.empty(6)
     pending = np.empty(6)
     new_reference = np.empty((3, 3))
-    mode, scale, status, fault, tracking, deviation = step(
+    law = step if p.compiled else fast.plain(step)
+    mode, scale, status, fault, tracking, deviation = law(
         _floats(q).reshape(6),
         _floats(twist).reshape(6),
         P,
