@@ -1,9 +1,13 @@
-"""The compiled step (wristdrake.fast) against the pure-Python reference.
+"""The law compiled with numba against its plain-Python self (wristdrake.fast.plain).
 
-Source of truth: :func:`wristdrake.resolved_rate.solve_step`. On random steps of
-every shipped arm, with random parameters and memories, including singular,
-near-limit, at-limit, huge, tiny, zero, NaN and infinite inputs, both give the
-same mode, status and fault, and rates, scale and memory equal to 1e-12.
+One source (:mod:`wristdrake.resolved_rate`, :mod:`wristdrake.integrator`): on random
+steps of every shipped arm, with random parameters and memories, including singular,
+near-limit, at-limit, huge, tiny, zero, NaN and infinite inputs, the compiled step and
+the same functions run as plain Python give the same mode, status and fault, and
+rates, scale and memory equal to 1e-12 (they differ where the 3x3 primitives do:
+numpy's LAPACK SVD and solve in plain Python, a Jacobi SVD and a pivoting solve
+compiled). The primitives are checked against numpy (U S V^T = J, orthonormal U and
+V, a lost direction exact) with numba or without.
 """
 
 import dataclasses
@@ -12,17 +16,23 @@ import math
 import numpy as np
 import pytest
 
-from wristdrake import arm, examples_index, kinematics, simulation, station
+from wristdrake import arm, examples_index, fast, kinematics, simulation, station
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
 from wristdrake.params import ControllerConfig
 
-fast = pytest.importorskip("wristdrake.fast")
-if not fast.AVAILABLE:
-    pytest.skip(
-        "numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set",
-        allow_module_level=True,
-    )
+needs_numba = pytest.mark.skipif(
+    not fast.AVAILABLE, reason="numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set"
+)
+_PLAIN = {}
+
+
+def plain_solve(q, twist, p, memory):
+    """:func:`wristdrake.resolved_rate.solve_step` as plain Python (``compiled`` off)."""
+    if id(p) not in _PLAIN or _PLAIN[id(p)][0] is not p:
+        _PLAIN[id(p)] = (p, dataclasses.replace(p, compiled=False))
+    return rr.solve_step(q, twist, _PLAIN[id(p)][1], memory)
+
 
 ARM_MODELS = {
     "paper": ("package://wristdrake/arm.sdf", None),
@@ -134,6 +144,7 @@ def assert_same_result(fast_out, ref, where, tol=1e-12):
     assert fast_out.memory.started == ref.memory.started, where
 
 
+@needs_numba
 @pytest.mark.parametrize("name", sorted(ARM_MODELS))
 def test_kernel_equals_reference_on_random_steps(name):
     kin, lower, upper = arm_setup(name)
@@ -142,13 +153,12 @@ def test_kernel_equals_reference_on_random_steps(name):
     for i in range(3000):
         if i % 50 == 0:
             p = random_parameters(rng, kin, lower, upper)
-            packed = fast.pack_parameters(p)
         q = random_positions(rng, kin, lower, upper, damped=p.arm_max_damping > 0.0)
         twist = random_twist(rng)
         memory = random_memory(rng)
         with np.errstate(all="ignore"):
-            ref = rr.solve_step(q, twist, p, memory)
-        out = fast.solve_step(q, twist, p, memory, packed=packed)
+            ref = plain_solve(q, twist, p, memory)
+        out = rr.solve_step(q, twist, p, memory)
         assert_same_result(
             out, ref, f"{name} step {i}: q={q!r} twist={twist!r} p={p!r} memory={memory!r}"
         )
@@ -161,6 +171,7 @@ def test_kernel_equals_reference_on_random_steps(name):
     assert all(v > 10 for v in counts.values()), counts
 
 
+@needs_numba
 def test_kernel_through_a_whole_run_equals_the_reference_memory_chain():
     # Feed each path its own memory for 400 steps of a coordinated pass through the
     # singularity with AB2 books: the chains stay together (same modes and status
@@ -174,18 +185,18 @@ def test_kernel_through_a_whole_run_equals_the_reference_memory_chain():
         position_upper=tuple(upper),
         arm=kin,
     )
-    packed = fast.pack_parameters(p)
     q = kin.joints(np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0]))
     twist = np.array([0.3, 0.2, 0.1, 0.02, 0.0, 0.01])
     m_ref, m_fast = rr.StepMemory(), rr.StepMemory()
     for i in range(400):
-        ref = rr.solve_step(q, twist, p, m_ref)
-        out = fast.solve_step(q, twist, p, m_fast, packed=packed)
+        ref = plain_solve(q, twist, p, m_ref)
+        out = rr.solve_step(q, twist, p, m_fast)
         assert_same_result(out, ref, f"step {i}", tol=1e-9)
         m_ref, m_fast = ref.memory, out.memory
         q = q + p.period * ref.rates
 
 
+@needs_numba
 def test_the_controller_uses_the_kernel_and_can_be_switched_off():
     on = ctl.WristRateController(ctl.ControllerConfig())
     off = ctl.WristRateController(ctl.ControllerConfig(compiled=False))
@@ -200,8 +211,8 @@ def test_the_controller_uses_the_kernel_and_can_be_switched_off():
             np.concatenate([state.get_vector(i).value() for i in range(state.num_groups())])
         )
     # Paper, basic maneuver, first step: joints 4 and 6 counter-rotate at 0.5 rad/s.
-    # Kernel and reference to 1e-12, as everywhere (docs/speed.md): two compilers, so
-    # not bitwise on every CPU.
+    # Compiled and plain Python to 1e-12, as everywhere (docs/speed.md): two compilers,
+    # so not bitwise on every CPU.
     np.testing.assert_allclose(outputs[0], outputs[1], rtol=0, atol=1e-12)
     np.testing.assert_allclose(outputs[0][:6], [0, 0, 0, -0.5, 0, 0.5], rtol=0, atol=1e-15)
 
@@ -211,13 +222,16 @@ def test_compiled_must_be_a_bool():
         ctl.ControllerConfig(compiled="yes")
 
 
-def test_pack_parameters_holds_the_canonical_limits():
+def test_step_parameters_hold_the_canonical_limits_by_field_name():
     kin, lower, upper = arm_setup("kuka_kr6r900sixx")
     p = ctl.ControllerConfig(position_lower=tuple(lower), position_upper=tuple(upper), arm=kin)
-    packed = fast.pack_parameters(p)
+    P = rr.step_parameters(p)
     lo, hi = kin.canonical_limits(lower, upper)
-    np.testing.assert_array_equal(packed[9:15], lo)
-    np.testing.assert_array_equal(packed[15:21], hi)
+    np.testing.assert_array_equal(P.position_lower, lo)
+    np.testing.assert_array_equal(P.position_upper, hi)
+    np.testing.assert_array_equal(P.model_lower, lower)
+    np.testing.assert_array_equal(P.signs, kin.signs)
+    assert (P.dead_band, P.period, P.limit_aware) == (p.dead_band, p.period, p.limit_aware)
     assert dataclasses.replace(p).canonical.position_lower == tuple(lo)
 
 
@@ -227,12 +241,20 @@ def _random_limits(rng):
     return np.clip(lower, -100.0, 99.0), np.clip(upper, -99.0, 100.0)
 
 
+@needs_numba
 def test_integrator_kernel_equals_the_reference_on_random_steps():
-    # Source of truth: integrator.integrate_step (numpy). Random limits, positions on,
-    # near and between them, rates with held (zero, -0.0) joints, non-finite entries
-    # and huge values, both schemes, started or not: the kernel gives the same
-    # positions and history to the bit (so within 1e-12 a fortiori).
+    # integrator.integrate_into compiled and as plain Python. Random limits, positions
+    # on, near and between them, rates with held (zero, -0.0) joints, non-finite
+    # entries and huge values, both schemes, started or not: the same positions and
+    # history to the bit (so within 1e-12 a fortiori).
     from wristdrake import integrator as integ
+
+    def plain_step(q, rates, history, started, period, scheme, lower, upper):
+        q_new, h_new, flag = q.copy(), history.copy(), np.array([1.0 if started else 0.0])
+        fast.plain(integ.integrate_into)(
+            rates, q_new, h_new, flag, period, scheme == "ab2", lower, upper
+        )
+        return q_new, h_new
 
     rng = np.random.default_rng(2024)
     counts = {"held": 0, "clamped": 0, "not_finite": 0, "predicted": 0}
@@ -256,10 +278,10 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
         started = bool(rng.integers(2))
         period = float(rng.choice([1 / 32, 1e-3, 0.1, 2.0]))
         scheme = str(rng.choice(["ab2", "euler"]))
-        ref_q, ref_h = integ.integrate_step(
+        ref_q, ref_h = plain_step(q, rates, history, started, period, scheme, lower, upper)
+        out_q, out_h = integ.integrate_step(
             q, rates, history, started, period, scheme, lower, upper
         )
-        out_q, out_h = fast.integrate_step(q, rates, history, started, period, scheme, lower, upper)
         where = f"step {i}: q={q!r} rates={rates!r} history={history!r} {started} {scheme}"
         np.testing.assert_array_equal(out_q, ref_q, err_msg=where)
         np.testing.assert_array_equal(out_h, ref_h, err_msg=where)
@@ -273,6 +295,7 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
     assert all(v > 50 for v in counts.values()), counts
 
 
+@needs_numba
 @pytest.mark.parametrize("name", examples_index.scenario_names())
 def test_the_integrator_kernel_logs_every_shipped_run_bit_for_bit(name, monkeypatch):
     # The same run with the integrator's kernel and with its Python reference (the
@@ -352,6 +375,7 @@ def _closed_loop(solve, q0, twist, config, steps=64):
     return rows
 
 
+@needs_numba
 @pytest.mark.parametrize("k, q0, twist", BRANCH_CASES)
 def test_kernel_and_reference_take_the_same_dead_band_branch_in_a_closed_loop(k, q0, twist):
     """The paper's arm scaled by k (down to a 1.7 cm one), coordinated, AB2: the same status
@@ -365,12 +389,137 @@ def test_kernel_and_reference_take_the_same_dead_band_branch_in_a_closed_loop(k,
     arm = kinematics.ArmKinematics(lengths=lengths, p_HT=k * kinematics.PAPER_ARM.p_HT)
     config = ControllerConfig(arm=arm, integrator="ab2", method="coordinated")
     twist = np.array([*twist[:3], *(k * np.array(twist[3:]))])
-    ref = _closed_loop(rr.solve_step, q0, twist, config)
-    got = _closed_loop(fast.solve_step, q0, twist, config)
+    ref = _closed_loop(plain_solve, q0, twist, config)
+    got = _closed_loop(rr.solve_step, q0, twist, config)
     for step, ((q, memory, a), (_, _, b)) in enumerate(zip(ref, got)):
         assert a.status == b.status, (step, a.status, b.status)
-        same_input = fast.solve_step(q, twist, config, memory)
+        same_input = rr.solve_step(q, twist, config, memory)
         assert same_input.status == a.status, (step, a.status, same_input.status)
         np.testing.assert_allclose(same_input.rates, a.rates, rtol=1e-10, atol=1e-10)
     assert any(a.mode == rr.MODE_COORDINATED for _, _, a in ref)  # the movement ran
     assert any(a.status & rr.STATUS_ARM_DAMPED for _, _, a in ref)  # the filter's SVD path
+
+
+def _svd_cases():
+    """3x3 matrices of full rank, rank 2, rank 1 and zero, well and badly scaled, and
+    the arm filter's own: the wrist-centre Jacobian at the straight elbow."""
+    rng = np.random.default_rng(7)
+    cases = [rng.normal(size=(3, 3)) * float(rng.choice([1e-6, 1.0, 1e6])) for _ in range(200)]
+    for rank in (1, 2):
+        for _ in range(50):
+            a, b = rng.normal(size=(3, rank)), rng.normal(size=(rank, 3))
+            cases.append(a @ b)
+    cases.append(np.zeros((3, 3)))
+    cases.append(kinematics.wrist_centre_jacobian(np.array([0.3, 0.2, 0.0, 0, 0, 0])))
+    return cases
+
+
+def _compiled_svd3():
+    if not fast.AVAILABLE:
+        return []
+    import numba
+
+    return [numba.njit(lambda J: fast.svd3(J))]
+
+
+@pytest.mark.parametrize("svd", [fast.jacobi_svd3, *_compiled_svd3()])
+def test_svd3_is_a_singular_value_decomposition_with_a_lost_direction_exact(svd):
+    # Source: the definition, and numpy's singular values (LAPACK). Each case: U S V^T
+    # = J to rounding of |J|; U and V orthonormal to 1e-14; S decreasing and equal to
+    # numpy's to 1e-14 |J|; for a rank-deficient J, the lost singular value at rounding
+    # of |J| and J V_lost = 0 to that rounding (the direction is exact).
+    for J in _svd_cases():
+        U, S, Vt = svd(J)
+        size = max(np.abs(J).max(), 1e-300)
+        np.testing.assert_allclose(U @ np.diag(S) @ Vt, J, rtol=0, atol=1e-14 * size * 10)
+        np.testing.assert_allclose(U.T @ U, np.eye(3), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(Vt @ Vt.T, np.eye(3), rtol=0, atol=1e-14)
+        assert S[0] >= S[1] >= S[2] >= 0.0
+        np.testing.assert_allclose(S, np.linalg.svd(J)[1], rtol=0, atol=1e-14 * size * 10)
+        if np.linalg.matrix_rank(J) < 3:
+            assert np.abs(J @ Vt[2]).max() <= 1e-14 * size * 10
+    # a lost direction: joint 3 straight (the elbow singularity), U_2 along the arm
+    J = kinematics.wrist_centre_jacobian(np.array([0.0, 0.0, 0.0, 0, 0, 0]))
+    U, S, Vt = svd(J)
+    assert S[2] <= 3 * fast.EPS * S[0]
+
+
+def _compiled_solve3():
+    if not fast.AVAILABLE:
+        return []
+    import numba
+
+    return [numba.njit(lambda A, b: fast.solve3(A, b))]
+
+
+@pytest.mark.parametrize("solve", [fast.pivoting_solve3, *_compiled_solve3()])
+def test_solve3_equals_numpy(solve):
+    # Source: np.linalg.solve (LAPACK gesv); the residual A x - b at rounding.
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        A = rng.normal(size=(3, 3)) * float(rng.choice([1e-3, 1.0, 1e3]))
+        b = rng.normal(size=3)
+        x = solve(A, b)
+        ref = np.linalg.solve(A, b)
+        cond = np.linalg.cond(A)
+        np.testing.assert_allclose(x, ref, rtol=0, atol=1e-13 * cond * np.abs(ref).max())
+        np.testing.assert_allclose(A @ x, b, rtol=0, atol=1e-12 * cond)
+
+
+@needs_numba
+def test_each_law_function_compiled_equals_its_plain_python_self():
+    # Numba's semantics (round, integer casts, float-to-bool, tuple returns) against
+    # Python's, function by function, on the same random arguments.
+    rng = np.random.default_rng(5)
+    p = ControllerConfig()
+    P = rr.step_parameters(p)
+    for _ in range(300):
+        w = rng.normal(size=3) * float(rng.choice([1e-9, 1.0, 1e6]))
+        t5 = float(rng.choice([0.0, 1e-12, -1e-7, 0.3]))
+        t6 = float(rng.uniform(-4, 4))
+        calls = [
+            (rr.wrist_rates_of, (w, t5, t6, float(rng.choice([1e-12, 1e-3])))),
+            (rr.scale_to_limits_of, (rng.normal(size=6) * 3, rng.uniform(0, 1, 6))),
+            (
+                rr.coordination_candidate,
+                (
+                    float(rng.uniform(-3, 3)),
+                    t5,
+                    t6,
+                    w[0],
+                    w[1],
+                    np.array(p.position_lower),
+                    np.array(p.position_upper),
+                    float(rng.choice([0.0, 1e-9])),
+                ),
+            ),
+            (rr.displacement, (float(rng.choice([0.0, -0.0, 0.3])), 0.2, 1 / 32, True, True)),
+            (rr.rotation_exp, (w,)),
+            (rr.rotation_log, (rr.rotation_exp(rng.normal(size=3)),)),
+            (rr.rotation_log, (rr.rotation_exp(np.array([math.pi - 1e-9, 0.0, 0.0])),)),
+            (rr.closest_approach, (rr.forearm_axis_in_hand(t5, t6), w)),
+            (rr.cut_ahead, (t5 + 0.01, t6, w, 0.02)),
+            (rr.arm_rates_of, (rng.normal(size=3), rng.uniform(-1, 1, 6), P)),
+            (
+                rr.least_deviation_step,
+                (
+                    rng.uniform(-1, 1, 6),
+                    rr.rotation_exp(rng.normal(size=3) * 0.01),
+                    -0.01 * np.ones(3),
+                    0.01 * np.ones(3),
+                ),
+            ),
+        ]
+        for fn, args in calls:
+            a, b = fn(*args), fast.plain(fn)(*args)
+            for x, y in zip(
+                np.atleast_1d(np.asarray(a, dtype=object)),
+                np.atleast_1d(np.asarray(b, dtype=object)),
+            ):
+                np.testing.assert_allclose(
+                    np.asarray(x, dtype=float),
+                    np.asarray(y, dtype=float),
+                    rtol=1e-12,
+                    atol=1e-12,
+                    err_msg=fn.__name__,
+                )
