@@ -147,11 +147,12 @@ def test_update_us_counts_warm_updates_only(monkeypatch):
     updates is 1 us exactly when, and only when, the first call is outside them (with
     it, (5 s + 256 us) / 257 = 19,456 us)."""
     from wristdrake import controller, fast
+    from wristdrake import resolved_rate as rr
 
     if not fast.AVAILABLE:
         pytest.skip("the compiled kernel is not installed (numba)")
     clock = _Clock()
-    real = fast.step_into
+    real = rr.step_into
     calls = []
 
     def kernel(*args):
@@ -159,7 +160,7 @@ def test_update_us_counts_warm_updates_only(monkeypatch):
         calls.append(1)
         return real(*args)
 
-    monkeypatch.setattr(fast, "step_into", kernel)
+    monkeypatch.setattr(rr, "step_into", kernel)
     monkeypatch.setattr(controller, "time", clock)
     scenario = mut.load_maneuver("basic")
     log, metrics, times = mut.run_pair("coordinated", scenario)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import analysis, fast, kinematics, simulation, station
+from wristdrake import analysis, kinematics, simulation, station
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake.params import ControllerConfig
@@ -81,13 +81,17 @@ def abb():
 
 @pytest.mark.parametrize("k", SCALES)
 def test_the_elbow_filter_acts_the_same_on_an_arm_of_any_size(abb, k):
-    """One step (the Python reference and the compiled kernel) at 400 poses, half of them
+    """One step (the law compiled and as plain Python) at 400 poses, half of them
     within 6 deg of the ABB's straight elbow: the same joint rates (1e-9 relative) and the
     same status on the arm scaled by k. Before, the 0.02 m/rad threshold filtered the
     5 cm arm's elbow at every pose (status arm_damped, the twist off its command)."""
     rng = np.random.default_rng(18)
     base = dataclasses.replace(abb.config, method="resolved_rate")
     big = dataclasses.replace(base, arm=scaled_kinematics(base.arm, k))
+    plain = {
+        True: (base, big),
+        False: tuple(dataclasses.replace(c, compiled=False) for c in (base, big)),
+    }
     _, psi3 = base.arm.lengths.forearm
     lower, upper = abb.lower, abb.upper
     damped = 0
@@ -101,9 +105,9 @@ def test_the_elbow_filter_acts_the_same_on_an_arm_of_any_size(abb, k):
                 continue
         twist = rng.normal(size=6) * np.array([0.3, 0.3, 0.3, 0.1, 0.1, 0.1])
         twist_k = np.concatenate([twist[:3], k * twist[3:]])
-        for solve in (rr.solve_step, fast.solve_step):
-            ref = solve(q, twist, base, rr.StepMemory())
-            got = solve(q, twist_k, big, rr.StepMemory())
+        for compiled in (True, False):  # the law compiled and as plain Python
+            ref = rr.solve_step(q, twist, plain[compiled][0], rr.StepMemory())
+            got = rr.solve_step(q, twist_k, plain[compiled][1], rr.StepMemory())
             assert got.status == ref.status, (i, q, got.status, ref.status)
             np.testing.assert_allclose(got.rates, ref.rates, rtol=1e-9, atol=1e-12)
             assert got.scale == pytest.approx(ref.scale, rel=1e-9, abs=1e-15)

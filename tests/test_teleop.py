@@ -428,10 +428,10 @@ def test_a_stalled_session_resumes_at_the_wall_clock_not_in_a_burst(meshcat):
 
 
 def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(monkeypatch):
-    """Teleop's controller runs compiled: the method in force is the kernel's input
-    (its packed parameters), so no update calls the pure-Python step (before, its
-    step_parameters override sent every update to it). The rates are the Python
-    reference's (resolved_rate.solve_step, the same equations) to 1e-12, and each
+    """Teleop's controller runs compiled: the method in force is an input of the step
+    (step_method), so no update calls the plain-Python step (before, its
+    step_parameters override sent every update to it). The rates are solve_step's
+    (the same law, called directly) to 1e-12, and each
     method gives its own: at theta5 = 0.005 deg (inside the coordination band), a tilt
     command counter-rotates joints 4 and 6 (coordinated) or runs eqs. 3-6."""
     from wristdrake import controller as controller_module
@@ -449,7 +449,7 @@ def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(mo
     assert expected["coordinated"].mode == rr.MODE_COORDINATED
     assert expected["resolved_rate"].mode == rr.MODE_RESOLVED_RATE
     kernel_calls = []
-    real = fast.step_into
+    real = rr.step_into
 
     def counted(*args):
         kernel_calls.append(1)
@@ -458,7 +458,7 @@ def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(mo
     def no_python_step(*args):
         raise AssertionError("the pure-Python step ran")
 
-    monkeypatch.setattr(fast, "step_into", counted)
+    monkeypatch.setattr(controller_module.rr, "step_into", counted)
     c = mut.MethodSwitchController(config)
     monkeypatch.setattr(controller_module.rr, "solve_step", no_python_step)
     context = c.CreateDefaultContext()
