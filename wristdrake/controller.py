@@ -315,7 +315,14 @@ def _step_function(config):
     no numba) as plain Python."""
     if _compiles(config):
         return rr.step_into
-    return fast.plain(rr.step_into)
+    return _plain_step_into
+
+
+def _plain_step_into(*args):
+    """:func:`wristdrake.resolved_rate.step_into` as plain Python (a non-finite input
+    is faulted or rescued in the law, without numpy's warnings)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        fast.plain(rr.step_into)(*args)
 
 
 def _step_memory(groups):

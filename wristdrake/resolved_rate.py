@@ -259,7 +259,7 @@ def wrist_rates_of(w456, theta5, theta6, dead_band):
     unreported (eta' <= max(eta, 1e-6)).
 
     >>> rates, banded = wrist_rates_of(np.array([0.5, 0.0, 0.0]), 0.0, 0.0, 1e-3)
-    >>> [round(r, 6) for r in rates], banded
+    >>> rates.round(6).tolist(), bool(banded)
     ([-500.0, 0.0, 500.0], True)
     """
     wx, wy, wz = w456[0], w456[1], w456[2]
@@ -1551,21 +1551,22 @@ def solve_step(q, twist, p, memory, method=None):
     pending = np.empty(6)
     new_reference = np.empty((3, 3))
     law = step if p.compiled else fast.plain(step)
-    mode, scale, status, fault, tracking, deviation = law(
-        _floats(q).reshape(6),
-        _floats(twist).reshape(6),
-        P,
-        code,
-        _floats(memory.clean_rates).reshape(6),
-        _floats(memory.pending).reshape(6),
-        bool(memory.started),
-        bool(memory.tracking),
-        np.zeros((3, 3)) if reference is None else _floats(reference).reshape(3, 3),
-        rates,
-        clean,
-        pending,
-        new_reference,
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # rescued or faulted in the law
+        mode, scale, status, fault, tracking, deviation = law(
+            _floats(q).reshape(6),
+            _floats(twist).reshape(6),
+            P,
+            code,
+            _floats(memory.clean_rates).reshape(6),
+            _floats(memory.pending).reshape(6),
+            bool(memory.started),
+            bool(memory.tracking),
+            np.zeros((3, 3)) if reference is None else _floats(reference).reshape(3, 3),
+            rates,
+            clean,
+            pending,
+            new_reference,
+        )
     new_memory = StepMemory(
         clean_rates=clean,
         pending=pending,
