@@ -378,7 +378,7 @@ def scale_to_limits_of(rates, limits):
         (scaled rates, G).
 
     >>> scaled, G = scale_to_limits_of(np.array([1.0, -0.25]), np.array([0.5, 0.5]))
-    >>> scaled.tolist(), G
+    >>> scaled.tolist(), float(G)
     ([0.5, -0.125], 0.5)
     """
     n = rates.shape[0]
