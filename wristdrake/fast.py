@@ -82,7 +82,7 @@ def jacobi_svd3(J):
                 gamma = A[0, p] * A[0, r] + A[1, p] * A[1, r] + A[2, p] * A[2, r]
                 if gamma == 0.0 or abs(gamma) <= 1e-17 * math.sqrt(alpha * beta):
                     continue
-                if abs(beta - alpha) >= 1e300 * abs(gamma):
+                if abs(beta - alpha) * 1e-300 >= abs(gamma):
                     continue  # the rotation's tangent below 1e-300: none
                 rotated = True
                 zeta = (beta - alpha) / (2.0 * gamma)
