@@ -179,7 +179,7 @@ class WristRateController(RateControllerSystem):
         self._config = config
         # The law's parameters of the config in force (of the other configs
         # step_parameters chose: made once per config object, rr.parameters_of).
-        self._parameters = rr.parameters_of(config)
+        self._parameters = tuple(rr.parameters_of(config))
         self._method = rr.method_code(config.method)
         self._step_into = _step_function(config)
 
@@ -218,7 +218,7 @@ class WristRateController(RateControllerSystem):
                 f"step_parameters gave period {config.period!r} s; the controller "
                 f"was built for {self._config.period!r} s"
             )
-        return rr.parameters_of(config)
+        return tuple(rr.parameters_of(config))
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).

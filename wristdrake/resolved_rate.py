@@ -699,12 +699,16 @@ def exact_step(
     if zero:
         return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_HOLD, 0)
     # The integrator cleared the history of every joint it left on a limit.
-    clean = clean.copy()
-    pending = pending.copy()
+    on_limit = False
     for i in range(6):
-        if room_up[i] <= 0.0 or room_down[i] <= 0.0:
-            clean[i] = 0.0
-            pending[i] = 0.0
+        on_limit = on_limit or room_up[i] <= 0.0 or room_down[i] <= 0.0
+    if on_limit:
+        clean = clean.copy()
+        pending = pending.copy()
+        for i in range(6):
+            if room_up[i] <= 0.0 or room_down[i] <= 0.0:
+                clean[i] = 0.0
+                pending[i] = 0.0
 
     status = 0
     u = np.zeros(6)
@@ -1423,7 +1427,7 @@ def step(
 def step_into(
     q,
     twist,
-    P,
+    values,
     method,
     rates,
     mode,
@@ -1439,23 +1443,28 @@ def step_into(
 ):
     """:func:`step` on a controller's state groups, in place.
 
+    ``values``: the :class:`StepParameters` as a plain tuple (``tuple(P)``, the
+    fields in their order; the law names them again), which numba takes from
+    Python at a quarter of a named tuple's cost per call.
+
     ``clean`` (6), ``pending`` (6), ``started``, ``tracking`` (1 each) and
     ``reference`` (9, row by row) hold the memory before the step and are
     overwritten with it after; ``rates`` (6), ``mode``, ``scale``, ``status``,
     ``fault`` and ``deviation`` (1 each) receive the outputs (float64 vectors).
     """
+    P = StepParameters(*values)
     rates_out = np.empty(6)
     new_clean = np.empty(6)
     new_pending = np.empty(6)
     new_reference = np.empty((3, 3))
-    R = reference.copy().reshape(3, 3)
+    R = reference.reshape(3, 3)  # read only; the new memory is written after the step
     out = step(
         q,
         twist,
         P,
         method,
-        clean.copy(),
-        pending.copy(),
+        clean,
+        pending,
         started[0] != 0.0,
         tracking[0] != 0.0,
         R,
