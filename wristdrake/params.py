@@ -4,7 +4,7 @@ Every entry point builds a :class:`ControllerConfig`, so every parameter is chec
 here and its default is written here: the controller
 (:class:`wristdrake.controller.WristRateController`, which re-exports the type), the
 step functions (:func:`wristdrake.resolved_rate.solve_step`,
-:func:`wristdrake.fast.pack_parameters`), the scenario loader (the file's
+:func:`wristdrake.resolved_rate.step_parameters`), the scenario loader (the file's
 ``controller:`` block is a view in the file's units,
 :class:`wristdrake.scenario.ControllerScenario`, whose defaults are these), the
 station, compare, sweep and soak. The baselines check their rate limits and period
@@ -187,10 +187,10 @@ class ControllerConfig:
         arm: the arm's :class:`wristdrake.kinematics.ArmKinematics` (default: the
             paper's arm); :func:`wristdrake.arm.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
-        compiled: compute each update with the compiled kernel
+        compiled: run the law (:mod:`wristdrake.resolved_rate`) compiled
             (:mod:`wristdrake.fast`, the same numbers to 1e-12) when numba is
             installed and ``WRISTDRAKE_NO_JIT`` is not set; False: always the
-            pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
+            same functions as plain Python.
     """
 
     method: str = "coordinated"
