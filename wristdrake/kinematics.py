@@ -503,12 +503,29 @@ def rotation_angle(R_a, R_b):
 
 
 @fast.jit
-def rotation_angle_of(R_a, R_b):
-    """:func:`rotation_angle` of one pair of 3x3 rotations (the law's form)."""
-    M = np.empty((3, 3))
+def mul3(A, B):
+    """A B (3x3), in scalars."""
+    C = np.empty((3, 3))
     for i in range(3):
         for k in range(3):
-            M[i, k] = R_a[0, i] * R_b[0, k] + R_a[1, i] * R_b[1, k] + R_a[2, i] * R_b[2, k]
+            C[i, k] = A[i, 0] * B[0, k] + A[i, 1] * B[1, k] + A[i, 2] * B[2, k]
+    return C
+
+
+@fast.jit
+def tmul3(A, B):
+    """A^T B (3x3), in scalars."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            C[i, k] = A[0, i] * B[0, k] + A[1, i] * B[1, k] + A[2, i] * B[2, k]
+    return C
+
+
+@fast.jit
+def rotation_angle_of(R_a, R_b):
+    """:func:`rotation_angle` of one pair of 3x3 rotations (the law's form)."""
+    M = tmul3(R_a, R_b)
     sx = M[2, 1] - M[1, 2]
     sy = M[0, 2] - M[2, 0]
     sz = M[1, 0] - M[0, 1]

@@ -825,26 +825,6 @@ TOLERANCE_RETURN_RATE = 1.0
 
 
 @fast.jit
-def _mul3(A, B):
-    """A B (3x3)."""
-    C = np.empty((3, 3))
-    for i in range(3):
-        for k in range(3):
-            C[i, k] = A[i, 0] * B[0, k] + A[i, 1] * B[1, k] + A[i, 2] * B[2, k]
-    return C
-
-
-@fast.jit
-def _tmul3(A, B):
-    """A^T B (3x3)."""
-    C = np.empty((3, 3))
-    for i in range(3):
-        for k in range(3):
-            C[i, k] = A[0, i] * B[0, k] + A[1, i] * B[1, k] + A[2, i] * B[2, k]
-    return C
-
-
-@fast.jit
 def _hand_rotation(theta):
     R = np.empty((3, 3))
     kinematics.hand_rotation_into(theta, R)
@@ -895,7 +875,7 @@ def rotation_exp(v):
     K[0, 1], K[0, 2] = -v[2], v[1]
     K[1, 0], K[1, 2] = v[2], -v[0]
     K[2, 0], K[2, 1] = -v[1], v[0]
-    K2 = _mul3(K, K)
+    K2 = kinematics.mul3(K, K)
     if angle < 1e-8:
         a, b = 1.0, 0.5
     else:
@@ -997,7 +977,7 @@ def _box_least_squares(J, e, lo, hi):
     minimum (the minimum is among them). A fixed unknown's row of the normal
     equations is replaced by d_i = its bound, so each assignment is one
     :func:`~wristdrake.fast.solve3`."""
-    H = _tmul3(J, J)
+    H = kinematics.tmul3(J, J)
     g = np.empty(3)
     for i in range(3):
         H[i, i] += TOLERANCE_REGULARISATION
@@ -1051,7 +1031,7 @@ def least_deviation_step(theta, R_target, lo, hi):
     for _ in range(TOLERANCE_ITERATIONS):
         for i in range(6):
             th[i] = theta[i] + (x[i - 3] if i >= 3 else 0.0)
-        e = rotation_log(_tmul3(_hand_rotation(th), R_target))
+        e = rotation_log(kinematics.tmul3(_hand_rotation(th), R_target))
         J = kinematics.wrist_angular_jacobian_of(th[4], th[5])
         dx = _box_least_squares(J, e, lo - x, hi - x)
         biggest = 0.0
@@ -1137,7 +1117,7 @@ def tolerant_track(
     fb_R = np.eye(3)
     fb_reached, fb_s = 0.0, 0.0
     for s in TOLERANCE_PROGRESS:
-        R_t = _mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
+        R_t = kinematics.mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
         d = least_deviation_step(theta, R_t, lo, hi)
         step_rates = np.zeros(6)
         moved = np.zeros(6)
