@@ -189,6 +189,29 @@ def step_parameters(p):
     )
 
 
+class Memory(NamedTuple):
+    """What the law reads of a step's memory (:class:`StepMemory` as numbers and
+    arrays): ``clean`` and ``pending`` (six each), ``started``, ``tracking`` and the
+    tube's ``reference`` (3x3)."""
+
+    clean: np.ndarray
+    pending: np.ndarray
+    started: bool
+    tracking: bool
+    reference: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """The arrays a step writes: the ``rates`` (six) and the new memory's ``clean``,
+    ``pending`` (six each) and ``reference`` (3x3); the new ``started`` is always
+    True."""
+
+    rates: np.ndarray
+    clean: np.ndarray
+    pending: np.ndarray
+    reference: np.ndarray
+
+
 def method_code(method):
     """The step's method input (:data:`METHOD_RESOLVED_RATE` or
     :data:`METHOD_COORDINATED`) of a method name of ``wristdrake.params.METHODS``."""
@@ -611,22 +634,23 @@ def _aligned_to_rounding(w456, w123_size, theta6):
 
 
 @fast.jit
-def _held(rates, new_clean, new_pending, fault, status, mode):
+def _held(out, fault, status, mode):
     """Zero rates: every joint held (the integrator clears a held joint's history).
 
     The integrator still makes its step (holding every joint), so its started
     flag is set afterwards, and so is the memory's. Returns (mode, scale, status,
     fault)."""
     for i in range(6):
-        rates[i] = 0.0
-        new_clean[i] = 0.0
-        new_pending[i] = 0.0
+        out.rates[i] = 0.0
+        out.clean[i] = 0.0
+        out.pending[i] = 0.0
     return mode, (1.0 if status == STATUS_HOLD else 0.0), status, fault
 
 
 @fast.jit
-def _coordinated(d, clean, pending, started, tail, P, status, rates, new_clean, new_pending):
+def _coordinated(d, clean, pending, started, tail, P, status, out):
     """Joints 4 and 6 equal and opposite toward joint 6's target, others held."""
+    rates, new_clean, new_pending = out.rates, out.clean, out.pending
     limits, h, ab2 = P.rate_limits, P.period, P.ab2
     entering = (
         ab2
@@ -676,28 +700,28 @@ def _coordinated(d, clean, pending, started, tail, P, status, rates, new_clean, 
 
 
 @fast.jit
-def exact_step(
-    q, twist, P, method, clean, pending, started, room_up, room_down, rates, new_clean, new_pending
-):
+def exact_step(q, twist, P, method, memory, room_up, room_down, out):
     """:func:`solve_step` on the exact path for one twist in canonical angles and
     canonical wrist twist, without the overflow rescue; rates and the new memory
-    into ``rates``, ``new_clean``, ``new_pending``; returns (mode, scale, status,
+    into ``out`` (:class:`Outputs`); returns (mode, scale, status,
     fault). ``room_up``, ``room_down``: :func:`canonical_rooms`."""
+    clean, pending, started = memory.clean, memory.pending, memory.started
+    rates, new_clean, new_pending = out.rates, out.clean, out.pending
     limits, ab2 = P.rate_limits, P.ab2
     for i in range(6):
         if not math.isfinite(twist[i]):
-            return _held(rates, new_clean, new_pending, FAULT_TWIST_NOT_FINITE, 0, 0)
+            return _held(out, FAULT_TWIST_NOT_FINITE, 0, 0)
     for i in range(6):
         if not math.isfinite(q[i]):
-            return _held(rates, new_clean, new_pending, FAULT_POSITIONS_NOT_FINITE, 0, 0)
+            return _held(out, FAULT_POSITIONS_NOT_FINITE, 0, 0)
     for i in range(6):
         if abs(q[i]) > MAX_ABS_POSITION:
-            return _held(rates, new_clean, new_pending, FAULT_POSITIONS_OUT_OF_RANGE, 0, 0)
+            return _held(out, FAULT_POSITIONS_OUT_OF_RANGE, 0, 0)
     zero = True
     for i in range(6):
         zero = zero and twist[i] == 0.0
     if zero:
-        return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_HOLD, 0)
+        return _held(out, FAULT_NONE, STATUS_HOLD, 0)
     # The integrator cleared the history of every joint it left on a limit.
     on_limit = False
     for i in range(6):
@@ -757,7 +781,7 @@ def exact_step(
             margin,
         )
         if not found:
-            return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_BLOCKED, 1)
+            return _held(out, FAULT_NONE, STATUS_BLOCKED, 1)
         d = target - theta6
         if abs(d) > ALIGN_TOLERANCE:
             # Joints 4 and 6 move together or not at all: neither may pass a limit.
@@ -765,10 +789,8 @@ def exact_step(
             d_min = max(-room_down[5], -room_up[3])
             d = min(max(d, d_min), d_max) if d_min <= d_max else 0.0
             if d == 0.0:
-                return _held(rates, new_clean, new_pending, FAULT_NONE, STATUS_BLOCKED, 1)
-            return _coordinated(
-                d, clean, pending, started, tail, P, status, rates, new_clean, new_pending
-            )
+                return _held(out, FAULT_NONE, STATUS_BLOCKED, 1)
+            return _coordinated(d, clean, pending, started, tail, P, status, out)
 
     u456, banded = wrist_rates_of(w456, theta5, theta6, P.dead_band)
     u[3], u[4], u[5] = u456[0], u456[1], u456[2]
@@ -1044,25 +1066,12 @@ def least_deviation_step(theta, R_target, lo, hi):
 
 
 @fast.jit
-def tolerant_track(
-    theta,
-    w,
-    R_ref,
-    P,
-    clean,
-    pending,
-    started,
-    room_up,
-    room_down,
-    hold,
-    rates,
-    new_clean,
-    new_pending,
-    new_reference,
-):
+def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
     """The tube's step in canonical angles (:func:`solve_tolerant_step`): rates and
-    the new memory into the arrays; returns (mode, scale, status, fault, tracking,
-    deviation)."""
+    the new memory into ``out`` (:class:`Outputs`); returns (mode, scale, status,
+    fault, tracking, deviation)."""
+    clean, pending, started = memory.clean, memory.pending, memory.started
+    rates, new_clean, new_pending, new_reference = out
     eps = P.singular_tolerance
     limits = P.rate_limits
     h, ab2 = P.period, P.ab2
@@ -1158,10 +1167,7 @@ def tolerant_track(
             w,
             eps,
             deviation,
-            rates,
-            new_clean,
-            new_pending,
-            new_reference,
+            out,
         )
     if have_fallback:  # not closing as fast as asked, but closing within the tube
         return _tube_result(
@@ -1173,30 +1179,15 @@ def tolerant_track(
             w,
             eps,
             deviation,
-            rates,
-            new_clean,
-            new_pending,
-            new_reference,
+            out,
         )
     return held
 
 
 @fast.jit
-def _tube_result(
-    step_rates,
-    theta_new,
-    R_t,
-    reached,
-    s,
-    w,
-    eps,
-    deviation,
-    rates,
-    new_clean,
-    new_pending,
-    new_reference,
-):
+def _tube_result(step_rates, theta_new, R_t, reached, s, w, eps, deviation, out):
     """The tube step's result: rates, the memory with the next reference."""
+    rates, new_clean, new_pending, new_reference = out
     tracking = reached > BACK_ON_PATH or cut_ahead(theta_new[4], theta_new[5], w, eps)
     for i in range(6):
         rates[i] = step_rates[i]
@@ -1225,26 +1216,13 @@ def rooms_of(q, P):
 
 
 @fast.jit
-def _model_step(
-    q,
-    twist,
-    P,
-    method,
-    clean,
-    pending,
-    started,
-    tracking,
-    reference,
-    rates,
-    new_clean,
-    new_pending,
-    new_reference,
-):
+def _model_step(q, twist, P, method, memory, out):
     """:func:`step` without the overflow rescue: in canonical angles theta = sign * q -
     offset on the twist of the canonical wrist frame
     (:class:`wristdrake.kinematics.ArmKinematics`); the rates go back as q_dot =
     sign * theta_dot. The memory is canonical. With ``P.singular_tolerance`` > 0,
     the tube of :func:`solve_tolerant_step`."""
+    tracking, reference, rates = memory.tracking, memory.reference, out.rates
     room_up, room_down = rooms_of(q, P)
     if P.canonical_is_model:
         theta, wt = q.copy(), twist.copy()
@@ -1261,22 +1239,9 @@ def _model_step(
         wt[3] += py * wt[2] - pz * wt[1]
         wt[4] += pz * wt[0] - px * wt[2]
         wt[5] += px * wt[1] - py * wt[0]
-    mode, scale, status, fault = exact_step(
-        theta,
-        wt,
-        P,
-        method,
-        clean,
-        pending,
-        started,
-        room_up,
-        room_down,
-        rates,
-        new_clean,
-        new_pending,
-    )
+    mode, scale, status, fault = exact_step(theta, wt, P, method, memory, room_up, room_down, out)
     result = (mode, scale, status, fault, False, 0.0)
-    new_reference[:, :] = 0.0
+    out.reference[:, :] = 0.0
     eps = P.singular_tolerance
     if eps > 0.0 and fault == FAULT_NONE:
         pure = math.sqrt(wt[3] ** 2 + wt[4] ** 2 + wt[5] ** 2) <= PURE_ROTATION
@@ -1298,22 +1263,7 @@ def _model_step(
             hold = True
             for i in range(6):
                 hold = hold and twist[i] == 0.0
-            result = tolerant_track(
-                theta,
-                w,
-                R_ref,
-                P,
-                clean,
-                pending,
-                started,
-                room_up,
-                room_down,
-                hold,
-                rates,
-                new_clean,
-                new_pending,
-                new_reference,
-            )
+            result = tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out)
     if not P.canonical_is_model:
         for i in range(6):
             rates[i] = P.signs[i] * rates[i]
@@ -1321,31 +1271,16 @@ def _model_step(
 
 
 @fast.jit
-def step(
-    q,
-    twist,
-    P,
-    method,
-    clean,
-    pending,
-    started,
-    tracking,
-    reference,
-    rates,
-    new_clean,
-    new_pending,
-    new_reference,
-):
+def step(q, twist, P, method, memory, out):
     """One control update, the law of :func:`solve_step` on arrays.
 
     Args:
         q, twist: joint positions (rad) and commanded hand twist, six float each.
         P: :class:`StepParameters`.
         method: :data:`METHOD_RESOLVED_RATE` or :data:`METHOD_COORDINATED`.
-        clean, pending, started, tracking, reference: the memory
-            (:class:`StepMemory`; ``reference`` 3x3).
-        rates, new_clean, new_pending, new_reference: receive the rates and the
-            new memory (the new ``started`` is always True).
+        memory: :class:`Memory` (the previous step's).
+        out: :class:`Outputs`, receives the rates and the new memory (the new
+            ``started`` is always True).
 
     Returns:
         (mode, scale, status, fault, tracking, deviation).
@@ -1360,67 +1295,26 @@ def step(
         if abs(twist[i]) > peak or math.isnan(twist[i]):
             peak = abs(twist[i])
     if not peak > HUGE_TWIST or not math.isfinite(peak):
-        result = _model_step(
-            q,
-            twist,
-            P,
-            method,
-            clean,
-            pending,
-            started,
-            tracking,
-            reference,
-            rates,
-            new_clean,
-            new_pending,
-            new_reference,
-        )
+        result = _model_step(q, twist, P, method, memory, out)
         finite = True
         for i in range(6):
-            finite = finite and math.isfinite(rates[i])
+            finite = finite and math.isfinite(out.rates[i])
         if result[3] != FAULT_NONE or finite:
             return result
-    mode, scale, status, fault, on, deviation = _model_step(
-        q,
-        twist / peak,
-        P,
-        method,
-        clean,
-        pending,
-        started,
-        tracking,
-        reference,
-        rates,
-        new_clean,
-        new_pending,
-        new_reference,
-    )
+    mode, scale, status, fault, on, deviation = _model_step(q, twist / peak, P, method, memory, out)
     for i in range(6):
-        if not math.isfinite(rates[i]):
-            new_reference[:, :] = 0.0
-            held = _held(rates, new_clean, new_pending, FAULT_RATES_NOT_FINITE, 0, 0)
+        if not math.isfinite(out.rates[i]):
+            out.reference[:, :] = 0.0
+            held = _held(out, FAULT_RATES_NOT_FINITE, 0, 0)
             return held[0], held[1], held[2], held[3], False, 0.0
     return mode, scale / peak, status, fault, on, deviation
 
 
 @fast.jit
 def step_into(
-    q,
-    twist,
-    values,
-    method,
-    rates,
-    mode,
-    scale,
-    status,
-    fault,
-    clean,
-    pending,
-    started,
-    tracking,
-    reference,
-    deviation,
-):
+    q, twist, values, method, rates, mode, scale, status, fault, clean, pending, started,
+    tracking, reference, deviation,
+):  # fmt: skip
     """:func:`step` on a controller's state groups, in place.
 
     ``values``: the :class:`StepParameters` as a plain tuple (``tuple(P)``, the
@@ -1433,37 +1327,21 @@ def step_into(
     ``fault`` and ``deviation`` (1 each) receive the outputs (float64 vectors).
     """
     P = StepParameters(*values)
-    rates_out = np.empty(6)
-    new_clean = np.empty(6)
-    new_pending = np.empty(6)
-    new_reference = np.empty((3, 3))
-    R = reference.reshape(3, 3)  # read only; the new memory is written after the step
-    out = step(
-        q,
-        twist,
-        P,
-        method,
-        clean,
-        pending,
-        started[0] != 0.0,
-        tracking[0] != 0.0,
-        R,
-        rates_out,
-        new_clean,
-        new_pending,
-        new_reference,
-    )
+    # The memory is read only; the new one is written into the groups after the step.
+    memory = Memory(clean, pending, started[0] != 0.0, tracking[0] != 0.0, reference.reshape(3, 3))
+    out = Outputs(np.empty(6), np.empty(6), np.empty(6), np.empty((3, 3)))
+    result = step(q, twist, P, method, memory, out)
     for i in range(6):
-        rates[i] = rates_out[i]
-        clean[i] = new_clean[i]
-        pending[i] = new_pending[i]
+        rates[i] = out.rates[i]
+        clean[i] = out.clean[i]
+        pending[i] = out.pending[i]
     for r in range(3):
         for c in range(3):
-            reference[3 * r + c] = new_reference[r, c]
-    mode[0], scale[0], status[0], fault[0] = out[0], out[1], out[2], out[3]
+            reference[3 * r + c] = out.reference[r, c]
+    mode[0], scale[0], status[0], fault[0] = result[0], result[1], result[2], result[3]
     started[0] = 1.0
-    tracking[0] = 1.0 if out[4] else 0.0
-    deviation[0] = out[5]
+    tracking[0] = 1.0 if result[4] else 0.0
+    deviation[0] = result[5]
 
 
 # --- the thin wrappers ----------------------------------------------------------------
@@ -1535,10 +1413,7 @@ def solve_step(q, twist, p, memory, method=None):
     P = parameters_of(p)
     code = method_code(p.method if method is None else method)
     reference = memory.reference if memory.tracking else None
-    rates = np.empty(6)
-    clean = np.empty(6)
-    pending = np.empty(6)
-    new_reference = np.empty((3, 3))
+    out = Outputs(np.empty(6), np.empty(6), np.empty(6), np.empty((3, 3)))
     law = step if p.compiled else fast.plain(step)
     with np.errstate(over="ignore", invalid="ignore"):  # rescued or faulted in the law
         mode, scale, status, fault, tracking, deviation = law(
@@ -1546,16 +1421,16 @@ def solve_step(q, twist, p, memory, method=None):
             _floats(twist).reshape(6),
             P,
             code,
-            _floats(memory.clean_rates).reshape(6),
-            _floats(memory.pending).reshape(6),
-            bool(memory.started),
-            bool(memory.tracking),
-            np.zeros((3, 3)) if reference is None else _floats(reference).reshape(3, 3),
-            rates,
-            clean,
-            pending,
-            new_reference,
+            Memory(
+                _floats(memory.clean_rates).reshape(6),
+                _floats(memory.pending).reshape(6),
+                bool(memory.started),
+                bool(memory.tracking),
+                np.zeros((3, 3)) if reference is None else _floats(reference).reshape(3, 3),
+            ),
+            out,
         )
+    rates, clean, pending, new_reference = out
     new_memory = StepMemory(
         clean_rates=clean,
         pending=pending,
