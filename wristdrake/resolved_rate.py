@@ -1,17 +1,29 @@
-"""The paper's rate equations as plain functions of numbers (no Drake Context).
+"""The control law: the paper's rate equations as plain functions of numbers (no Drake
+Context), written once in the subset of Python that numba compiles.
 
-Units: radians, rad/s, metres, m/s. Twists are [wx, wy, wz, vx, vy, vz] in hand
-axes (angular first, as Drake orders a SpatialVelocity).
+Each function marked ``@fast.jit`` runs compiled when numba is installed and as plain
+Python otherwise (:mod:`wristdrake.fast`; :func:`wristdrake.fast.plain` gives the
+plain-Python form of any of them). Units: radians, rad/s, metres, m/s. Twists are
+[wx, wy, wz, vx, vy, vz] in hand axes (angular first, as Drake orders a SpatialVelocity).
 
-- :func:`wrist_rates`: eqs. 3-5 with the dead band of eq. 6.
-- :func:`arm_rates`: joints 1-3 from the commanded linear velocity, with a
+- :func:`wrist_rates_of`: eqs. 3-5 with the dead band of eq. 6.
+- :func:`arm_rates_of`: joints 1-3 from the commanded linear velocity, with a
   singular-value filter at the elbow singularity (documented there).
-- :func:`scale_to_limits`: steps 1-3 of the paper (eq. 13), uniform scaling.
-- :func:`coordination_target`: the least rotation of joints 4 and 6 (equal and
+- :func:`scale_to_limits_of`: steps 1-3 of the paper (eq. 13), uniform scaling.
+- :func:`coordination_candidate`: the least rotation of joints 4 and 6 (equal and
   opposite) that lays joint 5's axis along the commanded rotation, within limits.
-- :func:`limit_scale`, :func:`predicted_displacement`: the position limits, with
-  each joint's next displacement predicted as the integrator will make it.
-- :func:`solve_step`: one control update combining them (what the LeafSystem calls).
+- :func:`limit_scale_of`, :func:`stop_at_limits`, :func:`displacement`: the
+  position limits, with each joint's next displacement predicted as the
+  integrator will make it (the AB2 rule, once).
+- :func:`tolerant_track` and its helpers: ``singular_tolerance``'s tube.
+- :func:`step`, :func:`step_into`: one control update combining them on
+  :class:`StepParameters` (a ControllerConfig's numbers, by field name),
+  :class:`Memory` and :class:`Outputs`; ``step_into`` on a controller's state
+  groups, in place (what the LeafSystem calls).
+- :func:`solve_step`: :func:`step` on a ControllerConfig and a :class:`StepMemory`
+  (a thin wrapper), like :func:`wrist_rates`, :func:`scale_to_limits`,
+  :func:`coordination_target`, :func:`limit_scale`, :func:`predicted_displacement`
+  and :func:`canonical_rooms` for theirs.
 
 Worked example (paper, basic maneuver, first step): at the singular zero pose a
 command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
@@ -85,8 +97,8 @@ ARM_DAMPED_TOLERANCE = 1e-12
 # 2.2e-16 / WRIST_RELATIVE_FLOOR = 2.2e-10 of the hand's rotation, whatever eta is.
 WRIST_RELATIVE_FLOOR = 1e-6
 # With joints 1-3 moving, w456 = w_c - w123 holds the rounding of the arm's share, which
-# numpy and the compiled kernel compute in different orders (and the arm filter with
-# different SVDs): an eq. 4 numerator within ALIGNED_TOLERANCE |w123| + 16 eps |w456| of
+# the law's two forms compute with different 3x3 primitives (fast.svd3, fast.solve3):
+# an eq. 4 numerator within ALIGNED_TOLERANCE |w123| + 16 eps |w456| of
 # zero is the tilt along joint 5's axis to rounding, and eq. 6 does not count as
 # changing theta4_dot then (status dead_band; the rates are as they were). With w123 = 0
 # both compute w456 = w_c exactly and the numerator's own sign decides, as before.
