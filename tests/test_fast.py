@@ -523,3 +523,23 @@ def test_each_law_function_compiled_equals_its_plain_python_self():
                     atol=1e-12,
                     err_msg=fn.__name__,
                 )
+
+
+def test_the_method_is_an_input_of_the_step():
+    # One config, the method per call: each step equals the step of the config with
+    # that method (exactly: the same law on the same numbers), at theta5 = 0.005 deg
+    # inside the coordination band, where the two methods differ; a method that is
+    # neither is refused in one line naming it.
+    q = np.radians([0.0, 20.0, 40.0, 10.0, 0.005, 30.0])
+    twist = np.array([0.2, -0.1, 0.05, 0.0, 0.0, 0.0])
+    p = ControllerConfig(method="coordinated")
+    modes = {}
+    for method in ("resolved_rate", "coordinated"):
+        got = rr.solve_step(q, twist, p, rr.StepMemory(), method=method)
+        ref = rr.solve_step(q, twist, dataclasses.replace(p, method=method), rr.StepMemory())
+        np.testing.assert_array_equal(got.rates, ref.rates)
+        assert (got.mode, got.status) == (ref.mode, ref.status)
+        modes[method] = got.mode
+    assert modes == {"resolved_rate": rr.MODE_RESOLVED_RATE, "coordinated": rr.MODE_COORDINATED}
+    with pytest.raises(ValueError, match="method must be one of resolved_rate, coordinated"):
+        rr.solve_step(q, twist, p, rr.StepMemory(), method="fastest")

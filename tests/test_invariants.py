@@ -12,6 +12,7 @@ Profiles: the default runs in well under a minute; set
 ``WRISTDRAKE_HYPOTHESIS_PROFILE=long`` for 20 times as many examples.
 """
 
+import dataclasses
 import math
 import os
 from unittest import mock
@@ -222,14 +223,18 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     """The Drake diagram keeps every invariant and makes the plain functions' numbers."""
     p, q0, segments, duration = run
     s = _scenario(p, q0, duration)
-    # The diagram's controller on the pure-Python step, as the loop: the compiled
-    # kernel's own agreement (to 1e-12 a step) is tests/test_fast.py's.
+    # The diagram's controller on the plain-Python law, as the loop (compiled off): the
+    # compiled law's own agreement (to 1e-12 a step) is tests/test_fast.py's. The two
+    # forms are not compared over a whole run here: at theta5 = 0 exactly, eq. 6's
+    # sgn(sin theta5) turns a theta5 rate of +-1e-19 (rounding of w123) into joint 4's
+    # direction at the full band rate.
     with mock.patch.object(fast, "AVAILABLE", False):
         trace, sim = mut.run_diagram(s, segments)
     config = sim.controller.config
     _check(trace, config)
     n = len(trace.t) - 1
-    loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments, config, n)
+    plain = dataclasses.replace(config, compiled=False)
+    loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments, plain, n)
     # Same equations in the same order: the diagram adds no numerics of its own.
     np.testing.assert_allclose(trace.q, loop.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(trace.v, loop.v, rtol=0, atol=1e-12)
