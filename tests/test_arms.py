@@ -15,7 +15,7 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 
-from wristdrake import analysis, arm, cli, kinematics, scenario, simulation
+from wristdrake import analysis, arm, cli, kinematics, loop, scenario, simulation
 from wristdrake import resolved_rate as rr
 
 SHIPPED = {
@@ -430,7 +430,6 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
     command with limit_aware and +-3 deg limits crept onto joint 3's limit by round-off
     (canonical angles near 90 deg round 20 x coarser than the model's near 0). The
     limit logic now leaves the last ulps alone: every joint stays strictly inside."""
-    from wristdrake import soak
     from wristdrake.controller import ControllerConfig
 
     _, _, kin = _fitted(*SHIPPED["abb_irb2400"])
@@ -448,7 +447,7 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
             arm=kin,
         )
         segments = [(0.0, np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))]
-        trace = soak.run_loop(np.zeros(6), segments, config, 128)
+        trace = loop.run_loop(np.zeros(6), segments, config, 128)
         margin = np.minimum(trace.q - (-lim), lim - trace.q)
         assert np.all(margin > 0.0), np.min(margin)
         assert np.min(margin[:, 2]) < 1e-3  # it did close in on joint 3's limit

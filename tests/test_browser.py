@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import kinematics, teleop, visualization
+from wristdrake import kinematics, operator_input, teleop, visualization
 from wristdrake import scenario as scen
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -181,7 +181,7 @@ def test_teleop_slider_and_keys_drive_the_arm(browser, tmp_path):
     page = browser.new_page(viewport={"width": 1280, "height": 760})
     try:
         page.goto(server.url, wait_until="load")
-        wx = teleop.TWIST_SLIDERS[0][0]
+        wx = operator_input.TWIST_SLIDERS[0][0]
         open_controls(page, wx)
 
         # Slider: wx = 0.2 rad/s. The hand must turn about its own X6 axis

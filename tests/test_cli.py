@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import cli, simulation
+from wristdrake import cli, simulate_command, simulation
 
 
 def test_simulate_writes_log_and_metrics(tmp_path, capsys):
@@ -153,7 +153,7 @@ def test_a_second_run_into_the_same_out_at_once_is_refused(tmp_path, capsys):
 
     out = tmp_path / "out"
     scenario = str(EXAMPLES / "basic_coordinated.yaml")
-    first = outputs.OutputFolder(out, cli.SIMULATE_FILES, clear=False)
+    first = outputs.OutputFolder(out, simulate_command.SIMULATE_FILES, clear=False)
     # Another process...
     other = subprocess.run(
         [sys.executable, "-m", "wristdrake.cli", "simulate", scenario, "--out", str(out)],
@@ -218,8 +218,14 @@ def test_a_lag_that_rounds_to_zero_prints_without_a_sign(tmp_path, capsys, monke
 
     from wristdrake import analysis
 
-    assert cli._fixed(-0.0002, 3) == "0.000" and cli._fixed(-0.0005001, 3) == "-0.001"
-    assert cli._fixed(3.1415, 3) == "3.142" and cli._fixed(-0.0, 3) == "0.000"
+    assert (
+        simulate_command._fixed(-0.0002, 3) == "0.000"
+        and simulate_command._fixed(-0.0005001, 3) == "-0.001"
+    )
+    assert (
+        simulate_command._fixed(3.1415, 3) == "3.142"
+        and simulate_command._fixed(-0.0, 3) == "0.000"
+    )
     real = analysis.analyze
     # The run's own metrics with the lag a last bit below zero (as a still hand gives).
     monkeypatch.setattr(

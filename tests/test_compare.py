@@ -6,7 +6,7 @@ import math
 import pytest
 
 import wristdrake.compare as mut
-from wristdrake import cli
+from wristdrake import cli, examples_index
 
 ROW_KEYS = {
     "controller",
@@ -86,7 +86,7 @@ def test_passing_through_the_singularity_along_joint_5_is_exact_for_every_contro
 
 
 def test_drake_diffik_progress_is_zero_on_the_basic_maneuver():
-    scenario = mut.load_maneuver("basic")
+    scenario = examples_index.load_maneuver("basic")
     scenario.duration = 1.0
     log, metrics, times = mut.run_pair("drake_diffik", scenario)
     assert metrics.progress == pytest.approx(0.0, abs=1e-9)
@@ -161,7 +161,7 @@ def test_update_us_counts_warm_updates_only(monkeypatch):
 
     monkeypatch.setattr(fast, "step_into", kernel)
     monkeypatch.setattr(controller, "time", clock)
-    scenario = mut.load_maneuver("basic")
+    scenario = examples_index.load_maneuver("basic")
     log, metrics, times = mut.run_pair("coordinated", scenario)
     assert len(times) == len(log.t) == 257  # every update of the run is timed ...
     assert len(calls) == 258  # ... and one more, untimed, came first

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 import wristdrake.examples_index as mut
-from wristdrake import cli, compare, reproduce
+from wristdrake import cli, examples_index, reproduce
 from wristdrake import scenario as scen
 
 SOURCE_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -50,7 +50,7 @@ def test_only_shipped_names_are_found(name):
 
 def test_every_compare_maneuver_and_paper_scenario_is_shipped():
     names = set(mut.scenario_names())
-    assert {m.removesuffix(".yaml") for m in compare.MANEUVERS.values()} <= names
+    assert {m.removesuffix(".yaml") for m in examples_index.MANEUVERS.values()} <= names
     assert set(reproduce.PAPER_MANEUVERS) <= names
 
 

@@ -22,10 +22,9 @@ from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 
 from wristdrake import controller as ctl
-from wristdrake import fast, kinematics
+from wristdrake import fast, invariants, kinematics, loop
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
-from wristdrake import soak as mut
 
 DEG = math.pi / 180.0
 
@@ -167,7 +166,7 @@ def _config(p):
 
 
 def _check(trace, config):
-    report = mut.check_invariants(
+    report = invariants.check_invariants(
         trace,
         rate_limits=config.rate_limits,
         lower=config.position_lower,
@@ -191,7 +190,7 @@ def test_invariants_of_the_plain_functions(run):
     p, q0, segments, duration = run
     config = _config(p)
     n = int(math.floor(duration / config.period + 1e-9))
-    trace = mut.run_loop(q0, segments, config, n)
+    trace = loop.run_loop(q0, segments, config, n)
     _check(trace, config)
 
 
@@ -225,15 +224,15 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     # The diagram's controller on the pure-Python step, as the loop: the compiled
     # kernel's own agreement (to 1e-12 a step) is tests/test_fast.py's.
     with mock.patch.object(fast, "AVAILABLE", False):
-        trace, sim = mut.run_diagram(s, segments)
+        trace, sim = loop.run_diagram(s, segments)
     config = sim.controller.config
     _check(trace, config)
     n = len(trace.t) - 1
-    loop = mut.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments, config, n)
+    plain = loop.run_loop(np.clip(s.initial_positions, sim.lower, sim.upper), segments, config, n)
     # Same equations in the same order: the diagram adds no numerics of its own.
-    np.testing.assert_allclose(trace.q, loop.q, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(trace.v, loop.v, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(trace.fault, loop.fault)
+    np.testing.assert_allclose(trace.q, plain.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(trace.v, plain.v, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(trace.fault, plain.fault)
 
 
 # --- the checker itself can fail (so the properties above are not vacuous) ------
@@ -242,11 +241,11 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
 def _basic_trace():
     params = ctl.ControllerConfig(method="coordinated", integrator="ab2")
     segments = [(0.0, np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0]))]
-    return mut.run_loop(np.zeros(6), segments, params, 200), params
+    return loop.run_loop(np.zeros(6), segments, params, 200), params
 
 
 def _report(trace, params):
-    return mut.check_invariants(
+    return invariants.check_invariants(
         trace,
         rate_limits=params.rate_limits,
         lower=params.position_lower,
@@ -306,7 +305,7 @@ def test_non_finite_command_holds_the_arm_for_that_step_and_recovers():
         (12 * h, good),
     ]
     q0 = np.array([0.1, 0.4, 0.8, 0.2, 0.6, 0.3])
-    tr = mut.run_loop(q0, segments, params, 20)
+    tr = loop.run_loop(q0, segments, params, 20)
     assert tr.fault[10] == rr.FAULT_TWIST_NOT_FINITE
     assert tr.fault[11] == rr.FAULT_TWIST_NOT_FINITE
     np.testing.assert_array_equal(tr.v[10:12], 0.0)
@@ -348,6 +347,6 @@ def test_command_far_beyond_the_limits_is_scaled_not_passed(peak):
     assert out.fault == rr.FAULT_NONE and np.all(np.isfinite(out.rates))
     assert np.max(np.abs(out.rates) / params.rate_limits) == pytest.approx(1.0, rel=1e-12)
     J = kinematics.hand_jacobian(q)
-    assert mut.direction_angle(J, out.rates, twist) < 1e-12
+    assert invariants.direction_angle(J, out.rates, twist) < 1e-12
     if out.scale > 1e-290:
         np.testing.assert_allclose(J @ out.rates, out.scale * twist, rtol=1e-10)

@@ -18,8 +18,8 @@ from conftest import EXAMPLES
 from wristdrake import analysis, examples_index, kinematics, reproduce, simulation
 from wristdrake import resolved_rate as mut
 from wristdrake import scenario as scen
+from wristdrake.invariants import direction_angle
 from wristdrake.params import ControllerConfig
-from wristdrake.soak import direction_angle
 
 DEG = math.pi / 180.0
 EXAMPLE = str(EXAMPLES / "theta4_limit_resolved_rate.yaml")

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from wristdrake import arm, soak
+from wristdrake import arm, loop
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
 
@@ -38,7 +38,7 @@ def test_a_joint_with_an_offset_approaches_its_limit_without_reaching_it():
         position_upper=(d,) * 6,
         arm=kin,
     )
-    trace = soak.run_loop(np.zeros(6), [(0.0, np.array([0.0, 0, 0, 0.5, 0, 0]))], config, 600)
+    trace = loop.run_loop(np.zeros(6), [(0.0, np.array([0.0, 0, 0, 0.5, 0, 0]))], config, 600)
     margin = trace.q[:, 2] + d  # joint 3 moves toward its lower limit
     # limit_aware: every step stays strictly inside (the docstring of limit_scale) ...
     assert np.all(margin > 0.0), int(np.argmin(margin > 0.0))

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import analysis, arm, bench, cli, simulation, soak
+from wristdrake import analysis, arm, bench, cli, simulate_command, simulation, soak
 from wristdrake import scenario as scen
 
 BASIC = str(EXAMPLES / "basic_coordinated.yaml")
@@ -250,8 +250,8 @@ def test_item17_progress_on_a_long_run(tmp_path, capfd, monkeypatch):
     path.write_text(text)
     assert cli.main(["simulate", str(path), "--out", str(tmp_path / "quiet")]) == 0
     assert capfd.readouterr().err == ""
-    monkeypatch.setattr(cli, "PROGRESS_MIN_DURATION_S", 1.0)
-    monkeypatch.setattr(cli, "PROGRESS_INTERVAL_S", 0.0)
+    monkeypatch.setattr(simulate_command, "PROGRESS_MIN_DURATION_S", 1.0)
+    monkeypatch.setattr(simulate_command, "PROGRESS_INTERVAL_S", 0.0)
     assert cli.main(["simulate", str(path), "--out", str(tmp_path / "long")]) == 0
     err = capfd.readouterr().err.splitlines()
     progress = [line for line in err if line.startswith("simulate: ") and "%" in line]

@@ -19,7 +19,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from wristdrake import arm, kinematics, soak
+from wristdrake import arm, invariants, kinematics, loop
 from wristdrake import controller as ctl
 from wristdrake import integrator as integ
 from wristdrake import resolved_rate as rr
@@ -43,7 +43,7 @@ def _turns(trace):
 
 
 def _report(trace, p, **kw):
-    return soak.check_invariants(
+    return invariants.check_invariants(
         trace,
         rate_limits=p.rate_limits,
         lower=p.position_lower,
@@ -68,7 +68,7 @@ def test_item01_ab2_memory_after_hard_stop(period):
     p = _params(period=period)
     segments = [(0.0, np.array([0, 0, 0.5, 0, 0, 0])), (0.5, np.array([0, 0.5, 0, 0, 0, 0]))]
     n = int(round(8.0 / period))
-    tr = soak.run_loop(np.radians([0, 30, 60, 0, 0, 265]), segments, p, n)
+    tr = loop.run_loop(np.radians([0, 30, 60, 0, 0, 265]), segments, p, n)
     assert tr.q[int(round(0.5 / period)), 5] == p.position_upper[5]  # joint 6 did stop at +270 deg
     coordinated = np.flatnonzero(tr.mode[:-1] == rr.MODE_COORDINATED)
     assert coordinated.size > 0
@@ -118,7 +118,7 @@ def test_item02_landing_overshoot_after_zero_command():
     and the controller's was not)."""
     p = _params()
     segments = [(0.0, np.zeros(6)), (0.25, np.array([0.5, 0, 0, 0, 0, 0]))]
-    tr = soak.run_loop(np.radians([0, 30, 60, 0, 0, 89.5]), segments, p, 60)
+    tr = loop.run_loop(np.radians([0, 30, 60, 0, 0, 89.5]), segments, p, 60)
     assert np.max(tr.q[:, 5]) <= 90 * DEG + 1e-12
     assert tr.q[-1, 5] == pytest.approx(90 * DEG, abs=1e-12)
     # A held step sets the controller's flag, as the integrator's.
@@ -132,7 +132,7 @@ def test_item02_near_a_joint4_limit_the_hand_stays_still():
     every coordinated step leaves the hand still (1e-12 rad) and theta4 stops on -270."""
     p = _params()
     segments = [(0.0, np.zeros(6)), (0.25, np.array([0.5, 0, 0, 0, 0, 0]))]
-    tr = soak.run_loop(np.radians([0, 30, 60, -269.5, 0, 89.5]), segments, p, 60)
+    tr = loop.run_loop(np.radians([0, 30, 60, -269.5, 0, 89.5]), segments, p, 60)
     coordinated = np.flatnonzero(tr.mode[:-1] == rr.MODE_COORDINATED)
     assert coordinated.size > 0
     assert np.max(_turns(tr)[coordinated]) < 1e-12
@@ -149,7 +149,7 @@ def test_item03_limit_aware_never_lands_on_a_limit():
     the landing must pick one strictly inside (90 deg: d = -110 deg, theta4 to +110)."""
     p = _params(limit_aware=True)
     segments = [(0.0, np.array([-0.5, 0, 0, 0, 0, 0]))]
-    tr = soak.run_loop(np.radians([0, 30, 60, 0, 0, 200]), segments, p, 300)
+    tr = loop.run_loop(np.radians([0, 30, 60, 0, 0, 200]), segments, p, 300)
     margin = np.minimum(tr.q - np.array(p.position_lower), np.array(p.position_upper) - tr.q)
     assert np.min(margin) > 0.0
     landed = tr.q[np.flatnonzero(tr.mode == rr.MODE_COORDINATED)[-1] + 1]
@@ -199,7 +199,7 @@ def test_item05_small_valid_dead_band():
     for theta5 in (2e-12, 1e-9, 1e-7, 1e-4, 0.3):
         q = np.array([0.1, 0.4, 0.8, 0.2, theta5, 0.0])
         out = rr.solve_step(q, twist, p, rr.StepMemory())
-        angle = soak.direction_angle(kinematics.hand_jacobian(q), out.rates, twist)
+        angle = invariants.direction_angle(kinematics.hand_jacobian(q), out.rates, twist)
         assert (out.status & rr.STATUS_DEAD_BAND) or angle < 1e-7, (theta5, angle)
     out = rr.solve_step(np.array([0.1, 0.4, 0.8, 0.2, 2e-12, 0.0]), twist, p, rr.StepMemory())
     assert out.status & rr.STATUS_DEAD_BAND
@@ -224,7 +224,7 @@ def test_item06_denormal_scale():
     q = np.array([0.1, 0.4, 0.8, 0.2, 0.6, 0.3])
     out = rr.solve_step(q, twist, p, rr.StepMemory())
     assert np.max(np.abs(out.rates) / 1e-6) <= 1.0
-    assert soak.direction_angle(kinematics.hand_jacobian(q), out.rates, twist) < 1e-12
+    assert invariants.direction_angle(kinematics.hand_jacobian(q), out.rates, twist) < 1e-12
     scaled, G = rr.scale_to_limits([3e303, -1.5e303, 1e300], [1e-6, 1e-6, 1e-6])
     assert scaled[0] == 1e-6 and scaled[1] == -0.5e-6 and 0.0 < G < 1e-300
 
@@ -240,10 +240,12 @@ def test_item07_direction_angle_is_scale_invariant():
     twist = np.array([0.1, -0.05, 0.02, 0.01, 0.03, -0.02])
     v = rr.solve_step(q, twist, p, rr.StepMemory()).rates
     J = kinematics.hand_jacobian(q)
-    reference = soak.direction_angle(J, v, twist)
+    reference = invariants.direction_angle(J, v, twist)
     assert reference < 1e-12
     for s in (1e-160, 1e-300, 1e150):
-        assert soak.direction_angle(J, v * s, twist * s) == pytest.approx(reference, abs=1e-12)
+        assert invariants.direction_angle(J, v * s, twist * s) == pytest.approx(
+            reference, abs=1e-12
+        )
 
 
 def test_item07_checker_checks_the_hand_orientation():
@@ -251,7 +253,7 @@ def test_item07_checker_checks_the_hand_orientation():
     turns the hand about Z6 but leaves the probe tip (on Z6) where it was, so the
     tip test alone passed it (item 1). The orientation test reports it."""
     p = _params()
-    tr = soak.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
+    tr = loop.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
     assert _report(tr, p)["violations"] == []
     tr.q[50, 3] += 1e-3  # joint 4 only: the hand turns 1e-3 rad, the tip stays put
     tr.tip[50] = kinematics.probe_tip_position(tr.q[50])
@@ -265,7 +267,7 @@ def test_item07_checker_checks_the_step_after_a_landing():
     hand may turn 1.5 h G |w| plus the bound's small terms. A step that also turns
     theta6 by 0.05 rad is reported."""
     p = _params()
-    tr = soak.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
+    tr = loop.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
     k = int(np.flatnonzero(tr.mode == rr.MODE_COORDINATED)[-1]) + 1
     assert _report(tr, p)["landing_steps"] == 1
     tr.q[k + 1 :, 5] += 0.05
@@ -275,7 +277,7 @@ def test_item07_checker_checks_the_step_after_a_landing():
 
 def test_item07_checker_checks_limit_aware_never_reaches_a_limit():
     p = _params()
-    tr = soak.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
+    tr = loop.run_loop(np.zeros(6), [(0.0, np.array([0.5, 0, 0, 0, 0, 0]))], p, 200)
     tr.q[150, 4] = p.position_upper[4]
     assert _report(tr, p)["violations"] == []  # on the limit is allowed without the option
     lines = _report(tr, p, limit_aware=True)["violations"]

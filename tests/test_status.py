@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import baselines, compare, fast, simulation, status
+from wristdrake import baselines, compare, examples_index, fast, simulation, status
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake.status import Status
@@ -67,7 +67,7 @@ def test_log_csv_names_the_status_of_the_paper_controller_and_of_a_baseline(tmp_
     back = simulation.read_csv(tmp_path / "ours.csv")
     np.testing.assert_array_equal(back["status"], log.status.astype(int))
 
-    scenario = compare.load_maneuver("basic")
+    scenario = examples_index.load_maneuver("basic")
     scenario.duration = 1.0
     log, _, _ = compare.run_pair("pinv", scenario)
     names = _names_column(log, tmp_path / "pinv.csv")

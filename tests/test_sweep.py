@@ -19,7 +19,7 @@ pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
 import wristdrake.sweep as mut  # noqa: E402
-from wristdrake import arm, cli, compare  # noqa: E402
+from wristdrake import arm, cli, compare, controllers  # noqa: E402
 from wristdrake import scenario as scen  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -341,7 +341,7 @@ CACHE_SAMPLES = [
 ]
 
 
-@pytest.mark.parametrize("controller", compare.CONTROLLERS)
+@pytest.mark.parametrize("controller", controllers.CONTROLLERS)
 def test_cached_rows_are_a_fresh_builds_rows_bit_for_bit(controller):
     base = mut.load_spec(text=f"base:\n{BASE}axes: {{}}\n").base
     cache = mut.SimulationCache()
@@ -360,7 +360,7 @@ def test_cached_rows_are_a_fresh_builds_rows_bit_for_bit(controller):
     assert row["error"].startswith("ScenarioError: initial_positions_deg[5] = 400.0 deg")
     # Builds: ours the base, the dynamic plant and the model file (the rest reran them);
     # a baseline also one for the dead band's and one for the rate limit's sample.
-    assert cache.builds == (3 if controller in compare.OURS else 5)
+    assert cache.builds == (3 if controller in controllers.OURS else 5)
     assert cache.runs == len(CACHE_SAMPLES) - 1
 
 

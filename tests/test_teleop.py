@@ -15,7 +15,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 import wristdrake.teleop as mut
-from wristdrake import cli, simulation, visualization
+from wristdrake import cli, method_switch, operator_input, simulation, visualization
 from wristdrake import controller as ctl
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
@@ -69,7 +69,7 @@ def send_gamepad(meshcat, axes, buttons):
     )
 
 
-SLIDER = {axis: name for axis, (name, _, _) in enumerate(mut.TWIST_SLIDERS)}
+SLIDER = {axis: name for axis, (name, _, _) in enumerate(operator_input.TWIST_SLIDERS)}
 
 
 @pytest.fixture
@@ -82,15 +82,15 @@ def meshcat():
 def test_gamepad_mapping_and_dead_zone():
     # Full right stick right = +wx at its limit, left stick up = +vy, right
     # trigger half pressed = +wz / 2; a 0.05 deflection is inside the dead zone.
-    twist = mut.gamepad_twist(
+    twist = operator_input.gamepad_twist(
         [0.05, -1.0, 1.0, 0.0], [0, 0, 0, 0, 0, 1.0, 0, 0.5], max_angular=0.5, max_linear=0.2
     )
     np.testing.assert_allclose(twist, [0.5, 0.0, 0.25, 0.0, 0.2, 0.2])
-    np.testing.assert_allclose(mut.gamepad_twist([], []), np.zeros(6))
+    np.testing.assert_allclose(operator_input.gamepad_twist([], []), np.zeros(6))
 
 
 def test_operator_output_is_the_sliders_plus_the_gamepad(meshcat):
-    op = mut.OperatorInput(meshcat)
+    op = operator_input.OperatorInput(meshcat)
     context = op.CreateDefaultContext()
     np.testing.assert_array_equal(op.get_output_port().Eval(context), np.zeros(6))
     op.set_twist([0.1, -0.2, 0.3, 0.04, -0.06, 0.1])
@@ -110,21 +110,21 @@ def test_operator_output_is_the_sliders_plus_the_gamepad(meshcat):
 
 
 def test_zero_button_zeroes_the_sliders_at_the_next_poll(meshcat):
-    op = mut.OperatorInput(meshcat, period=0.1)
+    op = operator_input.OperatorInput(meshcat, period=0.1)
     simulator = Simulator(op)
     op.set_twist([0.1, 0, 0, 0, 0, 0.02])
     simulator.AdvanceTo(0.15)
     np.testing.assert_allclose(op.slider_twist(), [0.1, 0, 0, 0, 0, 0.02])
-    click(meshcat, mut.ZERO_BUTTON[0])
+    click(meshcat, operator_input.ZERO_BUTTON[0])
     simulator.AdvanceTo(0.25)  # the periodic publish at 0.2 s polls the button
     np.testing.assert_array_equal(op.slider_twist(), np.zeros(6))
 
 
 def test_operator_rejects_bad_parameters(meshcat):
     with pytest.raises(ValueError, match="period"):
-        mut.OperatorInput(meshcat, period=0.0)
+        operator_input.OperatorInput(meshcat, period=0.0)
     with pytest.raises(ValueError, match="angular_step"):
-        mut.OperatorInput(meshcat, angular_step=1.0, max_angular=0.5)
+        operator_input.OperatorInput(meshcat, angular_step=1.0, max_angular=0.5)
 
 
 @pytest.mark.parametrize("method", ctl.METHODS)
@@ -134,7 +134,9 @@ def test_method_switch_controller_matches_wrist_rate_controller(method):
     scenario = scen.load_scenario(text=f"controller: {{method: {method}}}\n")
     ref = simulation.simulate(scenario)
     config = simulation.make_simulation(scenario).controller.config
-    sim = simulation.make_simulation(scenario, controller=mut.MethodSwitchController(config))
+    sim = simulation.make_simulation(
+        scenario, controller=method_switch.MethodSwitchController(config)
+    )
     log = simulation.simulate(scenario, sim=sim)
     for name in ("q", "v", "mode", "scale", "status", "fault"):
         np.testing.assert_array_equal(getattr(log, name), getattr(ref, name), err_msg=name)
@@ -142,7 +144,7 @@ def test_method_switch_controller_matches_wrist_rate_controller(method):
 
 def test_method_switch_takes_effect_at_the_next_update():
     config = ctl.ControllerConfig(method="coordinated")
-    c = mut.MethodSwitchController(config)
+    c = method_switch.MethodSwitchController(config)
     context = c.CreateDefaultContext()
     c.GetInputPort("commanded_twist").FixValue(context, [0.5, 0, 0, 0, 0, 0])
     c.GetInputPort("joint_positions").FixValue(context, np.zeros(6))
@@ -187,14 +189,14 @@ def test_session_moves_the_hand_as_commanded_then_resets(meshcat):
     np.testing.assert_array_equal(snap.q[:3], q0[:3])
     assert snap.q[3] < q0[3] - 0.3 and snap.q[5] > q0[5] + 0.25
     # The method buttons and the reset button (injected clicks, as from the page).
-    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
-    click(meshcat, mut.RESET_BUTTON[0])
+    click(meshcat, operator_input.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, operator_input.RESET_BUTTON[0])
     session.step()
     snap = session.snapshot()
     assert snap.method == "resolved_rate" and snap.resets == 1
     np.testing.assert_allclose(snap.q, q0, atol=1e-12)  # one zero-command step after reset
     np.testing.assert_array_equal(snap.twist, np.zeros(6))
-    click(meshcat, mut.STOP_BUTTON[0])
+    click(meshcat, operator_input.STOP_BUTTON[0])
     snap = session.run(duration=100.0)
     assert session.stopped and snap.t < 2.0
     session.close()
@@ -220,7 +222,7 @@ def test_reset_puts_the_dynamic_arm_back_as_a_fresh_start(meshcat):
     measured = session.teleop.diagram.GetOutputPort("joint_positions")
     assert np.abs(measured.Eval(root) - q0).max() > 0.5  # it moved
     np.testing.assert_array_equal(session.snapshot().q, measured.Eval(root))
-    click(meshcat, mut.RESET_BUTTON[0])
+    click(meshcat, operator_input.RESET_BUTTON[0])
     session.step()
     np.testing.assert_allclose(measured.Eval(root), q0, atol=1e-6)
     np.testing.assert_array_equal(session.snapshot().q, measured.Eval(root))
@@ -256,14 +258,14 @@ def _buttons_outputs(buttons, context):
 
 
 def test_buttons_count_clicks_in_the_context_state(meshcat):
-    buttons = mut.TeleopButtons(meshcat, method="coordinated", period=0.1)
+    buttons = operator_input.TeleopButtons(meshcat, method="coordinated", period=0.1)
     simulator = Simulator(buttons)
     context = simulator.get_mutable_context()
     # Outputs (method index of ctl.METHODS, reset clicks, stop clicks) at the start.
     assert _buttons_outputs(buttons, context) == (1.0, 0.0, 0.0)
-    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
-    click(meshcat, mut.RESET_BUTTON[0])
-    click(meshcat, mut.RESET_BUTTON[0])
+    click(meshcat, operator_input.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, operator_input.RESET_BUTTON[0])
+    click(meshcat, operator_input.RESET_BUTTON[0])
     assert _buttons_outputs(buttons, context) == (1.0, 0.0, 0.0)  # not polled yet
     simulator.AdvanceTo(0.05)  # the update at t = 0 polls
     assert _buttons_outputs(buttons, context) == (0.0, 2.0, 0.0)
@@ -273,11 +275,11 @@ def test_buttons_count_clicks_in_the_context_state(meshcat):
     assert _buttons_outputs(buttons, fresh) == (1.0, 0.0, 0.0)
     # Both method buttons between two polls: coordinated (the later in METHODS) wins;
     # a single click of one switches to it, whichever was in force.
-    click(meshcat, mut.METHOD_BUTTONS["coordinated"][0])
-    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, operator_input.METHOD_BUTTONS["coordinated"][0])
+    click(meshcat, operator_input.METHOD_BUTTONS["resolved_rate"][0])
     buttons.poll(context)  # at once, without simulating
     assert buttons.get_method(context) == "coordinated"
-    click(meshcat, mut.METHOD_BUTTONS["resolved_rate"][0])
+    click(meshcat, operator_input.METHOD_BUTTONS["resolved_rate"][0])
     buttons.poll(context)
     assert buttons.get_method(context) == "resolved_rate"
     buttons.poll(context)  # no new click: unchanged
@@ -287,15 +289,15 @@ def test_buttons_count_clicks_in_the_context_state(meshcat):
     with pytest.raises(ValueError, match="method"):
         buttons.set_method(context, "damped")
     buttons.delete_controls()
-    assert mut.STOP_BUTTON[0] not in meshcat.GetButtonNames()
+    assert operator_input.STOP_BUTTON[0] not in meshcat.GetButtonNames()
 
 
 def test_stop_button_terminates_a_simulation_at_the_next_poll(meshcat):
     # As manipulation's StopButton: the update after the click requests termination.
-    buttons = mut.TeleopButtons(meshcat, period=0.1)
+    buttons = operator_input.TeleopButtons(meshcat, period=0.1)
     simulator = Simulator(buttons)
     simulator.AdvanceTo(0.25)
-    click(meshcat, mut.STOP_BUTTON[0])
+    click(meshcat, operator_input.STOP_BUTTON[0])
     status = simulator.AdvanceTo(10.0)
     assert status.reason() == status.ReturnReason.kReachedTerminationCondition
     assert simulator.get_context().get_time() == pytest.approx(0.3)  # the poll at 0.3 s
@@ -314,7 +316,7 @@ def test_a_method_click_acts_on_the_next_update_and_set_method_holds(meshcat):
     assert snap.method == "resolved_rate" and snap.mode == rr.MODE_RESOLVED_RATE
     assert snap.scale == pytest.approx(1e-5, rel=1e-9)
     # A click before a step switches the update of that very step.
-    click(meshcat, mut.METHOD_BUTTONS["coordinated"][0])
+    click(meshcat, operator_input.METHOD_BUTTONS["coordinated"][0])
     session.step()
     snap = session.snapshot()
     assert snap.method == "coordinated" and snap.mode == rr.MODE_COORDINATED
@@ -459,7 +461,7 @@ def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(mo
         raise AssertionError("the pure-Python step ran")
 
     monkeypatch.setattr(fast, "step_into", counted)
-    c = mut.MethodSwitchController(config)
+    c = method_switch.MethodSwitchController(config)
     monkeypatch.setattr(controller_module.rr, "solve_step", no_python_step)
     context = c.CreateDefaultContext()
     c.GetInputPort("commanded_twist").FixValue(context, twist)

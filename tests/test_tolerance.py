@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from wristdrake import analysis, arm, kinematics, params, simulation
+from wristdrake import analysis, arm, invariants, kinematics, loop, params, simulation
 from wristdrake import resolved_rate as rr
 from wristdrake import scenario as scen
 from wristdrake.integrator import integrate_step
@@ -447,13 +447,11 @@ def test_a_bad_tolerance_axis_is_refused_naming_it():
 
 
 def test_soak_checks_the_tube_and_catches_a_hand_outside_it():
-    """soak.check_invariants integrates the exact path from the commands and the
+    """invariants.check_invariants integrates the exact path from the commands and the
     steps' progress: a run with aimed commands, a command change in the tube, a
     pause and a linear command passes; the same trace with one tube pose turned by
     2 eps (theta5 + 2 eps) fails, named."""
     import dataclasses
-
-    from wristdrake import soak
 
     kin, lower, upper, q0, w = _cut_case(1.0)
     eps = 1.0 * DEG
@@ -470,10 +468,10 @@ def test_soak_checks_the_tube_and_catches_a_hand_outside_it():
         (1.8, np.concatenate([-w, np.zeros(3)])),
     ]
     n = 96
-    trace = soak.run_loop(q0, segments, config, n)
+    trace = loop.run_loop(q0, segments, config, n)
 
     def check(t):
-        return soak.check_invariants(
+        return invariants.check_invariants(
             t,
             rate_limits=config.rate_limits,
             lower=lower,
@@ -487,7 +485,7 @@ def test_soak_checks_the_tube_and_catches_a_hand_outside_it():
     report = check(trace)
     assert report["violations"] == []
     assert report["tube_steps"] > 10
-    assert 0.1 * eps < report["max_tube_deviation_rad"] <= eps + soak.TUBE_SLACK_RAD
+    assert 0.1 * eps < report["max_tube_deviation_rad"] <= eps + invariants.TUBE_SLACK_RAD
     k = int(np.flatnonzero(trace.status.astype(int) & rr.STATUS_TOLERANCE)[5])
     q = trace.q.copy()
     q[k, 4] += 2 * eps
@@ -567,9 +565,8 @@ def test_the_tube_holds_while_the_operator_changes_the_command(
 ):
     """An operator who changes the command every 0.1-0.8 s, in the tube too: commands
     aimed through the singularity, random rotations about the wrist centre, zero,
-    linear, huge, a NaN. soak.check_invariants integrates the exact path from the
+    linear, huge, a NaN. invariants.check_invariants integrates the exact path from the
     commands and checks the tube (and every other invariant) at every step."""
-    from wristdrake import soak
 
     rng = np.random.default_rng(seed)
     if arm_name == "random":
@@ -609,8 +606,8 @@ def test_the_tube_holds_while_the_operator_changes_the_command(
             twist = np.zeros(6)
         segments.append((t, twist))
         t += float(rng.uniform(0.1, 0.8))
-    trace = soak.run_loop(q0, segments, config, int(round(3.0 / config.period)))
-    report = soak.check_invariants(
+    trace = loop.run_loop(q0, segments, config, int(round(3.0 / config.period)))
+    report = invariants.check_invariants(
         trace,
         rate_limits=config.rate_limits,
         lower=lower,
@@ -622,7 +619,7 @@ def test_the_tube_holds_while_the_operator_changes_the_command(
         singular_tolerance=eps,
     )
     assert report["violations"] == []
-    assert report["max_tube_deviation_rad"] <= eps + soak.TUBE_SLACK_RAD
+    assert report["max_tube_deviation_rad"] <= eps + invariants.TUBE_SLACK_RAD
 
 
 def test_set_config_to_zero_leaves_the_tube_for_good():

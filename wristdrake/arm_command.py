@@ -45,7 +45,7 @@ def add_arguments(parser):
         metavar="FILE",
         help="write a starter scenario that crosses the wrist singularity",
     )
-    from wristdrake.cli import add_package_path_argument
+    from wristdrake.package_paths import add_package_path_argument
 
     add_package_path_argument(parser)
 
@@ -83,7 +83,7 @@ def run(args):
         )
         if json_path is not None and json_path.resolve() == scenario_path.resolve():
             raise ValueError("--json and --scenario-out name the same file")
-    from wristdrake.cli import with_package_paths
+    from wristdrake.package_paths import with_package_paths
 
     scenario = with_package_paths(scenario_of(args), args.package_path)
     report = arm_report.report_scenario(scenario)

@@ -68,7 +68,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from wristdrake import compare, outputs, simulation
+from wristdrake import controllers, examples_index, outputs, simulation
 from wristdrake import scenario as scen
 
 
@@ -169,7 +169,7 @@ def time_simulation(scenario, repeats, controller="coordinated", compiled=True):
     for _ in range(repeats):
         s = copy.deepcopy(scenario)
         times = []
-        system = compare.make_controller(controller, s, update_times=times)
+        system = controllers.make_controller(controller, s, update_times=times)
         if not compiled and hasattr(system, "set_config"):
             system.set_config(dataclasses.replace(system.config, compiled=False))
         sim = simulation.make_simulation(s, controller=system)
@@ -362,7 +362,7 @@ def time_bare_calls(scenario):
     from wristdrake import resolved_rate as rr
 
     s = copy.deepcopy(scenario)
-    lower, upper, rates = compare.scenario_limits(s)
+    lower, upper, rates = controllers.scenario_limits(s)
     config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
@@ -565,7 +565,9 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
         return {}
     import pyarrow.parquet as pq
 
-    folder = Path(examples_dir) if examples_dir is not None else compare.default_examples_dir()
+    folder = (
+        Path(examples_dir) if examples_dir is not None else examples_index.default_examples_dir()
+    )
     spec_path = folder / "sweeps" / SWEEP_SPEC
     spec = sweep.load_spec(spec_path)
     units = sweep.units_of(spec, samples)
@@ -652,7 +654,7 @@ def sweep_report(m):
 def measure(*, repeats=5, examples_dir=None, progress=None):
     """Every figure of the benchmark (a dict; times in us)."""
     say = progress or (lambda s: None)
-    basic = compare.load_maneuver("basic", examples_dir)
+    basic = examples_index.load_maneuver("basic", examples_dir)
     out = {"duration_s": basic.duration, "period_s": basic.controller.period, "repeats": repeats}
     say("warm-up: one untimed run (the kernels' first calls, first-use caches) ...")
     time_simulation(basic, 1)
@@ -660,7 +662,7 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["floor_step_us"] = time_floor(basic, repeats) * 1e6
     per_controller = {}
     step = None
-    for name in compare.CONTROLLERS:
+    for name in controllers.CONTROLLERS:
         say(f"basic maneuver with {name} ...")
         wall, times = time_simulation(basic, repeats, name)
         per_controller[name] = {
@@ -700,7 +702,7 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
     out["dynamic_step_us"] = dyn_step * 1e6
     out["dynamic_step_ratio_to_kinematic"] = dyn_step / step
     out["arms"] = {}
-    for arm_name in compare.ARM_MANEUVERS:
+    for arm_name in examples_index.ARM_MANEUVERS:
         say(f"{arm_name} ...")
         if arm_name == "paper":
             maneuver = basic
@@ -713,7 +715,7 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
                 "step_python_us": out["python"]["step_us"],
             }
         else:
-            maneuver = compare.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
+            maneuver = examples_index.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
             r = max(1, repeats // 2)
             wall, times = time_simulation(maneuver, r)
             py_wall, py_times = time_simulation(maneuver, r, compiled=False)

@@ -19,49 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from wristdrake import analysis, baselines, examples_index, outputs, simulation, station
+from wristdrake import analysis, examples_index, outputs, simulation, station
 from wristdrake import scenario as scen
-from wristdrake.controller import WristRateController
+from wristdrake.controllers import CONTROLLER_TITLES, CONTROLLERS, make_controller
+from wristdrake.examples_index import ARM_MANEUVERS, MANEUVERS, PLANTS, load_maneuver
 
-CONTROLLERS = ("coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo")
-OURS = ("coordinated", "resolved_rate")  # WristRateController, by method
-CONTROLLER_TITLES = {
-    "coordinated": "ours, coordinated wrist movement",
-    "resolved_rate": "ours, resolved rate (eta = 1e-5)",
-    "drake_diffik": "Drake DoDifferentialInverseKinematics",
-    "dls": "damped least squares (wdls)",
-    "pinv": "truncated pseudo-inverse",
-    "servo": "servo condition-number ramp (17 / 30)",
-}
-
-# name -> scenario file, relative to the examples folder.
-MANEUVERS = {
-    "basic": "basic_coordinated.yaml",
-    "theta4_limit": "theta4_limit_coordinated.yaml",
-    "oblique_theta6_0": "compare/oblique_theta6_0.yaml",
-    "oblique_theta6_45": "compare/oblique_theta6_45.yaml",
-    "oblique_theta6_135": "compare/oblique_theta6_135.yaml",
-    "pass_through": "compare/pass_through.yaml",
-    "combined_twist": "compare/combined_twist.yaml",
-    "lost_axis": "compare/lost_axis.yaml",
-}
-
-# The maneuvers of each shipped arm: the paper's arm's set above, and for the
-# industrial arms their singular tilt, combined twist and joint-4 limit cases.
-ARM_MANEUVERS = {
-    "paper": MANEUVERS,
-    **{
-        arm_name: {
-            "singular_tilt": f"arms/{arm_name}_singular_tilt.yaml",
-            "combined_twist": f"arms/{arm_name}_combined.yaml",
-            "theta4_limit": f"arms/{arm_name}_theta4_limit.yaml",
-        }
-        for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
-    },
-}
 # The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
 CROSSING_MANEUVER = "singular_crossing"
-PLANTS = ("kinematic", "dynamic")
 
 ROW_KEYS = (
     "controller",
@@ -73,107 +37,6 @@ ROW_KEYS = (
     "oscillations",
     "update_us",
 )
-
-
-def default_examples_dir():
-    """The shipped scenarios' folder (package ``wristdrake.examples``)."""
-    return examples_index.examples_dir()
-
-
-def load_maneuver(name, examples_dir=None, *, arm="paper", plant=None):
-    """The :class:`~wristdrake.scenario.Scenario` of maneuver ``name`` of ``arm``
-    (:data:`ARM_MANEUVERS`), on the ``plant`` type given (default: the scenario's)."""
-    maneuvers = ARM_MANEUVERS[arm]
-    if name not in maneuvers:
-        raise ValueError(
-            f"unknown maneuver {name!r} for arm {arm!r}; known: {', '.join(maneuvers)}"
-        )
-    folder = Path(examples_dir) if examples_dir is not None else default_examples_dir()
-    path = folder / maneuvers[name]
-    if not path.is_file():
-        raise ValueError(
-            f"maneuver {name!r}: scenario file {str(path)!r} does not exist (pass --examples DIR)"
-        )
-    scenario = scen.load_scenario(path)
-    if plant is not None:
-        scenario.plant = scen.PlantScenario(type=plant)
-        scen.check_scenario(scenario)
-    return scenario
-
-
-def scenario_limits(scenario):
-    """(lower, upper, rate_limits) the simulation of ``scenario`` will use (rad, rad/s)."""
-    setup = station.resolve_arm(scenario)
-    return setup.lower, setup.upper, setup.rate_limits
-
-
-def set_method(name, scenario):
-    """Set ``scenario.controller.method`` to ``name`` when it is one of our two controllers
-    (the baselines leave the scenario as it is)."""
-    if name in OURS:
-        scenario.controller.method = name
-
-
-def make_controller(name, scenario, *, update_times=None, setup=None):
-    """Controller ``name`` for ``scenario`` (its limits and period).
-
-    With a list ``update_times`` each update's wall time (s) is appended to it
-    (:meth:`wristdrake.controller.RateControllerSystem.set_update_timer`), from a
-    warm controller: one untimed update at the scenario's start is made first
-    (:func:`warm_up`), so the compiled kernel's first call (its compilation or its
-    load from numba's cache) is not counted, as ``wristdrake bench`` does.
-    ``scenario.controller.method`` is set for our two controllers (:func:`set_method`).
-    ``setup``: the scenario's :class:`~wristdrake.station.ArmSetup` when the caller has
-    it (default: :func:`wristdrake.station.resolve_arm`, which parses the model).
-    """
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-    if setup is None:
-        setup = station.resolve_arm(scenario)
-    lower, upper, rates = setup.lower, setup.upper, setup.rate_limits
-    period = scenario.controller.period
-    set_method(name, scenario)
-    if name in OURS:
-        cls = WristRateController
-        args = (dataclasses.replace(setup.config, method=name),)
-        kwargs = {}
-    else:
-        cls = {
-            "drake_diffik": baselines.DrakeDiffIkController,
-            "dls": baselines.DlsController,
-            "pinv": baselines.PinvController,
-            "servo": baselines.ServoController,
-        }[name]
-        args = ()
-        kwargs = dict(
-            rate_limits=rates,
-            period=period,
-            model=scenario.model,
-            spec=scenario.arm.spec(),
-            packages=tuple(scenario.packages),
-            model_args=dict(scenario.model_args),
-        )
-        if name == "drake_diffik":
-            kwargs.update(lower=lower, upper=upper)
-    system = cls(*args, **kwargs)
-    if update_times is not None:
-        warm_up(system, scenario)
-        system.set_update_timer(update_times.append)
-    return system
-
-
-def warm_up(system, scenario):
-    """One untimed update of controller ``system`` on a context of its own, at the
-    scenario's initial positions and first command: every first call (the compiled
-    kernel's compilation or load, a baseline's first solve) happens here."""
-    context = system.CreateDefaultContext()
-    segments = scenario.command_segments()
-    twist = np.asarray(segments[0][1], dtype=float) if segments else np.zeros(6)
-    system.GetInputPort("commanded_twist").FixValue(context, twist)
-    system.GetInputPort("joint_positions").FixValue(
-        context, np.asarray(scenario.initial_positions, dtype=float)
-    )
-    system.EvalUniquePeriodicDiscreteUpdate(context)
 
 
 def run_pair(controller, scenario):
@@ -484,7 +347,7 @@ def add_arguments(parser):
         "arm) instead of the arm's maneuvers; repeatable",
     )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
-    from wristdrake.cli import add_package_path_argument
+    from wristdrake.package_paths import add_package_path_argument
 
     add_package_path_argument(parser)
 
@@ -502,7 +365,7 @@ def arm_maneuvers(arm, *, package_paths=()):
         ValueError: the arm does not load or fit (``--arm`` and the reason named).
     """
     from wristdrake import arm_report
-    from wristdrake.cli import with_package_paths
+    from wristdrake.package_paths import with_package_paths
 
     try:
         scenario = with_package_paths(arm_report.scenario_for(arm), package_paths)
@@ -526,7 +389,7 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    from wristdrake.cli import with_package_paths
+    from wristdrake.package_paths import with_package_paths
 
     if args.scenario and (args.maneuvers or args.arm != "paper"):
         raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")

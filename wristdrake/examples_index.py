@@ -1,4 +1,4 @@
-"""The scenarios shipped with the package, found by name.
+"""The scenarios shipped with the package, found by name, and the maneuvers of each arm.
 
 The source tree's top-level ``examples/`` folder is installed as the package
 ``wristdrake.examples`` (as ``models/`` is installed as ``wristdrake.models``), so the
@@ -14,6 +14,8 @@ True
 
 import importlib.resources
 from pathlib import Path
+
+from wristdrake import scenario as scen
 
 
 def examples_dir():
@@ -76,6 +78,61 @@ def resolve_scenario(arg):
 
 def load_example(name):
     """The :class:`~wristdrake.scenario.Scenario` of the shipped scenario ``name``."""
-    from wristdrake import scenario as scen
-
     return scen.load_scenario(scenario_path(name))
+
+
+# name -> scenario file, relative to the examples folder.
+MANEUVERS = {
+    "basic": "basic_coordinated.yaml",
+    "theta4_limit": "theta4_limit_coordinated.yaml",
+    "oblique_theta6_0": "compare/oblique_theta6_0.yaml",
+    "oblique_theta6_45": "compare/oblique_theta6_45.yaml",
+    "oblique_theta6_135": "compare/oblique_theta6_135.yaml",
+    "pass_through": "compare/pass_through.yaml",
+    "combined_twist": "compare/combined_twist.yaml",
+    "lost_axis": "compare/lost_axis.yaml",
+}
+
+
+# The maneuvers of each shipped arm: the paper's arm's set above, and for the
+# industrial arms their singular tilt, combined twist and joint-4 limit cases.
+ARM_MANEUVERS = {
+    "paper": MANEUVERS,
+    **{
+        arm_name: {
+            "singular_tilt": f"arms/{arm_name}_singular_tilt.yaml",
+            "combined_twist": f"arms/{arm_name}_combined.yaml",
+            "theta4_limit": f"arms/{arm_name}_theta4_limit.yaml",
+        }
+        for arm_name in ("abb_irb2400", "kuka_kr6r900sixx")
+    },
+}
+
+
+PLANTS = ("kinematic", "dynamic")
+
+
+def default_examples_dir():
+    """The shipped scenarios' folder (package ``wristdrake.examples``)."""
+    return examples_dir()
+
+
+def load_maneuver(name, examples_dir=None, *, arm="paper", plant=None):
+    """The :class:`~wristdrake.scenario.Scenario` of maneuver ``name`` of ``arm``
+    (:data:`ARM_MANEUVERS`), on the ``plant`` type given (default: the scenario's)."""
+    maneuvers = ARM_MANEUVERS[arm]
+    if name not in maneuvers:
+        raise ValueError(
+            f"unknown maneuver {name!r} for arm {arm!r}; known: {', '.join(maneuvers)}"
+        )
+    folder = Path(examples_dir) if examples_dir is not None else default_examples_dir()
+    path = folder / maneuvers[name]
+    if not path.is_file():
+        raise ValueError(
+            f"maneuver {name!r}: scenario file {str(path)!r} does not exist (pass --examples DIR)"
+        )
+    scenario = scen.load_scenario(path)
+    if plant is not None:
+        scenario.plant = scen.PlantScenario(type=plant)
+        scen.check_scenario(scenario)
+    return scenario

@@ -37,7 +37,6 @@ import itertools
 import json
 import math
 import os
-import sys
 import time
 import typing
 import uuid
@@ -333,7 +332,7 @@ def _load_base(value, base_dir):
 
 
 def _check_controllers(value):
-    from wristdrake.compare import CONTROLLERS
+    from wristdrake.controllers import CONTROLLERS
 
     if value is None:
         value = ["coordinated"]
@@ -646,7 +645,7 @@ def build_key(controller, scenario):
     controller block (its rate limits); for ours whether it logs the orientation
     deviation (:func:`wristdrake.simulation.logs_tube`). Text, equal for runs one
     simulation can run."""
-    from wristdrake import compare, simulation
+    from wristdrake import controllers, simulation
 
     fixed = {
         f.name: getattr(scenario, f.name)
@@ -655,7 +654,7 @@ def build_key(controller, scenario):
     }
     block = (
         scenario.controller
-        if controller not in compare.OURS
+        if controller not in controllers.OURS
         else (scenario.controller.period, simulation.logs_tube(scenario))
     )
     return repr((controller, block, sorted(fixed.items())))
@@ -716,18 +715,18 @@ class SimulationCache:
 
     def run(self, controller, scenario):
         """The :class:`~wristdrake.simulation.RunLog` of ``scenario`` with ``controller``
-        (a name of :data:`wristdrake.compare.CONTROLLERS`): bit for bit the log of a fresh
+        (a name of :data:`wristdrake.controllers.CONTROLLERS`): bit for bit the log of a fresh
         build (:func:`wristdrake.compare.run_pair`); its update times are not taken.
         ``scenario`` is not changed."""
-        from wristdrake import compare, simulation
+        from wristdrake import controllers, simulation
 
         s = copy.deepcopy(scenario)
-        compare.set_method(controller, s)
+        controllers.set_method(controller, s)
         key = build_key(controller, s)
         with self._lock:
             sim = self._sims.pop(key, None)
         if sim is None:
-            system = compare.make_controller(controller, s, setup=self._setup(s))
+            system = controllers.make_controller(controller, s, setup=self._setup(s))
             sim = simulation.make_simulation(s, controller=system)
             with self._lock:
                 self.builds += 1
@@ -1425,113 +1424,3 @@ def start_client(*, workers=None, scheduler=None):
             else:
                 os.environ[k] = v
     return Client(cluster), cluster
-
-
-class ProgressBar:
-    """A progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
-
-    def __init__(self, stream=None):
-        self._stream = stream or sys.stderr
-        self._tty = hasattr(self._stream, "isatty") and self._stream.isatty()
-        self._start = time.monotonic()
-        self._shown = -1
-
-    def __call__(self, done, total, errors):
-        frac = done / total if total else 1.0
-        elapsed = time.monotonic() - self._start
-        eta = "" if frac <= 0 or frac >= 1 else f", {elapsed * (1 - frac) / frac:.0f} s left"
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        text = f"[{bar}] {done}/{total} runs, {errors} errors{eta}"
-        if self._tty:
-            self._stream.write("\r" + text + " " * 8 + ("\n" if done >= total else ""))
-            self._stream.flush()
-        elif int(frac * 10) > self._shown or done >= total:
-            self._shown = int(frac * 10)
-            self._stream.write(text + "\n")
-            self._stream.flush()
-
-
-def add_arguments(parser):
-    """Arguments of ``wristdrake sweep``."""
-    parser.add_argument("spec", help="sweep spec YAML file")
-    parser.add_argument(
-        "--out",
-        required=True,
-        help="output folder (new, empty or, with --resume, holding this spec's results)",
-    )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="worker processes of the local cluster (default: the cores)",
-    )
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="run on an existing Dask cluster (tcp://host:port)",
-    )
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue the sweep in --out, skipping the runs it holds",
-    )
-    parser.add_argument(
-        "--limit",
-        type=int,
-        default=None,
-        metavar="N",
-        help="run only the first N samples (every controller each)",
-    )
-    from wristdrake.cli import add_package_path_argument
-
-    add_package_path_argument(parser)
-
-
-def run(args):
-    """``wristdrake sweep``: run the spec, write results.parquet, summary.md and maps."""
-    need_dask()
-    if args.workers is not None and args.workers < 1:
-        raise SpecError(f"--workers must be at least 1, got {args.workers!r}")
-    cores = os.cpu_count() or 1
-    if args.workers is not None and args.workers > 4 * cores:
-        raise SpecError(
-            f"--workers {args.workers} is more than 4 x this machine's {cores} "
-            f"cores; for more workers start a cluster and pass --scheduler"
-        )
-    if args.workers is not None and args.scheduler is not None:
-        raise SpecError(
-            "--workers is for the local cluster; with --scheduler the cluster's "
-            "workers run the sweep"
-        )
-    if args.limit is not None and args.limit < 1:
-        raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
-    spec = load_spec(args.spec, package_paths=args.package_path)
-    say_model_notes(spec)
-    prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
-    client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
-    try:
-        print(f"Dask dashboard: {client.dashboard_link}", flush=True)
-        result = run_sweep(
-            spec, args.out, client, resume=True, limit=args.limit, progress=ProgressBar()
-        )
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    # What results.parquet holds (with --resume after a longer --limit, more than
-    # this call's limit).
-    skipped = result.held - result.executed
-    print(
-        f"{result.held} runs ({result.executed} run now, {skipped} already in "
-        f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
-        + ", ".join(str(p) for p in result.files)
-    )
-    if result.unfinished:
-        print(
-            f"wristdrake: {result.unfinished} runs did not finish ({result.failure}); "
-            f"run the same command with --resume to retry them",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
