@@ -1,6 +1,6 @@
 """The paper's maneuvers, the comparison maneuvers (``compare/``) and example scripts.
 
 Installed as the package ``wristdrake.examples``; find a scenario by name with
-:func:`wristdrake.examples_index.scenario_path` (``wristdrake simulate NAME`` does), and
+:func:`wristdrake.scenarios.catalog.scenario_path` (``wristdrake simulate NAME`` does), and
 run a script with ``python -m wristdrake.examples.analyze_my_run basic_coordinated``.
 """

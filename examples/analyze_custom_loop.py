@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from wristdrake import analysis
-from wristdrake import resolved_rate as rr
-from wristdrake.params import ControllerConfig
+from wristdrake.analysis import metrics as analysis
+from wristdrake.control import resolved_rate as rr
+from wristdrake.control.config import ControllerConfig
 
 DEG = math.pi / 180.0
 h = 1.0 / 32.0

@@ -20,13 +20,15 @@ import json
 
 import numpy as np
 
-from wristdrake import analysis, examples_index, simulation
-from wristdrake import scenario as scen
+from wristdrake.analysis import metrics as analysis
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 
 def log_from_csv(scenario, log_path):
-    """The :class:`wristdrake.simulation.RunLog` of a log.csv of ``scenario`` (columns
-    as wristdrake.simulation.LOG_COLUMNS; a dynamic run's also DYNAMIC_COLUMNS), with
+    """The :class:`wristdrake.simulation.runner.RunLog` of a log.csv of ``scenario`` (columns
+    as wristdrake.simulation.runner.LOG_COLUMNS; a dynamic run's also DYNAMIC_COLUMNS), with
     the limits, kinematics and effort limits of the scenario's arm as built."""
     columns = simulation.read_csv(log_path)
     sim = simulation.make_simulation(scenario, log=False)  # the limits actually in force
@@ -57,7 +59,7 @@ def log_from_csv(scenario, log_path):
 
 
 def analyze_csv(scenario, log_path):
-    """The :class:`wristdrake.analysis.Metrics` of a log.csv of ``scenario``: those
+    """The :class:`wristdrake.analysis.metrics.Metrics` of a log.csv of ``scenario``: those
     ``wristdrake simulate`` wrote to metrics.json beside it."""
     return analysis.analyze(log_from_csv(scenario, log_path))
 
@@ -70,7 +72,7 @@ def plot_tip(log, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from wristdrake import plots
+    from wristdrake.analysis import plots
 
     ideal = plots.ideal_tip(log)
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from wristdrake import scenario as scen
-from wristdrake import simulation
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

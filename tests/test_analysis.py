@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.analysis as mut
-from wristdrake import kinematics, simulation
-from wristdrake import scenario as scen
+import wristdrake.analysis.metrics as mut
+from wristdrake.arms import kinematics
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 DEG = math.pi / 180.0
 H = 1.0 / 32.0

@@ -12,7 +12,7 @@ Two kinds of check:
       python tests/test_analysis_scaling.py --pin      # prints PINNED
 
 - Brute-force references kept in this file (the straightforward O(N M) searches) against
-  the fast searches of :mod:`wristdrake.analysis` on long random inputs.
+  the fast searches of :mod:`wristdrake.analysis.metrics` on long random inputs.
 """
 
 import json
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import wristdrake.analysis as mut
+import wristdrake.analysis.metrics as mut
 
 DATA = Path(__file__).resolve().parent / "data" / "analysis_runs.npz"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -37,7 +37,7 @@ RECORDED = {
     "combined_twist": "compare/combined_twist.yaml",
     "oblique_theta6_45": "compare/oblique_theta6_45.yaml",
     "pass_through": "compare/pass_through.yaml",
-    # wristdrake.bench.varied_maneuver(60.0) as at e7e18e2 (rotations about X6, Y6, Z6
+    # wristdrake.apps.bench.varied_maneuver(60.0) as at e7e18e2 (rotations about X6, Y6, Z6
     # and a diagonal at 0.15 rad/s, each undone by the next segment).
     "varied_60s": None,
 }
@@ -203,8 +203,9 @@ def analyze_recorded(run):
 
 
 def _record():
-    from wristdrake import bench, simulation
-    from wristdrake import scenario as scen
+    from wristdrake.apps import bench
+    from wristdrake.scenarios import scenario as scen
+    from wristdrake.simulation import runner as simulation
 
     arrays = {}
     for name, path in RECORDED.items():

@@ -1,4 +1,4 @@
-"""``wristdrake arm`` and wristdrake.arm_report: the OPW parameters in opw_kinematics'
+"""``wristdrake arm`` and wristdrake.station.arm_report: the OPW parameters in opw_kinematics'
 convention, the residual, the singular pose and the twist that crosses the singularity.
 
 Sources of the numbers:
@@ -21,10 +21,13 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-import wristdrake.arm_report as mut
-from wristdrake import analysis, arm, cli, simulation
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
+import wristdrake.station.arm_report as mut
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.control import resolved_rate as rr
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 DEG = math.pi / 180.0
 

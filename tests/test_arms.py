@@ -15,8 +15,14 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 
-from wristdrake import analysis, arm, cli, kinematics, loop, scenario, simulation
-from wristdrake import resolved_rate as rr
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control import resolved_rate as rr
+from wristdrake.scenarios import scenario
+from wristdrake.simulation import loop
+from wristdrake.simulation import runner as simulation
 
 SHIPPED = {
     "paper": ("package://wristdrake/arm.sdf", arm.ArmSpec()),
@@ -380,7 +386,7 @@ def test_user_plant_with_more_than_the_arm(tmp_path):
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from wristdrake.controller import ControllerConfig
+    from wristdrake.control.controller import ControllerConfig
 
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(0.0))
@@ -430,7 +436,7 @@ def test_limit_aware_never_reaches_a_limit_on_an_arm_with_zero_offsets():
     command with limit_aware and +-3 deg limits crept onto joint 3's limit by round-off
     (canonical angles near 90 deg round 20 x coarser than the model's near 0). The
     limit logic now leaves the last ulps alone: every joint stays strictly inside."""
-    from wristdrake.controller import ControllerConfig
+    from wristdrake.control.controller import ControllerConfig
 
     _, _, kin = _fitted(*SHIPPED["abb_irb2400"])
     lim = math.radians(3.0)

@@ -15,9 +15,11 @@ from conftest import EXAMPLES
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from wristdrake import arm, cli, simulation
-from wristdrake import controller as ctl
-from wristdrake import scenario as mut
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.control import controller as ctl
+from wristdrake.scenarios import scenario as mut
+from wristdrake.simulation import runner as simulation
 
 ARM_SDF = (arm.models_dir() / "arm.sdf").read_text()
 
@@ -333,7 +335,7 @@ def test_add_arm_missing_file_names_it(tmp_path):
 
 def test_integrator_rejects_initial_positions_outside_limits():
     """JointRateIntegrator names the joint and the value (rad)."""
-    from wristdrake.integrator import JointRateIntegrator
+    from wristdrake.station.integrator import JointRateIntegrator
 
     with pytest.raises(
         ValueError, match=r"initial_positions\[4\] = .*2\.0.* rad is outside .* of joint 5"

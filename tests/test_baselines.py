@@ -1,6 +1,6 @@
 """The baseline controllers, each checked for what it is.
 
-Independent references: the closed-form hand Jacobian of wristdrake.kinematics
+Independent references: the closed-form hand Jacobian of wristdrake.arms.kinematics
 (the baselines use the MultibodyPlant's), numpy's linear algebra, the
 definition of a pseudo-inverse, and MoveIt Servo's documented ramp.
 """
@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.baselines as mut
-from wristdrake import kinematics
-from wristdrake import resolved_rate as rr
+import wristdrake.control.baselines as mut
+from wristdrake.arms import kinematics
+from wristdrake.control import resolved_rate as rr
 
 DEG = math.pi / 180.0
 LIMITS = (0.5,) * 6

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
-import wristdrake.borderlines as mut
-from wristdrake import resolved_rate as rr
-from wristdrake.controller import ControllerConfig, WristRateController
+import wristdrake.analysis.borderlines as mut
+from wristdrake.control import resolved_rate as rr
+from wristdrake.control.controller import ControllerConfig, WristRateController
 
 DEG = math.pi / 180.0
 BIG = 1e3  # rad/s: a limit that never binds

@@ -18,8 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import kinematics, operator_input, teleop, visualization
-from wristdrake import scenario as scen
+from wristdrake.apps import teleop
+from wristdrake.arms import kinematics
+from wristdrake.scenarios import scenario as scen
+from wristdrake.viz import operator as operator_input
+from wristdrake.viz import visualization
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 CHROMIUM_ARGS = [

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import cli, simulate_command, simulation
+from wristdrake.apps import cli
+from wristdrake.apps import simulate as simulate_command
+from wristdrake.simulation import runner as simulation
 
 
 def test_simulate_writes_log_and_metrics(tmp_path, capsys):
@@ -65,7 +67,7 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path, text, field):
         [
             sys.executable,
             "-m",
-            "wristdrake.cli",
+            "wristdrake.apps.cli",
             "simulate",
             str(path),
             "--out",
@@ -91,7 +93,7 @@ def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
 ):
     # A scenario with a 0.5 s period and limit_aware on: the run and its header take
     # both from it, and --limit-aware / --no-limit-aware decide only when given.
-    from wristdrake import soak
+    from wristdrake.apps import soak
 
     ran = []
     real_soak = soak.soak
@@ -132,7 +134,7 @@ def test_soak_header_is_what_runs_the_scenarios_period_and_limit_aware(
 
 def test_soak_without_a_scenario_runs_at_1_32_s_limit_aware(capsys):
     # Without a scenario the soak runs the default scenario's controller: limit_aware on.
-    from wristdrake import soak
+    from wristdrake.apps import soak
 
     assert soak.soak_period() == 1.0 / 32.0 and soak.soak_limit_aware() is True
     assert (
@@ -156,7 +158,7 @@ def test_a_second_run_into_the_same_out_at_once_is_refused(tmp_path, capsys):
     first = outputs.OutputFolder(out, simulate_command.SIMULATE_FILES, clear=False)
     # Another process...
     other = subprocess.run(
-        [sys.executable, "-m", "wristdrake.cli", "simulate", scenario, "--out", str(out)],
+        [sys.executable, "-m", "wristdrake", "simulate", scenario, "--out", str(out)],
         capture_output=True,
         text=True,
     )
@@ -216,7 +218,7 @@ def test_a_bad_scheduler_address_names_the_option(tmp_path, capsys):
 def test_a_lag_that_rounds_to_zero_prints_without_a_sign(tmp_path, capsys, monkeypatch):
     import dataclasses
 
-    from wristdrake import analysis
+    from wristdrake.analysis import metrics as analysis
 
     assert (
         simulate_command._fixed(-0.0002, 3) == "0.000"

@@ -5,8 +5,9 @@ import math
 
 import pytest
 
-import wristdrake.compare as mut
-from wristdrake import cli, examples_index
+import wristdrake.apps.compare as mut
+from wristdrake.apps import cli
+from wristdrake.scenarios import catalog as examples_index
 
 ROW_KEYS = {
     "controller",
@@ -146,7 +147,8 @@ def test_update_us_counts_warm_updates_only(monkeypatch):
     every other 1 us of a clock that only the kernel moves, so the mean of the timed
     updates is 1 us exactly when, and only when, the first call is outside them (with
     it, (5 s + 256 us) / 257 = 19,456 us)."""
-    from wristdrake import controller, fast
+    from wristdrake.control import controller
+    from wristdrake.control import kernel as fast
 
     if not fast.AVAILABLE:
         pytest.skip("the compiled kernel is not installed (numba)")

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.controller as mut
-from wristdrake import resolved_rate
+import wristdrake.control.controller as mut
+from wristdrake.control import resolved_rate
 
 
 def update(system, twist, q, context=None):

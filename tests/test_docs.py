@@ -158,7 +158,8 @@ def readme_scenario_block():
 
 
 def test_readme_scenario_block_loads_and_its_gains_are_the_defaults(tmp_path):
-    from wristdrake import scenario, station
+    from wristdrake.scenarios import scenario
+    from wristdrake.station import station
 
     path = tmp_path / "every_field.yaml"
     path.write_text(readme_scenario_block())
@@ -207,7 +208,7 @@ def test_a_quoted_run_prints_what_the_page_says(name, command, quoted, tmp_path)
     # The line the page quotes is the command's own first line (the numbers are the
     # run's analysis: steps, path deviation, lag, completed).
     args = command.split()[1:]
-    result = run_in(tmp_path, sys.executable, ["-m", "wristdrake.cli", *args])
+    result = run_in(tmp_path, sys.executable, ["-m", "wristdrake", *args])
     assert result.returncode == 0, result.stderr
     # The numbers within one unit of their last digit written (check_prints), the rest
     # of the text exactly.
@@ -226,7 +227,7 @@ def test_readme_quick_start_prints_what_the_readme_says(tmp_path):
     result = run_in(
         tmp_path,
         sys.executable,
-        ["-m", "wristdrake.cli", "simulate", "basic_coordinated", "--out", "out/basic"],
+        ["-m", "wristdrake", "simulate", "basic_coordinated", "--out", "out/basic"],
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(quoted), (quoted, result.stdout)
@@ -252,7 +253,7 @@ def test_the_compare_tables_in_docs_are_the_commands_output(arm, folder, maneuve
         sys.executable,
         [
             "-m",
-            "wristdrake.cli",
+            "wristdrake.apps.cli",
             "compare",
             "--arm",
             arm,
@@ -306,7 +307,7 @@ def test_the_paper_report_in_docs_is_the_commands_output():
     # ones its summary.json holds, to 1e-12 (JSON keeps every digit of a float).
     import json
 
-    from wristdrake import reproduce
+    from wristdrake.apps import reproduce
 
     shipped = json.loads((DOCS / "paper" / "summary.json").read_text())["runs"]
     names = {"basic_resolved_rate", "basic_coordinated"}

@@ -15,14 +15,14 @@ MODULES = sorted(
 )
 # Modules whose docstrings hold worked examples (checked below, so none goes unrun).
 WITH_EXAMPLES = {
-    "wristdrake.baselines",
-    "wristdrake.borderlines",
-    "wristdrake.examples_index",
-    "wristdrake.kinematics",
-    "wristdrake.params",
-    "wristdrake.resolved_rate",
-    "wristdrake.schedule",
-    "wristdrake.status",
+    "wristdrake.control.baselines",
+    "wristdrake.analysis.borderlines",
+    "wristdrake.scenarios.catalog",
+    "wristdrake.arms.kinematics",
+    "wristdrake.control.config",
+    "wristdrake.control.resolved_rate",
+    "wristdrake.scenarios.schedule",
+    "wristdrake.control.status",
 }
 
 

@@ -5,9 +5,10 @@ from pathlib import Path
 
 import pytest
 
-import wristdrake.examples_index as mut
-from wristdrake import cli, examples_index, reproduce
-from wristdrake import scenario as scen
+import wristdrake.scenarios.catalog as mut
+from wristdrake.apps import cli, reproduce
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
 
 SOURCE_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

@@ -1,6 +1,6 @@
-"""The compiled step (wristdrake.fast) against the pure-Python reference.
+"""The compiled step (wristdrake.control.kernel) against the pure-Python reference.
 
-Source of truth: :func:`wristdrake.resolved_rate.solve_step`. On random steps of
+Source of truth: :func:`wristdrake.control.resolved_rate.solve_step`. On random steps of
 every shipped arm, with random parameters and memories, including singular,
 near-limit, at-limit, huge, tiny, zero, NaN and infinite inputs, both give the
 same mode, status and fault, and rates, scale and memory equal to 1e-12.
@@ -12,12 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from wristdrake import arm, examples_index, kinematics, simulation, station
-from wristdrake import controller as ctl
-from wristdrake import resolved_rate as rr
-from wristdrake.params import ControllerConfig
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control import controller as ctl
+from wristdrake.control import resolved_rate as rr
+from wristdrake.control.config import ControllerConfig
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.simulation import runner as simulation
+from wristdrake.station import station
 
-fast = pytest.importorskip("wristdrake.fast")
+fast = pytest.importorskip("wristdrake.control.kernel")
 if not fast.AVAILABLE:
     pytest.skip(
         "numba is not installed (the fast extra) or WRISTDRAKE_NO_JIT is set",
@@ -232,7 +236,7 @@ def test_integrator_kernel_equals_the_reference_on_random_steps():
     # near and between them, rates with held (zero, -0.0) joints, non-finite entries
     # and huge values, both schemes, started or not: the kernel gives the same
     # positions and history to the bit (so within 1e-12 a fortiori).
-    from wristdrake import integrator as integ
+    from wristdrake.station import integrator as integ
 
     rng = np.random.default_rng(2024)
     counts = {"held": 0, "clamped": 0, "not_finite": 0, "predicted": 0}
@@ -336,7 +340,7 @@ BRANCH_CASES = [
 
 
 def _closed_loop(solve, q0, twist, config, steps=64):
-    from wristdrake.integrator import integrate_step
+    from wristdrake.station.integrator import integrate_step
 
     lower, upper = np.array(config.position_lower), np.array(config.position_upper)
     q, memory, history, started = np.array(q0, dtype=float), rr.StepMemory(), np.zeros(6), False

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-import wristdrake.integrator as mut
+import wristdrake.station.integrator as mut
 
 LOWER = np.full(6, -1.0)
 UPPER = np.full(6, 1.0)

@@ -5,7 +5,7 @@ ones included: theta5 = 0, theta3 = 0, both, and joints at their limits) and
 random piecewise-constant operator twists (zero, pure wz, pure linear, one axis,
 all six, far beyond the limits, NaN and infinity), whole runs of both methods
 and both integrators, with and without ``limit_aware``, keep the invariants of
-:mod:`wristdrake.soak` (rate limits to 1e-12 relative, angle limits, direction
+:mod:`wristdrake.apps.soak` (rate limits to 1e-12 relative, angle limits, direction
 of the achieved twist, hand still in the coordinated movement, faults, no NaN).
 
 Profiles: the default runs in well under a minute; set
@@ -21,10 +21,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 
-from wristdrake import controller as ctl
-from wristdrake import fast, invariants, kinematics, loop
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
+from wristdrake.analysis import invariants
+from wristdrake.arms import kinematics
+from wristdrake.control import controller as ctl
+from wristdrake.control import kernel as fast
+from wristdrake.control import resolved_rate as rr
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import loop
 
 DEG = math.pi / 180.0
 
@@ -126,9 +129,9 @@ _FITTED = {}
 
 
 def arm_kinematics(name):
-    """The fitted :class:`wristdrake.kinematics.ArmKinematics` of shipped arm ``name``."""
+    """The fitted :class:`wristdrake.arms.kinematics.ArmKinematics` of shipped arm ``name``."""
     if name not in _FITTED:
-        from wristdrake import arm
+        from wristdrake.arms import model as arm
 
         url, hand = ARM_MODELS[name]
         plant, handles = arm.make_arm_plant(url=url, spec=arm.ArmSpec(hand_frame=hand))

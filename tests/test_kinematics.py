@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.kinematics as mut
-from wristdrake import arm
+import wristdrake.arms.kinematics as mut
+from wristdrake.arms import model as arm
 
 
 @pytest.fixture(scope="module")
@@ -134,6 +134,7 @@ def test_rotation_angle_keeps_its_digits_near_zero_and_near_pi(angle):
 
 def test_one_rotation_angle_for_the_package():
     """analysis and soak measure angles with mut.rotation_angle (no copy of their own)."""
-    from wristdrake import analysis, soak
+    from wristdrake.analysis import metrics as analysis
+    from wristdrake.apps import soak
 
     assert not hasattr(analysis, "rotation_angle") and not hasattr(soak, "rotation_angle")

@@ -21,9 +21,9 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.analysis as mut
-from wristdrake import scenario as scen
-from wristdrake import simulation
+import wristdrake.analysis.metrics as mut
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 DEG = math.pi / 180.0
 H = 1.0 / 32.0
@@ -163,7 +163,7 @@ def test_no_controller_run_beats_the_bound_and_limit_aware_reaches_it():
 
 def test_off_the_path_there_is_no_lateness():
     # The paper's theta4-limit maneuver with the hard stop leaves the path by 94 deg.
-    from wristdrake import examples_index
+    from wristdrake.scenarios import catalog as examples_index
 
     m = mut.analyze(simulation.simulate(examples_index.load_example("theta4_limit_resolved_rate")))
     assert m.on_path is False and m.late_s is None and m.completed is False
@@ -265,7 +265,7 @@ def test_the_printed_note_names_a_late_run_and_no_other():
 
 
 def test_simulate_prints_that_a_run_is_on_the_path_as_far_as_the_bound(tmp_path, capsys):
-    from wristdrake import cli
+    from wristdrake.apps import cli
 
     path = tmp_path / "j6.yaml"
     path.write_text(
@@ -283,7 +283,7 @@ def test_simulate_prints_that_a_run_is_on_the_path_as_far_as_the_bound(tmp_path,
 def test_the_sweep_summary_counts_late_and_off_path_runs_and_the_bound():
     import pyarrow as pa
 
-    from wristdrake import sweep
+    from wristdrake.sweeps import engine as sweep
 
     # Four runs of one controller, counted by hand: completed / late on the path / off
     # the path / late; the bound completes on two of the four samples.
@@ -303,7 +303,7 @@ def test_the_sweep_summary_counts_late_and_off_path_runs_and_the_bound():
 
 
 def test_the_compare_table_says_late_on_the_path():
-    from wristdrake import compare
+    from wristdrake.apps import compare
 
     # A run on the path, 1 s behind the fastest controller (the half-speed run above),
     # and a completed one: the table marks the first "no (on the path, late by 1.000 s)".

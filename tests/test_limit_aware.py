@@ -15,11 +15,15 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import analysis, examples_index, kinematics, reproduce, simulation
-from wristdrake import resolved_rate as mut
-from wristdrake import scenario as scen
-from wristdrake.invariants import direction_angle
-from wristdrake.params import ControllerConfig
+from wristdrake.analysis import metrics as analysis
+from wristdrake.analysis.invariants import direction_angle
+from wristdrake.apps import reproduce
+from wristdrake.arms import kinematics
+from wristdrake.control import resolved_rate as mut
+from wristdrake.control.config import ControllerConfig
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 DEG = math.pi / 180.0
 EXAMPLE = str(EXAMPLES / "theta4_limit_resolved_rate.yaml")
@@ -211,8 +215,9 @@ def test_stopping_short_of_a_limit_is_not_completion():
     # With limit_aware the resolved-rate run of figs. 8-9 holds the hand still in front of
     # the theta4 limit: it never moves along the path (progress 0), and the coordinated
     # movement shows the arm could have done it, so the analysis must not call it completed.
-    from wristdrake import analysis, simulation
-    from wristdrake import scenario as scen
+    from wristdrake.analysis import metrics as analysis
+    from wristdrake.scenarios import scenario as scen
+    from wristdrake.simulation import runner as simulation
 
     s = scen.load_scenario(EXAMPLES / "theta4_limit_resolved_rate.yaml")
     s.controller.limit_aware = True
@@ -225,8 +230,9 @@ def test_limit_aware_completes_the_combined_twist_on_the_path():
     # examples/compare/combined_twist.yaml: with the paper's hard stop joint 5 is clamped at
     # its limit while joints 1-3 go on translating, and the tip leaves the path (by about
     # 30 mm, see the comparison); with limit_aware the whole command slows to a stop on it.
-    from wristdrake import analysis, simulation
-    from wristdrake import scenario as scen
+    from wristdrake.analysis import metrics as analysis
+    from wristdrake.scenarios import scenario as scen
+    from wristdrake.simulation import runner as simulation
 
     s = scen.load_scenario(EXAMPLES / "compare" / "combined_twist.yaml")
     plain = analysis.analyze(simulation.simulate(s))

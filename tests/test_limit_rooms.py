@@ -11,9 +11,10 @@ import math
 
 import numpy as np
 
-from wristdrake import arm, loop
-from wristdrake import controller as ctl
-from wristdrake import resolved_rate as rr
+from wristdrake.arms import model as arm
+from wristdrake.control import controller as ctl
+from wristdrake.control import resolved_rate as rr
+from wristdrake.simulation import loop
 
 
 def abb_kinematics():

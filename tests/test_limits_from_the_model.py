@@ -15,9 +15,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Integrator
 
-from wristdrake import arm, cli
-from wristdrake.controller import ControllerConfig
-from wristdrake.simulation import add_wrist_controller, model_limits_config
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.control.controller import ControllerConfig
+from wristdrake.simulation.runner import add_wrist_controller, model_limits_config
 
 KUKA = "package://wristdrake/kuka_kr6r900sixx.urdf"
 

@@ -18,9 +18,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import arm, cli, simulation, station, sweep
-from wristdrake import model_files as mut
-from wristdrake import scenario as scen
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.arms import model_files as mut
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
+from wristdrake.station import station
+from wristdrake.sweeps import engine as sweep
 
 SUPPORT = Path(__file__).parent / "data" / "support"
 XACRO = SUPPORT / "wd6_support" / "urdf" / "wd6.xacro"

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import analysis, kinematics
-from wristdrake.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
+from wristdrake.analysis import metrics as analysis
+from wristdrake.arms import kinematics
+from wristdrake.control.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
 
 H = 1 / 32
 M = 0.5  # rad/s, the paper's wrist rate limit

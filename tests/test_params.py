@@ -1,4 +1,4 @@
-"""The method's one parameter type and its checks (wristdrake.params), and the scenario
+"""The method's one parameter type and its checks (wristdrake.control.config), and the scenario
 block that spells it in the file's units."""
 
 import dataclasses
@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.params as mut
-from wristdrake import arm, controller, resolved_rate
-from wristdrake import scenario as scen
+import wristdrake.control.config as mut
+from wristdrake.arms import model as arm
+from wristdrake.control import controller, resolved_rate
+from wristdrake.scenarios import scenario as scen
 
 
 @pytest.mark.parametrize(

@@ -22,8 +22,12 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-import wristdrake.arm as mut
-from wristdrake import analysis, cli, scenario, simulation, station
+import wristdrake.arms.model as mut
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.scenarios import scenario
+from wristdrake.simulation import runner as simulation
+from wristdrake.station import station
 
 DATA = Path(__file__).resolve().parent / "data" / "arms"
 TOOL0 = mut.ArmSpec(hand_frame="tool0")

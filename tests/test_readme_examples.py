@@ -129,7 +129,7 @@ def test_analyze_my_run_of_a_log_prints_the_metrics_json_beside_it(plant, tmp_pa
 
     (tmp_path / "run.yaml").write_text(f"plant: {{type: {plant}}}\nduration: 3\n")
     made = run_in(
-        tmp_path, sys.executable, ["-m", "wristdrake.cli", "simulate", "run.yaml", "--out", "m"]
+        tmp_path, sys.executable, ["-m", "wristdrake", "simulate", "run.yaml", "--out", "m"]
     )
     assert made.returncode == 0, made.stderr
     result = run_in(

@@ -15,8 +15,12 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from wristdrake import analysis, arm, bench, cli, simulate_command, simulation, soak
-from wristdrake import scenario as scen
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import bench, cli, soak
+from wristdrake.apps import simulate as simulate_command
+from wristdrake.arms import model as arm
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 BASIC = str(EXAMPLES / "basic_coordinated.yaml")
 
@@ -51,7 +55,7 @@ def _bad_places(tmp_path):
 def test_item08_out_is_a_file(tmp_path, capfd, monkeypatch, command, kind):
     """``--out`` that is a file, under a file or uncreatable: one line naming it, exit 2,
     before any run (a run would take minutes: it is made to fail the test)."""
-    from wristdrake import compare, reproduce
+    from wristdrake.apps import compare, reproduce
 
     def no_run(*args, **kwargs):
         raise AssertionError("the command ran before checking --out")
@@ -611,7 +615,7 @@ def test_integers_beyond_a_float_are_refused_naming_the_field(text, pattern):
 def test_reproduce_dpi_out_of_range(tmp_path, capfd, monkeypatch, dpi):
     """An absurd --dpi is refused before any run (a figure at 1e5 dpi would not fit in
     memory); the run is made to fail the test."""
-    from wristdrake import reproduce
+    from wristdrake.apps import reproduce
 
     monkeypatch.setattr(reproduce, "run_maneuvers", lambda *a, **k: pytest.fail("ran"))
     line = _one_error_line(capfd, cli.main(["reproduce", "--out", str(tmp_path), f"--dpi={dpi}"]))

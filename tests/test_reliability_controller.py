@@ -19,11 +19,14 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from wristdrake import arm, invariants, kinematics, loop
-from wristdrake import controller as ctl
-from wristdrake import integrator as integ
-from wristdrake import resolved_rate as rr
-from wristdrake.simulation import add_wrist_controller
+from wristdrake.analysis import invariants
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control import controller as ctl
+from wristdrake.control import resolved_rate as rr
+from wristdrake.simulation import loop
+from wristdrake.simulation.runner import add_wrist_controller
+from wristdrake.station import integrator as integ
 
 DEG = math.pi / 180.0
 

@@ -10,7 +10,11 @@ import re
 import numpy as np
 import pytest
 
-from wristdrake import analysis, arm, cli, scenario, simulation
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.scenarios import scenario
+from wristdrake.simulation import runner as simulation
 
 ARM_SDF = (arm.models_dir() / "arm.sdf").read_text()
 

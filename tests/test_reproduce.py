@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 from conftest import EXAMPLES
 
-import wristdrake.reproduce as mut
-from wristdrake import cli, plots
-from wristdrake import scenario as scen
+import wristdrake.apps.reproduce as mut
+from wristdrake.analysis import plots
+from wristdrake.apps import cli
+from wristdrake.scenarios import scenario as scen
 
 
 @pytest.fixture(scope="module")

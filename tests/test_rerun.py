@@ -30,9 +30,10 @@ import numpy as np
 import pytest
 from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 
-import wristdrake.simulation as mut
-from wristdrake import fast, systems
-from wristdrake import scenario as scen
+import wristdrake.simulation.runner as mut
+from wristdrake.control import kernel as fast
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import command as systems
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED_PATH = Path(__file__).parent / "data" / "runlog_recorded.json"

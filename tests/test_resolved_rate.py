@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-import wristdrake.resolved_rate as mut
-from wristdrake import arm, kinematics
-from wristdrake.params import ControllerConfig
+import wristdrake.control.resolved_rate as mut
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control.config import ControllerConfig
 
 DEG = math.pi / 180
 
@@ -155,7 +156,7 @@ def test_coordination_target_least_rotation():
 
 def run_steps(q, twist, p, n):
     """Controller + integrator loop of the paper (plain functions)."""
-    from wristdrake.integrator import integrate_step
+    from wristdrake.station.integrator import integrate_step
 
     memory = mut.StepMemory()
     history = np.zeros(6)

@@ -15,10 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import analysis, fast, kinematics, simulation, station
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
-from wristdrake.params import ControllerConfig
+from wristdrake.analysis import metrics as analysis
+from wristdrake.arms import kinematics
+from wristdrake.control import kernel as fast
+from wristdrake.control import resolved_rate as rr
+from wristdrake.control.config import ControllerConfig
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
+from wristdrake.station import station
 
 ROOT = Path(__file__).resolve().parents[1]
 COMBINED = ROOT / "examples" / "arms" / "abb_irb2400_combined.yaml"

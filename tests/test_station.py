@@ -13,8 +13,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-import wristdrake.station as mut
-from wristdrake import analysis, arm, cli, examples_index, scenario, simulation
+import wristdrake.station.station as mut
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.arms import model as arm
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario
+from wristdrake.simulation import runner as simulation
 
 EXAMPLES = examples_index.examples_dir()
 
@@ -163,8 +168,8 @@ def test_effort_limits_hold_between_control_steps(tmp_path):
     st = mut.make_station(s)
     builder = DiagramBuilder()
     station = builder.AddSystem(st.diagram)
-    from wristdrake.controller import WristRateController
-    from wristdrake.systems import TwistSchedule
+    from wristdrake.control.controller import WristRateController
+    from wristdrake.simulation.command import TwistSchedule
 
     ctrl = builder.AddSystem(WristRateController(st.setup.config))
     cmd = builder.AddSystem(TwistSchedule(s.command_segments()))
@@ -291,7 +296,7 @@ def test_servo_setpoint_is_continuous_whatever_the_plant_step(time_step):
     # ones at the integrator's update times included. Before, a step dividing half the
     # period saw round(t / h) round a half up every other update: q_d fell back by v h
     # (the 1/64 s and 1/128 s cases).
-    from wristdrake.integrator import JointRateIntegrator
+    from wristdrake.station.integrator import JointRateIntegrator
 
     h = 1 / 32
     v = np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.25])

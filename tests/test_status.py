@@ -5,10 +5,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wristdrake import baselines, compare, examples_index, fast, simulation, status
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
-from wristdrake.status import Status
+from wristdrake.apps import compare
+from wristdrake.control import baselines, status
+from wristdrake.control import kernel as fast
+from wristdrake.control import resolved_rate as rr
+from wristdrake.control.status import Status
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

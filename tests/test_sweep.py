@@ -18,9 +18,11 @@ import pytest
 pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
-import wristdrake.sweep as mut  # noqa: E402
-from wristdrake import arm, cli, compare, controllers  # noqa: E402
-from wristdrake import scenario as scen  # noqa: E402
+import wristdrake.sweeps.engine as mut  # noqa: E402
+from wristdrake.apps import cli, compare  # noqa: E402
+from wristdrake.arms import model as arm  # noqa: E402
+from wristdrake.scenarios import scenario as scen  # noqa: E402
+from wristdrake.simulation import controllers  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -552,7 +554,7 @@ def test_a_sweep_through_scheduler_on_a_real_multi_process_cluster(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "wristdrake.cli",
+                "wristdrake.apps.cli",
                 "sweep",
                 str(spec),
                 "--out",

@@ -14,11 +14,15 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-import wristdrake.teleop as mut
-from wristdrake import cli, method_switch, operator_input, simulation, visualization
-from wristdrake import controller as ctl
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
+import wristdrake.apps.teleop as mut
+from wristdrake.apps import cli
+from wristdrake.control import controller as ctl
+from wristdrake.control import method_switch
+from wristdrake.control import resolved_rate as rr
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
+from wristdrake.viz import operator as operator_input
+from wristdrake.viz import visualization
 
 DEG = math.pi / 180.0
 
@@ -384,7 +388,7 @@ def test_cli_teleop_bad_values_exit_2(capsys):
 
 def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, monkeypatch):
     # A prismatic joint 3: outside the arm class (tests/test_reliability_models.py).
-    from wristdrake import arm
+    from wristdrake.arms import model as arm
 
     def no_meshcat(**kwargs):
         raise AssertionError("Meshcat started before the model was checked")
@@ -436,8 +440,8 @@ def test_method_switch_controller_runs_the_compiled_kernel_with_either_method(mo
     reference's (resolved_rate.solve_step, the same equations) to 1e-12, and each
     method gives its own: at theta5 = 0.005 deg (inside the coordination band), a tilt
     command counter-rotates joints 4 and 6 (coordinated) or runs eqs. 3-6."""
-    from wristdrake import controller as controller_module
-    from wristdrake import fast
+    from wristdrake.control import controller as controller_module
+    from wristdrake.control import kernel as fast
 
     if not fast.AVAILABLE:
         pytest.skip("the compiled kernel is not installed (numba)")
@@ -485,7 +489,7 @@ def test_teleop_draws_the_trail_in_world_coordinates_on_a_ceiling_arm(meshcat, t
     Source: Drake's CalcPointsPositions of the tip in the world frame at the session's q."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    from wristdrake import arm
+    from wristdrake.arms import model as arm
 
     examples = Path(__file__).resolve().parents[1] / "examples"
     scenario = scen.load_scenario(examples / "arms" / "abb_irb2400_singular_tilt.yaml")

@@ -17,10 +17,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from wristdrake import analysis, arm, invariants, kinematics, loop, params, simulation
-from wristdrake import resolved_rate as rr
-from wristdrake import scenario as scen
-from wristdrake.integrator import integrate_step
+from wristdrake.analysis import invariants
+from wristdrake.analysis import metrics as analysis
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control import config as params
+from wristdrake.control import resolved_rate as rr
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import loop
+from wristdrake.simulation import runner as simulation
+from wristdrake.station.integrator import integrate_step
 
 DEG = math.pi / 180
 # Rounding allowance of the bound (rad): the step checks its end pose on the same
@@ -366,8 +372,8 @@ def test_a_tolerance_changes_nothing_away_from_the_singularity():
 
 
 def test_the_compiled_kernel_falls_back_to_the_reference():
-    fast = pytest.importorskip("wristdrake.fast")
-    from wristdrake import controller as ctl
+    fast = pytest.importorskip("wristdrake.control.kernel")
+    from wristdrake.control import controller as ctl
 
     p = params.ControllerConfig(singular_tolerance=1 * DEG, rate_limits=(0.5,) * 6)
     with pytest.raises(ValueError, match="singular_tolerance"):
@@ -423,7 +429,7 @@ axes:
 def test_a_sweep_axis_over_the_tolerance_runs_as_fresh_builds():
     """The axis lands in the controller block; one process cache runs eps 0, 1, 0.5 in
     turn and each log is a fresh build's bit for bit (deviation column included)."""
-    sweep = pytest.importorskip("wristdrake.sweep")
+    sweep = pytest.importorskip("wristdrake.sweeps.engine")
     spec = sweep.load_spec(text=SWEEP_SPEC)
     cache = sweep.SimulationCache()
     for values in spec.sample_values():
@@ -441,7 +447,7 @@ def test_a_sweep_axis_over_the_tolerance_runs_as_fresh_builds():
 
 
 def test_a_bad_tolerance_axis_is_refused_naming_it():
-    sweep = pytest.importorskip("wristdrake.sweep")
+    sweep = pytest.importorskip("wristdrake.sweeps.engine")
     with pytest.raises(ValueError, match="singular_tolerance_deg"):
         sweep.load_spec(text=SWEEP_SPEC.replace("[0, 1, 0.5]", "[0, -1]"))
 
@@ -497,7 +503,8 @@ def test_the_teleop_slider_sets_the_tolerance_and_the_wrist_cuts_through():
     """The cut case in teleop (wx = 0.05, wy = -0.5 rad/s: the path passes 0.6 deg from
     theta5 = 0): with the slider at 0 joint 5 stays positive (the swing); at 1 deg it
     goes through zero. A tolerance the config refuses is refused by set_tolerance."""
-    from wristdrake import teleop, visualization
+    from wristdrake.apps import teleop
+    from wristdrake.viz import visualization
 
     meshcat = visualization.start_meshcat()
     try:
@@ -534,7 +541,7 @@ def test_the_teleop_slider_sets_the_tolerance_and_the_wrist_cuts_through():
     ],
 )
 def test_the_cli_names_a_bad_tolerance_in_one_line_exit_2(tmp_path, capfd, value, pattern):
-    from wristdrake import cli
+    from wristdrake.apps import cli
 
     path = tmp_path / "bad.yaml"
     path.write_text(f"controller: {{singular_tolerance_deg: {value}}}\n")
@@ -628,7 +635,7 @@ def test_set_config_to_zero_leaves_the_tube_for_good():
     eps again does not resume from the old reference."""
     from pydrake.systems.analysis import Simulator
 
-    from wristdrake import controller as ctl
+    from wristdrake.control import controller as ctl
 
     kin, lower, upper, q0, w = _cut_case(1.0)
     p1 = params.ControllerConfig(rate_limits=(0.5,) * 6, singular_tolerance=1.0 * DEG)
@@ -659,7 +666,7 @@ def test_set_config_to_zero_leaves_the_tube_for_good():
 
 def fast_available():
     try:
-        from wristdrake import fast
+        from wristdrake.control import kernel as fast
     except ImportError:
         return False
     return fast.AVAILABLE

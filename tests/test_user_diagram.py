@@ -8,9 +8,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Integrator, LogVectorOutput
 
-from wristdrake import analysis, arm, kinematics
-from wristdrake.controller import ControllerConfig
-from wristdrake.simulation import add_wrist_controller
+from wristdrake.analysis import metrics as analysis
+from wristdrake.arms import kinematics
+from wristdrake.arms import model as arm
+from wristdrake.control.controller import ControllerConfig
+from wristdrake.simulation.runner import add_wrist_controller
 
 
 def build(twist, q0, *, period=1 / 32):
@@ -122,9 +124,9 @@ def test_a_replaced_config_takes_the_models_limits(model):
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
-    from wristdrake import arm
-    from wristdrake.params import ControllerConfig
-    from wristdrake.simulation import add_wrist_controller
+    from wristdrake.arms import model as arm
+    from wristdrake.control.config import ControllerConfig
+    from wristdrake.simulation.runner import add_wrist_controller
 
     b = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(b, time_step=0.0)

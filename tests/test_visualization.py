@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 from pydrake.geometry import Role
 
-import wristdrake.visualization as mut
-from wristdrake import analysis, cli, kinematics, simulation
-from wristdrake import scenario as scen
+import wristdrake.viz.visualization as mut
+from wristdrake.analysis import metrics as analysis
+from wristdrake.apps import cli
+from wristdrake.arms import kinematics
+from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import runner as simulation
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -142,7 +145,7 @@ def test_core_simulation_does_not_load_meshcat_views():
         "import sys; from pathlib import Path; "
         "from wristdrake import scenario, simulation; "
         f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
-        "print('wristdrake.visualization' in sys.modules)"
+        "print('wristdrake.viz.visualization' in sys.modules)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
@@ -195,7 +198,7 @@ def _tips_in_world_by_drake(scenario, qs):
     """The tracked tip in the world at each q, from Drake's own kinematics of the model."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    from wristdrake import arm
+    from wristdrake.arms import model as arm
 
     plant = MultibodyPlant(0.0)
     handles = arm.add_arm(plant, url=scenario.model, spec=scenario.arm.spec())
@@ -267,7 +270,7 @@ def test_the_replay_camera_looks_at_the_runs_own_arm(meshcat, monkeypatch):
     paper view's direction at a distance scaled by the arm's size."""
     from pydrake.math import RigidTransform
 
-    from wristdrake import arm
+    from wristdrake.arms import model as arm
 
     data = {
         "model": "package://wristdrake/kuka_kr6r900sixx.urdf",

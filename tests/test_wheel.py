@@ -106,7 +106,7 @@ def test_installed_package_is_the_wheel_not_the_source_tree(installed):
         [
             python,
             "-c",
-            "import wristdrake, wristdrake.examples_index as e; "
+            "import wristdrake, wristdrake.scenarios.catalog as e; "
             "print(wristdrake.__file__); print(e.examples_dir())",
         ],
         cwd=empty,

@@ -1,0 +1,1 @@
+"""The commands; each imports libraries, never another command (cli dispatches)."""

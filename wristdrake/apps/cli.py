@@ -1,0 +1,118 @@
+"""The ``wristdrake`` command line.
+
+Subcommands are modules of this package that provide ``add_arguments(parser)``
+and ``run(args) -> int``. A bad scenario, model,
+argument or output place prints one line ``wristdrake: error: ...`` and exits
+with status 2; Ctrl-C exits with 130. Output folders and files go through
+:mod:`wristdrake.outputs` (checked up front, written atomically).
+"""
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, help); modules are imported only when their command runs.
+COMMANDS = {
+    "simulate": ("wristdrake.apps.simulate", "run a scenario; write log.csv and metrics.json"),
+    "reproduce": (
+        "wristdrake.apps.reproduce",
+        "run every maneuver of the paper; write figures and a report",
+    ),  # noqa: E501
+    "teleop": ("wristdrake.apps.teleop", "drive the arm in Meshcat in real time"),
+    "arm": (
+        "wristdrake.apps.arm",
+        "what the library made of a model: joints, frames, OPW parameters, a singular crossing",
+    ),
+    "compare": ("wristdrake.apps.compare", "compare our controllers with the baselines"),
+    "bench": ("wristdrake.apps.bench", "measure controller and simulation speed"),
+    "soak": ("wristdrake.apps.soak", "long random teleoperation, checking the invariants"),
+    "sweep": (
+        "wristdrake.apps.sweep",
+        "many runs over the workspace on Dask: results.parquet, summary, maps",
+    ),
+}
+
+
+class UsageError(Exception):
+    """A bad command line or input file: reported in one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def build_parser():
+    parser = _Parser(
+        prog="wristdrake",
+        description="wristdrake: command a robot hand by "
+        "velocity through the wrist singularity (Drake systems).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        try:
+            mod = importlib.import_module(module) if module != __name__ else sys.modules[__name__]
+        except ImportError:
+            continue
+        mod.add_arguments(p)
+    return parser
+
+
+def _print_notes(show):
+    """A ``warnings.showwarning`` that prints the library's model notes
+    (:class:`wristdrake.arms.model.ModelNote`) as ``wristdrake: note: ...`` lines."""
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if category.__name__ == "ModelNote":
+            print(f"wristdrake: note: {message}", file=sys.stderr, flush=True)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning
+
+
+def main(argv=None):
+    """Entry point of the ``wristdrake`` console script."""
+    import warnings
+
+    with warnings.catch_warnings():
+        # Each note once per run (UserWarnings as Python shows them by default; the
+        # filter also forgets the notes an earlier run in this process showed).
+        warnings.simplefilter("default", UserWarning)
+        warnings.showwarning = _print_notes(warnings.showwarning)
+        return _main(argv)
+
+
+def _main(argv):
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 2
+        module = (
+            sys.modules[args._module]
+            if args._module in sys.modules
+            else (importlib.import_module(args._module))
+        )
+        return module.run(args)
+    except UsageError as e:
+        print(f"wristdrake: error: {str(e).strip().splitlines()[0]}", file=sys.stderr)
+        return 2
+    except ValueError as e:  # ScenarioError and every parameter check
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"wristdrake: error: {message}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file that could not be written (disk full, permissions, ...)
+        where = f" {str(e.filename)!r}" if e.filename else ""
+        print(f"wristdrake: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("wristdrake: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

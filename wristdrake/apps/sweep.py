@@ -1,0 +1,124 @@
+"""``wristdrake sweep``: many runs over the workspace on Dask (:mod:`wristdrake.sweeps.engine`)."""
+
+import os
+import sys
+import time
+
+from wristdrake.scenarios.package_paths import add_package_path_argument
+from wristdrake.sweeps.engine import (
+    SpecError,
+    load_spec,
+    need_dask,
+    prepare_out,
+    run_sweep,
+    say_model_notes,
+    start_client,
+)
+
+
+class ProgressBar:
+    """A progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
+
+    def __init__(self, stream=None):
+        self._stream = stream or sys.stderr
+        self._tty = hasattr(self._stream, "isatty") and self._stream.isatty()
+        self._start = time.monotonic()
+        self._shown = -1
+
+    def __call__(self, done, total, errors):
+        frac = done / total if total else 1.0
+        elapsed = time.monotonic() - self._start
+        eta = "" if frac <= 0 or frac >= 1 else f", {elapsed * (1 - frac) / frac:.0f} s left"
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        text = f"[{bar}] {done}/{total} runs, {errors} errors{eta}"
+        if self._tty:
+            self._stream.write("\r" + text + " " * 8 + ("\n" if done >= total else ""))
+            self._stream.flush()
+        elif int(frac * 10) > self._shown or done >= total:
+            self._shown = int(frac * 10)
+            self._stream.write(text + "\n")
+            self._stream.flush()
+
+
+def add_arguments(parser):
+    """Arguments of ``wristdrake sweep``."""
+    parser.add_argument("spec", help="sweep spec YAML file")
+    parser.add_argument(
+        "--out",
+        required=True,
+        help="output folder (new, empty or, with --resume, holding this spec's results)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes of the local cluster (default: the cores)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster (tcp://host:port)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the sweep in --out, skipping the runs it holds",
+    )
+    parser.add_argument(
+        "--limit",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only the first N samples (every controller each)",
+    )
+    add_package_path_argument(parser)
+
+
+def run(args):
+    """``wristdrake sweep``: run the spec, write results.parquet, summary.md and maps."""
+    need_dask()
+    if args.workers is not None and args.workers < 1:
+        raise SpecError(f"--workers must be at least 1, got {args.workers!r}")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and args.workers > 4 * cores:
+        raise SpecError(
+            f"--workers {args.workers} is more than 4 x this machine's {cores} "
+            f"cores; for more workers start a cluster and pass --scheduler"
+        )
+    if args.workers is not None and args.scheduler is not None:
+        raise SpecError(
+            "--workers is for the local cluster; with --scheduler the cluster's "
+            "workers run the sweep"
+        )
+    if args.limit is not None and args.limit < 1:
+        raise SpecError(f"--limit must be at least 1, got {args.limit!r}")
+    spec = load_spec(args.spec, package_paths=args.package_path)
+    say_model_notes(spec)
+    prepare_out(spec, args.out, resume=args.resume, create=False)  # before any cluster
+    client, cluster = start_client(workers=args.workers, scheduler=args.scheduler)
+    try:
+        print(f"Dask dashboard: {client.dashboard_link}", flush=True)
+        result = run_sweep(
+            spec, args.out, client, resume=True, limit=args.limit, progress=ProgressBar()
+        )
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    # What results.parquet holds (with --resume after a longer --limit, more than
+    # this call's limit).
+    skipped = result.held - result.executed
+    print(
+        f"{result.held} runs ({result.executed} run now, {skipped} already in "
+        f"{args.out}), {result.errors} with an error, {result.wall_s:.1f} s; wrote "
+        + ", ".join(str(p) for p in result.files)
+    )
+    if result.unfinished:
+        print(
+            f"wristdrake: {result.unfinished} runs did not finish ({result.failure}); "
+            f"run the same command with --resume to retry them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

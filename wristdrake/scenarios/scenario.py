@@ -1,0 +1,699 @@
+"""Scenario files: one maneuver of the arm, loaded from YAML into dataclasses.
+
+Every field is optional; the defaults are the paper's basic maneuver with the
+coordinated wrist movement. A malformed or out-of-range file raises
+:class:`ScenarioError` (a ``ValueError``) whose message names the field.
+"""
+
+import copy
+import dataclasses
+import math
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from wristdrake.control import config as params
+from wristdrake.control.resolved_rate import MAX_ABS_LIMIT
+
+DEG = math.pi / 180.0
+# The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
+MAX_STEPS = 20_000_000
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names the field and the value."""
+
+
+class _ScenarioYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader reading numbers and booleans as YAML 1.2 (core schema) does.
+
+    Booleans are ``true`` and ``false`` (also ``True``, ``TRUE``, ``False``,
+    ``FALSE``); YAML 1.1's ``yes``, ``no``, ``on``, ``off`` are strings. YAML 1.1
+    (PyYAML's default) reads ``1e-3``, ``1.0e9`` and ``1E3`` as strings (a float
+    there needs a dot and a signed exponent), ``010`` as 8 and ``1:30`` as 90.
+    Here ``1e-3``, ``1E3``, ``1.0e9``, ``.5``, ``-2.``, ``+3.5`` are floats,
+    ``-2``, ``010`` (ten), ``0x1f`` and ``0o17`` ints; ``.inf`` and ``.nan`` stay
+    floats (refused by the range checks); ``nan``, ``inf``, ``1:30``, ``1_000``
+    and ``abc`` are strings (refused where a number is due).
+    """
+
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_BOOL_TAG = "tag:yaml.org,2002:bool"
+_ScenarioYamlLoader.yaml_implicit_resolvers = {
+    first: [
+        (tag, regexp) for tag, regexp in resolvers if tag not in (_INT_TAG, _FLOAT_TAG, _BOOL_TAG)
+    ]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_ScenarioYamlLoader.add_implicit_resolver(
+    _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+_ScenarioYamlLoader.add_implicit_resolver(
+    _INT_TAG, re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"), list("-+0123456789")
+)
+_ScenarioYamlLoader.add_implicit_resolver(
+    _FLOAT_TAG,
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                  |[-+]?[0-9]+[eE][-+]?[0-9]+
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _construct_int(loader, node):
+    text = loader.construct_scalar(node)
+    try:
+        if text.startswith(("0o", "0x")):
+            return int(text, 0)
+        return int(text, 10)  # "010" is ten, not YAML 1.1's octal eight
+    except ValueError:  # beyond Python's limit on the digits of an int
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an integer of {len(text)} digits is too long", node.start_mark
+        ) from None
+
+
+_ScenarioYamlLoader.add_constructor(_INT_TAG, _construct_int)
+
+
+class _DuplicateKey(yaml.constructor.ConstructorError):
+    """A key twice in one mapping (YAML 1.2 requires unique keys; PyYAML keeps the last).
+    ``4`` and ``"4"`` are two YAML keys: the scenario's check refuses them as one joint."""
+
+    def __init__(self, key, first, second):
+        super().__init__(None, None, f"key {key!r} appears twice", second)
+        self.key, self.lines = key, (first.line + 1, second.line + 1)
+
+
+def _construct_unique_mapping(loader, node, deep=False):
+    if isinstance(node, yaml.MappingNode):
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # "<<: *base" merges, and may be overridden: not a duplicate
+            key = loader.construct_object(key_node, deep=True)
+            try:
+                first = seen.setdefault(key, key_node.start_mark)
+            except TypeError:  # an unhashable key: PyYAML's own error follows
+                continue
+            if first is not key_node.start_mark:
+                raise _DuplicateKey(key, first, key_node.start_mark)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_ScenarioYamlLoader.construct_mapping = _construct_unique_mapping
+
+
+def parse_yaml(text, what="scenario"):
+    """The data of YAML text ``text`` read as YAML 1.2 (``{}`` for an empty or
+    comment-only file): the one reader of scenario files and sweep specs.
+
+    Raises:
+        ScenarioError: the text is not valid YAML (``what`` and the line named).
+    """
+    try:
+        raw = yaml.load(text, Loader=_ScenarioYamlLoader)
+    except _DuplicateKey as e:
+        first, second = e.lines
+        raise ScenarioError(
+            f"{what}: key {e.key!r} appears twice, at lines {first} and {second} "
+            f"(YAML keys must be unique)"
+        ) from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(
+            f"{what} is not valid YAML{where}: {getattr(e, 'problem', None) or e}"
+        ) from None
+    return {} if raw is None else raw
+
+
+@dataclasses.dataclass
+class CommandSegment:
+    """A constant hand twist from ``start`` until the next segment starts."""
+
+    start: float = 0.0  # s
+    twist: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0] * 6
+    )  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
+
+
+_CONFIG = params.ControllerConfig()  # the defaults of the controller block
+
+
+@dataclasses.dataclass
+class ControllerScenario:
+    """The controller block of a scenario: :class:`wristdrake.control.config.ControllerConfig`
+    as the file spells it.
+
+    The same parameters under the file's keys and in its units
+    (``coordination_band_deg`` in degrees), with the config's defaults; the
+    position limits and the integrator come from the model and the scenario
+    (:func:`controller_config` builds the config, and so checks the values).
+    """
+
+    method: str = _CONFIG.method  # resolved_rate | coordinated
+    dead_band: float = _CONFIG.dead_band  # eta of eq. 6, in (0, 1)
+    coordination_band_deg: float = _CONFIG.coordination_band / DEG  # delta5 of eq. 14 (deg)
+    rate_limits: list[float] | None = None  # rad/s, six; None: the model's
+    period: float = _CONFIG.period  # s
+    arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
+    arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
+    limit_aware: bool = _CONFIG.limit_aware  # slow the whole command near a joint-angle limit
+    # eps (deg, >= 0, below 45): how far the hand's orientation may leave the exact path
+    # near the wrist singularity to cut through theta5 = 0; 0: the exact path
+    singular_tolerance_deg: float = _CONFIG.singular_tolerance / DEG
+
+
+@dataclasses.dataclass
+class ArmScenario:
+    """Which parts of the model are the arm (see :class:`wristdrake.arms.model.ArmSpec`)."""
+
+    joints: list[str] | None = None  # six joint names, base to hand; None: found
+    base_frame: str | None = None  # None: the parent body of the first joint
+    hand_frame: str | None = None  # commanded frame; None: child body of joint 6
+    tip_offset: list[float] | None = None  # m, hand axes; None: probe_tip or origin
+
+    def spec(self):
+        """The :class:`wristdrake.arms.model.ArmSpec` of this block."""
+        from wristdrake.arms.model import ArmSpec
+
+        return ArmSpec(
+            joints=tuple(self.joints) if self.joints is not None else None,
+            base_frame=self.base_frame,
+            hand_frame=self.hand_frame,
+            tip_offset=tuple(self.tip_offset) if self.tip_offset is not None else None,
+        )
+
+
+PLANT_TYPES = ("kinematic", "dynamic")
+INERTIA_SOURCES = ("model", "from_geometry")
+# plant.density's range (kg/m^3): from foam to beyond the densest metal (osmium, 22,600).
+DENSITY_RANGE = (1.0, 1e5)
+# The dynamic plant's shortest step (s): a 0.5 s run then takes 5e4 plant steps a second.
+MIN_PLANT_TIME_STEP = 1e-5
+FEEDBACKS = ("desired", "measured")
+
+
+@dataclasses.dataclass
+class PlantScenario:
+    """The arm's side of the diagram (see :func:`wristdrake.station.station.make_station`).
+
+    ``kinematic``: the paper's kinematic simulation (the integrator's angles are the
+    arm). ``dynamic``: a discrete MultibodyPlant with the model's inertias and
+    gravity, each joint a PD servo (Drake's PD-controlled actuators, the model's
+    effort limits) with gravity feed-forward, following the integrated rates.
+    """
+
+    type: str = "kinematic"  # kinematic | dynamic
+    time_step: float = 0.001  # s, the dynamic plant's step (at most the control period)
+    kp: list[float] | None = None  # N m/rad, six; None: from the arm's inertia
+    kd: list[float] | None = None  # N m s/rad, six; None: from the arm's inertia
+    feedback: str = "desired"  # desired | measured: the angles the controller reads
+    effort_limits: list[float] | None = None  # N m, six; None: the model's
+    inertia: str = "model"  # model | from_geometry: massless links from their meshes
+    density: float | None = None  # kg/m^3, for inertia: from_geometry
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One maneuver: initial pose, operator command, controller and integrator."""
+
+    name: str = ""  # free text, shown in reports
+    duration: float = 8.0  # s
+    initial_positions_deg: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0] * 6
+    )  # deg, joints 1-6
+    command: list[CommandSegment] = dataclasses.field(
+        default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])]
+    )
+    controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
+    integrator: str = "ab2"  # ab2 | euler
+    position_limits_deg: dict[str, list[float]] = dataclasses.field(
+        default_factory=dict
+    )  # joint number (1-6) -> [lower, upper] deg; overrides the model
+    model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
+    packages: list[str] = dataclasses.field(
+        default_factory=list
+    )  # folders searched for package.xml (relative to the scenario's folder)
+    model_args: dict[str, str] = dataclasses.field(
+        default_factory=dict
+    )  # xacro arguments of a xacro model: name -> value
+    arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
+    plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
+
+    @property
+    def initial_positions(self):
+        """q_0 in radians."""
+        return [x * DEG for x in self.initial_positions_deg]
+
+    def command_segments(self):
+        """[(start s, twist)] for :class:`wristdrake.simulation.command.TwistSchedule`."""
+        return [(seg.start, list(seg.twist)) for seg in self.command]
+
+
+def load_scenario(path=None, *, text=None, data=None):
+    """Load and check a scenario from a YAML file (or from ``text``, or from ``data``).
+
+    The file is read once (:func:`parse_yaml`: every decimal spelling of a
+    number is a number, only ``true``/``false`` are booleans; an empty or
+    comment-only file is ``{}``, every field optional), its shape is checked, and
+    the same data, normalised, is handed to ``yaml_load_typed``, so both readings
+    agree. ``data`` is a mapping already read (by :func:`parse_yaml`; not
+    changed). A relative ``model:`` path and the relative folders of ``packages:``
+    are taken from the scenario file's folder (from the working directory for
+    ``text`` and ``data``); ``package://`` URLs and absolute paths are kept
+    (:func:`paths_from`).
+
+    Raises:
+        ScenarioError: naming the field that is missing, unknown, malformed or
+            out of range.
+    """
+    if data is not None:
+        raw = copy.deepcopy(data)
+    elif text is None:
+        p = Path(path)
+        if p.is_dir():
+            raise ScenarioError(f"scenario file {str(path)!r} is a folder")
+        if p.exists() and not p.is_file():
+            raise ScenarioError(
+                f"scenario file {str(path)!r} is not a regular file (a device, a pipe or "
+                f"a socket); give a YAML file"
+            )
+        if not p.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(
+                f"scenario file {str(path)!r} cannot be read: {getattr(e, 'strerror', None) or e}"
+            ) from None
+    if data is None:
+        raw = parse_yaml(text)
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
+    _check_shapes(raw)
+    if path is not None:
+        paths_from(Path(path).parent, raw)
+    try:
+        normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
+        scenario = yaml_load_typed(schema=Scenario, data=normalised)
+    except Exception as e:  # Drake's loader raises RuntimeError/ValueError/TypeError
+        raise ScenarioError(f"scenario: {_first_line(e)}") from None
+    check_scenario(scenario)
+    return scenario
+
+
+def paths_from(folder, raw):
+    """Take the relative file paths of the scenario mapping ``raw`` (``model:``, the
+    folders of ``packages:``) from ``folder``, in place; returns ``raw``."""
+    if isinstance(raw.get("model"), str):
+        raw["model"] = model_from(folder, raw["model"])
+    if isinstance(raw.get("packages"), list):
+        raw["packages"] = [
+            model_from(folder, p) if isinstance(p, str) else p for p in raw["packages"]
+        ]
+    return raw
+
+
+def model_from(folder, model):
+    """``model`` (a URL or a file path) with a relative path taken from ``folder``
+    (``~`` expanded; URLs kept)."""
+    if "://" in model or not model or os.path.isabs(os.path.expanduser(model)):
+        return os.path.expanduser(model) if "://" not in model else model
+    return os.path.normpath(os.path.join(os.path.abspath(folder), model))
+
+
+def _first_line(e):
+    s = str(e).strip()
+    return s.splitlines()[0] if s else type(e).__name__
+
+
+def _check_shapes(raw):
+    """Structural checks before the typed load, so errors name the field."""
+    known = {f.name for f in dataclasses.fields(Scenario)}
+    for key in raw:
+        if key not in known:
+            raise ScenarioError(
+                f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}"
+            )  # noqa: E501
+    for key in ("command", "controller", "arm", "plant", "position_limits_deg"):
+        if key in raw and raw[key] is None:
+            raise ScenarioError(f"{key} is empty (null); leave the field out for its defaults")
+    cmd = raw.get("command")
+    if cmd is not None:
+        if not isinstance(cmd, list):
+            raise ScenarioError("command must be a list of {start, twist} segments")
+        for i, seg in enumerate(cmd):
+            if not isinstance(seg, dict):
+                raise ScenarioError(f"command[{i}] must be a mapping with start and twist")
+            for key in seg:
+                if key not in ("start", "twist"):
+                    raise ScenarioError(f"command[{i}] has unknown field {key!r}")
+            if "twist" in seg:
+                _check_number_list(f"command[{i}].twist", seg["twist"], 6)
+            if "start" in seg:
+                _check_scalar(f"command[{i}].start", seg["start"])
+    c = raw.get("controller")
+    if c is not None:
+        if not isinstance(c, dict):
+            raise ScenarioError("controller must be a mapping of fields")
+        cknown = {f.name for f in dataclasses.fields(ControllerScenario)}
+        for key, value in c.items():
+            if key not in cknown:
+                raise ScenarioError(
+                    f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}"
+                )
+            if key == "rate_limits" and value is not None:
+                _check_number_list("controller.rate_limits", value, 6)
+            elif key == "method":
+                if not isinstance(value, str):
+                    raise ScenarioError(f"controller.method must be a string, got {value!r}")
+            elif key == "limit_aware":
+                if not isinstance(value, bool):
+                    raise ScenarioError(
+                        f"controller.limit_aware must be true or false, got {value!r}"
+                    )
+            elif key not in ("method", "rate_limits"):
+                _check_scalar(f"controller.{key}", value)
+    for key, value in _block(raw, "arm", ArmScenario):
+        if value is None:
+            continue
+        if key == "joints":
+            if not (
+                isinstance(value, list)
+                and len(value) == 6
+                and all(isinstance(x, str) for x in value)
+            ):
+                raise ScenarioError(f"arm.joints must be a list of 6 joint names, got {value!r}")
+            if len(set(value)) != 6:
+                raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
+        elif key == "tip_offset":
+            _check_number_list("arm.tip_offset", value, 3)
+        elif not isinstance(value, str):
+            raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
+    for key, value in _block(raw, "plant", PlantScenario):
+        if key in ("kp", "kd", "effort_limits") and value is not None:
+            _check_number_list(f"plant.{key}", value, 6)
+            for i, x in enumerate(value):
+                if not x > 0:
+                    raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
+        elif key == "type" and value not in PLANT_TYPES:
+            raise ScenarioError(
+                f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {value!r}"
+            )
+        elif key == "inertia" and value not in INERTIA_SOURCES:
+            raise ScenarioError(
+                f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {value!r}"
+            )
+        elif key == "density" and value is not None:
+            if not (
+                params.is_finite_number(value) and DENSITY_RANGE[0] <= value <= DENSITY_RANGE[1]
+            ):
+                raise ScenarioError(
+                    f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+                    f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {_show(value)}"
+                )
+        elif key == "feedback" and value not in FEEDBACKS:
+            raise ScenarioError(
+                f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {value!r}"
+            )
+        elif key == "time_step" and not (params.is_finite_number(value) and value > 0):
+            raise ScenarioError(f"plant.time_step must be a positive number (s), got {value!r}")
+    if "initial_positions_deg" in raw:
+        _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
+    for key in ("duration",):
+        if key in raw:
+            _check_scalar(key, raw[key])
+    for key in ("integrator", "model", "name"):
+        if key in raw and not isinstance(raw[key], str):
+            raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
+    _check_model_files(raw)
+    limits = raw.get("position_limits_deg")
+    if limits is not None:
+        if not isinstance(limits, dict):
+            raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        joints = {}
+        for key, value in limits.items():
+            # A bool is an int in Python (true == 1): refuse it before the range test.
+            number = (
+                int(key)
+                if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
+                else key
+            )
+            if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
+                raise ScenarioError(
+                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
+                )
+            if number in joints:
+                raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
+            _check_number_list(f"position_limits_deg.{number}", value, 2)
+            joints[number] = value
+        raw["position_limits_deg"] = joints
+
+
+def _check_model_files(raw):
+    """``packages:`` a list of folder names, ``model_args:`` a mapping of names to
+    scalars (made the text xacro reads)."""
+    packages = raw.get("packages")
+    if "packages" in raw and not isinstance(packages, list):
+        raise ScenarioError(
+            f"packages must be a list of folders (searched for package.xml), got {packages!r}"
+        )
+    for i, folder in enumerate(packages or ()):
+        if not (isinstance(folder, str) and folder.strip()):
+            raise ScenarioError(f"packages[{i}] must be a folder name, got {_show(folder)}")
+    args = raw.get("model_args")
+    if "model_args" in raw:
+        if not isinstance(args, dict):
+            raise ScenarioError(
+                f"model_args must be a mapping of xacro argument names to values, got {args!r}"
+            )
+        for key, value in args.items():
+            if not isinstance(key, str) or not key:
+                raise ScenarioError(f"model_args: argument name {key!r} must be a name")
+            if isinstance(value, (dict, list)) or value is None or _too_large(value):
+                raise ScenarioError(
+                    f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+                )
+        from wristdrake.arms.model_files import xacro_value
+
+        raw["model_args"] = {k: xacro_value(v) for k, v in args.items()}
+
+
+def _block(raw, name, schema):
+    """The (key, value) pairs of the optional mapping ``raw[name]``; a ScenarioError
+    unless it is a mapping of ``schema``'s fields."""
+    if name not in raw:
+        return []
+    block = raw[name]
+    known = [f.name for f in dataclasses.fields(schema)]
+    if not isinstance(block, dict):
+        raise ScenarioError(f"{name} must be a mapping of fields ({', '.join(known)})")
+    for key in block:
+        if key not in known:
+            raise ScenarioError(f"unknown {name} field {key!r}; known: {', '.join(sorted(known))}")
+    return list(block.items())
+
+
+def _too_large(x):
+    """An int beyond the range of a float (``float(x)`` would overflow)."""
+    return isinstance(x, int) and x.bit_length() > 1024
+
+
+def _show(x):
+    """``repr(x)``, or a short description of an int too long to print."""
+    if isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 128:
+        return f"an integer of {x.bit_length()} bits"
+    return repr(x)
+
+
+def _check_scalar(name, x):
+    """A number (not a bool, not text); nan and inf are left to the range checks."""
+    if not params.is_number(x):
+        raise ScenarioError(f"{name} must be a number, got {x!r}")
+    if _too_large(x):
+        raise ScenarioError(f"{name} must be a finite number, got {_show(x)}")
+
+
+def _check_number_list(name, value, n):
+    if not isinstance(value, list):
+        raise ScenarioError(f"{name} must be a list of {n} numbers, got {value!r}")
+    if len(value) != n:
+        raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
+    for i, x in enumerate(value):
+        if not params.is_finite_number(x):
+            raise ScenarioError(f"{name}[{i}] must be a finite number, got {_show(x)}")
+
+
+def _check_gains(name, value):
+    """None, or six finite positive numbers (a list, tuple or 1-D array)."""
+    if value is None:
+        return
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{name} must be a list of 6 numbers, got {_show(value)}")
+    if len(value) != 6:
+        raise ScenarioError(f"{name} must have 6 entries, got {len(value)}")
+    for i, x in enumerate(value):
+        if not (params.is_finite_number(x) and x > 0):
+            raise ScenarioError(f"{name}[{i}] must be a finite positive number, got {_show(x)}")
+
+
+def check_scenario(s):
+    """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
+    if not (math.isfinite(s.duration) and s.duration > 0):
+        raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
+    # The controller's values (and the integrator's name) are checked by its config.
+    controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
+    period = s.controller.period
+    if s.duration < period * (1 - 1e-9):
+        raise ScenarioError(
+            f"duration {s.duration!r} s is shorter than one control period "
+            f"(controller.period = {period!r} s)"
+        )
+    if s.duration / period > MAX_STEPS:
+        raise ScenarioError(
+            f"duration {s.duration!r} s is {s.duration / period:.3g} control "
+            f"steps at controller.period = {period!r} s; at most {MAX_STEPS} "
+            f"(the log is kept in memory)"
+        )
+    if not s.command:
+        raise ScenarioError("command must have at least one segment")
+    starts = [seg.start for seg in s.command]
+    for i, t in enumerate(starts):
+        if not (math.isfinite(t) and t >= 0):
+            raise ScenarioError(f"command[{i}].start must be >= 0 s, got {t!r}")
+        if i and t < starts[i - 1]:
+            raise ScenarioError(f"command[{i}].start {t!r} is before command[{i - 1}].start")
+    for i, seg in enumerate(s.command):
+        if len(seg.twist) != 6 or not all(math.isfinite(x) for x in seg.twist):
+            raise ScenarioError(f"command[{i}].twist must be 6 finite numbers, got {seg.twist!r}")
+    most_deg = math.degrees(MAX_ABS_LIMIT)
+    for key, (lo, hi) in s.position_limits_deg.items():
+        if not lo < hi:
+            raise ScenarioError(
+                f"position_limits_deg.{key}: lower {lo!r} must be below upper {hi!r}"
+            )
+        if not (abs(lo) <= most_deg and abs(hi) <= most_deg):
+            raise ScenarioError(
+                f"position_limits_deg.{key}: [{lo!r}, {hi!r}] deg must lie within "
+                f"+-{most_deg:.1f} deg (+-{MAX_ABS_LIMIT:g} rad)"
+            )
+    for i, folder in enumerate(s.packages):
+        p = Path(os.path.expanduser(folder))
+        if not p.is_dir():
+            what = "is not a folder" if p.exists() else "does not exist"
+            raise ScenarioError(f"packages[{i}]: {folder!r} {what}")
+    if s.plant.type not in PLANT_TYPES:
+        raise ScenarioError(
+            f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {s.plant.type!r}"
+        )
+    if s.plant.feedback not in FEEDBACKS:
+        raise ScenarioError(
+            f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {s.plant.feedback!r}"
+        )
+    for field in ("kp", "kd"):  # as set from Python too (the loader checks the file's)
+        _check_gains(f"plant.{field}", getattr(s.plant, field))
+    if s.plant.type == "dynamic" and not (
+        math.isfinite(s.plant.time_step)
+        and MIN_PLANT_TIME_STEP <= s.plant.time_step <= s.controller.period * (1 + 1e-12)
+    ):
+        raise ScenarioError(
+            f"plant.time_step must be in [{MIN_PLANT_TIME_STEP:g}, "
+            f"controller.period = {s.controller.period!r}] s, got "
+            f"{s.plant.time_step!r}"
+        )
+    if s.plant.inertia not in INERTIA_SOURCES:
+        raise ScenarioError(
+            f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {s.plant.inertia!r}"
+        )
+    if s.plant.effort_limits is not None and not (
+        len(s.plant.effort_limits) == 6
+        and all(math.isfinite(x) and x > 0 for x in s.plant.effort_limits)
+    ):
+        raise ScenarioError(
+            f"plant.effort_limits must be 6 positive numbers (N m), got {s.plant.effort_limits!r}"
+        )
+    if (s.plant.inertia == "from_geometry") != (s.plant.density is not None):
+        raise ScenarioError(
+            "plant.inertia: from_geometry needs plant.density (kg/m^3), and plant.density "
+            "applies only with inertia: from_geometry"
+        )
+    if s.plant.density is not None and not (
+        DENSITY_RANGE[0] <= s.plant.density <= DENSITY_RANGE[1]
+    ):
+        raise ScenarioError(
+            f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
+            f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {s.plant.density!r}"
+        )
+    if s.plant.type == "kinematic":
+        defaults = PlantScenario()
+        for field in ("time_step", "kp", "kd", "feedback", "effort_limits", "inertia", "density"):
+            value, default = getattr(s.plant, field), getattr(defaults, field)
+            # kp and kd may be arrays (set from Python): compared to None, not elementwise
+            if (value is not None) if field in ("kp", "kd") else value != default:
+                raise ScenarioError(
+                    f"plant.{field} applies only to plant type dynamic (this plant is kinematic)"
+                )
+
+
+def controller_config(s, *, lower, upper, rate_limits, arm=None):
+    """The :class:`~wristdrake.control.config.ControllerConfig` of scenario ``s``.
+
+    ``lower``, ``upper`` (rad) and ``rate_limits`` (rad/s) are the model's; the
+    scenario's overrides win.
+
+    Raises:
+        ScenarioError: a value the config refuses, named as the file names it.
+    """
+    c = s.controller
+    try:
+        return params.ControllerConfig(
+            method=c.method,
+            dead_band=c.dead_band,
+            coordination_band=c.coordination_band_deg * DEG,
+            rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
+            position_lower=tuple(lower),
+            position_upper=tuple(upper),
+            period=c.period,
+            integrator=s.integrator,
+            arm_singular_threshold=c.arm_singular_threshold,
+            arm_max_damping=c.arm_max_damping,
+            limit_aware=c.limit_aware,
+            singular_tolerance=c.singular_tolerance_deg * DEG,
+            **({"arm": arm} if arm is not None else {}),
+        )
+    except params.ParameterError as e:
+        if e.field == "integrator":  # the scenario's own field
+            raise ScenarioError(str(e)) from None
+        if e.field == "coordination_band":  # in the file: degrees
+            raise ScenarioError(
+                f"controller.coordination_band_deg must be positive and below "
+                f"90 (deg), got {c.coordination_band_deg!r}"
+            ) from None
+        if e.field == "singular_tolerance":  # in the file: degrees
+            raise ScenarioError(
+                f"controller.singular_tolerance_deg must be a non-negative number below "
+                f"45 (deg), got {c.singular_tolerance_deg!r}"
+            ) from None
+        raise ScenarioError(f"controller: {e}") from None
+
+
+def apply_limit_overrides(s, lower, upper):
+    """The model's limits (rad) with the scenario's ``position_limits_deg`` applied."""
+    lower, upper = list(lower), list(upper)
+    for key, (lo, hi) in s.position_limits_deg.items():
+        lower[int(key) - 1] = lo * DEG
+        upper[int(key) - 1] = hi * DEG
+    return lower, upper

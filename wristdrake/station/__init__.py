@@ -1,0 +1,48 @@
+"""The arm's side of the diagram: plant, joint-rate integrator, the arm's report."""
+
+from wristdrake.station.arm_report import (  # noqa: F401
+    ARM_MARGIN,
+    CROSSING_ARM_CLEARANCE,
+    CROSSING_ARM_MARGIN,
+    CROSSING_MIN_TILT,
+    CROSSING_RATE,
+    CROSSING_RATE_FRACTION,
+    CROSSING_STEP,
+    TILT_TIE_BREAK,
+    WRIST_ROOM,
+    ArmReport,
+    OpwParameters,
+    crossing_scenario,
+    crossing_twist,
+    crossing_walk,
+    format_text,
+    opw_arm_kinematics,
+    opw_parameters,
+    report_arm,
+    report_scenario,
+    residual,
+    scenario_for,
+    singular_pose,
+    starter_scenario,
+)
+from wristdrake.station.integrator import (  # noqa: F401
+    SCHEMES,
+    JointRateIntegrator,
+    integrate_step,
+)
+from wristdrake.station.station import (  # noqa: F401
+    MIN_JOINT_INERTIA,
+    SERVO_DAMPING,
+    SERVO_FREQUENCY,
+    ArmPoses,
+    ArmSetup,
+    GravityFeedForward,
+    ServoSetpoint,
+    Station,
+    load_arm,
+    make_station,
+    reset_state,
+    resolve_arm,
+    set_initial_state,
+    shape_spatial_inertia,
+)
