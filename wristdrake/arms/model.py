@@ -6,11 +6,9 @@ body is ``link6`` (frame H) and the probe tip is the frame ``probe_tip``.
 """
 
 import dataclasses
-import importlib.resources
 import math
 import warnings
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
@@ -21,6 +19,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from wristdrake.arms import kinematics as kin
 from wristdrake.arms import model_files
+from wristdrake.arms.model_files import models_dir
 
 ARM_URL = "package://wristdrake/arm.sdf"
 JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
@@ -38,11 +37,6 @@ class ModelNote(UserWarning):
 def note(text):
     """Issue ``text`` as a :class:`ModelNote` (shown once per distinct text)."""
     warnings.warn(text, ModelNote, stacklevel=2)
-
-
-def models_dir():
-    """The folder that holds ``package.xml`` and the arm model."""
-    return Path(str(importlib.resources.files("wristdrake.models")))
 
 
 def configure_parser(parser):

@@ -27,6 +27,7 @@ models it includes, are parsed by Drake itself, with the same package map).
 import contextlib
 import dataclasses
 import hashlib
+import importlib.resources
 import io
 import math
 import os
@@ -55,6 +56,11 @@ class ModelError(ValueError):
 
 
 # ---------------------------------------------------------------------------- packages
+
+
+def models_dir():
+    """The folder that holds ``package.xml`` and the arm model."""
+    return Path(str(importlib.resources.files("wristdrake.models")))
 
 
 def package_name(xml_path):
@@ -223,9 +229,7 @@ def make_packages(folders=(), *, model_path=None, environ=None):
             for name, path in _lenient_packages(entry):
                 add(name, path, "ROS_PACKAGE_PATH", strict=False)
     if "wristdrake" not in folders_of:
-        from wristdrake.arms import model as arm  # (arm imports this module)
-
-        add("wristdrake", arm.models_dir(), "wristdrake", strict=True)
+        add("wristdrake", models_dir(), "wristdrake", strict=True)
     return Packages(folders=folders_of, sources=sources)
 
 
