@@ -1,4 +1,4 @@
-"""Shared fixtures: the paper's scenarios run once per test session."""
+"""Shared fixtures: the source tree's scenarios, and the paper's scenarios run once per session."""
 
 from pathlib import Path
 
@@ -7,17 +7,23 @@ import pytest
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 @pytest.fixture(scope="session")
-def run_example():
+def examples():
+    """The source tree's ``examples/`` folder (a ``Path``)."""
+    return _EXAMPLES
+
+
+@pytest.fixture(scope="session")
+def run_example(examples):
     """run_example("basic_coordinated") -> RunLog of examples/basic_coordinated.yaml (cached)."""
     cache = {}
 
     def run(name):
         if name not in cache:
-            cache[name] = simulation.simulate(scen.load_scenario(EXAMPLES / f"{name}.yaml"))
+            cache[name] = simulation.simulate(scen.load_scenario(examples / f"{name}.yaml"))
         return cache[name]
 
     return run

@@ -1,14 +1,16 @@
 """End-to-end runs of the paper's maneuvers (examples/*.yaml), asserting its results."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
 from wristdrake.analysis import metrics as analysis
 from wristdrake.arms import kinematics
 from wristdrake.control.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 H = 1 / 32
 M = 0.5  # rad/s, the paper's wrist rate limit

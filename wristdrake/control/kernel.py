@@ -8,7 +8,7 @@ rate scaling, limit_aware, the at-limit rule, the AB2 books, the overflow
 rescue, any arm through its :class:`~wristdrake.arms.kinematics.ArmKinematics`
 numbers), so one call from the controller does the whole update without a
 Python object per step. The pure-Python functions of
-:mod:`wristdrake.control.resolved_rate` stay the reference; ``tests/test_fast.py``
+:mod:`wristdrake.control.resolved_rate` stay the reference; ``tests/control/test_kernel.py``
 checks that both agree to 1e-12 on random steps of every shipped arm, and that
 the integrator's kernel gives :func:`wristdrake.station.integrator.integrate_step`'s
 numbers to the bit.

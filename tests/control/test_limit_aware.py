@@ -10,10 +10,10 @@ direction and stops.
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
 from wristdrake.analysis import metrics as analysis
 from wristdrake.analysis.invariants import direction_angle
@@ -24,6 +24,8 @@ from wristdrake.control.config import ControllerConfig
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 DEG = math.pi / 180.0
 EXAMPLE = str(EXAMPLES / "theta4_limit_resolved_rate.yaml")

@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 import pytest
-from conftest import EXAMPLES
 
 import wristdrake.apps.reproduce as mut
 from wristdrake.analysis import plots
@@ -103,12 +102,12 @@ def test_rows_are_measured_not_copied(runs):
     assert rows[1].holds is True and rows[5].holds is True
 
 
-def test_scenarios_are_the_example_files():
+def test_scenarios_are_the_example_files(examples):
     # The maneuvers reproduce runs are the ones shipped as examples/*.yaml.
     scenarios = mut.paper_scenarios()
-    files = sorted(EXAMPLES.glob("*.yaml"))
+    files = sorted(examples.glob("*.yaml"))
     if not files:
-        pytest.skip(f"{EXAMPLES} not present")
+        pytest.skip(f"{examples} not present")
     for path in files:
         if path.stem in scenarios:
             ours = scenarios[path.stem]

@@ -24,7 +24,7 @@ from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 from wristdrake.station import station
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COMBINED = ROOT / "examples" / "arms" / "abb_irb2400_combined.yaml"
 # 0.035: the ABB at 5 cm of reach (a desktop arm); 10: a 15 m arm.
 SCALES = (0.035, 0.1, 10.0)

@@ -211,7 +211,7 @@ def test_example_analysis_of_a_log_csv_matches_the_run(tmp_path):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "analyze_my_run.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "analyze_my_run.py"
     spec = importlib.util.spec_from_file_location("analyze_my_run", path)
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
@@ -260,7 +260,7 @@ def test_to_dict_is_the_metrics_json_of_the_shipped_runs():
     # tip_vs_kinematic_m to the dynamic runs' last).
     from pathlib import Path
 
-    summary = Path(__file__).resolve().parents[1] / "docs" / "paper" / "summary.json"
+    summary = Path(__file__).resolve().parents[2] / "docs" / "paper" / "summary.json"
     runs = json.loads(summary.read_text())["runs"]
     assert any("max_torque_ratio" in d for d in runs.values())
     assert any(d["oscillation"] is not None for d in runs.values())

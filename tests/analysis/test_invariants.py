@@ -225,7 +225,7 @@ def test_invariants_of_the_diagram_and_agreement_with_the_plain_functions(run):
     p, q0, segments, duration = run
     s = _scenario(p, q0, duration)
     # The diagram's controller on the pure-Python step, as the loop: the compiled
-    # kernel's own agreement (to 1e-12 a step) is tests/test_fast.py's.
+    # kernel's own agreement (to 1e-12 a step) is tests/control/test_kernel.py's.
     with mock.patch.object(fast, "AVAILABLE", False):
         trace, sim = loop.run_diagram(s, segments)
     config = sim.controller.config

@@ -8,8 +8,8 @@ Two kinds of check:
   sample against every ideal sample, every lag of the grid evaluated), are pinned below.
   Both were produced at commit e7e18e2 (the analysis of 5263e73, brute force) with::
 
-      python tests/test_analysis_scaling.py --record   # the logs, from the examples
-      python tests/test_analysis_scaling.py --pin      # prints PINNED
+      python tests/analysis/test_analysis_scaling.py --record   # the logs, from the examples
+      python tests/analysis/test_analysis_scaling.py --pin      # prints PINNED
 
 - Brute-force references kept in this file (the straightforward O(N M) searches) against
   the fast searches of :mod:`wristdrake.analysis.metrics` on long random inputs.
@@ -25,8 +25,8 @@ import pytest
 
 import wristdrake.analysis.metrics as mut
 
-DATA = Path(__file__).resolve().parent / "data" / "analysis_runs.npz"
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+DATA = Path(__file__).resolve().parents[1] / "data" / "analysis_runs.npz"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 # The runs stored in DATA: example or paper maneuver name -> scenario file.
 RECORDED = {

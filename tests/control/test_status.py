@@ -14,7 +14,7 @@ from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def _constants(module):

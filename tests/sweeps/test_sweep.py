@@ -24,7 +24,7 @@ from wristdrake.arms import model as arm  # noqa: E402
 from wristdrake.scenarios import scenario as scen  # noqa: E402
 from wristdrake.simulation import controllers  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 # A short run (0.5 s, 16 steps) at the exact wrist singularity: cheap, and still the
 # paper's case (the command's direction decides whether joint 5 can start at once).

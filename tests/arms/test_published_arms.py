@@ -29,7 +29,7 @@ from wristdrake.scenarios import scenario
 from wristdrake.simulation import runner as simulation
 from wristdrake.station import station
 
-DATA = Path(__file__).resolve().parent / "data" / "arms"
+DATA = Path(__file__).resolve().parents[1] / "data" / "arms"
 TOOL0 = mut.ArmSpec(hand_frame="tool0")
 EFFORTS = [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]  # arm_exact's <limit effort>, N m
 # A tilt through the wrist singularity: q5 = 0, the command about the lost axis.
@@ -511,7 +511,7 @@ def test_a_tip_offset_within_the_bound_runs_with_a_finite_tip(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_deviations_at_the_edge_of_the_tolerances(tmp_path, seed):
-    """Arms of the class generated at random (tests/test_arms.py), broken on purpose
+    """Arms of the class generated at random (tests/arms/test_arms.py), broken on purpose
     by 0.9 and 1.1 times each tolerance: axis 5 tilted by 0.9e-4 rad is accepted with a
     residual below the bound, by 1.1e-4 rad (0.0063 deg) refused with that number; the
     wrist axes 0.9e-4 L apart accepted, 1.1e-4 L apart refused."""

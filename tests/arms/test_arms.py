@@ -32,7 +32,7 @@ SHIPPED = {
         arm.ArmSpec(hand_frame="tool0"),
     ),
 }
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "arms"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "arms"
 
 
 def _fitted(url, spec):

@@ -12,7 +12,7 @@
   cannot turn this check into a failure: the same runs from initial angles changed by
   1e-12 of themselves (some 4,500 ulps, which keeps exact zeros zero as rounding does)
   pass it too (``test_the_recorded_comparison_survives_a_relative_perturbation``).
-  Rewrite the file with ``python tests/test_rerun.py --record`` after a change that
+  Rewrite the file with ``python tests/simulation/test_rerun.py --record`` after a change that
   moves a run on purpose.
 - The command trajectory is TwistSchedule.twist_at at every time, breaks included.
 - ``simulation.run`` on a built simulation gives a fresh build's RunLog to the bit,
@@ -35,8 +35,8 @@ from wristdrake.control import kernel as fast
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import command as systems
 
-ROOT = Path(__file__).resolve().parents[1]
-RECORDED_PATH = Path(__file__).parent / "data" / "runlog_recorded.json"
+ROOT = Path(__file__).resolve().parents[2]
+RECORDED_PATH = Path(__file__).parents[1] / "data" / "runlog_recorded.json"
 RECORDED = json.loads(RECORDED_PATH.read_text())
 FIELDS = ("t", "q", "v", "tip", "mode", "scale", "status", "fault", "qd", "u")
 # Compared as numbers (within RTOL of the field's largest |value|, at least 1 unit):
@@ -115,7 +115,7 @@ def assert_matches_recorded(got, recorded, where):
 
 def _simulate_recorded(key, monkeypatch, perturb=0.0):
     # The pure-Python step, as recorded (the compiled one agrees to rounding:
-    # tests/test_fast.py, and to RTOL here).
+    # tests/control/test_kernel.py, and to RTOL here).
     monkeypatch.setattr(fast, "AVAILABLE", False)
     if key.startswith("dynamic:") and _drake_version() != RECORDED_DRAKE:
         pytest.skip(
@@ -344,7 +344,7 @@ def test_a_rerun_keeps_its_own_copy_of_the_scenario():
 
 if __name__ == "__main__":
     if sys.argv[1:] != ["--record"]:
-        sys.exit("usage: python tests/test_rerun.py --record")
+        sys.exit("usage: python tests/simulation/test_rerun.py --record")
     record()
 
 

@@ -10,10 +10,10 @@ half-written.
 import re
 import shutil
 import socket
+from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
 from wristdrake.analysis import metrics as analysis
 from wristdrake.apps import bench, cli, soak
@@ -21,6 +21,8 @@ from wristdrake.apps import simulate as simulate_command
 from wristdrake.arms import model as arm
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 BASIC = str(EXAMPLES / "basic_coordinated.yaml")
 

@@ -24,7 +24,7 @@ from wristdrake.scenarios import scenario as scen
 from wristdrake.viz import operator as operator_input
 from wristdrake.viz import visualization
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 CHROMIUM_ARGS = [
     "--headless",
     "--no-sandbox",

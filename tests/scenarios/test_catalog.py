@@ -10,7 +10,7 @@ from wristdrake.apps import cli, reproduce
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 
-SOURCE_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SOURCE_EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def test_names_are_the_yaml_files_of_the_examples_folder():

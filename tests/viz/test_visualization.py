@@ -17,7 +17,7 @@ from wristdrake.arms import kinematics
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 @pytest.fixture(scope="module")

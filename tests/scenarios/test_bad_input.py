@@ -11,7 +11,6 @@ import re
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -247,9 +246,9 @@ def test_cli_missing_scenario_file(tmp_path, capfd):
     assert "nope.yaml' does not exist" in err[0]
 
 
-def test_cli_missing_argument(capfd):
+def test_cli_missing_argument(examples, capfd):
     """``wristdrake simulate`` without --out: exit 2, the argument named."""
-    status = cli.main(["simulate", str(EXAMPLES / "basic_coordinated.yaml")])
+    status = cli.main(["simulate", str(examples / "basic_coordinated.yaml")])
     err = capfd.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1
     assert "--out" in err[0]

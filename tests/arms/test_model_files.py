@@ -26,7 +26,7 @@ from wristdrake.simulation import runner as simulation
 from wristdrake.station import station
 from wristdrake.sweeps import engine as sweep
 
-SUPPORT = Path(__file__).parent / "data" / "support"
+SUPPORT = Path(__file__).parents[1] / "data" / "support"
 XACRO = SUPPORT / "wd6_support" / "urdf" / "wd6.xacro"
 SCENARIO = """\
 model: {model}

@@ -6,16 +6,15 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
 from wristdrake.apps import cli
 from wristdrake.apps import simulate as simulate_command
 from wristdrake.simulation import runner as simulation
 
 
-def test_simulate_writes_log_and_metrics(tmp_path, capsys):
+def test_simulate_writes_log_and_metrics(examples, tmp_path, capsys):
     rc = cli.main(
-        ["simulate", str(EXAMPLES / "basic_coordinated.yaml"), "--out", str(tmp_path / "run")]
+        ["simulate", str(examples / "basic_coordinated.yaml"), "--out", str(tmp_path / "run")]
     )
     assert rc == 0
     header = (tmp_path / "run" / "log.csv").read_text().splitlines()[0]
@@ -147,14 +146,14 @@ def test_soak_without_a_scenario_runs_at_1_32_s_limit_aware(capsys):
     assert lines[1].startswith("resolved_rate euler: 116 steps,"), lines[1]  # 3.6 s x 32 + 1
 
 
-def test_a_second_run_into_the_same_out_at_once_is_refused(tmp_path, capsys):
+def test_a_second_run_into_the_same_out_at_once_is_refused(examples, tmp_path, capsys):
     # Before: two `simulate` runs into one --out both exited 0 and left one run's
     # log.csv beside the other's metrics.json. A run holds its folder (an flock on the
     # folder, released when it ends); here the test holds it, as a first run would.
     from wristdrake import outputs
 
     out = tmp_path / "out"
-    scenario = str(EXAMPLES / "basic_coordinated.yaml")
+    scenario = str(examples / "basic_coordinated.yaml")
     first = outputs.OutputFolder(out, simulate_command.SIMULATE_FILES, clear=False)
     # Another process...
     other = subprocess.run(
@@ -204,18 +203,18 @@ def test_a_scenario_that_is_not_a_regular_file_is_named_as_such(tmp_path, capsys
     assert "base: scenario file '/dev/null' is not a regular file" in err
 
 
-def test_a_bad_scheduler_address_names_the_option(tmp_path, capsys):
+def test_a_bad_scheduler_address_names_the_option(examples, tmp_path, capsys):
     pytest.importorskip("distributed")
     spec = tmp_path / "spec.yaml"
     spec.write_text(
-        f"base: {EXAMPLES / 'basic_coordinated.yaml'}\naxes:\n  duration: {{values: [1]}}\n"
+        f"base: {examples / 'basic_coordinated.yaml'}\naxes:\n  duration: {{values: [1]}}\n"
     )
     args = ["sweep", str(spec), "--out", str(tmp_path / "out"), "--scheduler", "garbage"]
     err = _one_error_line(capsys, cli.main(args))
     assert err.startswith("wristdrake: error: --scheduler 'garbage': cannot connect"), err
 
 
-def test_a_lag_that_rounds_to_zero_prints_without_a_sign(tmp_path, capsys, monkeypatch):
+def test_a_lag_that_rounds_to_zero_prints_without_a_sign(examples, tmp_path, capsys, monkeypatch):
     import dataclasses
 
     from wristdrake.analysis import metrics as analysis
@@ -233,7 +232,7 @@ def test_a_lag_that_rounds_to_zero_prints_without_a_sign(tmp_path, capsys, monke
     monkeypatch.setattr(
         analysis, "analyze", lambda log: dataclasses.replace(real(log), lag_s=-1e-4)
     )
-    scenario = str(EXAMPLES / "basic_coordinated.yaml")
+    scenario = str(examples / "basic_coordinated.yaml")
     assert cli.main(["simulate", scenario, "--out", str(tmp_path / "o")]) == 0
     line = capsys.readouterr().out
     assert ", lag 0.000 s," in line and "-0.000" not in line, line

@@ -387,7 +387,7 @@ def test_cli_teleop_bad_values_exit_2(capsys):
 
 
 def test_cli_teleop_refuses_a_model_before_starting_meshcat(tmp_path, capfd, monkeypatch):
-    # A prismatic joint 3: outside the arm class (tests/test_reliability_models.py).
+    # A prismatic joint 3: outside the arm class (tests/arms/test_reliability_models.py).
     from wristdrake.arms import model as arm
 
     def no_meshcat(**kwargs):
@@ -491,7 +491,7 @@ def test_teleop_draws_the_trail_in_world_coordinates_on_a_ceiling_arm(meshcat, t
 
     from wristdrake.arms import model as arm
 
-    examples = Path(__file__).resolve().parents[1] / "examples"
+    examples = Path(__file__).resolve().parents[2] / "examples"
     scenario = scen.load_scenario(examples / "arms" / "abb_irb2400_singular_tilt.yaml")
     text = (examples.parent / "models" / "abb_irb2400.urdf").read_text()
     mount = (

@@ -597,7 +597,7 @@ def test_compare_arm_takes_a_scenario_and_refuses_a_bad_arm(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_random_arms_report_numbers_that_reproduce_drake(tmp_path, seed):
-    """Arms never seen (tests/test_arms.py's generator: random lengths, axis signs, zero
+    """Arms never seen (tests/arms/test_arms.py's generator: random lengths, axis signs, zero
     offsets, link frames, tilted and shifted base, turned and offset hand frame): the
     reported opw numbers and fixed transforms give Drake's hand pose through opw_fk, and
     the starter scenario leaves theta5 = 0 on the path wherever the arm's path stays clear
