@@ -511,11 +511,11 @@ def test_a_tip_offset_within_the_bound_runs_with_a_finite_tip(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_deviations_at_the_edge_of_the_tolerances(tmp_path, seed):
-    """Arms of the class generated at random (tests/arms/test_arms.py), broken on purpose
+    """Arms of the class generated at random (tests/random_arms.py), broken on purpose
     by 0.9 and 1.1 times each tolerance: axis 5 tilted by 0.9e-4 rad is accepted with a
     residual below the bound, by 1.1e-4 rad (0.0063 deg) refused with that number; the
     wrist axes 0.9e-4 L apart accepted, 1.1e-4 L apart refused."""
-    from test_arms import random_arm_urdf
+    from random_arms import random_arm_urdf
 
     def fit(**kwargs):
         text, *_ = random_arm_urdf(seed, **kwargs)

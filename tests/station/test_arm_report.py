@@ -597,12 +597,12 @@ def test_compare_arm_takes_a_scenario_and_refuses_a_bad_arm(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_random_arms_report_numbers_that_reproduce_drake(tmp_path, seed):
-    """Arms never seen (tests/arms/test_arms.py's generator: random lengths, axis signs, zero
+    """Arms never seen (tests/random_arms.py's generator: random lengths, axis signs, zero
     offsets, link frames, tilted and shifted base, turned and offset hand frame): the
     reported opw numbers and fixed transforms give Drake's hand pose through opw_fk, and
     the starter scenario leaves theta5 = 0 on the path wherever the arm's path stays clear
     of the elbow and shoulder singularities."""
-    from test_arms import random_arm_urdf
+    from random_arms import random_arm_urdf
 
     text, names, _, _ = random_arm_urdf(seed)
     model = _write(tmp_path, text)

@@ -11,6 +11,7 @@ from pathlib import Path
 from wristdrake import outputs
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
+from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
 from wristdrake.station import arm_report
 
 
@@ -47,8 +48,6 @@ def add_arguments(parser):
         metavar="FILE",
         help="write a starter scenario that crosses the wrist singularity",
     )
-    from wristdrake.scenarios.package_paths import add_package_path_argument
-
     add_package_path_argument(parser)
 
 
@@ -85,8 +84,6 @@ def run(args):
         )
         if json_path is not None and json_path.resolve() == scenario_path.resolve():
             raise ValueError("--json and --scenario-out name the same file")
-    from wristdrake.scenarios.package_paths import with_package_paths
-
     scenario = with_package_paths(scenario_of(args), args.package_path)
     report = arm_report.report_scenario(scenario)
     print(arm_report.format_text(report, model=scenario.model))

@@ -69,10 +69,17 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from wristdrake import outputs
+from wristdrake.analysis import metrics as analysis
+from wristdrake.control import baselines
+from wristdrake.control import config as params
+from wristdrake.control import controller as ctl
+from wristdrake.control import resolved_rate as rr
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import controllers
 from wristdrake.simulation import runner as simulation
+from wristdrake.station.integrator import JointRateIntegrator
+from wristdrake.sweeps import engine as sweep
 
 
 class EmptyDiscreteSystem(LeafSystem):
@@ -200,10 +207,6 @@ def time_breakdown(scenario, repeats):
     """Where a simulation step's time goes (s); see the module docstring."""
     from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
 
-    from wristdrake.control import config as params
-    from wristdrake.control import controller as ctl
-    from wristdrake.station.integrator import JointRateIntegrator
-
     h = scenario.controller.period
     n = simulation.num_steps(scenario) + 1
     out = {}
@@ -279,7 +282,6 @@ def time_breakdown(scenario, repeats):
 def time_kernels(q, twist, lower, upper, h):
     """{"controller_kernel", "integrator_kernel"}: s per call of each compiled kernel
     alone, on the arguments an update gives it (empty without numba)."""
-    from wristdrake.control import config as params
     from wristdrake.control import kernel as fast
 
     if not fast.AVAILABLE:
@@ -363,9 +365,6 @@ def time_bare_calls(scenario):
     """
     from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
 
-    from wristdrake.control import baselines
-    from wristdrake.control import resolved_rate as rr
-
     s = copy.deepcopy(scenario)
     lower, upper, rates = controllers.scenario_limits(s)
     config = scen.controller_config(s, lower=lower, upper=upper, rate_limits=rates)
@@ -441,8 +440,6 @@ def time_analysis_scaling(repeats, durations=(60.0, 600.0)):
         A dict: ``durations_s``, ``samples``, ``analyze_s`` (one per duration) and
         ``ratio`` (the last time over the first).
     """
-    from wristdrake.analysis import metrics as analysis
-
     times, samples = [], []
     for d in durations:
         log = simulation.simulate(varied_maneuver(d))
@@ -475,8 +472,6 @@ def _warm(base, units, token=None):
     """Run ``units`` once, untimed: imports, first-use caches and the process's built
     simulations (of the sweep ``token``, :func:`wristdrake.sweeps.engine.process_cache`), in a
     worker or here."""
-    from wristdrake.sweeps import engine as sweep
-
     sweep.run_batch(base, units, token)
     return True
 
@@ -508,8 +503,6 @@ def time_plain_processes(spec_path, samples, n, rounds=1):
         ``rounds`` rounds.
     """
     import subprocess
-
-    from wristdrake.sweeps import engine as sweep
 
     env = dict(os.environ, **{k: str(v) for k, v in sweep.worker_environ().items()})
     procs = [

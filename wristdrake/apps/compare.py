@@ -24,9 +24,10 @@ from wristdrake.analysis import metrics as analysis
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.catalog import ARM_MANEUVERS, MANEUVERS, PLANTS, load_maneuver
+from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
 from wristdrake.simulation import runner as simulation
 from wristdrake.simulation.controllers import CONTROLLER_TITLES, CONTROLLERS, make_controller
-from wristdrake.station import station
+from wristdrake.station import arm_report, station
 
 # The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
 CROSSING_MANEUVER = "singular_crossing"
@@ -351,8 +352,6 @@ def add_arguments(parser):
         "arm) instead of the arm's maneuvers; repeatable",
     )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
-    from wristdrake.scenarios.package_paths import add_package_path_argument
-
     add_package_path_argument(parser)
 
 
@@ -368,9 +367,6 @@ def arm_maneuvers(arm, *, package_paths=()):
     Raises:
         ValueError: the arm does not load or fit (``--arm`` and the reason named).
     """
-    from wristdrake.scenarios.package_paths import with_package_paths
-    from wristdrake.station import arm_report
-
     try:
         scenario = with_package_paths(arm_report.scenario_for(arm), package_paths)
         return {CROSSING_MANEUVER: arm_report.crossing_scenario(scenario)}
@@ -393,8 +389,6 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
-    from wristdrake.scenarios.package_paths import with_package_paths
-
     if args.scenario and (args.maneuvers or args.arm != "paper"):
         raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
     if args.package_path:

@@ -4,8 +4,14 @@ import json
 import sys
 from pathlib import Path
 
+from wristdrake import outputs
+from wristdrake.analysis import metrics as analysis
 from wristdrake.apps.cli import UsageError
+from wristdrake.arms import model_files
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
+from wristdrake.simulation import runner as simulation
 
 # Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first);
 # model.urdf: the URDF the run read (xacro expanded), for a URDF or xacro model.
@@ -60,11 +66,6 @@ def add_arguments(parser):
 def run(args):
     """``wristdrake simulate``: run the scenario, write log.csv and metrics.json."""
     import math
-
-    from wristdrake import outputs
-    from wristdrake.analysis import metrics as analysis
-    from wristdrake.scenarios import catalog as examples_index
-    from wristdrake.scenarios import scenario as scen
 
     if args.wait is not None:
         if not args.meshcat:
@@ -158,8 +159,6 @@ def _fixed(x, places):
 
 def _model_urdf(scenario):
     """The URDF the scenario's model is (xacro expanded), or None for another format."""
-    from wristdrake.arms import model_files
-
     return model_files.load_model(
         scenario.model, packages=scenario.packages, model_args=scenario.model_args
     ).urdf
@@ -175,8 +174,6 @@ def _simulate(scenario, *, progress=False, stream=None):
     import time
 
     from pydrake.systems.framework import EventStatus
-
-    from wristdrake.simulation import runner as simulation
 
     if not progress:
         return simulation.simulate(scenario)

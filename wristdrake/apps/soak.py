@@ -63,7 +63,11 @@ import time
 import numpy as np
 
 from wristdrake.analysis.invariants import check_invariants
+from wristdrake.control.config import PAPER_RATE_LIMITS
+from wristdrake.scenarios import scenario as scen
+from wristdrake.scenarios.package_paths import add_package_path_argument
 from wristdrake.simulation.loop import run_diagram, run_loop
+from wristdrake.station import station
 
 
 def random_twist(rng, limits):
@@ -111,8 +115,6 @@ def soak_limit_aware(base=None, limit_aware=None):
     """The ``limit_aware`` a soak runs with: ``limit_aware`` when given (True or
     False), else the scenario ``base``'s ``controller.limit_aware`` (without one, the
     default scenario's: on)."""
-    from wristdrake.scenarios import scenario as scen
-
     if limit_aware is not None:
         return bool(limit_aware)
     return bool((base if base is not None else scen.Scenario()).controller.limit_aware)
@@ -121,8 +123,6 @@ def soak_limit_aware(base=None, limit_aware=None):
 def soak_period(base=None):
     """The control period (s) a soak runs at: ``base``'s ``controller.period``, else
     the default scenario's (1/32 s)."""
-    from wristdrake.scenarios import scenario as scen
-
     return (base if base is not None else scen.Scenario()).controller.period
 
 
@@ -137,10 +137,6 @@ def soak(*, hours, seed, method, integrator, engine, limit_aware=None, base=None
     ``limit_aware``: as :func:`soak_limit_aware` (None: the scenario's).
     """
     import copy
-
-    from wristdrake.control.config import PAPER_RATE_LIMITS
-    from wristdrake.scenarios import scenario as scen
-    from wristdrake.station import station
 
     rng = np.random.default_rng(seed)
     duration = hours * 3600.0
@@ -223,8 +219,6 @@ def add_arguments(parser):
         help="scenario YAML or shipped name whose arm to soak (its model, "
         "arm block and limits; default: the paper's arm)",
     )
-    from wristdrake.scenarios.package_paths import add_package_path_argument
-
     add_package_path_argument(parser)
 
 

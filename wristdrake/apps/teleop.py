@@ -49,9 +49,12 @@ from pydrake.systems.framework import DiagramBuilder
 
 from wristdrake.control import config as params
 from wristdrake.control.method_switch import MethodSwitchController
+from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
+from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
 from wristdrake.simulation import runner as simulation
 from wristdrake.station import station
+from wristdrake.viz import visualization
 from wristdrake.viz.operator import OperatorInput, TeleopButtons
 
 # Read-only displays (sliders the session overwrites).
@@ -216,8 +219,6 @@ def make_teleop(scenario, meshcat, *, method=None):
         ValueError: a bad method; (:class:`wristdrake.scenarios.scenario.ScenarioError`) a
             scenario or model that does not fit, named.
     """
-    from wristdrake.viz import visualization
-
     if method is not None:
         _check_method(method)
     scenario = teleop_scenario(scenario)
@@ -342,8 +343,6 @@ class TeleopSession:
     """
 
     def __init__(self, meshcat, scenario=None, *, realtime=1.0, method=None):
-        from wristdrake.viz import visualization
-
         if not (params.is_finite_number(realtime) and realtime >= 0):
             raise ValueError(f"realtime must be a non-negative rate, got {realtime!r}")
         meshcat.Delete(visualization.ROOT)
@@ -493,8 +492,6 @@ class TeleopSession:
 
     def close(self):
         """Remove the controls and the overlay from Meshcat."""
-        from wristdrake.viz import visualization
-
         self.operator.delete_controls()
         self.buttons.delete_controls()
         self._displays.delete()
@@ -584,15 +581,11 @@ def add_arguments(parser):
         default=None,
         help="Meshcat port, 1024-65535 and free (default: the first free one from 7000)",
     )
-    from wristdrake.scenarios.package_paths import add_package_path_argument
-
     add_package_path_argument(parser)
 
 
 def run(args):
     """``wristdrake teleop``: start Meshcat and drive the arm until Stop or Ctrl-C."""
-    from wristdrake.viz import visualization
-
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
         raise ValueError(
             f"--duration must be a non-negative number of seconds, got {args.duration!r}"
@@ -601,9 +594,6 @@ def run(args):
         raise ValueError(f"--realtime must be a non-negative rate, got {args.realtime!r}")
     if args.port is not None:
         check_port(args.port)
-    from wristdrake.scenarios import catalog as examples_index
-    from wristdrake.scenarios.package_paths import with_package_paths
-
     scenario = teleop_scenario(
         scen.load_scenario(examples_index.resolve_scenario(args.scenario))
         if args.scenario

@@ -18,11 +18,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
+from wristdrake import outputs
 from wristdrake.arms import model as arm
 from wristdrake.control.controller import WristRateController
 from wristdrake.control.resolved_rate import MODE_NAMES
+from wristdrake.control.status import status_names
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import command as systems
+from wristdrake.station import station as st
 from wristdrake.station.integrator import JointRateIntegrator
 
 LOG_COLUMNS = (
@@ -86,8 +89,6 @@ class Simulation:
 
     def create_context(self):
         """A context of the diagram with the arm at the scenario's initial state."""
-        from wristdrake.station import station as st
-
         context = self.diagram.CreateDefaultContext()
         st.set_initial_state(self.station, context)
         return context
@@ -149,9 +150,6 @@ class RunLog:
         The file is written under a temporary name in the same folder and renamed
         when complete, so an interrupted write leaves no truncated ``path``.
         """
-        from wristdrake import outputs
-        from wristdrake.control.status import status_names
-
         rows = self.table()
         ints = np.column_stack([self.status, self.fault]).astype(np.int64)
         dynamic = self.qd is not None
@@ -351,8 +349,6 @@ def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command
         ValueError (:class:`wristdrake.scenarios.scenario.ScenarioError`): the scenario or
             model does not fit (named in the message).
     """
-    from wristdrake.station import station as st
-
     scen.check_scenario(scenario)
     built = st.make_station(scenario, meshcat)
     station = builder.AddNamedSystem("station", built.diagram)
@@ -579,8 +575,6 @@ def run(
             not fit, named; a change that needs a rebuild (another model, plant,
             integrator, position limits or period), named.
     """
-    from wristdrake.station import station as st
-
     if sim.logger is None:
         raise ValueError("this simulation was built with log=False: it has no log to run")
     # The run's own copy (a change to the caller's object later is not this run's).
@@ -662,8 +656,6 @@ def _set_dynamic_gains(sim, s):
     default they depend on the start pose's inertia): the plant's default
     parameters, which resetting the context then puts in force."""
     from pydrake.multibody.tree import PdControllerGains
-
-    from wristdrake.station import station as st
 
     station = sim.station
     kp, kd = st._servo_gains(s, station.plant, station.arm)

@@ -43,6 +43,10 @@ import numpy as np
 
 from wristdrake.arms import kinematics as kin
 from wristdrake.arms import model as arm
+from wristdrake.control import config as params
+from wristdrake.scenarios import catalog as examples_index
+from wristdrake.scenarios import scenario as scen
+from wristdrake.station import station
 
 # Angles and lengths closer than this to an exact value are that value (the fit snaps
 # at 1e-12; the report prints what a parameter file would hold).
@@ -525,8 +529,6 @@ def crossing_walk(kinematics, theta, axis_F, lo, hi, phi_max, step=CROSSING_STEP
         each joint seen on the way (joints 4 and 6: 0, the coordinated movement
         turns them); canonical theta5 there (rad).
     """
-    from wristdrake.control import config as params
-
     k = kinematics
     L = k.lengths
     threshold = CROSSING_ARM_CLEARANCE * params.ControllerConfig.arm_singular_threshold
@@ -624,9 +626,6 @@ def report_scenario(scenario):
     Raises:
         ScenarioError: the model does not load or fit (named in the message).
     """
-    from wristdrake.scenarios import scenario as scen
-    from wristdrake.station import station
-
     plant, handles, k = station.load_arm(scenario)
     m_lower, m_upper, m_rates = arm.joint_limits(plant, handles)
     lower, upper = scen.apply_limit_overrides(scenario, m_lower, m_upper)
@@ -701,8 +700,6 @@ def starter_scenario(report, scenario, *, folder=None):
 def crossing_scenario(scenario):
     """The :class:`~wristdrake.scenarios.scenario.Scenario` of :func:`starter_scenario` for the
     arm of ``scenario`` (a model file's path stays absolute)."""
-    from wristdrake.scenarios import scenario as scen
-
     report = report_scenario(scenario)
     return scen.load_scenario(text=starter_scenario(report, scenario))
 
@@ -717,9 +714,6 @@ def scenario_for(arm_arg, *, folder=None):
     """
     import os
     from pathlib import Path
-
-    from wristdrake.scenarios import catalog as examples_index
-    from wristdrake.scenarios import scenario as scen
 
     text = str(arm_arg)
     if not text.strip():

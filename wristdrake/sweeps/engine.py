@@ -44,8 +44,14 @@ from pathlib import Path
 
 import numpy as np
 
+from wristdrake.analysis import metrics as analysis
+from wristdrake.arms import model_files
 from wristdrake.control import config as params
 from wristdrake.scenarios import scenario as scen
+from wristdrake.simulation import controllers
+from wristdrake.simulation import runner as simulation
+from wristdrake.simulation.controllers import CONTROLLERS
+from wristdrake.station import station
 
 SPEC_KEYS = ("name", "base", "controllers", "samples", "seed", "axes")
 AXIS_KINDS = ("values", "uniform", "linspace")
@@ -277,8 +283,6 @@ def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
 
 def model_digests(base_raw, axes):
     """{model: digest} of the models the runs read (see :attr:`Spec.models`)."""
-    from wristdrake.arms import model_files
-
     models = [a.values for a in axes if a.path == "model"]
     names = list(models[0]) if models else [base_raw.get("model", scen.Scenario().model)]
     out = {}
@@ -332,8 +336,6 @@ def _load_base(value, base_dir):
 
 
 def _check_controllers(value):
-    from wristdrake.simulation.controllers import CONTROLLERS
-
     if value is None:
         value = ["coordinated"]
     if isinstance(value, str):
@@ -645,9 +647,6 @@ def build_key(controller, scenario):
     controller block (its rate limits); for ours whether it logs the orientation
     deviation (:func:`wristdrake.simulation.runner.logs_tube`). Text, equal for runs one
     simulation can run."""
-    from wristdrake.simulation import controllers
-    from wristdrake.simulation import runner as simulation
-
     fixed = {
         f.name: getattr(scenario, f.name)
         for f in dataclasses.fields(scen.Scenario)
@@ -700,8 +699,6 @@ class SimulationCache:
         """The scenario's :class:`~wristdrake.station.station.ArmSetup`, its model parsed once."""
         from pydrake.multibody.plant import MultibodyPlant
 
-        from wristdrake.station import station
-
         key = repr((scenario.model, scenario.packages, scenario.model_args, scenario.arm))
         with self._lock:
             parsed = self._arms.get(key)
@@ -719,9 +716,6 @@ class SimulationCache:
         (a name of :data:`wristdrake.simulation.CONTROLLERS`): bit for bit the log of a fresh
         build (:func:`wristdrake.apps.compare.run_pair`); its update times are not taken.
         ``scenario`` is not changed."""
-        from wristdrake.simulation import controllers
-        from wristdrake.simulation import runner as simulation
-
         s = copy.deepcopy(scenario)
         controllers.set_method(controller, s)
         key = build_key(controller, s)
@@ -760,8 +754,6 @@ def run_unit(base, run, controller, values, *, cache=None):
     :func:`process_cache`) when one fits. A run that cannot be set up or fails
     returns its row with the first line of the error in ``error`` and no metrics.
     """
-    from wristdrake.analysis import metrics as analysis
-
     cache = process_cache() if cache is None else cache
     row = {"run": int(run), "controller": controller}
     row.update(values)
@@ -905,8 +897,6 @@ def prepare_out(spec, out, *, resume, create=True):
 
 def say_model_notes(spec):
     """Print, once, what the sweep's models leave out (:func:`wristdrake.arms.say_notes`)."""
-    from wristdrake.arms import model_files
-
     for m, digest in spec.models.items():
         if not digest.startswith("error:"):
             model_files.say_notes(

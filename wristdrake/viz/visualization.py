@@ -32,6 +32,7 @@ from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus
 
+from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
 from wristdrake.control.resolved_rate import MODE_COORDINATED
 from wristdrake.simulation import runner as simulation
@@ -318,8 +319,6 @@ def write_html(meshcat, path):
         ValueError (:class:`wristdrake.outputs.OutputError`): ``path`` is a folder,
             is under a regular file, or cannot be written (named in the message).
     """
-    from wristdrake import outputs
-
     path = outputs.check_output_file(path, option="html")
     return outputs.write_text(path, meshcat.StaticHtml())
 
