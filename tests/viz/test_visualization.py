@@ -143,8 +143,8 @@ def test_core_simulation_does_not_load_meshcat_views():
     # Visualization is optional: simulating must not import this module.
     code = (
         "import sys; from pathlib import Path; "
-        "from wristdrake import scenario, simulation; "
-        f"simulation.simulate(scenario.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
+        "from wristdrake import scenarios, simulation; "
+        f"simulation.simulate(scenarios.load_scenario({str(EXAMPLES / 'basic_coordinated.yaml')!r})); "  # noqa: E501
         "print('wristdrake.viz.visualization' in sys.modules)"
     )
     out = subprocess.run(
