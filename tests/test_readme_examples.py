@@ -63,7 +63,7 @@ def run_in(folder, python, args):
 def test_readme_has_the_two_api_examples():
     blocks = python_blocks()
     assert len(blocks) >= 2
-    assert "examples_index.load_example" in blocks[0]
+    assert "scenarios.load_example" in blocks[0]
     assert expected_prints(blocks[0]) == ["True"]
     # The own-diagram example: joints 4 and 6 at 90 deg after the counter-rotation.
     assert expected_prints(blocks[1]) == ["[0, 0, 0, -90, 52.8, 90]"]
