@@ -63,7 +63,7 @@ def run_in(folder, python, args):
 def test_readme_has_the_two_api_examples():
     blocks = python_blocks()
     assert len(blocks) >= 2
-    assert "examples_index.load_example" in blocks[0]
+    assert "scenarios.load_example" in blocks[0]
     assert expected_prints(blocks[0]) == ["True"]
     # The own-diagram example: joints 4 and 6 at 90 deg after the counter-rotation.
     assert expected_prints(blocks[1]) == ["[0, 0, 0, -90, 52.8, 90]"]
@@ -129,7 +129,7 @@ def test_analyze_my_run_of_a_log_prints_the_metrics_json_beside_it(plant, tmp_pa
 
     (tmp_path / "run.yaml").write_text(f"plant: {{type: {plant}}}\nduration: 3\n")
     made = run_in(
-        tmp_path, sys.executable, ["-m", "wristdrake.cli", "simulate", "run.yaml", "--out", "m"]
+        tmp_path, sys.executable, ["-m", "wristdrake", "simulate", "run.yaml", "--out", "m"]
     )
     assert made.returncode == 0, made.stderr
     result = run_in(
