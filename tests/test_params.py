@@ -152,3 +152,83 @@ def test_replace_keeps_the_limits_the_model_gives():
     assert given.limits_from_model == (False, True, True)
     assert dataclasses.replace(given, dead_band=0.1).limits_from_model == (False, True, True)
     assert given == base  # the flags are not part of the parameters' equality
+
+
+def test_every_parameter_has_its_schema_and_the_file_view_is_made_from_it():
+    """Each field (but the constructor's limits_from_model) carries its doc, unit, check
+    and file key; the scenario's controller block has exactly the file keys, with the
+    config's defaults in the file's unit (degrees: the config's radians / DEG)."""
+    names = [f.name for f in dataclasses.fields(mut.ControllerConfig)]
+    assert [f.name for f in mut.PARAMETERS] == [n for n in names if n != "limits_from_model"]
+    for f in mut.PARAMETERS:
+        assert f.metadata["doc"] and isinstance(f.metadata["check"], mut.Check), f.name
+        key = f.metadata["file_key"]
+        assert key is None or key.endswith("_deg") == (f.metadata["file_scale"] == mut.DEG)
+    view = scen.ControllerScenario()
+    keys = [key for _, key, _ in mut.file_parameters()]
+    assert [f.name for f in dataclasses.fields(scen.ControllerScenario)] == keys
+    assert keys == [
+        "method",
+        "dead_band",
+        "coordination_band_deg",
+        "rate_limits",
+        "period",
+        "arm_singular_threshold",
+        "arm_max_damping",
+        "limit_aware",
+        "singular_tolerance_deg",
+    ]
+    assert view.rate_limits is None  # the model's
+    assert view.singular_tolerance_deg == 0.0 and view.period == 1 / 32
+    assert math.isclose(
+        view.coordination_band_deg * mut.DEG, mut.ControllerConfig().coordination_band
+    )
+
+
+@pytest.mark.parametrize(
+    "field, hostile",
+    [
+        (f.name, hostile)
+        for f in mut.PARAMETERS
+        for hostile in ("1e-3", None, [1.0] * 5, float("nan"))
+        # None is "the model's" for the limits
+        if not (hostile is None and f.name in ("rate_limits", "position_lower", "position_upper"))
+    ],
+)
+def test_each_fields_check_refuses_a_hostile_value_in_one_line_naming_it(field, hostile):
+    """Text, null, a short list, NaN: every field's schema check refuses them (none of
+    them is valid anywhere) with a ParameterError that names the field first."""
+    with pytest.raises(mut.ParameterError) as info:
+        mut.ControllerConfig(**{field: hostile})
+    assert info.value.field == field
+    message = str(info.value)
+    assert message.startswith(field) and "\n" not in message, message
+
+
+def test_kernel_values_are_the_fields_as_the_kernel_reads_them():
+    """By field name: the choices and the flag as 1.0 / 0.0, the numbers as stored, the
+    limits as the canonical view's, the filter as arm_filter."""
+    c = mut.ControllerConfig(
+        method="resolved_rate", integrator="ab2", limit_aware=False, dead_band=1e-3
+    )
+    got = mut.kernel_values(c)
+    assert (got["method"], got["integrator"], got["limit_aware"]) == (0.0, 1.0, 0.0)
+    assert got["dead_band"] == 1e-3 and got["rate_limits"] == c.rate_limits
+    assert got["position_lower"] == c.canonical.position_lower
+    assert (got["arm_singular_threshold"], got["arm_max_damping"]) == c.arm_filter
+    assert "arm" not in got and "compiled" not in got
+    assert mut.kernel_values(mut.ControllerConfig())["method"] == 1.0  # coordinated
+
+
+def test_the_parameter_table_in_the_docs_is_the_generated_one():
+    """docs/controller.md holds parameter_table() between its markers, as generated (to
+    refresh it, paste wristdrake.params.parameter_table() there)."""
+    from pathlib import Path
+
+    page = (Path(__file__).parents[1] / "docs" / "controller.md").read_text()
+    start = "<!-- parameter-table: wristdrake.params.parameter_table() -->\n"
+    assert page.count(start) == 1
+    committed = page.split(start)[1].split("<!-- /parameter-table -->")[0]
+    assert committed == mut.parameter_table()
+    for f in mut.PARAMETERS:  # one row per field, as the schema says
+        assert f"| `{f.name}` |" in committed

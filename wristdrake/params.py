@@ -140,12 +140,120 @@ def check_six(name, values, *, finite=True):
     return tuple(float(v) for v in values)
 
 
+class Check:
+    """The check of one :class:`ControllerConfig` field (its ``metadata["check"]``):
+    called with the field's name and value, it returns the value to store or raises
+    :class:`ParameterError`; :attr:`text` says what it accepts (the docs table).
+
+    ``kind`` is one of ``"choice"`` (``choices``), ``"open"`` (in ``(lo, hi)``),
+    ``"positive"`` (``allow_zero``: >= 0; ``below``: and < ``below``), ``"flag"``,
+    ``"six"`` (six finite numbers, ``positive`` or within +-``bound``) and
+    ``"instance"`` (of ``cls``).
+    """
+
+    def __init__(self, kind, **options):
+        self.kind, self.options = kind, options
+
+    def __call__(self, name, value):
+        o = self.options
+        if self.kind == "choice":
+            return check_choice(name, value, o["choices"])
+        if self.kind == "open":
+            return check_open_interval(name, value, o["lo"], o["hi"])
+        if self.kind == "flag":
+            return check_bool(name, value)
+        if self.kind == "instance":
+            if not isinstance(value, o["cls"]):
+                raise ParameterError(name, f"{name} must be an {o['cls'].__name__}, got {value!r}")
+            return value
+        if self.kind == "positive":
+            value = check_positive(name, value, allow_zero=o.get("allow_zero", False))
+            below = o.get("below")
+            if below is not None and value >= below:
+                raise ParameterError(name, f"{name} must be below {o['below_text']}, got {value!r}")
+            return value
+        # "six": infinite entries pass check_six to be refused with the bound.
+        values = check_six(name, value, finite=not o.get("bound"))
+        for i, v in enumerate(values):
+            if o.get("positive") and not v > 0.0:
+                raise ParameterError(name, f"{name}[{i}] must be positive, got {v!r}")
+            if o.get("bound") and not abs(v) <= o["bound"]:
+                raise ParameterError(
+                    name, f"{name}[{i}] must be finite and within +-{o['bound']:g} rad, got {v!r}"
+                )
+        return values
+
+    def words(self, scale=1.0):
+        """A "positive" check in words, its bound in a unit ``scale`` SI units large
+        (``positive and below 90``: a scenario's ``_deg`` key)."""
+        o = self.options
+        bound = f"{o['below'] / scale:g}" if o.get("below") is not None else None
+        if o.get("allow_zero"):
+            return "a non-negative number" + (f" below {bound}" if bound else "")
+        return "positive" + (f" and below {bound}" if bound else "")
+
+    def text(self, scale=1.0, unit=""):
+        """What the check accepts, in a unit ``scale`` SI units large (the docs table)."""
+        o = self.options
+        if self.kind == "choice":
+            return "one of " + ", ".join(f"`{c}`" for c in o["choices"])
+        if self.kind == "open":
+            return f"in ({o['lo']:g}, {o['hi']:g})"
+        if self.kind == "flag":
+            return "true or false"
+        if self.kind == "instance":
+            return f"an `{o['cls'].__name__}`"
+        if self.kind == "positive":
+            text = ">= 0" if o.get("allow_zero") else "> 0"
+            if o.get("below") is not None:
+                text += f", < {o['below'] / scale:g}" + (f" {unit}" if unit else "")
+            return text
+        if o.get("positive"):
+            return "6 numbers > 0"
+        return f"6 numbers within +-{o['bound']:g} rad"
+
+
+def parameter(default, doc, check, *, unit="", file_key=None, file_scale=1.0, kernel=None):
+    """A :class:`ControllerConfig` field with its schema in ``metadata``, the one place
+    each parameter is described (see :func:`parameter_table`, :func:`kernel_values`):
+
+    - ``doc``: one line, what it is; ``unit``: its SI unit (``""``: dimensionless).
+    - ``check``: a :class:`Check`, run by the constructor.
+    - ``file_key``: its key in a scenario's ``controller:`` block (None: not there);
+      ``file_scale``: SI units per file unit (:data:`DEG` for a ``_deg`` key).
+    - ``kernel``: how the kernel reads it, a function of the config returning a float
+      or a tuple of floats (None: the kernel does not).
+    """
+    return dataclasses.field(
+        default=default,
+        metadata={
+            "doc": doc,
+            "unit": unit,
+            "check": check,
+            "file_key": file_key,
+            "file_scale": file_scale,
+            "kernel": kernel,
+        },
+    )
+
+
+def _same(name):
+    return lambda c: getattr(c, name)
+
+
+def _is(name, value):
+    return lambda c: 1.0 if getattr(c, name) == value else 0.0
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
     """Parameters of the method (SI units; the defaults are the paper's where it gives them).
 
     Checked on construction (:class:`ParameterError` naming the field); scalars
     are stored as floats, flags as bools, the six-vectors as tuples of floats.
+    Each field's unit, scenario-file key, check and one-line doc are its
+    ``dataclasses.fields(ControllerConfig)`` metadata (:func:`parameter`); the table
+    in docs/controller.md is :func:`parameter_table`.
 
     Attributes:
         method: "resolved_rate" (eqs. 3-6 and rate scaling) or "coordinated"
@@ -193,58 +301,117 @@ class ControllerConfig:
             pure-Python reference :func:`wristdrake.resolved_rate.solve_step`.
     """
 
-    method: str = "coordinated"
-    dead_band: float = 1e-5
-    coordination_band: float = 0.01 * DEG
-    rate_limits: tuple = None
-    position_lower: tuple = None
-    position_upper: tuple = None
-    period: float = 1.0 / 32.0
-    integrator: str = "euler"
-    arm_singular_threshold: float = 0.02
-    arm_max_damping: float = 0.02
-    limit_aware: bool = True
-    singular_tolerance: float = 0.0
-    arm: kinematics.ArmKinematics = kinematics.PAPER_ARM
-    compiled: bool = True
+    method: str = parameter(
+        "coordinated",
+        "resolved_rate: eqs. 3-6 and rate scaling; coordinated: the same plus eq. 14",
+        Check("choice", choices=METHODS),
+        file_key="method",
+        kernel=_is("method", "coordinated"),
+    )
+    dead_band: float = parameter(
+        1e-5,
+        "eta of eq. 6 (the paper's 1e-5)",
+        Check("open", lo=0.0, hi=1.0),
+        file_key="dead_band",
+        kernel=_same("dead_band"),
+    )
+    coordination_band: float = parameter(
+        0.01 * DEG,
+        "delta5 of eq. 14 (the paper's 0.01 deg)",
+        Check("positive", below=math.pi / 2, below_text="pi/2 rad"),
+        unit="rad",
+        file_key="coordination_band_deg",
+        file_scale=DEG,
+        kernel=_same("coordination_band"),
+    )
+    rate_limits: tuple = parameter(
+        None,
+        "M_i of joints 1-6 (not given: the model's; alone: the paper's 0.5)",
+        Check("six", positive=True),
+        unit="rad/s",
+        file_key="rate_limits",
+        kernel=_same("rate_limits"),
+    )
+    position_lower: tuple = parameter(
+        None,
+        "joint lower limits (file: the model's, `position_limits_deg:` overrides)",
+        Check("six", bound=MAX_ABS_LIMIT),
+        unit="rad",
+        kernel=lambda c: c.canonical.position_lower,  # as the equations use them
+    )
+    position_upper: tuple = parameter(
+        None,
+        "joint upper limits (file: as position_lower)",
+        Check("six", bound=MAX_ABS_LIMIT),
+        unit="rad",
+        kernel=lambda c: c.canonical.position_upper,
+    )
+    period: float = parameter(
+        1.0 / 32.0,
+        "control period h (the paper's 1/32 s)",
+        Check("positive"),
+        unit="s",
+        file_key="period",
+        kernel=_same("period"),
+    )
+    integrator: str = parameter(
+        "euler",
+        "the scheme integrating the rates downstream (file: the scenario's `integrator:`)",
+        Check("choice", choices=INTEGRATORS),
+        kernel=_is("integrator", "ab2"),
+    )
+    arm_singular_threshold: float = parameter(
+        0.02,
+        "elbow filter threshold on an arm of the paper's size (scaled by the arm's reach)",
+        Check("positive"),
+        unit="m/rad",
+        file_key="arm_singular_threshold",
+        kernel=lambda c: c.arm_filter[0],
+    )
+    arm_max_damping: float = parameter(
+        0.02,
+        "elbow filter damping at a zero singular value (scaled the same way)",
+        Check("positive", allow_zero=True),
+        unit="m/rad",
+        file_key="arm_max_damping",
+        kernel=lambda c: c.arm_filter[1],
+    )
+    limit_aware: bool = parameter(
+        True,
+        "slow the whole command near a joint-angle limit (false: the paper's hard stop)",
+        Check("flag"),
+        file_key="limit_aware",
+        kernel=_is("limit_aware", True),
+    )
+    singular_tolerance: float = parameter(
+        0.0,
+        "eps: how far the hand may leave the exact path near theta5 = 0 (0: exact)",
+        Check(
+            "positive",
+            allow_zero=True,
+            below=MAX_SINGULAR_TOLERANCE,
+            below_text=f"{MAX_SINGULAR_TOLERANCE!r} rad (45 deg)",
+        ),
+        unit="rad",
+        file_key="singular_tolerance_deg",
+        file_scale=DEG,
+        kernel=_same("singular_tolerance"),
+    )
+    arm: kinematics.ArmKinematics = parameter(
+        kinematics.PAPER_ARM,
+        "the arm's kinematics (file: read from the model)",
+        Check("instance", cls=kinematics.ArmKinematics),
+    )
+    compiled: bool = parameter(
+        True,
+        "use the compiled kernel when numba is installed",
+        Check("flag"),
+    )
     # Which of rate_limits, position_lower, position_upper are the model's (not given):
     # set by the constructor; a field so that dataclasses.replace() carries it over.
     limits_from_model: tuple = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
-        def store(name, value):
-            object.__setattr__(self, name, value)
-
-        check_choice("method", self.method, METHODS)
-        check_choice("integrator", self.integrator, INTEGRATORS)
-        store("dead_band", check_open_interval("dead_band", self.dead_band, 0.0, 1.0))
-        band = check_positive("coordination_band", self.coordination_band)
-        if band >= math.pi / 2:
-            raise ParameterError(
-                "coordination_band", f"coordination_band must be below pi/2 rad, got {band!r}"
-            )
-        store("coordination_band", band)
-        store("period", check_positive("period", self.period))
-        store(
-            "arm_singular_threshold",
-            check_positive("arm_singular_threshold", self.arm_singular_threshold),
-        )
-        store(
-            "arm_max_damping",
-            check_positive("arm_max_damping", self.arm_max_damping, allow_zero=True),
-        )
-        if not isinstance(self.arm, kinematics.ArmKinematics):
-            raise ParameterError("arm", f"arm must be an ArmKinematics, got {self.arm!r}")
-        store("limit_aware", check_bool("limit_aware", self.limit_aware))
-        tolerance = check_positive("singular_tolerance", self.singular_tolerance, allow_zero=True)
-        if tolerance >= MAX_SINGULAR_TOLERANCE:
-            raise ParameterError(
-                "singular_tolerance",
-                f"singular_tolerance must be below {MAX_SINGULAR_TOLERANCE!r} rad (45 deg), "
-                f"got {tolerance!r}",
-            )
-        store("singular_tolerance", tolerance)
-        store("compiled", check_bool("compiled", self.compiled))
         # Limits not given are the model's: add_wrist_controller takes them from the
         # plant (limits_from_model says which); here they are the paper arm's. A copy
         # made by dataclasses.replace() passes the flags on: a limit still equal to
@@ -270,7 +437,7 @@ class ControllerConfig:
         ):
             value = getattr(self, name)
             if value is None:
-                store(name, default)
+                object.__setattr__(self, name, default)
                 flags.append(True)
             else:
                 flags.append(
@@ -280,21 +447,11 @@ class ControllerConfig:
                         and check_six(name, value, finite=False) == default
                     )
                 )
-        store("limits_from_model", tuple(flags))
-        rates = check_six("rate_limits", self.rate_limits)
-        for i, m in enumerate(rates):
-            if not m > 0.0:
-                raise ParameterError("rate_limits", f"rate_limits[{i}] must be positive, got {m!r}")
-        # (Infinite position limits pass here to be refused with the +-100 rad bound.)
-        lower = check_six("position_lower", self.position_lower, finite=False)
-        upper = check_six("position_upper", self.position_upper, finite=False)
-        for name, values in (("position_lower", lower), ("position_upper", upper)):
-            for i, v in enumerate(values):
-                if not abs(v) <= MAX_ABS_LIMIT:
-                    raise ParameterError(
-                        name,
-                        f"{name}[{i}] must be finite and within +-{MAX_ABS_LIMIT:g} rad, got {v!r}",
-                    )
+        object.__setattr__(self, "limits_from_model", tuple(flags))
+        # Every field's own check, from its schema (metadata["check"]).
+        for f in PARAMETERS:
+            object.__setattr__(self, f.name, f.metadata["check"](f.name, getattr(self, f.name)))
+        lower, upper = self.position_lower, self.position_upper
         for i in range(6):
             if not lower[i] < upper[i]:
                 raise ParameterError(
@@ -302,9 +459,6 @@ class ControllerConfig:
                     f"position limits of joint {i + 1}: lower {lower[i]!r} "
                     f"must be below upper {upper[i]!r}",
                 )
-        store("rate_limits", rates)
-        store("position_lower", lower)
-        store("position_upper", upper)
 
     @functools.cached_property
     def arm_filter(self):
@@ -339,3 +493,65 @@ class ControllerConfig:
         ):
             object.__setattr__(view, name, value)
         return view
+
+
+# The parameters (every field but limits_from_model), each with its schema.
+PARAMETERS = tuple(f for f in dataclasses.fields(ControllerConfig) if "check" in f.metadata)
+
+
+def file_parameters():
+    """The parameters of a scenario's ``controller:`` block: (field, file key, SI units
+    per file unit), in the config's order (the view
+    :class:`wristdrake.scenario.ControllerScenario` is made from them)."""
+    return tuple(
+        (f, f.metadata["file_key"], f.metadata["file_scale"])
+        for f in PARAMETERS
+        if f.metadata["file_key"] is not None
+    )
+
+
+def kernel_values(config):
+    """The values the step kernel reads, by field name, in the config's order: floats
+    and tuples of floats (flags and choices as 1.0 / 0.0, the limits as canonical
+    angles, the elbow filter scaled to the arm: each field's ``metadata["kernel"]``).
+
+    >>> kernel_values(ControllerConfig())["method"], kernel_values(ControllerConfig())["period"]
+    (1.0, 0.03125)
+    """
+    return {f.name: f.metadata["kernel"](config) for f in PARAMETERS if f.metadata["kernel"]}
+
+
+def _shown_default(f, scale):
+    default = f.default
+    if default is None:
+        return "the model's"
+    if isinstance(default, bool):
+        return "true" if default else "false"
+    if isinstance(default, str):
+        return f"`{default}`"
+    if isinstance(default, float):
+        return f"{default / scale:.6g}"
+    return "the paper's arm"
+
+
+def parameter_table():
+    """The Markdown table of the controller's parameters, from their schema (in
+    docs/controller.md between the ``parameter-table`` markers; a test compares)."""
+    rows = [
+        "| `ControllerConfig` field | scenario file | unit | default (file's unit) | accepts "
+        "| meaning |",
+        "|---|---|---|---|---|---|",
+    ]
+    for f in PARAMETERS:
+        m = f.metadata
+        key, scale = m["file_key"], m["file_scale"]
+        file_unit = "deg" if scale == DEG else m["unit"]
+        where = f"`controller.{key}`" if key else "-"
+        unit = m["unit"] or "-"
+        if key and file_unit != m["unit"]:
+            unit += f" (file: {file_unit})"
+        rows.append(
+            f"| `{f.name}` | {where} | {unit} | {_shown_default(f, scale)} "
+            f"| {m['check'].text(scale, file_unit)} | {m['doc']} |"
+        )
+    return "\n".join(rows) + "\n"

@@ -147,31 +147,31 @@ class CommandSegment:
     )  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
 
 
-_CONFIG = params.ControllerConfig()  # the defaults of the controller block
+def _file_field(field, key, scale):
+    """The ``controller:`` block's field of config field ``field``: its type as the
+    file reads it and its default in the file's unit."""
+    if field.name == "rate_limits":  # None: the model's
+        return key, list[float] | None, None
+    default = field.default if scale == 1.0 else field.default / scale
+    return key, type(default), default
 
 
-@dataclasses.dataclass
-class ControllerScenario:
-    """The controller block of a scenario: :class:`wristdrake.params.ControllerConfig`
-    as the file spells it.
+# The controller block, made from the config's schema (params.file_parameters()).
+ControllerScenario = dataclasses.make_dataclass(
+    "ControllerScenario",
+    [_file_field(*p) for p in params.file_parameters()],
+    namespace={"__module__": __name__},
+)
+ControllerScenario.__module__ = __name__
+ControllerScenario.__doc__ = """The controller block of a scenario:
+:class:`wristdrake.params.ControllerConfig` as the file spells it.
 
-    The same parameters under the file's keys and in its units
-    (``coordination_band_deg`` in degrees), with the config's defaults; the
-    position limits and the integrator come from the model and the scenario
-    (:func:`controller_config` builds the config, and so checks the values).
-    """
-
-    method: str = _CONFIG.method  # resolved_rate | coordinated
-    dead_band: float = _CONFIG.dead_band  # eta of eq. 6, in (0, 1)
-    coordination_band_deg: float = _CONFIG.coordination_band / DEG  # delta5 of eq. 14 (deg)
-    rate_limits: list[float] | None = None  # rad/s, six; None: the model's
-    period: float = _CONFIG.period  # s
-    arm_singular_threshold: float = _CONFIG.arm_singular_threshold  # m/rad, elbow filter
-    arm_max_damping: float = _CONFIG.arm_max_damping  # m/rad
-    limit_aware: bool = _CONFIG.limit_aware  # slow the whole command near a joint-angle limit
-    # eps (deg, >= 0, below 45): how far the hand's orientation may leave the exact path
-    # near the wrist singularity to cut through theta5 = 0; 0: the exact path
-    singular_tolerance_deg: float = _CONFIG.singular_tolerance / DEG
+The same parameters under the file's keys and in its units (``coordination_band_deg`` in
+degrees), with the config's defaults, made from the config's schema
+(:func:`wristdrake.params.file_parameters`); the position limits and the integrator come
+from the model and the scenario (:func:`controller_config` builds the config, and so
+checks the values).
+"""
 
 
 @dataclasses.dataclass
@@ -658,34 +658,29 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
         ScenarioError: a value the config refuses, named as the file names it.
     """
     c = s.controller
+    files = {f.name: (key, scale) for f, key, scale in params.file_parameters()}
+    values = {f.name: getattr(c, key) for f, key, _ in params.file_parameters()}
+    for name, (_, scale) in files.items():
+        if scale != 1.0 and params.is_number(values[name]):
+            values[name] = values[name] * scale
+    values["rate_limits"] = tuple(c.rate_limits if c.rate_limits is not None else rate_limits)
     try:
         return params.ControllerConfig(
-            method=c.method,
-            dead_band=c.dead_band,
-            coordination_band=c.coordination_band_deg * DEG,
-            rate_limits=tuple(c.rate_limits) if c.rate_limits is not None else tuple(rate_limits),
+            **values,
             position_lower=tuple(lower),
             position_upper=tuple(upper),
-            period=c.period,
             integrator=s.integrator,
-            arm_singular_threshold=c.arm_singular_threshold,
-            arm_max_damping=c.arm_max_damping,
-            limit_aware=c.limit_aware,
-            singular_tolerance=c.singular_tolerance_deg * DEG,
             **({"arm": arm} if arm is not None else {}),
         )
     except params.ParameterError as e:
         if e.field == "integrator":  # the scenario's own field
             raise ScenarioError(str(e)) from None
-        if e.field == "coordination_band":  # in the file: degrees
+        key, scale = files.get(e.field, (None, 1.0))
+        if scale != 1.0:  # in the file's unit: degrees
+            field = next(f for f in params.PARAMETERS if f.name == e.field)
             raise ScenarioError(
-                f"controller.coordination_band_deg must be positive and below "
-                f"90 (deg), got {c.coordination_band_deg!r}"
-            ) from None
-        if e.field == "singular_tolerance":  # in the file: degrees
-            raise ScenarioError(
-                f"controller.singular_tolerance_deg must be a non-negative number below "
-                f"45 (deg), got {c.singular_tolerance_deg!r}"
+                f"controller.{key} must be {field.metadata['check'].words(scale)} (deg), "
+                f"got {getattr(c, key)!r}"
             ) from None
         raise ScenarioError(f"controller: {e}") from None
 
