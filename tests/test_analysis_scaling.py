@@ -32,7 +32,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 RECORDED = {
     "basic_coordinated": "basic_coordinated.yaml",
     "basic_resolved_rate": "basic_resolved_rate.yaml",
-    "dead_band_1e-1": "dead_band_1e-1.yaml",
+    "dead_band_1e-1": "dead_band.yaml#dead_band_1e-1",
     "theta4_limit_resolved_rate": "theta4_limit_resolved_rate.yaml",
     "combined_twist": "compare/combined_twist.yaml",
     "oblique_theta6_45": "compare/oblique_theta6_45.yaml",

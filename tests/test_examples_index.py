@@ -13,13 +13,21 @@ SOURCE_EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_names_are_the_yaml_files_of_the_examples_folder():
-    # Independent listing: the source tree's examples/ folder, walked here.
-    files = {
-        p.relative_to(SOURCE_EXAMPLES).with_suffix("").as_posix()
-        for p in SOURCE_EXAMPLES.rglob("*.yaml")
-    }
+    # Independent listing: the source tree's examples/ folder, walked here, each file of
+    # named scenarios (a top-level scenarios: mapping, read with PyYAML) by its names.
+    import yaml
+
+    files = set()
+    for p in SOURCE_EXAMPLES.rglob("*.yaml"):
+        name = p.relative_to(SOURCE_EXAMPLES).with_suffix("").as_posix()
+        data = yaml.safe_load(p.read_text())
+        if isinstance(data, dict) and "scenarios" in data:
+            files |= set(data["scenarios"])
+        else:
+            files.add(name)
     files = {f for f in files if not f.startswith("sweeps/")}  # sweep specs, not scenarios
     assert set(mut.scenario_names()) == files
+    assert {f"dead_band_1e-{k}" for k in range(1, 6)} <= files
     assert {"basic_coordinated", "theta4_limit_coordinated", "compare/lost_axis"} <= files
 
 

@@ -11,6 +11,11 @@ station, compare, sweep and soak. The baselines check their rate limits and peri
 with the same functions (:func:`check_positive`, :func:`check_six`), and every
 "is this a number" question of the package is :func:`is_number`.
 
+Each field's doc, unit, check, scenario-file key and how the step kernel reads it are
+written once, as its field metadata (:func:`parameter`); the scenario's view, the
+constructor's checks, :func:`kernel_values` and :func:`parameter_table` (the table in
+docs/controller.md) read them from ``dataclasses.fields(ControllerConfig)``.
+
 A bad value raises :class:`ParameterError` (a ``ValueError``) whose one-line message
 starts with the field's name.
 

@@ -1,8 +1,12 @@
 """Scenario files: one maneuver of the arm, loaded from YAML into dataclasses.
 
 Every field is optional; the defaults are the paper's basic maneuver with the
-coordinated wrist movement. A malformed or out-of-range file raises
-:class:`ScenarioError` (a ``ValueError``) whose message names the field.
+coordinated wrist movement. A file's shape is declared once, by the dataclasses' types
+and their fields' :func:`_shape` (the ``controller:`` block's from the config's schema,
+:mod:`wristdrake.params`), and checked by one function (:func:`_read`) that builds them. A
+file may hold one scenario or a set of named ones (:func:`load_scenario`). A malformed or
+out-of-range file raises :class:`ScenarioError` (a ``ValueError``) whose message names
+the field.
 """
 
 import copy
@@ -10,11 +14,12 @@ import dataclasses
 import math
 import os
 import re
+import types
+import typing
 from pathlib import Path
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
 from wristdrake import params
 from wristdrake.resolved_rate import MAX_ABS_LIMIT
@@ -137,13 +142,23 @@ def parse_yaml(text, what="scenario"):
     return {} if raw is None else raw
 
 
+def _shape(default=dataclasses.MISSING, *, factory=dataclasses.MISSING, **shape):
+    """A scenario field with what its file value must be, beyond its type (read by
+    :func:`_read`): ``size`` (of a list), ``positive`` (every entry, or the number),
+    ``choices``, ``range`` and ``unit`` (of a number), ``what`` (the phrase of the
+    type's error, ``"a frame name"``), ``item`` (of one entry of a list of names),
+    ``unique`` (a list of names: what a repeated one is), ``check`` (a function of
+    (name, value) returning the value: a field of its own rules)."""
+    return dataclasses.field(default=default, default_factory=factory, metadata=shape)
+
+
 @dataclasses.dataclass
 class CommandSegment:
     """A constant hand twist from ``start`` until the next segment starts."""
 
     start: float = 0.0  # s
-    twist: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0] * 6
+    twist: list[float] = _shape(
+        factory=lambda: [0.0] * 6, size=6
     )  # [wx, wy, wz] rad/s, [vx, vy, vz] m/s, hand axes
 
 
@@ -159,7 +174,7 @@ def _file_field(field, key, scale):
 # The controller block, made from the config's schema (params.file_parameters()).
 ControllerScenario = dataclasses.make_dataclass(
     "ControllerScenario",
-    [_file_field(*p) for p in params.file_parameters()],
+    [(*_file_field(*p)[:2], _shape(_file_field(*p)[2], size=6)) for p in params.file_parameters()],
     namespace={"__module__": __name__},
 )
 ControllerScenario.__module__ = __name__
@@ -178,10 +193,12 @@ checks the values).
 class ArmScenario:
     """Which parts of the model are the arm (see :class:`wristdrake.arm.ArmSpec`)."""
 
-    joints: list[str] | None = None  # six joint names, base to hand; None: found
-    base_frame: str | None = None  # None: the parent body of the first joint
-    hand_frame: str | None = None  # commanded frame; None: child body of joint 6
-    tip_offset: list[float] | None = None  # m, hand axes; None: probe_tip or origin
+    joints: list[str] | None = _shape(
+        None, size=6, what="a list of 6 joint names", unique="joint"
+    )  # six joint names, base to hand; None: found
+    base_frame: str | None = _shape(None, what="a frame name")  # None: the first joint's parent
+    hand_frame: str | None = _shape(None, what="a frame name")  # None: child body of joint 6
+    tip_offset: list[float] | None = _shape(None, size=3)  # m, hand axes; None: probe_tip/origin
 
     def spec(self):
         """The :class:`wristdrake.arm.ArmSpec` of this block."""
@@ -214,14 +231,17 @@ class PlantScenario:
     effort limits) with gravity feed-forward, following the integrated rates.
     """
 
-    type: str = "kinematic"  # kinematic | dynamic
-    time_step: float = 0.001  # s, the dynamic plant's step (at most the control period)
-    kp: list[float] | None = None  # N m/rad, six; None: from the arm's inertia
-    kd: list[float] | None = None  # N m s/rad, six; None: from the arm's inertia
-    feedback: str = "desired"  # desired | measured: the angles the controller reads
-    effort_limits: list[float] | None = None  # N m, six; None: the model's
-    inertia: str = "model"  # model | from_geometry: massless links from their meshes
-    density: float | None = None  # kg/m^3, for inertia: from_geometry
+    type: str = _shape("kinematic", choices=PLANT_TYPES)
+    # s, the dynamic plant's step (at most the control period)
+    time_step: float = _shape(0.001, positive=True, unit="s")
+    kp: list[float] | None = _shape(None, size=6, positive=True)  # N m/rad; None: from inertia
+    kd: list[float] | None = _shape(None, size=6, positive=True)  # N m s/rad; None: as kp
+    # desired | measured: the angles the controller reads
+    feedback: str = _shape("desired", choices=FEEDBACKS)
+    effort_limits: list[float] | None = _shape(None, size=6, positive=True)  # N m; the model's
+    # model | from_geometry: massless links from their meshes
+    inertia: str = _shape("model", choices=INERTIA_SOURCES)
+    density: float | None = _shape(None, range=DENSITY_RANGE, unit="kg/m^3")  # from_geometry
 
 
 @dataclasses.dataclass
@@ -230,23 +250,24 @@ class Scenario:
 
     name: str = ""  # free text, shown in reports
     duration: float = 8.0  # s
-    initial_positions_deg: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0] * 6
+    initial_positions_deg: list[float] = _shape(
+        factory=lambda: [0.0] * 6, size=6
     )  # deg, joints 1-6
-    command: list[CommandSegment] = dataclasses.field(
-        default_factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])]
+    command: list[CommandSegment] = _shape(
+        factory=lambda: [CommandSegment(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])],
+        what="a list of {start, twist} segments",
     )
     controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
     integrator: str = "ab2"  # ab2 | euler
-    position_limits_deg: dict[str, list[float]] = dataclasses.field(
-        default_factory=dict
+    position_limits_deg: dict[int, list[float]] = _shape(
+        factory=dict, check=lambda name, value: _read_limits(value)
     )  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
-    packages: list[str] = dataclasses.field(
-        default_factory=list
+    packages: list[str] = _shape(
+        factory=list, what="a list of folders (searched for package.xml)", item="a folder name"
     )  # folders searched for package.xml (relative to the scenario's folder)
-    model_args: dict[str, str] = dataclasses.field(
-        default_factory=dict
+    model_args: dict[str, str] = _shape(
+        factory=dict, check=lambda name, value: _read_model_args(value)
     )  # xacro arguments of a xacro model: name -> value
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
@@ -261,14 +282,89 @@ class Scenario:
         return [(seg.start, list(seg.twist)) for seg in self.command]
 
 
-def load_scenario(path=None, *, text=None, data=None):
+# A scenario set: one file of named scenarios, each ``common:`` with its own fields over it.
+SET_KEYS = ("common", "scenarios")
+_MEMBER_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
+
+
+def split_member(path):
+    """``(file, name)`` of ``path``: ``FILE#NAME`` is the scenario ``NAME`` of the set
+    file ``FILE`` (when no file is called ``FILE#NAME``); any other path is ``(path,
+    None)``."""
+    text = str(path)
+    if "#" in text and not Path(text).exists():
+        file, _, name = text.rpartition("#")
+        return Path(file), name
+    return path, None
+
+
+def set_names(raw):
+    """The names of the scenario set ``raw`` (a file's data), or None when ``raw`` is one
+    scenario (a mapping without ``scenarios:``)."""
+    if not (isinstance(raw, dict) and "scenarios" in raw):
+        return None
+    for key in raw:
+        if key not in SET_KEYS:
+            raise ScenarioError(
+                f"a scenario set has only the fields {', '.join(SET_KEYS)}; got {key!r}"
+            )
+    for key in SET_KEYS:
+        if not isinstance(raw.get(key, {}), dict):
+            raise ScenarioError(f"scenario set: {key} must be a mapping, got {_show(raw[key])}")
+    if not raw["scenarios"]:
+        raise ScenarioError("scenario set: scenarios is empty; give at least one")
+    for name, fields in raw["scenarios"].items():
+        if not (isinstance(name, str) and _MEMBER_NAME.match(name)):
+            raise ScenarioError(
+                f"scenario set: the name {_show(name)} must be letters, digits and _.+-"
+            )
+        if not isinstance(fields, dict):
+            raise ScenarioError(f"scenario set: {name} must be a mapping of fields")
+    return list(raw["scenarios"])
+
+
+def _merged(base, over):
+    """``over`` over ``base``: mappings merged key by key, anything else replaced."""
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _member(raw, name, where):
+    """The scenario ``name`` of the data ``raw`` of ``where`` (one scenario: ``name`` is
+    None; a set: ``name`` one of its names)."""
+    names = set_names(raw)
+    if names is None:
+        if name is not None:
+            raise ScenarioError(
+                f"{where} is one scenario, not a set of named ones; leave out #{name}"
+            )
+        return raw
+    if name not in names:
+        given = "no name" if name is None else f"no scenario {name!r}"
+        raise ScenarioError(
+            f"{where} holds the named scenarios {', '.join(names)} and {given}; "
+            f"give one as FILE#NAME"
+        )
+    return _merged(raw.get("common", {}), raw["scenarios"][name])
+
+
+def load_scenario(path=None, *, text=None, data=None, name=None):
     """Load and check a scenario from a YAML file (or from ``text``, or from ``data``).
+
+    A file may also hold several named scenarios (a set: ``common:`` fields and
+    ``scenarios:`` by name, each merged over ``common:``): ``name`` picks one, or the
+    path names it as ``FILE#NAME`` (``examples/dead_band.yaml#dead_band_1e-3``).
 
     The file is read once (:func:`parse_yaml`: every decimal spelling of a
     number is a number, only ``true``/``false`` are booleans; an empty or
-    comment-only file is ``{}``, every field optional), its shape is checked, and
-    the same data, normalised, is handed to ``yaml_load_typed``, so both readings
-    agree. ``data`` is a mapping already read (by :func:`parse_yaml`; not
+    comment-only file is ``{}``, every field optional) and made the dataclasses
+    by one check driven by their types and their fields' shapes (:func:`_read`).
+    ``data`` is a mapping already read (by :func:`parse_yaml`; not
     changed). A relative ``model:`` path and the relative folders of ``packages:``
     are taken from the scenario file's folder (from the working directory for
     ``text`` and ``data``); ``package://`` URLs and absolute paths are kept
@@ -278,6 +374,9 @@ def load_scenario(path=None, *, text=None, data=None):
         ScenarioError: naming the field that is missing, unknown, malformed or
             out of range.
     """
+    if path is not None:
+        path, member = split_member(path)
+        name = name if member is None else member
     if data is not None:
         raw = copy.deepcopy(data)
     elif text is None:
@@ -299,16 +398,13 @@ def load_scenario(path=None, *, text=None, data=None):
             ) from None
     if data is None:
         raw = parse_yaml(text)
+    where = "scenario" if path is None else f"scenario file {str(path)!r}"
+    raw = _member(raw, name, where)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
-    _check_shapes(raw)
     if path is not None:
         paths_from(Path(path).parent, raw)
-    try:
-        normalised = yaml.safe_dump(raw, default_flow_style=None, sort_keys=False)
-        scenario = yaml_load_typed(schema=Scenario, data=normalised)
-    except Exception as e:  # Drake's loader raises RuntimeError/ValueError/TypeError
-        raise ScenarioError(f"scenario: {_first_line(e)}") from None
+    scenario = _read("scenario", raw, Scenario, {})
     check_scenario(scenario)
     return scenario
 
@@ -333,176 +429,157 @@ def model_from(folder, model):
     return os.path.normpath(os.path.join(os.path.abspath(folder), model))
 
 
-def _first_line(e):
-    s = str(e).strip()
-    return s.splitlines()[0] if s else type(e).__name__
+def _and(names):
+    return ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 else names[0]
 
 
-def _check_shapes(raw):
-    """Structural checks before the typed load, so errors name the field."""
-    known = {f.name for f in dataclasses.fields(Scenario)}
-    for key in raw:
-        if key not in known:
-            raise ScenarioError(
-                f"unknown scenario field {key!r}; known: {', '.join(sorted(known))}"
-            )  # noqa: E501
-    for key in ("command", "controller", "arm", "plant", "position_limits_deg"):
-        if key in raw and raw[key] is None:
-            raise ScenarioError(f"{key} is empty (null); leave the field out for its defaults")
-    cmd = raw.get("command")
-    if cmd is not None:
-        if not isinstance(cmd, list):
-            raise ScenarioError("command must be a list of {start, twist} segments")
-        for i, seg in enumerate(cmd):
-            if not isinstance(seg, dict):
-                raise ScenarioError(f"command[{i}] must be a mapping with start and twist")
-            for key in seg:
-                if key not in ("start", "twist"):
-                    raise ScenarioError(f"command[{i}] has unknown field {key!r}")
-            if "twist" in seg:
-                _check_number_list(f"command[{i}].twist", seg["twist"], 6)
-            if "start" in seg:
-                _check_scalar(f"command[{i}].start", seg["start"])
-    c = raw.get("controller")
-    if c is not None:
-        if not isinstance(c, dict):
-            raise ScenarioError("controller must be a mapping of fields")
-        cknown = {f.name for f in dataclasses.fields(ControllerScenario)}
-        for key, value in c.items():
-            if key not in cknown:
-                raise ScenarioError(
-                    f"unknown controller field {key!r}; known: {', '.join(sorted(cknown))}"
-                )
-            if key == "rate_limits" and value is not None:
-                _check_number_list("controller.rate_limits", value, 6)
-            elif key == "method":
-                if not isinstance(value, str):
-                    raise ScenarioError(f"controller.method must be a string, got {value!r}")
-            elif key == "limit_aware":
-                if not isinstance(value, bool):
-                    raise ScenarioError(
-                        f"controller.limit_aware must be true or false, got {value!r}"
-                    )
-            elif key not in ("method", "rate_limits"):
-                _check_scalar(f"controller.{key}", value)
-    for key, value in _block(raw, "arm", ArmScenario):
+def _read(name, value, tp, shape):
+    """The file value ``value`` of field ``name`` as type ``tp`` (a scenario dataclass,
+    a list, a number, a string, a flag), checked by its type and its ``shape`` (the
+    field's :func:`_shape` metadata): the one check of a file's shape, so a file is read
+    once and a malformed value is named in one line.
+
+    Raises:
+        ScenarioError: naming the field and the value.
+    """
+    if "check" in shape:
+        return shape["check"](name, value)
+    if isinstance(tp, types.UnionType):  # X | None: the field may be left null
         if value is None:
-            continue
-        if key == "joints":
-            if not (
-                isinstance(value, list)
-                and len(value) == 6
-                and all(isinstance(x, str) for x in value)
-            ):
-                raise ScenarioError(f"arm.joints must be a list of 6 joint names, got {value!r}")
-            if len(set(value)) != 6:
-                raise ScenarioError(f"arm.joints names a joint twice: {value!r}")
-        elif key == "tip_offset":
-            _check_number_list("arm.tip_offset", value, 3)
-        elif not isinstance(value, str):
-            raise ScenarioError(f"arm.{key} must be a frame name, got {value!r}")
-    for key, value in _block(raw, "plant", PlantScenario):
-        if key in ("kp", "kd", "effort_limits") and value is not None:
-            _check_number_list(f"plant.{key}", value, 6)
-            for i, x in enumerate(value):
-                if not x > 0:
-                    raise ScenarioError(f"plant.{key}[{i}] must be positive, got {x!r}")
-        elif key == "type" and value not in PLANT_TYPES:
-            raise ScenarioError(
-                f"plant.type must be one of {', '.join(PLANT_TYPES)}; got {value!r}"
-            )
-        elif key == "inertia" and value not in INERTIA_SOURCES:
-            raise ScenarioError(
-                f"plant.inertia must be one of {', '.join(INERTIA_SOURCES)}; got {value!r}"
-            )
-        elif key == "density" and value is not None:
-            if not (
-                params.is_finite_number(value) and DENSITY_RANGE[0] <= value <= DENSITY_RANGE[1]
-            ):
+            return None
+        (tp,) = (t for t in typing.get_args(tp) if t is not type(None))
+    item = typing.get_args(tp)[0] if typing.get_origin(tp) is list else None
+    if value is None and (dataclasses.is_dataclass(tp) or dataclasses.is_dataclass(item)):
+        raise ScenarioError(f"{name} is empty (null); leave the field out for its defaults")
+    if dataclasses.is_dataclass(tp):
+        return _read_block(name, value, tp)
+    what = shape.get("what")
+    if item is not None and dataclasses.is_dataclass(item):
+        if not isinstance(value, list):
+            raise ScenarioError(f"{name} must be {what}, got {_show(value)}")
+        return [_read_block(f"{name}[{i}]", v, item, listed=True) for i, v in enumerate(value)]
+    if item is float:
+        _check_number_list(name, value, shape["size"])
+        for i, x in enumerate(value):
+            if shape.get("positive") and not x > 0:
+                raise ScenarioError(f"{name}[{i}] must be positive, got {x!r}")
+        return [float(x) for x in value]
+    if item is str:
+        size = shape.get("size")
+        if not isinstance(value, list) or (size is not None and len(value) != size):
+            raise ScenarioError(f"{name} must be {what}, got {_show(value)}")
+        for i, x in enumerate(value):
+            if not (isinstance(x, str) and x.strip()):
                 raise ScenarioError(
-                    f"plant.density must be a number in [{DENSITY_RANGE[0]:g}, "
-                    f"{DENSITY_RANGE[1]:g}] (kg/m^3), got {_show(value)}"
+                    f"{name}[{i}] must be {shape['item']}, got {_show(x)}"
+                    if "item" in shape
+                    else f"{name} must be {what}, got {_show(value)}"
                 )
-        elif key == "feedback" and value not in FEEDBACKS:
+        if "unique" in shape and len(set(value)) != len(value):
+            raise ScenarioError(f"{name} names a {shape['unique']} twice: {value!r}")
+        return list(value)
+    if "choices" in shape:
+        if not (isinstance(value, str) and value in shape["choices"]):
             raise ScenarioError(
-                f"plant.feedback must be one of {', '.join(FEEDBACKS)}; got {value!r}"
+                f"{name} must be one of {', '.join(shape['choices'])}; got {_show(value)}"
             )
-        elif key == "time_step" and not (params.is_finite_number(value) and value > 0):
-            raise ScenarioError(f"plant.time_step must be a positive number (s), got {value!r}")
-    if "initial_positions_deg" in raw:
-        _check_number_list("initial_positions_deg", raw["initial_positions_deg"], 6)
-    for key in ("duration",):
-        if key in raw:
-            _check_scalar(key, raw[key])
-    for key in ("integrator", "model", "name"):
-        if key in raw and not isinstance(raw[key], str):
-            raise ScenarioError(f"{key} must be a string, got {raw[key]!r}")
-    _check_model_files(raw)
-    limits = raw.get("position_limits_deg")
-    if limits is not None:
-        if not isinstance(limits, dict):
-            raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
-        joints = {}
-        for key, value in limits.items():
-            # A bool is an int in Python (true == 1): refuse it before the range test.
-            number = (
-                int(key)
-                if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
-                else key
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{name} must be {what or 'a string'}, got {_show(value)}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{name} must be true or false, got {_show(value)}")
+        return value
+    if "range" in shape:
+        lo, hi = shape["range"]
+        if not (params.is_finite_number(value) and lo <= value <= hi):
+            raise ScenarioError(
+                f"{name} must be a number in [{lo:g}, {hi:g}] ({shape['unit']}), got {_show(value)}"
             )
-            if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
-                raise ScenarioError(
-                    f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
-                )
-            if number in joints:
-                raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
-            _check_number_list(f"position_limits_deg.{number}", value, 2)
-            joints[number] = value
-        raw["position_limits_deg"] = joints
+    elif shape.get("positive"):
+        if not (params.is_finite_number(value) and value > 0):
+            raise ScenarioError(
+                f"{name} must be a positive number ({shape['unit']}), got {_show(value)}"
+            )
+    _check_scalar(name, value)
+    return float(value)
 
 
-def _check_model_files(raw):
-    """``packages:`` a list of folder names, ``model_args:`` a mapping of names to
-    scalars (made the text xacro reads)."""
-    packages = raw.get("packages")
-    if "packages" in raw and not isinstance(packages, list):
+def _read_block(name, value, schema, *, listed=False):
+    """The dataclass ``schema`` from the mapping ``value`` (its fields read by
+    :func:`_read`; those left out keep their defaults)."""
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    known = list(fields)
+    if not isinstance(value, dict):
         raise ScenarioError(
-            f"packages must be a list of folders (searched for package.xml), got {packages!r}"
+            f"{name} must be a mapping with {_and(known)}"
+            if listed
+            else f"{name} must be a mapping of fields ({', '.join(known)})"
         )
-    for i, folder in enumerate(packages or ()):
-        if not (isinstance(folder, str) and folder.strip()):
-            raise ScenarioError(f"packages[{i}] must be a folder name, got {_show(folder)}")
-    args = raw.get("model_args")
-    if "model_args" in raw:
-        if not isinstance(args, dict):
+    for key in value:
+        if key not in fields:
+            known = ", ".join(sorted(known))
             raise ScenarioError(
-                f"model_args must be a mapping of xacro argument names to values, got {args!r}"
+                f"{name} has unknown field {key!r}; known: {known}"
+                if listed
+                else f"unknown {name} field {key!r}; known: {known}"
             )
-        for key, value in args.items():
-            if not isinstance(key, str) or not key:
-                raise ScenarioError(f"model_args: argument name {key!r} must be a name")
-            if isinstance(value, (dict, list)) or value is None or _too_large(value):
-                raise ScenarioError(
-                    f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
-                )
-        from wristdrake.model_files import xacro_value
-
-        raw["model_args"] = {k: xacro_value(v) for k, v in args.items()}
+    prefix = "" if name == "scenario" else f"{name}."
+    hints = typing.get_type_hints(schema)
+    return schema(
+        **{
+            key: _read(f"{prefix}{key}", v, hints[key], fields[key].metadata)
+            for key, v in value.items()
+        }
+    )
 
 
-def _block(raw, name, schema):
-    """The (key, value) pairs of the optional mapping ``raw[name]``; a ScenarioError
-    unless it is a mapping of ``schema``'s fields."""
-    if name not in raw:
-        return []
-    block = raw[name]
-    known = [f.name for f in dataclasses.fields(schema)]
-    if not isinstance(block, dict):
-        raise ScenarioError(f"{name} must be a mapping of fields ({', '.join(known)})")
-    for key in block:
-        if key not in known:
-            raise ScenarioError(f"unknown {name} field {key!r}; known: {', '.join(sorted(known))}")
-    return list(block.items())
+def _read_limits(limits):
+    """``position_limits_deg:``, a mapping of joint numbers 1-6 (or their text) to
+    [lower, upper] deg, with int keys."""
+    if limits is None:
+        raise ScenarioError(
+            "position_limits_deg is empty (null); leave the field out for its defaults"
+        )
+    if not isinstance(limits, dict):
+        raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+    joints = {}
+    for key, value in limits.items():
+        # A bool is an int in Python (true == 1): refuse it before the range test.
+        number = (
+            int(key)
+            if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
+            else key
+        )
+        if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
+            raise ScenarioError(
+                f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
+            )
+        if number in joints:
+            raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
+        _check_number_list(f"position_limits_deg.{number}", value, 2)
+        joints[number] = [float(x) for x in value]
+    return joints
+
+
+def _read_model_args(args):
+    """``model_args:``, a mapping of names to scalars, made the text xacro reads."""
+    if not isinstance(args, dict):
+        raise ScenarioError(
+            f"model_args must be a mapping of xacro argument names to values, got {_show(args)}"
+        )
+    for key, value in args.items():
+        if not isinstance(key, str) or not key:
+            raise ScenarioError(f"model_args: argument name {_show(key)} must be a name")
+        if isinstance(value, (dict, list)) or value is None or _too_large(value):
+            raise ScenarioError(
+                f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+            )
+    from wristdrake.model_files import xacro_value
+
+    return {k: xacro_value(v) for k, v in args.items()}
 
 
 def _too_large(x):
@@ -527,7 +604,7 @@ def _check_scalar(name, x):
 
 def _check_number_list(name, value, n):
     if not isinstance(value, list):
-        raise ScenarioError(f"{name} must be a list of {n} numbers, got {value!r}")
+        raise ScenarioError(f"{name} must be a list of {n} numbers, got {_show(value)}")
     if len(value) != n:
         raise ScenarioError(f"{name} must have {n} entries, got {len(value)}")
     for i, x in enumerate(value):

@@ -1,0 +1,143 @@
+"""A scenario file of named scenarios (a set: examples/dead_band.yaml) and the one
+type-driven check of a scenario file's shape (wristdrake.scenario)."""
+
+import dataclasses
+import typing
+from pathlib import Path
+
+import pytest
+
+import wristdrake.scenario as mut
+from wristdrake import cli, examples_index, reproduce
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+# Paper fig. 6: the basic resolved-rate maneuver with eta = 1e-5 ... 1e-1.
+ETAS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
+
+
+@pytest.mark.parametrize("eta", ETAS)
+def test_each_dead_band_scenario_is_the_basic_resolved_rate_one_with_its_eta(eta):
+    """The five named scenarios of dead_band.yaml are basic_resolved_rate.yaml (the
+    paper's basic maneuver, resolved rate, eta = 1e-5) with fig. 6's eta and a name:
+    by the old name, by FILE#NAME and by name=."""
+    name = reproduce.dead_band_name(eta)
+    got = examples_index.load_example(name)
+    want = mut.load_scenario(EXAMPLES / "basic_resolved_rate.yaml")
+    want.controller.dead_band = eta
+    want.name = f"dead band eta = {name.removeprefix('dead_band_')} (fig. 6)"
+    assert got == want
+    assert mut.load_scenario(f"{EXAMPLES / 'dead_band.yaml'}#{name}") == got
+    assert mut.load_scenario(EXAMPLES / "dead_band.yaml", name=name) == got
+    assert examples_index.load_example(f"{name}.yaml") == got  # the old file's name
+
+
+def test_reproduce_loads_the_six_paper_maneuvers_from_the_shipped_files():
+    s = reproduce.paper_scenarios()
+    assert set(reproduce.PAPER_MANEUVERS) <= set(s)
+    assert [s[reproduce.dead_band_name(e)].controller.dead_band for e in ETAS] == list(ETAS)
+
+
+def test_a_set_merges_each_scenario_over_common_key_by_key():
+    text = """
+common:
+  duration: 2.0
+  controller: {method: resolved_rate, dead_band: 0.1}
+  command: [{start: 0, twist: [0.5, 0, 0, 0, 0, 0]}]
+scenarios:
+  a: {controller: {dead_band: 0.2}}
+  b: {command: [{start: 0, twist: [0, 0.5, 0, 0, 0, 0]}], duration: 1.0}
+"""
+    a = mut.load_scenario(text=text, name="a")
+    b = mut.load_scenario(text=text, name="b")
+    assert (a.controller.method, a.controller.dead_band, a.duration) == ("resolved_rate", 0.2, 2)
+    assert (b.controller.dead_band, b.duration, b.command[0].twist[1]) == (0.1, 1.0, 0.5)
+    assert len(b.command) == 1  # a list is replaced, not appended to
+
+
+@pytest.mark.parametrize(
+    "text, name, pattern",
+    [
+        ("scenarios: {a: {}}\n", None, r"holds the named scenarios a and no name; give one"),
+        ("scenarios: {a: {}}\n", "b", r"holds the named scenarios a and no scenario 'b'"),
+        ("duration: 1.0\n", "a", r"is one scenario, not a set of named ones; leave out #a"),
+        ("scenarios: {}\n", "a", r"scenarios is empty"),
+        ("scenarios: [a, b]\n", "a", r"scenarios must be a mapping, got \['a', 'b'\]"),
+        ("scenarios: {a: 5}\n", "a", r"scenario set: a must be a mapping of fields"),
+        ("scenarios: {a b: {}}\n", "a b", r"the name 'a b' must be letters, digits and _\.\+-"),
+        ("scenarios: {a: {}}\ncommon: 5\n", "a", r"common must be a mapping, got 5"),
+        ("scenarios: {a: {}}\nduration: 1\n", "a", r"only the fields common, scenarios; got 'dur"),
+        ("scenarios: {a: {bogus: 1}}\n", "a", r"unknown scenario field 'bogus'"),
+        (
+            "common: {controller: {dead_band: 2}}\nscenarios: {a: {}}\n",
+            "a",
+            r"controller: dead_band must be in \(0, 1\), got 2",
+        ),
+    ],
+)
+def test_a_bad_set_or_name_is_one_line_naming_it(text, name, pattern):
+    with pytest.raises(mut.ScenarioError, match=pattern) as info:
+        mut.load_scenario(text=text, name=name)
+    assert "\n" not in str(info.value)
+
+
+def test_simulate_a_set_file_without_a_name_is_one_line_and_status_2(tmp_path, capsys):
+    status = cli.main(["simulate", str(EXAMPLES / "dead_band.yaml"), "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "\n" not in err
+    assert err.startswith("wristdrake: error: scenario file ")
+    assert "dead_band_1e-5, dead_band_1e-4, dead_band_1e-3, dead_band_1e-2, dead_band_1e-1" in err
+
+
+def test_a_set_member_path_resolves_as_given():
+    arg = f"{EXAMPLES / 'dead_band.yaml'}#dead_band_1e-2"
+    assert examples_index.resolve_scenario(arg) == arg
+    assert examples_index.scenario_path("dead_band_1e-2") == Path(
+        arg.replace(str(EXAMPLES), str(examples_index.examples_dir()))
+    )
+
+
+def _fields(schema, prefix=""):
+    """(dotted name, type) of every field of the scenario's dataclasses, walked here."""
+    for f in dataclasses.fields(schema):
+        tp = typing.get_type_hints(schema)[f.name]
+        if dataclasses.is_dataclass(tp):
+            yield from _fields(tp, f"{prefix}{f.name}.")
+        else:
+            yield f"{prefix}{f.name}", tp
+
+
+FIELDS = list(_fields(mut.Scenario))
+
+
+def _text(name, value):
+    *blocks, key = name.split(".")
+    data = {key: value}
+    for block in reversed(blocks):
+        data = {block: data}
+    return data
+
+
+@pytest.mark.parametrize("name", [n for n, _ in FIELDS])
+@pytest.mark.parametrize(
+    "hostile",
+    [{"x": [1]}, [[1, 2]], "1e400x", 10**400],
+    ids=["mapping", "nested_list", "word", "int_of_400_digits"],
+)
+def test_every_field_refuses_a_value_of_the_wrong_shape_in_one_line_naming_it(name, hostile):
+    """A mapping, a list of lists, a word, an integer of 400 digits: no field of a
+    scenario takes all of them; each refused value gives one ScenarioError line that
+    names the field (its dotted name) and is not a traceback of the typed load."""
+    if hostile == {"x": [1]} and name in ("model_args", "position_limits_deg"):
+        hostile = {"x": [[1]]}  # mappings by nature: a bad entry instead
+    if (
+        isinstance(hostile, str)
+        and name in ("name", "model", "integrator")
+        or (name.startswith("arm.") and name.endswith("frame") and isinstance(hostile, str))
+    ):
+        hostile = 10**400  # text is these fields' type
+    with pytest.raises(mut.ScenarioError) as info:
+        mut.load_scenario(data=_text(name, hostile))
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 400, message
+    key = name.split(".")[-1]
+    assert key in message, message
