@@ -103,18 +103,23 @@ def test_rows_are_measured_not_copied(runs):
 
 
 def test_scenarios_are_the_example_files():
-    # The maneuvers reproduce runs are the ones shipped as examples/*.yaml.
+    # The maneuvers reproduce runs are the ones shipped as examples/*.yaml (a file of
+    # named scenarios, examples/dead_band.yaml, by its names).
     scenarios = mut.paper_scenarios()
     files = sorted(EXAMPLES.glob("*.yaml"))
     if not files:
         pytest.skip(f"{EXAMPLES} not present")
+    shipped = set()
     for path in files:
-        if path.stem in scenarios:
-            ours = scenarios[path.stem]
-            theirs = scen.load_scenario(path)
-            ours.name = theirs.name
-            assert ours == theirs, path.name
-    assert {p.stem for p in files} >= set(scenarios) - {"theta4_extended_range_resolved_rate"}
+        for name in scen.set_names(scen.parse_yaml(path.read_text())) or [path.stem]:
+            shipped.add(name)
+            if name in scenarios:
+                ours = scenarios[name]
+                theirs = scen.load_scenario(path, name=None if name == path.stem else name)
+                ours.name = theirs.name
+                assert ours == theirs, name
+    assert shipped >= set(scenarios) - {"theta4_extended_range_resolved_rate"}
+    assert {f"dead_band_1e-{k}" for k in range(1, 6)} <= shipped
 
 
 def test_progress_bar_counts_to_the_total():

@@ -164,17 +164,17 @@ class CommandSegment:
 
 def _file_field(field, key, scale):
     """The ``controller:`` block's field of config field ``field``: its type as the
-    file reads it and its default in the file's unit."""
+    file reads it and its default in the file's unit (a list: six entries)."""
     if field.name == "rate_limits":  # None: the model's
-        return key, list[float] | None, None
+        return key, list[float] | None, _shape(None, size=6)
     default = field.default if scale == 1.0 else field.default / scale
-    return key, type(default), default
+    return key, type(default), _shape(default)
 
 
 # The controller block, made from the config's schema (params.file_parameters()).
 ControllerScenario = dataclasses.make_dataclass(
     "ControllerScenario",
-    [(*_file_field(*p)[:2], _shape(_file_field(*p)[2], size=6)) for p in params.file_parameters()],
+    [_file_field(*p) for p in params.file_parameters()],
     namespace={"__module__": __name__},
 )
 ControllerScenario.__module__ = __name__
