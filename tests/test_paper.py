@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
 
-from wristdrake import analysis, kinematics
+from wristdrake import analysis, examples_index, kinematics
 from wristdrake.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
 
 H = 1 / 32
@@ -112,7 +111,8 @@ def test_theta4_limit_coordinated_completes_fig_9(run_example):
     assert m.completed and m.path_deviation_m < 1e-6
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.yaml")))
+# Every paper maneuver shipped in examples/ (the top folder; dead_band.yaml by its names).
+@pytest.mark.parametrize("name", [n for n in examples_index.scenario_names() if "/" not in n])
 def test_limits_hold_in_every_run(run_example, name):
     log = run_example(name)
     limits = log.rate_limits
