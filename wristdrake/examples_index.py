@@ -19,7 +19,10 @@ True
 """
 
 import importlib.resources
+import re
 from pathlib import Path
+
+_SET_LINE = re.compile(r"^scenarios:", re.M)
 
 
 def examples_dir():
@@ -39,7 +42,9 @@ def _shipped():
         name = p.relative_to(root).with_suffix("").as_posix()
         if name.startswith("sweeps/"):  # sweep specs
             continue
-        members = scen.set_names(scen.parse_yaml(p.read_text()))
+        text = p.read_text()
+        # Only a file with a top-level scenarios: line is read (a set, as shipped).
+        members = scen.set_names(scen.parse_yaml(text)) if _SET_LINE.search(text) else None
         if members is None:
             out[name] = p
         for member in members or ():
