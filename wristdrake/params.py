@@ -361,7 +361,7 @@ class ControllerConfig:
     )
     integrator: str = parameter(
         "euler",
-        "the scheme integrating the rates downstream (file: the scenario's `integrator:`)",
+        "the scheme integrating the rates downstream (file: `integrator:`, default `ab2`)",
         Check("choice", choices=INTEGRATORS),
         kernel=_is("integrator", "ab2"),
     )
