@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from wristdrake.scenarios import catalog
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 
@@ -17,13 +18,14 @@ def examples():
 
 
 @pytest.fixture(scope="session")
-def run_example(examples):
-    """run_example("basic_coordinated") -> RunLog of examples/basic_coordinated.yaml (cached)."""
+def run_example():
+    """run_example("basic_coordinated") -> RunLog of the shipped scenario of that name
+    (examples/basic_coordinated.yaml; dead_band_1e-3: of examples/dead_band.yaml; cached)."""
     cache = {}
 
     def run(name):
         if name not in cache:
-            cache[name] = simulation.simulate(scen.load_scenario(examples / f"{name}.yaml"))
+            cache[name] = simulation.simulate(scen.load_scenario(catalog.scenario_path(name)))
         return cache[name]
 
     return run

@@ -1,7 +1,6 @@
 """End-to-end runs of the paper's maneuvers (examples/*.yaml), asserting its results."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +8,7 @@ import pytest
 from wristdrake.analysis import metrics as analysis
 from wristdrake.arms import kinematics
 from wristdrake.control.resolved_rate import MODE_COORDINATED, MODE_RESOLVED_RATE
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+from wristdrake.scenarios import catalog as examples_index
 
 H = 1 / 32
 M = 0.5  # rad/s, the paper's wrist rate limit
@@ -115,7 +113,8 @@ def test_theta4_limit_coordinated_completes_fig_9(run_example):
     assert m.completed and m.path_deviation_m < 1e-6
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.yaml")))
+# Every paper maneuver shipped in examples/ (the top folder; dead_band.yaml by its names).
+@pytest.mark.parametrize("name", [n for n in examples_index.scenario_names() if "/" not in n])
 def test_limits_hold_in_every_run(run_example, name):
     log = run_example(name)
     limits = log.rate_limits

@@ -97,8 +97,8 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     rotation_log,
     scale_to_limits,
     solve_step,
-    step_parameters,
     solve_tolerant_step,
+    step_parameters,
     wrist_rates,
 )
 from wristdrake.control.status import (  # noqa: F401
