@@ -71,7 +71,7 @@ def assert_same_log(a, b):
 
 
 def load(relative):
-    return scen.load_scenario(ROOT / relative)
+    return scen.load_scenario(f"{ROOT / relative}")  # FILE#NAME: a named scenario of a file
 
 
 def shipped_scenario(key):

@@ -30,11 +30,10 @@ class MethodSwitchController(ctl.WristRateController):
     :func:`wristdrake.control.resolved_rate.solve_step` every ``period``, offset 0); the
     method ("resolved_rate" or "coordinated") is a numeric parameter of the
     Context, set with :meth:`set_method`, so switching it takes effect at the
-    next update without rebuilding the diagram. The update runs the compiled
-    kernel when numba is installed, with the method in force as its input (the
-    packed parameters of that method's config, :meth:`step_parameters`); so is
-    ``singular_tolerance`` (:meth:`set_tolerance`, rad; the Python reference runs
-    while it is above 0).
+    next update without rebuilding the diagram. The method in force is an input
+    of the step (:meth:`step_method`), so the update runs the compiled law when
+    numba is installed, whichever method; so is ``singular_tolerance``
+    (:meth:`set_tolerance`, rad; the config of :meth:`step_parameters`).
 
     Args:
         config: a :class:`wristdrake.control.controller.ControllerConfig`; its method and
@@ -88,5 +87,9 @@ class MethodSwitchController(ctl.WristRateController):
         return self._params[key]
 
     def step_parameters(self, context):
-        """The parameters of the method and the tolerance in force."""
-        return self._config_for(self.get_method(context), self.get_tolerance(context))
+        """The parameters of the tolerance in force (the method is the step's input)."""
+        return self._config_for(self.config.method, self.get_tolerance(context))
+
+    def step_method(self, context):
+        """The method in force: an input of the step."""
+        return self.get_method(context)
