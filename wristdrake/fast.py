@@ -171,7 +171,8 @@ ARM_DAMPED_TOLERANCE = rr.ARM_DAMPED_TOLERANCE
 WRIST_RELATIVE_FLOOR = rr.WRIST_RELATIVE_FLOOR
 ALIGNED_TOLERANCE = rr.ALIGNED_TOLERANCE
 EPS = rr.EPS
-LIMIT_STEP_FRACTION = rr.LIMIT_STEP_FRACTION
+LIMIT_BRAKE_TIME = rr.LIMIT_BRAKE_TIME
+LIMIT_MARGIN = rr.LIMIT_MARGIN
 FAULT_TWIST_NOT_FINITE = rr.FAULT_TWIST_NOT_FINITE
 FAULT_POSITIONS_NOT_FINITE = rr.FAULT_POSITIONS_NOT_FINITE
 FAULT_RATES_NOT_FINITE = rr.FAULT_RATES_NOT_FINITE
@@ -461,6 +462,16 @@ def _predicted(rate, history, h, ab2, started):
 
 
 @_jit
+def _limit_step(room, rate_limit, h):
+    """resolved_rate.limit_step."""
+    r = room - LIMIT_MARGIN
+    if not r > 0.0:
+        return 0.0
+    brake = h * math.sqrt(2.0 * (rate_limit / LIMIT_BRAKE_TIME) * room)
+    return brake if brake < r else r
+
+
+@_jit
 def _rate_for_step(displacement, clean_prev, h, ab2, started):
     if ab2 and started:
         return (displacement / h + 0.5 * clean_prev) / 1.5
@@ -659,8 +670,8 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
             if (u[i] > 0.0 and room_up[i] <= 0.0) or (u[i] < 0.0 and room_down[i] <= 0.0):
                 stop = True
                 break
-            quarter_up = LIMIT_STEP_FRACTION * max(room_up[i], 0.0)
-            quarter_down = LIMIT_STEP_FRACTION * max(room_down[i], 0.0)
+            step_up = _limit_step(room_up[i], limits[i], h)
+            step_down = _limit_step(room_down[i], limits[i], h)
             if ab2 and started:
                 a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * history[i])
             else:
@@ -668,9 +679,9 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
             if a == 0.0:
                 continue
             if a > 0.0:
-                G_limit = min(G_limit, (quarter_up - b) / a)
+                G_limit = min(G_limit, (step_up - b) / a)
             else:
-                G_limit = min(G_limit, (quarter_down + b) / -a)
+                G_limit = min(G_limit, (step_down + b) / -a)
         if stop:
             G_limit = 0.0
         G_limit = min(max(G_limit, 0.0), 1.0)
@@ -688,9 +699,9 @@ def _solve_canonical(q, twist, P, memory, out, room_up, room_down):
         down = max(room_down[i], 0.0)
         if limit_aware:
             if stepped >= up and stepped > 0.0:
-                allowed = LIMIT_STEP_FRACTION * up
+                allowed = _limit_step(up, limits[i], h)
             elif stepped <= -down and stepped < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * down
+                allowed = -_limit_step(down, limits[i], h)
             else:
                 continue
         elif stepped > up:

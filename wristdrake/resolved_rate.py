@@ -9,8 +9,8 @@ axes (angular first, as Drake orders a SpatialVelocity).
 - :func:`scale_to_limits`: steps 1-3 of the paper (eq. 13), uniform scaling.
 - :func:`coordination_target`: the least rotation of joints 4 and 6 (equal and
   opposite) that lays joint 5's axis along the commanded rotation, within limits.
-- :func:`limit_scale`, :func:`predicted_displacement`: the position limits, with
-  each joint's next displacement predicted as the integrator will make it.
+- :func:`limit_scale`, :func:`limit_step`, :func:`predicted_displacement`: the position
+  limits, with each joint's next displacement predicted as the integrator will make it.
 - :func:`solve_step`: one control update combining them (what the LeafSystem calls).
 
 Worked example (paper, basic maneuver, first step): at the singular zero pose a
@@ -93,9 +93,43 @@ ALIGNED_TOLERANCE = 1e-12
 # A command whose largest component exceeds this (rad/s or m/s) is solved divided by
 # that component, so no intermediate of the step can overflow (see solve_step).
 HUGE_TWIST = 1e100
-# limit_aware: a joint moving toward a limit covers at most this fraction of its
-# remaining distance in one step, so it slows geometrically and never reaches it.
-LIMIT_STEP_FRACTION = 0.25
+# limit_aware (limit_step): a joint at its rate limit M brakes to rest on the way to a
+# position limit over this time, at the deceleration a = M / LIMIT_BRAKE_TIME (s) ...
+LIMIT_BRAKE_TIME = 0.25
+# ... and comes to rest this far (rad) inside the limit (as the coordinated landing does,
+# ALIGN_TOLERANCE), so that no rounding of the step can carry it onto the limit.
+LIMIT_MARGIN = 1e-9
+
+
+def limit_step(room, rate_limit, period):
+    """The largest displacement (rad) ``limit_aware`` allows in one step toward a limit.
+
+    min(h sqrt(2 a r), r - LIMIT_MARGIN), never below 0, with r the distance (rad)
+    to the limit the joint moves toward, h the period and a = M / LIMIT_BRAKE_TIME
+    the joint's deceleration (M its rate limit). Why: a joint may approach at most
+    at the speed sqrt(2 a r) from which it can still stop in the room left at the
+    deceleration a, so it arrives in finite time (the continuous approach
+    dr/dt = -sqrt(2 a r) takes sqrt(2 r0 / a); each step lowers sqrt(r) by at least
+    h sqrt(a / 2), so at most sqrt(2 r0 / a) / h steps) and the rate its steps
+    make falls by at most 2 a h a step (the last step covers the room left to
+    LIMIT_MARGIN exactly, from a rate of at most 2 a h + LIMIT_MARGIN / h).
+    The rate limit binds above the room M^2 / (2 a) = M LIMIT_BRAKE_TIME / 2, so
+    farther from a limit nothing changes (at the paper's h = 1/32 s that is 4 M h,
+    the room where the former rule, a quarter of the room a step, began to act).
+    The joint rests LIMIT_MARGIN inside its limit: strictly within, and within the
+    two steps of motion that :func:`wristdrake.analysis.analyze` allows a run
+    stopped at a joint limit.
+
+    Args:
+        room: distance to the limit (rad; negative counts as 0).
+        rate_limit: M of the joint (rad/s).
+        period: h (s).
+    """
+    r = room - LIMIT_MARGIN
+    if not r > 0.0:
+        return 0.0
+    brake = period * math.sqrt(2.0 * (rate_limit / LIMIT_BRAKE_TIME) * room)
+    return brake if brake < r else r
 
 
 def wrist_rates(w456, theta5, theta6, dead_band):
@@ -356,7 +390,7 @@ def solve_step(q, twist, p, memory):
        :func:`limit_scale` slows all six rates together so that no joint reaches
        a limit. Then (either way) a joint whose displacement would still carry
        it past its limit gets the rate that stops it exactly on the limit (zero
-       once it is there; with ``limit_aware`` a quarter of the way to it), the
+       once it is there; with ``limit_aware`` the step of :func:`limit_step`), the
        other joints keep theirs, and status ``at_limit`` says the direction is
        lost (the paper's hard stop, made by the controller). The coordinated
        movement moves joints 4 and 6 together or not at all: its target lies
@@ -560,8 +594,8 @@ def _stop_at_limits(q, u, tail, memory, p, rooms):
     """Cut the rate of every joint that this step would carry past a position limit.
 
     Such a joint gets the rate whose displacement ends exactly on its limit
-    (nothing further once it is there); with ``p.limit_aware`` a quarter of the
-    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
+    (nothing further once it is there); with ``p.limit_aware`` the step of
+    :func:`limit_step` instead, so it never reaches it. The
     other joints keep their rates.
 
     Returns:
@@ -577,13 +611,13 @@ def _stop_at_limits(q, u, tail, memory, p, rooms):
         room_up = max(rooms[0][i], 0.0)
         room_down = max(rooms[1][i], 0.0)
         if p.limit_aware:
-            # limit_scale keeps every step within a quarter of the room; only a
+            # limit_scale keeps every step within limit_step of the room; only a
             # step that would reach the limit (a rate limit_scale cannot scale,
-            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
+            # e.g. an AB2 cancellation term alone) is cut, to that step.
             if step >= room_up and step > 0.0:
-                allowed = LIMIT_STEP_FRACTION * room_up
+                allowed = limit_step(room_up, limits[i], p.period)
             elif step <= -room_down and step < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * room_down
+                allowed = -limit_step(room_down, limits[i], p.period)
             else:
                 continue
         elif step > room_up:
@@ -609,8 +643,8 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
     Every joint's next displacement, as the integrator will make it with rates
     ``G_L u + tail`` (AB2 with the previous rates from ``memory``, which
     :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
-    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
-    limit it moves toward. The largest G_L that satisfies every joint scales all
+    must stay within :func:`limit_step` of the joint's distance to the limit it
+    moves toward. The largest G_L that satisfies every joint scales all
     six rates together, so the hand keeps the commanded direction and slows down;
     a joint at its limit with an outward rate gives G_L = 0: the hand stops.
 
@@ -632,8 +666,7 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
             np.asarray(p.position_upper, dtype=float) - q,
             q - np.asarray(p.position_lower, dtype=float),
         )
-    room_up = LIMIT_STEP_FRACTION * np.maximum(rooms[0], 0.0)
-    room_down = LIMIT_STEP_FRACTION * np.maximum(rooms[1], 0.0)
+    limits = np.asarray(p.rate_limits, dtype=float)
     G = 1.0
     for i in range(6):
         if u[i] == 0.0:
@@ -649,9 +682,9 @@ def limit_scale(q, u, tail, memory, p, rooms=None):
         if a == 0.0:
             continue  # u underflowed in h u: the step cannot carry it anywhere
         if a > 0.0:
-            G = min(G, (room_up[i] - b) / a)
+            G = min(G, (limit_step(rooms[0][i], limits[i], h) - b) / a)
         else:
-            G = min(G, (room_down[i] + b) / -a)
+            G = min(G, (limit_step(rooms[1][i], limits[i], h) + b) / -a)
     return float(min(max(G, 0.0), 1.0))
 
 
@@ -881,8 +914,8 @@ def solve_tolerant_step(q, twist, p, memory):
 
     1. advances the reference by s h w for the largest s of
        :data:`TOLERANCE_PROGRESS` (1 = the command's speed) for which
-    2. the wrist move within the rate limits and (a quarter of, with
-       ``limit_aware``) the room to the position limits that brings the hand
+    2. the wrist move within the rate limits and the room to the position limits
+       (with ``limit_aware``, :func:`limit_step` of it) that brings the hand
        nearest the advanced reference (:func:`least_deviation_step`: near the
        singularity joint 5 cuts through zero, joints 4 and 6 move by the least
        rotation) ends, as the integrator will move the joints, within eps of it
@@ -959,13 +992,16 @@ def _tolerant_track(theta, w, R_ref, p, memory, rooms, hold=False):
         return held
     # Each wrist joint's displacement this step: the rates within the limits, as the
     # integrator moves them, and the room to the position limits.
-    fraction = LIMIT_STEP_FRACTION if p.limit_aware else 1.0
     lo, hi = np.zeros(3), np.zeros(3)
     for j, i in enumerate(range(3, 6)):
         d_lo = predicted_displacement(-limits[i], history[i], p, started)
         d_hi = predicted_displacement(limits[i], history[i], p, started)
-        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
-        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
+        if p.limit_aware:
+            lo[j] = max(d_lo, -limit_step(room_down[i], limits[i], h))
+            hi[j] = min(d_hi, limit_step(room_up[i], limits[i], h))
+        else:
+            lo[j] = max(d_lo, -max(room_down[i], 0.0))
+            hi[j] = min(d_hi, max(room_up[i], 0.0))
         if lo[j] > hi[j]:
             lo[j] = hi[j] = 0.0
     # Until the reference passes the singularity the hand may use the whole tube;
