@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from wristdrake import kinematics, soak
 from wristdrake import resolved_rate as rr
+from wristdrake import soak
 from wristdrake.params import ControllerConfig
 
 H = 1.0 / 32.0
