@@ -152,16 +152,21 @@ def _params(integrator="euler"):
 
 
 def test_limit_scale_at_far_from_and_near_a_limit():
-    """G_L by hand (Euler, h = 0.1 s, limits +-1 rad, fraction 1/4 of the distance)."""
+    """G_L by hand (Euler, h = 0.1 s, limits +-1 rad, M = 1 rad/s so a = 4 rad/s^2:
+    a step toward the limit of at most min(h sqrt(2 a r), r - 1e-9), mut.limit_step)."""
     p = _params()
     memory = mut.StepMemory()
     zero = np.zeros(6)
-    u = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
-    # Far: 1/4 of 1 rad is 0.25 rad; the step is 0.05 rad: no slowing.
+    u = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    # Far: 1 rad from the limit allows 0.1 sqrt(8) = 0.28 rad; the step is 0.1 rad.
     assert mut.limit_scale(np.zeros(6), u, zero, memory, p) == 1.0
-    # 0.1 rad from the upper limit: at most 0.025 rad this step, 0.05 wanted: G = 0.5.
+    # 0.1 rad from the upper limit: at most 0.1 sqrt(0.8) rad this step, 0.1 wanted.
     q = np.array([0, 0, 0, 0.9, 0, 0])
-    assert mut.limit_scale(q, u, zero, memory, p) == pytest.approx(0.5, rel=1e-12)
+    assert mut.limit_scale(q, u, zero, memory, p) == pytest.approx(math.sqrt(0.8), rel=1e-12)
+    # 0.01 rad from it (within 2 a h^2 = 0.08 rad): the last step, the room less 1e-9.
+    q = np.array([0, 0, 0, 0.99, 0, 0])
+    G = mut.limit_scale(q, u, zero, memory, p)
+    assert G == pytest.approx((0.01 - 1e-9) / 0.1, rel=1e-9)
     # At the limit, moving outward: stop; moving inward: free.
     q = np.array([0, 0, 0, 1.0, 0, 0])
     assert mut.limit_scale(q, u, zero, memory, p) == 0.0
@@ -171,17 +176,19 @@ def test_limit_scale_at_far_from_and_near_a_limit():
 def test_limit_scale_with_ab2_history():
     """AB2: the step is h (1.5 G u - 0.5 v_prev), with the history exactly as the
     integrator holds it (solve_step clears it for a joint stopped on a limit).
-    0.1 rad from the limit, u = 0.5, v_prev = -0.5 (moving away last step):
-    0.1 (0.75 G + 0.25) <= 0.025 => G = 0; v_prev = +0.5: 0.1 (0.75 G - 0.25) <=
-    0.025 => G = 2/3."""
+    0.1 rad from the limit (allowed 0.1 sqrt(0.8) = s rad, mut.limit_step), u = 1,
+    v_prev = -1 (moving away last step): 0.1 (1.5 G + 0.5) <= s => G = (sqrt(0.8) - 0.5)
+    / 1.5; v_prev = +1: 0.1 (1.5 G - 0.5) <= s => G = (sqrt(0.8) + 0.5) / 1.5."""
     p = _params("ab2")
     q = np.array([0, 0, 0, 0.9, 0, 0])
-    u = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
-    prev = np.array([0.0, 0.0, 0.0, -0.5, 0.0, 0.0])
+    u = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    prev = np.array([0.0, 0.0, 0.0, -1.0, 0.0, 0.0])
     away = mut.StepMemory(clean_rates=prev, pending=np.zeros(6), started=True)
-    assert mut.limit_scale(q, u, np.zeros(6), away, p) == 0.0
+    G_away = (math.sqrt(0.8) - 0.5) / 1.5
+    assert mut.limit_scale(q, u, np.zeros(6), away, p) == pytest.approx(G_away, rel=1e-12)
     toward = mut.StepMemory(clean_rates=-prev, pending=np.zeros(6), started=True)
-    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(2 / 3, rel=1e-12)
+    G_toward = (math.sqrt(0.8) + 0.5) / 1.5
+    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(G_toward, rel=1e-12)
 
 
 def test_solve_step_applies_the_factor_to_all_six_rates():
@@ -201,10 +208,12 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     assert 0.0 < G_L < 1.0
     np.testing.assert_allclose(b.rates, G_L * a.rates, rtol=1e-12, atol=1e-15)
     assert b.status & mut.STATUS_LIMIT_SLOWED and not a.status & mut.STATUS_LIMIT_SLOWED
-    # The binding joint covers exactly 1/4 of its remaining distance (Euler).
+    # The binding joint (4, 0.005 rad from its limit, within 2 a h^2 = 0.08 rad) covers
+    # its room less 1e-9 rad exactly (Euler; mut.limit_step).
     steps = p.period * b.rates
     room = np.where(steps > 0, np.array(p.position_upper) - q, q - np.array(p.position_lower))
-    assert np.max(np.abs(steps) / room) == pytest.approx(mut.LIMIT_STEP_FRACTION, rel=1e-12)
+    assert np.argmax(np.abs(steps) / room) == 3
+    assert abs(steps[3]) == pytest.approx(0.005 - mut.LIMIT_MARGIN, rel=1e-9)
 
 
 def test_stopping_short_of_a_limit_is_not_completion():

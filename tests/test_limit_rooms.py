@@ -10,6 +10,7 @@ measured in the model's joints (resolved_rate.canonical_rooms).
 import math
 
 import numpy as np
+import pytest
 
 from wristdrake import arm, soak
 from wristdrake import controller as ctl
@@ -42,8 +43,8 @@ def test_a_joint_with_an_offset_approaches_its_limit_without_reaching_it():
     margin = trace.q[:, 2] + d  # joint 3 moves toward its lower limit
     # limit_aware: every step stays strictly inside (the docstring of limit_scale) ...
     assert np.all(margin > 0.0), int(np.argmin(margin > 0.0))
-    # ... while the joint really closes in (within 1e-15 rad at the end).
-    assert margin[-1] < 1e-15
+    # ... while the joint really arrives (rr.limit_step: at rest LIMIT_MARGIN inside).
+    assert margin[-1] == pytest.approx(rr.LIMIT_MARGIN, rel=1e-6)
 
 
 def test_canonical_rooms_are_the_model_distances_swapped_by_the_sign():
