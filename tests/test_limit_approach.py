@@ -36,13 +36,13 @@ def _config(**kw):
 
 
 def test_limit_step_by_hand():
-    # M = 1 rad/s, h = 1/32 s: a = 1 / 0.25 = 4 rad/s^2.
-    assert rr.limit_step(0.1, 1.0, H) == pytest.approx(math.sqrt(0.8) / 32.0, rel=1e-15)
-    # The room from which a joint at M just brakes to rest: M^2 / (2 a) = 0.125 rad, where
+    # M = 1 rad/s, h = 1/32 s: a = 1 / 0.125 = 8 rad/s^2.
+    assert rr.limit_step(0.05, 1.0, H) == pytest.approx(math.sqrt(0.8) / 32.0, rel=1e-15)
+    # The room from which a joint at M just brakes to rest: M^2 / (2 a) = 1/16 rad, where
     # the allowed step is the rate limit's own, M h (so farther away nothing changes).
-    assert rr.limit_step(0.125, 1.0, H) == pytest.approx(H, rel=1e-15)
-    # Close in, the step covers the room to LIMIT_MARGIN exactly (sqrt(8e-4) / 32 = 8.8e-4
-    # would pass it) ...
+    assert rr.limit_step(0.0625, 1.0, H) == pytest.approx(H, rel=1e-15)
+    # Close in, the step covers the room to LIMIT_MARGIN exactly (sqrt(1.6e-3) / 32 =
+    # 1.25e-3 would pass it) ...
     assert rr.limit_step(1e-4, 1.0, H) == 1e-4 - rr.LIMIT_MARGIN
     # ... and within LIMIT_MARGIN (or past the limit) the joint may not move toward it.
     assert rr.limit_step(0.5 * rr.LIMIT_MARGIN, 1.0, H) == 0.0
@@ -50,29 +50,28 @@ def test_limit_step_by_hand():
 
 
 def test_the_approach_from_the_braking_room_takes_the_steps_computed_by_hand():
-    # From r0 = 0.125 rad (M = 1 rad/s, h = 1/32 s, a = 4 rad/s^2) the steps sqrt(8 r) / 32
-    # are, by hand: 0.03125, 0.02706, 0.02283, 0.01851, 0.01407, 0.00939, then the last
-    # 0.00189 rad (the room left, less LIMIT_MARGIN): 7 steps, within the proof's bound
-    # of sqrt(2 r0 / a) / h = 8 steps and the last one. The former rule (a quarter of
-    # the room a step) was still 0.125 * 0.75^7 = 0.017 rad short then.
-    r, steps, made = 0.125, 0, []
+    # From r0 = 1/16 rad (M = 1 rad/s, h = 1/32 s, a = 8 rad/s^2) the steps
+    # sqrt(16 r) / 32 are, by hand: 0.03125, 0.02210, then the last 0.00915 rad (the room
+    # left, less LIMIT_MARGIN; sqrt(16 x 0.00915) / 32 = 0.01196 would pass it): 3 steps,
+    # within the proof's bound of sqrt(2 r0 / a) / h = 4 steps and the last one. The
+    # former rule (a quarter of the room a step) was still 0.0625 * 0.75^3 = 0.026 rad
+    # short then.
+    r, steps, made = 0.0625, 0, []
     while r > rr.LIMIT_MARGIN:
         made.append(rr.limit_step(r, 1.0, H))
         r -= made[-1]
         steps += 1
     assert r == pytest.approx(rr.LIMIT_MARGIN, rel=1e-6)
-    assert steps == 7
-    np.testing.assert_allclose(
-        made, [0.03125, 0.02706, 0.02283, 0.01851, 0.01407, 0.00939, 0.00189], atol=1e-5
-    )
+    assert steps == 3
+    np.testing.assert_allclose(made, [0.03125, 0.02210, 0.00915], atol=1e-5)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "ab2"])
 def test_a_joint_driven_into_its_limit_arrives_when_computed_by_hand(integrator):
     # A pure wz command turns joint 6 alone (eqs. 3-5 with w456 = (0, 0, wz) and
     # theta5 != 0: theta4_dot = theta5_dot = 0, theta6_dot = wz). v = 1 rad/s,
-    # M = 2 rad/s so a = 8 rad/s^2, room r0 = 0.5 rad: cruise (0.5 - 1/16) / 1 =
-    # 0.4375 s, brake 1 / 8 = 0.125 s: at the limit (less LIMIT_MARGIN) at 0.5625 s.
+    # M = 2 rad/s so a = 16 rad/s^2, room r0 = 0.5 rad: cruise (0.5 - 1/32) / 1 =
+    # 0.46875 s, brake 1 / 16 = 0.0625 s: at the limit (less LIMIT_MARGIN) at 0.53125 s.
     q0 = np.array([0.1, -0.2, 0.3, 0.4, 0.5, 0.2])
     upper = (3.0, 3.0, 3.0, 3.0, 3.0, 0.7)
     config = _config(integrator=integrator, position_upper=upper)
@@ -80,13 +79,13 @@ def test_a_joint_driven_into_its_limit_arrives_when_computed_by_hand(integrator)
     room = 0.7 - trace.q[:, 5]
     assert np.all(room > 0.0)  # strictly inside, every sample
     arrived = np.flatnonzero(room <= rr.LIMIT_MARGIN * (1 + 1e-6))
-    assert arrived.size and trace.t[arrived[0]] == pytest.approx(0.5625, abs=2 * H)
+    assert arrived.size and trace.t[arrived[0]] == pytest.approx(0.53125, abs=2 * H)
     assert room[-1] == pytest.approx(rr.LIMIT_MARGIN, rel=1e-6)  # and stays there
     np.testing.assert_allclose(trace.q[:, :5], np.tile(q0[:5], (len(trace.t), 1)), atol=1e-15)
-    # Bounded deceleration: the rate the steps make falls by at most 2 a h = 0.5 rad/s
+    # Bounded deceleration: the rate the steps make falls by at most 2 a h = 1 rad/s
     # a step (plus LIMIT_MARGIN / h on the last).
     made = np.diff(trace.q[:, 5]) / H
-    assert np.min(np.diff(made)) >= -(0.5 + rr.LIMIT_MARGIN / H) - 1e-12
+    assert np.min(np.diff(made)) >= -(1.0 + rr.LIMIT_MARGIN / H) - 1e-12
     assert np.max(made) == pytest.approx(1.0, rel=1e-12)  # the cruise is untouched
 
 
@@ -154,7 +153,7 @@ def test_random_commands_keep_every_joint_strictly_inside(seed, method, integrat
 
 
 def test_far_from_every_limit_nothing_changes():
-    # Rooms of at least 8 rad against the braking room M LIMIT_BRAKE_TIME / 2 = 0.25 rad
+    # Rooms of at least 8 rad against the braking room M LIMIT_BRAKE_TIME / 2 = 0.125 rad
     # (M = 2 rad/s), even for AB2's largest step 2 M h: limit_aware gives the same rates.
     rng = np.random.default_rng(7)
     for _ in range(50):

@@ -152,18 +152,22 @@ def _params(integrator="euler"):
 
 
 def test_limit_scale_at_far_from_and_near_a_limit():
-    """G_L by hand (Euler, h = 0.1 s, limits +-1 rad, M = 1 rad/s so a = 4 rad/s^2:
+    """G_L by hand (Euler, h = 0.1 s, limits +-1 rad, M = 1 rad/s so a = 8 rad/s^2:
     a step toward the limit of at most min(h sqrt(2 a r), r - 1e-9), mut.limit_step)."""
     p = _params()
     memory = mut.StepMemory()
     zero = np.zeros(6)
     u = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
-    # Far: 1 rad from the limit allows 0.1 sqrt(8) = 0.28 rad; the step is 0.1 rad.
+    # Far: 1 rad from the limit allows 0.1 sqrt(16) = 0.4 rad; the step is 0.1 rad.
     assert mut.limit_scale(np.zeros(6), u, zero, memory, p) == 1.0
-    # 0.1 rad from the upper limit: at most 0.1 sqrt(0.8) rad this step, 0.1 wanted.
+    # 0.2 rad from the upper limit, beyond the braking room M^2 / (2 a) = 1/16 rad and
+    # the step M h = 0.1 rad: free.
+    q = np.array([0, 0, 0, 0.8, 0, 0])
+    assert mut.limit_scale(q, u, zero, memory, p) == 1.0
+    # 0.1 rad from it: the step may cover the room less 1e-9 rad only.
     q = np.array([0, 0, 0, 0.9, 0, 0])
-    assert mut.limit_scale(q, u, zero, memory, p) == pytest.approx(math.sqrt(0.8), rel=1e-12)
-    # 0.01 rad from it (within 2 a h^2 = 0.08 rad): the last step, the room less 1e-9.
+    assert mut.limit_scale(q, u, zero, memory, p) == pytest.approx(1.0 - 1e-8, rel=1e-12)
+    # 0.01 rad from it (within 2 a h^2 = 0.16 rad): the last step, the room less 1e-9.
     q = np.array([0, 0, 0, 0.99, 0, 0])
     G = mut.limit_scale(q, u, zero, memory, p)
     assert G == pytest.approx((0.01 - 1e-9) / 0.1, rel=1e-9)
@@ -176,19 +180,19 @@ def test_limit_scale_at_far_from_and_near_a_limit():
 def test_limit_scale_with_ab2_history():
     """AB2: the step is h (1.5 G u - 0.5 v_prev), with the history exactly as the
     integrator holds it (solve_step clears it for a joint stopped on a limit).
-    0.1 rad from the limit (allowed 0.1 sqrt(0.8) = s rad, mut.limit_step), u = 1,
-    v_prev = -1 (moving away last step): 0.1 (1.5 G + 0.5) <= s => G = (sqrt(0.8) - 0.5)
-    / 1.5; v_prev = +1: 0.1 (1.5 G - 0.5) <= s => G = (sqrt(0.8) + 0.5) / 1.5."""
+    0.05 rad from the limit (allowed s = 0.05 - 1e-9 rad, the last step: 0.1 sqrt(0.8)
+    would pass it, mut.limit_step), u = 1, v_prev = -1 (moving away last step):
+    0.1 (1.5 G + 0.5) <= s => G = 0; v_prev = +1: 0.1 (1.5 G - 0.5) <= s =>
+    G = (1 - 1e-8) / 1.5."""
     p = _params("ab2")
-    q = np.array([0, 0, 0, 0.9, 0, 0])
+    q = np.array([0, 0, 0, 0.95, 0, 0])
     u = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
     prev = np.array([0.0, 0.0, 0.0, -1.0, 0.0, 0.0])
     away = mut.StepMemory(clean_rates=prev, pending=np.zeros(6), started=True)
-    G_away = (math.sqrt(0.8) - 0.5) / 1.5
-    assert mut.limit_scale(q, u, np.zeros(6), away, p) == pytest.approx(G_away, rel=1e-12)
+    assert mut.limit_scale(q, u, np.zeros(6), away, p) == 0.0
     toward = mut.StepMemory(clean_rates=-prev, pending=np.zeros(6), started=True)
-    G_toward = (math.sqrt(0.8) + 0.5) / 1.5
-    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(G_toward, rel=1e-12)
+    G_toward = (1.0 - 1e-8) / 1.5
+    assert mut.limit_scale(q, u, np.zeros(6), toward, p) == pytest.approx(G_toward, rel=1e-9)
 
 
 def test_solve_step_applies_the_factor_to_all_six_rates():
@@ -208,7 +212,7 @@ def test_solve_step_applies_the_factor_to_all_six_rates():
     assert 0.0 < G_L < 1.0
     np.testing.assert_allclose(b.rates, G_L * a.rates, rtol=1e-12, atol=1e-15)
     assert b.status & mut.STATUS_LIMIT_SLOWED and not a.status & mut.STATUS_LIMIT_SLOWED
-    # The binding joint (4, 0.005 rad from its limit, within 2 a h^2 = 0.08 rad) covers
+    # The binding joint (4, 0.005 rad from its limit, within 2 a h^2 = 0.16 rad) covers
     # its room less 1e-9 rad exactly (Euler; mut.limit_step).
     steps = p.period * b.rates
     room = np.where(steps > 0, np.array(p.position_upper) - q, q - np.array(p.position_lower))

@@ -95,7 +95,7 @@ ALIGNED_TOLERANCE = 1e-12
 HUGE_TWIST = 1e100
 # limit_aware (limit_step): a joint at its rate limit M brakes to rest on the way to a
 # position limit over this time, at the deceleration a = M / LIMIT_BRAKE_TIME (s) ...
-LIMIT_BRAKE_TIME = 0.25
+LIMIT_BRAKE_TIME = 0.125
 # ... and comes to rest this far (rad) inside the limit (as the coordinated landing does,
 # ALIGN_TOLERANCE), so that no rounding of the step can carry it onto the limit.
 LIMIT_MARGIN = 1e-9
@@ -113,12 +113,15 @@ def limit_step(room, rate_limit, period):
     h sqrt(a / 2), so at most sqrt(2 r0 / a) / h steps) and the rate its steps
     make falls by at most 2 a h a step (the last step covers the room left to
     LIMIT_MARGIN exactly, from a rate of at most 2 a h + LIMIT_MARGIN / h).
-    The rate limit binds above the room M^2 / (2 a) = M LIMIT_BRAKE_TIME / 2, so
-    farther from a limit nothing changes (at the paper's h = 1/32 s that is 4 M h,
-    the room where the former rule, a quarter of the room a step, began to act).
-    The joint rests LIMIT_MARGIN inside its limit: strictly within, and within the
-    two steps of motion that :func:`wristdrake.analysis.analyze` allows a run
-    stopped at a joint limit.
+    The rate limit binds above the room max(M^2 / (2 a), M h + LIMIT_MARGIN), so
+    farther from a limit nothing changes; at the paper's h = 1/32 s, M^2 / (2 a) =
+    M LIMIT_BRAKE_TIME / 2 is
+    2 M h, the two steps of motion within which :func:`wristdrake.analysis.analyze`
+    counts a joint as stopped at its limit, and braking costs at most
+    LIMIT_BRAKE_TIME / 2 = 2 h against running into the limit at the rate limit (the
+    former rule, a quarter of the room a step, began at 4 M h and never arrived:
+    the room shrank about tenfold every 0.25 s). The joint rests LIMIT_MARGIN inside
+    its limit: strictly within, as every step's rounding stays far below it.
 
     Args:
         room: distance to the limit (rad; negative counts as 0).
