@@ -494,6 +494,14 @@ def test_each_law_function_compiled_equals_its_plain_python_self():
                 ),
             ),
             (rr.displacement, (float(rng.choice([0.0, -0.0, 0.3])), 0.2, 1 / 32, True, True)),
+            (
+                rr.limit_step,
+                (
+                    float(rng.choice([rng.uniform(-0.1, 1.0), 0.0, rr.LIMIT_MARGIN, 2e-9])),
+                    float(rng.uniform(0.1, 5.0)),
+                    float(rng.choice([1 / 32, 1e-3])),
+                ),
+            ),
             (rr.rotation_exp, (w,)),
             (rr.rotation_log, (rr.rotation_exp(rng.normal(size=3)),)),
             (rr.rotation_log, (rr.rotation_exp(np.array([math.pi - 1e-9, 0.0, 0.0])),)),

@@ -12,9 +12,10 @@ plain-Python form of any of them). Units: radians, rad/s, metres, m/s. Twists ar
 - :func:`scale_to_limits_of`: steps 1-3 of the paper (eq. 13), uniform scaling.
 - :func:`coordination_candidate`: the least rotation of joints 4 and 6 (equal and
   opposite) that lays joint 5's axis along the commanded rotation, within limits.
-- :func:`limit_scale_of`, :func:`stop_at_limits`, :func:`displacement`: the
-  position limits, with each joint's next displacement predicted as the
-  integrator will make it (the AB2 rule, once).
+- :func:`limit_scale_of`, :func:`stop_at_limits`, :func:`limit_step`,
+  :func:`displacement`: the position limits (``limit_aware``'s finite-time
+  approach), with each joint's next displacement predicted as the integrator will
+  make it (the AB2 rule, once).
 - :func:`tolerant_track` and its helpers: ``singular_tolerance``'s tube.
 - :func:`step`, :func:`step_into`: one control update combining them on
   :class:`StepParameters` (a ControllerConfig's numbers, by field name),
@@ -106,9 +107,12 @@ ALIGNED_TOLERANCE = 1e-12
 # A command whose largest component exceeds this (rad/s or m/s) is solved divided by
 # that component, so no intermediate of the step can overflow (see solve_step).
 HUGE_TWIST = 1e100
-# limit_aware: a joint moving toward a limit covers at most this fraction of its
-# remaining distance in one step, so it slows geometrically and never reaches it.
-LIMIT_STEP_FRACTION = 0.25
+# limit_aware (limit_step): a joint at its rate limit M brakes to rest on the way to a
+# position limit over this time, at the deceleration a = M / LIMIT_BRAKE_TIME (s) ...
+LIMIT_BRAKE_TIME = 0.125
+# ... and comes to rest this far (rad) inside the limit (as the coordinated landing does,
+# ALIGN_TOLERANCE), so that no rounding of the step can carry it onto the limit.
+LIMIT_MARGIN = 1e-9
 EPS = fast.EPS  # float64 machine epsilon
 
 
@@ -556,14 +560,52 @@ class StepResult:
 
 
 @fast.jit
+def limit_step(room, rate_limit, period):
+    """The largest displacement (rad) ``limit_aware`` allows in one step toward a limit.
+
+    min(h sqrt(2 a r), r - LIMIT_MARGIN), never below 0, with r the distance (rad)
+    to the limit the joint moves toward, h the period and a = M / LIMIT_BRAKE_TIME
+    the joint's deceleration (M its rate limit). Why: a joint may approach at most
+    at the speed sqrt(2 a r) from which it can still stop in the room left at the
+    deceleration a, so it arrives in finite time (the continuous approach
+    dr/dt = -sqrt(2 a r) takes sqrt(2 r0 / a); each step lowers sqrt(r) by at least
+    h sqrt(a / 2), so at most sqrt(2 r0 / a) / h steps) and the rate its steps
+    make falls by at most 2 a h a step (the last step covers the room left to
+    LIMIT_MARGIN exactly, from a rate of at most 2 a h + LIMIT_MARGIN / h).
+    The rate limit binds above the room max(M^2 / (2 a), M h + LIMIT_MARGIN), so
+    farther from a limit nothing changes; at the paper's h = 1/32 s,
+    M^2 / (2 a) = M LIMIT_BRAKE_TIME / 2 is 2 M h, the two steps of motion within
+    which :func:`wristdrake.analysis.analyze` counts a joint as stopped at its
+    limit, and braking costs at most LIMIT_BRAKE_TIME / 2 = 2 h against running
+    into the limit at the rate limit (the former rule, a quarter of the room a
+    step, began at 4 M h and never arrived: the room shrank about tenfold every
+    0.25 s). The joint rests LIMIT_MARGIN inside its limit: strictly within, as
+    every step's rounding stays far below it.
+
+    Args:
+        room: distance to the limit (rad; negative counts as 0).
+        rate_limit: M of the joint (rad/s).
+        period: h (s).
+
+    >>> limit_step(0.0625, 1.0, 1.0 / 32.0)  # h sqrt(2 (1 / 0.125) 0.0625) = h
+    0.03125
+    """
+    r = room - LIMIT_MARGIN
+    if not r > 0.0:
+        return 0.0
+    brake = period * math.sqrt(2.0 * (rate_limit / LIMIT_BRAKE_TIME) * room)
+    return brake if brake < r else r
+
+
+@fast.jit
 def limit_scale_of(u, tail, history, started, room_up, room_down, P):
     """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
 
     Every joint's next displacement, as the integrator will make it with rates
     ``G_L u + tail`` (AB2 with the previous rates ``history``, which
     :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
-    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
-    limit it moves toward (``room_up``, ``room_down``: :func:`canonical_rooms`).
+    must stay within :func:`limit_step` of the joint's distance to the limit it
+    moves toward (``room_up``, ``room_down``: :func:`canonical_rooms`).
     The largest G_L that satisfies every joint scales all six rates together, so
     the hand keeps the commanded direction and slows down; a joint at its limit
     with an outward rate gives G_L = 0: the hand stops.
@@ -572,15 +614,16 @@ def limit_scale_of(u, tail, history, started, room_up, room_down, P):
         G_L (1.0 when no joint is near a limit in the direction it moves).
     """
     h = P.period
+    limits = P.rate_limits
     G = 1.0
     for i in range(6):
         if u[i] == 0.0:
             continue
         if (u[i] > 0.0 and room_up[i] <= 0.0) or (u[i] < 0.0 and room_down[i] <= 0.0):
             return 0.0
-        quarter_up = LIMIT_STEP_FRACTION * max(room_up[i], 0.0)
-        quarter_down = LIMIT_STEP_FRACTION * max(room_down[i], 0.0)
-        # displacement a G + b within [-quarter_down, quarter_up]
+        step_up = limit_step(room_up[i], limits[i], h)
+        step_down = limit_step(room_down[i], limits[i], h)
+        # displacement a G + b within [-step_down, step_up]
         if P.ab2 and started:
             a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * history[i])
         else:
@@ -588,9 +631,9 @@ def limit_scale_of(u, tail, history, started, room_up, room_down, P):
         if a == 0.0:
             continue  # u underflowed in h u: the step cannot carry it anywhere
         if a > 0.0:
-            G = min(G, (quarter_up - b) / a)
+            G = min(G, (step_up - b) / a)
         else:
-            G = min(G, (quarter_down + b) / -a)
+            G = min(G, (step_down + b) / -a)
     return min(max(G, 0.0), 1.0)
 
 
@@ -600,8 +643,8 @@ def stop_at_limits(u, tail, history, started, room_up, room_down, P):
     past a position limit; True when one was cut.
 
     Such a joint gets the rate whose displacement ends exactly on its limit
-    (nothing further once it is there); with ``P.limit_aware`` a quarter of the
-    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
+    (nothing further once it is there); with ``P.limit_aware`` the step of
+    :func:`limit_step` instead, so it never reaches it. The
     other joints keep their rates.
     """
     h, ab2 = P.period, P.ab2
@@ -612,13 +655,13 @@ def stop_at_limits(u, tail, history, started, room_up, room_down, P):
         up = max(room_up[i], 0.0)
         down = max(room_down[i], 0.0)
         if P.limit_aware:
-            # limit_scale keeps every step within a quarter of the room; only a
+            # limit_scale keeps every step within limit_step of the room; only a
             # step that would reach the limit (a rate limit_scale cannot scale,
-            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
+            # e.g. an AB2 cancellation term alone) is cut, to that step.
             if step >= up and step > 0.0:
-                allowed = LIMIT_STEP_FRACTION * up
+                allowed = limit_step(up, limits[i], h)
             elif step <= -down and step < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * down
+                allowed = -limit_step(down, limits[i], h)
             else:
                 continue
         elif step > up:
@@ -1102,14 +1145,17 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
         return held
     # Each wrist joint's displacement this step: the rates within the limits, as the
     # integrator moves them, and the room to the position limits.
-    fraction = LIMIT_STEP_FRACTION if P.limit_aware else 1.0
     lo, hi = np.zeros(3), np.zeros(3)
     for j in range(3):
         i = j + 3
         d_lo = displacement(-limits[i], history[i], h, ab2, started)
         d_hi = displacement(limits[i], history[i], h, ab2, started)
-        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
-        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
+        if P.limit_aware:
+            lo[j] = max(d_lo, -limit_step(room_down[i], limits[i], h))
+            hi[j] = min(d_hi, limit_step(room_up[i], limits[i], h))
+        else:
+            lo[j] = max(d_lo, -max(room_down[i], 0.0))
+            hi[j] = min(d_hi, max(room_up[i], 0.0))
         if lo[j] > hi[j]:
             lo[j] = hi[j] = 0.0
     # Until the reference passes the singularity the hand may use the whole tube;
@@ -1403,7 +1449,7 @@ def solve_step(q, twist, p, memory, method=None):
        :func:`limit_scale_of` slows all six rates together so that no joint
        reaches a limit. Then (either way) a joint whose displacement would still
        carry it past its limit gets the rate that stops it exactly on the limit
-       (zero once it is there; with ``limit_aware`` a quarter of the way to it),
+       (zero once it is there; with ``limit_aware`` the step of :func:`limit_step`),
        the other joints keep theirs, and status ``at_limit`` says the direction
        is lost (the paper's hard stop, made by the controller). The coordinated
        movement moves joints 4 and 6 together or not at all: its target lies
@@ -1470,8 +1516,8 @@ def solve_tolerant_step(q, twist, p, memory, method=None):
 
     1. advances the reference by s h w for the largest s of
        :data:`TOLERANCE_PROGRESS` (1 = the command's speed) for which
-    2. the wrist move within the rate limits and (a quarter of, with
-       ``limit_aware``) the room to the position limits that brings the hand
+    2. the wrist move within the rate limits and the room to the position limits
+       (with ``limit_aware``, :func:`limit_step` of it) that brings the hand
        nearest the advanced reference (:func:`least_deviation_step`: near the
        singularity joint 5 cuts through zero, joints 4 and 6 move by the least
        rotation) ends, as the integrator will move the joints, within eps of it
