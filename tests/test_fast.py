@@ -235,6 +235,56 @@ def test_step_parameters_hold_the_canonical_limits_by_field_name():
     assert dataclasses.replace(p).canonical.position_lower == tuple(lo)
 
 
+@pytest.mark.parametrize("name", sorted(ARM_MODELS))
+def test_packed_parameters_give_back_every_field_by_name(name):
+    # The packed vector a controller hands the compiled law per call (docs/speed.md, "call
+    # boundary"): its layout comes from StepParameters' field names and annotations, and
+    # unpacking it, compiled and as plain Python, gives back every field of random
+    # configs of each shipped arm exactly (a copy of the numbers, no arithmetic).
+    rng = np.random.default_rng(11)
+    kin, lower, upper = arm_setup(name)
+    for _ in range(5):
+        P = rr.step_parameters(random_parameters(rng, kin, lower, upper))
+        packed = rr.pack_parameters(P)
+        assert packed.shape == (rr.PARAMETERS_SIZE,) and packed.dtype == np.float64
+        for unpack in (rr.unpack_parameters, fast.plain(rr.unpack_parameters)):
+            Q = unpack(packed)
+            assert type(Q) is rr.StepParameters
+            for field in P._fields:
+                a, b = getattr(P, field), getattr(Q, field)
+                assert np.shape(a) == np.shape(b), field
+                np.testing.assert_array_equal(np.asarray(a, float), np.asarray(b, float), field)
+                if isinstance(a, bool):
+                    assert bool(b) is a, field
+
+
+def test_the_packed_layout_is_made_from_the_field_annotations():
+    # Every field in order, without gaps or overlaps, each as long as the shape its
+    # annotation states, and that shape the one step_parameters makes (68 numbers: 14
+    # scalars and flags, 7 six-vectors, a 3x3 and a 3-vector).
+    P = rr.step_parameters(ControllerConfig())
+    at, end, shapes = rr.PARAMETERS_AT, rr.PARAMETERS_END, rr.PARAMETER_SHAPES
+    assert at._fields == end._fields == shapes._fields == rr.StepParameters._fields
+    assert at[0] == 0 and all(end[i] == at[i + 1] for i in range(len(at) - 1))
+    for field in P._fields:
+        assert getattr(shapes, field) == np.shape(getattr(P, field)), field
+        assert getattr(end, field) - getattr(at, field) == math.prod(getattr(shapes, field))
+    assert rr.PARAMETERS_SIZE == 14 + 7 * 6 + 9 + 3
+    # Every slot a distinct number (the flags 0 or 1): unpacking and packing again gives
+    # the same vector, so no field reads another's slot.
+    slots = np.arange(1.0, rr.PARAMETERS_SIZE + 1.0)
+    for flag in ("limit_aware", "ab2", "canonical_is_model"):
+        slots[getattr(at, flag)] = 1.0
+    for unpack in (rr.unpack_parameters, fast.plain(rr.unpack_parameters)):
+        np.testing.assert_array_equal(rr.pack_parameters(unpack(slots)), slots)
+
+
+def test_packing_parameters_of_a_wrong_shape_names_the_field():
+    P = rr.step_parameters(ControllerConfig())
+    with pytest.raises(ValueError, match=r"StepParameters\.signs has shape \(5,\)"):
+        rr.pack_parameters(P._replace(signs=np.ones(5)))
+
+
 def _random_limits(rng):
     lower = rng.uniform(-3.0, 0.5, 6) * float(rng.choice([1.0, 30.0]))
     upper = lower + rng.uniform(1e-6, 5.0, 6)

@@ -281,7 +281,7 @@ def time_kernels(q, twist, lower, upper, h):
 
     if not fast.AVAILABLE:
         return {}
-    parameters = tuple(rr.step_parameters(params.ControllerConfig(integrator="ab2")))
+    parameters = rr.pack_parameters(rr.step_parameters(params.ControllerConfig(integrator="ab2")))
     groups = _state_groups()
     positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
     return {
@@ -310,7 +310,7 @@ t = time.perf_counter()
 from wristdrake import integrator, params, resolved_rate as rr
 q, twist, v = np.zeros(6), np.array([0.5, 0, 0, 0, 0, 0.0]), np.zeros(6)
 groups = [np.zeros(n) for n in (6, 1, 1, 1, 1, 6, 6, 1, 1, 9, 1)]
-P = tuple(rr.step_parameters(params.ControllerConfig(integrator="ab2")))
+P = rr.pack_parameters(rr.step_parameters(params.ControllerConfig(integrator="ab2")))
 rr.step_into(q, twist, P, 0, *groups)
 integrator.integrate_into(v, q, np.zeros(6), np.zeros(1), 0.03125, True, q - 1.0, q + 1.0)
 print(time.perf_counter() - t)

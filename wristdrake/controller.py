@@ -177,9 +177,10 @@ class WristRateController(RateControllerSystem):
 
     def _set_params(self, config):
         self._config = config
-        # The law's parameters of the config in force (of the other configs
-        # step_parameters chose: made once per config object, rr.parameters_of).
-        self._parameters = tuple(rr.parameters_of(config))
+        # The law's parameters of the config in force, packed in one vector (of the
+        # other configs step_parameters chose: made once per config object too,
+        # rr.packed_parameters_of).
+        self._parameters = rr.packed_parameters_of(config)
         self._method = rr.method_code(config.method)
         self._step_into = _step_function(config)
 
@@ -218,7 +219,7 @@ class WristRateController(RateControllerSystem):
                 f"step_parameters gave period {config.period!r} s; the controller "
                 f"was built for {self._config.period!r} s"
             )
-        return tuple(rr.parameters_of(config))
+        return rr.packed_parameters_of(config)
 
     def set_config(self, config):
         """Use ``config`` from the next update on (no diagram rebuild).

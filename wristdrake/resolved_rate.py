@@ -37,9 +37,11 @@ command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 [0.0, 0.0, 0.0, -0.5, 0.0, 0.5]
 """
 
+import collections
 import dataclasses
 import math
-from typing import NamedTuple
+import typing
+from typing import Annotated, NamedTuple
 
 import numpy as np
 
@@ -123,6 +125,12 @@ METHOD_RESOLVED_RATE = 0
 METHOD_COORDINATED = 1
 
 
+# The law's array fields, by shape (the packed layout reads these).
+Vector3 = Annotated[np.ndarray, (3,)]
+Vector6 = Annotated[np.ndarray, (6,)]
+Matrix3 = Annotated[np.ndarray, (3, 3)]
+
+
 class StepParameters(NamedTuple):
     """A :class:`~wristdrake.params.ControllerConfig` as the law reads it (numbers and
     float arrays only, so that the compiled functions take it): :func:`step_parameters`.
@@ -140,14 +148,14 @@ class StepParameters(NamedTuple):
 
     dead_band: float
     coordination_band: float
-    rate_limits: np.ndarray
+    rate_limits: Vector6
     period: float
     limit_aware: bool
     singular_tolerance: float
-    position_lower: np.ndarray
-    position_upper: np.ndarray
-    model_lower: np.ndarray
-    model_upper: np.ndarray
+    position_lower: Vector6
+    position_upper: Vector6
+    model_lower: Vector6
+    model_upper: Vector6
     ab2: bool
     filter_threshold: float
     filter_damping: float
@@ -157,10 +165,89 @@ class StepParameters(NamedTuple):
     k: float
     psi3: float
     canonical_is_model: bool
-    signs: np.ndarray
-    offsets: np.ndarray
-    R_FH: np.ndarray
-    p_FH: np.ndarray
+    signs: Vector6
+    offsets: Vector6
+    R_FH: Matrix3
+    p_FH: Vector3
+
+
+def _packed_layout(fields):
+    """(offsets, ends, shapes) of a named tuple's fields packed one after another in
+    one float64 vector, from its annotations: a float or bool takes one number, an
+    ``Annotated[np.ndarray, shape]`` its size (row by row)."""
+    hints = typing.get_type_hints(fields, include_extras=True)
+    offsets, ends, shapes, at = [], [], [], 0
+    for name in fields._fields:
+        hint = hints[name]
+        if hint in (float, bool):
+            shape = ()
+        elif typing.get_origin(hint) is Annotated and typing.get_args(hint)[0] is np.ndarray:
+            shape = tuple(typing.get_args(hint)[1])
+        else:
+            raise TypeError(f"{fields.__name__}.{name}: no packed layout for {hint!r}")
+        offsets.append(at)
+        at += math.prod(shape)
+        ends.append(at)
+        shapes.append(shape)
+    layout = collections.namedtuple(f"{fields.__name__}Layout", fields._fields)
+    return layout(*offsets), layout(*ends), layout(*shapes)
+
+
+# Where each StepParameters field lies in the packed vector (pack_parameters): made
+# from the field names and annotations above, never written by hand. The compiled law
+# reads these as constants.
+PARAMETERS_AT, PARAMETERS_END, PARAMETER_SHAPES = _packed_layout(StepParameters)
+PARAMETERS_SIZE = PARAMETERS_END[-1]
+
+
+def pack_parameters(P):
+    """:class:`StepParameters` ``P`` as one float64 vector (:data:`PARAMETERS_AT`), the
+    form a controller hands the compiled law per call (:func:`step_into`): one array
+    crosses from Python instead of 23 fields. :func:`unpack_parameters` inverts it.
+
+    Raises:
+        ValueError: a field whose shape is not the layout's.
+    """
+    packed = np.empty(PARAMETERS_SIZE)
+    for name, at, end, shape in zip(P._fields, PARAMETERS_AT, PARAMETERS_END, PARAMETER_SHAPES):
+        value = np.asarray(getattr(P, name), dtype=float)
+        if value.shape != shape:
+            raise ValueError(f"StepParameters.{name} has shape {value.shape}, not {shape}")
+        packed[at:end] = value.reshape(-1)
+    return packed
+
+
+@fast.jit
+def unpack_parameters(v):
+    """The :class:`StepParameters` of a vector of :func:`pack_parameters`, each field by
+    name at its generated place (:data:`PARAMETERS_AT`, :data:`PARAMETERS_END`); the
+    arrays are views of ``v``."""
+    at, end = PARAMETERS_AT, PARAMETERS_END
+    return StepParameters(
+        dead_band=v[at.dead_band],
+        coordination_band=v[at.coordination_band],
+        rate_limits=v[at.rate_limits : end.rate_limits],
+        period=v[at.period],
+        limit_aware=v[at.limit_aware] != 0.0,
+        singular_tolerance=v[at.singular_tolerance],
+        position_lower=v[at.position_lower : end.position_lower],
+        position_upper=v[at.position_upper : end.position_upper],
+        model_lower=v[at.model_lower : end.model_lower],
+        model_upper=v[at.model_upper : end.model_upper],
+        ab2=v[at.ab2] != 0.0,
+        filter_threshold=v[at.filter_threshold],
+        filter_damping=v[at.filter_damping],
+        a1=v[at.a1],
+        b=v[at.b],
+        c2=v[at.c2],
+        k=v[at.k],
+        psi3=v[at.psi3],
+        canonical_is_model=v[at.canonical_is_model] != 0.0,
+        signs=v[at.signs : end.signs],
+        offsets=v[at.offsets : end.offsets],
+        R_FH=v[at.R_FH : end.R_FH].reshape(3, 3),
+        p_FH=v[at.p_FH : end.p_FH],
+    )
 
 
 # The StepParameters fields that are ControllerConfig fields of the same name.
@@ -1375,16 +1462,17 @@ def step_into(
 ):  # fmt: skip
     """:func:`step` on a controller's state groups, in place.
 
-    ``values``: the :class:`StepParameters` as a plain tuple (``tuple(P)``, the
-    fields in their order; the law names them again), which numba takes from
-    Python at a quarter of a named tuple's cost per call.
+    ``values``: the :class:`StepParameters` packed in one float64 vector
+    (:func:`pack_parameters`, made once per config: :func:`packed_parameters_of`),
+    named again inside (:func:`unpack_parameters`): numba takes one array from
+    Python in a fraction of the time it takes to unbox 23 fields per call.
 
     ``clean`` (6), ``pending`` (6), ``started``, ``tracking`` (1 each) and
     ``reference`` (9, row by row) hold the memory before the step and are
     overwritten with it after; ``rates`` (6), ``mode``, ``scale``, ``status``,
     ``fault`` and ``deviation`` (1 each) receive the outputs (float64 vectors).
     """
-    P = StepParameters(*values)
+    P = unpack_parameters(values)
     # The memory is read only; the new one is written into the groups after the step.
     memory = Memory(clean, pending, started[0] != 0.0, tracking[0] != 0.0, reference.reshape(3, 3))
     out = Outputs(np.empty(6), np.empty(6), np.empty(6), np.empty((3, 3)))
@@ -1403,17 +1491,28 @@ def step_into(
 
 
 # --- the thin wrappers ----------------------------------------------------------------
-_PARAMETERS = {}  # id(config) -> (config, StepParameters), a few configs at a time
+_PARAMETERS = {}  # id(config) -> (config, StepParameters, packed), a few configs at a time
 
 
-def parameters_of(p):
-    """:func:`step_parameters` of ``p``, made once per config object."""
+def _parameters_entry(p):
     entry = _PARAMETERS.get(id(p))
     if entry is None or entry[0] is not p:
         if len(_PARAMETERS) >= 64:
             _PARAMETERS.clear()
-        entry = _PARAMETERS[id(p)] = (p, step_parameters(p))
-    return entry[1]
+        P = step_parameters(p)
+        entry = _PARAMETERS[id(p)] = (p, P, pack_parameters(P))
+    return entry
+
+
+def parameters_of(p):
+    """:func:`step_parameters` of ``p``, made once per config object."""
+    return _parameters_entry(p)[1]
+
+
+def packed_parameters_of(p):
+    """:func:`pack_parameters` of :func:`parameters_of` ``p``, made once per config
+    object (what :func:`step_into` takes; not to be written into)."""
+    return _parameters_entry(p)[2]
 
 
 def solve_step(q, twist, p, memory, method=None):
