@@ -601,3 +601,96 @@ def test_the_method_is_an_input_of_the_step():
     assert modes == {"resolved_rate": rr.MODE_RESOLVED_RATE, "coordinated": rr.MODE_COORDINATED}
     with pytest.raises(ValueError, match="method must be one of resolved_rate, coordinated"):
         rr.solve_step(q, twist, p, rr.StepMemory(), method="fastest")
+
+
+# --- the compiled law's cache, keyed by its sources -----------------------------------
+
+
+def test_the_cache_key_changes_with_any_law_file_and_the_numba_version():
+    # numba checks a cached function against its own file only; the key (the cache
+    # folder's name) must move when any file of the law changes, even by a constant
+    # of another module the compiled code reads (here on modified text: no file is
+    # touched).
+    sources = fast.law_sources()
+    assert set(sources) == set(fast.LAW_MODULES)
+    key = fast.cache_key(sources, "0.60.0")
+    assert fast.cache_key(dict(sources), "0.60.0") == key  # the same text, the same key
+    assert fast.cache_key(sources, "0.60.1") != key
+    edits = {
+        "wristdrake.resolved_rate": (b"LIMIT_MARGIN = 1e-9", b"LIMIT_MARGIN = 2e-9"),
+        "wristdrake.kinematics": (b"def mul3(", b"def mul3 ("),
+        "wristdrake.status": (b"AT_LIMIT = ", b"AT_LIMIT  = "),
+        "wristdrake.fast": (b"EPS = 2.220446049250313e-16", b"EPS = 2.220446049250314e-16"),
+        "wristdrake.integrator": (b"def integrate_into(", b"def integrate_into ("),
+    }
+    assert set(edits) == set(fast.LAW_MODULES)
+    for name, (old, new) in edits.items():
+        assert sources[name].count(old) == 1, (name, old)
+        changed = dict(sources, **{name: sources[name].replace(old, new)})
+        assert fast.cache_key(changed, "0.60.0") != key, name
+    # Moving text from one file to the next is a change too.
+    a, b = fast.LAW_MODULES[:2]
+    moved = dict(sources, **{a: sources[a] + sources[b][:1], b: sources[b][1:]})
+    assert fast.cache_key(moved, "0.60.0") != key
+
+
+def _compiled_functions(module):
+    return [v for v in vars(module).values() if isinstance(v, fast._Dispatcher)]
+
+
+def _names_read(code):
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, type(code)):
+            names |= _names_read(const)
+    return names
+
+
+@needs_numba
+def test_the_cache_key_covers_every_module_the_compiled_law_reads():
+    # Every module that holds a compiled function is one of LAW_MODULES, and every
+    # name those functions read from another wristdrake module (imported by name, or
+    # the module itself) comes from one of LAW_MODULES: else a change there would
+    # leave a stale cached function.
+    import ast
+    import importlib
+    import pkgutil
+    import sys
+
+    import wristdrake
+
+    for info in pkgutil.iter_modules(wristdrake.__path__, "wristdrake."):
+        if info.name not in ("wristdrake.__main__",):
+            importlib.import_module(info.name)
+    holders = {
+        name
+        for name, module in list(sys.modules.items())
+        if name.startswith("wristdrake") and _compiled_functions(module)
+    }
+    assert holders and holders <= set(fast.LAW_MODULES), holders - set(fast.LAW_MODULES)
+    for name in fast.LAW_MODULES:
+        module = sys.modules[name]
+        origin = {}  # a name bound by an import -> the wristdrake module it comes from
+        for node in ast.walk(ast.parse(fast.law_sources()[name])):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("wristdrake"):
+                for alias in node.names:
+                    submodule = f"{node.module}.{alias.name}"
+                    source = submodule if submodule in sys.modules else node.module
+                    origin[alias.asname or alias.name] = source
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name.startswith("wristdrake"):
+                        origin[alias.asname or alias.name] = alias.name
+        for fn in _compiled_functions(module):
+            for read in _names_read(fn.py_func.__code__) & set(origin):
+                assert origin[read] in fast.LAW_MODULES, (name, fn.__name__, read)
+
+
+@needs_numba
+def test_the_compiled_law_is_cached_in_the_keyed_folder():
+    key = fast.cache_key(fast.law_sources(), fast.numba.__version__)
+    assert fast.CACHE_DIR is not None and fast.CACHE_DIR.endswith(f"wristdrake-law-{key}")
+    for fn in (rr.step_into, rr.limit_step, kinematics.mul3):
+        assert fn._cache._cache_path.startswith(fast.CACHE_DIR), fn.__name__
+    # ... and only these: numba's own setting is as it was after the decorations.
+    assert fast.numba.config.CACHE_DIR != fast.CACHE_DIR

@@ -17,13 +17,23 @@ Python. A compiled function keeps its plain-Python self as ``.py_func``.
   need SciPy's LAPACK) a one-sided Jacobi SVD and Gaussian elimination with
   partial pivoting, registered with ``numba.extending.overload``.
 
-The compiled functions are cached (``cache=True``): the first call in a new
-environment compiles them (a few seconds, see ``wristdrake bench``), later
-processes load them from numba's cache next to the modules (or ``NUMBA_CACHE_DIR``).
+The compiled functions are cached on disk: the first call in a new environment
+compiles them (see ``wristdrake bench``), later processes load them. numba checks a
+cached function only against its own source file, not against a constant or a
+function of another module it calls (``kinematics.mul3``, the status bits,
+:func:`svd3`), so the cache lives in a folder keyed by :func:`cache_key`: a digest of
+the law's source files (:data:`LAW_MODULES`) and the numba version. Any change to any
+of them compiles afresh into a new folder (:data:`CACHE_DIR`, set before the first
+function is decorated): under ``NUMBA_CACHE_DIR`` when it is set, else in
+``__pycache__`` next to this module, else (not writable) in ``$WRISTDRAKE_CACHE``
+(default ``~/.cache/wristdrake``); with none writable the law compiles in each process.
 """
 
+import hashlib
+import importlib.util
 import math
 import os
+import tempfile
 import types
 
 import numpy as np
@@ -41,12 +51,92 @@ AVAILABLE = numba is not None
 EPS = 2.220446049250313e-16  # float64 machine epsilon (numpy's finfo(float).eps)
 
 
+# The modules whose source the compiled law is made of (its functions and everything
+# they read at compile time): their text keys the cache.
+LAW_MODULES = (
+    "wristdrake.resolved_rate",
+    "wristdrake.kinematics",
+    "wristdrake.fast",
+    "wristdrake.integrator",
+    "wristdrake.status",
+)
+
+
+def law_sources():
+    """{module name: source bytes} of :data:`LAW_MODULES` (read, not imported)."""
+    sources = {}
+    for name in LAW_MODULES:
+        if name == __name__:
+            path = __file__
+        else:
+            path = importlib.util.find_spec(name).origin
+        with open(path, "rb") as f:
+            sources[name] = f.read()
+    return sources
+
+
+def cache_key(sources, numba_version):
+    """The compiled law's cache key: a hex digest of ``sources`` ({module name: source
+    bytes or text}, :func:`law_sources`) and ``numba_version``; any change to either
+    changes the key.
+
+    >>> cache_key({"m": "x = 1"}, "0.60") == cache_key({"m": "x = 2"}, "0.60")
+    False
+    """
+    digest = hashlib.sha256(f"numba {numba_version}\0".encode())
+    for name in sorted(sources):
+        text = sources[name]
+        data = text.encode() if isinstance(text, str) else bytes(text)
+        digest.update(f"{name}\0{len(data)}\0".encode())
+        digest.update(data)
+    return digest.hexdigest()[:20]
+
+
+def _writable(folder):
+    try:
+        os.makedirs(folder, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+def _cache_folder(key):
+    """The first writable of the places named in the module docstring, keyed, or None."""
+    if numba.config.CACHE_DIR:
+        roots = [numba.config.CACHE_DIR]
+    else:
+        user = os.environ.get("WRISTDRAKE_CACHE") or os.path.join(
+            os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+            "wristdrake",
+        )
+        roots = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__"), user]
+    for root in roots:
+        folder = os.path.join(root, f"wristdrake-law-{key}")
+        if _writable(folder):
+            return folder
+    return None
+
+
+# The folder the compiled law is cached in (None: no cache, or numba not available).
+CACHE_DIR = _cache_folder(cache_key(law_sources(), numba.__version__)) if numba else None
+
+
 def jit(fn):
-    """``fn`` compiled with numba (nopython, cached, no GIL), or ``fn`` itself
-    when numba is not available."""
+    """``fn`` compiled with numba (nopython, no GIL, cached in :data:`CACHE_DIR`), or
+    ``fn`` itself when numba is not available."""
     if numba is None:
         return fn
-    return numba.njit(cache=True, nogil=True)(fn)
+    if CACHE_DIR is None:
+        return numba.njit(cache=False, nogil=True)(fn)
+    # numba picks a function's cache folder when it is decorated, from
+    # numba.config.CACHE_DIR: pointed at the keyed folder for this decoration only.
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = CACHE_DIR
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    finally:
+        numba.config.CACHE_DIR = saved
 
 
 def svd3(J):
