@@ -69,7 +69,10 @@ def law_sources():
         if name == __name__:
             path = __file__
         else:
-            path = importlib.util.find_spec(name).origin
+            spec = importlib.util.find_spec(name)
+            if spec is None or not spec.origin:
+                raise ImportError(f"wristdrake.fast.LAW_MODULES names {name}, which is not found")
+            path = spec.origin
         with open(path, "rb") as f:
             sources[name] = f.read()
     return sources
