@@ -240,6 +240,56 @@ def test_step_parameters_hold_the_canonical_limits_by_field_name():
     assert dataclasses.replace(p).canonical.position_lower == tuple(lo)
 
 
+@pytest.mark.parametrize("name", sorted(ARM_MODELS))
+def test_packed_parameters_give_back_every_field_by_name(name):
+    # The packed vector a controller hands the compiled law per call (docs/speed.md, "call
+    # boundary"): its layout comes from StepParameters' field names and annotations, and
+    # unpacking it, compiled and as plain Python, gives back every field of random
+    # configs of each shipped arm exactly (a copy of the numbers, no arithmetic).
+    rng = np.random.default_rng(11)
+    kin, lower, upper = arm_setup(name)
+    for _ in range(5):
+        P = rr.step_parameters(random_parameters(rng, kin, lower, upper))
+        packed = rr.pack_parameters(P)
+        assert packed.shape == (rr.PARAMETERS_SIZE,) and packed.dtype == np.float64
+        for unpack in (rr.unpack_parameters, fast.plain(rr.unpack_parameters)):
+            Q = unpack(packed)
+            assert type(Q) is rr.StepParameters
+            for field in P._fields:
+                a, b = getattr(P, field), getattr(Q, field)
+                assert np.shape(a) == np.shape(b), field
+                np.testing.assert_array_equal(np.asarray(a, float), np.asarray(b, float), field)
+                if isinstance(a, bool):
+                    assert bool(b) is a, field
+
+
+def test_the_packed_layout_is_made_from_the_field_annotations():
+    # Every field in order, without gaps or overlaps, each as long as the shape its
+    # annotation states, and that shape the one step_parameters makes (68 numbers: 14
+    # scalars and flags, 7 six-vectors, a 3x3 and a 3-vector).
+    P = rr.step_parameters(ControllerConfig())
+    at, end, shapes = rr.PARAMETERS_AT, rr.PARAMETERS_END, rr.PARAMETER_SHAPES
+    assert at._fields == end._fields == shapes._fields == rr.StepParameters._fields
+    assert at[0] == 0 and all(end[i] == at[i + 1] for i in range(len(at) - 1))
+    for field in P._fields:
+        assert getattr(shapes, field) == np.shape(getattr(P, field)), field
+        assert getattr(end, field) - getattr(at, field) == math.prod(getattr(shapes, field))
+    assert rr.PARAMETERS_SIZE == 14 + 7 * 6 + 9 + 3
+    # Every slot a distinct number (the flags 0 or 1): unpacking and packing again gives
+    # the same vector, so no field reads another's slot.
+    slots = np.arange(1.0, rr.PARAMETERS_SIZE + 1.0)
+    for flag in ("limit_aware", "ab2", "canonical_is_model"):
+        slots[getattr(at, flag)] = 1.0
+    for unpack in (rr.unpack_parameters, fast.plain(rr.unpack_parameters)):
+        np.testing.assert_array_equal(rr.pack_parameters(unpack(slots)), slots)
+
+
+def test_packing_parameters_of_a_wrong_shape_names_the_field():
+    P = rr.step_parameters(ControllerConfig())
+    with pytest.raises(ValueError, match=r"StepParameters\.signs has shape \(5,\)"):
+        rr.pack_parameters(P._replace(signs=np.ones(5)))
+
+
 def _random_limits(rng):
     lower = rng.uniform(-3.0, 0.5, 6) * float(rng.choice([1.0, 30.0]))
     upper = lower + rng.uniform(1e-6, 5.0, 6)
@@ -499,6 +549,14 @@ def test_each_law_function_compiled_equals_its_plain_python_self():
                 ),
             ),
             (rr.displacement, (float(rng.choice([0.0, -0.0, 0.3])), 0.2, 1 / 32, True, True)),
+            (
+                rr.limit_step,
+                (
+                    float(rng.choice([rng.uniform(-0.1, 1.0), 0.0, rr.LIMIT_MARGIN, 2e-9])),
+                    float(rng.uniform(0.1, 5.0)),
+                    float(rng.choice([1 / 32, 1e-3])),
+                ),
+            ),
             (rr.rotation_exp, (w,)),
             (rr.rotation_log, (rr.rotation_exp(rng.normal(size=3)),)),
             (rr.rotation_log, (rr.rotation_exp(np.array([math.pi - 1e-9, 0.0, 0.0])),)),
@@ -548,3 +606,101 @@ def test_the_method_is_an_input_of_the_step():
     assert modes == {"resolved_rate": rr.MODE_RESOLVED_RATE, "coordinated": rr.MODE_COORDINATED}
     with pytest.raises(ValueError, match="method must be one of resolved_rate, coordinated"):
         rr.solve_step(q, twist, p, rr.StepMemory(), method="fastest")
+
+
+# --- the compiled law's cache, keyed by its sources -----------------------------------
+
+
+def test_the_cache_key_changes_with_any_law_file_and_the_numba_version():
+    # numba checks a cached function against its own file only; the key (the cache
+    # folder's name) must move when any file of the law changes, even by a constant
+    # of another module the compiled code reads (here on modified text: no file is
+    # touched).
+    sources = fast.law_sources()
+    assert set(sources) == set(fast.LAW_MODULES)
+    key = fast.cache_key(sources, "0.60.0")
+    assert fast.cache_key(dict(sources), "0.60.0") == key  # the same text, the same key
+    assert fast.cache_key(sources, "0.60.1") != key
+    edits = {
+        "wristdrake.control.resolved_rate": (b"LIMIT_MARGIN = 1e-9", b"LIMIT_MARGIN = 2e-9"),
+        "wristdrake.arms.kinematics": (b"def mul3(", b"def mul3 ("),
+        "wristdrake.control.status": (b"AT_LIMIT = ", b"AT_LIMIT  = "),
+        "wristdrake.kernel": (b"EPS = 2.220446049250313e-16", b"EPS = 2.220446049250314e-16"),
+        "wristdrake.station.integrator": (b"def integrate_into(", b"def integrate_into ("),
+    }
+    assert set(edits) == set(fast.LAW_MODULES)
+    for name, (old, new) in edits.items():
+        assert sources[name].count(old) == 1, (name, old)
+        changed = dict(sources, **{name: sources[name].replace(old, new)})
+        assert fast.cache_key(changed, "0.60.0") != key, name
+    # Moving text from one file to the next is a change too.
+    a, b = fast.LAW_MODULES[:2]
+    moved = dict(sources, **{a: sources[a] + sources[b][:1], b: sources[b][1:]})
+    assert fast.cache_key(moved, "0.60.0") != key
+
+
+def _compiled_functions(module):
+    """The compiled functions defined in ``module`` (not those a package re-exports)."""
+    return [
+        v
+        for v in vars(module).values()
+        if isinstance(v, fast._Dispatcher) and v.py_func.__module__ == module.__name__
+    ]
+
+
+def _names_read(code):
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, type(code)):
+            names |= _names_read(const)
+    return names
+
+
+@needs_numba
+def test_the_cache_key_covers_every_module_the_compiled_law_reads():
+    # Every module that holds a compiled function is one of LAW_MODULES, and every
+    # name those functions read from another wristdrake module (imported by name, or
+    # the module itself) comes from one of LAW_MODULES: else a change there would
+    # leave a stale cached function.
+    import ast
+    import importlib
+    import pkgutil
+    import sys
+
+    import wristdrake
+
+    for info in pkgutil.iter_modules(wristdrake.__path__, "wristdrake."):
+        if info.name not in ("wristdrake.__main__",):
+            importlib.import_module(info.name)
+    holders = {
+        name
+        for name, module in list(sys.modules.items())
+        if name.startswith("wristdrake") and _compiled_functions(module)
+    }
+    assert holders and holders <= set(fast.LAW_MODULES), holders - set(fast.LAW_MODULES)
+    for name in fast.LAW_MODULES:
+        module = sys.modules[name]
+        origin = {}  # a name bound by an import -> the wristdrake module it comes from
+        for node in ast.walk(ast.parse(fast.law_sources()[name])):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("wristdrake"):
+                for alias in node.names:
+                    submodule = f"{node.module}.{alias.name}"
+                    source = submodule if submodule in sys.modules else node.module
+                    origin[alias.asname or alias.name] = source
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name.startswith("wristdrake"):
+                        origin[alias.asname or alias.name] = alias.name
+        for fn in _compiled_functions(module):
+            for read in _names_read(fn.py_func.__code__) & set(origin):
+                assert origin[read] in fast.LAW_MODULES, (name, fn.__name__, read)
+
+
+@needs_numba
+def test_the_compiled_law_is_cached_in_the_keyed_folder():
+    key = fast.cache_key(fast.law_sources(), fast.numba.__version__)
+    assert fast.CACHE_DIR is not None and fast.CACHE_DIR.endswith(f"wristdrake-law-{key}")
+    for fn in (rr.step_into, rr.limit_step, kinematics.mul3):
+        assert fn._cache._cache_path.startswith(fast.CACHE_DIR), fn.__name__
+    # ... and only these: numba's own setting is as it was after the decorations.
+    assert fast.numba.config.CACHE_DIR != fast.CACHE_DIR

@@ -12,9 +12,10 @@ plain-Python form of any of them). Units: radians, rad/s, metres, m/s. Twists ar
 - :func:`scale_to_limits_of`: steps 1-3 of the paper (eq. 13), uniform scaling.
 - :func:`coordination_candidate`: the least rotation of joints 4 and 6 (equal and
   opposite) that lays joint 5's axis along the commanded rotation, within limits.
-- :func:`limit_scale_of`, :func:`stop_at_limits`, :func:`displacement`: the
-  position limits, with each joint's next displacement predicted as the
-  integrator will make it (the AB2 rule, once).
+- :func:`limit_scale_of`, :func:`stop_at_limits`, :func:`limit_step`,
+  :func:`displacement`: the position limits (``limit_aware``'s finite-time
+  approach), with each joint's next displacement predicted as the integrator will
+  make it (the AB2 rule, once).
 - :func:`tolerant_track` and its helpers: ``singular_tolerance``'s tube.
 - :func:`step`, :func:`step_into`: one control update combining them on
   :class:`StepParameters` (a ControllerConfig's numbers, by field name),
@@ -36,9 +37,11 @@ command wx = 0.5 rad/s makes joints 4 and 6 counter-rotate at the rate limit:
 [0.0, 0.0, 0.0, -0.5, 0.0, 0.5]
 """
 
+import collections
 import dataclasses
 import math
-from typing import NamedTuple
+import typing
+from typing import Annotated, NamedTuple
 
 import numpy as np
 
@@ -108,9 +111,12 @@ ALIGNED_TOLERANCE = 1e-12
 # A command whose largest component exceeds this (rad/s or m/s) is solved divided by
 # that component, so no intermediate of the step can overflow (see solve_step).
 HUGE_TWIST = 1e100
-# limit_aware: a joint moving toward a limit covers at most this fraction of its
-# remaining distance in one step, so it slows geometrically and never reaches it.
-LIMIT_STEP_FRACTION = 0.25
+# limit_aware (limit_step): a joint at its rate limit M brakes to rest on the way to a
+# position limit over this time, at the deceleration a = M / LIMIT_BRAKE_TIME (s) ...
+LIMIT_BRAKE_TIME = 0.125
+# ... and comes to rest this far (rad) inside the limit (as the coordinated landing does,
+# ALIGN_TOLERANCE), so that no rounding of the step can carry it onto the limit.
+LIMIT_MARGIN = 1e-9
 EPS = fast.EPS  # float64 machine epsilon
 
 
@@ -119,6 +125,12 @@ EPS = fast.EPS  # float64 machine epsilon
 # run time): the index into wristdrake.control.config.METHODS.
 METHOD_RESOLVED_RATE = 0
 METHOD_COORDINATED = 1
+
+
+# The law's array fields, by shape (the packed layout reads these).
+Vector3 = Annotated[np.ndarray, (3,)]
+Vector6 = Annotated[np.ndarray, (6,)]
+Matrix3 = Annotated[np.ndarray, (3, 3)]
 
 
 class StepParameters(NamedTuple):
@@ -138,14 +150,14 @@ class StepParameters(NamedTuple):
 
     dead_band: float
     coordination_band: float
-    rate_limits: np.ndarray
+    rate_limits: Vector6
     period: float
     limit_aware: bool
     singular_tolerance: float
-    position_lower: np.ndarray
-    position_upper: np.ndarray
-    model_lower: np.ndarray
-    model_upper: np.ndarray
+    position_lower: Vector6
+    position_upper: Vector6
+    model_lower: Vector6
+    model_upper: Vector6
     ab2: bool
     filter_threshold: float
     filter_damping: float
@@ -155,10 +167,89 @@ class StepParameters(NamedTuple):
     k: float
     psi3: float
     canonical_is_model: bool
-    signs: np.ndarray
-    offsets: np.ndarray
-    R_FH: np.ndarray
-    p_FH: np.ndarray
+    signs: Vector6
+    offsets: Vector6
+    R_FH: Matrix3
+    p_FH: Vector3
+
+
+def _packed_layout(fields):
+    """(offsets, ends, shapes) of a named tuple's fields packed one after another in
+    one float64 vector, from its annotations: a float or bool takes one number, an
+    ``Annotated[np.ndarray, shape]`` its size (row by row)."""
+    hints = typing.get_type_hints(fields, include_extras=True)
+    offsets, ends, shapes, at = [], [], [], 0
+    for name in fields._fields:
+        hint = hints[name]
+        if hint in (float, bool):
+            shape = ()
+        elif typing.get_origin(hint) is Annotated and typing.get_args(hint)[0] is np.ndarray:
+            shape = tuple(typing.get_args(hint)[1])
+        else:
+            raise TypeError(f"{fields.__name__}.{name}: no packed layout for {hint!r}")
+        offsets.append(at)
+        at += math.prod(shape)
+        ends.append(at)
+        shapes.append(shape)
+    layout = collections.namedtuple(f"{fields.__name__}Layout", fields._fields)
+    return layout(*offsets), layout(*ends), layout(*shapes)
+
+
+# Where each StepParameters field lies in the packed vector (pack_parameters): made
+# from the field names and annotations above, never written by hand. The compiled law
+# reads these as constants.
+PARAMETERS_AT, PARAMETERS_END, PARAMETER_SHAPES = _packed_layout(StepParameters)
+PARAMETERS_SIZE = PARAMETERS_END[-1]
+
+
+def pack_parameters(P):
+    """:class:`StepParameters` ``P`` as one float64 vector (:data:`PARAMETERS_AT`), the
+    form a controller hands the compiled law per call (:func:`step_into`): one array
+    crosses from Python instead of 23 fields. :func:`unpack_parameters` inverts it.
+
+    Raises:
+        ValueError: a field whose shape is not the layout's.
+    """
+    packed = np.empty(PARAMETERS_SIZE)
+    for name, at, end, shape in zip(P._fields, PARAMETERS_AT, PARAMETERS_END, PARAMETER_SHAPES):
+        value = np.asarray(getattr(P, name), dtype=float)
+        if value.shape != shape:
+            raise ValueError(f"StepParameters.{name} has shape {value.shape}, not {shape}")
+        packed[at:end] = value.reshape(-1)
+    return packed
+
+
+@fast.jit
+def unpack_parameters(v):
+    """The :class:`StepParameters` of a vector of :func:`pack_parameters`, each field by
+    name at its generated place (:data:`PARAMETERS_AT`, :data:`PARAMETERS_END`); the
+    arrays are views of ``v``."""
+    at, end = PARAMETERS_AT, PARAMETERS_END
+    return StepParameters(
+        dead_band=v[at.dead_band],
+        coordination_band=v[at.coordination_band],
+        rate_limits=v[at.rate_limits : end.rate_limits],
+        period=v[at.period],
+        limit_aware=v[at.limit_aware] != 0.0,
+        singular_tolerance=v[at.singular_tolerance],
+        position_lower=v[at.position_lower : end.position_lower],
+        position_upper=v[at.position_upper : end.position_upper],
+        model_lower=v[at.model_lower : end.model_lower],
+        model_upper=v[at.model_upper : end.model_upper],
+        ab2=v[at.ab2] != 0.0,
+        filter_threshold=v[at.filter_threshold],
+        filter_damping=v[at.filter_damping],
+        a1=v[at.a1],
+        b=v[at.b],
+        c2=v[at.c2],
+        k=v[at.k],
+        psi3=v[at.psi3],
+        canonical_is_model=v[at.canonical_is_model] != 0.0,
+        signs=v[at.signs : end.signs],
+        offsets=v[at.offsets : end.offsets],
+        R_FH=v[at.R_FH : end.R_FH].reshape(3, 3),
+        p_FH=v[at.p_FH : end.p_FH],
+    )
 
 
 # The StepParameters fields that are ControllerConfig fields of the same name.
@@ -558,14 +649,52 @@ class StepResult:
 
 
 @fast.jit
+def limit_step(room, rate_limit, period):
+    """The largest displacement (rad) ``limit_aware`` allows in one step toward a limit.
+
+    min(h sqrt(2 a r), r - LIMIT_MARGIN), never below 0, with r the distance (rad)
+    to the limit the joint moves toward, h the period and a = M / LIMIT_BRAKE_TIME
+    the joint's deceleration (M its rate limit). Why: a joint may approach at most
+    at the speed sqrt(2 a r) from which it can still stop in the room left at the
+    deceleration a, so it arrives in finite time (the continuous approach
+    dr/dt = -sqrt(2 a r) takes sqrt(2 r0 / a); each step lowers sqrt(r) by at least
+    h sqrt(a / 2), so at most sqrt(2 r0 / a) / h steps) and the rate its steps
+    make falls by at most 2 a h a step (the last step covers the room left to
+    LIMIT_MARGIN exactly, from a rate of at most 2 a h + LIMIT_MARGIN / h).
+    The rate limit binds above the room max(M^2 / (2 a), M h + LIMIT_MARGIN), so
+    farther from a limit nothing changes; at the paper's h = 1/32 s,
+    M^2 / (2 a) = M LIMIT_BRAKE_TIME / 2 is 2 M h, the two steps of motion within
+    which :func:`wristdrake.analysis.analyze` counts a joint as stopped at its
+    limit, and braking costs at most LIMIT_BRAKE_TIME / 2 = 2 h against running
+    into the limit at the rate limit (the former rule, a quarter of the room a
+    step, began at 4 M h and never arrived: the room shrank about tenfold every
+    0.25 s). The joint rests LIMIT_MARGIN inside its limit: strictly within, as
+    every step's rounding stays far below it.
+
+    Args:
+        room: distance to the limit (rad; negative counts as 0).
+        rate_limit: M of the joint (rad/s).
+        period: h (s).
+
+    >>> limit_step(0.0625, 1.0, 1.0 / 32.0)  # h sqrt(2 (1 / 0.125) 0.0625) = h
+    0.03125
+    """
+    r = room - LIMIT_MARGIN
+    if not r > 0.0:
+        return 0.0
+    brake = period * math.sqrt(2.0 * (rate_limit / LIMIT_BRAKE_TIME) * room)
+    return brake if brake < r else r
+
+
+@fast.jit
 def limit_scale_of(u, tail, history, started, room_up, room_down, P):
     """The joint-limit factor G_L in [0, 1] of ``limit_aware`` for rates ``u``.
 
     Every joint's next displacement, as the integrator will make it with rates
     ``G_L u + tail`` (AB2 with the previous rates ``history``, which
     :func:`solve_step` has cleared for a joint the integrator stopped on a limit),
-    must stay within :data:`LIMIT_STEP_FRACTION` of the joint's distance to the
-    limit it moves toward (``room_up``, ``room_down``: :func:`canonical_rooms`).
+    must stay within :func:`limit_step` of the joint's distance to the limit it
+    moves toward (``room_up``, ``room_down``: :func:`canonical_rooms`).
     The largest G_L that satisfies every joint scales all six rates together, so
     the hand keeps the commanded direction and slows down; a joint at its limit
     with an outward rate gives G_L = 0: the hand stops.
@@ -574,15 +703,16 @@ def limit_scale_of(u, tail, history, started, room_up, room_down, P):
         G_L (1.0 when no joint is near a limit in the direction it moves).
     """
     h = P.period
+    limits = P.rate_limits
     G = 1.0
     for i in range(6):
         if u[i] == 0.0:
             continue
         if (u[i] > 0.0 and room_up[i] <= 0.0) or (u[i] < 0.0 and room_down[i] <= 0.0):
             return 0.0
-        quarter_up = LIMIT_STEP_FRACTION * max(room_up[i], 0.0)
-        quarter_down = LIMIT_STEP_FRACTION * max(room_down[i], 0.0)
-        # displacement a G + b within [-quarter_down, quarter_up]
+        step_up = limit_step(room_up[i], limits[i], h)
+        step_down = limit_step(room_down[i], limits[i], h)
+        # displacement a G + b within [-step_down, step_up]
         if P.ab2 and started:
             a, b = 1.5 * h * u[i], h * (1.5 * tail[i] - 0.5 * history[i])
         else:
@@ -590,9 +720,9 @@ def limit_scale_of(u, tail, history, started, room_up, room_down, P):
         if a == 0.0:
             continue  # u underflowed in h u: the step cannot carry it anywhere
         if a > 0.0:
-            G = min(G, (quarter_up - b) / a)
+            G = min(G, (step_up - b) / a)
         else:
-            G = min(G, (quarter_down + b) / -a)
+            G = min(G, (step_down + b) / -a)
     return min(max(G, 0.0), 1.0)
 
 
@@ -602,8 +732,8 @@ def stop_at_limits(u, tail, history, started, room_up, room_down, P):
     past a position limit; True when one was cut.
 
     Such a joint gets the rate whose displacement ends exactly on its limit
-    (nothing further once it is there); with ``P.limit_aware`` a quarter of the
-    way there instead (:data:`LIMIT_STEP_FRACTION`), so it never reaches it. The
+    (nothing further once it is there); with ``P.limit_aware`` the step of
+    :func:`limit_step` instead, so it never reaches it. The
     other joints keep their rates.
     """
     h, ab2 = P.period, P.ab2
@@ -614,13 +744,13 @@ def stop_at_limits(u, tail, history, started, room_up, room_down, P):
         up = max(room_up[i], 0.0)
         down = max(room_down[i], 0.0)
         if P.limit_aware:
-            # limit_scale keeps every step within a quarter of the room; only a
+            # limit_scale keeps every step within limit_step of the room; only a
             # step that would reach the limit (a rate limit_scale cannot scale,
-            # e.g. an AB2 cancellation term alone) is cut, to that quarter.
+            # e.g. an AB2 cancellation term alone) is cut, to that step.
             if step >= up and step > 0.0:
-                allowed = LIMIT_STEP_FRACTION * up
+                allowed = limit_step(up, limits[i], h)
             elif step <= -down and step < 0.0:
-                allowed = -LIMIT_STEP_FRACTION * down
+                allowed = -limit_step(down, limits[i], h)
             else:
                 continue
         elif step > up:
@@ -1104,14 +1234,17 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
         return held
     # Each wrist joint's displacement this step: the rates within the limits, as the
     # integrator moves them, and the room to the position limits.
-    fraction = LIMIT_STEP_FRACTION if P.limit_aware else 1.0
     lo, hi = np.zeros(3), np.zeros(3)
     for j in range(3):
         i = j + 3
         d_lo = displacement(-limits[i], history[i], h, ab2, started)
         d_hi = displacement(limits[i], history[i], h, ab2, started)
-        lo[j] = max(d_lo, -fraction * max(room_down[i], 0.0))
-        hi[j] = min(d_hi, fraction * max(room_up[i], 0.0))
+        if P.limit_aware:
+            lo[j] = max(d_lo, -limit_step(room_down[i], limits[i], h))
+            hi[j] = min(d_hi, limit_step(room_up[i], limits[i], h))
+        else:
+            lo[j] = max(d_lo, -max(room_down[i], 0.0))
+            hi[j] = min(d_hi, max(room_up[i], 0.0))
         if lo[j] > hi[j]:
             lo[j] = hi[j] = 0.0
     # Until the reference passes the singularity the hand may use the whole tube;
@@ -1331,16 +1464,17 @@ def step_into(
 ):  # fmt: skip
     """:func:`step` on a controller's state groups, in place.
 
-    ``values``: the :class:`StepParameters` as a plain tuple (``tuple(P)``, the
-    fields in their order; the law names them again), which numba takes from
-    Python at a quarter of a named tuple's cost per call.
+    ``values``: the :class:`StepParameters` packed in one float64 vector
+    (:func:`pack_parameters`, made once per config: :func:`packed_parameters_of`),
+    named again inside (:func:`unpack_parameters`): numba takes one array from
+    Python in a fraction of the time it takes to unbox 23 fields per call.
 
     ``clean`` (6), ``pending`` (6), ``started``, ``tracking`` (1 each) and
     ``reference`` (9, row by row) hold the memory before the step and are
     overwritten with it after; ``rates`` (6), ``mode``, ``scale``, ``status``,
     ``fault`` and ``deviation`` (1 each) receive the outputs (float64 vectors).
     """
-    P = StepParameters(*values)
+    P = unpack_parameters(values)
     # The memory is read only; the new one is written into the groups after the step.
     memory = Memory(clean, pending, started[0] != 0.0, tracking[0] != 0.0, reference.reshape(3, 3))
     out = Outputs(np.empty(6), np.empty(6), np.empty(6), np.empty((3, 3)))
@@ -1359,17 +1493,28 @@ def step_into(
 
 
 # --- the thin wrappers ----------------------------------------------------------------
-_PARAMETERS = {}  # id(config) -> (config, StepParameters), a few configs at a time
+_PARAMETERS = {}  # id(config) -> (config, StepParameters, packed), a few configs at a time
 
 
-def parameters_of(p):
-    """:func:`step_parameters` of ``p``, made once per config object."""
+def _parameters_entry(p):
     entry = _PARAMETERS.get(id(p))
     if entry is None or entry[0] is not p:
         if len(_PARAMETERS) >= 64:
             _PARAMETERS.clear()
-        entry = _PARAMETERS[id(p)] = (p, step_parameters(p))
-    return entry[1]
+        P = step_parameters(p)
+        entry = _PARAMETERS[id(p)] = (p, P, pack_parameters(P))
+    return entry
+
+
+def parameters_of(p):
+    """:func:`step_parameters` of ``p``, made once per config object."""
+    return _parameters_entry(p)[1]
+
+
+def packed_parameters_of(p):
+    """:func:`pack_parameters` of :func:`parameters_of` ``p``, made once per config
+    object (what :func:`step_into` takes; not to be written into)."""
+    return _parameters_entry(p)[2]
 
 
 def solve_step(q, twist, p, memory, method=None):
@@ -1405,7 +1550,7 @@ def solve_step(q, twist, p, memory, method=None):
        :func:`limit_scale_of` slows all six rates together so that no joint
        reaches a limit. Then (either way) a joint whose displacement would still
        carry it past its limit gets the rate that stops it exactly on the limit
-       (zero once it is there; with ``limit_aware`` a quarter of the way to it),
+       (zero once it is there; with ``limit_aware`` the step of :func:`limit_step`),
        the other joints keep theirs, and status ``at_limit`` says the direction
        is lost (the paper's hard stop, made by the controller). The coordinated
        movement moves joints 4 and 6 together or not at all: its target lies
@@ -1472,8 +1617,8 @@ def solve_tolerant_step(q, twist, p, memory, method=None):
 
     1. advances the reference by s h w for the largest s of
        :data:`TOLERANCE_PROGRESS` (1 = the command's speed) for which
-    2. the wrist move within the rate limits and (a quarter of, with
-       ``limit_aware``) the room to the position limits that brings the hand
+    2. the wrist move within the rate limits and the room to the position limits
+       (with ``limit_aware``, :func:`limit_step` of it) that brings the hand
        nearest the advanced reference (:func:`least_deviation_step`: near the
        singularity joint 5 cuts through zero, joints 4 and 6 move by the least
        rotation) ends, as the integrator will move the joints, within eps of it
