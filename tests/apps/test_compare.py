@@ -18,6 +18,7 @@ ROW_KEYS = {
     "orientation_error_deg",
     "oscillations",
     "update_us",
+    "singular_tolerance_deg",
 }
 
 
@@ -129,6 +130,66 @@ def test_bad_names_exit_2(tmp_path, capsys):
     assert "unknown controller 'magic'" in capsys.readouterr().err
     assert cli.main(["compare", "--out", str(tmp_path), "--maneuvers", "nowhere"]) == 2
     assert "unknown maneuver 'nowhere'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["-1", "-0.001", "nan", "inf", "45", "1e9", "abc", ""])
+def test_a_hostile_singular_tolerance_is_one_line_and_exit_2(value, tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["compare", "--out", str(out), "--maneuvers", "basic", "--singular-tolerance-deg"]
+    assert cli.main([*argv, value]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wristdrake: error: --singular-tolerance-deg ")
+    assert repr(value) in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()  # refused before any run or output
+
+
+# An ABB IRB 2400 start near its wrist singularity (joint 5 at 3 deg), the flange turned
+# about the wrist centre at the rate limits: the run docs/sweeps.md measures with
+# simulation.simulate ("singular_tolerance on three arms"): with eps = 2 deg it
+# completes, cutting through theta5 = 0 (orientation 1.09 deg off the exact path);
+# on the exact path it does not complete in the 6 s window.
+ABB_NEAR_SINGULAR = """\
+name: ABB near the wrist singularity
+model: package://wristdrake/abb_irb2400.urdf
+arm: {hand_frame: tool0}
+duration: 6.0
+initial_positions_deg: [0, 20, 10, 0, 3, -170]
+command:
+  - {start: 0.0, twist: [0, 0.5, 0, 0, 0, -0.0425]}
+controller:
+  rate_limits: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+  singular_tolerance_deg: 2
+"""
+
+
+def test_the_scenarios_singular_tolerance_runs_ours_next_to_the_baselines_and_is_named(
+    tmp_path,
+):
+    path = tmp_path / "abb_cut.yaml"
+    path.write_text(ABB_NEAR_SINGULAR)
+    out = tmp_path / "out"
+    argv = ["compare", "--out", str(out), "--quiet", "--scenario", str(path)]
+    assert cli.main([*argv, "--controllers", "coordinated,drake_diffik"]) == 0
+    rows = {r["controller"]: r for r in json.loads((out / "compare.json").read_text())["rows"]}
+    ours, diffik = rows["coordinated"], rows["drake_diffik"]
+    assert ours["singular_tolerance_deg"] == 2.0 and diffik["singular_tolerance_deg"] is None
+    # The promise: at most eps off the exact path in orientation; and the tube was used.
+    assert 0.5 < ours["orientation_error_deg"] <= 2.0
+    assert ours["completed"] and not diffik["completed"]
+    md = (out / "compare.md").read_text()
+    assert "| coordinated (eps 2 deg) | **yes** |" in md
+    assert "| drake_diffik | no |" in md
+    assert "eps = 2 deg" in md
+    # --singular-tolerance-deg 0 overrides the file: the exact path, not completed in 6 s.
+    scenario = mut.scen.load_scenario(path)
+    rows, _, _ = mut.compare(
+        controllers=("coordinated",), scenarios={"abb_cut": scenario}, singular_tolerance_deg=0
+    )
+    assert rows[0]["singular_tolerance_deg"] == 0.0
+    assert not rows[0]["completed"] and rows[0]["orientation_error_deg"] < 0.1
+    assert scenario.controller.singular_tolerance_deg == 2  # the caller's scenario kept
+    md = mut.markdown(rows, {})
+    assert "| coordinated | no |" in md and "eps" not in md
 
 
 class _Clock:

@@ -14,6 +14,7 @@ probe-tip paths of the basic maneuver, every controller on one plot).
 import copy
 import dataclasses
 import json
+import math
 import statistics
 from pathlib import Path
 
@@ -21,12 +22,13 @@ import numpy as np
 
 from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
+from wristdrake.control.config import DEG, MAX_SINGULAR_TOLERANCE
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.catalog import ARM_MANEUVERS, MANEUVERS, PLANTS, load_maneuver
 from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
 from wristdrake.simulation import runner as simulation
-from wristdrake.simulation.controllers import CONTROLLER_TITLES, CONTROLLERS, make_controller
+from wristdrake.simulation.controllers import CONTROLLER_TITLES, CONTROLLERS, OURS, make_controller
 from wristdrake.station import arm_report, station
 
 # The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
@@ -41,6 +43,7 @@ ROW_KEYS = (
     "orientation_error_deg",
     "oscillations",
     "update_us",
+    "singular_tolerance_deg",
 )
 
 
@@ -59,8 +62,15 @@ def run_pair(controller, scenario):
     return log, analysis.analyze(log), times
 
 
-def row_of(controller, maneuver, metrics, times):
-    """One ``compare.json`` row (SI units except the named mm, deg and us)."""
+def row_of(controller, maneuver, metrics, times, scenario=None):
+    """One ``compare.json`` row (SI units except the named mm, deg and us).
+
+    ``singular_tolerance_deg``: the eps ours ran with (``scenario.controller``'s, 0 when
+    no ``scenario`` is given), None for a baseline (it follows the command as it does).
+    """
+    eps = None
+    if controller in OURS:
+        eps = 0.0 if scenario is None else float(scenario.controller.singular_tolerance_deg)
     return {
         "controller": controller,
         "maneuver": maneuver,
@@ -70,7 +80,37 @@ def row_of(controller, maneuver, metrics, times):
         "orientation_error_deg": round(metrics.orientation_error_deg, 3),
         "oscillations": int(sum(metrics.rate_reversals)),
         "update_us": round(statistics.fmean(times) * 1e6, 1) if times else None,
+        "singular_tolerance_deg": eps,
     }
+
+
+def check_singular_tolerance_deg(value, what="--singular-tolerance-deg"):
+    """``value`` (deg) as a float, when it is a singular tolerance eps ours can run with
+    (0 <= eps below :data:`~wristdrake.control.config.MAX_SINGULAR_TOLERANCE`, 45 deg).
+
+    Raises:
+        ValueError: one line naming ``what`` and the value.
+    """
+    try:
+        eps = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number of degrees, got {value!r}") from None
+    if not (math.isfinite(eps) and 0.0 <= eps and eps * DEG < MAX_SINGULAR_TOLERANCE):
+        raise ValueError(f"{what} must be >= 0 and below 45 deg, got {value!r}")
+    return eps
+
+
+def with_singular_tolerance(scenarios, eps):
+    """A copy of ``scenarios`` ({name: Scenario}) whose ``controller.singular_tolerance_deg``
+    is ``eps`` (deg; checked by :func:`check_singular_tolerance_deg`); only ours read it."""
+    eps = check_singular_tolerance_deg(eps)
+    out = {}
+    for name, scenario in scenarios.items():
+        s = copy.deepcopy(scenario)
+        s.controller.singular_tolerance_deg = eps
+        scen.check_scenario(s)
+        out[name] = s
+    return out
 
 
 def compare(
@@ -82,12 +122,17 @@ def compare(
     arm="paper",
     plant=None,
     scenarios=None,
+    singular_tolerance_deg=None,
 ):
     """Run every pair; returns (rows, extras, basic logs by controller).
 
     ``maneuvers`` are names of ``arm``'s set (:data:`ARM_MANEUVERS`; default: all);
     ``plant`` ("kinematic" or "dynamic") overrides every scenario's plant type.
     ``scenarios`` ({name: Scenario}, any arm) replaces the maneuvers altogether.
+    ``singular_tolerance_deg`` (eps, deg; default: each scenario's own
+    ``controller.singular_tolerance_deg``) is set on every scenario; ours run with it
+    (the hand's orientation may leave the exact path by at most eps near theta5 = 0),
+    the baselines as they do; each row names the eps ours ran with.
 
     ``extras`` maps (controller, maneuver) to the progress along the ideal
     motion and whether a joint limit stopped it; ``progress`` is called with a
@@ -107,11 +152,13 @@ def compare(
                 else scen.PlantScenario(type=plant)
             )
             scen.check_scenario(s)
+    if singular_tolerance_deg is not None:
+        scenarios = with_singular_tolerance(scenarios, singular_tolerance_deg)
     rows, extras, basic_logs = [], {}, {}
     for m, scenario in scenarios.items():
         for c in controllers:
             log, metrics, times = run_pair(c, scenario)
-            row = row_of(c, m, metrics, times)
+            row = row_of(c, m, metrics, times, scenario)
             rows.append(row)
             extras[(c, m)] = {
                 "progress": metrics.progress,
@@ -122,7 +169,7 @@ def compare(
                 basic_logs[c] = log
             if progress is not None:
                 progress(
-                    f"{m:>20} {c:>14}: completed {row['completed']!s:5} "
+                    f"{m:>20} {label(row):>14}: completed {row['completed']!s:5} "
                     f"progress {metrics.progress:.2f} "
                     f"deviation {row['path_deviation_mm']:.2f} mm"
                     f"{extras[(c, m)]['note']}"
@@ -144,11 +191,44 @@ def _cell(value, best, fmt):
     return f"**{text}**" if best is not None and value == best else text
 
 
+def label(row):
+    """The row's controller as the tables name it: ours with eps > 0 as
+    ``coordinated (eps 1 deg)``."""
+    eps = row.get("singular_tolerance_deg")
+    return f"{row['controller']} (eps {eps:g} deg)" if eps else row["controller"]
+
+
+def _head(controller, rows):
+    """A controller's column in the completed table: named with its eps when every
+    maneuver ran with the same one."""
+    epss = {r.get("singular_tolerance_deg") for r in rows}
+    if len(epss) == 1:
+        return label(rows[0])
+    return f"{controller} (eps per maneuver)"
+
+
+def _tolerance_note(rows):
+    """The lines saying which eps ours ran with, when any is > 0 (none otherwise)."""
+    epss = sorted({r["singular_tolerance_deg"] for r in rows if r.get("singular_tolerance_deg")})
+    if not epss:
+        return []
+    text = ", ".join(f"{e:g}" for e in epss)
+    return [
+        f"Ours ran with `controller.singular_tolerance_deg` eps = {text} deg (named in "
+        "the tables): near theta5 = 0 the hand's orientation may leave the exact path by "
+        "at most eps, so that the wrist cuts through the singularity; the baselines follow "
+        "the command as they do, and the deviation and orientation columns are against the "
+        "exact path.",
+        "",
+    ]
+
+
 def markdown(rows, extras):
     """``compare.md``: a summary and one table per maneuver, the best values in bold."""
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     maneuvers = list(dict.fromkeys(r["maneuver"] for r in rows))
     by = {(r["controller"], r["maneuver"]): r for r in rows}
+    heads = {c: _head(c, [r for r in rows if r["controller"] == c]) for c in controllers}
     lines = ["# How the controllers compare", ""]
     lines += [
         "Every controller runs every maneuver in the same diagram (command, AB2 "
@@ -177,9 +257,12 @@ def markdown(rows, extras):
         "Best values in **bold**: for completed runs only (a controller that never "
         "moves has zero deviation), the update time over all runs.",
         "",
+    ]
+    lines += _tolerance_note(rows)
+    lines += [
         "## Completed (progress)",
         "",
-        "| maneuver | " + " | ".join(controllers) + " |",
+        "| maneuver | " + " | ".join(heads[c] for c in controllers) + " |",
         "|---|" + "---|" * len(controllers),
     ]
     for m in maneuvers:
@@ -216,7 +299,7 @@ def markdown(rows, extras):
                 _cell(r[k], best[k] if (r["completed"] or k == "update_us") else None, f)
                 for k, _, f in columns
             ]
-            lines.append(f"| {r['controller']} | {done} | " + " | ".join(cells) + " |")
+            lines.append(f"| {label(r)} | {done} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Controllers: "
@@ -351,6 +434,14 @@ def add_arguments(parser):
         help="compare on this scenario (YAML file or shipped name, any "
         "arm) instead of the arm's maneuvers; repeatable",
     )
+    parser.add_argument(
+        "--singular-tolerance-deg",
+        default=None,
+        metavar="EPS",
+        help="run ours with controller.singular_tolerance_deg EPS (deg, >= 0, below 45) on "
+        "every maneuver, next to the baselines (default: each scenario's own, 0 for the "
+        "shipped maneuvers)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no line per run")
     add_package_path_argument(parser)
 
@@ -389,6 +480,9 @@ def _names(text, known, what):
 def run(args):
     """``wristdrake compare``: write compare.md, compare.json and compare_paths.png."""
     controllers = _names(args.controllers, CONTROLLERS, "controllers")
+    eps = args.singular_tolerance_deg
+    if eps is not None:
+        eps = check_singular_tolerance_deg(eps)
     if args.scenario and (args.maneuvers or args.arm != "paper"):
         raise ValueError("--scenario replaces the maneuvers: give it without --maneuvers and --arm")
     if args.package_path:
@@ -425,6 +519,7 @@ def run(args):
             arm=args.arm,
             plant=args.plant,
             scenarios=scenarios,
+            singular_tolerance_deg=eps,
             progress=None if args.quiet else (lambda s: print(s, flush=True)),
         )
         folder.write_text("compare.json", json.dumps({"rows": rows}, indent=2) + "\n")
