@@ -19,6 +19,7 @@ cross-correlation, the near-best shifts evaluated exactly (:func:`_lag_grid_argm
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
@@ -1431,6 +1432,55 @@ def analyze_run(
     Raises:
         ValueError: arrays of the wrong shape or not finite, times not increasing.
     """
+    run = _checked_run(t, q, v, rate_limits, lower, upper, tip, period, duration, arm)
+    if probe_length is None:
+        probe_length = kinematics.PROBE_LENGTH * arm.lengths.length_scale
+    ideal = IdealMotion(segments, run.q[0], probe_length, arm=arm)
+    lag, deviation, s_near, orientation = _track(run, ideal, probe_length, arm)
+    error = np.linalg.norm(run.tip - ideal.tip(run.t), axis=1)
+
+    # Completion: where the run ends along the ideal motion.
+    ideal_end = ideal.end_time(run.duration)
+    s_end = float(s_near[-1])
+    tolerance_m = COMPLETION_TOLERANCE_M * arm.lengths.length_scale
+    completed, blocked = _completion(run, ideal, deviation, orientation, s_end, tolerance_m, arm)
+    bound = _against_the_bound(run, ideal, deviation, orientation, s_near, tolerance_m, arm, lag_at)
+    return Metrics(
+        path_deviation_m=float(np.max(deviation)),
+        final_deviation_m=float(deviation[-1]),
+        lag_s=None if lag is None else float(lag),
+        max_error_m=float(np.max(error)),
+        orientation_error_deg=float(np.degrees(np.max(orientation))),
+        completed=completed,
+        stopped_by_joint_limit=blocked,
+        progress=float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
+        final_positions_deg=tuple(float(x) for x in np.degrees(run.q[-1])),
+        **_rate_fields(run),
+        **_fields_dict(bound),
+    )
+
+
+class _RunArrays(typing.NamedTuple):
+    """A run's arrays as :func:`analyze_run` checked them (SI units)."""
+
+    t: np.ndarray  # (N,) s
+    q: np.ndarray  # (N, 6) rad
+    v: np.ndarray  # (N, 6) rad/s
+    limits: np.ndarray  # (6,) rad/s
+    lower: np.ndarray  # (6,) rad
+    upper: np.ndarray  # (6,) rad
+    tip: np.ndarray  # (N, 3) m
+    h: float  # the control period, s
+    t_end: float  # the last sample's time, s
+    duration: float  # s
+
+
+def _checked_run(t, q, v, rate_limits, lower, upper, tip, period, duration, arm):
+    """:func:`analyze_run`'s arguments checked and as arrays (:class:`_RunArrays`).
+
+    Raises:
+        ValueError: arrays of the wrong shape or not finite, times not increasing.
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     n = len(t)
     q = _check_array("q", q, (n, 6))
@@ -1452,18 +1502,20 @@ def analyze_run(
     if tip is None:
         tip = np.array([arm.tip_position(x) for x in q])
     tip_a = _check_array("tip", tip, (n, 3))
+    return _RunArrays(t, q, v, limits, lower, upper, tip_a, h, t_end, duration)
 
-    if probe_length is None:
-        probe_length = kinematics.PROBE_LENGTH * arm.lengths.length_scale
-    ideal = IdealMotion(segments, q[0], probe_length, arm=arm)
-    L = probe_length
-    P = arm.p_HT
-    dense_t = np.linspace(0.0, t_end, max(int(round(t_end / h)), 1) * DENSE_FACTOR + 1)
+
+def _track(run, ideal, probe_length, arm):
+    """Where the run is against the ideal motion: (the lag in s or None, the tip's
+    distance from the ideal tip path per sample in m, the nearest ideal time per sample
+    in s, the orientation error there per sample in rad)."""
+    t, h, L, P = run.t, run.h, probe_length, arm.p_HT
+    dense_t = np.linspace(0.0, run.t_end, max(int(round(run.t_end / h)), 1) * DENSE_FACTOR + 1)
     R_i, p_i = ideal.poses(dense_t)
     tip_i = p_i + R_i @ P
     pts_i = hand_points(R_i, p_i, L, P)
 
-    R_a, p_a = actual_poses(q, arm)
+    R_a, p_a = actual_poses(run.q, arm)
     pts_a = hand_points(R_a, p_a, L, P)
 
     def ideal_points_at(times):
@@ -1479,7 +1531,7 @@ def analyze_run(
         return np.minimum(np.searchsorted(dense_t, times), len(dense_t) - 1)
 
     hints = [dense_index(t)] + ([] if lag is None else [dense_index(t - lag)])
-    deviation = _distance_to_polyline(tip_a, tip_i, hints)
+    deviation = _distance_to_polyline(run.tip, tip_i, hints)
 
     # Nearest point of the ideal motion for each sample (hand points): the nearest
     # dense sample, then refined between its neighbours.
@@ -1490,14 +1542,13 @@ def analyze_run(
     s_near = continue_visits(t, s_near, pts_a, ideal_points_at, dense_t, h)
     R_near, _ = ideal.poses(s_near)
     orientation = kinematics.rotation_angle(R_a, R_near)
+    return lag, deviation, s_near, orientation
 
-    ideal_same_time = ideal.tip(t)
-    error = np.linalg.norm(tip_a - ideal_same_time, axis=1)
 
-    # Completion: where the run ends along the ideal motion.
-    ideal_end = ideal.end_time(duration)
-    s_end = float(s_near[-1])
-    tolerance_m = COMPLETION_TOLERANCE_M * arm.lengths.length_scale
+def _completion(run, ideal, deviation, orientation, s_end, tolerance_m, arm):
+    """(completed, stopped by a joint limit) of a run that ends at ideal time ``s_end``."""
+    h, q, limits = run.h, run.q, run.limits
+    ideal_end = ideal.end_time(run.duration)
     on_path = (
         deviation[-1] <= tolerance_m and math.degrees(orientation[-1]) <= COMPLETION_TOLERANCE_DEG
     )
@@ -1518,36 +1569,45 @@ def analyze_run(
         and not reached
         and steps_are_short
         and pushes_a_joint_past_its_limit(
-            q[-1], ideal.twist_at(s_end), lower, upper, 2 * h * limits, arm
+            q[-1], ideal.twist_at(s_end), run.lower, run.upper, 2 * h * limits, arm
         )
-        and out_of_reach(ideal, min(s_end + 2 * h, ideal_end), q[-1], lower, upper, arm)
+        and out_of_reach(ideal, min(s_end + 2 * h, ideal_end), q[-1], run.lower, run.upper, arm)
     )
-    completed = bool(on_path and (reached or blocked))
+    return bool(on_path and (reached or blocked)), blocked
 
-    # The bound: the fastest controller on the exact path, and where the run is against it.
+
+def _against_the_bound(run, ideal, deviation, orientation, s_near, tolerance_m, arm, lag_at):
+    """The bound (the fastest controller on the exact path) and where the run is
+    against it (:func:`lag_bound`)."""
     on_path_samples = (deviation <= tolerance_m) & (
         np.degrees(orientation) <= COMPLETION_TOLERANCE_DEG
     )
-    path = exact_path(ideal, q[0], min(ideal_end, t_end), lower, upper, limits, step_s=h, arm=arm)
-    bound = lag_bound(path, t, s_near, on_path_samples, bool(np.all(on_path_samples)), h, lag_at)
+    ideal_end = ideal.end_time(run.duration)
+    path = exact_path(
+        ideal,
+        run.q[0],
+        min(ideal_end, run.t_end),
+        run.lower,
+        run.upper,
+        run.limits,
+        step_s=run.h,
+        arm=arm,
+    )
+    return lag_bound(
+        path, run.t, s_near, on_path_samples, bool(np.all(on_path_samples)), run.h, lag_at
+    )
 
-    return Metrics(
-        path_deviation_m=float(np.max(deviation)),
-        final_deviation_m=float(deviation[-1]),
-        lag_s=None if lag is None else float(lag),
-        max_error_m=float(np.max(error)),
-        orientation_error_deg=float(np.degrees(np.max(orientation))),
+
+def _rate_fields(run):
+    """The :class:`Metrics` fields of the joint rates and motion (ratios to M_i)."""
+    t, q, v, limits = run.t, run.q, run.v, run.limits
+    return dict(
         rate_reversals=tuple(rate_reversals(v, limits)),
         rate_roughness=tuple(rate_roughness(v, limits)),
         rate_high_frequency=tuple(rate_high_frequency(v, limits)),
         oscillation=main_oscillation(oscillation_episodes(t, v, limits)),
-        completed=completed,
-        stopped_by_joint_limit=blocked,
-        progress=float(min(1.0, s_end / ideal_end)) if ideal_end > 0 else 1.0,
         max_rate_ratio=float(np.max(np.abs(v) / limits)),
         max_motion_ratio=float(np.max(np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / limits)),
-        final_positions_deg=tuple(float(x) for x in np.degrees(q[-1])),
-        **_fields_dict(bound),
     )
 
 
