@@ -198,6 +198,38 @@ def label(row):
     return f"{row['controller']} (eps {eps:g} deg)" if eps else row["controller"]
 
 
+# compare.md's opening lines: what the columns mean.
+INTRO_LINES = (
+    "# How the controllers compare",
+    "",
+    "Every controller runs every maneuver in the same diagram (command, AB2 "
+    "integrator, the arm's rate and joint limits, 1/32 s period). Columns:",
+    "",
+    "- **completed**: the hand ends on the ideal path having reached its end, or "
+    "as far along it as the joint limits allow (tip within 5 mm times the arm's "
+    "reach / 0.864 m, orientation within 2 deg); **progress**: the fraction of "
+    "the ideal motion's duration reached (below 1 for a completed run when a "
+    "joint limit ends the motion early, as joint 5's limit does in most "
+    "maneuvers here). A run that does not complete but never leaves the path "
+    "says so: *on the path, late by* the time it ends behind the fastest "
+    "controller within the rate limits on the exact path, or *as far as the "
+    "fastest controller* when no controller completes it.",
+    "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
+    "(none when the hand never moves).",
+    "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
+    "tip path; **orientation (deg)**: the largest hand orientation error at the "
+    "nearest point of the ideal motion (both timing-independent).",
+    "- **oscillations**: rate reversals (sign changes of a joint rate) summed over the six joints.",
+    "- **update (us)**: mean wall time of the controller's update callback in the "
+    "run (reading the ports, computing the rates, writing the state), warm: one "
+    "untimed update comes first (the compiled kernel's first call is not counted).",
+    "",
+    "Best values in **bold**: for completed runs only (a controller that never "
+    "moves has zero deviation), the update time over all runs.",
+    "",
+)
+
+
 def _head(controller, rows):
     """A controller's column in the completed table: named with its eps when every
     maneuver ran with the same one."""
@@ -229,36 +261,7 @@ def markdown(rows, extras):
     maneuvers = list(dict.fromkeys(r["maneuver"] for r in rows))
     by = {(r["controller"], r["maneuver"]): r for r in rows}
     heads = {c: _head(c, [r for r in rows if r["controller"] == c]) for c in controllers}
-    lines = ["# How the controllers compare", ""]
-    lines += [
-        "Every controller runs every maneuver in the same diagram (command, AB2 "
-        "integrator, the arm's rate and joint limits, 1/32 s period). Columns:",
-        "",
-        "- **completed**: the hand ends on the ideal path having reached its end, or "
-        "as far along it as the joint limits allow (tip within 5 mm times the arm's "
-        "reach / 0.864 m, orientation within 2 deg); **progress**: the fraction of "
-        "the ideal motion's duration reached (below 1 for a completed run when a "
-        "joint limit ends the motion early, as joint 5's limit does in most "
-        "maneuvers here). A run that does not complete but never leaves the path "
-        "says so: *on the path, late by* the time it ends behind the fastest "
-        "controller within the rate limits on the exact path, or *as far as the "
-        "fastest controller* when no controller completes it.",
-        "- **lag (s)**: the time shift that best aligns the hand with the ideal motion "
-        "(none when the hand never moves).",
-        "- **deviation (mm)**: the largest distance of the probe tip from the ideal "
-        "tip path; **orientation (deg)**: the largest hand orientation error at the "
-        "nearest point of the ideal motion (both timing-independent).",
-        "- **oscillations**: rate reversals (sign changes of a joint rate) summed "
-        "over the six joints.",
-        "- **update (us)**: mean wall time of the controller's update callback in the "
-        "run (reading the ports, computing the rates, writing the state), warm: one "
-        "untimed update comes first (the compiled kernel's first call is not counted).",
-        "",
-        "Best values in **bold**: for completed runs only (a controller that never "
-        "moves has zero deviation), the update time over all runs.",
-        "",
-    ]
-    lines += _tolerance_note(rows)
+    lines = [*INTRO_LINES, *_tolerance_note(rows)]
     lines += [
         "## Completed (progress)",
         "",
