@@ -465,6 +465,10 @@ class ControllerConfig:
                     f"must be below upper {upper[i]!r}",
                 )
 
+    def kernel_values(self):
+        """:func:`kernel_values` of this config: what the law reads of it, by field name."""
+        return kernel_values(self)
+
     @functools.cached_property
     def arm_filter(self):
         """(threshold, damping) of the elbow filter on this arm (m/rad): the two

@@ -253,9 +253,6 @@ def unpack_parameters(v):
 
 
 # The StepParameters fields that are ControllerConfig fields of the same name.
-_SCALAR_FIELDS = ("dead_band", "coordination_band", "period", "singular_tolerance")
-_FLAG_FIELDS = ("limit_aware",)
-_ARRAY_FIELDS = ("rate_limits",)
 
 
 def _floats(values):
@@ -263,24 +260,22 @@ def _floats(values):
 
 
 def step_parameters(p):
-    """The :class:`StepParameters` of :class:`~wristdrake.control.config.ControllerConfig` ``p``."""
-    c = p.canonical
+    """The :class:`StepParameters` of :class:`~wristdrake.control.config.ControllerConfig` ``p``:
+    the config's fields as its schema says the law reads them
+    (:func:`~wristdrake.control.config.kernel_values`: the ones of the same name, the
+    integrator as ``ab2``, the elbow filter scaled to the arm), and the arm's geometry."""
+    values = p.kernel_values()
     arm = p.arm
     lengths = arm.lengths
     k, psi3 = lengths.forearm
-    threshold, damping = p.arm_filter
-    values = {name: float(getattr(p, name)) for name in _SCALAR_FIELDS}
-    values.update({name: bool(getattr(p, name)) for name in _FLAG_FIELDS})
-    values.update({name: _floats(getattr(p, name)) for name in _ARRAY_FIELDS})
+    shared = {name: _floats(values[name]) for name in StepParameters._fields if name in values}
     return StepParameters(
-        **values,
-        position_lower=_floats(c.position_lower),
-        position_upper=_floats(c.position_upper),
+        **{name: v.reshape(-1) if v.ndim else float(v) for name, v in shared.items()},
         model_lower=_floats(p.position_lower),
         model_upper=_floats(p.position_upper),
-        ab2=p.integrator == "ab2",
-        filter_threshold=float(threshold),
-        filter_damping=float(damping),
+        ab2=values["integrator"] != 0.0,
+        filter_threshold=float(values["arm_singular_threshold"]),
+        filter_damping=float(values["arm_max_damping"]),
         a1=float(lengths.a1),
         b=float(lengths.b),
         c2=float(lengths.c2),
