@@ -77,3 +77,38 @@ def test_log_csv_names_the_status_of_the_paper_controller_and_of_a_baseline(tmp_
     names = _names_column(log, tmp_path / "pinv.csv")
     assert any("damped" in n.split("|") for n in names)
     assert not any("at_limit" in n.split("|") for n in names)
+
+
+def test_one_mode_and_one_fault_enumeration_with_the_logged_values():
+    """Mode and Fault are the one enumeration of each concept: the paper controller's
+    MODE_*/FAULT_* integers (resolved_rate, the compiled kernel) are their members'
+    values, and the recorded logs (tests/data/runlog_recorded.json, written before the
+    enumerations existed) hold only values they name, so old logs keep decoding."""
+    import json
+
+    from wristdrake.control.status import FAULT_NAMES, MODE_NAMES, Fault, Mode
+
+    for name, value in vars(rr).items():
+        if name.startswith("MODE_") and name != "MODE_NAMES":
+            assert value == int(Mode[name.removeprefix("MODE_")]) and type(value) is int, name
+        if name.startswith("FAULT_") and name != "FAULT_NAMES":
+            assert value == int(Fault[name.removeprefix("FAULT_")]) and type(value) is int, name
+    assert (int(Mode.RESOLVED_RATE), int(Mode.COORDINATED)) == (0, 1)
+    assert [int(f) for f in Fault] == [0, 1, 2, 3, 4]
+    assert rr.MODE_NAMES is MODE_NAMES and rr.FAULT_NAMES is FAULT_NAMES
+    assert MODE_NAMES == {0: "resolved_rate", 1: "coordinated"}
+    assert set(FAULT_NAMES) == {int(f) for f in Fault}
+    recorded = json.loads((Path(__file__).parents[1] / "data" / "runlog_recorded.json").read_text())
+    for key, run in recorded.items():
+        assert {int(m) for m in np.ravel(run["mode"])} <= set(MODE_NAMES), key
+        assert {int(f) for f in np.ravel(run["fault"])} <= set(FAULT_NAMES), key
+
+
+def test_a_baseline_reports_mode_and_fault_in_the_one_enumeration():
+    """A baseline's fault for a NaN twist is the paper controller's code, its mode 0."""
+    from wristdrake.control.status import Fault, Mode
+
+    base = baselines.DlsController.__new__(baselines.DlsController)  # compute needs no state
+    rates, mode, _, st, fault, _ = base.compute(None, [np.nan, 0, 0, 0, 0, 0], np.zeros(6), None)
+    assert (mode, fault, st) == (Mode.RESOLVED_RATE, Fault.TWIST_NOT_FINITE, 0)
+    assert not np.any(rates)

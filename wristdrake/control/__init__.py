@@ -51,7 +51,6 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     ARM_DAMPED_TOLERANCE,
     BACK_ON_PATH,
     EPS,
-    FAULT_NAMES,
     FAULT_NONE,
     FAULT_POSITIONS_NOT_FINITE,
     FAULT_POSITIONS_OUT_OF_RANGE,
@@ -62,7 +61,6 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     MAX_ABS_LIMIT,
     MAX_ABS_POSITION,
     MODE_COORDINATED,
-    MODE_NAMES,
     MODE_RESOLVED_RATE,
     PURE_ROTATION,
     STATUS_ARM_DAMPED,
@@ -102,7 +100,11 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     wrist_rates,
 )
 from wristdrake.control.status import (  # noqa: F401
+    FAULT_NAMES,
+    MODE_NAMES,
     STATUS_NAMES,
+    Fault,
+    Mode,
     Status,
     status_names,
 )

@@ -27,7 +27,7 @@ as in the scenario: any arm), not the closed form the paper's controller uses.
 
 Outputs:
 
-- ``mode``: always 0 (:data:`~wristdrake.control.resolved_rate.MODE_RESOLVED_RATE`;
+- ``mode``: always 0 (:attr:`wristdrake.control.status.Mode.RESOLVED_RATE`;
   no baseline has a coordinated movement).
 - ``scale``: the fraction of the command the rates achieve along its
   direction, V . (J qdot) / |V|^2 (1: as commanded; 0: the hand does not move
@@ -36,8 +36,8 @@ Outputs:
   for every controller): ``HOLD`` (zero command) and :data:`STATUS_DAMPED`,
   :data:`STATUS_SLOWED`, :data:`STATUS_STALLED`, :data:`STATUS_NO_SOLUTION`
   below (bits 128-1024, none of the paper controller's).
-- ``fault``: the codes of :mod:`wristdrake.control.resolved_rate` for a NaN or
-  infinite input (zero rates for that step).
+- ``fault``: :class:`wristdrake.control.status.Fault` (the paper controller's codes)
+  for a NaN or infinite input (zero rates for that step).
 """
 
 import math
@@ -54,7 +54,7 @@ from wristdrake.control import config as params
 from wristdrake.control import controller as ctl
 from wristdrake.control import resolved_rate as rr
 from wristdrake.control import status
-from wristdrake.control.status import Status
+from wristdrake.control.status import Fault, Mode, Status
 
 # Status bits of the baselines (wristdrake.control.status.Status, above the paper controller's).
 STATUS_DAMPED = int(Status.DAMPED)  # DLS damped or the pseudo-inverse truncated a singular value
@@ -200,18 +200,18 @@ class _BaselineController(ctl.RateControllerSystem):
         """Faults and zero commands as the controller handles them, else :meth:`solve`."""
         twist = np.asarray(twist, dtype=float)
         q = np.asarray(q, dtype=float)
-        fault = rr.FAULT_NONE
+        fault = Fault.NONE
         if not np.all(np.isfinite(twist)):
-            fault = rr.FAULT_TWIST_NOT_FINITE
+            fault = Fault.TWIST_NOT_FINITE
         elif not np.all(np.isfinite(q)):
-            fault = rr.FAULT_POSITIONS_NOT_FINITE
-        if fault != rr.FAULT_NONE:
+            fault = Fault.POSITIONS_NOT_FINITE
+        if fault != Fault.NONE:
             rates, scale, status = np.zeros(6), 0.0, 0
         elif not np.any(twist):
-            rates, scale, status = np.zeros(6), 1.0, rr.STATUS_HOLD
+            rates, scale, status = np.zeros(6), 1.0, int(Status.HOLD)
         else:
             rates, scale, status = self.solve(q, twist)
-        return rates, rr.MODE_RESOLVED_RATE, scale, status, fault, None
+        return rates, int(Mode.RESOLVED_RATE), scale, status, int(fault), None
 
 
 class DrakeDiffIkController(_BaselineController):

@@ -45,11 +45,12 @@ import numpy as np
 from wristdrake import kernel as fast
 from wristdrake.arms import kinematics
 from wristdrake.control import status
-from wristdrake.control.status import Status
+from wristdrake.control.status import FAULT_NAMES, MODE_NAMES, Fault, Mode, Status  # noqa: F401
 
-MODE_RESOLVED_RATE = 0
-MODE_COORDINATED = 1
-MODE_NAMES = {MODE_RESOLVED_RATE: "resolved_rate", MODE_COORDINATED: "coordinated"}
+# Modes and faults as integers (the compiled kernel's constants): aliases of
+# wristdrake.control.status.Mode and Fault, their one enumeration.
+MODE_RESOLVED_RATE = int(Mode.RESOLVED_RATE)
+MODE_COORDINATED = int(Mode.COORDINATED)
 
 # Status bits: conditions in force during a step (several may be set), as integers
 # (the compiled kernel's constants); their one enumeration is wristdrake.control.status.Status.
@@ -64,18 +65,11 @@ STATUS_TOLERANCE = int(Status.TOLERANCE)  # singular_tolerance: a step in the tu
 STATUS_NAMES = status.STATUS_NAMES  # every controller's bits, by name
 
 # Fault codes (0 = none): the step outputs zero rates and holds the arm.
-FAULT_NONE = 0
-FAULT_TWIST_NOT_FINITE = 1
-FAULT_POSITIONS_NOT_FINITE = 2
-FAULT_RATES_NOT_FINITE = 3
-FAULT_POSITIONS_OUT_OF_RANGE = 4
-FAULT_NAMES = {
-    FAULT_NONE: "none",
-    FAULT_TWIST_NOT_FINITE: "commanded_twist has a NaN or infinite component",
-    FAULT_POSITIONS_NOT_FINITE: "joint_positions has a NaN or infinite component",
-    FAULT_RATES_NOT_FINITE: "the rates could not be computed as finite numbers",
-    FAULT_POSITIONS_OUT_OF_RANGE: "joint_positions has a component beyond +-1000 rad",
-}
+FAULT_NONE = int(Fault.NONE)
+FAULT_TWIST_NOT_FINITE = int(Fault.TWIST_NOT_FINITE)
+FAULT_POSITIONS_NOT_FINITE = int(Fault.POSITIONS_NOT_FINITE)
+FAULT_RATES_NOT_FINITE = int(Fault.RATES_NOT_FINITE)
+FAULT_POSITIONS_OUT_OF_RANGE = int(Fault.POSITIONS_OUT_OF_RANGE)
 
 # Joint position limits must lie within +-MAX_ABS_LIMIT (rad, about 16 turns): beyond
 # it an angle has lost the precision a control step needs, and the coordinated

@@ -1,4 +1,5 @@
-"""The ``status`` bits of every rate controller here: one enumeration, one bit per meaning.
+"""The ``status`` bits, the ``mode`` and the ``fault`` of every rate controller here: one
+enumeration per concept (:class:`Status`, :class:`Mode`, :class:`Fault`).
 
 :class:`Status` is an ``enum.IntFlag``: the ``status`` output of
 :class:`~wristdrake.control.controller.WristRateController` and of every baseline
@@ -17,6 +18,17 @@ things.
 ('at_limit', 'damped')
 >>> status_names(0)
 ''
+
+:class:`Mode` (column ``mode``) and :class:`Fault` (column ``fault``) are ``enum.IntEnum``:
+the paper controller and every baseline write the same integers (a baseline's mode is
+always ``RESOLVED_RATE``; its faults are the non-finite inputs).
+:mod:`wristdrake.control.resolved_rate` keeps them as ``MODE_*`` and ``FAULT_*``
+integers too (the compiled kernel's constants).
+
+>>> int(Mode.COORDINATED), MODE_NAMES[1]
+(1, 'coordinated')
+>>> Fault(2).name, FAULT_NAMES[Fault.POSITIONS_NOT_FINITE]
+('POSITIONS_NOT_FINITE', 'joint_positions has a NaN or infinite component')
 """
 
 import enum
@@ -55,3 +67,34 @@ def status_names(bits):
     if value < 0 or value & _UNKNOWN:
         raise ValueError(f"status {value} has bits that no Status names")
     return "|".join(name for bit, name in STATUS_NAMES.items() if value & bit)
+
+
+class Mode(enum.IntEnum):
+    """Which method a controller step used (column ``mode``)."""
+
+    RESOLVED_RATE = 0  # the resolved-rate equations (every baseline, too)
+    COORDINATED = 1  # the coordinated wrist movement
+
+
+# Every mode's name as the logs and the CLI write it (lower case), by its integer value.
+MODE_NAMES = {int(m): m.name.lower() for m in Mode}
+
+
+class Fault(enum.IntEnum):
+    """Why a controller step held the arm (column ``fault``; 0: no fault)."""
+
+    NONE = 0
+    TWIST_NOT_FINITE = 1
+    POSITIONS_NOT_FINITE = 2
+    RATES_NOT_FINITE = 3
+    POSITIONS_OUT_OF_RANGE = 4
+
+
+# Every fault's message (the text a user reads), by its integer value.
+FAULT_NAMES = {
+    int(Fault.NONE): "none",
+    int(Fault.TWIST_NOT_FINITE): "commanded_twist has a NaN or infinite component",
+    int(Fault.POSITIONS_NOT_FINITE): "joint_positions has a NaN or infinite component",
+    int(Fault.RATES_NOT_FINITE): "the rates could not be computed as finite numbers",
+    int(Fault.POSITIONS_OUT_OF_RANGE): "joint_positions has a component beyond +-1000 rad",
+}
