@@ -124,13 +124,30 @@ def test_scenarios_are_the_example_files(examples):
 
 def test_progress_bar_counts_to_the_total():
     stream = io.StringIO()
-    bar = mut.Progress(3, stream=stream)
+    bar = mut.Progress(3, stream=stream, name="reproduce")
     for label in ("a", "b", "c"):
         bar.step(label)
     bar.finish()
     lines = stream.getvalue().splitlines()
     assert lines[0].startswith("reproduce [") and lines[0].endswith("0/3 a")
     assert "3/3 done" in lines[-1]
+
+
+def test_one_progress_printer_for_reproduce_and_sweep():
+    """reproduce and sweep share the one printer (apps.cli.Progress); as the sweep's
+    callback off a terminal it writes a line per 10 % and the last, with the errors."""
+    from wristdrake.apps import cli as dispatcher
+    from wristdrake.apps import sweep
+
+    assert mut.Progress is dispatcher.Progress and sweep.Progress is dispatcher.Progress
+    stream = io.StringIO()
+    bar = dispatcher.Progress(stream=stream, lines=10)
+    for done in range(1, 101):
+        bar(done, 100, done // 50)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 11, lines  # the first run, then 10 %, 20 %, ..., 100 %
+    assert lines[-1].startswith("[" + "#" * 30 + "] 100/100 runs, 2 errors")
+    assert "s left" in lines[0] and "s left" not in lines[-1]
 
 
 def test_bad_dpi_is_one_line_and_status_2(tmp_path, capsys):

@@ -10,6 +10,7 @@ with status 2; Ctrl-C exits with 130. Output folders and files go through
 import argparse
 import importlib
 import sys
+import time
 
 # name -> (module, help); modules are imported only when their command runs.
 COMMANDS = {
@@ -35,6 +36,70 @@ COMMANDS = {
 
 class UsageError(Exception):
     """A bad command line or input file: reported in one line, exit status 2."""
+
+
+class Progress:
+    """The commands' one progress printer: a bar on ``stream`` (stderr), redrawn in place
+    on a terminal; elsewhere a line per step, or per ``1/lines`` of the work (``lines``).
+
+    Two ways to feed it: :meth:`step` (``reproduce``: announce each piece of work, then
+    :meth:`finish`) or calling it as ``bar(done, total, errors)`` (the sweep engine's
+    callback, with the time left).
+
+    >>> import io
+    >>> out = io.StringIO()
+    >>> bar = Progress(2, stream=out, width=4, name="demo")
+    >>> bar.step("a"); bar.step("b")
+    >>> out.getvalue().splitlines()
+    ['demo [----] 0/2 a', 'demo [##--] 1/2 b']
+    """
+
+    def __init__(self, total=0, *, stream=None, enabled=True, width=30, name="", lines=0):
+        self.total = total
+        self.done = 0
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.width = width
+        self.name = name
+        self.lines = lines
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._start = time.monotonic()
+        self._shown = -1
+
+    def _bar(self, frac):
+        filled = min(self.width, int(round(self.width * frac)))
+        bar = "[" + "#" * filled + "-" * (self.width - filled) + "]"
+        return f"{self.name} {bar}" if self.name else bar
+
+    def _show(self, line, frac, last=False):
+        if not self.enabled:
+            return
+        if self.tty:
+            self.stream.write("\r" + line.ljust(100)[:100] + ("\n" if last else ""))
+        elif self.lines <= 0 or last or int(frac * self.lines) > self._shown:
+            self._shown = int(frac * self.lines)
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def step(self, label):
+        """Announce the next piece of work (``label``) and advance the bar."""
+        frac = self.done / self.total if self.total else 1.0
+        self._show(f"{self._bar(frac)} {self.done}/{self.total} {label}", frac)
+        self.done += 1
+
+    def finish(self):
+        """The full bar and the time taken."""
+        elapsed = time.monotonic() - self._start
+        line = f"{self._bar(1.0)} {self.total}/{self.total} done in {elapsed:.1f} s"
+        self._show(line, 1.0, last=True)
+
+    def __call__(self, done, total, errors):
+        """``done`` of ``total`` runs, ``errors`` of them failed (the sweep's callback)."""
+        frac = done / total if total else 1.0
+        elapsed = time.monotonic() - self._start
+        eta = "" if frac <= 0 or frac >= 1 else f", {elapsed * (1 - frac) / frac:.0f} s left"
+        line = f"{self._bar(frac)} {done}/{total} runs, {errors} errors{eta}"
+        self._show(line, frac, last=done >= total)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -27,8 +27,6 @@ import copy
 import dataclasses
 import json
 import math
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +34,7 @@ import numpy as np
 from wristdrake import outputs
 from wristdrake.analysis import borderlines
 from wristdrake.analysis import metrics as analysis
+from wristdrake.apps.cli import Progress
 from wristdrake.control import resolved_rate as rr
 from wristdrake.control.config import ControllerConfig
 from wristdrake.scenarios import catalog as examples_index
@@ -176,44 +175,6 @@ def dynamic_table(dynamic):
             f"{m.rate_reversals[3]} / {m.rate_reversals[5]} | {m.completed} |"
         )
     return "\n".join(lines)
-
-
-class Progress:
-    """A text progress bar on ``stream`` (redrawn in place on a terminal)."""
-
-    def __init__(self, total, *, stream=None, enabled=True, width=30):
-        self.total = total
-        self.done = 0
-        self.stream = sys.stderr if stream is None else stream
-        self.enabled = enabled
-        self.width = width
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._start = time.monotonic()
-
-    def step(self, label):
-        """Announce the next piece of work (``label``) and advance the bar."""
-        if not self.enabled:
-            return
-        filled = int(round(self.width * self.done / self.total))
-        bar = "#" * filled + "-" * (self.width - filled)
-        line = f"reproduce [{bar}] {self.done}/{self.total} {label}"
-        if self.tty:
-            self.stream.write("\r" + line.ljust(100)[:100])
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-        self.done += 1
-
-    def finish(self):
-        if not self.enabled:
-            return
-        bar = "#" * self.width
-        line = (
-            f"reproduce [{bar}] {self.total}/{self.total} done in "
-            f"{time.monotonic() - self._start:.1f} s"
-        )
-        self.stream.write(("\r" + line.ljust(100)[:100] + "\n") if self.tty else line + "\n")
-        self.stream.flush()
 
 
 # ----------------------------------------------------------------------------------
@@ -797,7 +758,7 @@ def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
     out = folder.path
     try:
         total = len(paper_scenarios()) + len(DYNAMIC_RUNS) + (len(FIGURES) if figures else 0) + 1
-        bar = Progress(total, stream=stream, enabled=progress)
+        bar = Progress(total, stream=stream, enabled=progress, name="reproduce")
         runs = run_maneuvers(bar)
         bar.step("measure")
         rows = evaluate(runs)

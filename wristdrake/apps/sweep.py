@@ -2,8 +2,8 @@
 
 import os
 import sys
-import time
 
+from wristdrake.apps.cli import Progress
 from wristdrake.scenarios.package_paths import add_package_path_argument
 from wristdrake.sweeps.engine import (
     SpecError,
@@ -14,30 +14,6 @@ from wristdrake.sweeps.engine import (
     say_model_notes,
     start_client,
 )
-
-
-class ProgressBar:
-    """A progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
-
-    def __init__(self, stream=None):
-        self._stream = stream or sys.stderr
-        self._tty = hasattr(self._stream, "isatty") and self._stream.isatty()
-        self._start = time.monotonic()
-        self._shown = -1
-
-    def __call__(self, done, total, errors):
-        frac = done / total if total else 1.0
-        elapsed = time.monotonic() - self._start
-        eta = "" if frac <= 0 or frac >= 1 else f", {elapsed * (1 - frac) / frac:.0f} s left"
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        text = f"[{bar}] {done}/{total} runs, {errors} errors{eta}"
-        if self._tty:
-            self._stream.write("\r" + text + " " * 8 + ("\n" if done >= total else ""))
-            self._stream.flush()
-        elif int(frac * 10) > self._shown or done >= total:
-            self._shown = int(frac * 10)
-            self._stream.write(text + "\n")
-            self._stream.flush()
 
 
 def add_arguments(parser):
@@ -100,7 +76,7 @@ def run(args):
     try:
         print(f"Dask dashboard: {client.dashboard_link}", flush=True)
         result = run_sweep(
-            spec, args.out, client, resume=True, limit=args.limit, progress=ProgressBar()
+            spec, args.out, client, resume=True, limit=args.limit, progress=Progress(lines=10)
         )
     finally:
         client.close()
