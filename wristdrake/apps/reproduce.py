@@ -36,12 +36,11 @@ from wristdrake.analysis import borderlines
 from wristdrake.analysis import metrics as analysis
 from wristdrake.apps.cli import Progress
 from wristdrake.control import resolved_rate as rr
-from wristdrake.control.config import ControllerConfig
+from wristdrake.control.config import DEG, ControllerConfig
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import runner as simulation
 
-DEG = math.pi / 180.0
 ETAS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
 
 # The paper's maneuvers, shipped as wristdrake.examples (examples/NAME.yaml).

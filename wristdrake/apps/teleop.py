@@ -48,6 +48,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from wristdrake.control import config as params
+from wristdrake.control.config import DEG
 from wristdrake.control.method_switch import MethodSwitchController
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
@@ -73,7 +74,6 @@ MAX_LAG_S = 0.1
 TRAIL_DOTS = 480  # the trail keeps this many latest dots (30 s)
 TRAIL_RADIUS = 0.007  # m, the dots seen from the wider teleop view
 
-DEG = math.pi / 180.0
 # Default start: elbow bent, forearm horizontal, wrist singular (theta5 = 0).
 DEFAULT_POSITIONS_DEG = (0.0, 30.0, 60.0, 0.0, 0.0, 0.0)
 CAMERA_IN_WORLD = (1.5, 0.95, 1.35)

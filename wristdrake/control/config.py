@@ -41,7 +41,7 @@ METHODS = ("resolved_rate", "coordinated")
 # The schemes of wristdrake.station.integrator.JointRateIntegrator (its SCHEMES are these).
 INTEGRATORS = ("ab2", "euler")
 
-DEG = math.pi / 180.0
+DEG = math.pi / 180.0  # rad per degree: the package's one, for the *_deg edges
 # The paper arm's joint limits (rad; models/arm.sdf) and the paper's rate limits M_i
 # (rad/s): a controller built alone, without a model, uses them.
 DEFAULT_LOWER = tuple(x * DEG for x in (-160, -135, -150, -270, -95, -270))

@@ -22,9 +22,9 @@ import numpy as np
 import yaml
 
 from wristdrake.control import config as params
+from wristdrake.control.config import DEG
 from wristdrake.control.resolved_rate import MAX_ABS_LIMIT
 
-DEG = math.pi / 180.0
 # The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
 MAX_STEPS = 20_000_000
 

@@ -48,6 +48,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import PassThrough
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wristdrake.arms import model as arm
@@ -453,7 +454,7 @@ def _build_dynamic(builder, scenario):
     for a, p, d in zip(actuators, kp, kd):
         a.set_controller_gains(PdControllerGains(p=p, d=d))
     integrator = _integrator(builder, scenario, setup)
-    rates_in = builder.AddNamedSystem("rates", _PassThrough(6))
+    rates_in = builder.AddNamedSystem("rates", PassThrough(6))
     builder.ExportInput(rates_in.get_input_port(), "joint_rates")
     builder.Connect(rates_in.get_output_port(), integrator.get_input_port())
     setpoint = builder.AddNamedSystem("servo_setpoint", ServoSetpoint(h))
@@ -507,15 +508,6 @@ def _exclude_self_collisions(plant, scene_graph, handles):
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(bodies))
     )
-
-
-class _PassThrough(LeafSystem):
-    """One input fanned out to several systems (an exported input feeds one port)."""
-
-    def __init__(self, size):
-        super().__init__()
-        port = self.DeclareVectorInputPort("u", size)
-        self.DeclareVectorOutputPort("y", size, lambda c, o: o.SetFromVector(port.Eval(c)))
 
 
 def _selector(builder, plant, handles):
