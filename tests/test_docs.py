@@ -151,10 +151,28 @@ def test_docs_python_block_runs_from_an_empty_folder(name, index, block, tmp_pat
     run_block_from_an_empty_folder(block, tmp_path)
 
 
-def readme_scenario_block():
-    """The ```yaml block of README.md's Scenarios section."""
-    section = README.read_text().split("## Scenarios", 1)[1]
+def _first_yaml_block(text, heading):
+    section = text.split(heading, 1)[1]
     return re.search(r"^```yaml\n(.*?)^```", section, flags=re.S | re.M).group(1)
+
+
+def readme_scenario_block():
+    """The ```yaml block of docs/cli.md's Scenario files section (every field; the
+    README's Scenarios section shows a short one, checked below)."""
+    return _first_yaml_block((DOCS / "cli.md").read_text(), "## Scenario files")
+
+
+def test_readme_short_scenario_loads_as_the_default(tmp_path):
+    """The README's short block is the default scenario (every field it writes but the
+    free-text name is the default's), so the sentence before it stays true."""
+    from wristdrake.scenarios import scenario
+
+    path = tmp_path / "short.yaml"
+    path.write_text(_first_yaml_block(README.read_text(), "## Scenarios"))
+    s = scenario.load_scenario(path)
+    d = scenario.Scenario()
+    assert (s.duration, s.command, s.controller) == (d.duration, d.command, d.controller)
+    assert s.name == "basic maneuver, coordinated"  # free text (the default is none)
 
 
 def test_readme_scenario_block_loads_and_its_gains_are_the_defaults(tmp_path):
