@@ -76,7 +76,7 @@ def _literal(value):
 def _value(value):
     """A constant's value as the page shows it (long or composite values by their type)."""
     text = _literal(value)
-    if text is None or len(text) > 90:
+    if text is None or len(text) > 120:
         return f"a `{type(value).__name__}`"
     return f"`{text}`"
 

@@ -21,8 +21,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from wristdrake import outputs
 from wristdrake.arms import model as arm
 from wristdrake.control.controller import WristRateController
-from wristdrake.control.resolved_rate import MODE_NAMES
-from wristdrake.control.status import status_names
+from wristdrake.control.status import MODE_NAMES, status_names
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import command as systems
 from wristdrake.station import station as st
