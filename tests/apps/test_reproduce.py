@@ -134,12 +134,20 @@ def test_progress_bar_counts_to_the_total():
 
 
 def test_one_progress_printer_for_reproduce_and_sweep():
-    """reproduce and sweep share the one printer (apps.cli.Progress); as the sweep's
-    callback off a terminal it writes a line per 10 % and the last, with the errors."""
+    """reproduce, sweep and simulate share the one printer (apps.cli.Progress); as the
+    sweep's callback off a terminal it writes a line per 10 % and the last, with the
+    errors; simulate's percent lines wait ``interval_s`` of wall time between them."""
     from wristdrake.apps import cli as dispatcher
-    from wristdrake.apps import sweep
+    from wristdrake.apps import simulate, sweep
 
-    assert mut.Progress is dispatcher.Progress and sweep.Progress is dispatcher.Progress
+    assert mut.Progress is sweep.Progress is simulate.Progress is dispatcher.Progress
+    stream = io.StringIO()
+    bar = dispatcher.Progress(stream=stream, name="simulate", interval_s=3600.0)
+    bar.percent(0.5, "t = 1.0 of 2 s simulated")  # within the first hour: nothing
+    assert stream.getvalue() == ""
+    bar = dispatcher.Progress(stream=stream, name="simulate")
+    bar.percent(0.5, "t = 1.0 of 2 s simulated")
+    assert stream.getvalue() == "simulate: 50% (t = 1.0 of 2 s simulated)\n"
     stream = io.StringIO()
     bar = dispatcher.Progress(stream=stream, lines=10)
     for done in range(1, 101):

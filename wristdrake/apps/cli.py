@@ -42,9 +42,10 @@ class Progress:
     """The commands' one progress printer: a bar on ``stream`` (stderr), redrawn in place
     on a terminal; elsewhere a line per step, or per ``1/lines`` of the work (``lines``).
 
-    Two ways to feed it: :meth:`step` (``reproduce``: announce each piece of work, then
-    :meth:`finish`) or calling it as ``bar(done, total, errors)`` (the sweep engine's
-    callback, with the time left).
+    Three ways to feed it: :meth:`step` (``reproduce``: announce each piece of work, then
+    :meth:`finish`), calling it as ``bar(done, total, errors)`` (the sweep engine's
+    callback, with the time left), or :meth:`percent` (``simulate``'s long runs: a line
+    ``NAME: 42% (DETAIL)`` at most every ``interval_s`` of wall time).
 
     >>> import io
     >>> out = io.StringIO()
@@ -54,7 +55,9 @@ class Progress:
     ['demo [----] 0/2 a', 'demo [##--] 1/2 b']
     """
 
-    def __init__(self, total=0, *, stream=None, enabled=True, width=30, name="", lines=0):
+    def __init__(
+        self, total=0, *, stream=None, enabled=True, width=30, name="", lines=0, interval_s=0.0
+    ):
         self.total = total
         self.done = 0
         self.stream = sys.stderr if stream is None else stream
@@ -65,6 +68,8 @@ class Progress:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._start = time.monotonic()
         self._shown = -1
+        self.interval_s = interval_s
+        self._next = self._start + interval_s
 
     def _bar(self, frac):
         filled = min(self.width, int(round(self.width * frac)))
@@ -92,6 +97,15 @@ class Progress:
         elapsed = time.monotonic() - self._start
         line = f"{self._bar(1.0)} {self.total}/{self.total} done in {elapsed:.1f} s"
         self._show(line, 1.0, last=True)
+
+    def percent(self, frac, detail):
+        """A line ``NAME: 42% (DETAIL)`` when ``interval_s`` has passed since the last."""
+        now = time.monotonic()
+        if not self.enabled or now < self._next:
+            return
+        self._next = now + self.interval_s
+        self.stream.write(f"{self.name}: {100 * frac:.0f}% ({detail})\n")
+        self.stream.flush()
 
     def __call__(self, done, total, errors):
         """``done`` of ``total`` runs, ``errors`` of them failed (the sweep's callback)."""

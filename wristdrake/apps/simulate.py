@@ -6,7 +6,7 @@ from pathlib import Path
 
 from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
-from wristdrake.apps.cli import UsageError
+from wristdrake.apps.cli import Progress, UsageError
 from wristdrake.arms import model_files
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
@@ -171,27 +171,17 @@ def _simulate(scenario, *, progress=False, stream=None):
     printed every :data:`PROGRESS_INTERVAL_S` of wall time; the run (and its log)
     is the same as without.
     """
-    import time
-
     from pydrake.systems.framework import EventStatus
 
     if not progress:
         return simulation.simulate(scenario)
-    stream = stream or sys.stderr
     n = simulation.num_steps(scenario)
     h = scenario.controller.period
-    next_report = [time.monotonic() + PROGRESS_INTERVAL_S]
+    bar = Progress(stream=stream, name="simulate", interval_s=PROGRESS_INTERVAL_S)
 
     def monitor(context):
-        now = time.monotonic()
-        if now >= next_report[0]:
-            next_report[0] = now + PROGRESS_INTERVAL_S
-            t = min(context.get_time(), n * h)
-            print(
-                f"simulate: {100 * t / (n * h or 1):.0f}% (t = {t:.1f} of {n * h:g} s simulated)",
-                file=stream,
-                flush=True,
-            )
+        t = min(context.get_time(), n * h)
+        bar.percent(t / (n * h or 1), f"t = {t:.1f} of {n * h:g} s simulated")
         return EventStatus.Succeeded()
 
     return simulation.simulate(scenario, monitor=monitor)
