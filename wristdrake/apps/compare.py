@@ -26,7 +26,12 @@ from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.catalog import ARM_MANEUVERS, MANEUVERS, PLANTS, load_maneuver
 from wristdrake.scenarios.package_paths import add_package_path_argument, with_package_paths
 from wristdrake.simulation import runner as simulation
-from wristdrake.simulation.controllers import CONTROLLER_TITLES, CONTROLLERS, make_controller
+from wristdrake.simulation.controllers import (
+    CONTROLLER_TITLES,
+    CONTROLLERS,
+    make_controller,
+    set_method,
+)
 from wristdrake.station import arm_report, station
 
 # The maneuver of any other arm (--arm MODEL or scenario): from its arm report.
@@ -52,9 +57,14 @@ def run_pair(controller, scenario):
         :class:`~wristdrake.analysis.metrics.Metrics`, the update times in s).
     """
     scenario = copy.deepcopy(scenario)
+    set_method(controller, scenario)
     times = []
-    system = make_controller(controller, scenario, update_times=times)
-    sim = simulation.make_simulation(scenario, controller=system)
+    sim = simulation.make_simulation(  # the controller from the station's setup: one parse
+        scenario,
+        controller=lambda setup: make_controller(
+            controller, scenario, update_times=times, setup=setup
+        ),
+    )
     log = simulation.simulate(scenario, sim=sim)
     return log, analysis.analyze(log), times
 

@@ -102,15 +102,20 @@ def teleop_scenario(scenario=None):
         ValueError (:class:`wristdrake.scenarios.scenario.ScenarioError`): a value that does not
             fit, named. (The model is checked when the station is built.)
     """
+    scenario = _zero_command(scenario)
+    scen.check_scenario(scenario)
+    return scenario
+
+
+def _zero_command(scenario):
+    """``scenario`` (:func:`default_scenario` by default) with a zero command, unchecked."""
     if scenario is None:
         scenario = default_scenario()
-    scenario = dataclasses.replace(
+    return dataclasses.replace(
         scenario,
         command=[scen.CommandSegment(0.0, [0.0] * 6)],
         controller=dataclasses.replace(scenario.controller),
     )
-    scen.check_scenario(scenario)
-    return scenario
 
 
 # The teleop diagram's exported outputs: (name, system, the system's port).
@@ -221,18 +226,23 @@ def make_teleop(scenario, meshcat, *, method=None):
     """
     if method is not None:
         _check_method(method)
-    scenario = teleop_scenario(scenario)
-    config = station.resolve_arm(scenario).config
-    if method is not None:
-        config = dataclasses.replace(config, method=method)
+    scenario = _zero_command(scenario)  # checked once, by the station
     period = scenario.controller.period
     builder = DiagramBuilder()
     operator = OperatorInput(meshcat, period=period)
+
+    def controller_of(setup):  # the station's resolved setup: the model parsed once
+        config = setup.config
+        if method is not None:
+            config = dataclasses.replace(config, method=method)
+        return MethodSwitchController(config)
+
     built, station_system, _, controller = simulation.add_closed_loop(
-        builder, scenario, meshcat, command=operator, controller=MethodSwitchController(config)
+        builder, scenario, meshcat, command=operator, controller=controller_of
     )
     buttons = builder.AddNamedSystem(
-        "buttons", TeleopButtons(meshcat, method=config.method, period=period)
+        "buttons",
+        TeleopButtons(meshcat, method=method or built.setup.config.method, period=period),
     )
     systems = {
         "command": operator,
@@ -244,7 +254,6 @@ def make_teleop(scenario, meshcat, *, method=None):
         builder.ExportOutput(systems[system].GetOutputPort(port), name)
     diagram = builder.Build()
     diagram.set_name("teleop")
-    q0 = np.clip(np.array(scenario.initial_positions), built.setup.lower, built.setup.upper)
     teleop = Teleop(
         diagram=diagram,
         scenario=scenario,
@@ -252,7 +261,7 @@ def make_teleop(scenario, meshcat, *, method=None):
         controller=controller,
         buttons=buttons,
         station=built,
-        initial_positions=q0,
+        initial_positions=built.initial_positions,
     )
     visualization.add_hand_axes(teleop)
     return teleop

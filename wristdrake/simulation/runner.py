@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from wristdrake import outputs
@@ -65,8 +65,23 @@ _INT_COLUMNS = ("mode", "status", "fault")
 
 
 @dataclasses.dataclass
+class _RunState:
+    """What a run of a built simulation changes, in one record :func:`run` replaces."""
+
+    scenario: scen.Scenario
+    setup: st.ArmSetup
+    simulator: object = None
+
+
+@dataclasses.dataclass(frozen=True)
 class Simulation:
-    """A built simulation diagram and handles to its parts (named as in the diagram)."""
+    """A built simulation diagram and handles to its parts (named as in the diagram).
+
+    Frozen: the parts are those built. The limits have one copy, the :attr:`setup` of the
+    scenario last run (:attr:`scenario`; at first the built one), which :func:`run`
+    resolves once and replaces as a whole; ``lower``, ``upper``, ``rate_limits`` and
+    ``kinematics`` read it.
+    """
 
     diagram: object
     plant: object
@@ -77,20 +92,45 @@ class Simulation:
     integrator: JointRateIntegrator
     logger: object
     log_slices: dict
-    scenario: scen.Scenario
-    lower: np.ndarray
-    upper: np.ndarray
-    rate_limits: np.ndarray
-    kinematics: object = None
+    station: st.Station
     meshcat: object = None
     visualizer: object = None
-    station: object = None
-    _simulator: object = dataclasses.field(default=None, repr=False)
+    _state: _RunState = dataclasses.field(default=None, repr=False, compare=False)
+
+    @property
+    def scenario(self):
+        """The scenario last run (at first the one built)."""
+        return self._state.scenario
+
+    @property
+    def setup(self):
+        """The :class:`~wristdrake.station.station.ArmSetup` of :attr:`scenario`."""
+        return self._state.setup
+
+    @property
+    def lower(self):
+        return self.setup.lower
+
+    @property
+    def upper(self):
+        return self.setup.upper
+
+    @property
+    def rate_limits(self):
+        return self.setup.rate_limits
+
+    @property
+    def kinematics(self):
+        return self.setup.kinematics
+
+    def initial_positions(self):
+        """The start (rad) of :attr:`scenario`, clipped to the limits."""
+        return np.clip(np.array(self.scenario.initial_positions), self.lower, self.upper)
 
     def create_context(self):
         """A context of the diagram with the arm at the scenario's initial state."""
         context = self.diagram.CreateDefaultContext()
-        st.set_initial_state(self.station, context)
+        st.set_initial_state(self.station, context, self.initial_positions())
         return context
 
 
@@ -349,14 +389,15 @@ def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command
         ValueError (:class:`wristdrake.scenarios.scenario.ScenarioError`): the scenario or
             model does not fit (named in the message).
     """
-    scen.check_scenario(scenario)
-    built = st.make_station(scenario, meshcat)
+    built = st.make_station(scenario, meshcat)  # checks the scenario, resolves it once
     station = builder.AddNamedSystem("station", built.diagram)
     if command is None:
         command = systems.make_command_source(scenario.command_segments())
     command = builder.AddNamedSystem("command", command)
     if controller is None:
         controller = WristRateController(built.setup.config)
+    elif callable(controller) and not isinstance(controller, LeafSystem):
+        controller = controller(built.setup)  # made from the station's resolved setup
     controller = builder.AddNamedSystem("controller", controller)
     feedback = (
         "desired_positions"
@@ -393,7 +434,9 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         controller: a LeafSystem with the controller's ports (``commanded_twist``
             and ``joint_positions`` in; ``joint_rates``, ``mode``, ``scale``,
             ``status`` and ``fault`` out) to use instead of a
-            :class:`WristRateController` built from the scenario (baselines).
+            :class:`WristRateController` built from the scenario (baselines), or a
+            function of the station's :class:`~wristdrake.station.station.ArmSetup`
+            returning one (the model parsed once, for the station and the controller).
         command: a LeafSystem with a ``commanded_twist`` output (6) to use instead
             of the scenario's schedule (an operator, say).
 
@@ -439,7 +482,6 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
 
     diagram = builder.Build()
     diagram.set_name("wristdrake_simulation")
-    setup = built.setup
     return Simulation(
         diagram=diagram,
         plant=built.plant,
@@ -450,16 +492,12 @@ def make_simulation(scenario, meshcat=None, *, log=True, controller=None, comman
         integrator=built.integrator,
         logger=logger,
         log_slices=slices,
-        # A copy: a later change to the caller's scenario object is a
-        # new scenario for run() to check, not a silent edit of this one.
-        scenario=copy.deepcopy(scenario),
-        lower=setup.lower,
-        upper=setup.upper,
-        rate_limits=setup.rate_limits,
-        kinematics=setup.kinematics,
         meshcat=meshcat,
         visualizer=built.visualizer,
         station=built,
+        # A copy: a later change to the caller's scenario object is a
+        # new scenario for run() to check, not a silent edit of this one.
+        _state=_RunState(copy.deepcopy(scenario), built.setup),
     )
 
 
@@ -567,8 +605,8 @@ def run(
         duration: the run's duration (s).
 
     Returns:
-        :class:`RunLog`; ``sim.scenario`` (and ``sim.rate_limits``) become the
-        run's.
+        :class:`RunLog`; ``sim.scenario`` (and ``sim.setup``, whose limits
+        ``sim.rate_limits`` reads) become the run's.
 
     Raises:
         ValueError (:class:`wristdrake.scenarios.scenario.ScenarioError`): a value that does
@@ -615,7 +653,7 @@ def run(
             f"0 and > 0 log different columns; build a new one for it"
         )
     scen.check_scenario(s)
-    setup = st._resolve_limits(sim.plant, sim.arm, sim.kinematics, s)
+    setup = sim.station.model.resolve(s)  # the model parsed at the build, not again
     q0 = np.clip(np.array(s.initial_positions), setup.lower, setup.upper)
     if isinstance(sim.controller, WristRateController):
         sim.controller.set_config(setup.config)
@@ -626,42 +664,29 @@ def run(
     if s.command != built.command:
         systems.set_command_segments(sim.command, s.command_segments())
 
-    dynamic = sim.station is not None and sim.station.dynamic
+    dynamic = sim.station.dynamic
     if dynamic:
-        _set_dynamic_gains(sim, s)
+        # The servo gains as a fresh build of s sets them (by default they depend on the
+        # start pose's inertia): the plant's default parameters, which the new context
+        # below puts in force.
+        sim.station.model.set_servo_gains(s)
     # A new default context: every state, parameter, cache entry and log as built
     # (the dynamic plant keeps its last step's actuation where a reused context
     # would still show it at t = 0).
     context = sim.diagram.CreateDefaultContext()
-    if sim._simulator is None:
-        sim._simulator = Simulator(sim.diagram, context)
+    simulator = sim._state.simulator
+    if simulator is None:
+        simulator = Simulator(sim.diagram, context)
     else:
-        sim._simulator.reset_context(context)
-    simulator = sim._simulator
+        simulator.reset_context(context)
     sim.integrator.set_positions(sim.integrator.GetMyMutableContextFromRoot(context), q0)
-    if dynamic:
-        sim.station._initial_positions = q0
-        st.set_initial_state(sim.station, context)
-    sim.scenario = s
-    sim.rate_limits = np.array(setup.rate_limits)
+    st.set_initial_state(sim.station, context, q0)
+    object.__setattr__(sim, "_state", _RunState(s, setup, simulator))
     h = s.controller.period
     n = num_steps(s)
     simulator.Initialize()
     simulator.AdvanceTo((n + 1) * h)
     return read_logs(sim, context, n)
-
-
-def _set_dynamic_gains(sim, s):
-    """The dynamic plant's servo gains as a fresh build of scenario ``s`` sets them (by
-    default they depend on the start pose's inertia): the plant's default
-    parameters, which resetting the context then puts in force."""
-    from pydrake.multibody.tree import PdControllerGains
-
-    station = sim.station
-    kp, kd = st._servo_gains(s, station.plant, station.arm)
-    for a, p, d in zip(st._arm_actuators(station.plant, station.arm), kp, kd):
-        a.set_controller_gains(PdControllerGains(p=p, d=d))
-    station.kp, station.kd = np.array(kp), np.array(kd)
 
 
 def read_logs(sim, root_context, n):
@@ -701,10 +726,6 @@ def read_logs(sim, root_context, n):
         kinematics=sim.kinematics,
         qd=data["qd"][:, : n + 1].T.copy() if "qd" in data else None,
         u=data["u"][:, : n + 1].T.copy() if "u" in data else None,
-        effort_limits=(
-            sim.station.effort_limits.copy()
-            if sim.station is not None and sim.station.dynamic
-            else None
-        ),
+        effort_limits=sim.station.effort_limits,
         orientation_deviation=ctrl("deviation")[:, 0].copy() if "deviation" in data else None,
     )

@@ -92,18 +92,92 @@ class ArmSetup:
         return np.array(self.config.rate_limits)
 
 
-def resolve_arm(scenario, *, check_initial=True):
-    """The arm, limits and controller configuration of ``scenario`` (no diagram is built).
+def model_key(scenario):
+    """What of ``scenario`` its parsed model depends on (model, packages, model_args, arm):
+    two scenarios with equal keys share one :class:`ArmModel`."""
+    return repr((scenario.model, scenario.packages, scenario.model_args, scenario.arm))
 
-    With ``check_initial`` False the initial positions are not checked against the
-    limits (to choose them from the limits).
+
+@dataclasses.dataclass(frozen=True)
+class ArmModel:
+    """A scenario's model parsed once, from which each scenario that shares it is resolved.
+
+    Made by :meth:`load` (a new finalized plant, gravity off) or by a station from its own
+    plant; :meth:`resolve` then gives the :class:`ArmSetup` (limits, controller
+    configuration) of any scenario with the same :func:`model_key`, without parsing again.
+
+    Attributes:
+        plant: the finalized MultibodyPlant that holds the arm.
+        handles: :class:`wristdrake.arms.model.ArmHandles`.
+        kinematics: the :class:`wristdrake.arms.kinematics.ArmKinematics` fitted from it.
+        key: the :func:`model_key` of the scenario it was parsed for.
+    """
+
+    plant: object
+    handles: arm.ArmHandles
+    kinematics: object
+    key: str
+
+    @classmethod
+    def load(cls, scenario):
+        """Parse ``scenario``'s model into a new finalized plant (gravity off) and fit the arm.
+
+        Raises:
+            ScenarioError: the model does not load or fit (named in the message).
+        """
+        plant = MultibodyPlant(0.0)
+        handles, kin = _add_scenario_arm(plant, scenario)
+        return cls(plant, handles, kin, model_key(scenario))
+
+    def resolve(self, scenario, *, check_initial=True):
+        """The :class:`ArmSetup` of ``scenario`` (whose model this is): the model's limits
+        with the scenario's overrides, and its controller configuration (built once).
+
+        With ``check_initial`` False the initial positions are not checked against the
+        limits (to choose them from the limits).
+
+        Raises:
+            ScenarioError: a scenario of another model, or limits that do not fit (named).
+        """
+        if model_key(scenario) != self.key:
+            raise scen.ScenarioError(
+                "the scenario's model, packages, model_args or arm differ from the parsed "
+                "model's; load an ArmModel for it (ArmModel.load)"
+            )
+        return _resolve_limits(
+            self.plant, self.handles, self.kinematics, scenario, check_initial=check_initial
+        )
+
+    def actuators(self):
+        """The six joints' actuators, in chain order (a dynamic station's plant)."""
+        by_joint = {}
+        for i in self.plant.GetJointActuatorIndices():
+            a = self.plant.get_joint_actuator(i)
+            if a.joint().model_instance() == self.handles.model_instance:
+                by_joint[a.joint().index()] = a
+        return [by_joint[j.index()] for j in self.handles.joints]
+
+    def servo_gains(self, scenario):
+        """kp, kd (six each): ``scenario``'s, else from the mass matrix of the plant at its
+        start pose (the link inertias and the actuators' reflected rotor inertias)."""
+        return _servo_gains(scenario, self.plant, self.handles)
+
+    def set_servo_gains(self, scenario):
+        """Set the actuators' PD gains (the plant's default parameters) to
+        :meth:`servo_gains` of ``scenario``, as a fresh build of it sets them."""
+        for a, p, d in zip(self.actuators(), *self.servo_gains(scenario)):
+            a.set_controller_gains(PdControllerGains(p=p, d=d))
+
+
+def resolve_arm(scenario, *, check_initial=True):
+    """The arm, limits and controller configuration of ``scenario`` (no diagram is built):
+    ``ArmModel.load(scenario).resolve(scenario)``; to resolve several scenarios of one
+    model, load the :class:`ArmModel` once and call its :meth:`~ArmModel.resolve`.
 
     Raises:
         ScenarioError: the model or the limits do not fit (named in the message).
     """
-    plant = MultibodyPlant(0.0)
-    handles, kin = _add_scenario_arm(plant, scenario)
-    return _resolve_limits(plant, handles, kin, scenario, check_initial=check_initial)
+    return ArmModel.load(scenario).resolve(scenario, check_initial=check_initial)
 
 
 def load_arm(scenario):
@@ -119,9 +193,8 @@ def load_arm(scenario):
     Raises:
         ScenarioError: the model does not load or fit (named in the message).
     """
-    plant = MultibodyPlant(0.0)
-    handles, kin = _add_scenario_arm(plant, scenario)
-    return plant, handles, kin
+    model = ArmModel.load(scenario)
+    return model.plant, model.handles, model.kinematics
 
 
 def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
@@ -304,9 +377,10 @@ class GravityFeedForward(LeafSystem):
         output.SetFromVector(-tau_g[self._v_index])
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Station:
-    """A built station and handles to its parts.
+    """A built station and handles to its parts (frozen: one copy of each, the limits in
+    :attr:`setup` only).
 
     Attributes:
         diagram: the station Diagram (named ``station``, ports in the module docstring).
@@ -314,11 +388,13 @@ class Station:
         arm: :class:`wristdrake.arms.model.ArmHandles`.
         scene_graph: the SceneGraph in the station.
         integrator: the :class:`~wristdrake.station.integrator.JointRateIntegrator`.
-        setup: :class:`ArmSetup` (kinematics, limits, controller configuration).
+        setup: :class:`ArmSetup` (kinematics, limits, controller configuration) as built.
+        model: the :class:`ArmModel` of ``plant`` (resolves a scenario of the same model).
+        initial_positions: the start (rad, clipped to the limits) a context starts from.
         dynamic: True for ``plant: {type: dynamic}``.
-        effort_limits: the actuators' effort limits (N m; dynamic only).
-        kp, kd: the servo gains in force (dynamic only).
         visualizer: the MeshcatVisualizer, when a Meshcat was passed.
+        effort_limits: the actuators' effort limits (N m; dynamic only, read from the plant).
+        kp, kd: the servo gains in force (dynamic only, read from the plant's actuators).
     """
 
     diagram: object
@@ -327,15 +403,35 @@ class Station:
     scene_graph: object
     integrator: JointRateIntegrator
     setup: ArmSetup
+    model: ArmModel
+    initial_positions: np.ndarray
     dynamic: bool = False
-    effort_limits: np.ndarray = None
-    kp: np.ndarray = None
-    kd: np.ndarray = None
     visualizer: object = None
+
+    @property
+    def effort_limits(self):
+        if not self.dynamic:
+            return None
+        return np.array([a.effort_limit() for a in self.model.actuators()])
+
+    @property
+    def kp(self):
+        if not self.dynamic:
+            return None
+        return np.array([a.get_controller_gains().p for a in self.model.actuators()])
+
+    @property
+    def kd(self):
+        if not self.dynamic:
+            return None
+        return np.array([a.get_controller_gains().d for a in self.model.actuators()])
 
 
 def make_station(scenario, meshcat=None):
     """The station of ``scenario`` (kinematic or dynamic, by ``scenario.plant.type``).
+
+    The scenario is checked here (:func:`wristdrake.scenarios.scenario.check_scenario`)
+    and resolved once (:meth:`ArmModel.resolve`).
 
     Args:
         scenario: a :class:`wristdrake.scenarios.scenario.Scenario`.
@@ -353,16 +449,24 @@ def make_station(scenario, meshcat=None):
     scen.check_scenario(scenario)
     builder = DiagramBuilder()
     if scenario.plant.type == "dynamic":
-        station = _build_dynamic(builder, scenario)
+        parts = _build_dynamic(builder, scenario)
     else:
-        station = _build_kinematic(builder, scenario)
+        parts = _build_kinematic(builder, scenario)
+    visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
-        station.visualizer = MeshcatVisualizer.AddToBuilder(builder, station.scene_graph, meshcat)
-    station.diagram = builder.Build()
-    station.diagram.set_name("station")
-    return station
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, parts["scene_graph"], meshcat)
+    diagram = builder.Build()
+    diagram.set_name("station")
+    setup = parts["setup"]
+    return Station(
+        diagram=diagram,
+        initial_positions=np.clip(np.array(scenario.initial_positions), setup.lower, setup.upper),
+        dynamic=scenario.plant.type == "dynamic",
+        visualizer=visualizer,
+        **parts,
+    )
 
 
 def _integrator(builder, scenario, setup):
@@ -384,7 +488,8 @@ def _build_kinematic(builder, scenario):
     plant = MultibodyPlant(0.0)  # geometry and kinematics only: not a system here
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     handles, kin = _add_scenario_arm(plant, scenario)
-    setup = _resolve_limits(plant, handles, kin, scenario)
+    model = ArmModel(plant, handles, kin, model_key(scenario))
+    setup = model.resolve(scenario)
     integrator = _integrator(builder, scenario, setup)
     builder.ExportInput(integrator.get_input_port(), "joint_rates")
     q_port = integrator.get_output_port()
@@ -399,16 +504,15 @@ def _build_kinematic(builder, scenario):
     builder.ExportOutput(q_port, "desired_positions")
     builder.ExportOutput(poses.GetOutputPort("tip_position"), "tip_position")
     builder.ExportOutput(poses.GetOutputPort("hand_pose"), "hand_pose")
-    station = Station(
-        diagram=None,
+    # The station holds the plant: it outlives the diagram that references it.
+    return dict(
         plant=plant,
         arm=handles,
         scene_graph=scene_graph,
         integrator=integrator,
         setup=setup,
+        model=model,
     )
-    station._keep_alive = plant  # the plant outlives the diagram that references it
-    return station
 
 
 def _to_plant_order(builder, handles, port):
@@ -447,11 +551,10 @@ def _build_dynamic(builder, scenario):
 
     handles, kin = _add_scenario_arm(plant, scenario, gravity=True, before_finalize=servos)
     _exclude_self_collisions(plant, scene_graph, handles)
-    setup = _resolve_limits(plant, handles, kin, scenario)
-    actuators = _arm_actuators(plant, handles)
-    kp, kd = _servo_gains(scenario, plant, handles)
-    for a, p, d in zip(actuators, kp, kd):
-        a.set_controller_gains(PdControllerGains(p=p, d=d))
+    model = ArmModel(plant, handles, kin, model_key(scenario))
+    setup = model.resolve(scenario)
+    actuators = model.actuators()
+    model.set_servo_gains(scenario)
     integrator = _integrator(builder, scenario, setup)
     rates_in = builder.AddNamedSystem("rates", _PassThrough(6))
     builder.ExportInput(rates_in.get_input_port(), "joint_rates")
@@ -479,23 +582,14 @@ def _build_dynamic(builder, scenario):
     builder.ExportOutput(
         plant.get_net_actuation_output_port(handles.model_instance), "joint_torques"
     )
-    effort = np.array([a.effort_limit() for a in actuators])
-    station = Station(
-        diagram=None,
+    return dict(
         plant=plant,
         arm=handles,
         scene_graph=scene_graph,
         integrator=integrator,
         setup=setup,
-        dynamic=True,
-        effort_limits=effort,
-        kp=np.array(kp),
-        kd=np.array(kd),
+        model=model,
     )
-    station._initial_positions = np.clip(
-        np.array(scenario.initial_positions), setup.lower, setup.upper
-    )
-    return station
 
 
 def _exclude_self_collisions(plant, scene_graph, handles):
@@ -563,16 +657,6 @@ def _add_arm_actuators(plant, handles, effort_limits=None):
             a.set_effort_limit(float(limit))
         out.append(a)
     return out
-
-
-def _arm_actuators(plant, handles):
-    """The six joints' actuators, in chain order (after :func:`_add_arm_actuators`)."""
-    by_joint = {}
-    for i in plant.GetJointActuatorIndices():
-        a = plant.get_joint_actuator(i)
-        if a.joint().model_instance() == handles.model_instance:
-            by_joint[a.joint().index()] = a
-    return [by_joint[j.index()] for j in handles.joints]
 
 
 def _inertia_from_geometry(plant, scene_graph, handles, density):
@@ -750,26 +834,26 @@ def _servo_gains(scenario, plant, handles):
     return [float(x) for x in kp], [float(x) for x in kd]
 
 
-def set_initial_state(station, root_context):
-    """Put the dynamic plant at the scenario's initial angles, at rest, in the
-    diagram context ``root_context`` (the kinematic station starts there by
-    construction)."""
+def set_initial_state(station, root_context, positions=None):
+    """Put the dynamic plant at rest at ``positions`` (rad, model convention; default the
+    station's :attr:`Station.initial_positions`) in the diagram context ``root_context``
+    (the kinematic station starts there by construction)."""
     if not station.dynamic:
         return
+    q0 = station.initial_positions if positions is None else positions
     plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
     station.plant.SetPositions(
-        plant_context,
-        arm.arm_positions_to_plant(station.plant, station.arm, station._initial_positions),
+        plant_context, arm.arm_positions_to_plant(station.plant, station.arm, q0)
     )
 
 
-def reset_state(station, root_context):
+def reset_state(station, root_context, positions=None):
     """Put the whole station back at the scenario's start in ``root_context`` (a
     context of a diagram that holds ``station.diagram``, or of the station itself),
     time kept: every state and parameter of the station as in its default context
     (the integrator's angles and history, the dynamic plant's state and sampled
-    outputs, ...), then :func:`set_initial_state`. Its pose and its
-    ``joint_positions`` output are then those of a fresh build's context."""
+    outputs, ...), then :func:`set_initial_state` (at ``positions`` when given). Its pose
+    and its ``joint_positions`` output are then those of a fresh build's context."""
     context = station.diagram.GetMyMutableContextFromRoot(root_context)
     context.SetStateAndParametersFrom(station.diagram.CreateDefaultContext())
-    set_initial_state(station, root_context)
+    set_initial_state(station, root_context, positions)

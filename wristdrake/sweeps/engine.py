@@ -51,7 +51,6 @@ from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import controllers
 from wristdrake.simulation import runner as simulation
 from wristdrake.simulation.controllers import CONTROLLERS
-from wristdrake.station import station
 
 SPEC_KEYS = ("name", "base", "controllers", "samples", "seed", "axes")
 AXIS_KINDS = ("values", "uniform", "linspace")
@@ -666,8 +665,9 @@ SIMULATION_CACHE_SIZE = 12  # built simulations a process keeps (6 controllers x
 class SimulationCache:
     """Built simulations, reused for runs that differ only in what
     :func:`wristdrake.simulation.runner.run` changes without a rebuild (the start, the
-    command, the controller's parameters, the duration), and the parsed arms their
-    controllers are set up from.
+    command, the controller's parameters, the duration). A build parses the model once
+    (the station's :class:`~wristdrake.station.station.ArmModel`, from whose setup the
+    controller is made); a run resolves the scenario from it without parsing again.
 
     Bounded: the least recently used simulation is dropped first. Thread-safe: a
     simulation is taken out while it runs, so two threads never share one (a second
@@ -686,30 +686,12 @@ class SimulationCache:
         self.runs = 0
         self._lock = threading.Lock()
         self._sims = collections.OrderedDict()  # build key -> Simulation
-        self._arms = {}  # (model, arm block) -> (plant, handles, kinematics)
 
     def clear(self, token=None):
-        """Drop every simulation and parsed arm; ``token`` names what they are kept for."""
+        """Drop every simulation; ``token`` names what they are kept for."""
         with self._lock:
             self._sims.clear()
-            self._arms.clear()
             self.token = token
-
-    def _setup(self, scenario):
-        """The scenario's :class:`~wristdrake.station.station.ArmSetup`, its model parsed once."""
-        from pydrake.multibody.plant import MultibodyPlant
-
-        key = repr((scenario.model, scenario.packages, scenario.model_args, scenario.arm))
-        with self._lock:
-            parsed = self._arms.get(key)
-        if parsed is None:
-            plant = MultibodyPlant(0.0)
-            parsed = (plant, *station._add_scenario_arm(plant, scenario))
-            with self._lock:
-                while len(self._arms) >= self.size:
-                    self._arms.pop(next(iter(self._arms)))
-                self._arms[key] = parsed
-        return station._resolve_limits(*parsed, scenario)
 
     def run(self, controller, scenario):
         """The :class:`~wristdrake.simulation.runner.RunLog` of ``scenario`` with ``controller``
@@ -722,8 +704,9 @@ class SimulationCache:
         with self._lock:
             sim = self._sims.pop(key, None)
         if sim is None:
-            system = controllers.make_controller(controller, s, setup=self._setup(s))
-            sim = simulation.make_simulation(s, controller=system)
+            sim = simulation.make_simulation(
+                s, controller=lambda setup: controllers.make_controller(controller, s, setup=setup)
+            )
             with self._lock:
                 self.builds += 1
         log = simulation.run(sim, s)
