@@ -245,7 +245,7 @@ def test_rerun_resets_a_poisoned_context():
     s = load("examples/compare/lost_axis.yaml")
     sim = mut.make_simulation(s)
     mut.run(sim)
-    context = sim._simulator.get_mutable_context()
+    context = sim.simulator.get_mutable_context()
     c = sim.controller.GetMyMutableContextFromRoot(context)
     for i in range(c.num_discrete_state_groups()):
         n = c.get_discrete_state(i).size()

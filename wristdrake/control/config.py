@@ -453,17 +453,9 @@ class ControllerConfig:
                     )
                 )
         object.__setattr__(self, "limits_from_model", tuple(flags))
-        # Every field's own check, from its schema (metadata["check"]).
-        for f in PARAMETERS:
-            object.__setattr__(self, f.name, f.metadata["check"](f.name, getattr(self, f.name)))
-        lower, upper = self.position_lower, self.position_upper
-        for i in range(6):
-            if not lower[i] < upper[i]:
-                raise ParameterError(
-                    "position_lower",
-                    f"position limits of joint {i + 1}: lower {lower[i]!r} "
-                    f"must be below upper {upper[i]!r}",
-                )
+        checked = _checked_values({f.name: getattr(self, f.name) for f in PARAMETERS})
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
 
     @functools.cached_property
     def arm_filter(self):
@@ -502,6 +494,53 @@ class ControllerConfig:
 
 # The parameters (every field but limits_from_model), each with its schema.
 PARAMETERS = tuple(f for f in dataclasses.fields(ControllerConfig) if "check" in f.metadata)
+
+
+def _checked_values(values):
+    """``values`` (every field of :data:`PARAMETERS`) as each field's own check (its
+    schema's ``metadata["check"]``) returns it, and the position limits' order checked.
+
+    Raises:
+        ParameterError: the first value that does not fit, named.
+    """
+    out = {f.name: f.metadata["check"](f.name, values[f.name]) for f in PARAMETERS}
+    lower, upper = out["position_lower"], out["position_upper"]
+    for i in range(6):
+        if not lower[i] < upper[i]:
+            raise ParameterError(
+                "position_lower",
+                f"position limits of joint {i + 1}: lower {lower[i]!r} "
+                f"must be below upper {upper[i]!r}",
+            )
+    return out
+
+
+def check_parameters(**values):
+    """The checks ``ControllerConfig(**values)`` makes, without building one (a
+    pre-check of values whose config is built later, once).
+
+    >>> check_parameters(dead_band=1.5)
+    Traceback (most recent call last):
+    ...
+    wristdrake.control.config.ParameterError: dead_band must be in (0, 1), got 1.5
+
+    Raises:
+        ParameterError: the first value that does not fit, named as the constructor
+            names it.
+    """
+    unknown = sorted(set(values) - {f.name for f in PARAMETERS})
+    if unknown:
+        raise TypeError(f"check_parameters() got unknown parameters {unknown}")
+    defaults = {
+        "rate_limits": PAPER_RATE_LIMITS,
+        "position_lower": DEFAULT_LOWER,
+        "position_upper": DEFAULT_UPPER,
+    }
+    full = {}
+    for f in PARAMETERS:
+        value = values.get(f.name, f.default)
+        full[f.name] = defaults[f.name] if value is None and f.name in defaults else value
+    _checked_values(full)
 
 
 def file_parameters():

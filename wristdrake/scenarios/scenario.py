@@ -631,8 +631,9 @@ def check_scenario(s):
     """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
-    # The controller's values (and the integrator's name) are checked by its config.
-    controller_config(s, lower=[-math.pi] * 6, upper=[math.pi] * 6, rate_limits=[1.0] * 6)
+    # The controller's values (and the integrator's name): its config's checks, no config
+    # built (the run builds it once, with the model's limits).
+    check_controller(s)
     period = s.controller.period
     if s.duration < period * (1 - 1e-9):
         raise ScenarioError(
@@ -734,32 +735,55 @@ def controller_config(s, *, lower, upper, rate_limits, arm=None):
     Raises:
         ScenarioError: a value the config refuses, named as the file names it.
     """
-    c = s.controller
-    files = {f.name: (key, scale) for f, key, scale in params.file_parameters()}
-    values = {f.name: getattr(c, key) for f, key, _ in params.file_parameters()}
-    for name, (_, scale) in files.items():
-        if scale != 1.0 and params.is_number(values[name]):
-            values[name] = values[name] * scale
-    values["rate_limits"] = tuple(c.rate_limits if c.rate_limits is not None else rate_limits)
+    values = _config_values(s, lower, upper, rate_limits, arm)
     try:
-        return params.ControllerConfig(
-            **values,
-            position_lower=tuple(lower),
-            position_upper=tuple(upper),
-            integrator=s.integrator,
-            **({"arm": arm} if arm is not None else {}),
-        )
+        return params.ControllerConfig(**values)
     except params.ParameterError as e:
-        if e.field == "integrator":  # the scenario's own field
-            raise ScenarioError(str(e)) from None
-        key, scale = files.get(e.field, (None, 1.0))
-        if scale != 1.0:  # in the file's unit: degrees
-            field = next(f for f in params.PARAMETERS if f.name == e.field)
-            raise ScenarioError(
-                f"controller.{key} must be {field.metadata['check'].words(scale)} (deg), "
-                f"got {getattr(c, key)!r}"
-            ) from None
-        raise ScenarioError(f"controller: {e}") from None
+        raise _controller_error(s, e) from None
+
+
+def check_controller(s):
+    """The checks of scenario ``s``'s controller block that :func:`controller_config` makes
+    (with the paper arm's limits), without building a config: the run builds it once,
+    with the model's limits.
+
+    Raises:
+        ScenarioError: a value the config refuses, named as the file names it.
+    """
+    values = _config_values(s, [-math.pi] * 6, [math.pi] * 6, [1.0] * 6, None)
+    try:
+        params.check_parameters(**values)
+    except params.ParameterError as e:
+        raise _controller_error(s, e) from None
+
+
+def _config_values(s, lower, upper, rate_limits, arm):
+    """The ControllerConfig's keyword arguments of scenario ``s`` (SI units)."""
+    c = s.controller
+    values = {f.name: getattr(c, key) for f, key, _ in params.file_parameters()}
+    for f, _, scale in params.file_parameters():
+        if scale != 1.0 and params.is_number(values[f.name]):
+            values[f.name] = values[f.name] * scale
+    values["rate_limits"] = tuple(c.rate_limits if c.rate_limits is not None else rate_limits)
+    values.update(position_lower=tuple(lower), position_upper=tuple(upper), integrator=s.integrator)
+    if arm is not None:
+        values["arm"] = arm
+    return values
+
+
+def _controller_error(s, e):
+    """The ScenarioError of ParameterError ``e`` of scenario ``s``, named as the file names it."""
+    if e.field == "integrator":  # the scenario's own field
+        return ScenarioError(str(e))
+    files = {f.name: (key, scale) for f, key, scale in params.file_parameters()}
+    key, scale = files.get(e.field, (None, 1.0))
+    if scale != 1.0:  # in the file's unit: degrees
+        field = next(f for f in params.PARAMETERS if f.name == e.field)
+        return ScenarioError(
+            f"controller.{key} must be {field.metadata['check'].words(scale)} (deg), "
+            f"got {getattr(s.controller, key)!r}"
+        )
+    return ScenarioError(f"controller: {e}")
 
 
 def apply_limit_overrides(s, lower, upper):

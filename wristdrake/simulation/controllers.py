@@ -58,7 +58,8 @@ def make_controller(name, scenario, *, update_times=None, setup=None):
     set_method(name, scenario)
     if name in OURS:
         cls = WristRateController
-        args = (dataclasses.replace(setup.config, method=name),)
+        config = setup.config  # the setup's own when it is already for this method
+        args = (config if config.method == name else dataclasses.replace(config, method=name),)
         kwargs = {}
     else:
         cls = {

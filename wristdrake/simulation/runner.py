@@ -108,6 +108,11 @@ class Simulation:
         return self._state.setup
 
     @property
+    def simulator(self):
+        """The Simulator :func:`run` keeps and reuses (None before the first run)."""
+        return self._state.simulator
+
+    @property
     def lower(self):
         return self.setup.lower
 
