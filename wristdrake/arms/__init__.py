@@ -45,6 +45,7 @@ from wristdrake.arms.model import (  # noqa: F401
     add_arm,
     arm_positions_to_plant,
     arm_size,
+    body_links,
     configure_parser,
     find_arm,
     fit_arm_kinematics,

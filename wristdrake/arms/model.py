@@ -296,7 +296,7 @@ def find_arm(plant, model_instance, *, spec=None):
     instance = model_instance
     joints = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
     moving = [j for j in joints if j.num_velocities() > 0]
-    link_of = _links(plant)
+    link_of = body_links(plant)
     base_frame = (
         _frame(plant, instance, spec.base_frame, "arm.base_frame")
         if spec.base_frame is not None
@@ -385,7 +385,7 @@ def find_arm(plant, model_instance, *, spec=None):
     )
 
 
-def _links(plant):
+def body_links(plant):
     """body index -> the index of its link (bodies welded together are one link)."""
     welds = {}
     for i in plant.GetJointIndices():
@@ -459,7 +459,7 @@ def _chain_order(plant, joints):
 
     Bodies welded together count as one link.
     """
-    link_of = _links(plant)
+    link_of = body_links(plant)
     by_parent = {}
     for j in joints:
         by_parent.setdefault(link_of(j.parent_body().index()), []).append(j)

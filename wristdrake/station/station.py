@@ -795,7 +795,7 @@ def _collada_unit(path):
 def _check_masses(plant, handles, from_geometry=False):
     """A ScenarioError naming a link the arm moves that carries no mass (``from_geometry``:
     plant.inertia from_geometry was given, so the link had no geometry either)."""
-    link_of = arm._links(plant)
+    link_of = arm.body_links(plant)
     context = plant.CreateDefaultContext()
     mass = {}
     for b in plant.GetBodyIndices(handles.model_instance):
