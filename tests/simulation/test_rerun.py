@@ -32,6 +32,7 @@ from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 
 import wristdrake.simulation.runner as mut
 from wristdrake import kernel as fast
+from wristdrake.scenarios import catalog
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import command as systems
 
@@ -71,7 +72,13 @@ def assert_same_log(a, b):
 
 
 def load(relative):
-    return scen.load_scenario(ROOT / relative)
+    """The scenario at ``relative`` (to the source tree); a recorded key of a file since
+    merged into a set file (``examples/dead_band_1e-1.yaml``, now
+    ``examples/dead_band.yaml#dead_band_1e-1``) by its name, as the catalog finds it."""
+    path = ROOT / relative
+    if not path.exists() and path.parent == ROOT / "examples":
+        return scen.load_scenario(catalog.resolve_scenario(path.name))
+    return scen.load_scenario(path)
 
 
 def shipped_scenario(key):

@@ -679,7 +679,7 @@ def run(
     # (the dynamic plant keeps its last step's actuation where a reused context
     # would still show it at t = 0).
     context = sim.diagram.CreateDefaultContext()
-    simulator = sim._state.simulator
+    simulator = sim.simulator
     if simulator is None:
         simulator = Simulator(sim.diagram, context)
     else:
