@@ -113,3 +113,25 @@ def test_the_check_without_a_config_names_a_bad_value_as_the_config_does(basic, 
         scen.controller_config(bad, lower=[-3.0] * 6, upper=[3.0] * 6, rate_limits=[1.0] * 6)
     assert str(checked.value) == str(built.value)
     assert field in str(checked.value)
+
+
+def test_a_change_made_in_place_to_sim_scenario_is_checked_as_a_new_scenario():
+    # Source: run()'s contract (a change that needs a rebuild is refused, named). The
+    # Simulation is frozen but its scenario is a plain dataclass: editing it in place
+    # must not run the built diagram under another integrator or plant, and a rerun
+    # field changed in place (the duration) is honoured, as a new scenario's is.
+    from wristdrake import scenarios as catalog
+    from wristdrake import simulation as sim_module
+
+    sim = sim_module.make_simulation(catalog.load_example("basic_coordinated"))
+    sim.scenario.integrator = "euler"
+    with pytest.raises(ValueError, match="integrator differs from the built"):
+        sim_module.run(sim)
+    sim.scenario.integrator = "ab2"
+    sim.scenario.plant.type = "dynamic"
+    with pytest.raises(ValueError, match="plant differs from the built"):
+        sim_module.run(sim)
+    sim.scenario.plant.type = "kinematic"
+    sim.scenario.duration = 1.0
+    log = sim_module.run(sim)
+    assert len(log.t) == 33  # 1 s at 1/32 s: 32 steps and the start

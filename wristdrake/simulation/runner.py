@@ -70,6 +70,13 @@ class _RunState:
     scenario: scen.Scenario
     setup: st.ArmSetup
     simulator: object = None
+    # A copy of ``scenario`` as stored, that :func:`run` checks a rerun against: an
+    # in-place change to ``sim.scenario`` (a plain dataclass) is a change to check,
+    # not a new built simulation.
+    built: scen.Scenario = dataclasses.field(init=False)
+
+    def __post_init__(self):
+        self.built = copy.deepcopy(self.scenario)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -638,7 +645,7 @@ def run(
         s.controller = controller
     if duration is not None:
         s.duration = duration
-    built = sim.scenario
+    built = sim._state.built
     for field in dataclasses.fields(scen.Scenario):
         if field.name not in RERUN_FIELDS and getattr(s, field.name) != getattr(built, field.name):
             raise scen.ScenarioError(
