@@ -64,12 +64,19 @@ def _limits(m4, m5, m6):
     return (0.5, 0.5, 0.5, m4, m5, m6)
 
 
+# Position limits out of reach of every pose drawn here (theta6 up to 179 deg): the
+# scale measured is eq. 13's alone, not limit_aware's braking near a limit (which at
+# +-pi, 3 deg from theta6 = -177 deg, scaled a 1 rad/s command to 0.92).
+POSITION_LOWER = (-2 * math.pi,) * 6
+POSITION_UPPER = (2 * math.pi,) * 6
+
+
 def _scale_from_solve_step(q, twist, limits):
     p = ControllerConfig(
         method="resolved_rate",
         rate_limits=limits,
-        position_lower=(-math.pi,) * 6,
-        position_upper=(math.pi,) * 6,
+        position_lower=POSITION_LOWER,
+        position_upper=POSITION_UPPER,
     )
     return rr.solve_step(np.asarray(q), np.asarray(twist), p, rr.StepMemory()).scale
 
@@ -80,8 +87,8 @@ def _scale_from_controller(q, twist, limits):
         ControllerConfig(
             method="resolved_rate",
             rate_limits=limits,
-            position_lower=(-math.pi,) * 6,
-            position_upper=(math.pi,) * 6,
+            position_lower=POSITION_LOWER,
+            position_upper=POSITION_UPPER,
         )
     )
     context = controller.CreateDefaultContext()
@@ -142,4 +149,17 @@ def test_largest_unscaled_command_matches_solve_step(theta5_deg, theta6_deg, axi
     for factor, expected in ((0.9999, 1.0), (1.0001, 1.0 / 1.0001)):
         twist = np.zeros(6)
         twist[k] = factor * line
+        np.testing.assert_allclose(_scale_from_solve_step(q, twist, limits), expected, rtol=1e-9)
+
+
+def test_the_combined_line_holds_where_a_limit_once_braked_the_command():
+    # The case hypothesis found with the limits at +-pi (theta5 = 1 deg, theta6 = -177
+    # deg, wx, every rate limit 1 rad/s): with the limits out of reach, eq. 13 alone.
+    limits = _limits(1.0, 1.0, 1.0)
+    t5, t6 = 1.0 * DEG, -177.0 * DEG
+    line = mut.largest_unscaled_command("wx", t5, t6, limits)
+    for factor, expected in ((0.9999, 1.0), (1.0001, 1.0 / 1.0001)):
+        twist = np.zeros(6)
+        twist[0] = factor * line
+        q = [0.0, 0.0, 0.0, -0.2, t5, t6]
         np.testing.assert_allclose(_scale_from_solve_step(q, twist, limits), expected, rtol=1e-9)
