@@ -391,3 +391,26 @@ def test_add_wrist_controller_refuses_a_name_the_builder_holds():
         builder, plant, handles, config=ctl.ControllerConfig(), name="second"
     )
     assert second.get_name() == "second"
+
+
+@pytest.mark.parametrize(
+    "twist", ["[1.0e155, 0, 0, 0, 0, 0]", "[0, 0, 0, 1.0e155, 0, 0]", "[0, -1.0e300, 0, 0, 0, 0]"]
+)
+def test_a_command_too_large_to_analyse_is_one_line_exit_2(tmp_path, capsys, twist):
+    # Found by a hostile run: a finite twist of 1e155 ran, then the analysis of its
+    # ideal motion overflowed (an IndexError traceback; for a linear one an internal
+    # message naming nothing). The scenario check now names the value.
+    path = tmp_path / "big.yaml"
+    path.write_text(f"duration: 1.0\ncommand: [{{start: 0, twist: {twist}}}]\n")
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "is beyond +-1e+100" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_command_at_the_scenario_bound_runs_and_is_analysed(tmp_path):
+    # 1e100 rad/s and m/s (MAX_SCENARIO_TWIST): scaled by the controller, analysed.
+    path = tmp_path / "ok.yaml"
+    path.write_text("duration: 1.0\ncommand: [{start: 0, twist: [1.0e100, 0, 0, 0, 0, 1.0e100]}]\n")
+    assert cli.main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "metrics.json").exists()

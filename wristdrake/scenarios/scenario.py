@@ -25,6 +25,10 @@ from wristdrake.control import config as params
 from wristdrake.control.config import DEG
 from wristdrake.control.resolved_rate import MAX_ABS_LIMIT
 
+# The largest command component a scenario may hold (rad/s, m/s): far beyond any arm's
+# rates (the controller scales it), and small enough that the analysis's ideal motion
+# (products of the command with times and with itself) stays finite.
+MAX_SCENARIO_TWIST = 1e100
 # The most control steps a run may have: its log (about 0.5 kB a step) is kept in memory.
 MAX_STEPS = 20_000_000
 
@@ -657,6 +661,13 @@ def check_scenario(s):
     for i, seg in enumerate(s.command):
         if len(seg.twist) != 6 or not all(math.isfinite(x) for x in seg.twist):
             raise ScenarioError(f"command[{i}].twist must be 6 finite numbers, got {seg.twist!r}")
+        for k, x in enumerate(seg.twist):
+            if abs(x) > MAX_SCENARIO_TWIST:
+                raise ScenarioError(
+                    f"command[{i}].twist[{k}] = {x!r} is beyond +-{MAX_SCENARIO_TWIST:g} (rad/s, "
+                    "m/s): a run's ideal motion could not be computed (the controller itself "
+                    "scales any finite command)"
+                )
     most_deg = math.degrees(MAX_ABS_LIMIT)
     for key, (lo, hi) in s.position_limits_deg.items():
         if not lo < hi:
