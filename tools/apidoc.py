@@ -82,11 +82,15 @@ def _value(value):
 
 
 def _signature(name, obj):
+    """``name(params)``: parameter names and defaults, without annotations (their text
+    differs between Python versions, and the page must be the same on every one)."""
     try:
-        sig = str(inspect.signature(getattr(obj, "py_func", obj)))
+        sig = inspect.signature(getattr(obj, "py_func", obj))
     except (TypeError, ValueError):
         return name
-    return name + _ADDRESS.sub("", sig)
+    bare = [p.replace(annotation=inspect.Parameter.empty) for p in sig.parameters.values()]
+    sig = sig.replace(parameters=bare, return_annotation=inspect.Signature.empty)
+    return name + _ADDRESS.sub("", str(sig))
 
 
 def entry(name, obj):
