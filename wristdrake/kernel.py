@@ -101,16 +101,23 @@ def _writable(folder):
     return True
 
 
+def user_cache_dir():
+    """The package's user cache folder (a path string): ``$WRISTDRAKE_CACHE``, else
+    ``$XDG_CACHE_HOME/wristdrake`` (``~/.cache/wristdrake``); the converted meshes'
+    too (:func:`wristdrake.arms.model_files.cache_dir`)."""
+    if os.environ.get("WRISTDRAKE_CACHE"):
+        return os.environ["WRISTDRAKE_CACHE"]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "wristdrake")
+
+
 def _cache_folder(key):
     """The first writable of the places named in the module docstring, keyed, or None."""
     if numba.config.CACHE_DIR:
         roots = [numba.config.CACHE_DIR]
     else:
-        user = os.environ.get("WRISTDRAKE_CACHE") or os.path.join(
-            os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
-            "wristdrake",
-        )
-        roots = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__"), user]
+        here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+        roots = [here, user_cache_dir()]
     for root in roots:
         folder = os.path.join(root, f"wristdrake-law-{key}")
         if _writable(folder):

@@ -38,6 +38,8 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 from xml.dom import minidom
 
+from wristdrake import kernel
+
 PACKAGE_XML = "package.xml"
 # Folders that ROS's tools (and Drake's PopulateFromRosPackagePath) do not search.
 ROS_IGNORE_MARKERS = ("AMENT_IGNORE", "CATKIN_IGNORE", "COLCON_IGNORE")
@@ -388,10 +390,7 @@ def _first_line(e):
 def cache_dir():
     """The folder of converted meshes: ``$WRISTDRAKE_CACHE``, else
     ``$XDG_CACHE_HOME/wristdrake`` (``~/.cache/wristdrake``)."""
-    if os.environ.get("WRISTDRAKE_CACHE"):
-        return Path(os.environ["WRISTDRAKE_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "wristdrake"
+    return Path(kernel.user_cache_dir())
 
 
 def have_trimesh():
