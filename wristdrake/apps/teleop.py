@@ -80,10 +80,6 @@ CAMERA_IN_WORLD = (1.5, 0.95, 1.35)
 CAMERA_TARGET = (0.68, 0.15, 0.97)
 
 
-def _check_method(method):
-    params.check_choice("method", method, params.METHODS)
-
-
 def default_scenario():
     """The teleop start: elbow bent, forearm horizontal, wrist singular; coordinated."""
     return scen.Scenario(
@@ -225,7 +221,7 @@ def make_teleop(scenario, meshcat, *, method=None):
             scenario or model that does not fit, named.
     """
     if method is not None:
-        _check_method(method)
+        params.check_choice("method", method, params.METHODS)
     scenario = _zero_command(scenario)  # checked once, by the station
     period = scenario.controller.period
     builder = DiagramBuilder()
