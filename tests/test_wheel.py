@@ -154,9 +154,38 @@ def test_compare_every_maneuver(installed):
 
 def test_bench(installed):
     _, wristdrake, empty, env, _ = installed
-    # The report's structure only (every figure is a time: no number is checked).
-    out = _run([wristdrake, "bench", "--repeats", "1"], cwd=empty, env=env)
-    assert "real-time factor" in out.stdout and "solve_step" in out.stdout
+    # The report's structure only (every figure is a time: no number is checked), from
+    # the short run (bench.QUICK): every section of the full report, on small runs.
+    out = _run([wristdrake, "bench", "--quick", "--json", "b.json"], cwd=empty, env=env)
+    for section in (
+        "controller update cost in the diagram",
+        "real-time factor at 32 Hz",
+        "real-time factor at 1 kHz",
+        "with the pure-Python step",
+        "bare calls outside the diagram:         solve_step",
+        "where a step's time goes",
+        "the kernels alone",
+        "compiled kernels' first calls:          compiling not timed (--quick)",
+        "dynamic arm step",
+        "abb_irb2400 singular_tilt:",
+        "kuka_kr6r900sixx singular_tilt:",
+        "analysis of a varied run:               6 s in",
+        "sweep (6 runs of examples/sweeps/singular_neighbourhood.yaml",
+        "parallel efficiency",
+    ):
+        assert section in out.stdout, section
+    m = json.loads((empty / "b.json").read_text())
+    # The basic maneuver cut to 1 s at 1/32 s; one repeat; every controller and arm.
+    assert m["quick"] is True and m["repeats"] == 1 and m["duration_s"] == 1.0
+    assert set(m["controllers"]) == {
+        "coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo"
+    }  # fmt: skip
+    assert set(m["arms"]) == {"paper", "abb_irb2400", "kuka_kr6r900sixx"}
+    assert m["first_call_s"]["compile"] is None and m["first_call_s"]["cached"] > 0
+    assert m["analysis_scaling"]["durations_s"] == [6.0, 60.0]
+    # 6 s and 60 s at 1/32 s: 193 and 1921 samples.
+    assert m["analysis_scaling"]["samples"] == [193, 1921]
+    assert m["sweep_runs"] == 6 and m["sweep_rounds"] == 1
 
 
 def test_soak(installed):

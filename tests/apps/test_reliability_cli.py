@@ -492,6 +492,43 @@ def test_bench_report_prints_figures_without_goals():
     assert "0.32 (40.0 us / 125.0 us)" in text
 
 
+@pytest.mark.parametrize(
+    "args, effort, repeats",
+    [([], "FULL", None), (["--quick"], "QUICK", None), (["--quick", "--repeats", "3"], "QUICK", 3)],
+)
+def test_bench_quick_chooses_the_short_effort(capfd, monkeypatch, args, effort, repeats):
+    """``bench --quick`` measures with :data:`bench.QUICK` (one repeat unless --repeats
+    says otherwise); every figure of the full run is measured, on less."""
+    seen = {}
+
+    def fake_measure(**kw):
+        seen.update(kw)
+        raise ValueError("stop before measuring")
+
+    monkeypatch.setattr(bench, "measure", fake_measure)
+    _one_error_line(capfd, cli.main(["bench", *args]))
+    assert seen["effort"] is getattr(bench, effort) and seen["repeats"] == repeats
+    q, full = bench.QUICK, bench.FULL
+    assert (q.repeats, full.repeats) == (1, 5)
+    assert q.duration_s < 8.0 and full.duration_s is None  # the basic maneuver is 8 s
+    assert q.calls < 2000 and not q.compile and q.sweep_samples < full.sweep_samples
+
+
+def test_bench_quick_cuts_the_maneuver_not_the_period():
+    basic = scen.load_scenario(BASIC)
+    short = bench.shortened(basic, bench.QUICK.duration_s)
+    assert short.duration == 1.0 and basic.duration == 8.0  # the scenario itself unchanged
+    assert short.controller.period == basic.controller.period == 0.03125
+    assert simulation.num_steps(short) == 32  # 1 s at 1/32 s
+    assert bench.shortened(basic, None).duration == 8.0
+
+
+def test_bench_help_names_quick(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["bench", "--help"])
+    assert "--quick" in capsys.readouterr().out
+
+
 # --- more hostile places and values ---------------------------------------------------------
 
 

@@ -49,6 +49,14 @@ Measured in one run, on one machine, without visualization:
 Each figure is the median over ``--repeats`` runs (the diagram is built
 outside the timed part; each timed part is ``Simulator.AdvanceTo``), after one
 untimed run of the basic maneuver (the kernels' first calls are ``first_call_s``).
+
+``--quick`` (:data:`QUICK`) prints the same report, every section timed on a small
+run: one repeat, each maneuver cut to its first ``QUICK.duration_s``,
+``QUICK.calls`` calls per timed call instead of 2000 or 4000, the analysis on a 6 s
+and a 60 s varied run, the kernels' first call from the cache only (compiling them
+afresh takes half a minute; ``first_call_s["compile"]`` is None), and the sweep on one
+sample (6 runs) in one round. Its figures are noisier than the full run's and are not
+the ones docs/speed.md quotes: it shows that every section runs.
 """
 
 import copy
@@ -81,6 +89,49 @@ from wristdrake.simulation import runner as simulation
 from wristdrake.station import integrator
 from wristdrake.station.integrator import JointRateIntegrator
 from wristdrake.sweeps import engine as sweep
+
+
+@dataclasses.dataclass(frozen=True)
+class Effort:
+    """How much :func:`measure` runs for each figure (the full bench's and ``--quick``'s).
+
+    Attributes:
+        repeats: runs per figure when ``--repeats`` is not given.
+        duration_s: each maneuver's duration (s); None: the scenario's own.
+        calls: calls per :func:`time_call`; None: each figure's own (2000 or 4000).
+        analysis_durations_s: the two varied runs of :func:`time_analysis_scaling` (s).
+        compile: whether ``first_call_s`` also times the kernels' compilation.
+        sweep_samples: samples of the shipped sweep (6 runs each).
+        sweep_rounds: rounds of each way of running them.
+    """
+
+    repeats: int = 5
+    duration_s: float | None = None
+    calls: int | None = None
+    analysis_durations_s: tuple = (60.0, 600.0)
+    compile: bool = True
+    sweep_samples: int = 25
+    sweep_rounds: int = 3
+
+
+FULL = Effort()
+QUICK = Effort(
+    repeats=1,
+    duration_s=1.0,
+    calls=100,
+    analysis_durations_s=(6.0, 60.0),
+    compile=False,
+    sweep_samples=1,
+    sweep_rounds=1,
+)
+
+
+def shortened(scenario, duration_s):
+    """A copy of ``scenario`` cut to its first ``duration_s`` (None: a plain copy)."""
+    s = copy.deepcopy(scenario)
+    if duration_s is not None and duration_s < s.duration:
+        s.duration = float(duration_s)
+    return s
 
 
 class EmptyDiscreteSystem(LeafSystem):
@@ -204,8 +255,11 @@ def _time_diagram_step(diagram, n, h, repeats):
     return statistics.median(_advance(diagram, n * h) / n for _ in range(repeats))
 
 
-def time_breakdown(scenario, repeats):
-    """Where a simulation step's time goes (s); see the module docstring."""
+def time_breakdown(scenario, repeats, calls=None):
+    """Where a simulation step's time goes (s); see the module docstring.
+
+    ``calls``: evaluations of each update and calls of each kernel timed (default 4000
+    and 2000)."""
     from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
 
     h = scenario.controller.period
@@ -223,7 +277,7 @@ def time_breakdown(scenario, repeats):
             context.SetTime(next(ticks) * h)
             system.EvalUniquePeriodicDiscreteUpdate(context)
 
-        return time_call(once, 4000)
+        return time_call(once, calls or 4000)
 
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.01, 0.0, 0.0])
@@ -255,7 +309,7 @@ def time_breakdown(scenario, repeats):
     ):
         probe = CallProbe(period=h, kind=kind, calls=calls)
         out[key] = (one_update(probe, {"u": np.zeros(6)}) - empty) / calls
-    out.update(time_kernels(q, twist, lower, upper, h))
+    out.update(time_kernels(q, twist, lower, upper, h, calls))
     floor = _time_diagram_step(floor_diagram(h), n, h, repeats)
 
     def one_more_python(builder, a):
@@ -280,9 +334,10 @@ def time_breakdown(scenario, repeats):
     return out
 
 
-def time_kernels(q, twist, lower, upper, h):
+def time_kernels(q, twist, lower, upper, h, calls=None):
     """{"controller_kernel", "integrator_kernel"}: s per call of each compiled law
-    alone, on the arguments an update gives it (empty without numba)."""
+    alone, on the arguments an update gives it (empty without numba); ``calls`` calls
+    each (default 2000)."""
     from wristdrake import kernel as fast
 
     if not fast.AVAILABLE:
@@ -292,12 +347,14 @@ def time_kernels(q, twist, lower, upper, h):
     positions, history, started = q.copy(), np.zeros(6), np.zeros(1)
     return {
         "controller_kernel": time_call(
-            lambda: rr.step_into(q, twist, parameters, rr.METHOD_RESOLVED_RATE, *groups)
+            lambda: rr.step_into(q, twist, parameters, rr.METHOD_RESOLVED_RATE, *groups),
+            calls or 2000,
         ),
         "integrator_kernel": time_call(
             lambda: integrator.integrate_into(
                 twist, positions, history, started, h, True, lower, upper
-            )
+            ),
+            calls or 2000,
         ),
     }
 
@@ -325,13 +382,19 @@ print(time.perf_counter() - t)
 """
 
 
-def time_first_call():
-    """(compile s, cached load s): the compiled kernels' first calls in a new process,
-    with an empty numba cache and then with that cache filled."""
+def time_first_call(compile=True):
+    """{"compile", "cached"} s: the compiled kernels' first calls in a new process,
+    with an empty numba cache and then with that cache filled. ``compile`` False: only
+    a new process loading them from this process's cache ("compile" None)."""
     from wristdrake import kernel as fast
 
     if not fast.AVAILABLE:
         return None
+    if not compile:
+        done = subprocess.run(
+            [sys.executable, "-c", _FIRST_CALL], check=True, capture_output=True, text=True
+        )
+        return {"compile": None, "cached": float(done.stdout.strip().splitlines()[-1])}
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         times = []
@@ -359,8 +422,9 @@ def time_call(fn, repeats=2000):
     return statistics.median(samples)
 
 
-def time_bare_calls(scenario):
-    """(our solve_step, Drake's DoDifferentialInverseKinematics) alone, in s per call.
+def time_bare_calls(scenario, calls=2000):
+    """(our solve_step, Drake's DoDifferentialInverseKinematics) alone, in s per call
+    (``calls`` calls each).
 
     Both at the same non-singular configuration (theta5 = 30 deg, arm bent) with
     the same rotation command, outside any diagram: the arithmetic without
@@ -374,7 +438,7 @@ def time_bare_calls(scenario):
     q = np.radians([0.0, 30.0, 60.0, 20.0, 30.0, 40.0])
     twist = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     memory = rr.StepMemory()
-    ours = time_call(lambda: rr.solve_step(q, twist, config, memory))
+    ours = time_call(lambda: rr.solve_step(q, twist, config, memory), calls)
     ik = baselines.DrakeDiffIkController(
         rate_limits=rates, lower=lower, upper=upper, period=s.controller.period
     )
@@ -384,7 +448,7 @@ def time_bare_calls(scenario):
     R_WH = plant.CalcRelativeTransform(context, plant.world_frame(), frame).rotation().matrix()
     V_WE = np.concatenate([R_WH @ twist[:3], R_WH @ twist[3:]])
     theirs = time_call(
-        lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame, params_ik)
+        lambda: DoDifferentialInverseKinematics(plant, context, V_WE, frame, params_ik), calls
     )
     return ours, theirs
 
@@ -653,11 +717,19 @@ def sweep_report(m):
     )
 
 
-def measure(*, repeats=5, examples_dir=None, progress=None):
-    """Every figure of the benchmark (a dict; times in us)."""
+def measure(*, repeats=None, examples_dir=None, progress=None, effort=FULL):
+    """Every figure of the benchmark (a dict; times in us), with ``effort`` (:data:`FULL`
+    or :data:`QUICK`); ``repeats`` None: the effort's."""
     say = progress or (lambda s: None)
-    basic = examples_index.load_maneuver("basic", examples_dir)
-    out = {"duration_s": basic.duration, "period_s": basic.controller.period, "repeats": repeats}
+    quick = effort != FULL
+    repeats = effort.repeats if repeats is None else repeats
+    basic = shortened(examples_index.load_maneuver("basic", examples_dir), effort.duration_s)
+    out = {
+        "duration_s": basic.duration,
+        "period_s": basic.controller.period,
+        "repeats": repeats,
+        "quick": quick,
+    }
     say("warm-up: one untimed run (the kernels' first calls, first-use caches) ...")
     time_simulation(basic, 1)
     say("floor: two empty Python LeafSystems ...")
@@ -717,7 +789,10 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
                 "step_python_us": out["python"]["step_us"],
             }
         else:
-            maneuver = examples_index.load_maneuver("singular_tilt", examples_dir, arm=arm_name)
+            maneuver = shortened(
+                examples_index.load_maneuver("singular_tilt", examples_dir, arm=arm_name),
+                effort.duration_s,
+            )
             r = max(1, repeats // 2)
             wall, times = time_simulation(maneuver, r)
             py_wall, py_times = time_simulation(maneuver, r, compiled=False)
@@ -743,24 +818,36 @@ def measure(*, repeats=5, examples_dir=None, progress=None):
         )
         out["arms"][arm_name] = figures
     say("where a step's time goes ...")
-    out["breakdown"] = {k: v * 1e6 for k, v in time_breakdown(basic, repeats).items()}
+    breakdown = time_breakdown(basic, repeats, effort.calls)
+    out["breakdown"] = {k: v * 1e6 for k, v in breakdown.items()}
     say("the compiled kernel's first call (fresh processes) ...")
-    out["first_call_s"] = time_first_call()
+    out["first_call_s"] = time_first_call(effort.compile)
     say("bare calls: solve_step and DoDifferentialInverseKinematics ...")
-    ours, theirs = time_bare_calls(basic)
+    ours, theirs = time_bare_calls(basic, effort.calls or 2000)
     out["solve_step_us"] = ours * 1e6
     out["diffik_call_us"] = theirs * 1e6
-    say("analysis of a 60 s and a 600 s varied run ...")
-    out["analysis_scaling"] = time_analysis_scaling(max(1, min(repeats, 3)))
-    out.update(time_sweep(examples_dir=examples_dir, progress=say))
+    d0, d1 = effort.analysis_durations_s
+    say(f"analysis of a {d0:g} s and a {d1:g} s varied run ...")
+    out["analysis_scaling"] = time_analysis_scaling(
+        max(1, min(repeats, 3)), effort.analysis_durations_s
+    )
+    out.update(
+        time_sweep(
+            examples_dir=examples_dir,
+            samples=effort.sweep_samples,
+            rounds=effort.sweep_rounds,
+            progress=say,
+        )
+    )
     return out
 
 
 def report(m):
     """The benchmark as text."""
+    quick = " (--quick: every maneuver cut short, small samples)" if m.get("quick") else ""
     lines = [
         f"basic maneuver, {m['duration_s']:g} s simulated, period {m['period_s']:g} s, "
-        f"median of {m['repeats']} runs, no visualization",
+        f"median of {m['repeats']} runs, no visualization{quick}",
         "",
         "controller update cost in the diagram (us):",
         f"  {'controller':<14} {'median':>8} {'p99':>8}   step (us)",
@@ -796,10 +883,14 @@ def report(m):
         lines += breakdown_report(m)
     first = m.get("first_call_s")
     if first:
+        compiling = (
+            "compiling not timed (--quick)"
+            if first["compile"] is None
+            else f"{first['compile']:.1f} s with an empty cache (compiling)"
+        )
         lines.append(
-            f"compiled kernels' first calls:          {first['compile']:.1f} s with an "
-            f"empty cache (compiling), {first['cached']:.2f} s from the cache "
-            f"(every later process)"
+            f"compiled kernels' first calls:          {compiling}, {first['cached']:.2f} s "
+            f"from the cache (every later process)"
         )
     if "dynamic_step_us" in m:
         lines.append(
@@ -864,7 +955,17 @@ def add_arguments(parser):
     """Arguments of ``wristdrake bench``."""
     parser.add_argument("--json", default=None, help="also write the figures to FILE")
     parser.add_argument(
-        "--repeats", type=int, default=5, help="runs per figure; the median is reported (default 5)"
+        "--repeats",
+        type=int,
+        default=None,
+        help="runs per figure; the median is reported (default 5, with --quick 1)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="the same report, each section timed on a small run (one repeat, maneuvers "
+        "cut to 1 s, 100 calls per timed call, no fresh compilation, a 6-run sweep): "
+        "seconds instead of minutes; noisier figures",
     )
     parser.add_argument(
         "--examples",
@@ -875,7 +976,7 @@ def add_arguments(parser):
 
 def run(args):
     """``wristdrake bench``: print the figures (and write them with --json)."""
-    if args.repeats < 1:
+    if args.repeats is not None and args.repeats < 1:
         raise ValueError(f"--repeats must be at least 1, got {args.repeats!r}")
     path = None
     if args.json:  # checked before the minutes of measuring
@@ -884,6 +985,7 @@ def run(args):
         repeats=args.repeats,
         examples_dir=args.examples,
         progress=lambda s: print(s, file=sys.stderr, flush=True),
+        effort=QUICK if args.quick else FULL,
     )
     print(report(m))
     print(report_analysis_scaling(m))
