@@ -529,6 +529,92 @@ def test_bench_help_names_quick(capsys):
     assert "--quick" in capsys.readouterr().out
 
 
+# --- numbers as text: Python's float() and int() read 1_0 as 10 ---------------------------
+
+
+@pytest.mark.parametrize(
+    "command, option, kind",
+    [
+        (["compare", "--out", "{out}", "--quiet"], "--singular-tolerance-deg", "a number"),
+        (["simulate", BASIC, "--out", "{out}"], "--realtime", "a number"),
+        (["simulate", BASIC, "--out", "{out}", "--meshcat"], "--wait", "a number"),
+        (["soak"], "--hours", "a number"),
+        (["soak"], "--seed", "a whole number"),
+        (["reproduce", "--out", "{out}", "--quiet"], "--dpi", "a whole number"),
+        (["bench"], "--repeats", "a whole number"),
+        (["sweep", "spec.yaml", "--out", "{out}"], "--limit", "a whole number"),
+        (["sweep", "spec.yaml", "--out", "{out}"], "--workers", "a whole number"),
+        (["teleop"], "--duration", "a number"),
+        (["teleop"], "--realtime", "a number"),
+        (["teleop"], "--port", "a whole number"),
+    ],
+)
+@pytest.mark.parametrize("text", ["1_0", "\u0661\u0660", "1_0.5"])
+def test_a_number_with_an_underscore_or_other_digits_is_refused(
+    tmp_path, capfd, monkeypatch, command, option, kind, text
+):
+    """``1_0`` (float() and int() read it as 10) and Arabic-Indic digits (int() reads
+    them as 10): one line naming the option and the text, exit 2, nothing run or made."""
+    from wristdrake.apps import compare, reproduce, teleop
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the command ran with a number it should have refused")
+
+    monkeypatch.setattr(reproduce, "run_maneuvers", no_run)
+    monkeypatch.setattr(compare, "compare", no_run)
+    monkeypatch.setattr(soak, "soak", no_run)
+    monkeypatch.setattr(teleop, "teleop_scenario", no_run)  # before Meshcat starts
+    monkeypatch.setattr(bench, "measure", no_run)
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    argv = [a.replace("{out}", str(out)) for a in command] + [option, text]
+    line = _one_error_line(capfd, cli.main(argv))
+    assert option in line and f"must be {kind}, got {text!r}" in line, line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "text, kind, value",
+    [("10", float, 10.0), ("-2.5e-3", float, -2.5e-3), (".5", float, 0.5), (" 7 ", int, 7)],
+)
+def test_parse_number_reads_plain_numbers(text, kind, value):
+    got = scen.parse_number(text, "--x", kind)
+    assert got == value and type(got) is kind
+
+
+@pytest.mark.parametrize(
+    "text, kind",
+    [
+        ("1_0", float),
+        ("1_0", int),
+        ("1__0", float),
+        ("_10", int),
+        ("1e1_0", float),
+        ("\u0661\u0660", int),  # int() reads Arabic-Indic digits as 10
+        ("\uff11\uff10", float),  # and fullwidth ones
+        ("0x10", int),
+        ("1.0", int),
+        ("", float),
+        (None, float),
+    ],
+)
+def test_parse_number_refuses_what_python_reads_loosely(text, kind):
+    with pytest.raises(ValueError, match=r"^--x must be a (whole )?number, got "):
+        scen.parse_number(text, "--x", kind)
+
+
+def test_the_compare_option_still_refuses_nan_and_inf(capfd, tmp_path):
+    from wristdrake.apps import compare
+
+    for text in ("nan", "inf", "-inf", "-1"):
+        option = f"--singular-tolerance-deg={text}"
+        line = _one_error_line(capfd, cli.main(["compare", "--out", str(tmp_path / "o"), option]))
+        assert f"below 45 deg, got {text!r}" in line, line
+    assert compare.check_singular_tolerance_deg("2.5") == 2.5  # still read
+    assert compare.check_singular_tolerance_deg(2) == 2.0
+    assert not (tmp_path / "o").exists()
+
+
 # --- more hostile places and values ---------------------------------------------------------
 
 

@@ -116,6 +116,9 @@ def cluster():
             "values[0] must be a finite number",
         ),
         ("command.0.twist: {values: [1]}", "", "not a single value"),
+        # An index is ASCII digits: int() would read Arabic-Indic 3 and 1_0 as 3 and 10.
+        ("initial_positions_deg.\u0663: {values: [1]}", "", "is not an entry"),
+        ("command.0_0.twist.0: {values: [1]}", "", "is not an entry"),
         # YAML 1.2: yes is a word, not YAML 1.1's true.
         (
             "controller.limit_aware: {values: [yes]}",

@@ -78,6 +78,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
+from wristdrake.apps.cli import number
 from wristdrake.control import baselines
 from wristdrake.control import config as params
 from wristdrake.control import controller as ctl
@@ -956,7 +957,7 @@ def add_arguments(parser):
     parser.add_argument("--json", default=None, help="also write the figures to FILE")
     parser.add_argument(
         "--repeats",
-        type=int,
+        type=number(int),
         default=None,
         help="runs per figure; the median is reported (default 5, with --quick 1)",
     )

@@ -116,6 +116,22 @@ class Progress:
         self._show(line, frac, last=done >= total)
 
 
+def number(kind=float):
+    """An argparse ``type`` reading an option's text as ``kind`` (float or int) by
+    :func:`wristdrake.scenarios.scenario.parse_number`: ``1_0`` and non-ASCII digits are
+    refused ("argument --hours: must be a number, got '1_0'"), not read as 10."""
+    from wristdrake.scenarios.scenario import parse_number
+
+    def read(text):
+        try:
+            return parse_number(text, "", kind)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+    read.__name__ = kind.__name__
+    return read
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise UsageError(message)

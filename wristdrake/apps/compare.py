@@ -22,7 +22,7 @@ import numpy as np
 
 from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
-from wristdrake.control.config import DEG, MAX_SINGULAR_TOLERANCE
+from wristdrake.control.config import DEG, MAX_SINGULAR_TOLERANCE, is_finite_number
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.catalog import ARM_MANEUVERS, MANEUVERS, PLANTS, load_maneuver
@@ -102,10 +102,12 @@ def check_singular_tolerance_deg(value, what="--singular-tolerance-deg"):
     Raises:
         ValueError: one line naming ``what`` and the value.
     """
-    try:
+    if isinstance(value, str):  # the command line's text: 1_0 is refused, not read as 10
+        eps = scen.parse_number(value, what)
+    elif is_finite_number(value) or isinstance(value, float):  # nan, inf: refused below
         eps = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number of degrees, got {value!r}") from None
+    else:
+        raise ValueError(f"{what} must be a number of degrees, got {value!r}")
     if not (math.isfinite(eps) and 0.0 <= eps and eps * DEG < MAX_SINGULAR_TOLERANCE):
         raise ValueError(f"{what} must be >= 0 and below 45 deg, got {value!r}")
     return eps

@@ -34,7 +34,7 @@ import numpy as np
 from wristdrake import outputs
 from wristdrake.analysis import borderlines
 from wristdrake.analysis import metrics as analysis
-from wristdrake.apps.cli import Progress
+from wristdrake.apps.cli import Progress, number
 from wristdrake.control import resolved_rate as rr
 from wristdrake.control.config import DEG, ControllerConfig
 from wristdrake.scenarios import catalog as examples_index
@@ -791,7 +791,9 @@ def add_arguments(parser):
     parser.add_argument(
         "--no-figures", action="store_true", help="skip the figures (report and summary only)"
     )
-    parser.add_argument("--dpi", type=int, default=90, help="figure resolution (default 90)")
+    parser.add_argument(
+        "--dpi", type=number(int), default=90, help="figure resolution (default 90)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
-from wristdrake.apps.cli import Progress, UsageError
+from wristdrake.apps.cli import Progress, UsageError, number
 from wristdrake.arms import model_files
 from wristdrake.scenarios import catalog as examples_index
 from wristdrake.scenarios import scenario as scen
@@ -42,13 +42,13 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--realtime",
-        type=float,
+        type=number(float),
         default=None,
         help="target real-time rate (default with --meshcat: 1.0, otherwise as fast as possible)",
     )
     parser.add_argument(
         "--wait",
-        type=float,
+        type=number(float),
         default=None,
         metavar="SECONDS",
         help="with --meshcat: wait up to SECONDS for a browser to connect "

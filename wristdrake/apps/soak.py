@@ -63,6 +63,7 @@ import time
 import numpy as np
 
 from wristdrake.analysis.invariants import check_invariants
+from wristdrake.apps.cli import number
 from wristdrake.control.config import PAPER_RATE_LIMITS
 from wristdrake.scenarios import scenario as scen
 from wristdrake.scenarios.package_paths import add_package_path_argument
@@ -193,9 +194,9 @@ MAX_HOURS = 100.0
 def add_arguments(parser):
     """Arguments of the soak test."""
     parser.add_argument(
-        "--hours", type=float, default=1.0, help="simulated time of each run (h, default 1)"
+        "--hours", type=number(float), default=1.0, help="simulated time of each run (h, default 1)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=number(int), default=0, help="random seed (default 0)")
     parser.add_argument(
         "--engine",
         choices=("diagram", "loop"),

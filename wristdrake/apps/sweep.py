@@ -3,7 +3,7 @@
 import os
 import sys
 
-from wristdrake.apps.cli import Progress
+from wristdrake.apps.cli import Progress, number
 from wristdrake.scenarios.package_paths import add_package_path_argument
 from wristdrake.sweeps.engine import (
     SpecError,
@@ -26,7 +26,7 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--workers",
-        type=int,
+        type=number(int),
         default=None,
         help="worker processes of the local cluster (default: the cores)",
     )
@@ -43,7 +43,7 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--limit",
-        type=int,
+        type=number(int),
         default=None,
         metavar="N",
         help="run only the first N samples (every controller each)",

@@ -47,6 +47,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from wristdrake.apps.cli import number
 from wristdrake.control import config as params
 from wristdrake.control.config import DEG
 from wristdrake.control.method_switch import MethodSwitchController
@@ -570,19 +571,19 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--duration",
-        type=float,
+        type=number(float),
         default=None,
         help="stop after this many seconds of simulated time (default: run until Stop or Ctrl-C)",
     )
     parser.add_argument(
         "--realtime",
-        type=float,
+        type=number(float),
         default=1.0,
         help="real-time rate (default 1; 0: as fast as possible)",
     )
     parser.add_argument(
         "--port",
-        type=int,
+        type=number(int),
         default=None,
         help="Meshcat port, 1024-65535 and free (default: the first free one from 7000)",
     )

@@ -37,6 +37,49 @@ class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the field and the value."""
 
 
+# A number as a user writes it: ASCII digits, one optional sign, dot and exponent, or
+# nan / inf / infinity (read as floats, left to the value's own range check).
+_FLOAT_TEXT = re.compile(
+    r"[-+]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|inf|infinity|nan)", re.I
+)
+_INT_TEXT = re.compile(r"[-+]?[0-9]+")
+
+
+def parse_number(text, what, kind=float):
+    """The number a user wrote as ``text`` (a command-line option, a path part), as
+    ``kind`` (float or int): the one reader of numbers given as text.
+
+    Python's own ``float`` and ``int`` also read ``1_0`` as 10 and non-ASCII digits
+    (``int("\u0661\u0660")`` is 10); here those are refused. Surrounding blanks are
+    allowed; ``nan`` and ``inf`` are floats, to be refused by the value's range check.
+
+    >>> parse_number("1e-3", "--x"), parse_number(" -2 ", "--n", int)
+    (0.001, -2)
+    >>> parse_number("1_0", "--x")
+    Traceback (most recent call last):
+    ...
+    ValueError: --x must be a number, got '1_0'
+
+    Raises:
+        ValueError: one line naming ``what`` and ``text``.
+    """
+    pattern, want = (_INT_TEXT, "a whole number") if kind is int else (_FLOAT_TEXT, "a number")
+    if not (isinstance(text, str) and pattern.fullmatch(text.strip())):
+        raise ValueError(f"{what} must be {want}, got {text!r}")
+    try:
+        return kind(text.strip())
+    except ValueError:  # an int beyond Python's limit on the digits of an int
+        raise ValueError(f"{what} must be {want} of at most 4300 digits") from None
+
+
+def index_of(text):
+    """The list index or joint number a path part or key names (``"3"``: 3), or None
+    when ``text`` is not ASCII digits alone (``"1_0"``, ``"\u0663"``, ``" 3"``, ``"-1"``)."""
+    if isinstance(text, str) and text.isascii() and text.isdigit() and len(text) <= 4300:
+        return int(text)
+    return None
+
+
 class _ScenarioYamlLoader(yaml.SafeLoader):
     """PyYAML's safe loader reading numbers and booleans as YAML 1.2 (core schema) does.
 
@@ -552,11 +595,8 @@ def _read_limits(limits):
     joints = {}
     for key, value in limits.items():
         # A bool is an int in Python (true == 1): refuse it before the range test.
-        number = (
-            int(key)
-            if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
-            else key
-        )
+        text = key.strip() if isinstance(key, str) else None
+        number = key if text is None or index_of(text) is None else index_of(text)
         if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
             raise ScenarioError(
                 f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"

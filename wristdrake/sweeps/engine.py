@@ -239,7 +239,7 @@ def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
     spelled = {}
     for a in axes:  # initial_positions_deg.5 and initial_positions_deg.05: one field
         canonical = ".".join(
-            str(int(part)) if part.isascii() and part.isdigit() else part
+            part if scen.index_of(part) is None else str(scen.index_of(part))
             for part in a.path.split(".")
         )
         if canonical in spelled:
@@ -493,12 +493,13 @@ def field_type(path, base):
                     f"{where}: {'.'.join(parts[:k])} is not set in the base "
                     f"scenario; set it there to vary one entry"
                 )
-            if not part.isdigit() or int(part) >= len(value):
+            index = scen.index_of(part)
+            if index is None or index >= len(value):
                 raise SpecError(
                     f"{where}: {here!r} is not an entry of "
                     f"{'.'.join(parts[:k])} (indices 0-{len(value) - 1})"
                 )
-            typ, value = typing.get_args(typ)[0], value[int(part)]
+            typ, value = typing.get_args(typ)[0], value[index]
             continue
         if origin is dict:
             keys = {str(key): key for key in value}
@@ -536,7 +537,7 @@ def _plain(value):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
         return {
-            (int(k) if isinstance(k, str) and k.isdigit() else k): _plain(v)
+            (k if scen.index_of(k) is None else scen.index_of(k)): _plain(v)
             for k, v in value.items()
         }
     if isinstance(value, list):
@@ -574,7 +575,7 @@ def scenario_mapping(base, values):
     for path, v in values.items():
         parts = path.split(".")
         if len(parts) == 3 and parts[0] == "command" and parts[2] in DERIVED_COMMAND_AXES:
-            derived.append((int(parts[1]), parts[2], v))
+            derived.append((scen.index_of(parts[1]), parts[2], v))
             continue
         _set(raw, defaults, parts, v)
     for index, what, v in derived:
@@ -593,11 +594,12 @@ def scenario_mapping(base, values):
 
 def _key(container, part):
     if isinstance(container, list):
-        return int(part)
+        return scen.index_of(part)
     for k in container:
         if str(k) == part:
             return k
-    return int(part) if part.isdigit() and container is not None else part
+    index = scen.index_of(part)
+    return index if index is not None and container is not None else part
 
 
 def _set(raw, defaults, parts, value):
