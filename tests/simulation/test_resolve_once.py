@@ -100,6 +100,38 @@ def test_a_parsed_model_refuses_a_scenario_of_another_model(basic, examples):
 
 
 @pytest.mark.parametrize(
+    "value, shown",
+    [
+        (None, "got None"),
+        ("basic_coordinated.yaml", "got 'basic_coordinated.yaml' (str; load the file with"),
+        ({"duration": 1.0}, "got {'duration': 1.0} (dict)"),
+        (3, "got 3 (int)"),
+        (list(range(100)), "got [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16"),
+    ],
+)
+def test_a_parsed_model_names_what_it_was_given_instead_of_a_scenario(basic, value, shown):
+    """Before: AttributeError ('NoneType' object has no attribute 'model')."""
+    model = st.ArmModel.load(basic)
+    calls = {
+        "ArmModel.resolve": lambda: model.resolve(value),
+        "ArmModel.load": lambda: st.ArmModel.load(value),
+        "ArmModel.servo_gains": lambda: model.servo_gains(value),
+        "ArmModel.servo_gains ": lambda: model.set_servo_gains(value),
+        "ArmModel.load  ": lambda: st.resolve_arm(value),
+        "make_station": lambda: st.make_station(value),
+        "check_scenario": lambda: scen.check_scenario(value),
+    }
+    if value is not None:  # run(sim, scenario=None) reruns sim.scenario
+        calls["run"] = lambda: mut.run(mut.make_simulation(basic), scenario=value)
+    for where, call in calls.items():
+        with pytest.raises(scen.ScenarioError) as raised:
+            call()
+        line = str(raised.value)
+        assert line.startswith(f"{where.strip()}: scenario must be a Scenario, {shown}"), line
+        assert "\n" not in line and len(line) < 200, line
+
+
+@pytest.mark.parametrize(
     "field, value", [("dead_band", 1.5), ("period", -0.01), ("coordination_band_deg", -1.0)]
 )
 def test_the_check_without_a_config_names_a_bad_value_as_the_config_does(basic, field, value):

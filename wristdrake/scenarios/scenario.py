@@ -329,6 +329,25 @@ class Scenario:
         return [(seg.start, list(seg.twist)) for seg in self.command]
 
 
+def check_is_scenario(x, where):
+    """``x`` when it is a :class:`Scenario`; else one line naming ``where`` and what was
+    passed (a file name is to be loaded first, with :func:`load_scenario`).
+
+    Raises:
+        ScenarioError: ``x`` is not a Scenario.
+    """
+    if isinstance(x, Scenario):
+        return x
+    text = repr(x)
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    if x is not None:
+        what = type(x).__name__
+        if isinstance(x, (str, os.PathLike)):
+            what += "; load the file with load_scenario"
+        shown += f" ({what})"
+    raise ScenarioError(f"{where}: scenario must be a Scenario, got {shown}")
+
+
 # A scenario set: one file of named scenarios, each ``common:`` with its own fields over it.
 SET_KEYS = ("common", "scenarios")
 _MEMBER_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
@@ -672,7 +691,9 @@ def _check_gains(name, value):
 
 
 def check_scenario(s):
-    """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
+    """Range checks of a loaded scenario; raises :class:`ScenarioError` (also for
+    something that is not a :class:`Scenario`, :func:`check_is_scenario`)."""
+    check_is_scenario(s, "check_scenario")
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
     # The controller's values (and the integrator's name): its config's checks, no config

@@ -628,8 +628,7 @@ def run(
         raise ValueError("this simulation was built with log=False: it has no log to run")
     # The run's own copy (a change to the caller's object later is not this run's).
     s = copy.deepcopy(sim.scenario if scenario is None else scenario)
-    if not isinstance(s, scen.Scenario):
-        raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
+    scen.check_is_scenario(s, "run")
     if initial_positions is not None:
         q0 = np.asarray(initial_positions, dtype=float).reshape(-1)
         if q0.shape != (6,) or not np.all(np.isfinite(q0)):

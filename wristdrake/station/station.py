@@ -126,6 +126,7 @@ class ArmModel:
         Raises:
             ScenarioError: the model does not load or fit (named in the message).
         """
+        scen.check_is_scenario(scenario, "ArmModel.load")
         plant = MultibodyPlant(0.0)
         handles, kin = _add_scenario_arm(plant, scenario)
         return cls(plant, handles, kin, model_key(scenario))
@@ -138,8 +139,10 @@ class ArmModel:
         limits (to choose them from the limits).
 
         Raises:
-            ScenarioError: a scenario of another model, or limits that do not fit (named).
+            ScenarioError: not a Scenario (what was passed named), a scenario of another
+                model, or limits that do not fit (named).
         """
+        scen.check_is_scenario(scenario, "ArmModel.resolve")
         if model_key(scenario) != self.key:
             raise scen.ScenarioError(
                 "the scenario's model, packages, model_args or arm differ from the parsed "
@@ -161,6 +164,7 @@ class ArmModel:
     def servo_gains(self, scenario):
         """kp, kd (six each): ``scenario``'s, else from the mass matrix of the plant at its
         start pose (the link inertias and the actuators' reflected rotor inertias)."""
+        scen.check_is_scenario(scenario, "ArmModel.servo_gains")
         return _servo_gains(scenario, self.plant, self.handles)
 
     def set_servo_gains(self, scenario):
@@ -447,6 +451,7 @@ def make_station(scenario, meshcat=None):
             message); for the dynamic station also a model without masses or without
             effort limits, or servo gains that do not fit.
     """
+    scen.check_is_scenario(scenario, "make_station")
     scen.check_scenario(scenario)
     builder = DiagramBuilder()
     if scenario.plant.type == "dynamic":
