@@ -142,3 +142,75 @@ def test_every_field_refuses_a_value_of_the_wrong_shape_in_one_line_naming_it(na
     assert "\n" not in message and len(message) < 400, message
     key = name.split(".")[-1]
     assert key in message, message
+
+
+def _default_of(name):
+    """The default value of the dotted field ``name``, as a file writes it."""
+    value = dataclasses.asdict(mut.Scenario())
+    for part in name.split("."):
+        value = value[part]
+    return value
+
+
+@pytest.mark.parametrize("name", [n for n, _ in FIELDS])
+@pytest.mark.parametrize(
+    "hostile",
+    [{"x": [1]}, [[1, 2]], "1e400x", 10**400],
+    ids=["mapping", "nested_list", "word", "int_of_400_digits"],
+)
+def test_common_is_read_by_the_same_reader_even_where_every_member_overrides_it(name, hostile):
+    """A field of the wrong shape in ``common:`` is refused, named ``common.FIELD``, even
+    when the only member sets that field itself (before: accepted, never read)."""
+    if hostile == {"x": [1]} and name in ("model_args", "position_limits_deg"):
+        hostile = {"x": [[1]]}
+    if (
+        isinstance(hostile, str)
+        # text is these fields' type (the method's and integrator's names are checked
+        # on each member, test_a_range_error_of_a_value_from_common_says_so)
+        and name in ("name", "model", "integrator", "controller.method")
+        or (name.startswith("arm.") and name.endswith("frame") and isinstance(hostile, str))
+    ):
+        hostile = 10**400
+    own = _text(name, _default_of(name))
+    data = {"common": _text(name, hostile), "scenarios": {"a": own}}
+    mut.load_scenario(data={"scenarios": {"a": own}}, name="a")  # the member alone loads
+    with pytest.raises(mut.ScenarioError) as info:
+        mut.load_scenario(data=data, name="a")
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 400, message
+    assert f"common.{name}" in message, message
+
+
+@pytest.mark.parametrize(
+    "common, own, pattern",
+    [
+        # A block that is not a mapping, replaced whole by the member's mapping.
+        ({"controller": 5}, {"controller": {"dead_band": 0.1}}, r"^common\.controller must be a"),
+        ({"nonsense": 1}, {}, r"^unknown common field 'nonsense'"),
+        ({"controller": {"nonsense": 1}}, {}, r"^unknown common\.controller field 'nonsense'"),
+        ({"duration": "x"}, {"duration": 2.0}, r"^common\.duration must be a number, got 'x'"),
+    ],
+)
+def test_a_bad_common_block_is_named_common(common, own, pattern):
+    with pytest.raises(mut.ScenarioError, match=pattern):
+        mut.load_scenario(data={"common": common, "scenarios": {"a": own}}, name="a")
+
+
+@pytest.mark.parametrize(
+    "common, own, pattern, from_common",
+    [
+        ({"duration": -1.0}, {}, r"^duration must be positive \(s\), got -1\.0", True),
+        ({"duration": 1.0}, {"duration": -1.0}, r"^duration must be positive", False),
+        ({"controller": {"dead_band": 2.0}}, {"controller": {"period": 0.01}}, "dead_band", True),
+        ({"controller": {"dead_band": 2.0}}, {"controller": {"dead_band": 3.0}}, "3.0", False),
+        ({"integrator": "rk4"}, {}, r"^integrator must be one of ab2, euler", True),
+        ({"position_limits_deg": {5: [10, -10]}}, {}, r"^position_limits_deg\.5: lower", True),
+    ],
+)
+def test_a_range_error_of_a_value_from_common_says_so(common, own, pattern, from_common):
+    """A value of the right type but out of range, checked on the merged member: the
+    message says when it is common:'s (the member does not set the field)."""
+    with pytest.raises(mut.ScenarioError, match=pattern) as info:
+        mut.load_scenario(data={"common": common, "scenarios": {"a": own}}, name="a")
+    note = "(from common:, which scenario a does not override)"
+    assert str(info.value).endswith(note) == from_common, str(info.value)

@@ -307,14 +307,14 @@ class Scenario:
     controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
     integrator: str = "ab2"  # ab2 | euler
     position_limits_deg: dict[int, list[float]] = _shape(
-        factory=dict, check=lambda name, value: _read_limits(value)
+        factory=dict, check=lambda name, value: _read_limits(value, name)
     )  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
     packages: list[str] = _shape(
         factory=list, what="a list of folders (searched for package.xml)", item="a folder name"
     )  # folders searched for package.xml (relative to the scenario's folder)
     model_args: dict[str, str] = _shape(
-        factory=dict, check=lambda name, value: _read_model_args(value)
+        factory=dict, check=lambda name, value: _read_model_args(value, name)
     )  # xacro arguments of a xacro model: name -> value
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
@@ -386,6 +386,10 @@ def set_names(raw):
             )
         if not isinstance(fields, dict):
             raise ScenarioError(f"scenario set: {name} must be a mapping of fields")
+    # common: read by the scenario's own reader (types, names, shapes), so that a field of
+    # a wrong type there is refused, named common.FIELD, even when every member overrides
+    # it. Its ranges across fields are the members' (check_scenario, after the merge).
+    _read_block("common", copy.deepcopy(raw.get("common", {})), Scenario)
     return list(raw["scenarios"])
 
 
@@ -465,14 +469,39 @@ def load_scenario(path=None, *, text=None, data=None, name=None):
     if data is None:
         raw = parse_yaml(text)
     where = "scenario" if path is None else f"scenario file {str(path)!r}"
-    raw = _member(raw, name, where)
+    whole, raw = raw, _member(raw, name, where)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     if path is not None:
         paths_from(Path(path).parent, raw)
-    scenario = _read("scenario", raw, Scenario, {})
-    check_scenario(scenario)
+    try:
+        scenario = _read("scenario", raw, Scenario, {})
+        check_scenario(scenario)
+    except ScenarioError as e:
+        if raw is whole:  # one scenario, not a member of a set
+            raise
+        raise ScenarioError(_from_common(whole, name, str(e))) from None
     return scenario
+
+
+_MESSAGE_FIELD = re.compile(r"^([A-Za-z_]\w*)(?:(?:\.|: )([A-Za-z_]\w*))?")
+
+
+def _from_common(whole, name, message):
+    """``message`` (an error of the set member ``name`` of the set ``whole``), saying so
+    when the field it names comes from ``common:`` (the member does not set it)."""
+    m = _MESSAGE_FIELD.match(message)
+    common, own = whole.get("common") or {}, whole["scenarios"][name]
+    if m is None or m.group(1) not in common:
+        return message
+    key, sub = m.groups()
+    if key in own:
+        inner, mine = common[key], own[key]
+        if not (sub and isinstance(inner, dict) and isinstance(mine, dict)):
+            return message
+        if sub not in inner or sub in mine:
+            return message
+    return f"{message} (from common:, which scenario {name} does not override)"
 
 
 def paths_from(folder, raw):
@@ -602,43 +631,39 @@ def _read_block(name, value, schema, *, listed=False):
     )
 
 
-def _read_limits(limits):
+def _read_limits(limits, name="position_limits_deg"):
     """``position_limits_deg:``, a mapping of joint numbers 1-6 (or their text) to
     [lower, upper] deg, with int keys."""
     if limits is None:
-        raise ScenarioError(
-            "position_limits_deg is empty (null); leave the field out for its defaults"
-        )
+        raise ScenarioError(f"{name} is empty (null); leave the field out for its defaults")
     if not isinstance(limits, dict):
-        raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        raise ScenarioError(f"{name} must map joint numbers 1-6 to [lower, upper]")
     joints = {}
     for key, value in limits.items():
         # A bool is an int in Python (true == 1): refuse it before the range test.
         text = key.strip() if isinstance(key, str) else None
         number = key if text is None or index_of(text) is None else index_of(text)
         if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
-            raise ScenarioError(
-                f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
-            )
+            raise ScenarioError(f"{name}: joint {_show(key)} is not a joint number 1-6")
         if number in joints:
-            raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
-        _check_number_list(f"position_limits_deg.{number}", value, 2)
+            raise ScenarioError(f"{name}: joint {number} is given twice")
+        _check_number_list(f"{name}.{number}", value, 2)
         joints[number] = [float(x) for x in value]
     return joints
 
 
-def _read_model_args(args):
+def _read_model_args(args, name="model_args"):
     """``model_args:``, a mapping of names to scalars, made the text xacro reads."""
     if not isinstance(args, dict):
         raise ScenarioError(
-            f"model_args must be a mapping of xacro argument names to values, got {_show(args)}"
+            f"{name} must be a mapping of xacro argument names to values, got {_show(args)}"
         )
     for key, value in args.items():
         if not isinstance(key, str) or not key:
-            raise ScenarioError(f"model_args: argument name {_show(key)} must be a name")
+            raise ScenarioError(f"{name}: argument name {_show(key)} must be a name")
         if isinstance(value, (dict, list)) or value is None or _too_large(value):
             raise ScenarioError(
-                f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+                f"{name}.{key} must be a string, a number or true/false, got {_show(value)}"
             )
     from wristdrake.arms.model_files import xacro_value
 
