@@ -192,6 +192,31 @@ def test_the_scenarios_singular_tolerance_runs_ours_next_to_the_baselines_and_is
     assert "| coordinated | no |" in md and "eps" not in md
 
 
+def test_two_members_of_one_set_file_by_path_are_two_maneuvers_named_by_member(tmp_path, capsys):
+    """``--scenario FILE#NAME`` names the maneuver NAME (before: the file's stem, so two
+    members of one set were refused as one maneuver given twice)."""
+    dead_band = examples_index.examples_dir() / "dead_band.yaml"
+    out = tmp_path / "out"
+    argv = ["compare", "--out", str(out), "--quiet", "--controllers", "resolved_rate"]
+    for member in ("dead_band_1e-3", "dead_band_1e-1"):
+        argv += ["--scenario", f"{dead_band}#{member}"]
+    assert cli.main(argv) == 0
+    rows = {r["maneuver"]: r for r in json.loads((out / "compare.json").read_text())["rows"]}
+    assert set(rows) == {"dead_band_1e-3", "dead_band_1e-1"}
+    # Each ran its own eta: the deviation the dead band leaves, 0.07 and 8.86 mm for eta =
+    # 1e-3 and 1e-1 (docs/paper.md, from paper/report.md's runs of fig. 6).
+    assert rows["dead_band_1e-3"]["path_deviation_mm"] == pytest.approx(0.07, abs=0.01)
+    assert rows["dead_band_1e-1"]["path_deviation_mm"] == pytest.approx(8.86, abs=0.01)
+    assert "| dead_band_1e-3 |" in (out / "compare.md").read_text()
+    # One member twice, by path and by its shipped name: one maneuver, refused.
+    argv = ["compare", "--out", str(tmp_path / "o2"), "--quiet", "--controllers", "pinv"]
+    argv += ["--scenario", f"{dead_band}#dead_band_1e-3", "--scenario", "dead_band_1e-3"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("a scenario named 'dead_band_1e-3' is given twice") and "\n" not in err
+    assert not (tmp_path / "o2").exists()
+
+
 class _Clock:
     """A perf_counter that moves only when told to (no wall time in the test)."""
 

@@ -448,7 +448,8 @@ def add_arguments(parser):
         default=None,
         metavar="SCENARIO",
         help="compare on this scenario (YAML file or shipped name, any "
-        "arm) instead of the arm's maneuvers; repeatable",
+        "arm) instead of the arm's maneuvers, named by the file's stem (a set's "
+        "FILE#NAME: NAME); repeatable",
     )
     parser.add_argument(
         "--singular-tolerance-deg",
@@ -515,7 +516,10 @@ def run(args):
     if args.scenario:
         scenarios = {}
         for text in args.scenario:
-            name = Path(text).stem
+            # A set's member by its own name (FILE#NAME: NAME, as the shipped name gives
+            # it), any other file by its stem.
+            file, member = scen.split_member(text)
+            name = member if member is not None else Path(file).stem
             if name in scenarios:
                 raise ValueError(f"--scenario {text!r}: a scenario named {name!r} is given twice")
             try:
