@@ -100,6 +100,21 @@ def test_wheel_carries_the_models_the_scenarios_and_the_licence(installed):
     assert "BSD-3-Clause" in metadata
 
 
+def test_the_wheel_and_its_command_carry_the_package_version(installed):
+    python, wristdrake, empty, env, wheel = installed
+    # pyproject.toml's version is wristdrake/__init__.py's __version__ (dynamic).
+    source = (ROOT / "wristdrake" / "__init__.py").read_text()
+    version = source.split('__version__ = "', 1)[1].split('"', 1)[0]
+    assert wheel.name.startswith(f"wristdrake-{version}-")
+    out = _run(
+        [python, "-c", "import importlib.metadata as m; print(m.version('wristdrake'))"],
+        cwd=empty,
+        env=env,
+    )
+    assert out.stdout.strip() == version
+    assert _run([wristdrake, "--version"], cwd=empty, env=env).stdout == f"wristdrake {version}\n"
+
+
 def test_installed_package_is_the_wheel_not_the_source_tree(installed):
     python, _, empty, env, _ = installed
     out = _run(

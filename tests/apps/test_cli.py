@@ -236,3 +236,34 @@ def test_a_lag_that_rounds_to_zero_prints_without_a_sign(examples, tmp_path, cap
     assert cli.main(["simulate", scenario, "--out", str(tmp_path / "o")]) == 0
     line = capsys.readouterr().out
     assert ", lag 0.000 s," in line and "-0.000" not in line, line
+
+
+def test_the_version_has_one_source_and_the_installed_metadata_is_it():
+    """``wristdrake.__version__`` is the package's version: pyproject.toml reads it
+    (``dynamic = ["version"]``), so the installed metadata says the same (an install made
+    before a version change says otherwise: install again)."""
+    import importlib.metadata
+    import re
+    from pathlib import Path
+
+    import wristdrake
+
+    assert wristdrake.__version__ == "0.3.0"
+    assert importlib.metadata.version("wristdrake") == wristdrake.__version__
+    pyproject = (Path(wristdrake.__file__).parents[1] / "pyproject.toml").read_text()
+    project = pyproject.split("[project]", 1)[1].split("\n[", 1)[0]
+    assert re.search(r'^dynamic = \["version"\]$', project, re.M)
+    assert not re.search(r"^version\s*=", project, re.M)  # no second copy
+    assert 'version = {attr = "wristdrake.__version__"}' in pyproject
+
+
+def test_version_option_prints_the_installed_version():
+    import importlib.metadata
+
+    argv = [sys.executable, "-m", "wristdrake", "--version"]
+    out = subprocess.run(argv, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == f"wristdrake {importlib.metadata.version('wristdrake')}\n"
+    with pytest.raises(SystemExit) as done:
+        cli.main(["--version"])
+    assert done.value.code == 0

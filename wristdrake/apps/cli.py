@@ -143,6 +143,9 @@ def build_parser():
         description="wristdrake: command a robot hand by "
         "velocity through the wrist singularity (Drake systems).",
     )
+    from wristdrake import __version__
+
+    parser.add_argument("--version", action="version", version=f"wristdrake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
