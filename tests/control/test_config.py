@@ -233,3 +233,19 @@ def test_the_parameter_table_in_the_docs_is_the_generated_one():
     assert committed == mut.parameter_table()
     for f in mut.PARAMETERS:  # one row per field, as the schema says
         assert f"| `{f.name}` |" in committed
+
+
+@pytest.mark.parametrize("scheme", ["ab2", "euler"])
+def test_a_config_alone_says_euler_and_a_scenarios_config_its_integrator(scheme):
+    """The two defaults differ on purpose (docs/controller.md's table): a config alone
+    cannot know its diagram's integrator and says "euler" (a rate held over the period);
+    a scenario's default is the paper's AB2, and every simulation the library builds
+    gives its controller the scheme of the integrator it builds."""
+    from wristdrake.simulation import runner
+
+    assert mut.ControllerConfig().integrator == "euler"
+    assert scen.Scenario().integrator == "ab2"
+    assert scen.load_scenario(data={}).integrator == "ab2"
+    sim = runner.make_simulation(scen.load_scenario(data={"integrator": scheme}))
+    assert sim.controller.config.integrator == scheme
+    assert sim.integrator._ab2 == (scheme == "ab2")  # the integrator built: that scheme

@@ -154,8 +154,9 @@ def test_coordination_target_least_rotation():
     assert mut.coordination_target(0.0, 0.0, 0.0, (0.5, 0.0), lower4, upper4) is None
 
 
-def run_steps(q, twist, p, n):
-    """Controller + integrator loop of the paper (plain functions)."""
+def run_steps(q, twist, p, n, scheme=None):
+    """Controller + integrator loop of the paper (plain functions); the integrator's
+    ``scheme`` is the config's unless given."""
     from wristdrake.station.integrator import integrate_step
 
     memory = mut.StepMemory()
@@ -171,7 +172,7 @@ def run_steps(q, twist, p, n):
             history,
             started,
             p.period,
-            p.integrator,
+            p.integrator if scheme is None else scheme,
             np.array(p.position_lower),
             np.array(p.position_upper),
         )
@@ -216,6 +217,32 @@ def test_coordinated_move_lands_without_overshoot(integrator, theta6_deg, tilt):
     assert abs(qs[-1, 4]) > 10 * DEG
     for o in outs:
         assert np.all(np.abs(o.rates) <= 0.5 * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("told, used", [("ab2", "euler"), ("euler", "ab2")])
+def test_a_config_naming_another_scheme_than_the_integrators_overshoots(told, used):
+    """Why ``integrator`` must name the scheme downstream (and why a config alone says
+    "euler", which fits a rate held over the period): the coordinated move's steps are
+    sized for the named scheme, so under the other one joint 6 passes its target and the
+    move takes longer (or, AB2 under a config saying euler, never ends)."""
+    p = params(method="coordinated", integrator=told)
+    q0 = np.radians([0, 20, 40, 10, 0, 30])
+    tilt = (0.2, -0.3)
+    twist = np.array([*tilt, 0, 0, 0, 0])
+    target, _ = mut.coordination_target(q0[3], 0.0, q0[5], tilt, p.position_lower, p.position_upper)
+    # Matched: |d| / (M h) steps rounded up (M = 0.5 rad/s, h = 1/32 s), never past.
+    steps = math.ceil(abs(target - q0[5]) / (0.5 * p.period) - 1e-9)
+    ahead = np.sign(target - q0[5])
+
+    def run(scheme):
+        qs, outs = run_steps(q0, twist, p, 200, scheme=scheme)
+        n = int(np.sum(np.array([o.mode for o in outs]) == mut.MODE_COORDINATED))
+        return n, float(np.max((qs[:, 5] - target) * ahead))
+
+    n, past = run(told)
+    assert n == steps and past <= 1e-12
+    n, past = run(used)
+    assert n > steps and past > 1e-3  # rad: 0.26 and 0.21 deg past the target (64 deg move)
 
 
 def test_wz_only_and_zero_command_at_the_singularity():

@@ -278,7 +278,12 @@ class ControllerConfig:
         period: control period (in seconds, positive; the paper's 1/32 s).
         integrator: "ab2" or "euler": the scheme that integrates the rates
             downstream, so the coordinated movement lands on its target without
-            overshoot ("euler" also fits any integrator that holds the rate).
+            overshoot ("euler" also fits any integrator that holds the rate). The
+            default here is "euler", for a controller in the user's own diagram, whose
+            integrator the config cannot know; a scenario's config takes the scenario's
+            ``integrator`` (default "ab2": the paper's scheme, and the
+            :class:`~wristdrake.station.integrator.JointRateIntegrator` its simulation
+            builds), so the two agree in every simulation the library builds.
         arm_singular_threshold: elbow-singularity filter threshold (in m/rad on an
             arm of the paper's size; on any arm it is scaled by the arm's
             :attr:`~wristdrake.arms.kinematics.OpwLengths.length_scale`, its reach
@@ -361,7 +366,10 @@ class ControllerConfig:
     )
     integrator: str = parameter(
         "euler",
-        "the scheme integrating the rates downstream (file: `integrator:`, default `ab2`)",
+        "the scheme integrating the rates downstream. Alone `euler`: right for anything "
+        "that holds the rate over the period (Drake's `Integrator`, a velocity servo); a "
+        "scenario's is its `integrator:` (default `ab2`, the paper's Adams-Bashforth, "
+        "which its simulation builds)",
         Check("choice", choices=INTEGRATORS),
         kernel=_is("integrator", "ab2"),
     )
