@@ -639,7 +639,8 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
     spec = sweep.load_spec(spec_path)
     units = sweep.units_of(spec, samples)
     warm = units[: len(spec.controllers)]
-    say(f"sweep: {len(units)} runs directly in one and in two plain processes, {rounds} rounds ...")
+    rounds_text = _count(rounds, "round")
+    say(f"sweep: {len(units)} runs directly in one and in two plain processes, {rounds_text} ...")
     direct = time_plain_processes(spec_path, samples, 1, rounds)
     plain2 = time_plain_processes(spec_path, samples, 2, rounds)
     # (wall s, mean run wall s, client CPU s) of every round, by number of workers.
@@ -648,7 +649,7 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
         for n in (1, 2):
             # One cluster at a time: an idle cluster's scheduler (a thread of this process)
             # and workers took up to 40 % from the runs beside them.
-            say(f"sweep: the same runs on {n} Dask worker(s), {rounds} rounds ...")
+            say(f"sweep: the same runs on {n} Dask worker(s), {rounds_text} ...")
             client, cluster = sweep.start_client(workers=n)
             try:
                 client.wait_for_workers(n, timeout=120)
@@ -696,6 +697,11 @@ def time_sweep(*, examples_dir=None, samples=25, rounds=3, progress=None):
     }
 
 
+def _count(n, noun):
+    """``1 run``, ``3 runs``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def sweep_report(m):
     """The sweep figures of :func:`time_sweep` as text (empty without them)."""
     if "sweep_parallel_efficiency" not in m:
@@ -704,7 +710,8 @@ def sweep_report(m):
     return "\n".join(
         [
             f"sweep ({m['sweep_runs']} runs of examples/sweeps/{m['sweep_spec']}, warm workers, "
-            f"fastest of {m['sweep_rounds']} rounds): {m['sweep_direct_s']:.1f} s direct, "
+            f"fastest of {_count(m['sweep_rounds'], 'round')}): "
+            f"{m['sweep_direct_s']:.1f} s direct, "
             f"{m['sweep_1_worker_s']:.1f} s on 1 worker, {m['sweep_2_workers_s']:.1f} s on 2",
             f"  overhead {m['sweep_overhead_ratio']:+.1%} against the same runs direct (target "
             f"<= 10 %): the worker in runs {busy[1]:.1%} of the time, a run {slow[1]:.3f} x its "
@@ -848,7 +855,7 @@ def report(m):
     quick = " (--quick: every maneuver cut short, small samples)" if m.get("quick") else ""
     lines = [
         f"basic maneuver, {m['duration_s']:g} s simulated, period {m['period_s']:g} s, "
-        f"median of {m['repeats']} runs, no visualization{quick}",
+        f"median of {_count(m['repeats'], 'run')}, no visualization{quick}",
         "",
         "controller update cost in the diagram (us):",
         f"  {'controller':<14} {'median':>8} {'p99':>8}   step (us)",
