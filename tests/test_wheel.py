@@ -100,6 +100,21 @@ def test_wheel_carries_the_models_the_scenarios_and_the_licence(installed):
     assert "BSD-3-Clause" in metadata
 
 
+def test_the_wheel_and_its_command_carry_the_package_version(installed):
+    python, wristdrake, empty, env, wheel = installed
+    # pyproject.toml's version is wristdrake/__init__.py's __version__ (dynamic).
+    source = (ROOT / "wristdrake" / "__init__.py").read_text()
+    version = source.split('__version__ = "', 1)[1].split('"', 1)[0]
+    assert wheel.name.startswith(f"wristdrake-{version}-")
+    out = _run(
+        [python, "-c", "import importlib.metadata as m; print(m.version('wristdrake'))"],
+        cwd=empty,
+        env=env,
+    )
+    assert out.stdout.strip() == version
+    assert _run([wristdrake, "--version"], cwd=empty, env=env).stdout == f"wristdrake {version}\n"
+
+
 def test_installed_package_is_the_wheel_not_the_source_tree(installed):
     python, _, empty, env, _ = installed
     out = _run(
@@ -154,9 +169,38 @@ def test_compare_every_maneuver(installed):
 
 def test_bench(installed):
     _, wristdrake, empty, env, _ = installed
-    # The report's structure only (every figure is a time: no number is checked).
-    out = _run([wristdrake, "bench", "--repeats", "1"], cwd=empty, env=env)
-    assert "real-time factor" in out.stdout and "solve_step" in out.stdout
+    # The report's structure only (every figure is a time: no number is checked), from
+    # the short run (bench.QUICK): every section of the full report, on small runs.
+    out = _run([wristdrake, "bench", "--quick", "--json", "b.json"], cwd=empty, env=env)
+    for section in (
+        "controller update cost in the diagram",
+        "real-time factor at 32 Hz",
+        "real-time factor at 1 kHz",
+        "with the pure-Python step",
+        "bare calls outside the diagram:         solve_step",
+        "where a step's time goes",
+        "the kernels alone",
+        "compiled kernels' first calls:          compiling not timed (--quick)",
+        "dynamic arm step",
+        "abb_irb2400 singular_tilt:",
+        "kuka_kr6r900sixx singular_tilt:",
+        "analysis of a varied run:               6 s in",
+        "sweep (6 runs of examples/sweeps/singular_neighbourhood.yaml",
+        "parallel efficiency",
+    ):
+        assert section in out.stdout, section
+    m = json.loads((empty / "b.json").read_text())
+    # The basic maneuver cut to 1 s at 1/32 s; one repeat; every controller and arm.
+    assert m["quick"] is True and m["repeats"] == 1 and m["duration_s"] == 1.0
+    assert set(m["controllers"]) == {
+        "coordinated", "resolved_rate", "drake_diffik", "dls", "pinv", "servo"
+    }  # fmt: skip
+    assert set(m["arms"]) == {"paper", "abb_irb2400", "kuka_kr6r900sixx"}
+    assert m["first_call_s"]["compile"] is None and m["first_call_s"]["cached"] > 0
+    assert m["analysis_scaling"]["durations_s"] == [6.0, 60.0]
+    # 6 s and 60 s at 1/32 s: 193 and 1921 samples.
+    assert m["analysis_scaling"]["samples"] == [193, 1921]
+    assert m["sweep_runs"] == 6 and m["sweep_rounds"] == 1
 
 
 def test_soak(installed):

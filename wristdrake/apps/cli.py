@@ -116,6 +116,22 @@ class Progress:
         self._show(line, frac, last=done >= total)
 
 
+def number(kind=float):
+    """An argparse ``type`` reading an option's text as ``kind`` (float or int) by
+    :func:`wristdrake.scenarios.scenario.parse_number`: ``1_0`` and non-ASCII digits are
+    refused ("argument --hours: must be a number, got '1_0'"), not read as 10."""
+    from wristdrake.scenarios.scenario import parse_number
+
+    def read(text):
+        try:
+            return parse_number(text, "", kind)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e).strip()) from None
+
+    read.__name__ = kind.__name__
+    return read
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise UsageError(message)
@@ -127,6 +143,9 @@ def build_parser():
         description="wristdrake: command a robot hand by "
         "velocity through the wrist singularity (Drake systems).",
     )
+    from wristdrake import __version__
+
+    parser.add_argument("--version", action="version", version=f"wristdrake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)

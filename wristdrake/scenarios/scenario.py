@@ -37,6 +37,49 @@ class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the field and the value."""
 
 
+# A number as a user writes it: ASCII digits, one optional sign, dot and exponent, or
+# nan / inf / infinity (read as floats, left to the value's own range check).
+_FLOAT_TEXT = re.compile(
+    r"[-+]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|inf|infinity|nan)", re.I
+)
+_INT_TEXT = re.compile(r"[-+]?[0-9]+")
+
+
+def parse_number(text, what, kind=float):
+    """The number a user wrote as ``text`` (a command-line option, a path part), as
+    ``kind`` (float or int): the one reader of numbers given as text.
+
+    Python's own ``float`` and ``int`` also read ``1_0`` as 10 and non-ASCII digits
+    (``int("\u0661\u0660")`` is 10); here those are refused. Surrounding blanks are
+    allowed; ``nan`` and ``inf`` are floats, to be refused by the value's range check.
+
+    >>> parse_number("1e-3", "--x"), parse_number(" -2 ", "--n", int)
+    (0.001, -2)
+    >>> parse_number("1_0", "--x")
+    Traceback (most recent call last):
+    ...
+    ValueError: --x must be a number, got '1_0'
+
+    Raises:
+        ValueError: one line naming ``what`` and ``text``.
+    """
+    pattern, want = (_INT_TEXT, "a whole number") if kind is int else (_FLOAT_TEXT, "a number")
+    if not (isinstance(text, str) and pattern.fullmatch(text.strip())):
+        raise ValueError(f"{what} must be {want}, got {text!r}")
+    try:
+        return kind(text.strip())
+    except ValueError:  # an int beyond Python's limit on the digits of an int
+        raise ValueError(f"{what} must be {want} of at most 4300 digits") from None
+
+
+def index_of(text):
+    """The list index or joint number a path part or key names (``"3"``: 3), or None
+    when ``text`` is not ASCII digits alone (``"1_0"``, ``"\u0663"``, ``" 3"``, ``"-1"``)."""
+    if isinstance(text, str) and text.isascii() and text.isdigit() and len(text) <= 4300:
+        return int(text)
+    return None
+
+
 class _ScenarioYamlLoader(yaml.SafeLoader):
     """PyYAML's safe loader reading numbers and booleans as YAML 1.2 (core schema) does.
 
@@ -264,14 +307,14 @@ class Scenario:
     controller: ControllerScenario = dataclasses.field(default_factory=ControllerScenario)
     integrator: str = "ab2"  # ab2 | euler
     position_limits_deg: dict[int, list[float]] = _shape(
-        factory=dict, check=lambda name, value: _read_limits(value)
+        factory=dict, check=lambda name, value: _read_limits(value, name)
     )  # joint number (1-6) -> [lower, upper] deg; overrides the model
     model: str = "package://wristdrake/arm.sdf"  # URL or file path: URDF, xacro or SDFormat
     packages: list[str] = _shape(
         factory=list, what="a list of folders (searched for package.xml)", item="a folder name"
     )  # folders searched for package.xml (relative to the scenario's folder)
     model_args: dict[str, str] = _shape(
-        factory=dict, check=lambda name, value: _read_model_args(value)
+        factory=dict, check=lambda name, value: _read_model_args(value, name)
     )  # xacro arguments of a xacro model: name -> value
     arm: ArmScenario = dataclasses.field(default_factory=ArmScenario)  # joints and frames
     plant: PlantScenario = dataclasses.field(default_factory=PlantScenario)  # arm simulation
@@ -284,6 +327,25 @@ class Scenario:
     def command_segments(self):
         """[(start s, twist)] for :class:`wristdrake.simulation.command.TwistSchedule`."""
         return [(seg.start, list(seg.twist)) for seg in self.command]
+
+
+def check_is_scenario(x, where):
+    """``x`` when it is a :class:`Scenario`; else one line naming ``where`` and what was
+    passed (a file name is to be loaded first, with :func:`load_scenario`).
+
+    Raises:
+        ScenarioError: ``x`` is not a Scenario.
+    """
+    if isinstance(x, Scenario):
+        return x
+    text = repr(x)
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    if x is not None:
+        what = type(x).__name__
+        if isinstance(x, (str, os.PathLike)):
+            what += "; load the file with load_scenario"
+        shown += f" ({what})"
+    raise ScenarioError(f"{where}: scenario must be a Scenario, got {shown}")
 
 
 # A scenario set: one file of named scenarios, each ``common:`` with its own fields over it.
@@ -324,6 +386,10 @@ def set_names(raw):
             )
         if not isinstance(fields, dict):
             raise ScenarioError(f"scenario set: {name} must be a mapping of fields")
+    # common: read by the scenario's own reader (types, names, shapes), so that a field of
+    # a wrong type there is refused, named common.FIELD, even when every member overrides
+    # it. Its ranges across fields are the members' (check_scenario, after the merge).
+    _read_block("common", copy.deepcopy(raw.get("common", {})), Scenario)
     return list(raw["scenarios"])
 
 
@@ -403,14 +469,39 @@ def load_scenario(path=None, *, text=None, data=None, name=None):
     if data is None:
         raw = parse_yaml(text)
     where = "scenario" if path is None else f"scenario file {str(path)!r}"
-    raw = _member(raw, name, where)
+    whole, raw = raw, _member(raw, name, where)
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of fields, got {type(raw).__name__}")
     if path is not None:
         paths_from(Path(path).parent, raw)
-    scenario = _read("scenario", raw, Scenario, {})
-    check_scenario(scenario)
+    try:
+        scenario = _read("scenario", raw, Scenario, {})
+        check_scenario(scenario)
+    except ScenarioError as e:
+        if raw is whole:  # one scenario, not a member of a set
+            raise
+        raise ScenarioError(_from_common(whole, name, str(e))) from None
     return scenario
+
+
+_MESSAGE_FIELD = re.compile(r"^([A-Za-z_]\w*)(?:(?:\.|: )([A-Za-z_]\w*))?")
+
+
+def _from_common(whole, name, message):
+    """``message`` (an error of the set member ``name`` of the set ``whole``), saying so
+    when the field it names comes from ``common:`` (the member does not set it)."""
+    m = _MESSAGE_FIELD.match(message)
+    common, own = whole.get("common") or {}, whole["scenarios"][name]
+    if m is None or m.group(1) not in common:
+        return message
+    key, sub = m.groups()
+    if key in own:
+        inner, mine = common[key], own[key]
+        if not (sub and isinstance(inner, dict) and isinstance(mine, dict)):
+            return message
+        if sub not in inner or sub in mine:
+            return message
+    return f"{message} (from common:, which scenario {name} does not override)"
 
 
 def paths_from(folder, raw):
@@ -540,46 +631,39 @@ def _read_block(name, value, schema, *, listed=False):
     )
 
 
-def _read_limits(limits):
+def _read_limits(limits, name="position_limits_deg"):
     """``position_limits_deg:``, a mapping of joint numbers 1-6 (or their text) to
     [lower, upper] deg, with int keys."""
     if limits is None:
-        raise ScenarioError(
-            "position_limits_deg is empty (null); leave the field out for its defaults"
-        )
+        raise ScenarioError(f"{name} is empty (null); leave the field out for its defaults")
     if not isinstance(limits, dict):
-        raise ScenarioError("position_limits_deg must map joint numbers 1-6 to [lower, upper]")
+        raise ScenarioError(f"{name} must map joint numbers 1-6 to [lower, upper]")
     joints = {}
     for key, value in limits.items():
         # A bool is an int in Python (true == 1): refuse it before the range test.
-        number = (
-            int(key)
-            if isinstance(key, str) and key.strip().isdecimal() and key.strip().isascii()
-            else key
-        )
+        text = key.strip() if isinstance(key, str) else None
+        number = key if text is None or index_of(text) is None else index_of(text)
         if isinstance(number, bool) or not (isinstance(number, int) and 1 <= number <= 6):
-            raise ScenarioError(
-                f"position_limits_deg: joint {_show(key)} is not a joint number 1-6"
-            )
+            raise ScenarioError(f"{name}: joint {_show(key)} is not a joint number 1-6")
         if number in joints:
-            raise ScenarioError(f"position_limits_deg: joint {number} is given twice")
-        _check_number_list(f"position_limits_deg.{number}", value, 2)
+            raise ScenarioError(f"{name}: joint {number} is given twice")
+        _check_number_list(f"{name}.{number}", value, 2)
         joints[number] = [float(x) for x in value]
     return joints
 
 
-def _read_model_args(args):
+def _read_model_args(args, name="model_args"):
     """``model_args:``, a mapping of names to scalars, made the text xacro reads."""
     if not isinstance(args, dict):
         raise ScenarioError(
-            f"model_args must be a mapping of xacro argument names to values, got {_show(args)}"
+            f"{name} must be a mapping of xacro argument names to values, got {_show(args)}"
         )
     for key, value in args.items():
         if not isinstance(key, str) or not key:
-            raise ScenarioError(f"model_args: argument name {_show(key)} must be a name")
+            raise ScenarioError(f"{name}: argument name {_show(key)} must be a name")
         if isinstance(value, (dict, list)) or value is None or _too_large(value):
             raise ScenarioError(
-                f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
+                f"{name}.{key} must be a string, a number or true/false, got {_show(value)}"
             )
     from wristdrake.arms.model_files import xacro_value
 
@@ -632,7 +716,9 @@ def _check_gains(name, value):
 
 
 def check_scenario(s):
-    """Range checks of a loaded scenario; raises :class:`ScenarioError`."""
+    """Range checks of a loaded scenario; raises :class:`ScenarioError` (also for
+    something that is not a :class:`Scenario`, :func:`check_is_scenario`)."""
+    check_is_scenario(s, "check_scenario")
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f"duration must be positive (s), got {s.duration!r}")
     # The controller's values (and the integrator's name): its config's checks, no config
