@@ -116,6 +116,13 @@ def cluster():
             "values[0] must be a finite number",
         ),
         ("command.0.twist: {values: [1]}", "", "not a single value"),
+        # Each run's controller name sets controller.method: an axis on it would be
+        # overwritten while its column recorded the value as if it had run.
+        (
+            "controller.method: {values: [resolved_rate, coordinated]}",
+            "",
+            "axes.controller.method: the controllers list chooses the method",
+        ),
         # YAML 1.2: yes is a word, not YAML 1.1's true.
         (
             "controller.limit_aware: {values: [yes]}",

@@ -58,6 +58,9 @@ DERIVED_COMMAND_AXES = ("direction_deg", "scale")
 # Axis paths of blocks being added to the scenario, accepted before the scenario has them:
 # a run that sets one fails with the scenario's own one-line error (kept in its row).
 PENDING_AXES = {"plant.type": str}
+# Fields each run's controller name sets (controllers.set_method): an axis on one would be
+# overwritten, so its column would record a value the run did not use.
+CONTROLLER_SET_AXES = ("controller.method",)
 MAX_SAMPLES = 10_000_000  # samples (grid points or random draws) in one sweep
 
 # Scalar metrics of analysis.analyze() kept as columns (rate_reversals is summed).
@@ -357,6 +360,11 @@ def _check_axis(path, value, base, *, random, folder):
     """The :class:`Axis` of ``axes[path]``, its path checked against the Scenario schema;
     a relative file path of the ``model`` axis is taken from ``folder`` (the spec's)."""
     where = f"axes.{path}"
+    if path in CONTROLLER_SET_AXES:
+        raise SpecError(
+            f"{where}: the controllers list chooses the method of each run; "
+            f"list the controllers instead of varying {path}"
+        )
     leaf = field_type(path, base)
     if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in AXIS_KINDS):
         raise SpecError(
