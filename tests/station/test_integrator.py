@@ -101,6 +101,43 @@ def test_named_state_and_set_positions_restarts_the_predictor():
     assert context.get_discrete_state(system.started_state).value()[0] == 1.0
 
 
+def test_set_positions_refuses_q_outside_the_limits_as_the_constructor_does():
+    # Before, set_positions clamped q to the limits: the run started from another pose
+    # than the one asked for, silently.
+    system = mut.JointRateIntegrator(
+        period=H, scheme="ab2", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6)
+    )
+    context = system.CreateDefaultContext()
+    system.set_positions(context, np.full(6, 0.3))
+    with pytest.raises(
+        ValueError, match=r"^q\[0\] = 2.0 rad is outside the limits \[-1.0, 1.0\] of joint 1$"
+    ):
+        system.set_positions(context, [2.0, 0, 0, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"^q\[5\] = -1.5 rad is outside"):
+        system.set_positions(context, [0, 0, 0, 0, 0, -1.5])
+    # The refused call left the state as it was.
+    np.testing.assert_array_equal(system.get_output_port().Eval(context), np.full(6, 0.3))
+    # On a limit is within (the hard stop puts joints there).
+    system.set_positions(context, UPPER)
+    np.testing.assert_array_equal(system.get_output_port().Eval(context), UPPER)
+
+
+def test_period_is_taken_as_controller_config_takes_it():
+    from wristdrake.control.config import ControllerConfig
+
+    kwargs = dict(scheme="euler", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6))
+    period = np.float32(0.03)
+    assert ControllerConfig(period=period).period == float(period)
+    system = mut.JointRateIntegrator(period=period, **kwargs)
+    assert system.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == float(period)
+    # Refused by both: a bool, text, zero, NaN.
+    for bad in (True, "0.03", 0.0, np.float32("nan")):
+        with pytest.raises(ValueError, match="period must be a positive"):
+            mut.JointRateIntegrator(period=bad, **kwargs)
+        with pytest.raises(ValueError, match="period must be a positive"):
+            ControllerConfig(period=bad)
+
+
 def test_compiled_switch():
     kwargs = dict(period=H, scheme="euler", lower=LOWER, upper=UPPER, initial_positions=np.zeros(6))
     assert not mut.JointRateIntegrator(compiled=False, **kwargs).compiled

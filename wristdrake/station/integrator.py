@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from wristdrake import kernel as fast
+from wristdrake.control import config as params
 from wristdrake.control.config import INTEGRATORS
 from wristdrake.control.resolved_rate import MAX_ABS_LIMIT, displacement
 
@@ -130,7 +131,8 @@ class JointRateIntegrator(LeafSystem):
 
     def __init__(self, *, period, scheme, lower, upper, initial_positions, compiled=True):
         super().__init__()
-        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        # Any real number as ControllerConfig takes it (numpy's float32 too), as a float.
+        if not (params.is_finite_number(period) and period > 0):
             raise ValueError(f"period must be a positive number of seconds, got {period!r}")
         if scheme not in SCHEMES:
             raise ValueError(f"integrator must be one of {', '.join(SCHEMES)}; got {scheme!r}")
@@ -149,11 +151,7 @@ class JointRateIntegrator(LeafSystem):
                     f"joint {i + 1}: lower limit {float(self._lower[i])!r} must "
                     f"be below upper limit {float(self._upper[i])!r}"
                 )
-            if not self._lower[i] <= q0[i] <= self._upper[i]:
-                raise ValueError(
-                    f"initial_positions[{i}] = {float(q0[i])!r} rad is outside the limits "
-                    f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}"
-                )
+        self._check_within("initial_positions", q0)
         if not isinstance(compiled, (bool, np.bool_)):
             raise ValueError(f"compiled must be true or false, got {compiled!r}")
         self._period = float(period)
@@ -210,12 +208,25 @@ class JointRateIntegrator(LeafSystem):
 
     def set_positions(self, context, q):
         """Set q in this system's ``context`` and restart the predictor (Euler next):
-        the default context's history and flag, then q (clipped to the limits)."""
-        q = np.clip(_six("q", q), self._lower, self._upper)
+        the default context's history and flag, then q.
+
+        Raises:
+            ValueError: a q outside the limits, named as the constructor names one.
+        """
+        q = _six("q", q)
+        self._check_within("q", q)
         if self._default_state is None:
             self._default_state = self.CreateDefaultContext().get_discrete_state().Clone()
         context.SetDiscreteState(self._default_state)
         context.SetDiscreteState(self._q_state, q)
+
+    def _check_within(self, name, q):
+        for i in range(6):
+            if not self._lower[i] <= q[i] <= self._upper[i]:
+                raise ValueError(
+                    f"{name}[{i}] = {float(q[i])!r} rad is outside the limits "
+                    f"[{float(self._lower[i])!r}, {float(self._upper[i])!r}] of joint {i + 1}"
+                )
 
     def _update(self, context, discrete_state):
         # Drake fills discrete_state with the current state before the update, so the
