@@ -40,6 +40,32 @@ def _models(tmp_path):
 # (case id, scenario YAML, a regular expression the one-line message must match)
 SCENARIO_CASES = [
     ("malformed_yaml", "duration: [1, 2\n", r"not valid YAML at line 2"),
+    # Text that cannot be written where a run goes (log.csv, metrics.json, a report,
+    # one line of a terminal) is refused when the file is read, naming the field (a
+    # lone surrogate failed after the whole run, naming no field, leaving files).
+    (
+        "name_lone_surrogate",
+        'name: "\\ud800"\nduration: 1\n',
+        r"name must be text that UTF-8 can encode, got '\\ud800'",
+    ),
+    ("name_nul", 'name: "a\\0b"\n', r"name must hold no control character.*'\\x00' at index 1"),
+    ("name_newline", 'name: "a\\nb"\n', r"name must hold no control character"),
+    ("name_esc", 'name: "\\e[31mred"\n', r"name must hold no control character.*'\\x1b'"),
+    ("name_line_separator", 'name: "a\\Lb"\n', r"name must hold no control character"),
+    ("hand_frame_nul", 'arm: {hand_frame: "tool\\0"}\n', r"arm\.hand_frame must hold no"),
+    (
+        "joint_name_surrogate",
+        'arm: {joints: [a, b, c, d, e, "\\udfff"]}\n',
+        r"arm\.joints\[5\] must be text that UTF-8 can encode",
+    ),
+    ("model_newline", 'model: "arm\\n.sdf"\n', r"model must hold no control character"),
+    ("package_esc", 'packages: ["\\e"]\n', r"packages\[0\] must hold no control character"),
+    ("model_arg_nul", 'model_args: {a: "x\\0"}\n', r"model_args\.a must hold no control"),
+    (
+        "model_arg_name_surrogate",
+        'model_args: {"\\ud800": 1}\n',
+        r"model_args: argument name must be text that UTF-8 can encode",
+    ),
     # YAML 1.2 requires unique keys (PyYAML silently kept the last).
     (
         "duplicate_duration",

@@ -107,6 +107,17 @@ def cluster():
             "unknown controller 'jacobian'",
         ),
         ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
+        # The spec's name is text of the files written, checked as a scenario's name is.
+        (
+            "initial_positions_deg.5: {values: [1]}",
+            'name: "\\ud800"\n',
+            "name must be text that UTF-8 can encode",
+        ),
+        (
+            "initial_positions_deg.5: {values: [1]}",
+            'name: "a\\nb"\n',
+            "name must hold no control character",
+        ),
         ("model: {values: [1.5]}", "", "model"),
         ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
         # An integer beyond a float's range is refused (not an OverflowError).

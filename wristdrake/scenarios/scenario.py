@@ -16,6 +16,7 @@ import os
 import re
 import types
 import typing
+import unicodedata
 from pathlib import Path
 
 import numpy as np
@@ -479,6 +480,7 @@ def _read(name, value, tp, shape):
                     if "item" in shape
                     else f"{name} must be {what}, got {_show(value)}"
                 )
+            check_text(f"{name}[{i}]", x)
         if "unique" in shape and len(set(value)) != len(value):
             raise ScenarioError(f"{name} names a {shape['unique']} twice: {value!r}")
         return list(value)
@@ -491,7 +493,7 @@ def _read(name, value, tp, shape):
     if tp is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{name} must be {what or 'a string'}, got {_show(value)}")
-        return value
+        return check_text(name, value)
     if tp is bool:
         if not isinstance(value, bool):
             raise ScenarioError(f"{name} must be true or false, got {_show(value)}")
@@ -577,13 +579,39 @@ def _read_model_args(args):
     for key, value in args.items():
         if not isinstance(key, str) or not key:
             raise ScenarioError(f"model_args: argument name {_show(key)} must be a name")
+        check_text("model_args: argument name", key)
         if isinstance(value, (dict, list)) or value is None or _too_large(value):
             raise ScenarioError(
                 f"model_args.{key} must be a string, a number or true/false, got {_show(value)}"
             )
+        if isinstance(value, str):
+            check_text(f"model_args.{key}", value)
     from wristdrake.arms.model_files import xacro_value
 
     return {k: xacro_value(v) for k, v in args.items()}
+
+
+def check_text(name, value):
+    """``value``, a text field of a scenario file, if it can be written where the
+    scenario goes (a report, a CSV, a JSON file, a terminal): encodable as UTF-8 (no lone
+    surrogate such as YAML's ``"\\ud800"``), one line and free of control characters
+    (NUL, newline, ESC, ...: Unicode's categories Cc, and Zl and Zp, its line and
+    paragraph separators); else a :class:`ScenarioError` naming the field.
+    """
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as e:
+        raise ScenarioError(
+            f"{name} must be text that UTF-8 can encode, got {value!r} "
+            f"({value[e.start]!r} at index {e.start})"
+        ) from None
+    for i, c in enumerate(value):
+        if unicodedata.category(c) in ("Cc", "Zl", "Zp"):
+            raise ScenarioError(
+                f"{name} must hold no control character or line break, got {value!r} "
+                f"({c!r} at index {i})"
+            )
+    return value
 
 
 def _too_large(x):

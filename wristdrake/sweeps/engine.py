@@ -230,6 +230,10 @@ def load_spec(path=None, *, text=None, base_dir=None, package_paths=()):
     name = raw.get("name", "")
     if not isinstance(name, str):
         raise SpecError(f"name must be a string, got {name!r}")
+    try:
+        scen.check_text("name", name)  # as a scenario's name: it goes into the files
+    except scen.ScenarioError as e:
+        raise SpecError(str(e)) from None
     axes_raw = raw.get("axes")
     if axes_raw is None:
         axes_raw = {}
