@@ -404,6 +404,84 @@ def test_a_refused_add_wrist_controller_leaves_the_builder_as_it_was(source, siz
     assert diagram.GetSubsystemByName("controller") is not None
 
 
+def _bad_sources(builder):
+    """(keyword arguments, error type, message pattern) of calls add_wrist_controller
+    refuses: each argument named, before anything is added."""
+    from pydrake.common.value import Value
+    from pydrake.systems.primitives import ConstantValueSource, Integrator
+
+    stray = ConstantVectorSource(np.zeros(6))  # not added to the builder
+    q = builder.AddSystem(Integrator(6))
+    text = builder.AddSystem(ConstantValueSource(Value("x")))
+    return [
+        (
+            dict(twist_source=stray.get_output_port()),
+            ValueError,
+            r"twist_source: the port 'y0' "
+            r"is of a system that is not in this builder",
+        ),
+        (
+            dict(positions_source=stray.get_output_port()),
+            ValueError,
+            r"positions_source: the "
+            r"port 'y0' is of a system that is not in this builder",
+        ),
+        (dict(twist_source="y0"), TypeError, r"twist_source must be an output port.*'y0'"),
+        (
+            dict(positions_source=q.get_input_port()),
+            TypeError,
+            r"positions_source must be an "
+            r"output port",
+        ),
+        (
+            dict(twist_source=text.get_output_port()),
+            ValueError,
+            r"twist_source must be a port "
+            r"of size 6, got an abstract-valued port",
+        ),
+        (dict(config={"dead_band": 1e-3}), TypeError, r"config must be a ControllerConfig.*dict"),
+        (dict(config=None), TypeError, r"config must be a ControllerConfig.*NoneType"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(7))
+def test_a_refused_source_or_config_leaves_the_builder_as_it_was(case):
+    """A port of a system outside the builder, a name given as a port, an input port, an
+    abstract port, a mapping as config: a TypeError or ValueError naming the argument,
+    nothing added, and the corrected call on the same builder builds (before: the stray
+    port's RuntimeError came after the controller was added, so the retry was refused
+    with "the builder already holds a system named 'controller'"; text and a dict were
+    AttributeErrors)."""
+    builder, plant, handles = _user_diagram()
+    kwargs, error, pattern = _bad_sources(builder)[case]
+    before = len(builder.GetSystems())
+    call = {"config": ctl.ControllerConfig(), **kwargs}
+    with pytest.raises(error, match=pattern) as info:
+        simulation.add_wrist_controller(builder, plant, handles, **call)
+    assert "\n" not in str(info.value)
+    assert len(builder.GetSystems()) == before
+    assert not builder.HasSubsystemNamed("controller")
+    good = builder.AddSystem(ConstantVectorSource(np.zeros(6))).get_output_port()
+    simulation.add_wrist_controller(
+        builder, plant, handles, config=ctl.ControllerConfig(), twist_source=good
+    )
+    assert builder.Build().GetSubsystemByName("controller") is not None
+
+
+def test_a_plant_outside_the_builder_is_refused_before_anything_is_added():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    builder = DiagramBuilder()
+    plant = MultibodyPlant(0.0)  # not added to the builder
+    handles = arm.add_arm(plant)
+    plant.Finalize()
+    with pytest.raises(ValueError, match=r"plant is not a system of this builder"):
+        simulation.add_wrist_controller(builder, plant, handles, config=ctl.ControllerConfig())
+    assert len(builder.GetSystems()) == 0
+    with pytest.raises(TypeError, match=r"builder must be a DiagramBuilder"):
+        simulation.add_wrist_controller(None, plant, handles, config=ctl.ControllerConfig())
+
+
 def test_add_wrist_controller_refuses_a_name_the_builder_holds():
     """A second controller under a name already in the builder: a ValueError naming it,
     before anything is added (not Drake's SystemExit at Build)."""

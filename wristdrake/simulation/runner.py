@@ -15,12 +15,12 @@ import math
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort, PortDataType
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from wristdrake import outputs
 from wristdrake.arms import model as arm
-from wristdrake.control.controller import WristRateController
+from wristdrake.control.controller import ControllerConfig, WristRateController
 from wristdrake.control.status import MODE_NAMES, status_names
 from wristdrake.scenarios import scenario as scen
 from wristdrake.simulation import command as systems
@@ -293,17 +293,33 @@ def add_wrist_controller(
         The controller system.
 
     Raises:
-        ValueError: a source port of the wrong size, a ``name`` (or its
+        TypeError: a ``builder`` that is not a DiagramBuilder, a ``config`` that is not a
+            ControllerConfig, a source that is not an output port (each named).
+        ValueError: a source port of the wrong size or of a system not in ``builder``, a
+            ``plant`` not in ``builder`` (when its state is read), a ``name`` (or its
             ``NAME_joint_selector``) the builder already holds, or an arm outside
             the class; nothing is added to ``builder`` then.
     """
     # Every check before the first system is added: a refused call leaves the
     # builder as it was, so the corrected call can be made on the same builder.
+    if not isinstance(builder, DiagramBuilder):
+        raise TypeError(f"builder must be a DiagramBuilder, got {type(builder).__name__}")
+    if not isinstance(config, ControllerConfig):
+        raise TypeError(
+            f"config must be a ControllerConfig (ControllerConfig(**values) for a "
+            f"mapping), got {type(config).__name__}"
+        )
     config = model_limits_config(config, plant, handles)
+    held = builder.GetSystems()
     if twist_source is not None:
-        _check_port_size("twist_source", twist_source, 6)
+        _check_source("twist_source", twist_source, held)
     if positions_source is not None:
-        _check_port_size("positions_source", positions_source, 6)
+        _check_source("positions_source", positions_source, held)
+    elif not any(system is plant for system in held):
+        raise ValueError(
+            "plant is not a system of this builder, so its state cannot be read; add it "
+            "to the builder, or give positions_source"
+        )
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     selector_name = f"{name}_joint_selector"
@@ -379,11 +395,22 @@ def model_limits_config(config, plant, handles):
     return dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles), **values)
 
 
-def _check_port_size(name, port, size):
-    if port.size() != size:
+def _check_source(name, port, held, size=6):
+    """``port`` of the argument ``name``: an output port of size ``size`` of one of the
+    systems ``held`` (the builder's), else a TypeError or ValueError naming ``name``."""
+    if not isinstance(port, OutputPort):
+        raise TypeError(f"{name} must be an output port (system.get_output_port()), got {port!r}")
+    system = port.get_system()
+    if not any(s is system for s in held):
         raise ValueError(
-            f"{name} must be a port of size {size}, got size {port.size()} ({port.get_name()!r})"
+            f"{name}: the port {port.get_name()!r} is of a system that is not in this "
+            f"builder ({system.get_name() or type(system).__name__!r}); add that system "
+            f"to the builder first"
         )
+    vector = port.get_data_type() == PortDataType.kVectorValued
+    if not vector or port.size() != size:
+        got = f"size {port.size()}" if vector else "an abstract-valued port"
+        raise ValueError(f"{name} must be a port of size {size}, got {got} ({port.get_name()!r})")
 
 
 def add_closed_loop(builder, scenario, meshcat=None, *, controller=None, command=None):
