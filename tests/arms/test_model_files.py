@@ -433,6 +433,91 @@ def test_hostile_model_files_one_line_exit_2(tmp_path, capsys, case, packages, e
     assert re.search(message, err[0]), err[0]
 
 
+# (id, joint 5's <limit> in the IRB 2400 URDF, the message's regular expression). The
+# first two ended the process inside Drake (a failed assertion in its Joint: exit 1,
+# nothing Python could catch); the others Drake refused after our check would have.
+BAD_LIMITS = [
+    ("lower_above_upper", 'lower="2.0944" upper="-2.0944" effort="100" velocity="6.2832"',
+     r"joint 'joint_5' has <limit lower='2.0944' upper='-2.0944'>; lower must not be above upper"),  # noqa: E501
+    ("negative_velocity", 'lower="-2.0944" upper="2.0944" effort="100" velocity="-1"',
+     r"joint 'joint_5' has <limit velocity='-1'>; its velocity limit must be a finite number >= 0"),  # noqa: E501
+    ("negative_effort", 'lower="-2.0944" upper="2.0944" effort="-100" velocity="6.2832"',
+     r"joint 'joint_5' has <limit effort='-100'>; its effort limit must be a finite number >= 0"),  # noqa: E501
+    ("nan_velocity", 'lower="-2.0944" upper="2.0944" effort="100" velocity="nan"',
+     r"<limit velocity='nan'>; its velocity limit must be a finite number"),
+    ("inf_effort", 'lower="-2.0944" upper="2.0944" effort="inf" velocity="6.2832"',
+     r"<limit effort='inf'>; its effort limit must be a finite number"),
+    ("text_upper", 'lower="-2.0944" upper="abc" effort="100" velocity="6.2832"',
+     r"<limit upper='abc'>; its upper limit must be a finite number"),
+    ("upper_left_out", 'lower="0.5" effort="100" velocity="6.2832"',  # URDF's upper: 0
+     r"<limit lower='0.5' upper='0'>; lower must not be above upper"),
+]  # fmt: skip
+
+
+def _irb2400_with(folder, limit):
+    text = (arm.models_dir() / "abb_irb2400.urdf").read_text()
+    joint5 = '<limit lower="-2.0944" upper="2.0944" effort="100" velocity="6.2832"/>'
+    assert text.count(joint5) == 1
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "bad.urdf"
+    path.write_text(text.replace(joint5, f"<limit {limit}/>"))
+    return path
+
+
+@pytest.mark.parametrize("case,limit,message", BAD_LIMITS, ids=[c[0] for c in BAD_LIMITS])
+def test_urdf_limits_drake_cannot_take_are_refused_before_it_parses(tmp_path, case, limit, message):
+    path = _irb2400_with(tmp_path, limit)
+    with pytest.raises(mut.ModelError, match=message) as info:
+        mut.load_model(path)
+    assert str(info.value).startswith(f"model {str(path)!r}: ")
+    assert "\n" not in str(info.value)
+    from pydrake.multibody.plant import MultibodyPlant
+
+    with pytest.raises(ValueError, match=message):
+        arm.add_arm(MultibodyPlant(0.0), url=str(path))
+
+
+def test_limits_drake_takes_are_kept():
+    # Zero effort (the fixture's macro writes effort="0"), equal limits of a joint off the
+    # check (a continuous joint's lower and upper are not Drake's), as published.
+    text = """<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+        <limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
+      <joint name="j2" type="continuous"><parent link="b"/><child link="c"/>
+        <limit lower="1" upper="-1" effort="3" velocity="2"/></joint></robot>"""
+    assert mut.check_urdf_limits(text, "r.urdf") is None
+
+
+def test_the_arm_command_on_a_urdf_with_lower_above_upper_is_one_line_exit_2(tmp_path):
+    """In a process of its own: before, Drake's assertion ended it (exit 1)."""
+    import subprocess
+    import sys
+
+    path = _irb2400_with(tmp_path, BAD_LIMITS[0][1])
+    done = subprocess.run(
+        [sys.executable, "-m", "wristdrake", "arm", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wristdrake: error: "), done.stderr
+    assert re.search(BAD_LIMITS[0][2], lines[0]), lines[0]
+
+
+def test_a_xacro_whose_expansion_has_lower_above_upper_is_refused(tmp_path):
+    root = Path(shutil.copytree(SUPPORT, tmp_path / "flipped"))
+    macro = root / "wd_macros" / "urdf" / "wd6_macro.xacro"
+    written = 'lower="${radians(-120)}" upper="${radians(120)}"'
+    assert macro.read_text().count(written) == 1
+    macro.write_text(
+        macro.read_text().replace(written, 'lower="${radians(120)}" upper="${radians(-120)}"')
+    )
+    with pytest.raises(mut.ModelError, match=r"lower must not be above upper"):
+        mut.load_model(root / XACRO.relative_to(SUPPORT), packages=[root])
+
+
 def test_a_link_loop_in_a_packages_folder_ends_the_search(tmp_path):
     root = Path(shutil.copytree(SUPPORT, tmp_path / "loop"))
     (root / "wd_macros" / "urdf" / "back").symlink_to(root)  # a link to an ancestor

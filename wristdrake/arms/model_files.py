@@ -34,6 +34,7 @@ import os
 import re
 import sys
 import threading
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 from xml.dom import minidom
@@ -664,6 +665,56 @@ def prepare_urdf(text, *, name, folder, packages, sdf=False):
     return text, list(dict.fromkeys(files)), left.note(name), absent
 
 
+# The joint types whose <limit lower upper> Drake's URDF parser reads (a continuous
+# joint's are ignored).
+_POSITION_LIMITED = ("revolute", "prismatic")
+
+
+def check_urdf_limits(text, reference):
+    """Refuse a ``<joint><limit>`` of URDF ``text`` that Drake's parser would end the
+    process on (a failed assertion in its Joint, which Python cannot catch): lower above
+    upper (of a revolute or prismatic joint), and a velocity or effort limit that is
+    negative or not finite. Text that is not well-formed XML is left to
+    :func:`prepare_urdf`, which names it.
+
+    Raises:
+        ModelError: naming the model, the joint and the values as the file writes them.
+    """
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if limit is None:
+            continue
+        where = f"model {reference!r}: joint {joint.get('name')!r}"
+        positions = joint.get("type") in _POSITION_LIMITED
+        values = {}
+        for key in (
+            ("lower", "upper", "velocity", "effort") if positions else ("velocity", "effort")
+        ):
+            written = limit.get(key)
+            if written is None:
+                continue
+            try:
+                values[key] = float(written)
+            except ValueError:
+                values[key] = math.nan
+            rate = key in ("velocity", "effort")
+            if not (math.isfinite(values[key]) and (values[key] >= 0 or not rate)):
+                raise ModelError(
+                    f"{where} has <limit {key}={written!r}>; its {key} limit must be a "
+                    f"finite number{' >= 0' if rate else ''}"
+                )
+        lower, upper = values.get("lower", 0.0), values.get("upper", 0.0)  # URDF's defaults
+        if positions and lower > upper:
+            raise ModelError(
+                f"{where} has <limit lower={limit.get('lower', '0')!r} "
+                f"upper={limit.get('upper', '0')!r}>; lower must not be above upper"
+            )
+
+
 def _file_uri(path):
     """``file://`` and the absolute path as it is: Drake takes what follows ``file://``
     as the path and does not percent-decode it (``Path.as_uri`` encodes a space as
@@ -860,6 +911,7 @@ def _load(reference, path, packages, model_args):
         except UnicodeDecodeError:
             raise ModelError(f"model {reference!r} is not UTF-8 text") from None
     if urdf is not None:
+        check_urdf_limits(urdf, reference)
         text, meshes, note, absent = prepare_urdf(
             urdf, name=name, folder=path.parent, packages=packages
         )
