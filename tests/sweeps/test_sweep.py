@@ -107,6 +107,17 @@ def cluster():
             "unknown controller 'jacobian'",
         ),
         ("initial_positions_deg.5: {uniform: [0, 10]}", "", "needs random sampling"),
+        # The spec's name is text of the files written, checked as a scenario's name is.
+        (
+            "initial_positions_deg.5: {values: [1]}",
+            'name: "\\ud800"\n',
+            "name must be text that UTF-8 can encode",
+        ),
+        (
+            "initial_positions_deg.5: {values: [1]}",
+            'name: "a\\nb"\n',
+            "name must hold no control character",
+        ),
         ("model: {values: [1.5]}", "", "model"),
         ("controller.dead_band: {values: [1.0e-5, 2.0]}", "", "value 2.0: controller: dead_band"),
         # An integer beyond a float's range is refused (not an OverflowError).
@@ -119,6 +130,13 @@ def cluster():
         # An index is ASCII digits: int() would read Arabic-Indic 3 and 1_0 as 3 and 10.
         ("initial_positions_deg.\u0663: {values: [1]}", "", "is not an entry"),
         ("command.0_0.twist.0: {values: [1]}", "", "is not an entry"),
+        # Each run's controller name sets controller.method: an axis on it would be
+        # overwritten while its column recorded the value as if it had run.
+        (
+            "controller.method: {values: [resolved_rate, coordinated]}",
+            "",
+            "axes.controller.method: the controllers list chooses the method",
+        ),
         # YAML 1.2: yes is a word, not YAML 1.1's true.
         (
             "controller.limit_aware: {values: [yes]}",
