@@ -562,6 +562,15 @@ def test_each_law_function_compiled_equals_its_plain_python_self():
             (rr.rotation_log, (rr.rotation_exp(np.array([math.pi - 1e-9, 0.0, 0.0])),)),
             (rr.closest_approach, (rr.forearm_axis_in_hand(t5, t6), w)),
             (rr.cut_ahead, (t5 + 0.01, t6, w, 0.02)),
+            (
+                rr.chord_joint4,
+                (
+                    rng.uniform(-1, 1, 6),
+                    rr.rotation_exp(rng.normal(size=3)),
+                    w,
+                    float(rng.uniform(0, 1)),
+                ),
+            ),
             (rr.arm_rates_of, (rng.normal(size=3), rng.uniform(-1, 1, 6), P)),
             (
                 rr.least_deviation_step,

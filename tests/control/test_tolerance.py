@@ -348,6 +348,108 @@ def test_the_cut_removes_the_lag_and_the_log_says_the_deviation(tmp_path):
     assert header == [*simulation.LOG_COLUMNS, simulation.STATUS_NAMES_COLUMN]
 
 
+def _forearm_tilt(A_T, R0, w, t):
+    """Z6 in the forearm's axes A_T R0 exp(t [w]x) e_z at time(s) t (Rodrigues'
+    formula about w, independent of the law's rotation_exp)."""
+    u = w / np.linalg.norm(w)
+    e_z = np.array([0.0, 0.0, 1.0])
+    angle = np.atleast_1d(t)[:, None] * np.linalg.norm(w)
+    z6 = e_z * np.cos(angle) + np.cross(u, e_z) * np.sin(angle)
+    z6 = z6 + np.outer(1 - np.cos(angle[:, 0]), u * u[2])
+    return (A_T @ R0 @ z6.T).T.squeeze()
+
+
+def test_the_chord_lies_along_the_path_where_it_comes_closest():
+    """chord_joint4 against a dense search of the path itself: the hand's Z6 in the
+    forearm's axes along R0 exp(t [w]x) (joints 1-3 still), its nearest approach to
+    joint 4's axis found on a grid of 200,001 times and refined by a parabola, and
+    the path's direction there by central differences. Joint 4's chord angle is
+    that direction (either way along it, to 1e-6 rad) and the nearer of the two to
+    joint 4 now (within pi/2)."""
+    rng = np.random.default_rng(19)
+    checked = 0
+    for _ in range(40):
+        q = np.concatenate(
+            [rng.uniform(-1.5, 1.5, 4), rng.uniform(-0.2, 0.2, 1), rng.uniform(-3, 3, 1)]
+        )
+        w = np.append(rng.normal(size=2), rng.normal() * 0.1)
+        w *= 0.5 / np.linalg.norm(w)
+        delta, psi = rr.path_closest_approach(rr.forearm_axis_in_hand(q[4], q[5]), w)
+        if psi is None or psi < 0 or delta < 1e-3:
+            continue
+        A_T = kinematics.hand_rotation([*q[:3], 0, 0, 0]).T
+        R0 = kinematics.hand_rotation(q)
+
+        def tilt(t, A_T=A_T, R0=R0, w=w):
+            return _forearm_tilt(A_T, R0, w, t)
+
+        ts = np.linspace(0.0, 2 * math.pi / 0.5, 200_001)
+        z = tilt(ts)[:, 2]
+        k = int(np.argmax(z))  # the forearm axis is Z: the largest z is the least theta5
+        k = min(max(k, 1), len(ts) - 2)
+        a, b, c = z[k - 1], z[k], z[k + 1]
+        dt = ts[1] - ts[0]
+        t_c = ts[k] + 0.5 * dt * (a - c) / (a - 2 * b + c)
+        tangent = (tilt(t_c + 1e-6) - tilt(t_c - 1e-6))[:2]
+        theta4_c = rr.chord_joint4(q, R0, w, psi)
+        across = math.sin(theta4_c - math.atan2(tangent[1], tangent[0]))
+        assert abs(across) < 1e-6
+        assert abs(theta4_c - q[3]) <= math.pi / 2 + 1e-12
+        checked += 1
+    assert checked >= 10
+
+
+@pytest.mark.parametrize("theta5_deg, phi_deg, eps_deg", [(9, -82, 2), (6, -85, 1), (9, -87, 1)])
+def test_the_chord_keeps_the_commands_speed_and_deviates_by_the_pass_distance(
+    theta5_deg, phi_deg, eps_deg
+):
+    """Starts well before the closest approach (theta5 >= 6 deg, the pass
+    delta = asin(sin theta5 sin(90 deg + phi)) 0.47-1.25 deg, under 0.9 eps): on the
+    chord joint 4 turns by asin(sin delta / sin theta5) < 9 deg, against the exact
+    path's near 180 deg (and about as much again back off it onto the other
+    branch's exact path), and the hand keeps the command's speed: no lag at ideal time
+    2.5 s (at most two steps, the issue's measure), where the exact path lags past it.
+    The deviation peaks at the pass distance: the hand's Z6 lies on joint 4's axis
+    when joint 5 crosses zero, at least about delta from the reference's (the
+    closest approach), and the chord never strays farther (1 % allowed)."""
+    delta = math.asin(math.sin(theta5_deg * DEG) * math.sin((90 + phi_deg) * DEG))
+    runs = {}
+    for eps in (0.0, eps_deg):
+        s = _scenario(eps, [0, 30, 60, 0, theta5_deg, 0], phi_deg)
+        log = simulation.simulate(s)
+        at = analysis.analyze_run(
+            t=log.t,
+            q=log.q,
+            v=log.v,
+            tip=log.tip,
+            segments=s.command_segments(),
+            rate_limits=log.rate_limits,
+            lower=log.lower,
+            upper=log.upper,
+            period=s.controller.period,
+            duration=s.duration,
+            arm=kinematics.PAPER_ARM,
+            lag_at=2.5,
+        )
+        runs[eps] = (log, at)
+    exact, exact_at = runs[0.0]
+    cut, cut_at = runs[eps_deg]
+    two_steps = 2 / 32
+    assert exact_at.lag_at_s is None or exact_at.lag_at_s > 1.0
+    assert cut_at.lag_at_s is not None and cut_at.lag_at_s <= two_steps
+    assert np.ptp(exact.q[:, 3]) > 150 * DEG
+    # Joint 4's whole travel: the turn onto the chord and back off it on the other
+    # branch (twice asin(sin delta / sin theta5): 9-17 deg here), plus what the exact
+    # step turned it before the trigger (G < 1).
+    assert np.ptp(cut.q[:, 3]) < 20 * DEG
+    dev = cut.orientation_deviation.max()
+    assert 0.9 * delta <= dev <= 1.01 * delta < eps_deg * DEG
+    # The chord's signature: the first step in the tube turns joint 4 against the
+    # exact path's swing at the same instant.
+    first = int(np.flatnonzero(cut.status.astype(int) & rr.STATUS_TOLERANCE)[0])
+    assert cut.v[first + 1, 3] * exact.v[first + 1, 3] < 0
+
+
 def test_a_tolerance_changes_nothing_away_from_the_singularity():
     """theta5 = 60 deg: the tube never engages, the rates are those of eps = 0 bit for bit."""
     kin, lower, upper = arm_setup("paper")

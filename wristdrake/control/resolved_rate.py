@@ -957,8 +957,11 @@ def exact_step(q, twist, P, method, memory, room_up, room_down, out):
 
 
 # --- singular_tolerance: a bounded tube around the exact path -----------------------
-# The exact step's G below this starts the look-ahead for a cut through theta5 = 0.
-TOLERANCE_TRIGGER_SCALE = 0.5
+# The exact step's G below this starts the look-ahead for a cut through theta5 = 0:
+# 1, as soon as the exact path is slowed at all (from then on every step on it lags;
+# turning joint 4 onto the chord takes, near the singularity, as long as the hand
+# takes to reach the closest approach from where G first drops below 1).
+TOLERANCE_TRIGGER_SCALE = 1.0
 # A cut starts when the commanded path passes within this fraction of eps of theta5 = 0.
 TOLERANCE_CUT_FRACTION = 0.9
 # Deviation (rad) below which the hand counts as back on the exact path.
@@ -969,6 +972,10 @@ PURE_ROTATION = 1e-9
 # The progress along the path tried each step in the tube, fastest first (1: the
 # command in force, 0: the reference waits and the hand closes on it).
 TOLERANCE_PROGRESS = (1.0, 0.5, 0.25, 0.125, 0.0)
+# Before the closest approach the chord step is tried at progress 1, 1 - 1/16, ..., 0:
+# the fastest that keeps within the tube (finer than the steps above, as every
+# step short of 1 is lag that is never made up).
+TOLERANCE_CHORD_STEPS = 16
 # Gauss-Newton iterations of the least-deviation step, and its regularisation
 # (rad^2): at theta5 = 0 it picks the least counter-rotation of joints 4 and 6.
 TOLERANCE_ITERATIONS = 4
@@ -1111,16 +1118,9 @@ def forearm_axis_in_hand(theta5, theta6):
 @fast.jit
 def cut_ahead(theta5, theta6, w, eps):
     """The tube's trigger test on the path ahead (:func:`path_closest_approach`): the
-    path passes within 0.9 eps of theta5 = 0 ahead, and the hand now lies at least
-    twice that distance from it (the wrist already tilts toward the singularity, so
-    joint 5 alone can carry the hand through it)."""
+    path passes within 0.9 eps of theta5 = 0, and that closest approach lies ahead."""
     delta, psi, has_psi = closest_approach(forearm_axis_in_hand(theta5, theta6), w)
-    return (
-        has_psi
-        and psi >= 0.0
-        and delta < TOLERANCE_CUT_FRACTION * eps
-        and abs(math.sin(theta5)) >= 2.0 * math.sin(delta)
-    )
+    return has_psi and psi >= 0.0 and delta < TOLERANCE_CUT_FRACTION * eps
 
 
 @fast.jit
@@ -1199,6 +1199,59 @@ def least_deviation_step(theta, R_target, lo, hi):
 
 
 @fast.jit
+def chord_joint4(theta, R_ref, w, psi):
+    """Joint 4's angle (rad) for the chord through the singularity.
+
+    In the forearm's axes (joint 4's axis along Z) the hand's Z axis tilts by
+    (cos theta4 sin theta5, sin theta4 sin theta5): joint 5 moves it along the ray
+    of direction theta4, through the singularity at theta5 = 0 and out on the other
+    side. The chord is the ray parallel to the commanded path where the path comes
+    closest to the singularity (azimuth ``psi`` about w ahead of ``R_ref``): there
+    the hand on the chord lies delta (the closest approach) from the path, and
+    passes through theta5 = 0 with joint 4 still, onto the other wrist branch,
+    instead of joint 4 turning by pi - 2 asin(sin delta / sin theta5) around it.
+    Of the two directions along the path, the one nearer joint 4's angle now."""
+    size = _norm3(w)
+    R_c = kinematics.mul3(R_ref, rotation_exp(w * (psi / size)))
+    arm = np.zeros(6)
+    arm[0], arm[1], arm[2] = theta[0], theta[1], theta[2]
+    W_c = kinematics.tmul3(_hand_rotation(arm), R_c)  # the wrist's rotation there
+    tx = W_c[0, 0] * w[1] - W_c[0, 1] * w[0]  # the path's tangent: W_c (w x e_z)
+    ty = W_c[1, 0] * w[1] - W_c[1, 1] * w[0]
+    turn = math.atan2(ty, tx) - theta[3]
+    turn -= math.pi * math.floor(turn / math.pi + 0.5)  # into [-pi/2, pi/2)
+    return theta[3] + turn
+
+
+@fast.jit
+def _tube_candidate(d, theta, R_t, history, started, room_up, room_down, P):
+    """The wrist displacements ``d`` as rates of one step: (inside the position
+    limits, the rates, the new angles, the deviation from ``R_t`` they reach)."""
+    h, ab2 = P.period, P.ab2
+    limits = P.rate_limits
+    step_rates = np.zeros(6)
+    moved = np.zeros(6)
+    for j in range(3):
+        i = j + 3
+        if d[j] == 0.0:
+            continue  # held: the integrator does not move it
+        rate = rate_for_step(d[j], history[i], h, ab2, started)
+        step_rates[i] = _clip(rate, -limits[i], limits[i])
+        moved[i] = displacement(step_rates[i], history[i], h, ab2, started)
+    inside = True
+    for i in range(3, 6):
+        if moved[i] > 0.0:
+            inside = inside and (moved[i] < room_up[i] if P.limit_aware else moved[i] <= room_up[i])
+        elif moved[i] < 0.0:
+            inside = inside and (
+                -moved[i] < room_down[i] if P.limit_aware else -moved[i] <= room_down[i]
+            )
+    theta_new = theta + moved
+    reached = kinematics.rotation_angle_of(R_t, _hand_rotation(theta_new))
+    return inside, step_rates, theta_new, reached
+
+
+@fast.jit
 def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
     """The tube's step in canonical angles (:func:`solve_tolerant_step`): rates and
     the new memory into ``out`` (:class:`Outputs`); returns (mode, scale, status,
@@ -1256,37 +1309,36 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
         allowed = max(eps * (1.0 - TOLERANCE_RETURN_RATE * past), BACK_ON_PATH)
     else:
         allowed = BACK_ON_PATH
+    chord = has_psi and psi >= 0.0
+    theta4_c = chord_joint4(theta, R_ref, w, psi) if chord else theta[3]
     have_fallback = False
     fb_rates = np.zeros(6)
     fb_theta = np.zeros(6)
     fb_R = np.eye(3)
     fb_reached, fb_s = 0.0, 0.0
+    if chord:
+        # Joint 4 turned toward the chord (as far as this step allows), joints 5
+        # and 6 the least deviation about it, at the fastest progress that keeps
+        # within the tube.
+        lo_c, hi_c = lo.copy(), hi.copy()
+        lo_c[0] = hi_c[0] = _clip(theta4_c - theta[3], lo[0], hi[0])
+        for k in range(TOLERANCE_CHORD_STEPS + 1):
+            s = 1.0 - k / TOLERANCE_CHORD_STEPS
+            R_t = kinematics.mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
+            d = least_deviation_step(theta, R_t, lo_c, hi_c)
+            inside, step_rates, theta_new, reached = _tube_candidate(
+                d, theta, R_t, history, started, room_up, room_down, P
+            )
+            if inside and reached <= min(eps, allowed):
+                return _tube_result(step_rates, theta_new, R_t, reached, s, w, eps, deviation, out)
     for s in TOLERANCE_PROGRESS:
         R_t = kinematics.mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
         d = least_deviation_step(theta, R_t, lo, hi)
-        step_rates = np.zeros(6)
-        moved = np.zeros(6)
-        for j in range(3):
-            i = j + 3
-            if d[j] == 0.0:
-                continue  # held: the integrator does not move it
-            rate = rate_for_step(d[j], history[i], h, ab2, started)
-            step_rates[i] = _clip(rate, -limits[i], limits[i])
-            moved[i] = displacement(step_rates[i], history[i], h, ab2, started)
-        inside = True
-        for i in range(3, 6):
-            if moved[i] > 0.0:
-                inside = inside and (
-                    moved[i] < room_up[i] if P.limit_aware else moved[i] <= room_up[i]
-                )
-            elif moved[i] < 0.0:
-                inside = inside and (
-                    -moved[i] < room_down[i] if P.limit_aware else -moved[i] <= room_down[i]
-                )
+        inside, step_rates, theta_new, reached = _tube_candidate(
+            d, theta, R_t, history, started, room_up, room_down, P
+        )
         if not inside:
             continue
-        theta_new = theta + moved
-        reached = kinematics.rotation_angle_of(R_t, _hand_rotation(theta_new))
         if s == 0.0 and (reached <= eps or reached < deviation):
             # Standing still, closing on the reference (also when eps was lowered
             # below the deviation in force, as a teleop slider may).
