@@ -1124,6 +1124,27 @@ def cut_ahead(theta5, theta6, w, eps):
 
 
 @fast.jit
+def tube_entry(theta5, theta6, w, eps, limits):
+    """The tube's trigger test (with the exact step slowed, G < 1): a cut ahead
+    (:func:`cut_ahead`), or a command within the wrist's rate limits (so that only
+    the wrist singularity slows it) on a path whose closest approach lies behind,
+    by less than 1 / TOLERANCE_RETURN_RATE s of commanded motion: there the tube
+    lets joints 4 and 6 fall behind the exact path's swing away from the
+    singularity by up to eps of orientation instead of slowing the hand. (A pass
+    ahead too far to cut runs exactly: following it within the tube on the same
+    branch only delays the swing.)"""
+    delta, psi, has_psi = closest_approach(forearm_axis_in_hand(theta5, theta6), w)
+    if not has_psi:
+        return False
+    if psi >= 0.0 and delta < TOLERANCE_CUT_FRACTION * eps:
+        return True
+    size = _norm3(w)
+    if size > min(limits[3], min(limits[4], limits[5])):
+        return False
+    return psi < 0.0 and -psi / size < 1.0 / TOLERANCE_RETURN_RATE
+
+
+@fast.jit
 def _box_least_squares(J, e, lo, hi):
     """The d within [lo, hi] (three entries) least in |J d - e|^2 + lambda |d|^2.
 
@@ -1443,7 +1464,7 @@ def _model_step(q, twist, P, method, memory, out):
             and mode == MODE_RESOLVED_RATE
             and not status & STATUS_HOLD
             and scale < TOLERANCE_TRIGGER_SCALE
-            and cut_ahead(theta[4], theta[5], w, eps)
+            and tube_entry(theta[4], theta[5], w, eps, P.rate_limits)
         ):
             enter = True
             kinematics.hand_rotation_into(theta, R_ref)
