@@ -450,6 +450,42 @@ def test_the_chord_keeps_the_commands_speed_and_deviates_by_the_pass_distance(
     assert cut.v[first + 1, 3] * exact.v[first + 1, 3] < 0
 
 
+def test_the_tube_keeps_the_speed_on_the_way_out_of_a_pass_behind():
+    """A start 2 deg from the singularity moving away from a pass 0.35 deg behind
+    it (0.5 rad/s about an axis 10 deg off +Y6): the exact path must still turn
+    joint 4 faster than its limit at first, and lags 0.11 s; with eps = 1 deg the
+    tube (resolved_rate.tube_entry) lets joint 4 fall behind the swing by less than
+    eps, and the hand keeps the command's speed (no lag at ideal time 2.5 s)."""
+    lags, devs = {}, {}
+    for eps in (0.0, 1.0):
+        s = _scenario(eps, [0, 30, 60, 0, 2, 0], 80)
+        q0, w = np.radians(s.initial_positions_deg), np.array(s.command_segments()[0][1][:3])
+        delta, psi = rr.path_closest_approach(rr.forearm_axis_in_hand(q0[4], q0[5]), w)
+        assert psi < 0 and not rr.cut_ahead(q0[4], q0[5], w, eps * DEG)
+        assert rr.tube_entry(q0[4], q0[5], w, eps * DEG, np.full(6, 0.5))
+        log = simulation.simulate(s)
+        at = analysis.analyze_run(
+            t=log.t,
+            q=log.q,
+            v=log.v,
+            tip=log.tip,
+            segments=s.command_segments(),
+            rate_limits=log.rate_limits,
+            lower=log.lower,
+            upper=log.upper,
+            period=s.controller.period,
+            duration=s.duration,
+            arm=kinematics.PAPER_ARM,
+            lag_at=2.5,
+        )
+        lags[eps] = at.lag_at_s
+        devs[eps] = 0.0 if log.orientation_deviation is None else log.orientation_deviation.max()
+    assert lags[0.0] > 2 / 32 and lags[1.0] <= 2 / 32
+    assert 0.0 < devs[1.0] <= 1.0 * DEG
+    # A command beyond the wrist's rate limits is slowed by them anywhere: no tube.
+    assert not rr.tube_entry(q0[4], q0[5], 4 * w, 1.0 * DEG, np.full(6, 0.5))
+
+
 def test_a_tolerance_changes_nothing_away_from_the_singularity():
     """theta5 = 60 deg: the tube never engages, the rates are those of eps = 0 bit for bit."""
     kin, lower, upper = arm_setup("paper")

@@ -71,4 +71,10 @@ from wristdrake.analysis.metrics import (  # noqa: F401
     twist_exp_many,
     undone_swings,
 )
+from wristdrake.analysis.tube_bound import (  # noqa: F401
+    RESOLUTION_RAD,
+    TIME_STEP_S,
+    tube_no_lag_possible,
+)
+
 # Not imported here (imported on use): plots.

@@ -99,6 +99,7 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     solve_step,
     solve_tolerant_step,
     step_parameters,
+    tube_entry,
     wrist_rates,
 )
 from wristdrake.control.status import (  # noqa: F401
