@@ -1670,21 +1670,27 @@ def solve_tolerant_step(q, twist, p, memory, method=None):
 
     Off the tube the step is the exact one (:func:`solve_step` with eps 0). The
     tube is entered, with the command a rotation about the wrist centre (joints
-    1-3 still), when the exact step is slowed below G = 0.5
-    (:data:`TOLERANCE_TRIGGER_SCALE`) and the commanded path passes
-    within 0.9 eps of theta5 = 0 ahead (:func:`path_closest_approach`). From then
-    the controller keeps in its memory the exact path's orientation where the hand
-    should be (the reference, advanced each step by the command in force), and
-    each step:
+    1-3 still), when the exact step is slowed at all (G < 1,
+    :data:`TOLERANCE_TRIGGER_SCALE`) and :func:`tube_entry` holds: the commanded
+    path passes within 0.9 eps of theta5 = 0 ahead (:func:`cut_ahead`), or, with
+    the command within the wrist's rate limits, its closest approach lies behind
+    by less than 1 s of commanded motion. From then the controller keeps in its
+    memory the exact path's orientation where the hand should be (the reference,
+    advanced each step by the command in force), and each step:
 
-    1. advances the reference by s h w for the largest s of
-       :data:`TOLERANCE_PROGRESS` (1 = the command's speed) for which
-    2. the wrist move within the rate limits and the room to the position limits
-       (with ``limit_aware``, :func:`limit_step` of it) that brings the hand
-       nearest the advanced reference (:func:`least_deviation_step`: near the
-       singularity joint 5 cuts through zero, joints 4 and 6 move by the least
-       rotation) ends, as the integrator will move the joints, within eps of it
-       (checked on the forward kinematics);
+    1. until the reference passes the closest approach, the chord
+       (:func:`chord_joint4`): joint 4 turned toward the line through the
+       singularity parallel to the path there, as far as its rate and room allow,
+       joints 5 and 6 the least deviation about that, at the largest progress s of
+       1, 15/16, ..., 0 that ends within eps of the advanced reference;
+    2. else (and when no chord step fits), the largest s of
+       :data:`TOLERANCE_PROGRESS` for which the wrist move within the rate limits
+       and the room to the position limits (with ``limit_aware``,
+       :func:`limit_step` of it) that brings the hand nearest the advanced
+       reference (:func:`least_deviation_step`) ends, as the integrator will move
+       the joints, within the tube of it (eps, narrowing to the path over 1 s of
+       commanded motion past the closest approach; checked on the forward
+       kinematics);
     3. if no s passes, the hand closes on the reference standing still (s = 0)
        when that stays within eps (or, with eps lowered below the deviation in
        force, reduces it), else every joint is held (the deviation is what it was).
