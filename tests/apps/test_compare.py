@@ -146,7 +146,7 @@ def test_a_hostile_singular_tolerance_is_one_line_and_exit_2(value, tmp_path, ca
 # An ABB IRB 2400 start near its wrist singularity (joint 5 at 3 deg), the flange turned
 # about the wrist centre at the rate limits: the run docs/sweeps.md measures with
 # simulation.simulate ("singular_tolerance on three arms"): with eps = 2 deg it
-# completes, cutting through theta5 = 0 (orientation 1.09 deg off the exact path);
+# completes, cutting through theta5 = 0 (orientation 0.73 deg off the exact path);
 # on the exact path it does not complete in the 6 s window.
 ABB_NEAR_SINGULAR = """\
 name: ABB near the wrist singularity
