@@ -72,6 +72,7 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     STATUS_TOLERANCE,
     TAIL_CUTOFF,
     TILT_TOLERANCE,
+    TOLERANCE_CHORD_STEPS,
     TOLERANCE_CUT_FRACTION,
     TOLERANCE_ITERATIONS,
     TOLERANCE_PROGRESS,
@@ -83,6 +84,7 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     StepParameters,
     StepResult,
     canonical_rooms,
+    chord_joint4,
     coordination_target,
     cut_ahead,
     forearm_axis_in_hand,
@@ -97,6 +99,7 @@ from wristdrake.control.resolved_rate import (  # noqa: F401
     solve_step,
     solve_tolerant_step,
     step_parameters,
+    tube_entry,
     wrist_rates,
 )
 from wristdrake.control.status import (  # noqa: F401
