@@ -428,3 +428,97 @@ def test_a_command_that_reverses_many_times_is_judged_at_the_visit_that_goes_on(
     assert m.on_path and m.completed
     assert m.progress == pytest.approx(1.0, abs=1e-6)
     assert m.late_s == 0.0 and m.lag_at_s == pytest.approx(0.0, abs=1e-6)
+
+
+_BOUND_FIELDS = (
+    "completed",
+    "progress",
+    "late_s",
+    "bound_completed",
+    "lag_at_ideal_s",
+    "lag_bound_s",
+    "lag_at_s",
+    "on_path",
+    "stopped_by_joint_limit",
+)
+
+
+def _report(text):
+    m = mut.analyze(simulation.simulate(scen.load_scenario(text=text)))
+    return m, {k: getattr(m, k) for k in _BOUND_FIELDS}
+
+
+def test_a_command_starting_at_the_end_is_the_all_zero_command():
+    # A segment that starts at the window's end moves nothing inside it: the independent
+    # expectation is the report of the all-zero command (completed, no lateness), not
+    # "late by the whole duration" (it was 1.996 s, progress 0.002).
+    late, late_fields = _report("duration: 2\ncommand: [{start: 2, twist: [0.5, 0, 0, 0, 0, 0]}]\n")
+    _, zero_fields = _report("duration: 2\ncommand: [{start: 0, twist: [0, 0, 0, 0, 0, 0]}]\n")
+    assert zero_fields["completed"] is True and zero_fields["late_s"] == 0.0
+    for key, value in zero_fields.items():
+        if isinstance(value, float):
+            assert late_fields[key] == pytest.approx(value, abs=1e-12), key
+        else:
+            assert late_fields[key] == value, key
+    assert mut.not_completed_note(late) == ""
+    # After the end too, and after a motion: the same report as without the segment.
+    moving = "duration: 2\ninitial_positions_deg: [0, 30, 60, 20, 45, 0]\n"
+    base = moving + "command: [{start: 0, twist: [0, 0, 0.3, 0, 0, 0]}]\n"
+    more = moving + (
+        "command: [{start: 0, twist: [0, 0, 0.3, 0, 0, 0]},"
+        " {start: 2, twist: [0.5, 0, 0, 0, 0, 0]}, {start: 5, twist: [0, 0.5, 0, 0, 0, 0]}]\n"
+    )
+    assert _report(more)[1] == _report(base)[1]
+
+
+@pytest.mark.parametrize("duration", [2.0, 4.0])
+def test_a_command_starting_just_before_the_end_is_not_late(duration):
+    # The command starts 0.01 s before the end (less than the control step of 1/32 s):
+    # the ideal stands still until then, the hand with it; the last sample is within the
+    # two steps of slack of the end, so the run completes, as far as the fastest
+    # controller (it was "late by 3.996 s" for 4 s: the standing pose's nearest ideal
+    # time went to 0). The hand stands at the pause's end: progress (d - 0.01) / d.
+    m, f = _report(
+        f"duration: {duration}\ninitial_positions_deg: [0, 30, 60, 20, 45, 0]\n"
+        f"command: [{{start: {duration - 0.01}, twist: [0.5, 0, 0, 0, 0, 0]}}]\n"
+    )
+    assert f["completed"] is True and f["on_path"] is True
+    assert f["late_s"] == 0.0 and f["bound_completed"] is True
+    assert f["progress"] == pytest.approx((duration - 0.01) / duration, abs=1e-9)
+    # s* = d - 2 h (the bound moves at the command's speed, M = 2 rad/s): no lag there.
+    assert f["lag_at_ideal_s"] == pytest.approx(duration - 2 * H, abs=1e-9)
+    assert f["lag_bound_s"] == pytest.approx(0.0, abs=1e-9)
+    assert f["lag_at_s"] == pytest.approx(0.0, abs=1e-9)
+    assert mut.not_completed_note(m) == ""
+
+
+@pytest.mark.parametrize("w", [1e-15, 1e-12, 1e-9, 1e-8, 1e-6])
+def test_a_tiny_twist_followed_is_completed(w):
+    # 4 s at w rad/s about X6 moves the hand points by at most 4 w 0.188 m: below the
+    # analysis' resolution (1e-9 of their size, about 1 m) up to w = 1e-9, a motion
+    # above. Either way the hand follows it and the run completes (1e-15 read
+    # "late by 0.125 s": the nearest ideal time of a motion of rounding size is noise).
+    m, f = _report(
+        "duration: 4\ninitial_positions_deg: [0, 30, 60, 0, 45, 0]\n"
+        f"command: [{{start: 0, twist: [{w}, 0, 0, 0, 0, 0]}}]\n"
+    )
+    assert f["completed"] is True and f["late_s"] == 0.0
+    assert f["progress"] == pytest.approx(1.0, abs=1e-9)
+    assert f["lag_at_s"] == pytest.approx(0.0, abs=H)
+    assert mut.not_completed_note(m) == ""
+
+
+def test_the_ideal_stands_where_it_moves_less_than_the_resolution():
+    q0 = np.array([0.0, 30.0, 60.0, 20.0, 45.0, 0.0]) * DEG
+    segments = [(0.0, [0, 0, 0.3, 0, 0, 0]), (1.0, [0.0] * 6), (1.5, [1e-12, 0, 0, 0, 0, 0])]
+    segments += [(2.0, [0, 0, 0.3, 0, 0, 0]), (3.0, [0.0] * 6), (4.0, [0.5, 0, 0, 0, 0, 0])]
+    ideal = mut.IdealMotion(segments, q0)
+    # Hand points: the tip 0.188 m along Z6 and 0.188 m along X6, Y6: r = 0.188 m; the
+    # segment from 4 s starts at the window's end and moves nothing.
+    lengths = ideal.path_lengths(4.0)
+    np.testing.assert_allclose(lengths, [0, 0.3 * 0.188, 0, 0.5e-12 * 0.188, 0.3 * 0.188, 0, 0])
+    assert ideal.end_time(4.0) == 3.0
+    assert ideal.pauses(4.0) == [(1.0, 2.0)]  # the zero and the 1e-12 segments, merged
+    assert ideal.end_time(3.5) == 3.0 and ideal.end_time(2.5) == 2.5
+    # Everything at or after the end: it stands throughout.
+    assert mut.IdealMotion([(2.0, [0.5, 0, 0, 0, 0, 0])], q0).end_time(2.0) == 0.0

@@ -35,6 +35,10 @@ from wristdrake.scenarios.schedule import segment_in_force
 COMPLETION_TOLERANCE_M = 0.005
 COMPLETION_TOLERANCE_DEG = 2.0
 DENSE_FACTOR = 8  # ideal samples per control period
+# Two hand poses whose hand points differ by less than this fraction of the points' size
+# are the same pose to the analysis (its nearest-time search cannot tell them apart): an
+# ideal motion that moves less on a segment stands still there.
+SAME_POSE_RELATIVE = 1e-9
 # A rate below this fraction of its joint's limit has no sign (reversal counting).
 REVERSAL_TOLERANCE = 1e-3
 # An oscillation: at least this many reversals, each within the gap of the previous one.
@@ -321,17 +325,55 @@ class IdealMotion:
         self._speed = np.array([float(np.linalg.norm(t[:3])) for t in self._twists])
         self._W = np.array([_skew(t[:3]) for t in self._twists])
         self._W2 = self._W @ self._W
+        # The size of the hand points at the start (their largest coordinate, m): the
+        # scale of the analysis' resolution (SAME_POSE_RELATIVE).
+        start_points = hand_points(self._R0[:1], self._p0[:1], probe_length, self.p_HT)
+        self.size = max(float(np.max(np.abs(start_points))), 1e-300)
+
+    def path_lengths(self, duration):
+        """Per segment, a bound (m) on how far the hand points (:func:`hand_points`: the
+        tip and the points ``probe_length`` along X and Y) move within [0, ``duration``]:
+        (|v| + |w| r) times the part of the segment inside the window, r the farthest
+        hand point from the hand's origin (0 for a segment that starts at or after
+        ``duration``)."""
+        ends = np.minimum(np.append(self._starts_array[1:], np.inf), duration)
+        spans = np.maximum(ends - np.minimum(self._starts_array, duration), 0.0)
+        r = max(float(np.linalg.norm(self.p_HT)), float(self.probe_length))
+        speeds = np.linalg.norm(self._v, axis=1) + self._speed * r
+        return speeds * spans
+
+    def standing(self, duration):
+        """Per segment, whether the hand stands still on it within [0, ``duration``] as
+        far as the analysis can tell: its :meth:`path_lengths` within
+        :data:`SAME_POSE_RELATIVE` of the hand points' size (a zero twist, a twist of
+        rounding size, or a segment starting at or after ``duration``)."""
+        return self.path_lengths(duration) <= SAME_POSE_RELATIVE * self.size
 
     def end_time(self, duration):
-        """When the ideal motion stops: the last zero-twist segment's start, else ``duration``."""
-        end = duration
-        if not np.any(self._twists[-1]):
-            # Walk back over trailing zero segments.
-            i = len(self._twists) - 1
-            while i > 0 and not np.any(self._twists[i]):
-                i -= 1
-            end = min(duration, self._starts[i + 1] if i + 1 < len(self._starts) else duration)
-        return end
+        """When the ideal motion stops: the start of the trailing segments on which the
+        hand stands (:meth:`standing`; 0 when it stands throughout), else ``duration``."""
+        still = self.standing(duration)
+        i = len(still)
+        while i > 0 and still[i - 1]:
+            i -= 1
+        return duration if i == len(still) else min(duration, float(self._starts[i]))
+
+    def pauses(self, duration):
+        """The intervals [a, b] (s) before :meth:`end_time` on which the hand stands
+        (:meth:`standing`, consecutive segments merged): every time there is the same
+        pose to the analysis' resolution."""
+        end = self.end_time(duration)
+        still = self.standing(duration)
+        out = []
+        for i, start in enumerate(self._starts):
+            b = min(end, self._starts[i + 1] if i + 1 < len(self._starts) else end)
+            if not still[i] or start >= b:
+                continue
+            if out and out[-1][1] >= start:
+                out[-1] = (out[-1][0], b)
+            else:
+                out.append((float(start), float(b)))
+        return out
 
     def twist_at(self, t):
         """The commanded twist in force at time ``t`` (s); zero before the first segment."""
@@ -742,9 +784,9 @@ def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
     control step (a tie can go to a later visit too), the samples are taken in order: each at the
     nearest ideal time within a control step of the previous sample's (and one
     sample's time ahead; of equal ones, the one a time step on), refined, when that is
-    as near as the nearest anywhere (within 1e-9 of the hand points' size: the same
-    pose, to the refinement's precision); else the nearest anywhere (the hand really went back, or
-    jumped).
+    as near as the nearest anywhere (within :data:`SAME_POSE_RELATIVE` of the hand
+    points' size: the same pose, to the refinement's precision); else the nearest
+    anywhere (the hand really went back, or jumped).
 
     Args:
         t: sample times (s), (N,).
@@ -783,11 +825,11 @@ def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
         # refined below), the one that goes on with the sample's time step.
         order = np.argsort(candidates)
         spacing = np.max(np.linalg.norm(np.diff(pts[order], axis=0), axis=1), initial=0.0)
-        tie = np.flatnonzero(d <= np.min(d) + spacing + 1e-9 * scale)
+        tie = np.flatnonzero(d <= np.min(d) + spacing + SAME_POSE_RELATIVE * scale)
         j = int(tie[np.argmin(np.abs(candidates[tie] - (out[i - 1] + t[i] - t[i - 1])))])
         if abs(candidates[j] - s_near[i]) <= period / DENSE_FACTOR:
             continue  # the visit the search found
-        if d[j] <= nearest[i] + spacing + 1e-9 * scale:
+        if d[j] <= nearest[i] + spacing + SAME_POSE_RELATIVE * scale:
             out[i] = candidates[j]
             moved.append(i)
     if moved:
@@ -804,8 +846,55 @@ def continue_visits(t, s_near, points, ideal_points_at, dense_t, period):
             (ideal_points_at(refined) - points[moved]).reshape(len(moved), -1), axis=1
         )
         # Kept only where the visit that goes on is as near as the nearest anywhere.
-        ok = d_r <= nearest[moved] + 1e-9 * scale
+        ok = d_r <= nearest[moved] + SAME_POSE_RELATIVE * scale
         out[moved] = np.where(ok, refined, s_near[moved])
+    return out
+
+
+def _pace_pauses(t, s_near, points, ideal_points_at, pauses, period, tolerance):
+    """``s_near`` with each sample whose nearest ideal pose is a pause of the ideal
+    motion (an interval [a, b] where it stands still: every time there is as near) taken
+    at the time that goes on from the previous sample's, one sample's time later (a at
+    the earliest, b at the latest), when that is as near as the nearest anywhere (within
+    ``tolerance``, m). The search gives such a tie to a, so a hand standing where the
+    ideal stands would read as stuck at a: "late by" the whole pause at its end.
+
+    Args:
+        t: sample times (s), (N,).
+        s_near: the nearest ideal time of each sample (s), (N,).
+        points: the hand points of each sample, (N, 3, 3).
+        ideal_points_at: function (times,) -> hand points (len, 3, 3).
+        pauses: the intervals [(a, b)] (s) (:meth:`IdealMotion.pauses`).
+        period: the control period (s); s_near within period / 8 of a pause counts
+            (the refinement's bracket).
+        tolerance: the distance (m) within which two poses are the same.
+
+    Returns:
+        (N,) ideal times.
+    """
+    if not pauses:
+        return s_near
+    slack = period / DENSE_FACTOR
+    pause_of = np.full(len(s_near), -1)
+    for j, (a, b) in enumerate(pauses):
+        pause_of[(s_near >= a - slack) & (s_near <= b + slack) & (pause_of < 0)] = j
+    if not np.any(pause_of >= 0):
+        return s_near
+    candidates = np.array(s_near, dtype=float)
+    prev, prev_t = float(t[0]), float(t[0])
+    for i in range(len(s_near)):
+        if pause_of[i] >= 0:
+            a, b = pauses[pause_of[i]]
+            candidates[i] = min(b, max(a, prev + float(t[i]) - prev_t))
+        prev, prev_t = candidates[i], float(t[i])
+    sel = np.flatnonzero(pause_of >= 0)
+
+    def distances(times):
+        return np.linalg.norm((ideal_points_at(times) - points[sel]).reshape(len(sel), -1), axis=1)
+
+    ok = distances(candidates[sel]) <= distances(s_near[sel]) + tolerance
+    out = np.array(s_near, dtype=float)
+    out[sel[ok]] = candidates[sel[ok]]
     return out
 
 
@@ -1540,6 +1629,15 @@ def _track(run, ideal, probe_length, arm):
     hi = dense_t[np.minimum(match + 1, len(dense_t) - 1)]
     s_near = refine_nearest_times(pts_a, ideal_points_at, dense_t[match], lo, hi)
     s_near = continue_visits(t, s_near, pts_a, ideal_points_at, dense_t, h)
+    s_near = _pace_pauses(
+        t,
+        s_near,
+        pts_a,
+        ideal_points_at,
+        ideal.pauses(run.duration),
+        h,
+        SAME_POSE_RELATIVE * ideal.size,
+    )
     R_near, _ = ideal.poses(s_near)
     orientation = kinematics.rotation_angle(R_a, R_near)
     return lag, deviation, s_near, orientation
