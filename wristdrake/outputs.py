@@ -15,10 +15,17 @@ or :func:`check_output_file` (``--html FILE``, ``bench --json FILE``):
 - an :class:`OutputFolder` holds a lock on its folder (``flock`` on the folder
   itself, no file left behind) until :meth:`OutputFolder.release` or the end of the
   process: a second run into the same folder at once is refused, naming it, instead
-  of mixing one run's ``log.csv`` with the other's ``metrics.json``.
+  of mixing one run's ``log.csv`` with the other's ``metrics.json``;
+- an :class:`OutputFolder` records in :data:`MANIFEST` which command wrote there and
+  which files it writes (its own, and a ``--html`` page inside the folder): the next
+  run of the same command removes exactly those, and a run of another command into a
+  folder that still holds one of them (or, in a folder without the record, one of
+  :data:`COMMAND_FILES` of another command) is refused, naming the folder and the file:
+  a folder holds one run.
 """
 
 import contextlib
+import json
 import os
 import tempfile
 import weakref
@@ -27,6 +34,30 @@ from pathlib import Path
 
 class OutputError(ValueError):
     """An output place that cannot be used; the message names the path."""
+
+
+# The record of the run an --out folder holds: {"command": name, "files": [paths
+# relative to the folder]}.
+MANIFEST = ".wristdrake-outputs.json"
+
+# The files each command that writes an --out folder always names there (a folder
+# written before MANIFEST was kept is recognised by them).
+COMMAND_FILES = {
+    "simulate": ("log.csv", "metrics.json", "model.urdf"),
+    "compare": ("compare.md", "compare.json", "compare_paths.png"),
+    "reproduce": (
+        "fig3_borderlines.png",
+        "fig4_resolved_rate_joints.png",
+        "fig5_probe_tip.png",
+        "fig6_dead_band_x.png",
+        "fig7_coordinated_joints.png",
+        "fig8_theta4_limit_resolved_rate.png",
+        "fig9_theta4_limit_coordinated.png",
+        "fig10_dynamic_joint4.png",
+        "report.md",
+        "summary.json",
+    ),
+}
 
 
 def _first_existing(path):
@@ -204,33 +235,102 @@ class OutputFolder:
         path: the folder (created with its parents).
         files: names of the files this command writes there; those left by an
             earlier run are removed now (with ``clear``) or by :meth:`clear`.
+        command: the command's name (``"simulate"``, ...), recorded in :data:`MANIFEST`;
+            a folder holding another command's files is refused.
         option: the option's name, for messages.
-        clear: remove them now; pass False to check other outputs first.
+        clear: remove them now; pass False to check other outputs first (and name them
+            with :meth:`add_file`).
 
     Raises:
-        OutputError: naming the path.
+        OutputError: naming the path (and, for a folder of another command's run, the
+            file).
     """
 
-    def __init__(self, path, files, *, option="--out", clear=True):
+    def __init__(self, path, files, *, command, option="--out", clear=True):
         self.option = option
+        self.command = command
         self.path = _ensure_dir(path, option)
         self._release = _lock_folder(self.path, option)
         weakref.finalize(self, self._release)
         self.files = tuple(files)
+        self._extra = []
         self._written = []
-        for name in self.files:
-            _check_replaceable(self.path / name, option)
+        self._recorded = False
+        try:
+            self._earlier = self._earlier_files()
+            for name in self.files:
+                _check_replaceable(self.path / name, option)
+        except BaseException:
+            self._release()
+            raise
         if clear:
             self.clear()
+
+    def _refuse(self, other, name):
+        raise OutputError(
+            f"{self.option} {str(self.path)!r} holds the output of 'wristdrake {other}' "
+            f"({name!r}); a folder holds one run: choose another folder, or remove that "
+            f"output first"
+        )
+
+    def _earlier_files(self):
+        """The files (relative paths) of this command's earlier run recorded in
+        :data:`MANIFEST`; refuses a folder that holds another command's output."""
+        record = self.path / MANIFEST
+        if record.is_file():
+            try:
+                data = json.loads(record.read_text(encoding="utf-8"))
+                other, files = data["command"], data["files"]
+                if not isinstance(other, str) or not all(isinstance(f, str) for f in files):
+                    raise TypeError("not a command and a list of names")
+            except (OSError, ValueError, KeyError, TypeError) as e:
+                raise OutputError(
+                    f"{self.option} {str(self.path)!r}: cannot read its record of an earlier "
+                    f"run, {str(record)!r} ({e}); remove it if the folder holds nothing of a run"
+                ) from None
+            files = [f for f in files if self._inside(f)]
+            if other != self.command:
+                for name in files:
+                    if (self.path / name).exists():
+                        self._refuse(other, name)
+                return []
+            return files
+        for other, names in COMMAND_FILES.items():
+            if other == self.command:
+                continue
+            for name in names:
+                if name not in self.files and (self.path / name).exists():
+                    self._refuse(other, name)
+        return []
+
+    def _inside(self, name):
+        """Whether the relative path ``name`` is a file inside the folder."""
+        p = Path(name)
+        return bool(name) and not p.is_absolute() and ".." not in p.parts
+
+    def add_file(self, path):
+        """Count ``path`` (a file another writer makes, e.g. a ``--html`` page) among
+        this run's files when it is inside the folder (recorded; removed by the next
+        run of this command). Call before :meth:`clear`."""
+        try:
+            rel = Path(path).resolve().relative_to(self.path.resolve())
+        except ValueError:
+            return
+        if str(rel) not in self.files and str(rel) not in self._extra:
+            self._extra.append(str(rel))
 
     def release(self):
         """Let another run use the folder (at the latest when this object goes)."""
         self._release()
 
     def clear(self):
-        """Remove this command's files left in the folder by an earlier run."""
-        for name in self.files:
+        """Remove this command's files left in the folder by an earlier run (its own
+        names and the files its record lists), then record this run's."""
+        for name in dict.fromkeys(self.files + tuple(self._earlier)):
             _remove(self.path / name, self.option)
+        record = {"command": self.command, "files": list(self.files) + self._extra}
+        write_text(self.path / MANIFEST, json.dumps(record, indent=1) + "\n")
+        self._recorded = True
 
     def __truediv__(self, name):
         return self.path / name
@@ -260,8 +360,12 @@ class OutputFolder:
         self._written.append(self.path / name)
 
     def discard(self):
-        """Remove the files written so far in this run (after a failure)."""
+        """Remove the files written so far in this run (after a failure), and its record."""
         for p in self._written:
             with contextlib.suppress(OSError):
                 p.unlink()
         self._written = []
+        if self._recorded:
+            with contextlib.suppress(OSError):
+                (self.path / MANIFEST).unlink()
+            self._recorded = False

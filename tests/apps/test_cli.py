@@ -154,7 +154,9 @@ def test_a_second_run_into_the_same_out_at_once_is_refused(examples, tmp_path, c
 
     out = tmp_path / "out"
     scenario = str(examples / "basic_coordinated.yaml")
-    first = outputs.OutputFolder(out, simulate_command.SIMULATE_FILES, clear=False)
+    first = outputs.OutputFolder(
+        out, simulate_command.SIMULATE_FILES, command="simulate", clear=False
+    )
     # Another process...
     other = subprocess.run(
         [sys.executable, "-m", "wristdrake", "simulate", scenario, "--out", str(out)],
@@ -173,7 +175,7 @@ def test_a_second_run_into_the_same_out_at_once_is_refused(examples, tmp_path, c
     assert (out / "log.csv").is_file() and (out / "metrics.json").is_file()
     # The run let go of the folder when it ended: the next one is not refused.
     assert cli.main(["simulate", scenario, "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "metrics.json"]
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MANIFEST, "log.csv", "metrics.json"]
 
 
 def _one_error_line(capsys, rc):

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from wristdrake import outputs
 from wristdrake.analysis import metrics as analysis
 from wristdrake.apps import bench, cli, soak
 from wristdrake.apps import simulate as simulate_command
@@ -244,7 +245,7 @@ def test_item17_no_metrics_skips_the_analysis(tmp_path, capsys, monkeypatch):
     assert cli.main(["simulate", BASIC, "--out", str(out), "--no-metrics"]) == 0
     line = capsys.readouterr().out.strip()
     assert "metrics skipped (--no-metrics)" in line and str(out / "log.csv") in line
-    assert sorted(p.name for p in out.iterdir()) == ["log.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MANIFEST, "log.csv"]
     assert len(simulation.read_csv(out / "log.csv")["t"]) == 257
 
 
@@ -657,14 +658,21 @@ def test_item08_a_write_that_fails_is_one_line(tmp_path, capfd, monkeypatch):
 
     from wristdrake import outputs
 
+    replace = os.replace
+
     def full(src, dst):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(dst))
 
-    monkeypatch.setattr(outputs.os, "replace", full)
     out = tmp_path / "out"
-    line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out)]))
-    assert f"cannot write {str(out / 'log.csv')!r}: No space left on device" in line, line
-    assert sorted(p.name for p in out.iterdir()) == []
+    for name in (outputs.MANIFEST, "log.csv"):  # the folder's record first, then the log
+        monkeypatch.setattr(
+            outputs.os,
+            "replace",
+            lambda src, dst, name=name: (full if Path(dst).name == name else replace)(src, dst),
+        )
+        line = _one_error_line(capfd, cli.main(["simulate", BASIC, "--out", str(out)]))
+        assert f"cannot write {str(out / name)!r}: No space left on device" in line, line
+        assert sorted(p.name for p in out.iterdir()) == []
 
 
 def test_duration_of_more_steps_than_a_log_holds_is_refused():

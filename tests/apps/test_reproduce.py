@@ -161,3 +161,50 @@ def test_one_progress_printer_for_reproduce_and_sweep():
 def test_bad_dpi_is_one_line_and_status_2(tmp_path, capsys):
     assert cli.main(["reproduce", "--out", str(tmp_path), "--dpi", "0"]) == 2
     assert "--dpi must be positive" in capsys.readouterr().err
+
+
+def test_reproduce_then_simulate_into_its_folder_is_refused(reproduced, tmp_path, capsys):
+    # A folder holds one run: simulate into reproduce's folder refuses in one line naming
+    # the folder and a file of reproduce's (the first it records), and touches nothing.
+    import shutil
+
+    from wristdrake import outputs
+
+    out = tmp_path / "out"
+    shutil.copytree(reproduced[0], out)
+    record = json.loads((out / outputs.MANIFEST).read_text())
+    assert record == {"command": "reproduce", "files": list(mut.OUTPUT_FILES)}
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    assert cli.main(["simulate", "basic_coordinated", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith(
+        f"wristdrake: error: --out {str(out)!r} holds the output of 'wristdrake reproduce' "
+        "('fig3_borderlines.png')"
+    ), err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_simulate_then_reproduce_into_its_folder_is_refused_before_any_run(
+    tmp_path, capsys, monkeypatch
+):
+    from wristdrake import outputs
+
+    out = tmp_path / "out"
+    assert cli.main(["simulate", "basic_coordinated", "--out", str(out), "--no-metrics"]) == 0
+
+    def no_runs(*args, **kwargs):
+        raise AssertionError("ran the maneuvers into a refused folder")
+
+    monkeypatch.setattr(mut, "run_maneuvers", no_runs)
+    capsys.readouterr()
+    assert cli.main(["reproduce", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"wristdrake: error: --out {str(out)!r} holds the output of 'wristdrake simulate' "
+        "('log.csv'); a folder holds one run: choose another folder, or remove that output "
+        "first\n"
+    )
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MANIFEST, "log.csv"]
+    assert mut.OUTPUT_FILES == outputs.COMMAND_FILES["reproduce"]

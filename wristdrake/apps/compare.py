@@ -408,7 +408,7 @@ def _compress_png(path):
 
 
 # The files compare writes into --out (an earlier run's are removed first).
-OUTPUT_FILES = ("compare.md", "compare.json", "compare_paths.png")
+OUTPUT_FILES = outputs.COMMAND_FILES["compare"]
 
 
 def add_arguments(parser):
@@ -529,7 +529,7 @@ def run(args):
                 station.resolve_arm(scenarios[name])
             except ValueError as e:
                 raise ValueError(f"--scenario {text!r}: {e}") from None
-    folder = outputs.OutputFolder(args.out, OUTPUT_FILES, option="--out")
+    folder = outputs.OutputFolder(args.out, OUTPUT_FILES, command="compare", option="--out")
     out = folder.path
     try:
         rows, extras, basic_logs = compare(

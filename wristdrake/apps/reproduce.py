@@ -742,18 +742,20 @@ def reproduce(out, *, figures=True, dpi=90, progress=True, stream=None):
     """Run everything and write the outputs into ``out`` (created).
 
     ``out`` is checked first (:class:`wristdrake.outputs.OutputFolder`); the files
-    of an earlier run there (:data:`OUTPUT_FILES`) are removed, each file is
-    written under a temporary name and renamed when complete, and a run that
-    fails or is interrupted removes the files it had written.
+    of an earlier run there (:data:`OUTPUT_FILES`) are removed (a folder holding
+    another command's output is refused), each file is written under a temporary
+    name and renamed when complete, and a run that fails or is interrupted removes
+    the files it had written.
 
     Returns:
         The summary dict written to ``summary.json``.
 
     Raises:
         ValueError (:class:`wristdrake.outputs.OutputError`): ``out`` is a file,
-            under a file, or cannot be created or written.
+            under a file, cannot be created or written, or holds another command's
+            output.
     """
-    folder = outputs.OutputFolder(out, OUTPUT_FILES, option="--out")
+    folder = outputs.OutputFolder(out, OUTPUT_FILES, command="reproduce", option="--out")
     out = folder.path
     try:
         total = len(paper_scenarios()) + len(DYNAMIC_RUNS) + (len(FIGURES) if figures else 0) + 1

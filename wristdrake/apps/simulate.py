@@ -15,7 +15,7 @@ from wristdrake.simulation import runner as simulation
 
 # Files ``wristdrake simulate`` writes into --out (those of an earlier run are removed first);
 # model.urdf: the URDF the run read (xacro expanded), for a URDF or xacro model.
-SIMULATE_FILES = ("log.csv", "metrics.json", "model.urdf")
+SIMULATE_FILES = outputs.COMMAND_FILES["simulate"]
 
 
 # A run longer than this (simulated seconds) prints its progress to stderr ...
@@ -80,13 +80,17 @@ def run(args):
     scenario = scen.load_scenario(examples_index.resolve_scenario(args.scenario))
     scenario = with_package_paths(scenario, args.package_path)
     # Check every output place before removing the files of an earlier run.
-    out = outputs.OutputFolder(args.out, SIMULATE_FILES, option="--out", clear=False)
+    out = outputs.OutputFolder(
+        args.out, SIMULATE_FILES, command="simulate", option="--out", clear=False
+    )
     html = None
     if args.html is not None:
         html = outputs.check_output_file(args.html, option="--html", remove=False)
-        if html.resolve() in {(out / name).resolve() for name in SIMULATE_FILES}:
+        own = (*SIMULATE_FILES, outputs.MANIFEST)
+        if html.resolve() in {(out / name).resolve() for name in own}:
             raise UsageError(f"--html {args.html!r} is one of the run's own files")
         outputs.check_output_file(html, option="--html")
+        out.add_file(html)  # recorded: the next run into --out removes it
     out.clear()
     realtime = args.realtime
     if realtime is None and args.meshcat:
