@@ -151,6 +151,47 @@ def check_output_file(path, *, option, remove=True):
     return path
 
 
+def _recorded_run(folder):
+    """(command, [recorded files]) of the run :data:`MANIFEST` in ``folder`` records, or
+    None (no record, or one that cannot be read)."""
+    try:
+        data = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
+        command, files = data["command"], [f for f in data["files"] if isinstance(f, str)]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return command, [f for f in files if _inside(f)]
+
+
+def _inside(name):
+    """Whether the relative path ``name`` names a file inside its folder."""
+    p = Path(name)
+    return bool(name) and not p.is_absolute() and ".." not in p.parts
+
+
+def check_not_in_a_run_folder(path, *, option):
+    """Refuse the file ``path`` (a page written outside the command's own ``--out``) when
+    its folder holds a command's run: a file that :data:`MANIFEST` records there, or one
+    of :data:`COMMAND_FILES` (other than ``path`` itself).
+
+    Raises:
+        OutputError: naming the file, the folder and the run's file.
+    """
+    path = Path(path)
+    folder = path.parent
+    candidates = [(command, n) for command, names in COMMAND_FILES.items() for n in names]
+    recorded = _recorded_run(folder)
+    if recorded is not None:
+        candidates = [(recorded[0], n) for n in recorded[1]] + candidates
+    for command, name in candidates:
+        other = folder / name
+        if other.exists() and other.resolve() != path.resolve():
+            raise OutputError(
+                f"{option} {str(path)!r} is in {str(folder)!r}, which holds the output of "
+                f"'wristdrake {command}' ({name!r}); a folder holds one run: write it into "
+                f"--out or another folder"
+            )
+
+
 def _example_name(option):
     return "bench.json" if "json" in option else "run.html"
 
@@ -288,7 +329,7 @@ class OutputFolder:
                     f"{self.option} {str(self.path)!r}: cannot read its record of an earlier "
                     f"run, {str(record)!r} ({e}); remove it if the folder holds nothing of a run"
                 ) from None
-            files = [f for f in files if self._inside(f)]
+            files = [f for f in files if _inside(f)]
             if other != self.command:
                 for name in files:
                     if (self.path / name).exists():
@@ -303,21 +344,17 @@ class OutputFolder:
                     self._refuse(other, name)
         return []
 
-    def _inside(self, name):
-        """Whether the relative path ``name`` is a file inside the folder."""
-        p = Path(name)
-        return bool(name) and not p.is_absolute() and ".." not in p.parts
-
     def add_file(self, path):
         """Count ``path`` (a file another writer makes, e.g. a ``--html`` page) among
         this run's files when it is inside the folder (recorded; removed by the next
-        run of this command). Call before :meth:`clear`."""
+        run of this command). Call before :meth:`clear`. Returns whether it is inside."""
         try:
             rel = Path(path).resolve().relative_to(self.path.resolve())
         except ValueError:
-            return
+            return False
         if str(rel) not in self.files and str(rel) not in self._extra:
             self._extra.append(str(rel))
+        return True
 
     def release(self):
         """Let another run use the folder (at the latest when this object goes)."""

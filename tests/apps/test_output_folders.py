@@ -152,3 +152,37 @@ def test_the_record_names_only_files_inside_the_folder(tmp_path):
 def test_the_commands_own_files_are_the_registered_ones():
     assert simulate_command.SIMULATE_FILES == outputs.COMMAND_FILES["simulate"]
     assert compare_command.OUTPUT_FILES == outputs.COMMAND_FILES["compare"]
+
+
+def test_a_page_into_another_runs_folder_is_refused(scenario, tmp_path, capsys):
+    # --html outside --out, into a folder holding a compare run (or another simulate
+    # run's files, or a page that run recorded): refused before anything is removed.
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert _compare(scenario, first) == 0
+    assert _simulate(scenario, second, "--html", str(second / "page.html")) == 0
+    before = _contents(first), _contents(second)
+    for folder, command, name in ((first, "compare", "compare.md"), (second, "simulate", None)):
+        page = folder / "run.html"
+        capsys.readouterr()
+        assert _simulate(scenario, tmp_path / "third", "--html", str(page)) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1, err
+        prefix = (
+            f"wristdrake: error: --html {str(page)!r} is in {str(folder)!r}, which holds "
+            f"the output of 'wristdrake {command}' ("
+        )
+        assert err.startswith(prefix), err
+        if name is not None:
+            assert err.startswith(prefix + repr(name)), err
+    # The recorded page itself is refused too: it is the other run's.
+    capsys.readouterr()
+    page = second / "page.html"
+    assert _simulate(scenario, tmp_path / "third", "--html", str(page)) == 2
+    assert "holds the output of 'wristdrake simulate' ('log.csv')" in capsys.readouterr().err
+    assert (_contents(first), _contents(second)) == before
+    assert not (tmp_path / "third" / "log.csv").exists()
+    # A folder of pages only is no run's: the page is replaced there.
+    pages = tmp_path / "pages"
+    for _ in range(2):
+        assert _simulate(scenario, tmp_path / "third", "--html", str(pages / "run.html")) == 0
+    assert sorted(p.name for p in pages.iterdir()) == ["run.html"]

@@ -89,8 +89,9 @@ def run(args):
         own = (*SIMULATE_FILES, outputs.MANIFEST)
         if html.resolve() in {(out / name).resolve() for name in own}:
             raise UsageError(f"--html {args.html!r} is one of the run's own files")
+        if not out.add_file(html):  # outside --out: not into another run's folder
+            outputs.check_not_in_a_run_folder(html, option="--html")
         outputs.check_output_file(html, option="--html")
-        out.add_file(html)  # recorded: the next run into --out removes it
     out.clear()
     realtime = args.realtime
     if realtime is None and args.meshcat:
