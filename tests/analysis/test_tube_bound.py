@@ -66,3 +66,40 @@ def test_the_bound_grows_with_eps_and_with_the_rate():
         assert tube_bound.tube_no_lag_possible(q0, w, 1 * DEG, 5.0, 1.0)
     # A huge tube (beyond the path's whole tilt) is always possible.
     assert tube_bound.tube_no_lag_possible(*_start(3, -89), 20 * DEG, 0.5, 1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"eps": math.nan}, "eps must be a finite number >= 0, got nan"),
+        ({"eps": -0.1}, "eps must be a finite number >= 0"),
+        ({"rate_limit4": -0.5}, "rate_limit4 must be a finite number > 0, got -0.5"),
+        ({"rate_limit4": math.inf}, "rate_limit4 must be a finite number > 0, got inf"),
+        ({"until_s": -1.0}, "until_s must be a finite number >= 0, got -1.0"),
+        ({"until_s": math.nan}, "until_s must be a finite number >= 0, got nan"),
+        ({"w": [math.nan, 0.0, 0.0]}, "w must be three finite rates"),
+        ({"q0": [0.0] * 5}, "q0 must be six finite angles"),
+        ({"lower4": 1.0}, "must lie within [lower4, upper4]"),
+    ],
+)
+def test_bad_inputs_are_named(kwargs, message):
+    q0, w = _start(6, -85)
+    args = {"q0": q0, "w": w, "eps": 1 * DEG, "rate_limit4": 0.5, "until_s": 1.0}
+    args.update(kwargs)
+    with pytest.raises(ValueError) as err:
+        tube_bound.tube_no_lag_possible(**args)
+    assert message in str(err.value)
+
+
+def test_a_tube_of_a_right_angle_or_more_holds_every_path():
+    # Every Z6 lies within pi/2 of every great circle through joint 4's axis.
+    q0, w = _start(1.0, -10.0)
+    for eps in (math.pi / 2, math.pi, 10.0):
+        assert tube_bound.tube_no_lag_possible(q0, w, eps, 0.5, 2.5)
+
+
+def test_a_fast_joint_4_costs_no_more_than_a_slow_one():
+    """With joint 4 at 100 rad/s the bound's grid stops at 2 pi from the start (every
+    circle reached twice): the answer is possible (joint 4 can follow the swing)."""
+    q0, w = _start(6, -85)
+    assert tube_bound.tube_no_lag_possible(q0, w, 0.0, 100.0, 2.5, lag_s=TWO_STEPS)

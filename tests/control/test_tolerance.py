@@ -462,7 +462,7 @@ def test_the_tube_keeps_the_speed_on_the_way_out_of_a_pass_behind():
         q0, w = np.radians(s.initial_positions_deg), np.array(s.command_segments()[0][1][:3])
         delta, psi = rr.path_closest_approach(rr.forearm_axis_in_hand(q0[4], q0[5]), w)
         assert psi < 0 and not rr.cut_ahead(q0[4], q0[5], w, eps * DEG)
-        assert rr.tube_entry(q0[4], q0[5], w, eps * DEG, np.full(6, 0.5))
+        assert rr.tube_entry(q0, w, eps * DEG, np.full(6, 0.5), np.full(6, 9.0), np.full(6, 9.0))
         log = simulation.simulate(s)
         at = analysis.analyze_run(
             t=log.t,
@@ -483,7 +483,9 @@ def test_the_tube_keeps_the_speed_on_the_way_out_of_a_pass_behind():
     assert lags[0.0] > 2 / 32 and lags[1.0] <= 2 / 32
     assert 0.0 < devs[1.0] <= 1.0 * DEG
     # A command beyond the wrist's rate limits is slowed by them anywhere: no tube.
-    assert not rr.tube_entry(q0[4], q0[5], 4 * w, 1.0 * DEG, np.full(6, 0.5))
+    assert not rr.tube_entry(
+        q0, 4 * w, 1.0 * DEG, np.full(6, 0.5), np.full(6, 9.0), np.full(6, 9.0)
+    )
 
 
 def test_a_tolerance_changes_nothing_away_from_the_singularity():
@@ -815,3 +817,120 @@ def fast_available():
     except ImportError:
         return False
     return fast.AVAILABLE
+
+
+@pytest.mark.parametrize("joint, side, limit_deg", [(3, "upper", 3.0), (4, "lower", -2.0)])
+def test_a_cut_the_limits_forbid_is_not_started(joint, side, limit_deg):
+    """The doc's cut case (theta5 = 6 deg, 0.5 rad/s 5 deg off -Y6, delta 0.52 deg)
+    with joint 4 kept below 3 deg (the chord needs about 5 deg) or joint 5 above -2
+    deg (the other branch needs -6 deg and beyond): the wrist cannot cut, so the
+    tube must not start one (resolved_rate.tube_entry checks the room). An
+    independent check: the hand reaches the same ideal time as with eps = 0 (the
+    exact path, nearest point of R0 exp(t [w]x) on a 1 ms grid), not frozen in a
+    tube it cannot leave (before the room check: ideal time 0.46 and 0.28 s, frozen
+    0.8 deg off the path, for good)."""
+    kin = kinematics.PAPER_ARM
+    lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
+    (lower if side == "lower" else upper)[joint] = limit_deg * DEG
+    q0 = np.array([0, 30, 60, 0, 6, 0]) * DEG
+    w = 0.5 * np.array([math.cos(-85 * DEG), math.sin(-85 * DEG), 0.0])
+    reached = {}
+    for eps in (0.0, 1.0 * DEG):
+        p, poses, results = run_steps(
+            kin,
+            lower,
+            upper,
+            q0,
+            w,
+            eps,
+            limit_aware=True,
+            integrator="ab2",
+            rate=0.5,
+            duration=8.0,
+        )
+        R0 = kinematics.hand_rotation(q0)
+        ts = np.linspace(0.0, 6.0, 6001)
+        gaps = [
+            kinematics.rotation_angle(
+                R0 @ rr.rotation_exp(t * w), kinematics.hand_rotation(poses[-1])
+            )
+            for t in ts
+        ]
+        reached[eps] = ts[int(np.argmin(gaps))]
+        assert not results[-1].memory.tracking
+    assert reached[1.0 * DEG] >= reached[0.0] - 0.01
+    assert reached[0.0] > 2.0
+
+
+def test_the_tube_does_not_serve_a_hand_far_from_the_singularity():
+    """theta5 = 60 deg, |w| just within the rate limits: the exact step is slowed by
+    1 / sin(theta5) = 1.15 (G < 1) with the closest approach just behind, but the
+    hand is outside the singular neighbourhood (TOLERANCE_NEAR = 10 deg): no tube."""
+    kin = kinematics.PAPER_ARM
+    lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
+    q0 = np.array([0, 30, 60, 0, 60, 0]) * DEG
+    w = 0.499 * np.array([1.0, 0.0, 0.0])
+    p, poses, results = run_steps(
+        kin,
+        lower,
+        upper,
+        q0,
+        w,
+        2 * DEG,
+        limit_aware=True,
+        integrator="ab2",
+        rate=0.5,
+        duration=2.0,
+    )
+    assert min(r.scale for r in results) < 1.0  # slowed: the trigger's first condition
+    assert not any(r.status & rr.STATUS_TOLERANCE for r in results)
+
+
+def test_a_huge_twist_with_a_linear_part_is_not_taken_for_a_rotation():
+    """5e100 rad/s with 1e91 m/s at the wrist centre is not a rotation about it, though
+    divided by its largest component (the step's overflow rescue) the linear part is
+    2e-10 m/s, below PURE_ROTATION: the test reads the twist as sent."""
+    q = np.array([0, 30, 60, 0, 6, 0]) * DEG
+    p = params.ControllerConfig(
+        rate_limits=(0.5,) * 6, singular_tolerance=1 * DEG, limit_aware=True
+    )
+    w = 1e101 * 0.5 * np.array([math.cos(-85 * DEG), math.sin(-85 * DEG), 0.0])
+    out = rr.solve_step(q, np.r_[w, 1e91, 0, 0], p, rr.StepMemory())
+    assert not out.status & rr.STATUS_TOLERANCE
+
+
+def test_a_blocked_tube_ends_and_the_command_moves_the_hand():
+    """A tube whose reference lies beyond a joint limit (joint 4 at its upper limit,
+    the reference 0.5 deg further, theta5 = 30 deg so joints 5 and 6 make up only part
+    of it) and a linear command (the tube waits for the hand to close on the
+    reference first): the hand closes as far as the limit lets it, then no step
+    closes further, so the tube ends where the hand is (status blocked, within eps of
+    the reference) and the step is the exact one from there: the same rates as a
+    step with no tube at all (here limit_aware's: the command needs joint 4 past its
+    limit, so the whole command is scaled to a stop, as without the tolerance)."""
+    q = np.array([0, 30, 60, 10, 30, 0]) * DEG
+    lower, upper = np.array(params.DEFAULT_LOWER), np.array(params.DEFAULT_UPPER)
+    upper[3] = q[3]
+    p = params.ControllerConfig(
+        rate_limits=(0.5,) * 6,
+        position_upper=tuple(upper),
+        limit_aware=True,
+        singular_tolerance=1 * DEG,
+        integrator="ab2",
+    )
+    R_ref = kinematics.hand_rotation(q + np.array([0, 0, 0, 0.5 * DEG, 0, 0]))
+    twist = np.array([0, 0, 0, 0.05, 0, 0])
+    memory, history = rr.StepMemory(started=True, tracking=True, reference=R_ref), np.zeros(6)
+    for _ in range(200):
+        out = rr.solve_step(q, twist, p, memory)
+        if not out.status & rr.STATUS_TOLERANCE:
+            break
+        assert out.memory.tracking and np.abs(out.rates[:3]).max() == 0.0  # waits
+        memory = out.memory
+        q, history = integrate_step(q, out.rates, history, True, p.period, "ab2", lower, upper)
+    else:
+        raise AssertionError("the tube never ended")
+    assert out.status & rr.STATUS_BLOCKED and not out.memory.tracking
+    assert 0.0 < out.deviation <= 0.5 * DEG
+    free = rr.solve_step(q, twist, p, dataclasses.replace(memory, tracking=False, reference=None))
+    np.testing.assert_allclose(out.rates, free.rates, rtol=0, atol=1e-15)

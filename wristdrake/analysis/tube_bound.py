@@ -71,14 +71,43 @@ def tube_no_lag_possible(
             control steps, 2/32 s).
         lower4, upper4: joint 4's position limits (rad).
 
+    Raises:
+        ValueError: a value out of its range (named), or q0[3] outside joint 4's
+            limits.
+
     Returns:
+        True for eps >= pi/2 (every Z6 lies within pi/2 of every such circle).
         False when no joint 4 motion within its rate and position limits keeps the
         hand's Z6 within eps of the reference's on the way to ideal time
         ``until_s`` with at most ``lag_s`` of lag; True otherwise.
     """
+    q0 = np.asarray(q0, dtype=float)
+    w = np.asarray(w, dtype=float)
+    if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+        raise ValueError(f"q0 must be six finite angles (rad), got {q0!r}")
+    if w.shape != (3,) or not np.all(np.isfinite(w)):
+        raise ValueError(f"w must be three finite rates (rad/s), got {w!r}")
+    for name, value, low in (
+        ("eps", eps, 0.0),
+        ("until_s", until_s, 0.0),
+        ("lag_s", lag_s, 0.0),
+    ):
+        if not (math.isfinite(value) and value >= low):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    for name, value in (("rate_limit4", rate_limit4), ("resolution", resolution), ("dt", dt)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    if not (lower4 <= q0[3] <= upper4):
+        raise ValueError(
+            f"q0[3] = {q0[3]!r} must lie within [lower4, upper4] = [{lower4!r}, {upper4!r}]"
+        )
+    if eps >= math.pi / 2:
+        return True  # every Z6 lies within pi/2 of every great circle through the pole
     lags = int(round(lag_s / dt))
     steps = int(math.ceil((until_s + lag_s) / dt - 1e-9))
-    span = rate_limit4 * steps * dt + 2 * resolution
+    # Joint 4 within 2 pi of its start covers every great circle twice (the circle of
+    # theta4 is the one of theta4 + pi), so the grid need not reach farther.
+    span = min(rate_limit4 * steps * dt, 2 * math.pi) + 2 * resolution
     grid = q0[3] + np.arange(-span, span + resolution / 2, resolution)
     inside = (grid >= lower4 - resolution) & (grid <= upper4 + resolution)
     normals = np.stack([-np.sin(grid), np.cos(grid)], axis=1)
@@ -88,10 +117,17 @@ def tube_no_lag_possible(
     widen = int(math.ceil(rate_limit4 * dt / resolution))
     sin_eps = math.sin(eps)
     for step in range(1, steps + 1):
+        # Joint 4 moves up to its rate for dt: widen each reachable set by that many
+        # cells, as a sum of shifts 1, 2, 4, ... (each widening adds its width).
         grown = reach.copy()
-        for k in range(1, widen + 1):  # joint 4 moves up to its rate for dt
-            grown[:, k:] |= reach[:, :-k]
-            grown[:, :-k] |= reach[:, k:]
+        left, shift = widen, 1
+        while left > 0:
+            k = min(shift, left)
+            before = grown.copy()
+            grown[:, k:] |= before[:, :-k]
+            grown[:, :-k] |= before[:, k:]
+            left -= k
+            shift *= 2
         new = grown.copy()
         new[1:] |= grown[:-1]  # or the reference waits for dt (one more dt of lag)
         for j in range(lags + 1):

@@ -984,6 +984,13 @@ TOLERANCE_REGULARISATION = 1e-10
 # per second of commanded motion (1: back on the path 1 s after the crossing); a step
 # that cannot keep within it at any progress closes on the reference standing still.
 TOLERANCE_RETURN_RATE = 1.0
+# The tube's way out of a pass behind serves the hand within this angle (rad) of the
+# singularity (|theta5| < 10 deg): the singular neighbourhood, where 1 / sin(theta5)
+# makes joints 4 and 6 the ones that slow the hand.
+TOLERANCE_NEAR = math.radians(10.0)
+# A tube step standing still (s = 0) must bring the hand this much (rad) nearer the
+# reference; else the tube is blocked (a joint limit in the way) and ends.
+TOLERANCE_HEADWAY = 1e-9
 
 
 @fast.jit
@@ -1124,24 +1131,46 @@ def cut_ahead(theta5, theta6, w, eps):
 
 
 @fast.jit
-def tube_entry(theta5, theta6, w, eps, limits):
-    """The tube's trigger test (with the exact step slowed, G < 1): a cut ahead
-    (:func:`cut_ahead`), or a command within the wrist's rate limits (so that only
-    the wrist singularity slows it) on a path whose closest approach lies behind,
-    by less than 1 / TOLERANCE_RETURN_RATE s of commanded motion: there the tube
-    lets joints 4 and 6 fall behind the exact path's swing away from the
-    singularity by up to eps of orientation instead of slowing the hand. (A pass
-    ahead too far to cut runs exactly: following it within the tube on the same
-    branch only delays the swing.)"""
-    delta, psi, has_psi = closest_approach(forearm_axis_in_hand(theta5, theta6), w)
+def tube_entry(theta, w, eps, limits, room_up, room_down):
+    """The tube's trigger test (with the exact step slowed, G < 1), on canonical
+    angles ``theta``, the command's rotation ``w`` (hand axes), joints' rate
+    ``limits`` and ``room_up``/``room_down`` to their position limits:
+
+    - a cut: the path passes within 0.9 eps of theta5 = 0 ahead (:func:`cut_ahead`),
+      less than 1 / TOLERANCE_RETURN_RATE s of commanded motion ahead, and the
+      joints have the room the cut needs: joint 4 to the chord's angle
+      (:func:`chord_joint4`), and joint 5 beyond zero on the other side as far as
+      on this one (the other wrist branch goes on where this one would);
+    - the way out: the hand within TOLERANCE_NEAR of the singularity, a command
+      within the wrist's rate limits (so that only the singularity slows it), on
+      a path whose closest approach lies behind by less than 1 /
+      TOLERANCE_RETURN_RATE s of commanded motion: there the tube lets joints 4
+      and 6 fall behind the exact path's swing away from the singularity by up to
+      eps of orientation instead of slowing the hand.
+
+    A pass ahead too far to cut, or one the limits do not let the wrist cut, runs
+    exactly: following it within the tube on the same branch only delays the
+    swing."""
+    delta, psi, has_psi = closest_approach(forearm_axis_in_hand(theta[4], theta[5]), w)
     if not has_psi:
         return False
-    if psi >= 0.0 and delta < TOLERANCE_CUT_FRACTION * eps:
-        return True
     size = _norm3(w)
+    if abs(psi) / size >= 1.0 / TOLERANCE_RETURN_RATE:
+        return False
+    if psi >= 0.0:
+        if delta >= TOLERANCE_CUT_FRACTION * eps:
+            return False
+        turn = chord_joint4(theta, _hand_rotation(theta), w, psi) - theta[3]
+        room4 = room_up[3] if turn > 0.0 else room_down[3]
+        # Joint 5's range beyond zero on the other side, against this side's: the
+        # other branch goes on where this one would (to -theta5 and beyond).
+        tilt = abs(theta[4])
+        other = (room_down[4] if theta[4] > 0.0 else room_up[4]) - tilt
+        same = (room_up[4] if theta[4] > 0.0 else room_down[4]) + tilt
+        return abs(turn) < room4 and other > tilt and other >= same - TOLERANCE_HEADWAY
     if size > min(limits[3], min(limits[4], limits[5])):
         return False
-    return psi < 0.0 and -psi / size < 1.0 / TOLERANCE_RETURN_RATE
+    return abs(math.sin(theta[4])) < math.sin(TOLERANCE_NEAR)
 
 
 @fast.jit
@@ -1350,7 +1379,8 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
             inside, step_rates, theta_new, reached = _tube_candidate(
                 d, theta, R_t, history, started, room_up, room_down, P
             )
-            if inside and reached <= min(eps, allowed):
+            stuck = s == 0.0 and reached > deviation - TOLERANCE_HEADWAY
+            if inside and reached <= min(eps, allowed) and not stuck:
                 return _tube_result(step_rates, theta_new, R_t, reached, s, w, eps, deviation, out)
     for s in TOLERANCE_PROGRESS:
         R_t = kinematics.mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
@@ -1367,6 +1397,8 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
             fb_rates, fb_theta, fb_R, fb_reached, fb_s = step_rates, theta_new, R_t, reached, s
         if reached > min(eps, allowed):
             continue
+        if s == 0.0 and reached > deviation - TOLERANCE_HEADWAY:
+            continue  # standing still and not closing: blocked (below)
         return _tube_result(
             step_rates,
             theta_new,
@@ -1378,7 +1410,8 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
             deviation,
             out,
         )
-    if have_fallback:  # not closing as fast as asked, but closing within the tube
+    if have_fallback and fb_reached < deviation - TOLERANCE_HEADWAY:
+        # Not closing as fast as asked, but closing within the tube.
         return _tube_result(
             fb_rates,
             fb_theta,
@@ -1390,7 +1423,19 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
             deviation,
             out,
         )
-    return held
+    # Blocked: no step of the tube advances the reference or closes on it (a joint
+    # limit in the way). The tube ends where the hand is (the caller takes the exact
+    # step from here), rather than holding the hand, and every command after, for
+    # good.
+    new_reference[:, :] = 0.0
+    return (
+        MODE_RESOLVED_RATE,
+        0.0,
+        STATUS_TOLERANCE | STATUS_BLOCKED,
+        FAULT_NONE,
+        False,
+        deviation,
+    )
 
 
 @fast.jit
@@ -1425,12 +1470,14 @@ def rooms_of(q, P):
 
 
 @fast.jit
-def _model_step(q, twist, P, method, memory, out):
+def _model_step(q, twist, P, method, memory, out, unit):
     """:func:`step` without the overflow rescue: in canonical angles theta = sign * q -
     offset on the twist of the canonical wrist frame
     (:class:`wristdrake.arms.kinematics.ArmKinematics`); the rates go back as q_dot =
     sign * theta_dot. The memory is canonical. With ``P.singular_tolerance`` > 0,
-    the tube of :func:`solve_tolerant_step`."""
+    the tube of :func:`solve_tolerant_step`. ``unit``: what the command as sent was
+    divided by (1, or its largest component for a huge one), so that the tube's
+    test of a rotation about the wrist centre reads the wrist-centre velocity sent."""
     tracking, reference, rates = memory.tracking, memory.reference, out.rates
     room_up, room_down = rooms_of(q, P)
     if P.canonical_is_model:
@@ -1453,7 +1500,7 @@ def _model_step(q, twist, P, method, memory, out):
     out.reference[:, :] = 0.0
     eps = P.singular_tolerance
     if eps > 0.0 and fault == FAULT_NONE:
-        pure = math.sqrt(wt[3] ** 2 + wt[4] ** 2 + wt[5] ** 2) <= PURE_ROTATION
+        pure = math.sqrt(wt[3] ** 2 + wt[4] ** 2 + wt[5] ** 2) <= PURE_ROTATION / unit
         w = wt[0:3].copy() if pure else np.zeros(3)
         R_ref = np.empty((3, 3))
         enter = tracking
@@ -1464,7 +1511,7 @@ def _model_step(q, twist, P, method, memory, out):
             and mode == MODE_RESOLVED_RATE
             and not status & STATUS_HOLD
             and scale < TOLERANCE_TRIGGER_SCALE
-            and tube_entry(theta[4], theta[5], w, eps, P.rate_limits)
+            and tube_entry(theta, w, eps, P.rate_limits, room_up, room_down)
         ):
             enter = True
             kinematics.hand_rotation_into(theta, R_ref)
@@ -1473,6 +1520,15 @@ def _model_step(q, twist, P, method, memory, out):
             for i in range(6):
                 hold = hold and twist[i] == 0.0
             result = tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out)
+            if result[2] & STATUS_BLOCKED:
+                # The tube is blocked: the exact step from here, on the path parallel
+                # to the exact one through the hand's pose (its distance from the
+                # exact path stays the deviation in force, at most eps).
+                mode, scale, status, fault = exact_step(
+                    theta, wt, P, method, memory, room_up, room_down, out
+                )
+                out.reference[:, :] = 0.0
+                result = (mode, scale, status | STATUS_BLOCKED, fault, False, result[5])
     if not P.canonical_is_model:
         for i in range(6):
             rates[i] = P.signs[i] * rates[i]
@@ -1504,13 +1560,15 @@ def step(q, twist, P, method, memory, out):
         if abs(twist[i]) > peak or math.isnan(twist[i]):
             peak = abs(twist[i])
     if not peak > HUGE_TWIST or not math.isfinite(peak):
-        result = _model_step(q, twist, P, method, memory, out)
+        result = _model_step(q, twist, P, method, memory, out, 1.0)
         finite = True
         for i in range(6):
             finite = finite and math.isfinite(out.rates[i])
         if result[3] != FAULT_NONE or finite:
             return result
-    mode, scale, status, fault, on, deviation = _model_step(q, twist / peak, P, method, memory, out)
+    mode, scale, status, fault, on, deviation = _model_step(
+        q, twist / peak, P, method, memory, out, peak
+    )
     for i in range(6):
         if not math.isfinite(out.rates[i]):
             out.reference[:, :] = 0.0

@@ -40,7 +40,7 @@ class Status(enum.IntFlag):
     DEAD_BAND = 1  # eq. 6 replaced sin(theta5) and changed theta4_dot
     ARM_DAMPED = 2  # elbow-singularity filter changed joints 1-3
     SETTLING = 4  # AB2 history cancellation after/before a coordinated move
-    BLOCKED = 8  # coordinated move wanted, but no target within the limits
+    BLOCKED = 8  # coordinated move wanted but no target within the limits; or the tube blocked
     HOLD = 16  # zero command: every joint held
     LIMIT_SLOWED = 32  # limit_aware slowed the whole command near a joint limit
     AT_LIMIT = 64  # a joint's rate was cut so that it stops at (or short of) its limit
