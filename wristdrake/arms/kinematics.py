@@ -344,7 +344,7 @@ class ArmKinematics:
     the canonical base O in the model's base frame B (``R_BO``, ``p_BO``) and the
     hand frame H in the canonical wrist frame F at the wrist centre (``R_FH``,
     ``p_FH``); ``p_HT`` is the tracked tip in hand coordinates. Everything is
-    found from a plant by :func:`wristdrake.arms.model.fit_arm_kinematics`; the default
+    found from a plant by :func:`wristdrake.arms.fit.fit_arm_kinematics`; the default
     is the paper's arm, where every sign is +1, every offset 0 and every transform
     the identity, so theta = q and H = F.
 
@@ -356,7 +356,7 @@ class ArmKinematics:
         R_FH, p_FH: the hand frame in the canonical wrist frame (3x3, m).
         p_HT: the tip in hand coordinates (m).
         residual: how far this model is from the plant it was fitted to
-            (:class:`wristdrake.arms.model.FitResidual`; None when not fitted).
+            (:class:`wristdrake.arms.fit.FitResidual`; None when not fitted).
 
     Example (the paper's arm at the zero pose):
 

@@ -303,7 +303,7 @@ class ControllerConfig:
             (:func:`wristdrake.control.resolved_rate.solve_tolerant_step`). 0 (default):
             the exact path, the paper's method.
         arm: the arm's :class:`wristdrake.arms.kinematics.ArmKinematics` (default: the
-            paper's arm); :func:`wristdrake.arms.model.fit_arm_kinematics` reads it from a
+            paper's arm); :func:`wristdrake.arms.fit.fit_arm_kinematics` reads it from a
             plant. Limits, rates and angles are in that model's joint convention.
         compiled: run the law (:mod:`wristdrake.control.resolved_rate`) compiled
             (:mod:`wristdrake.kernel`, the same numbers to 1e-12) when numba is

@@ -19,6 +19,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort, Po
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from wristdrake import outputs
+from wristdrake.arms import fit
 from wristdrake.arms import model as arm
 from wristdrake.control.controller import ControllerConfig, WristRateController
 from wristdrake.control.status import MODE_NAMES, status_names
@@ -284,7 +285,7 @@ def add_wrist_controller(
             ``joint_positions`` instead of the plant's state.
         name: the controller's name in the diagram.
 
-    The arm's kinematics are read from ``plant`` (:func:`wristdrake.arms.model.fit_arm_kinematics`)
+    The arm's kinematics are read from ``plant`` (:func:`wristdrake.arms.fit.fit_arm_kinematics`)
     and replace ``config.arm``; the limits ``config`` does not give are the model's, and
     the ones it gives (in the model's joint convention) must lie within the model's
     (:func:`model_limits_config`).
@@ -392,7 +393,7 @@ def model_limits_config(config, plant, handles):
                     f"{m!r} for joint {i + 1} ({name})"
                 )
         values[field] = tuple(float(x) for x in (ours if given else model))
-    return dataclasses.replace(config, arm=arm.fit_arm_kinematics(plant, handles), **values)
+    return dataclasses.replace(config, arm=fit.fit_arm_kinematics(plant, handles), **values)
 
 
 def _check_source(name, port, held, size=6):

@@ -2,7 +2,7 @@
 
 :func:`report_arm` takes a finalized plant whose arm was found
 (:func:`wristdrake.arms.model.add_arm` / :func:`~wristdrake.arms.model.find_arm`) and fitted
-(:func:`wristdrake.arms.model.fit_arm_kinematics`) and returns an :class:`ArmReport`:
+(:func:`wristdrake.arms.fit.fit_arm_kinematics`) and returns an :class:`ArmReport`:
 
 - the six joints (base to hand) and the base and hand frames;
 - the OPW parameters in the convention of ROS-Industrial's ``opw_kinematics``
@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from wristdrake.arms import fit
 from wristdrake.arms import kinematics as kin
 from wristdrake.arms import model as arm
 from wristdrake.control import config as params
@@ -240,7 +241,7 @@ def opw_parameters(kinematics):
 
     Args:
         kinematics: the :class:`wristdrake.arms.kinematics.ArmKinematics` of the arm
-            (:func:`wristdrake.arms.model.fit_arm_kinematics`).
+            (:func:`wristdrake.arms.fit.fit_arm_kinematics`).
 
     Returns:
         (:class:`OpwParameters`, X_B_opw, X_flange_H), each X an (R, p) pair.
@@ -307,13 +308,13 @@ def opw_arm_kinematics(opw, X_B_opw, X_flange_H, p_HT=(0.0, 0.0, 0.0)):
 
 def residual(plant, handles, kinematics, *, seed=0):
     """(position m, orientation rad, poses): the largest difference between the hand
-    pose of ``kinematics`` and Drake's, at q = 0 and at ``arm.FIT_CHECK_POSES`` random
+    pose of ``kinematics`` and Drake's, at q = 0 and at ``fit.FIT_CHECK_POSES`` random
     poses within the joint limits (the fit's own check poses, ``seed`` as the fit's)."""
     lower, upper, _ = arm.joint_limits(plant, handles)
     lo = np.where(np.isfinite(lower), lower, -math.pi)
     hi = np.where(np.isfinite(upper), upper, math.pi)
     rng = np.random.default_rng(seed)
-    poses = [np.zeros(6)] + [rng.uniform(lo, hi) for _ in range(arm.FIT_CHECK_POSES)]
+    poses = [np.zeros(6)] + [rng.uniform(lo, hi) for _ in range(fit.FIT_CHECK_POSES)]
     context = plant.CreateDefaultContext()
     dp_max = dR_max = 0.0
     for q in poses:
@@ -582,7 +583,7 @@ def report_arm(plant, handles, kinematics=None, *, lower=None, upper=None, rate_
         ValueError: the arm is outside the class, or joint 5's limits exclude its
             singularity, or a rate limit is not positive (named in the message).
     """
-    k = kinematics if kinematics is not None else arm.fit_arm_kinematics(plant, handles)
+    k = kinematics if kinematics is not None else fit.fit_arm_kinematics(plant, handles)
     m_lower, m_upper, m_rates = arm.joint_limits(plant, handles)
     lower = np.array(m_lower if lower is None else lower, dtype=float)
     upper = np.array(m_upper if upper is None else upper, dtype=float)

@@ -51,6 +51,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import PassThrough
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from wristdrake.arms import fit
 from wristdrake.arms import model as arm
 from wristdrake.scenarios import scenario as scen
 from wristdrake.station.integrator import JointRateIntegrator
@@ -221,7 +222,7 @@ def _add_scenario_arm(plant, scenario, *, gravity=False, before_finalize=None):
         if before_finalize is not None:
             before_finalize(handles)
         plant.Finalize()
-        kin = arm.fit_arm_kinematics(plant, handles)
+        kin = fit.fit_arm_kinematics(plant, handles)
     except ValueError as e:
         raise scen.ScenarioError(f"model: {e}") from None
     return handles, kin
