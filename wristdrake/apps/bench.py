@@ -564,7 +564,7 @@ print(*min(walls))
 
 def time_plain_processes(spec_path, samples, n, rounds=1):
     """``n`` plain Python processes each running the same runs at once, warm, in the
-    environment of a sweep's worker (:func:`wristdrake.sweeps.engine.worker_environ`).
+    environment of a sweep's worker (:func:`wristdrake.sweeps.cluster.worker_environ`).
 
     Returns:
         (wall time s, mean wall time of a run s) of the slowest process's fastest of

@@ -1,19 +1,13 @@
-"""``wristdrake sweep``: many runs over the workspace on Dask (:mod:`wristdrake.sweeps.engine`)."""
+"""``wristdrake sweep``: many runs over the workspace on Dask (:mod:`wristdrake.sweeps`)."""
 
 import os
 import sys
 
 from wristdrake.apps.cli import Progress, number
 from wristdrake.scenarios.package_paths import add_package_path_argument
-from wristdrake.sweeps.engine import (
-    SpecError,
-    load_spec,
-    need_dask,
-    prepare_out,
-    run_sweep,
-    say_model_notes,
-    start_client,
-)
+from wristdrake.sweeps.cluster import need_dask, start_client
+from wristdrake.sweeps.engine import prepare_out, run_sweep
+from wristdrake.sweeps.spec import SpecError, load_spec, say_model_notes
 
 
 def add_arguments(parser):
