@@ -82,3 +82,32 @@ def test_the_station_fans_the_rates_out_with_drakes_pass_through():
     assert (rates.get_input_port().get_name(), rates.get_output_port().get_name()) == ("u", "y")
     assert rates.get_input_port().size() == 6
     assert diagram.GetInputPort("joint_rates").size() == 6
+
+
+# Modules split in two or more: the former module still reads every public name of the
+# modules its code went to (``from wristdrake.arms import model as arm;
+# arm.fit_arm_kinematics``, ``from wristdrake.sweeps import engine as sweep;
+# sweep.load_spec``: docs/arms.md, docs/sweeps.md).
+SPLITS = {
+    "arms/model.py": ("arms/fit.py",),
+    "sweeps/engine.py": ("sweeps/spec.py", "sweeps/report.py", "sweeps/cluster.py"),
+}
+
+
+def _module(path):
+    import importlib
+
+    return importlib.import_module("wristdrake." + path.removesuffix(".py").replace("/", "."))
+
+
+@pytest.mark.parametrize("former", sorted(SPLITS))
+def test_a_split_module_still_reads_the_names_that_left_it(former):
+    old = _module(former)
+    for path in SPLITS[former]:
+        new = _module(path)
+        names = [n for n, where in DEFINITIONS.items() if path in where and not n.startswith("_")]
+        assert names, path
+        for name in names:
+            assert getattr(old, name) is getattr(new, name), (former, path, name)
+    with pytest.raises(AttributeError, match="'no_such_name'"):
+        old.no_such_name  # noqa: B018

@@ -432,33 +432,3 @@ def test_compare_on_a_shipped_arm_and_on_a_scenario_of_ones_own(tmp_path, capsys
     assert [r["maneuver"] for r in rows] == ["mine", "mine"]
     assert rows[0]["controller"] == "coordinated" and rows[0]["path_deviation_mm"] < 1.0
     capsys.readouterr()
-
-
-def _public_definitions(module):
-    """The public names ``module``'s source defines at its top level (read with ast)."""
-    import ast
-
-    names = set()
-    for node in ast.parse(Path(module.__file__).read_text(encoding="utf-8")).body:
-        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
-            names.add(node.name)
-        elif isinstance(node, ast.Assign):
-            names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
-    return {n for n in names if not n.startswith("_")}
-
-
-def test_the_fits_names_read_from_the_model_module_are_the_fits_own():
-    """``from wristdrake.arms import model as arm; arm.fit_arm_kinematics`` (docs/arms.md)
-    reads the object of wristdrake.arms.fit, for every public name the fit defines; a
-    name neither module has stays an AttributeError naming it."""
-    from wristdrake.arms import fit
-
-    names = _public_definitions(fit)
-    assert "fit_arm_kinematics" in names and "FitResidual" in names
-    for name in names:
-        assert getattr(arm, name) is getattr(fit, name), name
-    from wristdrake.arms.model import FIT_CHECK_POSES, fit_arm_kinematics
-
-    assert fit_arm_kinematics is fit.fit_arm_kinematics and FIT_CHECK_POSES == 24
-    with pytest.raises(AttributeError, match="'no_such_name'"):
-        arm.no_such_name  # noqa: B018

@@ -603,25 +603,3 @@ def test_a_sweep_through_scheduler_on_a_real_multi_process_cluster(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-
-
-def test_the_engine_reads_the_names_of_spec_report_and_cluster():
-    """``from wristdrake.sweeps import engine as sweep; sweep.load_spec(...)``
-    (docs/sweeps.md): every public name that spec, report and cluster define is read
-    from the engine as the same object."""
-    import ast
-
-    from wristdrake.sweeps import cluster, report, spec
-
-    for module in (spec, report, cluster):
-        names = set()
-        for node in ast.parse(Path(module.__file__).read_text(encoding="utf-8")).body:
-            if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
-                names.add(node.name)
-            elif isinstance(node, ast.Assign):
-                names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
-        names = {n for n in names if not n.startswith("_")}
-        assert names, module.__name__
-        for name in names:
-            assert getattr(mut, name) is getattr(module, name), (module.__name__, name)
-    assert mut.load_spec is spec.load_spec and mut.write_summary is report.write_summary
