@@ -957,7 +957,10 @@ def exact_step(q, twist, P, method, memory, room_up, room_down, out):
 
 
 # --- singular_tolerance: a bounded tube around the exact path -----------------------
-# The exact step's G below this starts the look-ahead for a cut through theta5 = 0:
+# The exact step's G below this starts the look-ahead for a cut through theta5 = 0
+# (when the singularity slows it, not a joint limit: a step slowed or cut by a limit
+# never starts the tube, so that a tube a limit blocked, which ended where the hand
+# was, does not start again from there at once):
 # 1, as soon as the exact path is slowed at all (from then on every step on it lags;
 # turning joint 4 onto the chord takes, near the singularity, as long as the hand
 # takes to reach the closest approach from where G first drops below 1).
@@ -1509,7 +1512,7 @@ def _model_step(q, twist, P, method, memory, out, unit):
         elif (
             pure
             and mode == MODE_RESOLVED_RATE
-            and not status & STATUS_HOLD
+            and not status & (STATUS_HOLD | STATUS_LIMIT_SLOWED | STATUS_AT_LIMIT)
             and scale < TOLERANCE_TRIGGER_SCALE
             and tube_entry(theta, w, eps, P.rate_limits, room_up, room_down)
         ):
