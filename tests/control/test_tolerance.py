@@ -934,3 +934,20 @@ def test_a_blocked_tube_ends_and_the_command_moves_the_hand():
     assert 0.0 < out.deviation <= 0.5 * DEG
     free = rr.solve_step(q, twist, p, dataclasses.replace(memory, tracking=False, reference=None))
     np.testing.assert_allclose(out.rates, free.rates, rtol=0, atol=1e-15)
+
+
+def test_a_tube_a_limit_blocks_does_not_start_again_and_drift():
+    """Sample 93 of singular_neighbourhood.yaml with eps = 0.5 deg: in the tube joint 6
+    reaches its -270 deg limit, the tube can neither advance nor close and ends
+    (blocked). A limit-slowed step must not start a new tube from where the hand
+    is: each new start took a new reference, and over the steps the hand drifted
+    5.6 deg from the commanded path. The analysis' orientation error, against the
+    ideal motion from the run's start (independent of the controller's reference),
+    stays within eps (plus the exact step's own 0.03 deg)."""
+    s = _scenario(0.5, [0, 30, 60, 0, 4.61066874434265, -177.90314576112686], 63.65886679331285)
+    log = simulation.simulate(s)
+    status = log.status.astype(int)
+    blocked = np.flatnonzero(status & rr.STATUS_BLOCKED)
+    assert len(blocked) > 0
+    assert not np.any(status[blocked[0] + 1 :] & rr.STATUS_TOLERANCE)
+    assert analysis.analyze(log).orientation_error_deg <= 0.5 + 0.03
