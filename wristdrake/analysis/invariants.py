@@ -351,7 +351,11 @@ def _check_tube(trace, arm, period, eps, hand, fail):
         if not status & rr.STATUS_TOLERANCE:
             if ref is not None:
                 off = kinematics.rotation_angle(ref, hand(k))
-                if off > TUBE_SLACK_RAD:
+                if status & rr.STATUS_BLOCKED:
+                    # A limit blocked the tube: it ends where the hand is, within eps.
+                    if off > eps + TUBE_SLACK_RAD:
+                        fail(f"step {k}: the blocked tube ended {off!r} rad off the path")
+                elif off > TUBE_SLACK_RAD:
                     fail(f"step {k}: the tube ended {off!r} rad off the exact path")
                 ref = None
             continue
@@ -365,13 +369,15 @@ def _check_tube(trace, arm, period, eps, hand, fail):
         if trace.deviation is not None and abs(trace.deviation[k] - off) > TUBE_SLACK_RAD:
             fail(f"step {k}: reported deviation {trace.deviation[k]!r} rad, found {off!r}")
         twist = np.asarray(trace.twist[k], dtype=float)
+        sent = twist
         peak = float(np.max(np.abs(twist)))
         if peak > rr.HUGE_TWIST:  # solved divided by its largest component
             twist = twist / peak
             scale = float(trace.scale[k]) * peak
         else:
             scale = float(trace.scale[k])
-        w_F, v_W = arm.wrist_twist(twist)[:3], arm.wrist_twist(twist)[3:]
+        w_F = arm.wrist_twist(twist)[:3]
+        v_W = arm.wrist_twist(sent)[3:]  # the wrist-centre velocity as sent, as the law reads it
         if float(np.linalg.norm(v_W)) <= rr.PURE_ROTATION:
             w_H = arm.R_FH.T @ w_F
             ref = ref @ rr.rotation_exp(period * scale * w_H)
