@@ -311,25 +311,6 @@ def test_the_tube_cuts_through_the_singularity_and_returns():
     assert not any(r.status & rr.STATUS_TOLERANCE for r in results0)
 
 
-def _analyzed_at(s, log, ideal_s):
-    """The analysis of a paper-arm run with its lag taken at ideal time ``ideal_s``
-    (issue 19's no-lag measure is at 2.5 s)."""
-    return analysis.analyze_run(
-        t=log.t,
-        q=log.q,
-        v=log.v,
-        tip=log.tip,
-        segments=s.command_segments(),
-        rate_limits=log.rate_limits,
-        lower=log.lower,
-        upper=log.upper,
-        period=s.controller.period,
-        duration=s.duration,
-        arm=kinematics.PAPER_ARM,
-        lag_at=ideal_s,
-    )
-
-
 def _scenario(eps_deg, q0_deg, phi_deg):
     s = scen.Scenario()
     s.duration = 6.0
@@ -436,7 +417,7 @@ def test_the_chord_keeps_the_commands_speed_and_deviates_by_the_pass_distance(
     for eps in (0.0, eps_deg):
         s = _scenario(eps, [0, 30, 60, 0, theta5_deg, 0], phi_deg)
         log = simulation.simulate(s)
-        at = _analyzed_at(s, log, 2.5)
+        at = analysis.analyze(log, lag_at=2.5)
         runs[eps] = (log, at)
     exact, exact_at = runs[0.0]
     cut, cut_at = runs[eps_deg]
@@ -470,7 +451,7 @@ def test_the_tube_keeps_the_speed_on_the_way_out_of_a_pass_behind():
         assert psi < 0 and not rr.cut_ahead(q0[4], q0[5], w, eps * DEG)
         assert rr.tube_entry(q0, w, eps * DEG, np.full(6, 0.5), np.full(6, 9.0), np.full(6, 9.0))
         log = simulation.simulate(s)
-        at = _analyzed_at(s, log, 2.5)
+        at = analysis.analyze(log, lag_at=2.5)
         lags[eps] = at.lag_at_s
         devs[eps] = 0.0 if log.orientation_deviation is None else log.orientation_deviation.max()
     assert lags[0.0] > 2 / 32 and lags[1.0] <= 2 / 32

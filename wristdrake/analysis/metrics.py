@@ -1446,13 +1446,14 @@ def dynamic_metrics(q, qd, u, effort_limits):
     )
 
 
-def analyze(log):
+def analyze(log, lag_at=None):
     """The :class:`Metrics` of a :class:`wristdrake.simulation.runner.RunLog`.
 
     For a dynamic arm's log the probe-tip analysis is of the measured arm, and
-    ``dynamic`` holds its :func:`dynamic_metrics`.
+    ``dynamic`` holds its :func:`dynamic_metrics`. ``lag_at``: the ideal time (s) of
+    ``lag_at_s`` and ``lag_bound_s``, as in :func:`analyze_run` (default: s*).
     """
-    metrics = _analyze_log(log)
+    metrics = _analyze_log(log, lag_at)
     if log.qd is not None:
         metrics = dataclasses.replace(
             metrics, dynamic=dynamic_metrics(log.q, log.qd, log.u, log.effort_limits)
@@ -1460,7 +1461,7 @@ def analyze(log):
     return metrics
 
 
-def _analyze_log(log):
+def _analyze_log(log, lag_at=None):
     scenario = log.scenario
     return analyze_run(
         t=log.t,
@@ -1474,6 +1475,7 @@ def _analyze_log(log):
         period=scenario.controller.period,
         duration=scenario.duration,
         arm=log.kinematics if log.kinematics is not None else kinematics.PAPER_ARM,
+        lag_at=lag_at,
     )
 
 
