@@ -1305,6 +1305,14 @@ def _tube_candidate(d, theta, R_t, history, started, room_up, room_down, P):
 
 
 @fast.jit
+def _closes(reached, deviation):
+    """Whether a tube step standing still (s = 0) brings the hand nearer the reference,
+    from ``deviation`` to ``reached`` (rad), by at least TOLERANCE_HEADWAY; one that
+    does not leaves the tube blocked."""
+    return reached < deviation - TOLERANCE_HEADWAY
+
+
+@fast.jit
 def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
     """The tube's step in canonical angles (:func:`solve_tolerant_step`): rates and
     the new memory into ``out`` (:class:`Outputs`); returns (mode, scale, status,
@@ -1364,11 +1372,6 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
         allowed = BACK_ON_PATH
     chord = has_psi and psi >= 0.0
     theta4_c = chord_joint4(theta, R_ref, w, psi) if chord else theta[3]
-    have_fallback = False
-    fb_rates = np.zeros(6)
-    fb_theta = np.zeros(6)
-    fb_R = np.eye(3)
-    fb_reached, fb_s = 0.0, 0.0
     if chord:
         # Joint 4 turned toward the chord (as far as this step allows), joints 5
         # and 6 the least deviation about it, at the fastest progress that keeps
@@ -1382,8 +1385,8 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
             inside, step_rates, theta_new, reached = _tube_candidate(
                 d, theta, R_t, history, started, room_up, room_down, P
             )
-            stuck = s == 0.0 and reached > deviation - TOLERANCE_HEADWAY
-            if inside and reached <= min(eps, allowed) and not stuck:
+            fits = reached <= min(eps, allowed) and (s > 0.0 or _closes(reached, deviation))
+            if inside and fits:
                 return _tube_result(step_rates, theta_new, R_t, reached, s, w, eps, deviation, out)
     for s in TOLERANCE_PROGRESS:
         R_t = kinematics.mul3(R_ref, rotation_exp(s * h * w)) if s > 0.0 else R_ref.copy()
@@ -1393,39 +1396,11 @@ def tolerant_track(theta, w, R_ref, P, memory, room_up, room_down, hold, out):
         )
         if not inside:
             continue
-        if s == 0.0 and (reached <= eps or reached < deviation):
-            # Standing still, closing on the reference (also when eps was lowered
-            # below the deviation in force, as a teleop slider may).
-            have_fallback = True
-            fb_rates, fb_theta, fb_R, fb_reached, fb_s = step_rates, theta_new, R_t, reached, s
-        if reached > min(eps, allowed):
-            continue
-        if s == 0.0 and reached > deviation - TOLERANCE_HEADWAY:
-            continue  # standing still and not closing: blocked (below)
-        return _tube_result(
-            step_rates,
-            theta_new,
-            R_t,
-            reached,
-            s,
-            w,
-            eps,
-            deviation,
-            out,
-        )
-    if have_fallback and fb_reached < deviation - TOLERANCE_HEADWAY:
-        # Not closing as fast as asked, but closing within the tube.
-        return _tube_result(
-            fb_rates,
-            fb_theta,
-            fb_R,
-            fb_reached,
-            fb_s,
-            w,
-            eps,
-            deviation,
-            out,
-        )
+        # Advancing, within the tube; or standing still (s = 0, the last tried) and
+        # closing on the reference, even if not yet within the narrowed tube or
+        # within eps (a teleop slider may lower eps below the deviation in force).
+        if (reached <= min(eps, allowed)) if s > 0.0 else _closes(reached, deviation):
+            return _tube_result(step_rates, theta_new, R_t, reached, s, w, eps, deviation, out)
     # Blocked: no step of the tube advances the reference or closes on it (a joint
     # limit in the way). The tube ends where the hand is (the caller takes the exact
     # step from here), rather than holding the hand, and every command after, for
