@@ -18,7 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from wristdrake.analysis import invariants
+from wristdrake.analysis import invariants, tube_bound
 from wristdrake.analysis import metrics as analysis
 from wristdrake.arms import kinematics
 from wristdrake.arms import model as arm
@@ -348,20 +348,10 @@ def test_the_cut_removes_the_lag_and_the_log_says_the_deviation(tmp_path):
     assert header == [*simulation.LOG_COLUMNS, simulation.STATUS_NAMES_COLUMN]
 
 
-def _forearm_tilt(A_T, R0, w, t):
-    """Z6 in the forearm's axes A_T R0 exp(t [w]x) e_z at time(s) t (Rodrigues'
-    formula about w, independent of the law's rotation_exp)."""
-    u = w / np.linalg.norm(w)
-    e_z = np.array([0.0, 0.0, 1.0])
-    angle = np.atleast_1d(t)[:, None] * np.linalg.norm(w)
-    z6 = e_z * np.cos(angle) + np.cross(u, e_z) * np.sin(angle)
-    z6 = z6 + np.outer(1 - np.cos(angle[:, 0]), u * u[2])
-    return (A_T @ R0 @ z6.T).T.squeeze()
-
-
 def test_the_chord_lies_along_the_path_where_it_comes_closest():
     """chord_joint4 against a dense search of the path itself: the hand's Z6 in the
-    forearm's axes along R0 exp(t [w]x) (joints 1-3 still), its nearest approach to
+    forearm's axes along R0 exp(t [w]x) (joints 1-3 still; Rodrigues' formula about w,
+    analysis.tube_bound.reference_z6, not the law's rotation_exp), its nearest approach to
     joint 4's axis found on a grid of 200,001 times and refined by a parabola, and
     the path's direction there by central differences. Joint 4's chord angle is
     that direction (either way along it, to 1e-6 rad) and the nearer of the two to
@@ -377,11 +367,10 @@ def test_the_chord_lies_along_the_path_where_it_comes_closest():
         delta, psi = rr.path_closest_approach(rr.forearm_axis_in_hand(q[4], q[5]), w)
         if psi is None or psi < 0 or delta < 1e-3:
             continue
-        A_T = kinematics.hand_rotation([*q[:3], 0, 0, 0]).T
         R0 = kinematics.hand_rotation(q)
 
-        def tilt(t, A_T=A_T, R0=R0, w=w):
-            return _forearm_tilt(A_T, R0, w, t)
+        def tilt(t, q=q, w=w):
+            return tube_bound.reference_z6(q, w, np.atleast_1d(t)).squeeze()
 
         ts = np.linspace(0.0, 2 * math.pi / 0.5, 200_001)
         z = tilt(ts)[:, 2]

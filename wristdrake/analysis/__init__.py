@@ -74,6 +74,7 @@ from wristdrake.analysis.metrics import (  # noqa: F401
 from wristdrake.analysis.tube_bound import (  # noqa: F401
     RESOLUTION_RAD,
     TIME_STEP_S,
+    reference_z6,
     tube_no_lag_possible,
 )
 

@@ -28,7 +28,7 @@ RESOLUTION_RAD = 1e-3
 TIME_STEP_S = 1.0 / 128.0
 
 
-def _reference_z(q0, w, times):
+def reference_z6(q0, w, times):
     """The reference's Z6 in the forearm's axes, A^T R0 exp(t [w]x) e_z, at ``times``
     (joints 1-3 still; Rodrigues' formula about w)."""
     w = np.asarray(w, dtype=float)
@@ -111,7 +111,7 @@ def tube_no_lag_possible(
     grid = q0[3] + np.arange(-span, span + resolution / 2, resolution)
     inside = (grid >= lower4 - resolution) & (grid <= upper4 + resolution)
     normals = np.stack([-np.sin(grid), np.cos(grid)], axis=1)
-    z = _reference_z(q0, w, np.arange(steps + 1) * dt)
+    z = reference_z6(q0, w, np.arange(steps + 1) * dt)
     reach = np.zeros((lags + 1, len(grid)), dtype=bool)
     reach[0, int(np.argmin(np.abs(grid - q0[3])))] = True
     widen = int(math.ceil(rate_limit4 * dt / resolution))
